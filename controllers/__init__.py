@@ -1,0 +1,11 @@
+"""Control laws of the MR-STMD: pure numpy, no simulator.
+
+A controller takes measured signals (:class:`Measurements`) and returns a command: the desired
+damper force in newtons for the ideal damper. The same object runs on the MuJoCo twin, on the modal
+simplification and could run on hardware, so nothing here imports mujoco.
+"""
+
+from controllers.measurements import Measurements
+from controllers.passive import NoControl, PassiveViscous
+
+__all__ = ["Measurements", "NoControl", "PassiveViscous"]

@@ -1,0 +1,200 @@
+"""The modal simplification: the linear 2-DOF model of the span and the MR-STMD.
+
+Coordinates q = [x1, x_d] (deck anti-node displacement, relative stroke of the MR-STMD mass). With the
+mass block m_b = m2 - J/L^2 riding on x1 + x_d and the rotor's inertia J/L^2 on x_d alone:
+
+    M = [[m1 + m_b, m_b], [m_b, m_b + J/L^2]],   K = diag(k1, k2),   C = diag(c1, c_passive)
+    M q'' + C q' + K q = [Fw sin(phase), -f]
+
+where f is the damper force (+f on the deck, -f on the mass, SPEC §8). With J = 0 these are exactly
+SPEC §8's equations. Two uses:
+
+* closed-form FRFs (bridge alone, MR-STMD locked, passive TMD): :func:`frequency_response`;
+* :class:`ModalPlant`, a time integration of the same equations that accepts the same controller
+  and damper objects as the MuJoCo twin, for validating the twin. It is exact for a damper force held
+  over each control tick (zero-order hold) and a continuous sinusoidal excitation: the state is
+  augmented with the excitation's oscillator (sin, cos) and propagated by the matrix exponential
+  (``scipy.linalg.expm``), so no integration error enters the comparison.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+from controllers.measurements import Measurements
+from twin.parameters import BridgeParameters, SimulationSettings, TmdParameters, require_finite
+from twin.simulation import DIVERGENCE_LIMIT, Record, SimulationError
+
+__all__ = ["modal_matrices", "frequency_response", "amplitude_ratio", "sampled_amplitude_ratio",
+           "zero_order_hold_transition", "ModalPlant"]
+
+
+def modal_matrices(bridge: BridgeParameters, tmd: TmdParameters | None, *, passive_damping: float = 0.0,
+                   locked: bool = False):
+    """Returns (M, C, K) of the modal model.
+
+    Args:
+      bridge: the span's modal parameters.
+      tmd: the MR-STMD, or None for the bridge alone (1 DOF).
+      passive_damping: viscous coefficient between mass and deck [N s/m].
+      locked: MR-STMD mass locked to the deck (1 DOF with the block's mass added to m1).
+    """
+    m1, k1, c1 = bridge.modal_mass, bridge.modal_stiffness, bridge.modal_damping
+    if tmd is None:
+        return np.array([[m1]]), np.array([[c1]]), np.array([[k1]])
+    if locked:
+        return np.array([[m1 + tmd.block_mass]]), np.array([[c1]]), np.array([[k1]])
+    mb, mr = tmd.block_mass, tmd.rotor_inertia_at_mass
+    mass = np.array([[m1 + mb, mb], [mb, mb + mr]])
+    damping = np.diag([c1, passive_damping])
+    stiffness = np.diag([k1, tmd.spring_stiffness])
+    return mass, damping, stiffness
+
+
+def frequency_response(frequency_hz, bridge: BridgeParameters, tmd: TmdParameters | None, *,
+                       passive_damping: float = 0.0, locked: bool = False) -> np.ndarray:
+    """Returns the complex receptance X1/Fw [m/N] at the given frequencies [Hz] (steady state)."""
+    mass, damping, stiffness = modal_matrices(bridge, tmd, passive_damping=passive_damping, locked=locked)
+    omega = 2 * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    force = np.zeros(mass.shape[0])
+    force[0] = 1.0
+    dynamic = stiffness[None] - omega[:, None, None] ** 2 * mass[None] + 1j * omega[:, None, None] * damping[None]
+    response = np.linalg.solve(dynamic, np.broadcast_to(force, (omega.size, force.size))[..., None])[..., 0, 0]
+    return response if np.ndim(frequency_hz) else response[0]
+
+
+def amplitude_ratio(frequency_hz, bridge: BridgeParameters, tmd: TmdParameters | None, **kwargs) -> np.ndarray:
+    """Returns X1 k1 / Fw, eq. (27), of the closed form."""
+    return np.abs(frequency_response(frequency_hz, bridge, tmd, **kwargs)) * bridge.modal_stiffness
+
+
+def _augmented_dynamics(mass, damping, stiffness, omega: float, force_amplitude: float) -> np.ndarray:
+    """Returns the matrix of z' = A z, z = [q, q', sin(phase), cos(phase), f] with f held constant."""
+    n = mass.shape[0]
+    inverse_mass = np.linalg.inv(mass)
+    a = np.zeros((2 * n + 3, 2 * n + 3))
+    a[:n, n:2 * n] = np.eye(n)
+    a[n:2 * n, :n] = -inverse_mass @ stiffness
+    a[n:2 * n, n:2 * n] = -inverse_mass @ damping
+    a[n:2 * n, 2 * n] = inverse_mass[:, 0] * force_amplitude  # Fw sin(phase) on the deck
+    if n == 2:
+        a[n:2 * n, 2 * n + 2] = -inverse_mass[:, 1]  # -f on the stroke coordinate
+    a[2 * n, 2 * n + 1] = omega
+    a[2 * n + 1, 2 * n] = -omega
+    return a
+
+
+def zero_order_hold_transition(mass, damping, stiffness, omega: float, force_amplitude: float, period: float):
+    """Returns (Phi, gamma): exact propagation of z = [q, q', sin, cos] over one period with the damper
+    force held, z+ = Phi z + gamma f (the excitation stays a continuous sinusoid)."""
+    n = mass.shape[0]
+    phi = expm(_augmented_dynamics(mass, damping, stiffness, omega, force_amplitude) * period)
+    return phi[:2 * n + 2, :2 * n + 2].copy(), phi[:2 * n + 2, 2 * n + 2].copy()
+
+
+def sampled_amplitude_ratio(frequency_hz, bridge: BridgeParameters, tmd: TmdParameters, *,
+                            passive_damping: float, control_period: float) -> np.ndarray:
+    """Returns X1 k1 / Fw of the passive TMD whose force c xdot_d is sampled and held at the control rate.
+
+    The closed form of the sampled-data system: with z = [x, w], w = (sin, cos) of the excitation, the
+    closed loop over one period is x+ = A x + B w, w+ = R w (a rotation by omega h); its steady state is
+    x = T w with T R = A T + B (a Sylvester equation), and the amplitude of x1 is the norm of T's first row.
+    This is the reference for a twin whose controller runs at 1 kHz: the hold delays the damper force by
+    half a period, which moves the FRF by up to about 1 % near the Den Hartog peaks (README, 'Numerics').
+    """
+    from scipy.linalg import solve_sylvester
+
+    mass, damping, stiffness = modal_matrices(bridge, tmd)
+    n = mass.shape[0]
+    ratios = []
+    for f in np.atleast_1d(np.asarray(frequency_hz, dtype=float)):
+        omega = 2 * np.pi * f
+        phi, gamma = zero_order_hold_transition(mass, damping, stiffness, omega, 1.0, control_period)
+        feedback = np.zeros(2 * n + 2)
+        feedback[n + 1] = passive_damping  # f = c xdot_d
+        closed = phi + np.outer(gamma, feedback)
+        a, b, r = closed[:2 * n, :2 * n], closed[:2 * n, 2 * n:], closed[2 * n:, 2 * n:]
+        t = solve_sylvester(-a, r, b)
+        ratios.append(np.hypot(*t[0]) * bridge.modal_stiffness)
+    return np.array(ratios) if np.ndim(frequency_hz) else ratios[0]
+
+
+class ModalPlant:
+    """Time integration of the modal model under the same controller and damper objects as the twin.
+
+    The interface (``reset``, ``run``, ``snapshot``, ``restore``) is that of
+    :class:`twin.simulation.TwinPlant`; the disturbing force is applied directly to the deck.
+    """
+
+    def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, settings: SimulationSettings,
+                 controller, damper, *, locked: bool = False, passive_damping: float = 0.0):
+        self.bridge, self.tmd, self.settings = bridge, tmd, settings
+        self.controller, self.damper, self.locked = controller, damper, locked
+        self.mass, self.damping, self.stiffness = modal_matrices(
+            bridge, tmd, passive_damping=passive_damping, locked=locked)
+        self.ndof = self.mass.shape[0]
+        self.measurements = Measurements()
+        self._discrete = {}
+        self.reset()
+
+    def reset(self) -> None:
+        """Returns the model to rest with the excitation's phase at zero."""
+        self.state = np.zeros(2 * self.ndof + 2)
+        self.state[2 * self.ndof + 1] = 1.0  # (sin, cos) of the phase
+        self.time = 0.0
+        self.controller.reset()
+        self.damper.reset()
+        self.last_damper_force = 0.0
+
+    def snapshot(self):
+        """Returns a copy of the whole state (model, controller, damper) for :meth:`restore`."""
+        return copy.deepcopy((self.state, self.time, self.controller, self.damper, self.last_damper_force))
+
+    def restore(self, snapshot) -> None:
+        """Restores a state taken by :meth:`snapshot`."""
+        self.state, self.time, self.controller, self.damper, self.last_damper_force = copy.deepcopy(snapshot)
+
+    def _transition(self, omega: float, force_amplitude: float):
+        key = (omega, force_amplitude)
+        if key not in self._discrete:
+            self._discrete[key] = zero_order_hold_transition(self.mass, self.damping, self.stiffness, omega,
+                                                             force_amplitude, self.settings.control_period)
+        return self._discrete[key]
+
+    def run(self, frequency_hz: float, force_amplitude: float, duration: float) -> Record:
+        """Runs under Fw sin(phase) from the current state; returns the record at the control rate."""
+        require_finite("frequency", frequency_hz, "Hz", minimum=0)
+        require_finite("force_amplitude", force_amplitude, "N", minimum=0, strict_minimum=False)
+        omega = 2 * math.pi * frequency_hz
+        transition, force_input = self._transition(omega, force_amplitude)
+        h = self.settings.control_period
+        n_steps = int(round(duration / h))
+        z = self.state
+        n = self.ndof
+        rec = Record(*(np.empty(n_steps) for _ in range(7)))
+        meas, controller, damper_force = self.measurements, self.controller, self.damper.force
+        meas.excitation_frequency = omega
+        f_act = self.last_damper_force
+        t0 = self.time
+        for k in range(n_steps):
+            x1, v1 = z[0], z[n]
+            xd, vd = (z[1], z[3]) if n == 2 else (0.0, 0.0)
+            meas.time = t0 + k * h
+            meas.deck_displacement, meas.stroke, meas.stroke_velocity, meas.damper_force = x1, xd, vd, f_act
+            f_act = damper_force(controller(meas), xd, vd) if n == 2 else 0.0
+            rec.time[k] = meas.time
+            rec.deck_displacement[k], rec.stroke[k], rec.stroke_velocity[k], rec.deck_velocity[k] = x1, xd, vd, v1
+            rec.damper_force[k] = f_act
+            rec.disturbing_force[k] = force_amplitude * z[2 * n]
+            z = transition @ z + force_input * f_act
+        self.state, self.time, self.last_damper_force = z, t0 + n_steps * h, f_act
+        bad = ~np.isfinite(rec.deck_displacement) | (np.abs(rec.deck_displacement) > DIVERGENCE_LIMIT) \
+            | (np.abs(rec.stroke) > DIVERGENCE_LIMIT)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise SimulationError(f"the modal model diverged at t = {rec.time[k]:.3f} s")
+        return rec

@@ -1,0 +1,121 @@
+"""Builds the MuJoCo model of the Empa span with the MR-STMD and the shaker from ``models/``.
+
+One set of MJCF files serves every preset: ``models/empa_span.xml`` (which attaches
+``models/mr_stmd.xml`` and ``models/shaker.xml``) is loaded as an ``MjSpec`` and every physical
+number is set from the parameter dataclasses before compiling, so a preset never needs a copied file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+
+from twin.parameters import BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters
+
+__all__ = ["MODELS_DIR", "SPAN_XML", "SCENE_XML", "BuiltModel", "build_spec", "build_model"]
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+SPAN_XML = MODELS_DIR / "empa_span.xml"
+SCENE_XML = MODELS_DIR / "scene.xml"
+
+_INTEGRATORS = {
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+    "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+}
+_SPRINGS = ("mr_stmd/spring_1", "mr_stmd/spring_2", "mr_stmd/spring_3", "mr_stmd/spring_4")
+
+
+def build_spec(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
+               settings: SimulationSettings, *, locked: bool = False, energy: bool = False,
+               path: Path = SPAN_XML) -> mujoco.MjSpec:
+    """Returns the MjSpec of the span with every parameter set.
+
+    Args:
+      bridge, tmd, shaker, settings: parameters (SI units).
+      locked: activate the equality that locks the MR-STMD mass to the rack (controller 'none').
+      energy: enable MuJoCo's energy computation (for the energy-balance check).
+      path: MJCF file to start from (the span, or the scene for visualisation).
+    """
+    spec = mujoco.MjSpec.from_file(str(path))
+    spec.option.timestep = settings.timestep
+    spec.option.integrator = _INTEGRATORS[settings.integrator]
+    if energy:
+        spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
+
+    # Deck: the modal mass m1 includes everything riding on it, the rotor of the MR damper too.
+    deck = spec.body("deck")
+    deck.mass = bridge.modal_mass - tmd.rotor_mass
+    deck_joint = spec.joint("deck_vertical")
+    deck_joint.stiffness = [bridge.modal_stiffness, 0, 0]
+    deck_joint.damping = [bridge.modal_damping, 0, 0]
+
+    # MR-STMD: rotor and cantilever, the moving mass at the cantilever tip, the four springs.
+    rotor = spec.body("mr_stmd/rotor")
+    rotor.mass = tmd.rotor_mass
+    rotor.inertia = [tmd.rotor_inertia] * 3
+    spec.geom("mr_stmd/cantilever").fromto = [0, 0, 0, tmd.lever_arm, 0, 0]
+    mass_body = spec.body("mr_stmd/mass")
+    mass_body.mass = tmd.block_mass
+    mass_body.pos = [tmd.lever_arm, 0, mass_body.pos[2]]
+    seat = spec.body("mr_stmd/spring_seat")
+    seat.pos = [tmd.lever_arm, 0, seat.pos[2]]
+    for name in _SPRINGS:
+        spec.tendon(name).stiffness = [tmd.spring_stiffness / len(_SPRINGS), 0, 0]
+    coupling = spec.equality("mr_stmd/cantilever_coupling")
+    data = list(coupling.data)
+    data[:5] = [0.0, 1.0 / tmd.lever_arm, 0.0, 0.0, 0.0]  # rotor_angle = stroke / L
+    coupling.data = data
+    spec.equality("mr_stmd/stroke_lock").active = bool(locked)
+
+    spec.body("shaker/armature").mass = shaker.shaking_mass
+    return spec
+
+
+@dataclass(frozen=True)
+class BuiltModel:
+    """A compiled model and the addresses the stepping loop needs (looked up once, never per step)."""
+
+    model: mujoco.MjModel
+    deck_qpos: int
+    deck_dof: int
+    stroke_qpos: int
+    stroke_dof: int
+    armature_qpos: int
+    armature_dof: int
+    damper_actuator: int
+    shaker_actuator: int
+    sensor_deck_displacement: int
+    sensor_stroke: int
+    sensor_stroke_velocity: int
+    sensor_armature_acceleration: int
+
+
+def build_model(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
+                settings: SimulationSettings, *, locked: bool = False, energy: bool = False) -> BuiltModel:
+    """Returns the compiled model with its index table."""
+    model = build_spec(bridge, tmd, shaker, settings, locked=locked, energy=energy).compile()
+
+    def joint(name):
+        j = model.joint(name)
+        return int(j.qposadr[0]), int(j.dofadr[0])
+
+    deck_qpos, deck_dof = joint("deck_vertical")
+    stroke_qpos, stroke_dof = joint("mr_stmd/stroke")
+    armature_qpos, armature_dof = joint("shaker/armature_stroke")
+    return BuiltModel(
+        model=model,
+        deck_qpos=deck_qpos, deck_dof=deck_dof,
+        stroke_qpos=stroke_qpos, stroke_dof=stroke_dof,
+        armature_qpos=armature_qpos, armature_dof=armature_dof,
+        damper_actuator=model.actuator("mr_stmd/damper_torque").id,
+        shaker_actuator=model.actuator("shaker/drive").id,
+        sensor_deck_displacement=int(model.sensor("deck_displacement").adr[0]),
+        sensor_stroke=int(model.sensor("mr_stmd/stroke").adr[0]),
+        sensor_stroke_velocity=int(model.sensor("mr_stmd/stroke_velocity").adr[0]),
+        # The accelerometer's third component is vertical (the site frame is the world frame).
+        sensor_armature_acceleration=int(model.sensor("shaker/armature_acceleration").adr[0]) + 2,
+    )

@@ -1,0 +1,263 @@
+"""Physical parameters of the Empa span, the MR-STMD prototype and the shaker, with presets.
+
+Every number is traceable to ``SPEC.md`` (Weber & Maslanka 2014, section 1) or, where the paper
+gives none, to a stated assumption documented in ``models/README.md``. SI units throughout.
+
+The bridge presets keep the modal stiffness ``k1`` and change the modal mass, as the paper's
+lighter and heavier bridges were made by removing or adding local masses on the deck (SPEC §1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+__all__ = [
+    "ParameterError",
+    "BridgeParameters",
+    "TmdParameters",
+    "ShakerParameters",
+    "SimulationSettings",
+    "BRIDGE_PRESETS",
+    "bridge_preset",
+    "den_hartog_damping",
+    "default_frequency_range",
+    "DEFAULT_FORCE_AMPLITUDE",
+]
+
+
+class ParameterError(ValueError):
+    """A physical or numerical parameter outside its allowed range."""
+
+
+def require_finite(name: str, value: float, unit: str = "", *, minimum: float | None = None,
+                   maximum: float | None = None, strict_minimum: bool = True) -> float:
+    """Returns ``value`` as a float, or raises ParameterError naming it and its allowed range."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} = {value!r} is not a number") from None
+    low = "" if minimum is None else (f"> {minimum:g}" if strict_minimum else f">= {minimum:g}")
+    high = "" if maximum is None else f"<= {maximum:g}"
+    allowed = " and ".join(part for part in (low, high) if part) or "finite"
+    unit_text = f" {unit}" if unit else ""
+    if not math.isfinite(number):
+        raise ParameterError(f"{name} = {value!r}{unit_text} is not finite; allowed: {allowed}{unit_text}")
+    too_low = minimum is not None and (number <= minimum if strict_minimum else number < minimum)
+    too_high = maximum is not None and number > maximum
+    if too_low or too_high:
+        raise ParameterError(f"{name} = {number:g}{unit_text} is out of range; allowed: {allowed}{unit_text}")
+    return number
+
+
+@dataclass(frozen=True)
+class BridgeParameters:
+    """Reduced modal model of the span: first vertical bending mode at the anti-node.
+
+    Attributes:
+      name: preset name.
+      modal_mass: m1 [kg].
+      modal_stiffness: k1 [N/m].
+      damping_ratio: zeta1 [-].
+    """
+
+    name: str
+    modal_mass: float
+    modal_stiffness: float
+    damping_ratio: float
+
+    def __post_init__(self):
+        require_finite("modal_mass", self.modal_mass, "kg", minimum=0)
+        require_finite("modal_stiffness", self.modal_stiffness, "N/m", minimum=0)
+        require_finite("damping_ratio", self.damping_ratio, minimum=0, maximum=1, strict_minimum=False)
+
+    @property
+    def angular_frequency(self) -> float:
+        """Returns omega1 = sqrt(k1/m1) [rad/s]."""
+        return math.sqrt(self.modal_stiffness / self.modal_mass)
+
+    @property
+    def natural_frequency(self) -> float:
+        """Returns f1 [Hz]."""
+        return self.angular_frequency / (2 * math.pi)
+
+    @property
+    def modal_damping(self) -> float:
+        """Returns c1 = 2 zeta1 m1 omega1 [N s/m]."""
+        return 2 * self.damping_ratio * self.modal_mass * self.angular_frequency
+
+
+def _bridge_from_frequency(name: str, stiffness: float, frequency: float, damping_ratio: float) -> BridgeParameters:
+    return BridgeParameters(name, stiffness / (2 * math.pi * frequency) ** 2, stiffness, damping_ratio)
+
+
+# SPEC §1: m1 = 1681 kg and f1 = 3.145 Hz identified from mode shapes; zeta1 = 0.4 % from decay tests.
+_NOMINAL_MASS = 1681.0
+_NOMINAL_FREQUENCY = 3.145
+_NOMINAL_STIFFNESS = _NOMINAL_MASS * (2 * math.pi * _NOMINAL_FREQUENCY) ** 2  # 656.4e3 N/m
+_DAMPING_RATIO = 0.004
+
+BRIDGE_PRESETS: dict[str, BridgeParameters] = {
+    "nominal": BridgeParameters("nominal", _NOMINAL_MASS, _NOMINAL_STIFFNESS, _DAMPING_RATIO),
+    # Local masses removed: f1 = 3.487 Hz (+10.87 %), same k1.
+    "lighter": _bridge_from_frequency("lighter", _NOMINAL_STIFFNESS, 3.487, _DAMPING_RATIO),
+    # Local masses added: f1 = 2.760 Hz (-12.24 %), same k1.
+    "heavier": _bridge_from_frequency("heavier", _NOMINAL_STIFFNESS, 2.760, _DAMPING_RATIO),
+}
+
+
+def bridge_preset(name: str) -> BridgeParameters:
+    """Returns the named bridge preset, or raises ParameterError listing the allowed names."""
+    try:
+        return BRIDGE_PRESETS[name]
+    except KeyError:
+        raise ParameterError(f"bridge = {name!r} is unknown; allowed: {', '.join(BRIDGE_PRESETS)}") from None
+
+
+# The prototype's cantilever and rotor are not dimensioned in the paper. Assumed geometry (see
+# models/README.md): the lever arm follows from the two ratings, 45 N m / 40 N = 1.125 m; the beam is a
+# 30 mm x 8 mm steel flat bar of that length, the MR damper's rotor a steel disc of 60 mm radius, 10 mm thick.
+_STEEL_DENSITY = 7850.0  # kg/m^3
+_LEVER_ARM = 45.0 / 40.0  # m
+_BEAM_MASS = _STEEL_DENSITY * 0.030 * 0.008 * _LEVER_ARM  # 2.12 kg
+_DISC_MASS = _STEEL_DENSITY * math.pi * 0.060**2 * 0.010  # 0.89 kg
+_ROTOR_INERTIA = _BEAM_MASS * _LEVER_ARM**2 / 3 + 0.5 * _DISC_MASS * 0.060**2  # 0.896 kg m^2 about the hinge
+
+
+@dataclass(frozen=True)
+class TmdParameters:
+    """The MR-STMD prototype (SPEC §1, figure 1(b) of the paper).
+
+    Attributes:
+      moving_mass: m2 [kg], the effective moving mass of the device: the mass block plus the rotor's
+        inertia seen at the mass, J / L^2 (when ``rotor_inertia_in_moving_mass`` is True).
+      spring_stiffness: k2 [N/m], total of the four compression springs.
+      lever_arm: L [m], hinge of the rotor to the point where the cantilever drives the mass.
+      rotor_inertia: J [kg m^2], rotor and cantilever about the hinge axis.
+      rotor_mass: [kg], translating mass of rotor and cantilever; rides on the deck and is counted in m1.
+      rotor_inertia_in_moving_mass: if True (default) the mass block is m2 - J/L^2 so that the total
+        effective mass is m2 as identified; if False the block is m2 and the rotor comes on top (the
+        detuning the validation table reports).
+    """
+
+    moving_mass: float = 26.325
+    spring_stiffness: float = 9.966e3
+    lever_arm: float = _LEVER_ARM
+    rotor_inertia: float = _ROTOR_INERTIA
+    rotor_mass: float = _BEAM_MASS + _DISC_MASS
+    rotor_inertia_in_moving_mass: bool = True
+
+    def __post_init__(self):
+        require_finite("moving_mass", self.moving_mass, "kg", minimum=0)
+        require_finite("spring_stiffness", self.spring_stiffness, "N/m", minimum=0)
+        require_finite("lever_arm", self.lever_arm, "m", minimum=0)
+        require_finite("rotor_inertia", self.rotor_inertia, "kg m^2", minimum=0, strict_minimum=False)
+        require_finite("rotor_mass", self.rotor_mass, "kg", minimum=0, strict_minimum=False)
+        if self.rotor_inertia_in_moving_mass and self.rotor_inertia_at_mass >= self.moving_mass:
+            raise ParameterError(
+                f"rotor_inertia = {self.rotor_inertia:g} kg m^2 is out of range; allowed: "
+                f"< moving_mass * lever_arm^2 = {self.moving_mass * self.lever_arm**2:g} kg m^2")
+
+    @property
+    def rotor_inertia_at_mass(self) -> float:
+        """Returns J / L^2 [kg], the rotor's inertia seen as a mass at the cantilever tip."""
+        return self.rotor_inertia / self.lever_arm**2
+
+    @property
+    def block_mass(self) -> float:
+        """Returns the mass of the moving block [kg] (m2 less J/L^2 when the rotor is counted in m2)."""
+        if self.rotor_inertia_in_moving_mass:
+            return self.moving_mass - self.rotor_inertia_at_mass
+        return self.moving_mass
+
+    @property
+    def effective_mass(self) -> float:
+        """Returns the total inertia of the stroke coordinate [kg]: block + J/L^2."""
+        return self.block_mass + self.rotor_inertia_at_mass
+
+    @property
+    def natural_frequency(self) -> float:
+        """Returns the passive natural frequency sqrt(k2 / effective_mass) / 2 pi [Hz]."""
+        return math.sqrt(self.spring_stiffness / self.effective_mass) / (2 * math.pi)
+
+
+def den_hartog_damping(tmd: TmdParameters, design_bridge: BridgeParameters | None = None) -> float:
+    """Returns the Den Hartog viscous damping c2 = 2 zeta2 m2 omega1 [N s/m] (SPEC §1, '1.0 c2').
+
+    The passive TMD is designed once, for the nominal bridge, and keeps its c2 on the lighter and
+    heavier bridges (it is not retuned; that is what the semi-active control adds).
+    """
+    bridge = design_bridge or BRIDGE_PRESETS["nominal"]
+    mass_ratio = tmd.moving_mass / bridge.modal_mass
+    zeta2 = math.sqrt(3 * mass_ratio / (8 * (1 + mass_ratio) ** 3))
+    return 2 * zeta2 * tmd.moving_mass * bridge.angular_frequency
+
+
+@dataclass(frozen=True)
+class ShakerParameters:
+    """Electrodynamic shaker (TIRA) with its amplifier.
+
+    Attributes:
+      shaking_mass: ms [kg] (SPEC §1).
+      centering_frequency: [Hz] bandwidth of the amplifier's centring loop that keeps the armature on its
+        nominal stroke (an idealisation: in steady state the deck receives exactly Fw sin(omega t); a
+        frequency step causes a transient that decays within about 1 / (2 pi zeta f) = 0.45 s).
+      centering_damping_ratio: [-] of that loop.
+    """
+
+    shaking_mass: float = 32.5
+    centering_frequency: float = 0.5
+    centering_damping_ratio: float = 0.7
+
+    def __post_init__(self):
+        require_finite("shaking_mass", self.shaking_mass, "kg", minimum=0)
+        require_finite("centering_frequency", self.centering_frequency, "Hz", minimum=0)
+        require_finite("centering_damping_ratio", self.centering_damping_ratio, minimum=0)
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Numerical settings of the twin.
+
+    Attributes:
+      timestep: physics step [s]; the control period is an integer multiple of it.
+      control_period: [s] (1 kHz, as the paper's fixed-step simulation and its dSPACE controller).
+      integrator: MuJoCo integrator name ('implicitfast' or 'RK4'; see README 'Numerics').
+    """
+
+    timestep: float = 1e-3
+    control_period: float = 1e-3
+    integrator: str = "implicitfast"
+
+    def __post_init__(self):
+        require_finite("timestep", self.timestep, "s", minimum=0, maximum=0.01)
+        require_finite("control_period", self.control_period, "s", minimum=0, maximum=0.1)
+        ratio = self.control_period / self.timestep
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ParameterError(f"control_period = {self.control_period:g} s is out of range; allowed: "
+                                 f"an integer multiple of timestep = {self.timestep:g} s")
+        if self.integrator not in ("implicitfast", "RK4", "Euler", "implicit"):
+            raise ParameterError(f"integrator = {self.integrator!r} is unknown; allowed: implicitfast, RK4, Euler, "
+                                 "implicit ('discrete' adds about 1 % numerical damping at 3 Hz and is excluded)")
+
+    @property
+    def substeps(self) -> int:
+        """Returns the number of physics steps per control period."""
+        return round(self.control_period / self.timestep)
+
+
+# Disturbing force amplitude Fw [N]; not given in the paper (SPEC §6). Chosen so that the passive TMD
+# on the nominal bridge asks for a peak damper force of about half the device's 40 N (see README).
+DEFAULT_FORCE_AMPLITUDE = 100.0
+
+
+def default_frequency_range(bridge: BridgeParameters) -> tuple[float, float]:
+    """Returns (fmin, fmax) [Hz] covering the two peaks with margin: 2.6-3.8 Hz for the nominal bridge,
+    scaled with f1 for the others and rounded to 0.01 Hz."""
+    scale = bridge.natural_frequency / _NOMINAL_FREQUENCY
+    return round(2.6 * scale, 2), round(3.8 * scale, 2)
+
+
+def as_dict(*parameter_sets) -> dict:
+    """Returns the dataclasses as one JSON-ready dict keyed by class."""
+    return {type(p).__name__: asdict(p) for p in parameter_sets}

@@ -1,0 +1,222 @@
+"""The stepping loop of the MuJoCo twin.
+
+At every control tick (1 kHz by default) the sensors are read into a :class:`Measurements`, the
+controller returns a command, the damper model turns it into a force ``f`` and the force goes to the
+rotor actuator as the torque ``-f * lever_arm``; the shaker's amplifier sets the drive force; then
+MuJoCo steps.
+
+Why an explicit loop and not ``mujoco.set_mjcb_control``: the callback is process-global (while it is
+installed every compile in the process fails), it is called at the intermediate stages of RK4 (so the
+controller is no longer a zero-order hold at the control rate) and it costs more per call. The loop
+splits each step into ``mj_step1`` / ``mj_step2`` so the controller sees the sensors of the current
+state, as a real controller sampling at the tick would, with no extra sample of delay.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from controllers.measurements import Measurements
+from twin.model import BuiltModel, build_model
+from twin.parameters import (BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters,
+                             require_finite)
+
+__all__ = ["SimulationError", "Record", "TwinPlant", "DIVERGENCE_LIMIT"]
+
+# A stroke or deck displacement beyond this is no longer a vibration of the prototype (the LVDT reads
+# +-25 mm): the run is reported as diverged rather than continued.
+DIVERGENCE_LIMIT = 1.0  # m
+
+
+class SimulationError(RuntimeError):
+    """The simulation became unstable or diverged."""
+
+
+@dataclass
+class Record:
+    """Signals of one run, sampled at every physics step (SI units).
+
+    Attributes:
+      time: [s] at the start of each step.
+      deck_displacement: x1 [m].
+      stroke: x_d [m].
+      stroke_velocity: xdot_d [m/s].
+      damper_force: f_act [N] held over the step.
+      disturbing_force: force of the shaker on the deck [N] held over the step.
+      deck_velocity: x1dot [m/s].
+      energy: total mechanical energy of the twin (only when built with energy=True) [J], else None.
+    """
+
+    time: np.ndarray
+    deck_displacement: np.ndarray
+    stroke: np.ndarray
+    stroke_velocity: np.ndarray
+    damper_force: np.ndarray
+    disturbing_force: np.ndarray
+    deck_velocity: np.ndarray
+    energy: np.ndarray | None = None
+
+
+def _empty_record(n: int, energy: bool) -> Record:
+    return Record(*(np.empty(n) for _ in range(7)), energy=np.empty(n) if energy else None)
+
+
+class TwinPlant:
+    """The MuJoCo twin: the Empa span, the MR-STMD and the shaker, closed around a controller.
+
+    Args:
+      bridge, tmd, shaker, settings: parameters (SI units).
+      controller: callable ``controller(measurements) -> command`` with ``reset()``.
+      damper: damper model with ``reset()`` and ``force(command, stroke, stroke_velocity) -> f``.
+      locked: lock the MR-STMD mass to the deck (the 'none' reference).
+      energy: record MuJoCo's total energy (slower; for the energy-balance check).
+    """
+
+    def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
+                 settings: SimulationSettings, controller, damper, *, locked: bool = False,
+                 energy: bool = False):
+        self.bridge, self.tmd, self.shaker, self.settings = bridge, tmd, shaker, settings
+        self.controller, self.damper, self.locked = controller, damper, locked
+        self.built: BuiltModel = build_model(bridge, tmd, shaker, settings, locked=locked, energy=energy)
+        self.model = self.built.model
+        self.data = mujoco.MjData(self.model)
+        self.energy = energy
+        self.measurements = Measurements()
+        self.reset()
+
+    def reset(self) -> None:
+        """Returns the twin to rest at its static equilibrium, with the shaker's phase at zero."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.controller.reset()
+        self.damper.reset()
+        self.phase = 0.0
+        self.frequency = None
+        self.last_damper_force = 0.0
+        self.measurements.damper_force = 0.0
+
+    def snapshot(self):
+        """Returns a copy of the whole state (physics, shaker phase, controller, damper) for :meth:`restore`."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, state, spec)
+        return state, copy.deepcopy((self.phase, self.frequency, self.last_damper_force, self.controller, self.damper))
+
+    def restore(self, snapshot) -> None:
+        """Restores a state taken by :meth:`snapshot`."""
+        state, rest = snapshot
+        mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        self.phase, self.frequency, self.last_damper_force, self.controller, self.damper = copy.deepcopy(rest)
+
+    @property
+    def time(self) -> float:
+        """Returns the simulated time [s]."""
+        return self.data.time
+
+    def run(self, frequency_hz: float, force_amplitude: float, duration: float) -> Record:
+        """Runs the twin under the harmonic disturbing force Fw sin(phase) and returns its record.
+
+        The run continues from the current state (a stepped sine: each frequency starts where the
+        previous one ended); the excitation's phase is continuous across a change of frequency.
+
+        Args:
+          frequency_hz: excitation frequency [Hz], > 0.
+          force_amplitude: Fw [N], >= 0.
+          duration: [s]; rounded to whole physics steps.
+
+        Raises:
+          SimulationError: MuJoCo reported an instability, or a displacement exceeded DIVERGENCE_LIMIT.
+        """
+        require_finite("frequency", frequency_hz, "Hz", minimum=0)
+        require_finite("force_amplitude", force_amplitude, "N", minimum=0, strict_minimum=False)
+        m, d, b = self.model, self.data, self.built
+        h = m.opt.timestep
+        n = int(round(duration / h))
+        omega = 2 * math.pi * frequency_hz
+        if self.frequency is None:
+            self._start_shaker(force_amplitude, omega)
+        self.frequency = frequency_hz
+
+        rec = _empty_record(n, self.energy)
+        t_log, x1_log, xd_log, vd_log = rec.time, rec.deck_displacement, rec.stroke, rec.stroke_velocity
+        f_log, fw_log, v1_log, e_log = rec.damper_force, rec.disturbing_force, rec.deck_velocity, rec.energy
+
+        qpos, qvel, ctrl, sensordata = d.qpos, d.qvel, d.ctrl, d.sensordata
+        i_x1, i_xd, i_vd = b.sensor_deck_displacement, b.sensor_stroke, b.sensor_stroke_velocity
+        q_deck, v_deck, q_arm, v_arm = b.deck_qpos, b.deck_dof, b.armature_qpos, b.armature_dof
+        a_damper, a_shaker = b.damper_actuator, b.shaker_actuator
+        controller, damper_force, meas = self.controller, self.damper.force, self.measurements
+        meas.excitation_frequency = omega
+        lever_arm = self.tmd.lever_arm
+        substeps = self.settings.substeps
+        # Shaker amplifier: moves the armature (mass ms) along y* = (Fw / (ms omega^2)) sin(phase), so that
+        # the deck receives -ms y*'' = Fw sin(phase); a centring loop removes any deviation.
+        ms = self.shaker.shaking_mass
+        stroke_amplitude = force_amplitude / (ms * omega**2)
+        wc = 2 * math.pi * self.shaker.centering_frequency
+        kc, cc = wc * wc, 2 * self.shaker.centering_damping_ratio * wc
+        phase, dphase = self.phase, omega * h
+        half_dphase = 0.5 * dphase
+        f_act = self.last_damper_force
+        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+        sin, cos = math.sin, math.cos
+
+        for k in range(n):
+            step1(m, d)
+            if k % substeps == 0:
+                meas.time = d.time
+                meas.deck_displacement = x1 = sensordata[i_x1]
+                meas.stroke = xd = sensordata[i_xd]
+                meas.stroke_velocity = vd = sensordata[i_vd]
+                meas.damper_force = f_act
+                f_act = damper_force(controller(meas), xd, vd)
+                ctrl[a_damper] = -f_act * lever_arm
+            y = qpos[q_deck] + qpos[q_arm]
+            ydot = qvel[v_deck] + qvel[v_arm]
+            # The feed-forward is sampled at mid-step, the centre of the interval over which it is held, so
+            # the held force has the phase of the continuous one (to O(h^2)); sampled at the step's start it
+            # would lag by h/2 and the centring loop would add about 0.2 % to the force amplitude at 1 ms.
+            drive = ms * (-stroke_amplitude * omega * omega * sin(phase + half_dphase)
+                          + kc * (stroke_amplitude * sin(phase) - y)
+                          + cc * (stroke_amplitude * omega * cos(phase) - ydot))
+            ctrl[a_shaker] = drive
+            t_log[k] = d.time
+            x1_log[k] = qpos[q_deck]
+            xd_log[k] = sensordata[i_xd]
+            vd_log[k] = sensordata[i_vd]
+            v1_log[k] = qvel[v_deck]
+            f_log[k] = f_act
+            fw_log[k] = -drive
+            if e_log is not None:
+                e_log[k] = d.energy[0] + d.energy[1]
+            step2(m, d)
+            phase += dphase
+
+        self.phase = math.fmod(phase, 2 * math.pi)
+        self.last_damper_force = f_act
+        self._check(rec)
+        return rec
+
+    def _start_shaker(self, force_amplitude: float, omega: float) -> None:
+        """Starts the armature on its steady trajectory (deck at rest), as a shaker already running."""
+        d, b = self.data, self.built
+        d.qvel[b.armature_dof] = force_amplitude / (self.shaker.shaking_mass * omega) * math.cos(self.phase)
+        d.qpos[b.armature_qpos] = force_amplitude / (self.shaker.shaking_mass * omega**2) * math.sin(self.phase)
+
+    def _check(self, rec: Record) -> None:
+        warnings = [(mujoco.mjtWarning(i).name, w.number, w.lastinfo)
+                    for i, w in enumerate(self.data.warning) if w.number > 0]
+        if warnings:
+            text = "; ".join(f"{name} x{count} (info {info})" for name, count, info in warnings)
+            raise SimulationError(f"MuJoCo warned at t = {self.data.time:.3f} s: {text}; "
+                                  "the simulation is unstable (reduce the timestep or check the parameters)")
+        for name, signal in (("deck displacement x1", rec.deck_displacement), ("stroke x_d", rec.stroke)):
+            bad = ~np.isfinite(signal) | (np.abs(signal) > DIVERGENCE_LIMIT)
+            if bad.any():
+                k = int(np.argmax(bad))
+                raise SimulationError(f"the run diverged at t = {rec.time[k]:.3f} s: |{name}| = {abs(signal[k]):.3g} m "
+                                      f"exceeds {DIVERGENCE_LIMIT:g} m")
