@@ -208,15 +208,19 @@ class TwinPlant:
         d.qpos[b.armature_qpos] = force_amplitude / (self.shaker.shaking_mass * omega**2) * math.sin(self.phase)
 
     def _check(self, rec: Record) -> None:
-        warnings = [(mujoco.mjtWarning(i).name, w.number, w.lastinfo)
-                    for i, w in enumerate(self.data.warning) if w.number > 0]
-        if warnings:
-            text = "; ".join(f"{name} x{count} (info {info})" for name, count, info in warnings)
-            raise SimulationError(f"MuJoCo warned at t = {self.data.time:.3f} s: {text}; "
-                                  "the simulation is unstable (reduce the timestep or check the parameters)")
+        """Raises SimulationError if the run diverged or MuJoCo warned, naming the time and the cause."""
         for name, signal in (("deck displacement x1", rec.deck_displacement), ("stroke x_d", rec.stroke)):
             bad = ~np.isfinite(signal) | (np.abs(signal) > DIVERGENCE_LIMIT)
             if bad.any():
                 k = int(np.argmax(bad))
                 raise SimulationError(f"the run diverged at t = {rec.time[k]:.3f} s: |{name}| = {abs(signal[k]):.3g} m "
                                       f"exceeds {DIVERGENCE_LIMIT:g} m")
+        warnings = [(mujoco.mjtWarning(i).name, w.number) for i, w in enumerate(self.data.warning) if w.number > 0]
+        if warnings:
+            # On a bad acceleration MuJoCo resets the state, and the time, to the start and goes on.
+            resets = np.flatnonzero(np.diff(rec.time) < 0)
+            when = (f"t = {rec.time[resets[0]]:.3f} s" if resets.size
+                    else f"or before t = {self.data.time:.3f} s")
+            text = ", ".join(f"{name} x{count}" for name, count in warnings)
+            raise SimulationError(f"MuJoCo warned at {when}: {text}; the simulation is unstable "
+                                  "(reduce the timestep or check the parameters)")

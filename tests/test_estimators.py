@@ -1,0 +1,187 @@
+"""Checks of the online estimators in controllers.estimators (SPEC §2), at a 1 kHz sample rate."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.estimators import HalfCycleAmplitudeEstimator, KnownFrequency, ZeroCrossingFrequencyEstimator
+
+DT = 1e-3            # 1 kHz controller
+F_TEST = 3.0         # Hz
+OMEGA = 2.0 * math.pi * F_TEST
+AMPLITUDE = 0.01     # m, a typical MR-STMD stroke
+OMEGA_NOMINAL = 2.0 * math.pi * 3.145  # a natural initial value: the nominal bridge
+TAU = 5.0            # s, the default filter time constant
+
+
+def run(estimator, signal):
+    """Feeds the samples one by one (as the controller does) and returns the outputs."""
+    update = estimator.update
+    return np.array([update(value) for value in signal.tolist()])
+
+
+def sinusoid(duration, frequency=F_TEST, amplitude=AMPLITUDE, phase=0.3):
+    t = np.arange(round(duration / DT)) * DT
+    return t, amplitude * np.sin(2.0 * math.pi * frequency * t + phase)
+
+
+def test_frequency_of_pure_sinusoid_converges():
+    t, x = sinusoid(45.0)
+    estimator = ZeroCrossingFrequencyEstimator(DT, OMEGA_NOMINAL)
+    out = run(estimator, x)
+    # Interpolated crossing times make the raw (unfiltered) period essentially exact.
+    assert estimator.raw_angular_frequency == pytest.approx(OMEGA, rel=1e-5)
+    # The filter starts at the nominal 3.145 Hz (4.8 % off); after 8 time constants the
+    # remaining error is 4.8 % * exp(-8) = 0.002 %.
+    assert out[-1] == pytest.approx(OMEGA, rel=1e-3)
+    assert estimator.angular_frequency == out[-1]
+    # Two crossings per period.
+    assert estimator.crossings == pytest.approx(2 * F_TEST * 45.0, abs=2)
+
+
+def test_frequency_estimator_start_up_is_defined_and_finite():
+    estimator = ZeroCrossingFrequencyEstimator(DT, OMEGA_NOMINAL)
+    # At rest, and with motion inside the hysteresis band: no crossing, the initial value.
+    at_rest = run(estimator, np.zeros(2000))
+    small = run(estimator, 0.5 * estimator.hysteresis * np.sin(OMEGA * np.arange(3000) * DT))
+    assert np.all(at_rest == OMEGA_NOMINAL) and np.all(small == OMEGA_NOMINAL)
+    # Then real motion: the initial value until three crossings give the first full period.
+    estimator.reset()
+    _, x = sinusoid(2.0)
+    out = run(estimator, x)
+    assert np.all(np.isfinite(out))
+    first_period_known = round((3.0 * math.pi - 0.3) / OMEGA / DT)  # the third crossing
+    assert np.all(out[: first_period_known - 5] == OMEGA_NOMINAL)
+    assert out[-1] != OMEGA_NOMINAL
+    # A held (constant) stroke never crosses again: the estimate stays finite.
+    assert math.isfinite(run(estimator, np.full(1000, 0.005))[-1])
+
+
+def test_seeding_with_first_estimate_skips_the_filter_start_up():
+    estimator = ZeroCrossingFrequencyEstimator(DT, OMEGA_NOMINAL, seed_with_first_estimate=True)
+    _, x = sinusoid(1.0)
+    assert run(estimator, x)[-1] == pytest.approx(OMEGA, rel=1e-5)
+
+
+def test_noise_does_not_double_count_crossings():
+    rng = np.random.default_rng(20140101)
+    duration = 40.0
+    t, x = sinusoid(duration)
+    noisy = x + rng.normal(0.0, 0.01 * AMPLITUDE, size=x.size)  # 1 % of the amplitude
+    # Band half-width 5 noise standard deviations (0.5 mm at a 10 mm stroke).
+    estimator = ZeroCrossingFrequencyEstimator(DT, OMEGA_NOMINAL, hysteresis=0.05 * AMPLITUDE)
+    out = run(estimator, noisy)
+    assert estimator.crossings == pytest.approx(2 * F_TEST * duration, abs=2)
+    assert out[-1] == pytest.approx(OMEGA, rel=1e-2)
+    # Observed: 0.004 % (the crossing-time jitter, about 0.5 ms, averages out in the filter).
+    assert out[-1] == pytest.approx(OMEGA, rel=1e-3)
+    # Without hysteresis the same noise makes extra crossings (observed: 250 instead of 240),
+    # each of which spoils two full-period estimates: the filtered value ends 150 % off.
+    bare = ZeroCrossingFrequencyEstimator(DT, OMEGA_NOMINAL, hysteresis=0.0)
+    bare_out = run(bare, noisy)
+    assert bare.crossings > 2 * F_TEST * duration + 4
+    assert abs(bare_out[-1] / OMEGA - 1.0) > 0.1
+
+
+def test_filtered_frequency_step_reaches_63_percent_after_the_filter_delay():
+    # Settled at 3.0 Hz, then a phase-continuous step to 3.3 Hz at t_step.
+    t_step, duration = 10.0, 25.0
+    f_before, f_after = 3.0, 3.3
+    t = np.arange(round(duration / DT)) * DT
+    phase = np.where(t < t_step, 2.0 * math.pi * f_before * t,
+                     2.0 * math.pi * (f_before * t_step + f_after * (t - t_step)))
+    x = AMPLITUDE * np.sin(phase + 0.3)
+    estimator = ZeroCrossingFrequencyEstimator(DT, 2.0 * math.pi * f_before)
+    out = run(estimator, x)
+    w_before, w_after = 2.0 * math.pi * f_before, 2.0 * math.pi * f_after
+    assert out[round(t_step / DT) - 1] == pytest.approx(w_before, rel=1e-6)
+    level = w_before + (1.0 - math.exp(-1.0)) * (w_after - w_before)
+    t_63 = t[np.argmax(out >= level)] - t_step
+    # First-order filter: 63 % after one time constant, plus the raw estimate's own lag of half
+    # to one period (the raw value is the last full period, updated every half cycle). Observed:
+    # t_63 = tau + 0.23 s. Checked within [tau, tau + one period + 0.1 s].
+    assert TAU <= t_63 <= TAU + 1.0 / f_after + 0.1
+    assert out[-1] == pytest.approx(w_after, rel=0.05)
+
+
+def test_filter_disabled_returns_raw_estimate():
+    estimator = ZeroCrossingFrequencyEstimator(DT, OMEGA_NOMINAL, filter_time_constant=0.0)
+    _, x = sinusoid(1.0)
+    assert run(estimator, x)[-1] == estimator.raw_angular_frequency == pytest.approx(OMEGA, rel=1e-5)
+
+
+@pytest.mark.parametrize("method", ["peak", "integral"])
+def test_amplitude_of_pure_sinusoid(method):
+    _, x = sinusoid(3.0)
+    estimator = HalfCycleAmplitudeEstimator(method=method)
+    out = run(estimator, x)
+    assert estimator.half_cycles >= 16
+    # The sampled peak is low by at most 1 - cos(omega dt / 2) = 4.4e-5.
+    assert out[-1] == pytest.approx(AMPLITUDE, rel=5e-3)
+    assert out[-1] == pytest.approx(AMPLITUDE, rel=2e-4)
+
+
+def test_amplitude_start_up_and_floor():
+    estimator = HalfCycleAmplitudeEstimator(initial_amplitude=2e-3, minimum_amplitude=1e-4)
+    # Defined before the first half cycle.
+    assert estimator.amplitude == 2e-3
+    assert np.all(run(estimator, np.zeros(500)) == 2e-3)
+    # A tiny motion that still crosses the band gives its peak, floored at the minimum.
+    tiny = HalfCycleAmplitudeEstimator(initial_amplitude=0.0, minimum_amplitude=1e-3, hysteresis=1e-5)
+    assert tiny.amplitude == 1e-3
+    _, x = sinusoid(1.0, amplitude=2e-4)
+    out = run(tiny, x)
+    assert tiny.half_cycles > 0 and np.all(out >= 1e-3) and np.all(np.isfinite(out))
+
+
+@pytest.mark.parametrize("method", ["peak", "integral"])
+def test_amplitude_step_is_seen_after_half_a_period(method):
+    # Amplitude 10 mm, then 15 mm from an upward zero crossing at t_step (a whole number of
+    # periods): the half cycle that starts there ends half a period later.
+    period = 1.0 / F_TEST
+    t_step = 3.0
+    t = np.arange(round(6.0 / DT)) * DT
+    amplitude = np.where(t < t_step, AMPLITUDE, 1.5 * AMPLITUDE)
+    x = amplitude * np.sin(OMEGA * t)
+    estimator = HalfCycleAmplitudeEstimator(method=method)
+    out = run(estimator, x)
+    changed = np.argmax(np.abs(out / (1.5 * AMPLITUDE) - 1.0) < 5e-3)
+    delay = t[changed] - t_step
+    # Half a period plus the time to leave the 0.1 mm band (0.35 ms) and sample rounding.
+    assert period / 2.0 <= delay <= period / 2.0 + 3e-3
+    assert np.all(np.abs(out[round(1.0 / DT):changed] / AMPLITUDE - 1.0) < 5e-3)
+    assert np.all(np.abs(out[changed:] / (1.5 * AMPLITUDE) - 1.0) < 5e-3)
+
+
+def test_amplitude_with_noise():
+    rng = np.random.default_rng(7)
+    _, x = sinusoid(10.0)
+    noisy = x + rng.normal(0.0, 0.01 * AMPLITUDE, size=x.size)
+    peak = HalfCycleAmplitudeEstimator(hysteresis=0.05 * AMPLITUDE)
+    mean = HalfCycleAmplitudeEstimator(hysteresis=0.05 * AMPLITUDE, method="integral")
+    peaks, means = run(peak, noisy)[2000:], run(mean, noisy)[2000:]
+    # No double counting: two half cycles per period.
+    assert peak.half_cycles == pytest.approx(2 * F_TEST * 10.0, abs=2)
+    # The peak of a noisy half cycle is biased up by a few noise standard deviations (observed:
+    # +1.6 % on average, 3.2 % at worst); the integral method averages the noise out (observed:
+    # 0.29 % at worst).
+    assert np.all(np.abs(peaks / AMPLITUDE - 1.0) < 0.05)
+    assert np.mean(peaks) > AMPLITUDE
+    assert np.all(np.abs(means / AMPLITUDE - 1.0) < 5e-3)
+
+
+def test_known_frequency_has_the_estimator_interface():
+    known = KnownFrequency(OMEGA)
+    _, x = sinusoid(0.5)
+    assert np.all(run(known, x) == OMEGA)
+    known.reset()
+    assert known.angular_frequency == OMEGA
+
+
+@pytest.mark.parametrize("arguments", [(0.0, 1.0), (1e-3, 0.0), (1e-3, -1.0), (1e-3, float("nan"))])
+def test_frequency_estimator_rejects_bad_parameters(arguments):
+    with pytest.raises(ValueError):
+        ZeroCrossingFrequencyEstimator(*arguments)

@@ -1,0 +1,86 @@
+"""Command line of the MR-STMD twin: ``twin frf``, ``twin validate``.
+
+Bad input gets one line naming the value and its allowed range on stderr and exit code 2, and no
+output folder is left behind.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from twin.parameters import BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError
+
+__all__ = ["main"]
+
+
+def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--bridge", default="nominal", help=f"bridge preset: {', '.join(BRIDGE_PRESETS)} (default nominal)")
+    parser.add_argument("--controller", default="passive",
+                        help="none (MR-STMD locked to the deck) or passive (viscous damping_gain * c2); default passive")
+    parser.add_argument("--damping-gain", type=float, default=1.0, help="beta, multiplies Den Hartog's c2 (default 1)")
+    parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
+                        help=f"disturbing force amplitude Fw [N] (default {DEFAULT_FORCE_AMPLITUDE:g})")
+    parser.add_argument("--residual-force", type=float, default=0.0, help="residual damper force F0 at 0 A [N] (default 0)")
+    parser.add_argument("--damper", default="ideal", help="damper model: ideal (eq. 8)")
+    parser.add_argument("--fmin", type=float, default=None, help="lowest frequency [Hz] (default: 0.827 f1)")
+    parser.add_argument("--fmax", type=float, default=None, help="highest frequency [Hz] (default: 1.208 f1)")
+    parser.add_argument("--df", type=float, default=0.005, help="frequency step [Hz] (default 0.005)")
+    parser.add_argument("--plant", default="twin", help="twin (MuJoCo, default) or modal (the modal simplification)")
+    parser.add_argument("--workers", type=int, default=None, help="parallel processes for the sweep (default: all cores)")
+
+
+def _frf(args) -> int:
+    from twin.jobs import FrfJob, available_workers, write_frf
+
+    job = FrfJob(bridge=args.bridge, controller=args.controller, damping_gain=args.damping_gain,
+                 force_amplitude=args.force_amplitude, residual_force=args.residual_force, damper=args.damper,
+                 fmin=args.fmin, fmax=args.fmax, df=args.df, plant=args.plant,
+                 workers=args.workers if args.workers is not None else available_workers())
+    summary = write_frf(job, Path(args.out))
+    print(f"{job.bridge} bridge, controller {job.controller}, Fw = {job.force_amplitude:g} N: max X1 k1/Fw = "
+          f"{summary['max_amplitude_ratio']:.4f} at {summary['frequency_at_max_hz']:.4f} Hz; "
+          f"{summary['grid_points']} points in {summary['wall_time_s']:.1f} s -> {args.out}")
+    return 0
+
+
+def _validate(args) -> int:
+    from twin.validation import run_validation
+
+    ok = run_validation(Path(args.out), df=args.df, workers=args.workers)
+    return 0 if ok else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Returns the argument parser of the ``twin`` command."""
+    parser = argparse.ArgumentParser(prog="twin", description="MuJoCo digital twin of the MR-STMD of Weber & Maslanka (2014)")
+    commands = parser.add_subparsers(dest="command", required=True)
+    frf = commands.add_parser("frf", help="stepped-sine FRF (eq. 27): frf.csv, frf.png, summary.json")
+    _add_frf_arguments(frf)
+    frf.add_argument("--out", default="out/frf", help="output folder (default out/frf)")
+    frf.set_defaults(handler=_frf)
+    validate = commands.add_parser("validate", help="validate the twin against the modal simplification")
+    validate.add_argument("--out", default="out/validation", help="output folder (default out/validation)")
+    validate.add_argument("--df", type=float, default=0.02, help="frequency step of the validation grids [Hz] (default 0.02)")
+    validate.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
+    validate.set_defaults(handler=_validate)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Runs the command line; returns the exit code (2 for bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.handler(args)
+    except ParameterError as error:
+        print(f"twin {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"twin {args.command}: interrupted; no output written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,216 @@
+"""The jobs behind the command line: an FRF of one configuration, written to a result folder."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from controllers import NoControl, PassiveViscous
+from twin import modal
+from twin.dampers import DAMPER_MODELS
+from twin.frf import CSV_COLUMNS, FrfResult, SteadyStateCriterion, frequency_grid, steady_state_point
+from twin.frf import _refine as refine_peak
+from twin.outputs import atomic_directory, package_versions, write_csv, write_json
+from twin.parameters import (DEFAULT_FORCE_AMPLITUDE, ParameterError, ShakerParameters, SimulationSettings,
+                             TmdParameters, bridge_preset, default_frequency_range, den_hartog_damping,
+                             require_finite)
+
+__all__ = ["CONTROLLERS", "PLANTS", "FrfJob", "make_plant", "run_frf", "write_frf"]
+
+CONTROLLERS = ("none", "passive")
+PLANTS = ("twin", "modal")
+
+
+@dataclass(frozen=True)
+class FrfJob:
+    """One stepped-sine FRF: which bridge, MR-STMD control, damper, excitation and grid.
+
+    Attributes:
+      bridge: preset name (nominal, lighter, heavier).
+      controller: 'none' (MR-STMD locked to the deck) or 'passive' (viscous damping_gain * c2).
+      damping_gain: beta [-], multiplies Den Hartog's c2.
+      force_amplitude: Fw [N].
+      residual_force: F0 of the damper [N].
+      damper: damper model name ('ideal').
+      fmin, fmax, df: grid [Hz]; fmin/fmax None = the bridge's default band.
+      plant: 'twin' (MuJoCo) or 'modal' (the modal simplification).
+      workers: processes for the sweep (the grid is split into contiguous segments).
+      tmd, shaker, settings, criterion: parameter sets (defaults: the prototype).
+    """
+
+    bridge: str = "nominal"
+    controller: str = "passive"
+    damping_gain: float = 1.0
+    force_amplitude: float = DEFAULT_FORCE_AMPLITUDE
+    residual_force: float = 0.0
+    damper: str = "ideal"
+    fmin: float | None = None
+    fmax: float | None = None
+    df: float = 0.005
+    plant: str = "twin"
+    workers: int = 1
+    tmd: TmdParameters = TmdParameters()
+    shaker: ShakerParameters = ShakerParameters()
+    settings: SimulationSettings = SimulationSettings()
+    criterion: SteadyStateCriterion = SteadyStateCriterion()
+
+    def __post_init__(self):
+        bridge = bridge_preset(self.bridge)
+        if self.controller not in CONTROLLERS:
+            raise ParameterError(f"controller = {self.controller!r} is unknown; allowed: {', '.join(CONTROLLERS)}")
+        if self.damper not in DAMPER_MODELS:
+            raise ParameterError(f"damper = {self.damper!r} is unknown; allowed: {', '.join(DAMPER_MODELS)}")
+        if self.plant not in PLANTS:
+            raise ParameterError(f"plant = {self.plant!r} is unknown; allowed: {', '.join(PLANTS)}")
+        require_finite("damping_gain", self.damping_gain, minimum=0, maximum=100)
+        require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=1e6)
+        require_finite("residual_force", self.residual_force, "N", minimum=0, maximum=1e4, strict_minimum=False)
+        if int(self.workers) != self.workers or not 1 <= self.workers <= 64:
+            raise ParameterError(f"workers = {self.workers!r} is out of range; allowed: integer 1 to 64")
+        low, high = default_frequency_range(bridge)
+        object.__setattr__(self, "fmin", low if self.fmin is None else self.fmin)
+        object.__setattr__(self, "fmax", high if self.fmax is None else self.fmax)
+        frequency_grid(self.fmin, self.fmax, self.df)  # validates the grid
+
+    @property
+    def bridge_parameters(self):
+        """Returns the bridge preset's parameters."""
+        return bridge_preset(self.bridge)
+
+    @property
+    def passive_damping(self) -> float:
+        """Returns damping_gain * c2 [N s/m] (c2 of Den Hartog for the nominal bridge)."""
+        return self.damping_gain * den_hartog_damping(self.tmd)
+
+    @property
+    def frequencies(self) -> np.ndarray:
+        """Returns the frequency grid [Hz]."""
+        return frequency_grid(self.fmin, self.fmax, self.df)
+
+
+def make_plant(job: FrfJob):
+    """Returns the plant (MuJoCo twin or modal model) with the job's controller and damper."""
+    locked = job.controller == "none"
+    controller = NoControl() if locked else PassiveViscous(job.passive_damping)
+    damper = DAMPER_MODELS[job.damper](residual_force=job.residual_force)
+    if job.plant == "modal":
+        return modal.ModalPlant(job.bridge_parameters, job.tmd, job.settings, controller, damper, locked=locked)
+    from twin.simulation import TwinPlant
+
+    return TwinPlant(job.bridge_parameters, job.tmd, job.shaker, job.settings, controller, damper, locked=locked)
+
+
+def _sweep_segment(job: FrfJob, frequencies: np.ndarray):
+    """Runs a contiguous part of the grid from rest; returns its points and the plant state after each."""
+    plant = make_plant(job)
+    plant.reset()
+    stiffness = job.bridge_parameters.modal_stiffness
+    points, snapshots = [], []
+    for f in frequencies:
+        point, _ = steady_state_point(plant, f, job.force_amplitude, job.criterion, stiffness)
+        points.append(point)
+        snapshots.append(plant.snapshot())
+    return points, snapshots
+
+
+def run_frf(job: FrfJob) -> FrfResult:
+    """Returns the stepped-sine FRF of the job, its interior maxima refined.
+
+    With ``workers > 1`` the grid is split into contiguous segments swept in parallel processes, each
+    warm-started along its own segment from rest (its first point simply dwells longer); the peaks are
+    then refined from the state saved at the grid maximum.
+    """
+    frequencies = job.frequencies
+    segments = [s for s in np.array_split(frequencies, min(job.workers, len(frequencies))) if len(s)]
+    if len(segments) == 1:
+        parts = [_sweep_segment(job, frequencies)]
+    else:
+        with ProcessPoolExecutor(max_workers=len(segments)) as pool:
+            parts = list(pool.map(_sweep_segment, [job] * len(segments), segments))
+    points = [p for part in parts for p in part[0]]
+    snapshots = [s for part in parts for s in part[1]]
+    result = FrfResult(points=points, force_amplitude=job.force_amplitude)
+    ratio = result.column("amplitude_ratio")
+    plant = None
+    for i in range(1, len(points) - 1):
+        if ratio[i] > ratio[i - 1] and ratio[i] >= ratio[i + 1]:
+            plant = plant or make_plant(job)
+            result.peaks.append(refine_peak(plant, snapshots[i], frequencies[i - 1], frequencies[i + 1],
+                                            job.force_amplitude, job.bridge_parameters.modal_stiffness,
+                                            job.criterion, 2e-4))
+    return result
+
+
+def closed_form_references(job: FrfJob, frequencies: np.ndarray):
+    """Returns the thin reference curves of the FRF figure: bridge with locked MR-STMD and the exact
+    passive TMD (1.0 c2, continuous damper force)."""
+    bridge, tmd = job.bridge_parameters, job.tmd
+    dense = np.linspace(frequencies[0], frequencies[-1], 2000)
+    return [
+        ("MR-STMD locked (exact)", dense, modal.amplitude_ratio(dense, bridge, tmd, locked=True),
+         {"color": "0.55"}),
+        ("passive TMD 1.0 $c_2$ (exact)", dense,
+         modal.amplitude_ratio(dense, bridge, tmd, passive_damping=den_hartog_damping(tmd)),
+         {"color": "k", "ls": "--"}),
+    ]
+
+
+def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
+    """Returns the JSON summary of an FRF run: every parameter, the maximum, timings and versions."""
+    maximum = result.maximum
+    bridge = job.bridge_parameters
+    rated_force = 40.0
+    job_dict = asdict(job)
+    return {
+        "job": job_dict,
+        "bridge_parameters": asdict(bridge) | {"natural_frequency_hz": bridge.natural_frequency,
+                                               "modal_damping_n_s_per_m": bridge.modal_damping},
+        "passive_damping_n_s_per_m": job.passive_damping if job.controller == "passive" else 0.0,
+        "den_hartog_damping_c2_n_s_per_m": den_hartog_damping(job.tmd),
+        "force_amplitude_n": job.force_amplitude,
+        "max_amplitude_ratio": maximum.amplitude_ratio,
+        "frequency_at_max_hz": maximum.frequency_hz,
+        "max_amplitude_ratio_definition": "sqrt(2) rms of x1 over the 5 s window, times k1 / Fw (eq. 27); "
+                                          "refined by a bounded search around each interior grid maximum",
+        "peaks": [asdict(p) for p in result.peaks],
+        "grid_points": len(result.points),
+        "steady_points": int(sum(p.steady for p in result.points)),
+        "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
+        "damper_force_exceeds_rated_40_n": bool(result.column("damper_force_peak_n").max() > rated_force),
+        "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
+        "simulated_time_s": float(result.column("dwell_s").sum()),
+        "wall_time_s": wall_time,
+        "versions": package_versions(),
+    }
+
+
+def write_frf(job: FrfJob, out: Path) -> dict:
+    """Runs the FRF job and writes frf.csv, frf.png and summary.json into ``out`` (atomically)."""
+    from twin.plots import plot_frf
+
+    start = time.perf_counter()
+    result = run_frf(job)
+    wall = time.perf_counter() - start
+    summary = summarize(job, result, wall)
+    with atomic_directory(out) as staging:
+        write_csv(staging / "frf.csv", result.rows(), CSV_COLUMNS)
+        label = {"none": "MR-STMD locked", "passive": f"passive TMD {job.damping_gain:g} c2"}[job.controller]
+        title = (f"{job.bridge} bridge, {label}, {job.damper} damper, F0 = {job.residual_force:g} N, "
+                 f"Fw = {job.force_amplitude:g} N ({job.plant})")
+        plot_frf(staging / "frf.png", result, title, closed_form_references(job, job.frequencies))
+        write_json(staging / "summary.json", summary)
+    return summary
+
+
+def available_workers() -> int:
+    """Returns the number of CPU cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
