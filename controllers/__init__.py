@@ -7,5 +7,6 @@ simplification and could run on hardware, so nothing here imports mujoco.
 
 from controllers.measurements import Measurements
 from controllers.passive import NoControl, PassiveViscous
+from controllers.semi_active import SemiActiveController, c1, c2, c3
 
-__all__ = ["Measurements", "NoControl", "PassiveViscous"]
+__all__ = ["Measurements", "NoControl", "PassiveViscous", "SemiActiveController", "c1", "c2", "c3"]

@@ -68,7 +68,7 @@ class FrfJob:
             raise ParameterError(f"damper = {self.damper!r} is unknown; allowed: {', '.join(DAMPER_MODELS)}")
         if self.plant not in PLANTS:
             raise ParameterError(f"plant = {self.plant!r} is unknown; allowed: {', '.join(PLANTS)}")
-        require_finite("damping_gain", self.damping_gain, minimum=0, maximum=100)
+        require_finite("damping_gain", self.damping_gain, minimum=0, maximum=100, strict_minimum=False)
         require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=1e6)
         require_finite("residual_force", self.residual_force, "N", minimum=0, maximum=1e4, strict_minimum=False)
         if int(self.workers) != self.workers or not 1 <= self.workers <= 64:

@@ -123,6 +123,14 @@ def rotor_inertia_effect(bridge_name: str = "nominal") -> dict:
     return rows
 
 
+def _peak_inequality(result) -> tuple[float, str]:
+    peaks = sorted(result.peaks, key=lambda p: p.frequency_hz)
+    if len(peaks) != 2:
+        return float("inf"), f"found {len(peaks)} peaks instead of 2"
+    a, b = peaks[0].amplitude_ratio, peaks[1].amplitude_ratio
+    return abs(a - b) / max(a, b), f"{a:.3f} at {peaks[0].frequency_hz:.3f} Hz, {b:.3f} at {peaks[1].frequency_hz:.3f} Hz"
+
+
 def _frf_case(job: FrfJob):
     start = time.perf_counter()
     result = run_frf(job)
@@ -143,6 +151,13 @@ def run_validation(out: Path, df: float = 0.02, workers: int | None = None, brid
     start = time.perf_counter()
     jobs = {(b, c, p): FrfJob(bridge=b, controller=c, plant=p, df=df)
             for b in bridges for c in ("none", "passive") for p in ("twin", "modal")}
+    # Den Hartog's equal peaks belong to a continuous viscous damper; the 1 kHz hold of the emulated
+    # force makes them unequal by 1.9 % (sampled-data closed form). The check of the tuning therefore
+    # runs the twin's controller at 4 kHz, and the report gives the 1 kHz numbers beside it.
+    fast_control = SimulationSettings(timestep=2.5e-4, control_period=2.5e-4)
+    if "nominal" in bridges:
+        jobs[("nominal", "passive", "twin_4khz")] = FrfJob(bridge="nominal", controller="passive", df=df,
+                                                          settings=fast_control, fmin=2.8, fmax=3.4)
     keys = list(jobs)
     with ProcessPoolExecutor(max_workers=workers) as pool:
         outcomes = dict(zip(keys, pool.map(_frf_case, [jobs[k] for k in keys])))
@@ -178,15 +193,22 @@ def run_validation(out: Path, df: float = 0.02, workers: int | None = None, brid
                 check(f"{bridge_name} passive: twin vs scipy modal model", vs_modal, TARGETS["passive_vs_modal"],
                       "largest relative FRF error over the grid")
                 if bridge_name == "nominal":
-                    peaks = sorted(twin.peaks, key=lambda p: p.frequency_hz)
-                    if len(peaks) == 2:
-                        a, b = peaks[0].amplitude_ratio, peaks[1].amplitude_ratio
-                        inequality = abs(a - b) / max(a, b)
-                        detail = f"peaks {a:.3f} at {peaks[0].frequency_hz:.3f} Hz and {b:.3f} at {peaks[1].frequency_hz:.3f} Hz"
-                    else:
-                        inequality, detail = float("inf"), f"found {len(peaks)} peaks instead of 2"
-                    row["den_hartog_peak_inequality"] = inequality
-                    check("nominal passive: Den Hartog peaks equal", inequality, TARGETS["den_hartog_peak_equality"], detail)
+                    inequality_1khz, detail_1khz = _peak_inequality(twin)
+                    fast, _ = outcomes[("nominal", "passive", "twin_4khz")]
+                    inequality, detail = _peak_inequality(fast)
+                    predicted = {}
+                    for label, period in (("1 kHz", 1e-3), ("4 kHz", 2.5e-4), ("continuous", None)):
+                        function = (lambda x, h=period: modal.sampled_amplitude_ratio(
+                            x, bridge, tmd, passive_damping=c2, control_period=h)) if period else \
+                            (lambda x: modal.amplitude_ratio(x, bridge, tmd, passive_damping=c2))
+                        (_, a), (_, b) = exact_peaks(function, 2.8, 3.4, 601)
+                        predicted[label] = abs(a - b) / max(a, b)
+                    row.update(den_hartog_peak_inequality_4khz=inequality, den_hartog_peak_inequality_1khz=inequality_1khz,
+                               den_hartog_peak_inequality_closed_forms=predicted)
+                    check("nominal passive: Den Hartog peaks equal (control 4 kHz)", inequality,
+                          TARGETS["den_hartog_peak_equality"],
+                          f"{detail}; at 1 kHz {100 * inequality_1khz:.2f} % ({detail_1khz}); closed forms: "
+                          + ", ".join(f"{k} {100 * v:.2f} %" for k, v in predicted.items()))
             else:
                 exact = modal.amplitude_ratio(f, bridge, tmd, locked=True)
                 row["max_error_vs_closed_form"] = float(np.max(np.abs(ratio / exact - 1)))

@@ -1,0 +1,30 @@
+"""Validation targets of the twin against the modal simplification (the same as ``twin validate``)."""
+
+import json
+
+import pytest
+
+from twin.validation import TARGETS, energy_balance, rotor_inertia_effect, run_validation
+
+
+def test_energy_balance_closes_within_half_a_percent():
+    balance = energy_balance(frequency_hz=3.2, duration=15.0)
+    assert balance["relative_error"] < TARGETS["energy_balance"]
+    assert balance["dissipated_damper_j"] > 0 and balance["dissipated_deck_j"] > 0
+
+
+def test_rotor_inertia_outside_m2_tunes_the_mr_stmd_too_low():
+    effect = rotor_inertia_effect()
+    counted, outside = effect["counted_in_m2"], effect["not_counted"]
+    # f ~ 1/sqrt(m): J/L^2 on top of m2 lowers the frequency by about half the mass fraction
+    expected = (1 + effect["rotor_inertia_at_mass_kg"] / 26.325) ** -0.5 - 1
+    assert outside["frequency_change"] == pytest.approx(expected, rel=1e-9)
+    assert outside["passive_max_amplitude_ratio"] > counted["passive_max_amplitude_ratio"]
+
+
+@pytest.mark.slow
+def test_twin_validate_meets_every_target(tmp_path):
+    assert run_validation(tmp_path / "validation", df=0.02, verbose=False)
+    report = json.loads((tmp_path / "validation" / "validation.json").read_text())
+    assert report["passed"] and all(c["passed"] for c in report["checks"])
+    assert len(report["checks"]) == 3 * 4 + 1 + 1  # per bridge 4, Den Hartog, energy
