@@ -28,9 +28,10 @@ def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndar
         fig, (ax, ax_stroke) = plt.subplots(2, 1, figsize=(7.0, 6.2), sharex=True,
                                             gridspec_kw={"height_ratios": [2.2, 1]})
         for label, f, ratio, style in references:
-            ax.plot(f, ratio, lw=0.9, label=label, **style)
+            ax.plot(f, ratio, lw=0.9, label=label, zorder=3, **style)  # on top: the twin hides nothing
         f = result.column("frequency_hz")
-        ax.plot(f, result.column("amplitude_ratio"), "o-", ms=2.5, lw=1.4, color="C3", label="MuJoCo twin")
+        ax.plot(f, result.column("amplitude_ratio"), "o-", ms=2.5, lw=1.4, color="C3", alpha=0.8, label="MuJoCo twin",
+                zorder=2)
         for i, peak in enumerate(sorted(result.peaks, key=lambda p: p.frequency_hz)):
             ax.plot(peak.frequency_hz, peak.amplitude_ratio, "k^", ms=5)
             ax.annotate(f"{peak.amplitude_ratio:.2f} at {peak.frequency_hz:.3f} Hz",
