@@ -18,8 +18,12 @@ __all__ = ["main"]
 def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bridge", default="nominal", help=f"bridge preset: {', '.join(BRIDGE_PRESETS)} (default nominal)")
     parser.add_argument("--controller", default="passive",
-                        help="none (MR-STMD locked to the deck) or passive (viscous damping_gain * c2); default passive")
-    parser.add_argument("--damping-gain", type=float, default=1.0, help="beta, multiplies Den Hartog's c2 (default 1)")
+                        help="none (MR-STMD locked to the deck), passive (viscous damping_gain * c2), C1, C2 or C3 "
+                             "(the paper's semi-active laws); default passive")
+    parser.add_argument("--frequency-source", default="zero_crossings",
+                        help="C1-C3: zero_crossings (estimated from x_d, the paper's) or known (the excitation's)")
+    parser.add_argument("--damping-gain", type=float, default=1.0,
+                        help="beta: multiplies Den Hartog's c2 (passive) or the desired damping (C1-C3); default 1")
     parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
                         help=f"disturbing force amplitude Fw [N] (default {DEFAULT_FORCE_AMPLITUDE:g})")
     parser.add_argument("--residual-force", type=float, default=0.0, help="residual damper force F0 at 0 A [N] (default 0)")
@@ -36,6 +40,7 @@ def _frf(args) -> int:
 
     job = FrfJob(bridge=args.bridge, controller=args.controller, damping_gain=args.damping_gain,
                  force_amplitude=args.force_amplitude, residual_force=args.residual_force, damper=args.damper,
+                 frequency_source=args.frequency_source,
                  fmin=args.fmin, fmax=args.fmax, df=args.df, plant=args.plant,
                  workers=args.workers if args.workers is not None else available_workers())
     summary = write_frf(job, Path(args.out))

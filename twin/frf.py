@@ -23,13 +23,22 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from twin.evaluation import cycle_measures
 from twin.parameters import ParameterError, require_finite
 
 __all__ = ["SteadyStateCriterion", "FrfPoint", "FrfResult", "frequency_grid", "stepped_sine", "steady_state_point",
            "CSV_COLUMNS"]
 
 CSV_COLUMNS = ("frequency_hz", "amplitude_ratio", "deck_amplitude_m", "stroke_amplitude_m", "damper_force_peak_n",
-               "disturbing_force_amplitude_n", "dwell_s", "steady")
+               "disturbing_force_amplitude_n", "dwell_s", "steady",
+               "equivalent_stiffness_n_per_m", "equivalent_damping_n_s_per_m",
+               "first_harmonic_stiffness_n_per_m", "first_harmonic_damping_n_s_per_m",
+               "desired_stiffness_n_per_m", "applied_stiffness_n_per_m", "desired_damping_n_s_per_m",
+               "applied_friction_n", "estimated_frequency_hz", "guard_active")
+
+# Controller properties recorded at the end of each point (NaN for controllers without them).
+_CONTROLLER_STATE = {"desired_stiffness_n_per_m": "desired_stiffness", "applied_stiffness_n_per_m": "applied_stiffness",
+                     "desired_damping_n_s_per_m": "desired_damping", "applied_friction_n": "applied_friction"}
 
 
 @dataclass(frozen=True)
@@ -71,6 +80,16 @@ class FrfPoint:
     disturbing_force_amplitude_n: float
     dwell_s: float
     steady: bool
+    equivalent_stiffness_n_per_m: float = math.nan
+    equivalent_damping_n_s_per_m: float = math.nan
+    first_harmonic_stiffness_n_per_m: float = math.nan
+    first_harmonic_damping_n_s_per_m: float = math.nan
+    desired_stiffness_n_per_m: float = math.nan
+    applied_stiffness_n_per_m: float = math.nan
+    desired_damping_n_s_per_m: float = math.nan
+    applied_friction_n: float = math.nan
+    estimated_frequency_hz: float = math.nan
+    guard_active: bool = False
 
 
 @dataclass
@@ -138,6 +157,11 @@ def steady_state_point(plant, frequency_hz: float, force_amplitude: float,
     force = np.concatenate([r.damper_force for r in records])
     disturbing = np.concatenate([r.disturbing_force for r in records])
     deck_amplitude = _amplitude(x1)
+    time = np.concatenate([r.time for r in records])
+    cycle = cycle_measures(time, xd, force, 2 * math.pi * frequency_hz)
+    controller = plant.controller
+    state = {column: float(getattr(controller, name, math.nan)) for column, name in _CONTROLLER_STATE.items()}
+    estimated = getattr(controller, "estimated_frequency", math.nan)
     point = FrfPoint(
         frequency_hz=float(frequency_hz),
         amplitude_ratio=deck_amplitude * stiffness / force_amplitude if force_amplitude > 0 else float("nan"),
@@ -147,6 +171,13 @@ def steady_state_point(plant, frequency_hz: float, force_amplitude: float,
         disturbing_force_amplitude_n=_amplitude(disturbing),
         dwell_s=dwell,
         steady=bool(steady),
+        equivalent_stiffness_n_per_m=cycle["equivalent_stiffness"],
+        equivalent_damping_n_s_per_m=cycle["equivalent_damping"],
+        first_harmonic_stiffness_n_per_m=cycle["first_harmonic_stiffness"],
+        first_harmonic_damping_n_s_per_m=cycle["first_harmonic_damping"],
+        estimated_frequency_hz=estimated / (2 * math.pi),
+        guard_active=bool(getattr(controller, "guard_active", False)),
+        **state,
     )
     return point, records
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers import NoControl, PassiveViscous
+from controllers import NoControl, PassiveViscous, c1, c2, c3
 from twin import modal
 from twin.dampers import DAMPER_MODELS
 from twin.frf import CSV_COLUMNS, FrfResult, SteadyStateCriterion, frequency_grid, steady_state_point
@@ -21,10 +21,12 @@ from twin.parameters import (DEFAULT_FORCE_AMPLITUDE, ParameterError, ShakerPara
                              TmdParameters, bridge_preset, default_frequency_range, den_hartog_damping,
                              require_finite)
 
-__all__ = ["CONTROLLERS", "PLANTS", "FrfJob", "make_plant", "run_frf", "write_frf"]
+__all__ = ["CONTROLLERS", "PLANTS", "FREQUENCY_SOURCES", "FrfJob", "make_controller", "make_plant", "run_frf", "write_frf"]
 
-CONTROLLERS = ("none", "passive")
+CONTROLLERS = ("none", "passive", "C1", "C2", "C3")
 PLANTS = ("twin", "modal")
+FREQUENCY_SOURCES = ("zero_crossings", "known")
+_SEMI_ACTIVE = {"C1": c1, "C2": c2, "C3": c3}
 
 
 @dataclass(frozen=True)
@@ -33,8 +35,12 @@ class FrfJob:
 
     Attributes:
       bridge: preset name (nominal, lighter, heavier).
-      controller: 'none' (MR-STMD locked to the deck) or 'passive' (viscous damping_gain * c2).
-      damping_gain: beta [-], multiplies Den Hartog's c2.
+      controller: 'none' (MR-STMD locked to the deck), 'passive' (viscous damping_gain * c2), or the
+        paper's semi-active laws 'C1' (uncorrected), 'C2' (precise stiffness, eq. 22), 'C3' (precise
+        damping, eq. 26).
+      damping_gain: beta [-], multiplies Den Hartog's c2 (passive) or the desired damping (5) (C1-C3).
+      frequency_source: how C1-C3 know the bridge's frequency: 'zero_crossings' of x_d (the paper's
+        estimator, low-pass filtered) or 'known' (the excitation frequency, for comparison).
       force_amplitude: Fw [N].
       residual_force: F0 of the damper [N].
       damper: damper model name ('ideal').
@@ -50,6 +56,7 @@ class FrfJob:
     force_amplitude: float = DEFAULT_FORCE_AMPLITUDE
     residual_force: float = 0.0
     damper: str = "ideal"
+    frequency_source: str = "zero_crossings"
     fmin: float | None = None
     fmax: float | None = None
     df: float = 0.005
@@ -66,6 +73,9 @@ class FrfJob:
             raise ParameterError(f"controller = {self.controller!r} is unknown; allowed: {', '.join(CONTROLLERS)}")
         if self.damper not in DAMPER_MODELS:
             raise ParameterError(f"damper = {self.damper!r} is unknown; allowed: {', '.join(DAMPER_MODELS)}")
+        if self.frequency_source not in FREQUENCY_SOURCES:
+            raise ParameterError(f"frequency_source = {self.frequency_source!r} is unknown; allowed: "
+                                 f"{', '.join(FREQUENCY_SOURCES)}")
         if self.plant not in PLANTS:
             raise ParameterError(f"plant = {self.plant!r} is unknown; allowed: {', '.join(PLANTS)}")
         require_finite("damping_gain", self.damping_gain, minimum=0, maximum=100, strict_minimum=False)
@@ -94,10 +104,26 @@ class FrfJob:
         return frequency_grid(self.fmin, self.fmax, self.df)
 
 
+def make_controller(job: FrfJob):
+    """Returns the job's controller. C1-C3 are designed for the nominal bridge (k1, mu = m2/m1, omega1)
+    and adapt to the actual frequency through their estimate of it; they assume the damper's F0."""
+    if job.controller == "none":
+        return NoControl()
+    if job.controller == "passive":
+        return PassiveViscous(job.passive_damping)
+    nominal = bridge_preset("nominal")
+    return _SEMI_ACTIVE[job.controller](
+        damping_gain=job.damping_gain, primary_stiffness=nominal.modal_stiffness,
+        nominal_mass_ratio=job.tmd.moving_mass / nominal.modal_mass,
+        bridge_angular_frequency=nominal.angular_frequency, tmd_mass=job.tmd.moving_mass,
+        spring_stiffness=job.tmd.spring_stiffness, residual_force=job.residual_force,
+        sample_period=job.settings.control_period, frequency_source=job.frequency_source)
+
+
 def make_plant(job: FrfJob):
     """Returns the plant (MuJoCo twin or modal model) with the job's controller and damper."""
     locked = job.controller == "none"
-    controller = NoControl() if locked else PassiveViscous(job.passive_damping)
+    controller = make_controller(job)
     damper = DAMPER_MODELS[job.damper](residual_force=job.residual_force)
     if job.plant == "modal":
         return modal.ModalPlant(job.bridge_parameters, job.tmd, job.settings, controller, damper, locked=locked)
@@ -200,7 +226,8 @@ def write_frf(job: FrfJob, out: Path) -> dict:
     summary = summarize(job, result, wall)
     with atomic_directory(out) as staging:
         write_csv(staging / "frf.csv", result.rows(), CSV_COLUMNS)
-        label = {"none": "MR-STMD locked", "passive": f"passive TMD {job.damping_gain:g} c2"}[job.controller]
+        label = {"none": "MR-STMD locked", "passive": f"passive TMD {job.damping_gain:g} c2"}.get(
+            job.controller, f"{job.controller}, damping gain {job.damping_gain:g}")
         title = (f"{job.bridge} bridge, {label}, {job.damper} damper, F0 = {job.residual_force:g} N, "
                  f"Fw = {job.force_amplitude:g} N ({job.plant})")
         plot_frf(staging / "frf.png", result, title, closed_form_references(job, job.frequencies))

@@ -66,7 +66,13 @@ def write_csv(path: Path, rows: list[dict], columns) -> None:
         writer = csv.writer(handle)
         writer.writerow(columns)
         for row in rows:
-            writer.writerow([f"{row[c]:.10g}" if isinstance(row[c], float) else row[c] for c in columns])
+            writer.writerow([_cell(row[c]) for c in columns])
+
+
+def _cell(value):
+    if isinstance(value, bool) or not isinstance(value, float):
+        return value
+    return f"{value:.10g}" if math.isfinite(value) else ""
 
 
 def package_versions() -> dict:

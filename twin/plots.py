@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 
 __all__ = ["plot_frf"]
 
-_STYLE = {"figure.dpi": 120, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9, "legend.fontsize": 8}
+STYLE = {"figure.dpi": 120, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9, "legend.fontsize": 8}
 
 
 def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndarray, np.ndarray, dict]]) -> None:
@@ -24,7 +24,7 @@ def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndar
       title: figure title (says which Fw was used).
       references: (label, frequency_hz, amplitude_ratio, matplotlib kwargs) drawn as thin lines.
     """
-    with plt.rc_context(_STYLE):
+    with plt.rc_context(STYLE):
         fig, (ax, ax_stroke) = plt.subplots(2, 1, figsize=(7.0, 6.2), sharex=True,
                                             gridspec_kw={"height_ratios": [2.2, 1]})
         for label, f, ratio, style in references:

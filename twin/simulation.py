@@ -145,54 +145,63 @@ class TwinPlant:
         t_log, x1_log, xd_log, vd_log = rec.time, rec.deck_displacement, rec.stroke, rec.stroke_velocity
         f_log, fw_log, v1_log, e_log = rec.damper_force, rec.disturbing_force, rec.deck_velocity, rec.energy
 
-        qpos, qvel, ctrl, sensordata = d.qpos, d.qvel, d.ctrl, d.sensordata
+        # Memoryviews read and write plain Python floats: several times cheaper per access than numpy
+        # scalar indexing, and this loop touches about twenty values per millisecond of simulated time.
+        qpos, qvel, ctrl, sensordata = (memoryview(a) for a in (d.qpos, d.qvel, d.ctrl, d.sensordata))
+        t_log, x1_log, xd_log, vd_log, f_log, fw_log, v1_log = (
+            memoryview(a) for a in (t_log, x1_log, xd_log, vd_log, f_log, fw_log, v1_log))
+        energy = memoryview(d.energy) if e_log is not None else None
         i_x1, i_xd, i_vd = b.sensor_deck_displacement, b.sensor_stroke, b.sensor_stroke_velocity
         q_deck, v_deck, q_arm, v_arm = b.deck_qpos, b.deck_dof, b.armature_qpos, b.armature_dof
         a_damper, a_shaker = b.damper_actuator, b.shaker_actuator
         controller, damper_force, meas = self.controller, self.damper.force, self.measurements
         meas.excitation_frequency = omega
-        lever_arm = self.tmd.lever_arm
+        torque_per_force = -self.tmd.lever_arm  # the torque -f L on the rotor
         substeps = self.settings.substeps
-        # Shaker amplifier: moves the armature (mass ms) along y* = (Fw / (ms omega^2)) sin(phase), so that
-        # the deck receives -ms y*'' = Fw sin(phase); a centring loop removes any deviation.
+        # Shaker amplifier: moves the armature (mass ms) along y* = Y sin(phase), Y = Fw / (ms omega^2), so
+        # that the deck receives -ms y*'' = Fw sin(phase); a centring loop removes any deviation. The
+        # feed-forward is sampled at mid-step, the centre of the interval over which it is held, so the
+        # held force has the phase of the continuous one (to O(h^2)); sampled at the step's start it would
+        # lag by h/2 and the centring loop would add about 0.2 % to the force amplitude at 1 ms.
         ms = self.shaker.shaking_mass
         stroke_amplitude = force_amplitude / (ms * omega**2)
         wc = 2 * math.pi * self.shaker.centering_frequency
-        kc, cc = wc * wc, 2 * self.shaker.centering_damping_ratio * wc
+        feed_forward = -ms * stroke_amplitude * omega * omega
+        position_gain, velocity_gain = ms * wc * wc, ms * 2 * self.shaker.centering_damping_ratio * wc
+        target_position, target_velocity = position_gain * stroke_amplitude, velocity_gain * stroke_amplitude * omega
         phase, dphase = self.phase, omega * h
         half_dphase = 0.5 * dphase
         f_act = self.last_damper_force
+        t0 = d.time
+        countdown = 0
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         sin, cos = math.sin, math.cos
 
         for k in range(n):
             step1(m, d)
-            if k % substeps == 0:
-                meas.time = d.time
-                meas.deck_displacement = x1 = sensordata[i_x1]
-                meas.stroke = xd = sensordata[i_xd]
-                meas.stroke_velocity = vd = sensordata[i_vd]
-                meas.damper_force = f_act
+            t = t0 + k * h
+            xd, vd = sensordata[i_xd], sensordata[i_vd]
+            if countdown == 0:
+                countdown = substeps
+                meas.time = t
+                meas.deck_displacement = sensordata[i_x1]
+                meas.stroke, meas.stroke_velocity, meas.damper_force = xd, vd, f_act
                 f_act = damper_force(controller(meas), xd, vd)
-                ctrl[a_damper] = -f_act * lever_arm
-            y = qpos[q_deck] + qpos[q_arm]
-            ydot = qvel[v_deck] + qvel[v_arm]
-            # The feed-forward is sampled at mid-step, the centre of the interval over which it is held, so
-            # the held force has the phase of the continuous one (to O(h^2)); sampled at the step's start it
-            # would lag by h/2 and the centring loop would add about 0.2 % to the force amplitude at 1 ms.
-            drive = ms * (-stroke_amplitude * omega * omega * sin(phase + half_dphase)
-                          + kc * (stroke_amplitude * sin(phase) - y)
-                          + cc * (stroke_amplitude * omega * cos(phase) - ydot))
+                ctrl[a_damper] = torque_per_force * f_act
+            countdown -= 1
+            drive = (feed_forward * sin(phase + half_dphase)
+                     + target_position * sin(phase) - position_gain * (qpos[q_deck] + qpos[q_arm])
+                     + target_velocity * cos(phase) - velocity_gain * (qvel[v_deck] + qvel[v_arm]))
             ctrl[a_shaker] = drive
-            t_log[k] = d.time
+            t_log[k] = t
             x1_log[k] = qpos[q_deck]
-            xd_log[k] = sensordata[i_xd]
-            vd_log[k] = sensordata[i_vd]
+            xd_log[k] = xd
+            vd_log[k] = vd
             v1_log[k] = qvel[v_deck]
             f_log[k] = f_act
             fw_log[k] = -drive
-            if e_log is not None:
-                e_log[k] = d.energy[0] + d.energy[1]
+            if energy is not None:
+                e_log[k] = energy[0] + energy[1]
             step2(m, d)
             phase += dphase
 

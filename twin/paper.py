@@ -1,0 +1,131 @@
+"""Reproduction of the paper's simulations (figures 8-11) with the MuJoCo twin: ``twin paper``.
+
+Every curve is a stepped-sine FRF (:mod:`twin.frf`) of the nominal bridge with the ideal damper (8).
+The disturbing force amplitude Fw is not given in the paper (SPEC §6); the default and its criterion
+are in :data:`twin.parameters.DEFAULT_FORCE_AMPLITUDE`, and the main comparison (passive, C1, C2 at
+damping gain 0.7) is repeated with Fw halved and doubled, because with the ideal damper the FRF
+depends on Fw through F0/Fw only (SPEC §8).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from twin.frf import CSV_COLUMNS, SteadyStateCriterion, steady_state_point
+from twin.jobs import FrfJob, available_workers, make_plant, run_frf
+from twin.outputs import atomic_directory, package_versions, write_csv, write_json
+from twin.parameters import DEFAULT_FORCE_AMPLITUDE, ParameterError, bridge_preset, require_finite
+
+__all__ = ["PaperRun", "curve_jobs", "run_paper"]
+
+LOOP_FREQUENCIES = {"fA": 2.86, "fB": 3.50}  # Hz, figure 10 (negative and positive k_des)
+
+
+@dataclass(frozen=True)
+class PaperRun:
+    """Settings of the reproduction.
+
+    Attributes:
+      quick: coarse grid (0.05 Hz) for a first look; the full run uses ``df``.
+      force_amplitude: Fw [N].
+      df: grid step of the full run [Hz].
+      frequency_source: the controllers' frequency: 'zero_crossings' (the paper's) or 'known'.
+      workers: processes (curves run in parallel).
+    """
+
+    quick: bool = False
+    force_amplitude: float = DEFAULT_FORCE_AMPLITUDE
+    df: float = 0.01
+    frequency_source: str = "zero_crossings"
+    workers: int = 1
+
+    def __post_init__(self):
+        require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=1e5)
+        require_finite("df", self.df, "Hz", minimum=0, maximum=0.2)
+        if int(self.workers) != self.workers or self.workers < 1:
+            raise ParameterError(f"workers = {self.workers!r} is out of range; allowed: integer >= 1")
+
+    @property
+    def grid_step(self) -> float:
+        """Returns the grid step [Hz]."""
+        return 0.05 if self.quick else self.df
+
+
+def curve_jobs(run: PaperRun) -> dict[str, FrfJob]:
+    """Returns every FRF the figures need, keyed 'controller beta F0 Fw' (duplicates merged)."""
+    base = FrfJob(bridge="nominal", df=run.grid_step, frequency_source=run.frequency_source, workers=1)
+    jobs = {}
+
+    def add(controller, beta, f0, fw):
+        key = f"{controller} beta={beta:g} F0={f0:g} Fw={fw:g}"
+        jobs[key] = replace(base, controller=controller, damping_gain=beta, residual_force=f0, force_amplitude=fw)
+
+    fw = run.force_amplitude
+    for scale in (1.0, 0.5, 2.0):  # the Fw study: passive, C1, C2 at 0.7 with Fw halved and doubled
+        add("passive", 1.0, 0.0, fw * scale)
+    for beta in (1.0, 0.7):  # figure 8
+        for controller in ("C1", "C2", "C3"):
+            add(controller, beta, 2.0, fw)
+    for beta in (0.7, 0.5):  # figure 11
+        for f0 in (0.0, 2.0, 4.0):
+            for controller in ("C1", "C2"):
+                add(controller, beta, f0, fw)
+    for scale in (0.5, 2.0):
+        for controller in ("C1", "C2"):
+            add(controller, 0.7, 2.0, fw * scale)
+    return jobs
+
+
+def _curve(job: FrfJob):
+    start = time.perf_counter()
+    return run_frf(job), time.perf_counter() - start
+
+
+def _loop(job: FrfJob, frequency: float):
+    """Steady state at one frequency from rest; returns the last two cycles of x_d, f and the point."""
+    plant = make_plant(job)
+    plant.reset()
+    criterion = SteadyStateCriterion()
+    point, records = steady_state_point(plant, frequency, job.force_amplitude, criterion,
+                                        job.bridge_parameters.modal_stiffness)
+    t = np.concatenate([r.time for r in records])
+    xd = np.concatenate([r.stroke for r in records])
+    force = np.concatenate([r.damper_force for r in records])
+    keep = t >= t[-1] - 2.0 / frequency
+    return point, xd[keep], force[keep]
+
+
+def run_paper(out: Path, run: PaperRun, verbose: bool = True) -> dict:
+    """Runs every curve and loop, writes the figures, the tables and summary.json; returns the summary."""
+    from twin import paper_report
+
+    start = time.perf_counter()
+    jobs = curve_jobs(run)
+    loop_jobs = {(controller, name): (replace(jobs[f"{controller} beta=0.7 F0=2 Fw={run.force_amplitude:g}"]),
+                                      frequency)
+                 for controller in ("C1", "C2", "C3") for name, frequency in LOOP_FREQUENCIES.items()}
+    with ProcessPoolExecutor(max_workers=run.workers) as pool:
+        curve_futures = {key: pool.submit(_curve, job) for key, job in jobs.items()}
+        loop_futures = {key: pool.submit(_loop, job, f) for key, (job, f) in loop_jobs.items()}
+        curves = {key: future.result() for key, future in curve_futures.items()}
+        loops = {key: future.result() for key, future in loop_futures.items()}
+    wall = time.perf_counter() - start
+    summary = paper_report.summarize(run, jobs, curves, loops, wall)
+    summary["versions"] = package_versions()
+    with atomic_directory(out) as staging:
+        (staging / "curves").mkdir()
+        for key, (result, _) in curves.items():
+            name = key.replace(" ", "_").replace("=", "")
+            write_csv(staging / "curves" / f"{name}.csv", result.rows(), CSV_COLUMNS)
+        paper_report.write_figures(staging, run, jobs, curves, loops, summary)
+        write_json(staging / "summary.json", summary)
+        (staging / "claims.md").write_text(paper_report.claims_markdown(summary))
+    if verbose:
+        print(paper_report.claims_markdown(summary), end="")
+    return summary
