@@ -27,4 +27,4 @@ def test_twin_validate_meets_every_target(tmp_path):
     assert run_validation(tmp_path / "validation", df=0.02, verbose=False)
     report = json.loads((tmp_path / "validation" / "validation.json").read_text())
     assert report["passed"] and all(c["passed"] for c in report["checks"])
-    assert len(report["checks"]) == 3 * 4 + 1 + 1  # per bridge 4, Den Hartog, energy
+    assert len(report["checks"]) == 3 * 4 + 1 + 2 + 1  # per bridge 4, Den Hartog, C1 and C2, energy

@@ -57,6 +57,20 @@ def _validate(args) -> int:
     return 0 if ok else 1
 
 
+def _paper(args) -> int:
+    from twin.jobs import available_workers
+    from twin.paper import PaperRun, run_paper
+
+    run = PaperRun(quick=args.quick, force_amplitude=args.force_amplitude, df=args.df,
+                   frequency_source=args.frequency_source,
+                   workers=args.workers if args.workers is not None else available_workers())
+    summary = run_paper(Path(args.out), run)
+    failed = [c["claim"] for c in summary["claims"] if not c["holds"]]
+    print(f"{len(summary['claims']) - len(failed)} of {len(summary['claims'])} claims hold; "
+          f"{summary['wall_time_s']:.0f} s -> {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Returns the argument parser of the ``twin`` command."""
     parser = argparse.ArgumentParser(prog="twin", description="MuJoCo digital twin of the MR-STMD of Weber & Maslanka (2014)")
@@ -65,6 +79,17 @@ def build_parser() -> argparse.ArgumentParser:
     _add_frf_arguments(frf)
     frf.add_argument("--out", default="out/frf", help="output folder (default out/frf)")
     frf.set_defaults(handler=_frf)
+    paper = commands.add_parser("paper", help="reproduce the paper's simulations (figures 8-11) and its claims")
+    paper.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
+    paper.add_argument("--quick", action="store_true", help="coarse grid (0.05 Hz) for a first look")
+    paper.add_argument("--df", type=float, default=0.01, help="grid step of the full run [Hz] (default 0.01)")
+    paper.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
+                       help=f"disturbing force amplitude Fw [N] (default {DEFAULT_FORCE_AMPLITUDE:g})")
+    paper.add_argument("--frequency-source", default="known",
+                       help="known (the excitation frequency, default; same steady state, 3-4x faster) or "
+                            "zero_crossings (the paper's estimator)")
+    paper.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
+    paper.set_defaults(handler=_paper)
     validate = commands.add_parser("validate", help="validate the twin against the modal simplification")
     validate.add_argument("--out", default="out/validation", help="output folder (default out/validation)")
     validate.add_argument("--df", type=float, default=0.02, help="frequency step of the validation grids [Hz] (default 0.02)")

@@ -47,6 +47,8 @@ class FrfJob:
       fmin, fmax, df: grid [Hz]; fmin/fmax None = the bridge's default band.
       plant: 'twin' (MuJoCo) or 'modal' (the modal simplification).
       workers: processes for the sweep (the grid is split into contiguous segments).
+      refined_peaks: how many of the highest interior maxima of the grid curve are refined (the two
+        Den Hartog peaks by default; 0 for none).
       tmd, shaker, settings, criterion: parameter sets (defaults: the prototype).
     """
 
@@ -62,12 +64,19 @@ class FrfJob:
     df: float = 0.005
     plant: str = "twin"
     workers: int = 1
+    refined_peaks: int = 2
     tmd: TmdParameters = TmdParameters()
     shaker: ShakerParameters = ShakerParameters()
     settings: SimulationSettings = SimulationSettings()
-    criterion: SteadyStateCriterion = SteadyStateCriterion()
+    criterion: SteadyStateCriterion | None = None
 
     def __post_init__(self):
+        if self.criterion is None:
+            # C1-C3 can settle into a slowly modulated state instead of a fixed amplitude (e.g. C2 at
+            # 2.9 Hz, gain 0.7, F0 = 2 N: +-1.5 % with a 5 s period, also at 4 kHz control, so not a sampling
+            # effect). Dwelling longer does not change the window's rms; such points are flagged unsteady.
+            semi_active = self.controller in _SEMI_ACTIVE
+            object.__setattr__(self, "criterion", SteadyStateCriterion(max_dwell=60.0 if semi_active else 300.0))
         bridge = bridge_preset(self.bridge)
         if self.controller not in CONTROLLERS:
             raise ParameterError(f"controller = {self.controller!r} is unknown; allowed: {', '.join(CONTROLLERS)}")
@@ -81,6 +90,8 @@ class FrfJob:
         require_finite("damping_gain", self.damping_gain, minimum=0, maximum=100, strict_minimum=False)
         require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=1e6)
         require_finite("residual_force", self.residual_force, "N", minimum=0, maximum=1e4, strict_minimum=False)
+        if int(self.refined_peaks) != self.refined_peaks or not 0 <= self.refined_peaks <= 10:
+            raise ParameterError(f"refined_peaks = {self.refined_peaks!r} is out of range; allowed: integer 0 to 10")
         if int(self.workers) != self.workers or not 1 <= self.workers <= 64:
             raise ParameterError(f"workers = {self.workers!r} is out of range; allowed: integer 1 to 64")
         low, high = default_frequency_range(bridge)
@@ -162,15 +173,19 @@ def run_frf(job: FrfJob) -> FrfResult:
     points = [p for part in parts for p in part[0]]
     snapshots = [s for part in parts for s in part[1]]
     result = FrfResult(points=points, force_amplitude=job.force_amplitude)
-    ratio = result.column("amplitude_ratio")
     plant = None
-    for i in range(1, len(points) - 1):
-        if ratio[i] > ratio[i - 1] and ratio[i] >= ratio[i + 1]:
-            plant = plant or make_plant(job)
-            result.peaks.append(refine_peak(plant, snapshots[i], frequencies[i - 1], frequencies[i + 1],
-                                            job.force_amplitude, job.bridge_parameters.modal_stiffness,
-                                            job.criterion, 2e-4))
+    for i in interior_maxima(result.column("amplitude_ratio"), job.refined_peaks):
+        plant = plant or make_plant(job)
+        result.peaks.append(refine_peak(plant, snapshots[i], frequencies[i - 1], frequencies[i + 1],
+                                        job.force_amplitude, job.bridge_parameters.modal_stiffness,
+                                        job.criterion, 2e-4))
     return result
+
+
+def interior_maxima(values: np.ndarray, count: int) -> list[int]:
+    """Returns the indices of the ``count`` highest interior local maxima of a grid curve."""
+    indices = [i for i in range(1, len(values) - 1) if values[i] > values[i - 1] and values[i] >= values[i + 1]]
+    return sorted(sorted(indices, key=lambda i: values[i], reverse=True)[:count])
 
 
 def closed_form_references(job: FrfJob, frequencies: np.ndarray):

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.frf import CSV_COLUMNS, SteadyStateCriterion, steady_state_point
+from twin.frf import CSV_COLUMNS, steady_state_point
 from twin.jobs import FrfJob, available_workers, make_plant, run_frf
 from twin.outputs import atomic_directory, package_versions, write_csv, write_json
 from twin.parameters import DEFAULT_FORCE_AMPLITUDE, ParameterError, bridge_preset, require_finite
@@ -35,18 +35,28 @@ class PaperRun:
       quick: coarse grid (0.05 Hz) for a first look; the full run uses ``df``.
       force_amplitude: Fw [N].
       df: grid step of the full run [Hz].
-      frequency_source: the controllers' frequency: 'zero_crossings' (the paper's) or 'known'.
+      frequency_source: the controllers' frequency: 'known' (default: the excitation frequency) or
+        'zero_crossings' (the paper's estimator). In steady state the estimator converges to the
+        excitation frequency, so the FRFs agree (tests/test_paper.py measures by how much); the
+        estimator's 5 s filter only makes every frequency step dwell three to four times longer.
       workers: processes (curves run in parallel).
+      plant: 'twin' (MuJoCo) or 'modal' (the modal simplification, e.g. for a fast check of the pipeline).
     """
 
     quick: bool = False
     force_amplitude: float = DEFAULT_FORCE_AMPLITUDE
     df: float = 0.01
-    frequency_source: str = "zero_crossings"
+    frequency_source: str = "known"
     workers: int = 1
+    plant: str = "twin"
 
     def __post_init__(self):
+        from twin.jobs import FREQUENCY_SOURCES
+
         require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=1e5)
+        if self.frequency_source not in FREQUENCY_SOURCES:
+            raise ParameterError(f"frequency_source = {self.frequency_source!r} is unknown; allowed: "
+                                 f"{', '.join(FREQUENCY_SOURCES)}")
         require_finite("df", self.df, "Hz", minimum=0, maximum=0.2)
         if int(self.workers) != self.workers or self.workers < 1:
             raise ParameterError(f"workers = {self.workers!r} is out of range; allowed: integer >= 1")
@@ -59,7 +69,10 @@ class PaperRun:
 
 def curve_jobs(run: PaperRun) -> dict[str, FrfJob]:
     """Returns every FRF the figures need, keyed 'controller beta F0 Fw' (duplicates merged)."""
-    base = FrfJob(bridge="nominal", df=run.grid_step, frequency_source=run.frequency_source, workers=1)
+    # Quick runs do not refine maxima; full runs refine the highest one of each curve (a refinement of a
+    # semi-active curve costs about ten dwells of up to 60 s).
+    base = FrfJob(bridge="nominal", df=run.grid_step, frequency_source=run.frequency_source, workers=1,
+                  plant=run.plant, refined_peaks=0 if run.quick else 1)
     jobs = {}
 
     def add(controller, beta, f0, fw):
@@ -91,8 +104,7 @@ def _loop(job: FrfJob, frequency: float):
     """Steady state at one frequency from rest; returns the last two cycles of x_d, f and the point."""
     plant = make_plant(job)
     plant.reset()
-    criterion = SteadyStateCriterion()
-    point, records = steady_state_point(plant, frequency, job.force_amplitude, criterion,
+    point, records = steady_state_point(plant, frequency, job.force_amplitude, job.criterion,
                                         job.bridge_parameters.modal_stiffness)
     t = np.concatenate([r.time for r in records])
     xd = np.concatenate([r.stroke for r in records])

@@ -43,6 +43,18 @@ def band_edges(result, residual_force: float) -> tuple[float, float]:
     return float(f[low]), float(f[high])
 
 
+def _outside_band(c1, c2, residual_force: float) -> tuple[float, float, int]:
+    """Returns (mean of C2/C1 - 1, share of points with C2 < C1, count) over the points outside C1's
+    unconstrained band [f_cl, f_cu]."""
+    f = c1.column("frequency_hz")
+    low, high = band_edges(c1, residual_force)
+    outside = (f < low) | (f > high) if math.isfinite(low) else np.ones(len(f), bool)
+    if not outside.any():
+        return math.nan, math.nan, 0
+    change = c2.column("amplitude_ratio")[outside] / c1.column("amplitude_ratio")[outside] - 1
+    return float(np.mean(change)), float(np.mean(change < 0)), int(outside.sum())
+
+
 def summarize(run, jobs, curves, loops, wall) -> dict:
     """Returns the summary: per curve maxima and improvements, band edges, loops, claims, timings."""
     fw = run.force_amplitude
@@ -107,10 +119,10 @@ def _claims(curves, rows, fw) -> list[dict]:
     claim("beta = 1: C3 peaks higher than or equal to C1/C2", f"max C3 {m3:.3f}", m3 >= min(m1, m2) * (1 - 1e-3),
           "maxima of the FRFs")
     c1_07, c2_07, passive = row("C1", 0.7), row("C2", 0.7), row("passive", 1.0, 0.0)
+    mean, share, count = _outside_band(curve("C1", 0.7), curve("C2", 0.7), 2.0)
     claim("beta = 0.7: C2 clearly below C1 outside the band",
-          f"max C1 {c1_07['max_amplitude_ratio']:.3f}, C2 {c2_07['max_amplitude_ratio']:.3f} "
-          f"({100 * (c2_07['max_amplitude_ratio'] / c1_07['max_amplitude_ratio'] - 1):+.1f} %)",
-          c2_07["max_amplitude_ratio"] < 0.98 * c1_07["max_amplitude_ratio"], "maxima of the FRFs")
+          f"C2/C1 - 1 outside [f_cl, f_cu]: mean {100 * mean:+.1f} %, C2 < C1 at {100 * share:.0f} % of {count} points",
+          mean < -0.02 and share >= 0.8, "grid points outside C1's unconstrained band")
     improvement = c2_07["improvement_over_passive"]
     claim("beta = 0.7: C2 up to 35 % below the passive TMD (1.0 c2)",
           f"{100 * improvement:.1f} % (C1: {100 * c1_07['improvement_over_passive']:.1f} %)",
@@ -119,12 +131,14 @@ def _claims(curves, rows, fw) -> list[dict]:
         result = curve(controller, 0.7)
         k_des = result.column("desired_stiffness_n_per_m")
         k_eq = result.column("equivalent_stiffness_n_per_m")
-        significant = np.abs(k_des) > 300.0
+        guarded = np.array([p.guard_active for p in result.points])
+        significant = (np.abs(k_des) > 300.0) & ~guarded
         error = float(np.max(np.abs(k_eq[significant] / k_des[significant] - 1))) if significant.any() else math.nan
         if controller == "C2":
             claim("C2 gives the desired equivalent stiffness over the whole frequency range (beta = 0.7)",
                   f"largest |k_equiv/k_des - 1| = {100 * error:.1f} %", error < 0.05,
-                  "k_equiv by the paper's definition (17) on the simulated loop, where |k_des| > 300 N/m")
+                  "k_equiv by the paper's definition (17) on the simulated loop, where |k_des| > 300 N/m; "
+                  f"{int(guarded.sum())} points where the guard of (22) clamps k* left out")
         else:
             claim("C3 cannot give the desired stiffness (loses the frequency tuning at large shifts)",
                   f"largest |k_equiv/k_des - 1| = {100 * error:.1f} %", error > 0.10, "same measure as for C2")
@@ -149,10 +163,12 @@ def _claims(curves, rows, fw) -> list[dict]:
     for scale in (0.5, 2.0):
         p, a, b = (rows[_key(c, 0.7 if c != "passive" else 1.0, 2.0 if c != "passive" else 0.0, fw * scale)]
                    for c in ("passive", "C1", "C2"))
+        mean, share, count = _outside_band(curve("C1", 0.7, 2.0, fw * scale), curve("C2", 0.7, 2.0, fw * scale), 2.0)
         claim(f"Fw x {scale:g} ({fw * scale:g} N): the main comparison (beta 0.7) keeps its order",
-              f"passive {p['max_amplitude_ratio']:.3f}, C1 {a['max_amplitude_ratio']:.3f}, "
-              f"C2 {b['max_amplitude_ratio']:.3f}", b["max_amplitude_ratio"] < a["max_amplitude_ratio"] <
-              p["max_amplitude_ratio"], "sensitivity to Fw (F0/Fw changes; SPEC §8)")
+              f"max: passive {p['max_amplitude_ratio']:.3f}, C1 {a['max_amplitude_ratio']:.3f}, "
+              f"C2 {b['max_amplitude_ratio']:.3f}; outside the band C2/C1 - 1 = {100 * mean:+.1f} % (mean)",
+              a["max_amplitude_ratio"] < p["max_amplitude_ratio"] and b["max_amplitude_ratio"] < p["max_amplitude_ratio"]
+              and mean < 0, "sensitivity to Fw (F0/Fw changes; SPEC §8)")
     return claims
 
 
@@ -192,7 +208,8 @@ def write_figures(folder, run, jobs, curves, loops, summary) -> None:
         return curves[_key(c, beta, f0, force)][0]
 
     def draw(ax, result, label, **style):
-        ax.plot(result.column("frequency_hz"), result.column("amplitude_ratio"), label=label, lw=1.2, **style)
+        style.setdefault("lw", 1.2)
+        ax.plot(result.column("frequency_hz"), result.column("amplitude_ratio"), label=label, **style)
 
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)

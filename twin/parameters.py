@@ -246,9 +246,12 @@ class SimulationSettings:
         return round(self.control_period / self.timestep)
 
 
-# Disturbing force amplitude Fw [N]; not given in the paper (SPEC §6). Chosen so that the passive TMD
-# on the nominal bridge asks for a peak damper force of about half the device's 40 N (see README).
-DEFAULT_FORCE_AMPLITUDE = 100.0
+# Disturbing force amplitude Fw [N]; not given in the paper (SPEC §6). Criterion: the largest damper
+# force that C2 (damping gain 0.7, F0 = 2 N) asks for over the nominal 2.6-3.8 Hz sweep is near the
+# device's 40 N. With the ideal damper that force is about proportional to Fw: 34.2 N at Fw = 200 N
+# (twin paper --quick, 2026-12-13), so 40 N at about 234 N; 230 N is used. The MR-STMD's stroke then
+# stays within about 22 mm, inside the prototype's +-25 mm LVDT.
+DEFAULT_FORCE_AMPLITUDE = 230.0
 
 
 def default_frequency_range(bridge: BridgeParameters) -> tuple[float, float]:

@@ -34,6 +34,7 @@ from twin.parameters import (BRIDGE_PRESETS, ParameterError, ShakerParameters, S
 __all__ = ["TARGETS", "energy_balance", "exact_peaks", "run_validation", "rotor_inertia_effect"]
 
 TARGETS = {
+    "semi_active_vs_modal": 0.02,  # C1 and C2 with the ideal damper, largest relative FRF difference
     "passive_vs_closed_form": 0.005,  # largest relative FRF error at any grid frequency
     "passive_vs_modal": 0.005,
     "locked_resonance_frequency": 0.002,
@@ -154,6 +155,13 @@ def run_validation(out: Path, df: float = 0.02, workers: int | None = None, brid
     # Den Hartog's equal peaks belong to a continuous viscous damper; the 1 kHz hold of the emulated
     # force makes them unequal by 1.9 % (sampled-data closed form). The check of the tuning therefore
     # runs the twin's controller at 4 kHz, and the report gives the 1 kHz numbers beside it.
+    # The semi-active laws C1 and C2 (damping gain 0.7, F0 = 2 N, frequency from zero crossings) on a
+    # coarser grid: twin and scipy modal model with the same controller and damper objects.
+    semi_active_df = max(df, 0.05)
+    for law in ("C1", "C2"):
+        for plant in ("twin", "modal"):
+            jobs[("nominal", law, plant)] = FrfJob(bridge="nominal", controller=law, plant=plant, df=semi_active_df,
+                                                   damping_gain=0.7, residual_force=2.0)
     fast_control = SimulationSettings(timestep=2.5e-4, control_period=2.5e-4)
     if "nominal" in bridges:
         jobs[("nominal", "passive", "twin_4khz")] = FrfJob(bridge="nominal", controller="passive", df=df,
@@ -223,6 +231,18 @@ def run_validation(out: Path, df: float = 0.02, workers: int | None = None, brid
                 check(f"{bridge_name} locked: resonance peak", peak_error, TARGETS["locked_peak"],
                       f"twin {twin.maximum.amplitude_ratio:.2f}, exact {peak_exact:.2f}")
             rows.append(row)
+
+    for law in ("C1", "C2"):
+        twin, twin_wall = outcomes[("nominal", law, "twin")]
+        modal_result, _ = outcomes[("nominal", law, "modal")]
+        difference = float(np.max(np.abs(twin.column("amplitude_ratio") / modal_result.column("amplitude_ratio") - 1)))
+        rows.append({"bridge": "nominal", "controller": f"{law} (0.7, F0 2 N)", "grid_points": len(twin.points),
+                     "twin_max_ratio": twin.maximum.amplitude_ratio,
+                     "twin_frequency_at_max_hz": twin.maximum.frequency_hz, "max_error_vs_closed_form": float("nan"),
+                     "max_error_vs_modal_integration": difference, "twin_wall_time_s": twin_wall,
+                     "steady_points": int(sum(p.steady for p in twin.points))})
+        check(f"nominal {law} (gain 0.7, F0 = 2 N): twin vs scipy modal model", difference,
+              TARGETS["semi_active_vs_modal"], f"largest relative FRF difference, grid {semi_active_df:g} Hz")
 
     balance = energy_balance()
     check("energy balance (nominal passive, 3.0 Hz, 20 s from rest)", balance["relative_error"],
