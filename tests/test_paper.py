@@ -18,11 +18,10 @@ def test_curve_list_covers_figures_8_and_11_and_the_force_amplitude_study():
     assert {j.force_amplitude for j in jobs.values() if j.controller == "passive"} == {fw / 2, fw, 2 * fw}
 
 
-@pytest.mark.slow
 def test_pipeline_writes_figures_tables_and_claims(tmp_path):
     """The modal plant on a very coarse grid: checks the pipeline, not the paper's numbers."""
     out = tmp_path / "paper"
-    summary = run_paper(out, PaperRun(quick=True, plant="modal", workers=2), verbose=False)
+    summary = run_paper(out, PaperRun(quick=True, df=0.3, plant="modal", workers=2), verbose=False)
     for name in ("fig8_frf.png", "fig9_equivalent.png", "fig10_loops.png", "fig11_residual_force.png",
                  "fig_force_amplitude.png", "summary.json", "claims.md"):
         assert (out / name).is_file(), name

@@ -82,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     paper = commands.add_parser("paper", help="reproduce the paper's simulations (figures 8-11) and its claims")
     paper.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
     paper.add_argument("--quick", action="store_true", help="coarse grid (0.05 Hz) for a first look")
-    paper.add_argument("--df", type=float, default=0.01, help="grid step of the full run [Hz] (default 0.01)")
+    paper.add_argument("--df", type=float, default=None, help="grid step [Hz] (default 0.01, with --quick 0.05)")
     paper.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
                        help=f"disturbing force amplitude Fw [N] (default {DEFAULT_FORCE_AMPLITUDE:g})")
     paper.add_argument("--frequency-source", default="known",

@@ -32,9 +32,9 @@ class PaperRun:
     """Settings of the reproduction.
 
     Attributes:
-      quick: coarse grid (0.05 Hz) for a first look; the full run uses ``df``.
+      quick: coarse grid (0.05 Hz) and no refinement of the maxima, for a first look.
       force_amplitude: Fw [N].
-      df: grid step of the full run [Hz].
+      df: grid step [Hz]; default 0.05 (quick) or 0.01 (full).
       frequency_source: the controllers' frequency: 'known' (default: the excitation frequency) or
         'zero_crossings' (the paper's estimator). In steady state the estimator converges to the
         excitation frequency, so the FRFs agree (tests/test_paper.py measures by how much); the
@@ -45,7 +45,7 @@ class PaperRun:
 
     quick: bool = False
     force_amplitude: float = DEFAULT_FORCE_AMPLITUDE
-    df: float = 0.01
+    df: float | None = None
     frequency_source: str = "known"
     workers: int = 1
     plant: str = "twin"
@@ -57,14 +57,17 @@ class PaperRun:
         if self.frequency_source not in FREQUENCY_SOURCES:
             raise ParameterError(f"frequency_source = {self.frequency_source!r} is unknown; allowed: "
                                  f"{', '.join(FREQUENCY_SOURCES)}")
-        require_finite("df", self.df, "Hz", minimum=0, maximum=0.2)
+        if self.df is not None:
+            require_finite("df", self.df, "Hz", minimum=0, maximum=0.5)
         if int(self.workers) != self.workers or self.workers < 1:
             raise ParameterError(f"workers = {self.workers!r} is out of range; allowed: integer >= 1")
 
     @property
     def grid_step(self) -> float:
         """Returns the grid step [Hz]."""
-        return 0.05 if self.quick else self.df
+        if self.df is not None:
+            return self.df
+        return 0.05 if self.quick else 0.01
 
 
 def curve_jobs(run: PaperRun) -> dict[str, FrfJob]:
