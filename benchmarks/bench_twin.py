@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 
 from controllers import PassiveViscous  # noqa: E402
 from twin.dampers import IdealDamper  # noqa: E402
-from twin.jobs import FrfJob, available_workers, run_frf  # noqa: E402
+from twin.jobs import FrfJob, available_workers, make_plant, run_frf  # noqa: E402
 from twin.parameters import BRIDGE_PRESETS, ShakerParameters, SimulationSettings, TmdParameters, den_hartog_damping  # noqa: E402
 from twin.simulation import TwinPlant  # noqa: E402
 
@@ -64,10 +64,14 @@ def main() -> None:
     twin = best_of(twin_steps) / n * 1e6
     bare = best_of(bare_steps) / n * 1e6
     split = best_of(split_steps) / n * 1e6
-    print(f"closed-loop twin step      {twin:7.2f} us")
+    semi_active = make_plant(FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0))
+    semi_active.run(3.0, 230.0, 1.0)
+    c2_step = best_of(lambda: semi_active.run(3.0, 230.0, n * h)) / n * 1e6
+    print(f"closed-loop twin step      {twin:7.2f} us  (passive TMD)")
+    print(f"closed-loop twin step      {c2_step:7.2f} us  (C2, zero-crossing estimator)")
     print(f"bare mj_step               {bare:7.2f} us")
     print(f"bare mj_step1 + mj_step2   {split:7.2f} us")
-    print(f"ratio twin / bare mj_step  {twin / bare:7.2f}")
+    print(f"ratio twin / bare mj_step  {twin / bare:7.2f}  (passive), {c2_step / bare:.2f} (C2)")
     print(f"ratio twin / step1+step2   {twin / split:7.2f}")
     if not args.quick:
         job = FrfJob(workers=available_workers())
