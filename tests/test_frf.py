@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from twin import modal
-from twin.frf import SteadyStateCriterion, frequency_grid, stepped_sine
-from twin.jobs import FrfJob, make_plant, run_frf
+from twin.frf import frequency_grid
+from twin.jobs import FrfJob, run_frf
 from twin.parameters import BRIDGE_PRESETS, ParameterError, TmdParameters, den_hartog_damping
 
 

@@ -1,7 +1,5 @@
 """The MJCF files: they load, every element is named, and the compiled physics is the modal model's."""
 
-import math
-
 import mujoco
 import numpy as np
 import pytest

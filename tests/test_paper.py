@@ -2,8 +2,6 @@
 
 import json
 
-import pytest
-
 from twin.paper import PaperRun, curve_jobs, run_paper
 
 

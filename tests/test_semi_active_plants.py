@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 
 from twin.frf import steady_state_point

@@ -9,18 +9,17 @@ depends on Fw through F0/Fw only (SPEC §8).
 
 from __future__ import annotations
 
-import math
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from twin.frf import CSV_COLUMNS, steady_state_point
-from twin.jobs import FrfJob, available_workers, make_plant, run_frf
+from twin.jobs import FrfJob, make_plant, run_frf
 from twin.outputs import atomic_directory, package_versions, write_csv, write_json
-from twin.parameters import DEFAULT_FORCE_AMPLITUDE, ParameterError, bridge_preset, require_finite
+from twin.parameters import DEFAULT_FORCE_AMPLITUDE, ParameterError, require_finite
 
 __all__ = ["PaperRun", "curve_jobs", "run_paper"]
 

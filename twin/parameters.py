@@ -10,7 +10,7 @@ lighter and heavier bridges were made by removing or adding local masses on the 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 __all__ = [
     "ParameterError",
