@@ -59,7 +59,8 @@ def test_an_active_negative_damping_diverges_with_a_clear_error():
         make_plant(ConstantPlusViscous(0.0, -1500.0)).run(3.0, 100.0, 30.0)
 
 
-def test_a_numerically_unstable_model_raises_naming_the_time_and_the_warning():
+def test_a_numerically_unstable_model_raises_naming_the_time_and_the_warning(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs its warning to MUJOCO_LOG.TXT in the working folder
     stiff = BridgeParameters("stiff", 1681.0, 1e15, 0.004)
     with pytest.raises(SimulationError, match=r"(MuJoCo warned at t = .* BADQACC)|(diverged at t =)"):
         make_plant(IdealDamper(), bridge=stiff).run(3.0, 100.0, 2.0)
