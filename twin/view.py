@@ -49,7 +49,7 @@ import numpy as np
 from twin.parameters import ParameterError, require_finite
 
 __all__ = ["DEFAULT_MAGNIFICATION", "DEFAULT_FRAME_RATE", "ARROW_LENGTH_PER_NEWTON", "ViewScenario",
-           "DEFAULT_SCENARIO", "Motion", "Shape", "TwinScene", "FramePoses", "build_scene", "frame_poses",
+           "DEFAULT_SCENARIO", "Motion", "Shape", "TwinScene", "FramePoses", "scene_model", "compile_scene", "build_scene", "frame_poses",
            "force_colour", "simulate_motion", "draw", "meshcat_server", "write_html", "serve",
            "resolve_scenario", "add_view_parser"]
 
@@ -226,19 +226,19 @@ def _geom_colour(model: mujoco.MjModel, geom: int) -> tuple:
 
 def _geom_shape(model: mujoco.MjModel, geom: int) -> tuple[str, tuple, np.ndarray]:
     """Returns (kind, size, correction of the local pose) of one geom."""
-    kind, size = model.geom_type[geom], model.geom_size[geom]
+    kind, size = int(model.geom_type[geom]), model.geom_size[geom]
     g = mujoco.mjtGeom
-    if kind == g.mjGEOM_BOX:
+    if kind == int(g.mjGEOM_BOX):
         return "box", tuple(2 * size), np.eye(4)
-    if kind == g.mjGEOM_SPHERE:
+    if kind == int(g.mjGEOM_SPHERE):
         return "sphere", (float(size[0]),), np.eye(4)
-    if kind == g.mjGEOM_ELLIPSOID:
+    if kind == int(g.mjGEOM_ELLIPSOID):
         return "ellipsoid", tuple(size), np.eye(4)
-    if kind == g.mjGEOM_CYLINDER:
+    if kind == int(g.mjGEOM_CYLINDER):
         return "cylinder", (2 * float(size[1]), float(size[0])), _Y_TO_Z
-    if kind == g.mjGEOM_CAPSULE:
+    if kind == int(g.mjGEOM_CAPSULE):
         return "cylinder", (2 * float(size[1] + size[0]), float(size[0])), _Y_TO_Z
-    if kind == g.mjGEOM_PLANE:  # a slab 10 mm thick below the plane; an infinite plane is drawn 40 m wide
+    if kind == int(g.mjGEOM_PLANE):  # a slab 10 mm thick below the plane; an infinite plane is drawn 40 m wide
         half = [s if s > 0 else 20.0 for s in size[:2]]
         return "box", (2 * half[0], 2 * half[1], 0.01), _translation([0, 0, -0.005])
     centre, half = model.geom_aabb[geom][:3], model.geom_aabb[geom][3:]
@@ -272,7 +272,7 @@ def build_scene(model: mujoco.MjModel) -> TwinScene:
     for tendon in range(model.ntendon):
         start, count = model.tendon_adr[tendon], model.tendon_num[tendon]
         sites = [int(model.wrap_objid[w]) for w in range(start, start + count)
-                 if model.wrap_type[w] == mujoco.mjtWrap.mjWRAP_SITE]
+                 if int(model.wrap_type[w]) == int(mujoco.mjtWrap.mjWRAP_SITE)]
         name = model.tendon(tendon).name or f"tendon_{tendon}"
         for k, (a, b) in enumerate(zip(sites[:-1], sites[1:])):
             pieces.append((tendon, a, b, len(shapes)))
@@ -294,15 +294,18 @@ def scene_model(bridge, tmd, shaker, settings) -> mujoco.MjModel:
     """Returns the compiled ``models/scene.xml`` with the given parameters (as the plant's model)."""
     from twin.model import SCENE_XML, build_spec
 
-    # scene.xml attaches the span with an empty prefix (so the names equal the plant's); MuJoCo warns
-    # that such a spec may not save correctly, which does not matter for drawing it.
-    messages = []
+    return compile_scene(build_spec(bridge, tmd, shaker, settings, path=SCENE_XML))
+
+
+def compile_scene(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """Compiles a scene spec. scene.xml attaches the span with an empty prefix (so that the names equal
+    the plant's); MuJoCo warns that such a spec may not save correctly, which does not matter here."""
     previous = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(messages.append)
+    mujoco.set_mju_user_warning(lambda message: None)
     try:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message="Attaching a spec with an empty prefix")
-            return build_spec(bridge, tmd, shaker, settings, path=SCENE_XML).compile()
+            return spec.compile()
     finally:
         mujoco.set_mju_user_warning(previous)
 
@@ -342,6 +345,9 @@ class FramePoses:
     site_pos: np.ndarray
 
 
+_SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))
+
+
 def frame_poses(model: mujoco.MjModel, motion: Motion, magnification: float) -> FramePoses:
     """Returns the poses of every body and site at every frame, coordinates magnified.
 
@@ -355,7 +361,7 @@ def frame_poses(model: mujoco.MjModel, motion: Motion, magnification: float) -> 
     columns = []
     for joint in range(model.njnt):
         name = model.joint(joint).name
-        if name in motion.qpos and model.jnt_type[joint] in (mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE):
+        if name in motion.qpos and int(model.jnt_type[joint]) in _SCALAR_JOINTS:
             address = int(model.jnt_qposadr[joint])
             rest = model.qpos0[address]
             columns.append((address, rest + magnification * (np.asarray(motion.qpos[name], dtype=float) - rest)))
@@ -632,9 +638,9 @@ def static_page(commands: list[bytes], title: str, caption_text: str) -> str:
     """
     import base64
 
-    from meshcat.servers.zmqserver import VIEWER_ROOT
+    import meshcat
 
-    script = (Path(VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")
+    script = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text(encoding="utf-8")
     blobs = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in commands)
     return f"""<!DOCTYPE html>
 <html>
