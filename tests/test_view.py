@@ -65,7 +65,7 @@ def test_replayed_poses_equal_mujocos_own_kinematics_of_the_run(run, model):
     motion, record, _ = run
     from twin.jobs import make_plant
 
-    plant = make_plant(replace(DEFAULT_SCENARIO.job, plant="twin"))
+    plant = make_plant(DEFAULT_SCENARIO.job)
     last = Motion(time=motion.time[-1:], qpos={k: v[-1:] for k, v in motion.qpos.items()},
                   damper_force=motion.damper_force[-1:])
     for name, values in last.qpos.items():
@@ -120,7 +120,7 @@ def test_force_colour_is_monotone_symmetric_and_saturates_at_the_rated_force():
 def test_actual_force_is_the_clipped_desired_force_at_every_tick(run):
     """The logged commands line up with the record: f_act is the ideal damper (7)-(8) of f_des."""
     _, record, commands = run
-    damper = IdealDamper(residual_force=DEFAULT_SCENARIO.job.residual_force)
+    damper = IdealDamper(residual_force=DEFAULT_SCENARIO.residual_force)
     # f_act of step k is computed from f_des and the stroke velocity of that same step.
     expected = [damper.force(c, x, v) for c, x, v in zip(commands.command, record.stroke, record.stroke_velocity)]
     np.testing.assert_array_equal(record.damper_force, expected)
@@ -166,25 +166,33 @@ def _alive(pid: int) -> bool:
     return True
 
 
-@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
-def test_live_view_serves_then_stops_its_server_leaving_no_orphan(stop):
+def test_live_view_serves_then_stops_its_server_leaving_no_orphan():
+    """Ctrl-C (SIGINT) and SIGTERM both end ``twin view`` with its meshcat server gone (meshcat alone
+    leaves an orphan server on SIGTERM). The two runs go side by side to save time."""
     env = dict(os.environ, PYTHONPATH=str(ROOT), MUJOCO_GL="disable")
-    process = subprocess.Popen([sys.executable, "-m", "twin", "view", "--duration", "0.5"], cwd=ROOT, env=env,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    runs = {stop: subprocess.Popen([sys.executable, "-m", "twin", "view", "--duration", "0.5"], cwd=ROOT, env=env,
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            for stop in (signal.SIGINT, signal.SIGTERM)}
+    servers = {}
     try:
-        line = process.stdout.readline()
-        found = re.search(r"open (\S+) .*meshcat server pid (\d+)", line)
-        assert found, line + process.stderr.read()
-        url, server = found.group(1), int(found.group(2))
-        with urllib.request.urlopen(url, timeout=10) as response:
-            assert response.status == 200 and b"meshcat" in response.read().lower()
-        assert _alive(server)
-        process.send_signal(stop)
-        assert process.wait(timeout=20) == 0
+        for stop, process in runs.items():
+            line = process.stdout.readline()
+            found = re.search(r"open (\S+) .*meshcat server pid (\d+)", line)
+            assert found, line + process.stderr.read()
+            url, server = found.group(1), int(found.group(2))
+            servers[stop] = url, server
+            with urllib.request.urlopen(url, timeout=10) as response:
+                assert response.status == 200 and b"meshcat" in response.read().lower()
+            assert _alive(server)
+            process.send_signal(stop)
+        for stop, process in runs.items():
+            assert process.wait(timeout=20) == 0, process.stderr.read()
     finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait()
-    assert not _alive(server), "the meshcat server outlived twin view"
-    with pytest.raises(OSError):
-        urllib.request.urlopen(url, timeout=2)
+        for process in runs.values():
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+    for stop, (url, server) in servers.items():
+        assert not _alive(server), f"the meshcat server outlived twin view after {stop.name}"
+        with pytest.raises(OSError):
+            urllib.request.urlopen(url, timeout=2)

@@ -38,10 +38,11 @@ def test_page_draws_the_model_plays_and_loops_without_errors(pages):
         first_time = model.animation_time()
         model.page.wait_for_timeout(300)
         assert model.animation_time() != first_time
-        # ... and loops: past twice its length it still runs, at a time inside the clip.
-        model.page.wait_for_timeout(int(1000 * 2 * DURATION))
+        # ... and loops: started 0.1 s before its end, half a second later it still runs, near its start.
+        model.page.evaluate(f"() => viewer.animator.seek({DURATION - 0.1})")
+        model.page.wait_for_timeout(500)
         assert model.page.evaluate("() => viewer.animator.actions.every(a => a.isRunning())")
-        assert 0 <= model.animation_time() <= DURATION + 0.05
+        assert 0 <= model.animation_time() < DURATION - 0.1
 
         # Frames half an excitation period (3 Hz) apart look different; the same frame twice is the
         # same picture (so the difference is the motion, not rendering noise).

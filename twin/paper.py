@@ -20,6 +20,7 @@ from twin.frf import CSV_COLUMNS, steady_state_point
 from twin.jobs import FrfJob, make_plant, run_frf
 from twin.outputs import atomic_directory, package_versions, write_csv, write_json
 from twin.parameters import DEFAULT_FORCE_AMPLITUDE, ParameterError, require_finite
+from twin.report import write_report
 
 __all__ = ["PaperRun", "curve_jobs", "run_paper"]
 
@@ -140,6 +141,7 @@ def run_paper(out: Path, run: PaperRun, verbose: bool = True) -> dict:
         paper_report.write_figures(staging, run, jobs, curves, loops, summary)
         write_json(staging / "summary.json", summary)
         (staging / "claims.md").write_text(paper_report.claims_markdown(summary))
+        write_report(staging, summary)
     if verbose:
         print(paper_report.claims_markdown(summary), end="")
     return summary

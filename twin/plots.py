@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_frf"]
+__all__ = ["plot_frf", "plot_time_histories", "plot_force_tracking", "plot_force_displacement"]
 
 STYLE = {"figure.dpi": 120, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9, "legend.fontsize": 8}
 
@@ -52,6 +52,75 @@ def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndar
         ax_force.plot(f, result.column("damper_force_peak_n"), "--", color="C2", label="peak damper force")
         ax_force.set_ylabel("peak damper force [N]", color="C2")
         ax_stroke.set_xlabel("excitation frequency [Hz]")
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+
+
+def plot_time_histories(path: Path, time, deck_displacement, stroke, title: str) -> None:
+    """Saves the time histories of the deck displacement x1 and the stroke x_d (in mm against s).
+
+    Args:
+      path: PNG file.
+      time: [s]; deck_displacement: x1 [m]; stroke: x_d [m] (e.g. from a :class:`twin.simulation.Record`).
+      title: figure title (says what ran).
+    """
+    with plt.rc_context(STYLE):
+        fig, (ax_deck, ax_stroke) = plt.subplots(2, 1, figsize=(7.0, 4.6), sharex=True)
+        ax_deck.plot(time, 1e3 * np.asarray(deck_displacement), color="C0", lw=0.9)
+        ax_deck.set_ylabel("deck $x_1$ [mm]")
+        ax_deck.set_title(title)
+        ax_stroke.plot(time, 1e3 * np.asarray(stroke), color="C3", lw=0.9)
+        ax_stroke.set_ylabel("stroke $x_d$ [mm]")
+        ax_stroke.set_xlabel("time [s]")
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+
+
+def plot_force_tracking(path: Path, time, desired_force, actual_force, title: str, last_seconds: float = 1.0) -> None:
+    """Saves the desired force f_des and the damper force f_act against time, over the last seconds.
+
+    Args:
+      path: PNG file.
+      time: [s]; desired_force: f_des [N] (the controller's command); actual_force: f_act [N].
+      title: figure title.
+      last_seconds: length of the window shown at the end of the run [s] (a few cycles stay legible).
+    """
+    time, desired, actual = (np.asarray(a, dtype=float) for a in (time, desired_force, actual_force))
+    keep = time >= time[-1] - last_seconds
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(7.0, 3.2))
+        ax.plot(time[keep], desired[keep], "k--", lw=0.9, label="desired $f_{des}$")
+        ax.plot(time[keep], actual[keep], color="C3", lw=1.2, label="damper $f_{act}$")
+        ax.axhline(0, color="0.5", lw=0.6)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("force [N]")
+        ax.set_title(title)
+        ax.legend(loc="upper right")
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+
+
+def plot_force_displacement(path: Path, loops: list[tuple[str, np.ndarray, np.ndarray]], title: str) -> None:
+    """Saves force-displacement loops: damper force f_act [N] against the stroke x_d [mm].
+
+    Args:
+      path: PNG file.
+      loops: (label, stroke [m], force [N]) per loop, e.g. the last cycles of a steady run.
+      title: figure title.
+    """
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(4.8, 4.0))
+        for i, (label, stroke, force) in enumerate(loops):
+            ax.plot(1e3 * np.asarray(stroke), force, color=f"C{(3 + i) % 10}", lw=1.0, label=label)
+        ax.axhline(0, color="0.5", lw=0.6)
+        ax.axvline(0, color="0.5", lw=0.6)
+        ax.set_xlabel("stroke $x_d$ [mm]")
+        ax.set_ylabel("damper force $f_{act}$ [N]")
+        ax.set_title(title)
+        ax.legend(loc="upper left")
         fig.tight_layout()
         fig.savefig(path)
         plt.close(fig)

@@ -36,11 +36,12 @@ import io
 import math
 import os
 import signal
+import sys
 import tempfile
 import threading
 import time
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import mujoco
@@ -74,26 +75,31 @@ _ROOT = "twin"
 # ------------------------------------------------------------------------------------------------
 
 
-def _default_job():
-    from twin.jobs import FrfJob
-
-    return FrfJob(bridge="nominal", controller="C2", damping_gain=0.7, residual_force=2.0, damper="ideal",
-                  force_amplitude=230.0, frequency_source="zero_crossings", plant="twin", refined_peaks=0)
-
-
 @dataclass(frozen=True)
 class ViewScenario:
-    """A harmonic run to watch: the plant of an FRF job held at one frequency from rest.
+    """A harmonic run to watch: one configuration of the twin held at one frequency from rest.
 
     Attributes:
       name: shown in the page title.
-      job: the plant (bridge, MR-STMD control law, damper, Fw) as an :class:`twin.jobs.FrfJob`.
+      bridge: bridge preset (nominal, lighter, heavier).
+      controller: none, passive, C1, C2 or C3 (as ``twin frf --controller``).
+      damping_gain: beta [-].
+      residual_force: F0 of the damper [N].
+      damper: damper model name.
+      force_amplitude: Fw [N].
+      frequency_source: how C1-C3 know the frequency: zero_crossings (the paper's estimator) or known.
       frequency_hz: excitation frequency [Hz].
       duration: simulated time [s].
     """
 
     name: str = "default"
-    job: object = field(default_factory=_default_job)
+    bridge: str = "nominal"
+    controller: str = "C2"
+    damping_gain: float = 0.7
+    residual_force: float = 2.0
+    damper: str = "ideal"
+    force_amplitude: float = 230.0
+    frequency_source: str = "zero_crossings"
     frequency_hz: float = 3.0
     duration: float = 10.0
 
@@ -102,13 +108,21 @@ class ViewScenario:
         require_finite("duration", self.duration, "s", minimum=0, maximum=600)
 
     @property
+    def job(self):
+        """Returns the plant's configuration as a :class:`twin.jobs.FrfJob` (validates every field)."""
+        from twin.jobs import FrfJob
+
+        return FrfJob(bridge=self.bridge, controller=self.controller, damping_gain=self.damping_gain,
+                      residual_force=self.residual_force, damper=self.damper, force_amplitude=self.force_amplitude,
+                      frequency_source=self.frequency_source, plant="twin", refined_peaks=0)
+
+    @property
     def description(self) -> str:
         """Returns one line saying what runs."""
-        j = self.job
-        law = {"none": "MR-STMD locked", "passive": f"passive TMD {j.damping_gain:g} c2"}.get(
-            j.controller, f"{j.controller} at damping gain {j.damping_gain:g}")
-        return (f"{self.name}: {j.bridge} bridge, {law}, {j.damper} damper, F0 = {j.residual_force:g} N, "
-                f"Fw = {j.force_amplitude:g} N at {self.frequency_hz:g} Hz from rest, {self.duration:g} s")
+        law = {"none": "MR-STMD locked", "passive": f"passive TMD {self.damping_gain:g} c2"}.get(
+            self.controller, f"{self.controller} at damping gain {self.damping_gain:g}")
+        return (f"{self.name}: {self.bridge} bridge, {law}, {self.damper} damper, F0 = {self.residual_force:g} N, "
+                f"Fw = {self.force_amplitude:g} N at {self.frequency_hz:g} Hz from rest, {self.duration:g} s")
 
 
 #: The built-in scenario: nominal bridge, C2 at damping gain 0.7, F0 = 2 N, ideal damper (8), Fw = 230 N
@@ -294,18 +308,36 @@ def scene_model(bridge, tmd, shaker, settings) -> mujoco.MjModel:
     """Returns the compiled ``models/scene.xml`` with the given parameters (as the plant's model)."""
     from twin.model import SCENE_XML, build_spec
 
-    return compile_scene(build_spec(bridge, tmd, shaker, settings, path=SCENE_XML))
+    with _quiet_empty_prefix():
+        return compile_scene(build_spec(bridge, tmd, shaker, settings, path=SCENE_XML))
 
 
 def compile_scene(spec: mujoco.MjSpec) -> mujoco.MjModel:
-    """Compiles a scene spec. scene.xml attaches the span with an empty prefix (so that the names equal
-    the plant's); MuJoCo warns that such a spec may not save correctly, which does not matter here."""
+    """Compiles a scene spec without MuJoCo's warning about its empty attach prefix."""
+    with _quiet_empty_prefix():
+        return spec.compile()
+
+
+@contextlib.contextmanager
+def _quiet_empty_prefix():
+    """scene.xml attaches the span with an empty prefix (so that the names equal the plant's); MuJoCo
+    warns, on stderr and as a UserWarning, that such a spec may not save correctly, which does not
+    matter for drawing it. Other MuJoCo warnings still reach the previous handler."""
     previous = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(lambda message: None)
+
+    def handler(message):
+        if "empty prefix" in message:
+            return
+        if previous is not None:
+            previous(message)
+        else:
+            sys.stderr.write(f"WARNING: {message}\n")
+
+    mujoco.set_mju_user_warning(handler)
     try:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message="Attaching a spec with an empty prefix")
-            return spec.compile()
+            yield
     finally:
         mujoco.set_mju_user_warning(previous)
 
@@ -447,7 +479,7 @@ def simulate_motion(scenario: ViewScenario, frame_rate: float = DEFAULT_FRAME_RA
     from twin.jobs import make_plant
 
     require_finite("frame_rate", frame_rate, "1/s", minimum=0, maximum=1000)
-    job = replace(scenario.job, plant="twin")
+    job = scenario.job
     plant = make_plant(job)
     plant.controller = commands = CommandLog(plant.controller)
     plant.reset()
@@ -739,8 +771,6 @@ def _interrupt(signum, frame):
 
 
 def _view(args) -> int:
-    import sys
-
     scenario = resolve_scenario(args.scenario)
     if args.duration is not None:
         scenario = replace(scenario, duration=args.duration)
