@@ -71,7 +71,8 @@ def test_index_shows_every_figure_with_its_caption_the_claims_and_parameters(rep
     pngs = sorted(p.name for p in out.glob("*.png"))
     # The paper's figures and the report's own: FRF with references, time histories, tracking, loop.
     assert {"fig8_frf.png", "fig9_equivalent.png", "fig10_loops.png", "fig11_residual_force.png",
-            "fig_frf_references.png", "fig_time_histories.png", "fig_force_tracking.png", "fig_run_loop.png"} <= set(pngs)
+            "fig_frf_references.png", "fig_time_histories.png", "fig_force_tracking.png",
+            "fig_run_loop.png"} <= set(pngs)
     assert sorted(page.images) == pngs
     assert [c for c in page.captions] == [CAPTIONS[name] for name in page.images]
     # Claims: every claim of summary.json, word for word, with the twin's number.

@@ -20,8 +20,8 @@ from twin.cli import main
 from twin.dampers import IdealDamper
 from twin.model import SCENE_XML, build_spec
 from twin.parameters import ShakerParameters, SimulationSettings, TmdParameters, bridge_preset
-from twin.view import (DEFAULT_SCENARIO, HOT_COLOUR, CommandRecorder, Motion, build_scene, compile_scene, draw, force_colour,
-                       frame_poses, scene_model, simulate_motion)
+from twin.view import (DEFAULT_SCENARIO, HOT_COLOUR, CommandRecorder, Motion, build_scene, compile_scene, draw,
+                       force_colour, frame_poses, scene_model, simulate_motion)
 
 ROOT = Path(__file__).resolve().parent.parent
 PARAMETERS = (bridge_preset("nominal"), TmdParameters(), ShakerParameters(), SimulationSettings())
@@ -100,7 +100,8 @@ def test_magnification_scales_every_displacement_exactly(run, model, magnificati
     np.testing.assert_allclose(poses.body_pos[:, armature, 2] - rest.body_pos[0, armature, 2],
                                magnification * (x1 + ya), atol=1e-12)
     # Horizontal positions do not move; the rotor turns by the magnified angle about -y.
-    np.testing.assert_allclose(poses.body_pos[:, mass, :2], np.broadcast_to(rest.body_pos[0, mass, :2], (len(x1), 2)), atol=1e-12)
+    at_rest = np.broadcast_to(rest.body_pos[0, mass, :2], (len(x1), 2))
+    np.testing.assert_allclose(poses.body_pos[:, mass, :2], at_rest, atol=1e-12)
     rotor = model.body("mr_stmd/rotor").id
     angle = 2 * np.arctan2(-poses.body_quat[:, rotor, 2], poses.body_quat[:, rotor, 0])
     np.testing.assert_allclose(angle, magnification * motion.qpos["mr_stmd/rotor_angle"], atol=1e-12)

@@ -64,17 +64,21 @@ def test_page_draws_the_model_plays_and_loops_without_errors(pages):
 
 
 def save_screenshot(png: Path) -> None:
-    """Writes a screenshot of the default scene (2 s in, 960 x 600) for the README."""
+    """Writes a screenshot of the default scene for the README (960 x 600), paused at the frame of the
+    largest damper force in the last two seconds of a 6 s run."""
     import tempfile
 
     with tempfile.TemporaryDirectory() as folder:
         html = Path(folder) / "twin.html"
-        write_html(html, replace(DEFAULT_SCENARIO, duration=4.0))
+        motion = write_html(html, replace(DEFAULT_SCENARIO, duration=6.0))[1]
+        late = motion.time >= motion.time[-1] - 2.0
+        moment = motion.time[late][np.argmax(np.abs(motion.damper_force[late]))]
         with browser() as chromium:
             page = Page(chromium, html)
             page.page.set_viewport_size({"width": 960, "height": 600})
             page.wait_for_canvas()
-            page.page.wait_for_timeout(2000)
+            page.page.evaluate(f"() => {{ viewer.animator.pause(); viewer.animator.seek({moment}); }}")
+            page.page.wait_for_timeout(500)
             page.page.screenshot(path=str(png))
 
 

@@ -91,8 +91,8 @@ def plot_force_tracking(path: Path, time, desired_force, actual_force, title: st
     keep = time >= time[-1] - last_seconds
     with plt.rc_context(STYLE):
         fig, ax = plt.subplots(figsize=(7.0, 3.2))
-        ax.plot(time[keep], desired[keep], "k--", lw=0.9, label="desired $f_{des}$")
-        ax.plot(time[keep], actual[keep], color="C3", lw=1.2, label="damper $f_{act}$")
+        ax.plot(time[keep], actual[keep], color="C3", lw=1.6, label="damper $f_{act}$")
+        ax.plot(time[keep], desired[keep], "k--", lw=0.9, label="desired $f_{des}$")  # on top: both stay visible
         ax.axhline(0, color="0.5", lw=0.6)
         ax.set_xlabel("time [s]")
         ax.set_ylabel("force [N]")

@@ -129,7 +129,9 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def _number(value, digits: int = 4) -> str:
-    if isinstance(value, bool) or value is None:
+    if value is None:  # a NaN in summary.json
+        return "-"
+    if isinstance(value, bool):
         return html.escape(str(value))
     if isinstance(value, (int, float)):
         return f"{value:.{digits}g}" if math.isfinite(value) else "-"
@@ -199,7 +201,8 @@ def write_report(folder: Path, summary: dict | None = None, *, animation_duratio
                               _number(r.get("frequency_at_max_hz")),
                               _number(100 * r["improvement_over_passive"], 3) + " %"
                               if isinstance(r.get("improvement_over_passive"), (int, float)) else "-",
-                              _number(r.get("f_cl_hz")), _number(r.get("f_cu_hz")), _number(r.get("max_damper_force_n")),
+                              _number(r.get("f_cl_hz")), _number(r.get("f_cu_hz")),
+                              _number(r.get("max_damper_force_n")),
                               _number(r.get("guard_active_points")), _number(r.get("unsteady_points"))]
                              for key, r in curves.items()]))
     parts.append("<h2>Figures</h2>")

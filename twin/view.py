@@ -50,12 +50,12 @@ import numpy as np
 from twin.parameters import ParameterError, require_finite
 
 __all__ = ["DEFAULT_MAGNIFICATION", "DEFAULT_FRAME_RATE", "ARROW_LENGTH_PER_NEWTON", "ViewScenario",
-           "DEFAULT_SCENARIO", "Motion", "Shape", "TwinScene", "FramePoses", "scene_model", "compile_scene", "build_scene", "frame_poses",
-           "force_colour", "simulate_motion", "draw", "meshcat_server", "write_html", "serve",
+           "DEFAULT_SCENARIO", "Motion", "Shape", "TwinScene", "FramePoses", "scene_model", "compile_scene",
+           "build_scene", "frame_poses", "force_colour", "CommandLog", "CommandRecorder", "static_page", "caption", "simulate_motion", "draw", "meshcat_server", "write_html", "serve",
            "resolve_scenario", "add_view_parser"]
 
 #: Default magnification of every displacement and rotation in the animation [-].
-DEFAULT_MAGNIFICATION = 20.0
+DEFAULT_MAGNIFICATION = 10.0
 #: Default animation frame rate [frames/s]; the 1 kHz run is sampled every 40 steps.
 DEFAULT_FRAME_RATE = 25.0
 #: Length of the force arrow per newton of damper force [m/N] (40 N -> 0.4 m).
@@ -233,7 +233,8 @@ def _geom_colour(model: mujoco.MjModel, geom: int) -> tuple:
         if texture >= 0:  # a textured geom is drawn in its texture's mean colour
             start = model.tex_adr[texture]
             count = model.tex_width[texture] * model.tex_height[texture] * model.tex_nchannel[texture]
-            pixels = np.asarray(model.tex_data[start:start + count], dtype=float).reshape(-1, model.tex_nchannel[texture])
+            channels = model.tex_nchannel[texture]
+            pixels = np.asarray(model.tex_data[start:start + count], dtype=float).reshape(-1, channels)
             rgba[:3] *= pixels[:, :3].mean(axis=0) / 255.0
     return tuple(float(c) for c in rgba)
 
@@ -291,7 +292,8 @@ def build_scene(model: mujoco.MjModel) -> TwinScene:
         for k, (a, b) in enumerate(zip(sites[:-1], sites[1:])):
             pieces.append((tendon, a, b, len(shapes)))
             shapes.append(Shape(f"{_ROOT}/tendons/{_safe(name)}/piece_{k}", "cylinder",
-                                (1.0, float(model.tendon_width[tendon])), tuple(float(c) for c in model.tendon_rgba[tendon]),
+                                (1.0, float(model.tendon_width[tendon])),
+                                tuple(float(c) for c in model.tendon_rgba[tendon]),
                                 -1, np.eye(4), f"tendon {name} piece {k}"))
     try:
         rated = float(model.numeric(_RATED_FORCE).data[0])
@@ -695,10 +697,11 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 """
 
 
-def caption(scenario: ViewScenario, magnification: float) -> str:
+def caption(scenario: ViewScenario, magnification: float, rated_force: float = _FALLBACK_RATED_FORCE) -> str:
     """Returns the line printed under the animation (what is shown and at what scale)."""
     return (f"{scenario.description}. Displacements and rotations x{magnification:g}. Cantilever grey -> red "
-            f"with |f_act| up to the rated 40 N; arrow: force on the mass, {1000 * ARROW_LENGTH_PER_NEWTON:g} mm/N.")
+            f"with |f_act| up to the rated {rated_force:g} N; arrow: force on the mass, "
+            f"{1000 * ARROW_LENGTH_PER_NEWTON:g} mm/N.")
 
 
 def _atomic_write(path: Path, text: str) -> None:
@@ -739,7 +742,8 @@ def write_html(path: Path, scenario: ViewScenario = DEFAULT_SCENARIO, magnificat
     scene, motion = prepared[:2]
     recorder = CommandRecorder()
     draw(meshcat.Visualizer(window=recorder), scene, motion, magnification)
-    _atomic_write(path, static_page(recorder.commands, f"MR-STMD twin: {scenario.name}", caption(scenario, magnification)))
+    _atomic_write(path, static_page(recorder.commands, f"MR-STMD twin: {scenario.name}",
+                                    caption(scenario, magnification, scene.rated_force)))
     return prepared
 
 
@@ -752,8 +756,8 @@ def serve(scenario: ViewScenario = DEFAULT_SCENARIO, magnification: float = DEFA
     try:
         with meshcat_server() as (vis, process, url):
             draw(vis, scene, motion, magnification)
-            out(f"twin view: open {url}  (meshcat server pid {process.pid}; {caption(scenario, magnification)}) "
-                "Ctrl-C stops it.", flush=True)
+            text = caption(scenario, magnification, scene.rated_force)
+            out(f"twin view: open {url}  (meshcat server pid {process.pid}; {text}) Ctrl-C stops it.", flush=True)
             while process.poll() is None:
                 time.sleep(0.2)
             raise RuntimeError(f"the meshcat server stopped by itself (exit code {process.returncode})")
