@@ -564,7 +564,7 @@ def draw(vis, scene: TwinScene, motion: Motion, magnification: float = DEFAULT_M
         with animation.at_frame(vis, k) as frame:
             for body in moving:
                 frame[scene.body_path(body)].set_transform(_pose(poses.body_pos[k, body], poses.body_quat[k, body]))
-            for tendon, a, b, index in scene.tendon_pieces:
+            for _, a, b, index in scene.tendon_pieces:
                 matrix, length = _segment_pose(poses.site_pos[k, a], poses.site_pos[k, b])
                 node = frame[scene.shapes[index].path]
                 node.set_transform(matrix)
@@ -789,7 +789,7 @@ def _view(args) -> int:
     try:
         serve(scenario, args.magnification)
     except KeyboardInterrupt:
-        print("twin view: stopped; meshcat server closed", file=sys.stderr)
+        print("twin view: stopped (no meshcat server left running)", file=sys.stderr)
     return 0
 
 
