@@ -223,11 +223,14 @@ class SimulationSettings:
       timestep: physics step [s]; the control period is an integer multiple of it.
       control_period: [s] (1 kHz, as the paper's fixed-step simulation and its dSPACE controller).
       integrator: MuJoCo integrator name ('implicitfast' or 'RK4'; see README 'Numerics').
+      divergence_limit: [m] a deck displacement or stroke beyond this ends the run as diverged (1 m for the
+        Empa prototype, whose LVDT reads +-25 mm; a full-scale bridge needs a larger one).
     """
 
     timestep: float = 1e-3
     control_period: float = 1e-3
     integrator: str = "implicitfast"
+    divergence_limit: float = 1.0
 
     def __post_init__(self):
         require_finite("timestep", self.timestep, "s", minimum=0, maximum=0.01)
@@ -236,6 +239,7 @@ class SimulationSettings:
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ParameterError(f"control_period = {self.control_period:g} s is out of range; allowed: "
                                  f"an integer multiple of timestep = {self.timestep:g} s")
+        require_finite("divergence_limit", self.divergence_limit, "m", minimum=0, maximum=1e3)
         if self.integrator not in ("implicitfast", "RK4", "Euler", "implicit"):
             raise ParameterError(f"integrator = {self.integrator!r} is unknown; allowed: implicitfast, RK4, Euler, "
                                  "implicit ('discrete' adds about 1 % numerical damping at 3 Hz and is excluded)")
@@ -264,3 +268,76 @@ def default_frequency_range(bridge: BridgeParameters) -> tuple[float, float]:
 def as_dict(*parameter_sets) -> dict:
     """Returns the dataclasses as one JSON-ready dict keyed by class."""
     return {type(p).__name__: asdict(p) for p in parameter_sets}
+
+
+# ------------------------------------------------------------------------------------------------
+# Wolgograd (Volgograd) Bridge at full scale: a similitude image of the Empa prototype
+# ------------------------------------------------------------------------------------------------
+# Published (research/literature.md §1): the deck vibrated at 0.45 Hz with amplitudes up to 40 cm (May
+# 2010, before the retrofit); 12 MR-STMDs of 5.2 t each were installed in 2011 on the three over-water spans.
+# Not published: the modal mass and damping of the mode, the distribution of the units, their springs,
+# dampers, strokes and geometry. ASSUMPTIONS, stated here and in docs/readme/scenarios.md:
+#  * the 12 units act as ONE equivalent MR-STMD at the anti-node: identical units tuned to one mode and
+#    driven by the same law move in phase, so their modal masses, stiffnesses, damper forces add; an
+#    equivalent mass of 12 x 5.2 t = 62.4 t assumes every unit sits near an anti-node (mode shape 1).
+#  * mass ratio mu = 1.566 %, that of the Empa prototype (26.325 kg / 1681 kg), inside the 1-5 % usual for
+#    TMD retrofits of bridges: modal mass m1 = 62.4 t / mu = 3985 t. With the same mu, the same damping
+#    ratio and Den Hartog tuning the full-scale twin is dynamically similar to the prototype, so the paper's
+#    dimensionless results carry over and the scenario checks the twin at that scale.
+#  * damping ratio zeta1 = 0.4 %, the Empa span's; EN 1991-1-4 Annex F suggests a structural logarithmic
+#    decrement of about 0.02-0.04 (zeta = 0.3-0.6 %) for steel and composite bridges (quoted from memory).
+#  * every MR-STMD quantity scales from the prototype with mass scale lambda_M = 62400 / 26.325 = 2370,
+#    time scale lambda_T = 3.145 / 0.45 = 6.99 and length scale lambda_L = 9.07, the ratio of the 40 cm
+#    amplitude to the prototype's locked resonant amplitude under its Fw = 230 N (4.41 cm): force scale
+#    lambda_M lambda_L / lambda_T^2 = 440 (the prototype's 40 N damper -> 17.6 kN, 1.47 kN per unit;
+#    F0 = 2 N -> 880 N), stiffness k2 by Den Hartog tuning, lever arm 1.125 m x lambda_L = 10.2 m and rotor
+#    inertia x lambda_M lambda_L^2 (in the twin the lever arm is only the transmission ratio of the rotary
+#    damper: J / L^2 stays 2.7 % of m2 and the rotor turns through the prototype's angles).
+WOLGOGRAD_FREQUENCY = 0.45  # Hz, literature.md §1
+WOLGOGRAD_AMPLITUDE = 0.40  # m, literature.md §1 (uncontrolled, 2010)
+WOLGOGRAD_UNITS = 12
+WOLGOGRAD_UNIT_MASS = 5200.0  # kg, literature.md §1
+_PROTOTYPE_TMD = TmdParameters()
+_PROTOTYPE_MASS_RATIO = _PROTOTYPE_TMD.moving_mass / _NOMINAL_MASS
+_MASS_SCALE = WOLGOGRAD_UNITS * WOLGOGRAD_UNIT_MASS / _PROTOTYPE_TMD.moving_mass
+_TIME_SCALE = _NOMINAL_FREQUENCY / WOLGOGRAD_FREQUENCY
+
+
+def locked_resonant_amplitude(bridge: BridgeParameters, tmd: TmdParameters, force_amplitude: float) -> float:
+    """Returns the steady amplitude [m] of the deck with the MR-STMD locked (mass m1 + block mass) under
+    Fw sin(omega t) at the locked resonance: Fw / (c1 omega_locked), c1 = 2 zeta1 m1 omega1 (light damping)."""
+    omega_locked = math.sqrt(bridge.modal_stiffness / (bridge.modal_mass + tmd.block_mass))
+    return force_amplitude / (bridge.modal_damping * omega_locked)
+
+
+_LENGTH_SCALE = WOLGOGRAD_AMPLITUDE / locked_resonant_amplitude(
+    BRIDGE_PRESETS["nominal"], _PROTOTYPE_TMD, DEFAULT_FORCE_AMPLITUDE)
+#: Force scale of the similitude [-]: multiplies the prototype's forces (damper rating, F0, Fw).
+WOLGOGRAD_FORCE_SCALE = _MASS_SCALE * _LENGTH_SCALE / _TIME_SCALE**2
+#: Length scale of the similitude [-]: multiplies the prototype's strokes and sensor thresholds.
+WOLGOGRAD_LENGTH_SCALE = _LENGTH_SCALE
+#: Time scale of the similitude [-]: multiplies the prototype's periods and time constants.
+WOLGOGRAD_TIME_SCALE = _TIME_SCALE
+
+WOLGOGRAD_BRIDGE = _bridge_from_frequency(
+    "wolgograd", WOLGOGRAD_UNITS * WOLGOGRAD_UNIT_MASS / _PROTOTYPE_MASS_RATIO
+    * (2 * math.pi * WOLGOGRAD_FREQUENCY) ** 2, WOLGOGRAD_FREQUENCY, _DAMPING_RATIO)
+WOLGOGRAD_TMD = TmdParameters(
+    moving_mass=WOLGOGRAD_UNITS * WOLGOGRAD_UNIT_MASS,
+    # Den Hartog tuning f2 = f1 / (1 + mu), as the prototype's k2 (9966 N/m gives 3.097 Hz = 3.145 / 1.0157).
+    spring_stiffness=WOLGOGRAD_UNITS * WOLGOGRAD_UNIT_MASS
+    * (2 * math.pi * WOLGOGRAD_FREQUENCY / (1 + _PROTOTYPE_MASS_RATIO)) ** 2,
+    lever_arm=_LEVER_ARM * _LENGTH_SCALE,
+    rotor_inertia=_ROTOR_INERTIA * _MASS_SCALE * _LENGTH_SCALE**2,
+    rotor_mass=(_BEAM_MASS + _DISC_MASS) * _MASS_SCALE)
+#: The exciter of the full-scale twin stands for the wind's resonant force (vortex shedding locked in);
+#: scaled so that its armature strokes and its centring loop (far below the deck's frequency) are similar.
+WOLGOGRAD_SHAKER = ShakerParameters(shaking_mass=32.5 * _MASS_SCALE, centering_frequency=0.5 / _TIME_SCALE)
+#: The 1 m divergence limit of the prototype scaled by lambda_L (9.1 m): a 40 cm run must not stop.
+WOLGOGRAD_SETTINGS = SimulationSettings(divergence_limit=round(SimulationSettings().divergence_limit * _LENGTH_SCALE, 1))
+#: Fw [N] that drives the locked full-scale deck to 40 cm at its resonance.
+WOLGOGRAD_FORCE_AMPLITUDE = WOLGOGRAD_AMPLITUDE / locked_resonant_amplitude(WOLGOGRAD_BRIDGE, WOLGOGRAD_TMD, 1.0)
+
+FULL_SCALE_BRIDGES: dict[str, BridgeParameters] = {"wolgograd": WOLGOGRAD_BRIDGE}
+TMD_PRESETS: dict[str, TmdParameters] = {"prototype": _PROTOTYPE_TMD, "wolgograd": WOLGOGRAD_TMD}
+SHAKER_PRESETS: dict[str, ShakerParameters] = {"prototype": ShakerParameters(), "wolgograd": WOLGOGRAD_SHAKER}

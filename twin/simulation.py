@@ -29,7 +29,8 @@ from twin.parameters import (BridgeParameters, ShakerParameters, SimulationSetti
 __all__ = ["SimulationError", "Record", "TwinPlant", "DIVERGENCE_LIMIT"]
 
 # A stroke or deck displacement beyond this is no longer a vibration of the prototype (the LVDT reads
-# +-25 mm): the run is reported as diverged rather than continued.
+# +-25 mm): the run is reported as diverged rather than continued. The default of
+# SimulationSettings.divergence_limit, which a full-scale bridge raises.
 DIVERGENCE_LIMIT = 1.0  # m
 
 
@@ -75,15 +76,22 @@ class TwinPlant:
       damper: damper model with ``reset()`` and ``force(command, stroke, stroke_velocity) -> f``.
       locked: lock the MR-STMD mass to the deck (the 'none' reference).
       energy: record MuJoCo's total energy (slower; for the energy-balance check).
+      modal_mass_schedule: optional ``m1(t)`` [kg], vectorised over a time array: a bridge whose modal
+        mass changes during the run (snow, a crowd); the deck body's mass is set to m1(t) less the
+        rotor's before every step (MuJoCo recomputes the mass matrix from ``model.body_mass`` at each
+        step). The velocity is kept across a change, so a sudden change does not conserve momentum;
+        schedules meant here change slowly against a period.
     """
 
     def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
                  settings: SimulationSettings, controller, damper, *, locked: bool = False,
-                 energy: bool = False):
+                 energy: bool = False, modal_mass_schedule=None):
         self.bridge, self.tmd, self.shaker, self.settings = bridge, tmd, shaker, settings
         self.controller, self.damper, self.locked = controller, damper, locked
+        self.modal_mass_schedule = modal_mass_schedule
         self.built: BuiltModel = build_model(bridge, tmd, shaker, settings, locked=locked, energy=energy)
         self.model = self.built.model
+        self.deck_body = self.model.body("deck").id
         self.data = mujoco.MjData(self.model)
         self.energy = energy
         self.measurements = Measurements()
@@ -92,6 +100,7 @@ class TwinPlant:
     def reset(self) -> None:
         """Returns the twin to rest at its static equilibrium, with the shaker's phase at zero."""
         mujoco.mj_resetData(self.model, self.data)
+        self.model.body_mass[self.deck_body] = self.bridge.modal_mass - self.tmd.rotor_mass
         self.controller.reset()
         self.damper.reset()
         self.phase = 0.0
@@ -129,18 +138,83 @@ class TwinPlant:
           duration: [s]; rounded to whole physics steps.
 
         Raises:
-          SimulationError: MuJoCo reported an instability, or a displacement exceeded DIVERGENCE_LIMIT.
+          SimulationError: MuJoCo reported an instability, or a displacement exceeded the divergence limit.
         """
         require_finite("frequency", frequency_hz, "Hz", minimum=0)
         require_finite("force_amplitude", force_amplitude, "N", minimum=0, strict_minimum=False)
-        m, d, b = self.model, self.data, self.built
-        h = m.opt.timestep
+        h = self.model.opt.timestep
         n = int(round(duration / h))
         omega = 2 * math.pi * frequency_hz
         if self.frequency is None:
             self._start_shaker(force_amplitude, omega)
         self.frequency = frequency_hz
+        # Shaker amplifier: moves the armature (mass ms) along y* = Y sin(phase), Y = Fw / (ms omega^2), so
+        # that the deck receives -ms y*'' = Fw sin(phase); a centring loop removes any deviation. The
+        # feed-forward is sampled at mid-step, the centre of the interval over which it is held, so the
+        # held force has the phase of the continuous one (to O(h^2)); sampled at the step's start it would
+        # lag by h/2 and the centring loop would add about 0.2 % to the force amplitude at 1 ms.
+        ms = self.shaker.shaking_mass
+        stroke_amplitude = force_amplitude / (ms * omega**2)
+        position_gain, velocity_gain = self._centering_gains()
+        feed_forward = -ms * stroke_amplitude * omega * omega
+        target_position, target_velocity = position_gain * stroke_amplitude, velocity_gain * stroke_amplitude * omega
+        phase, dphase = self.phase, omega * h
+        half_dphase = 0.5 * dphase
+        sin, cos = math.sin, math.cos
+        forward, position_term, velocity_term = [0.0] * n, [0.0] * n, [0.0] * n
+        for k in range(n):
+            forward[k] = feed_forward * sin(phase + half_dphase)
+            position_term[k] = target_position * sin(phase)
+            velocity_term[k] = target_velocity * cos(phase)
+            phase += dphase
+        self.phase = math.fmod(phase, 2 * math.pi)
+        return self._advance(n, forward, position_term, velocity_term, omega)
 
+    def run_excitation(self, excitation, duration: float) -> Record:
+        """Runs the twin under any excitation of :mod:`twin.excitation` and returns its record.
+
+        The excitation is a function of the absolute simulated time (``data.time``), so consecutive
+        calls continue it seamlessly. The amplifier gets the excitation's desired deck force F(t) at
+        mid-step as its feed-forward and the armature reference y*(t), y*'(t) (ms y*'' = -F) for its
+        centring loop, as :meth:`run` does for the harmonic force. On the first call after
+        :meth:`reset` the armature is put on its reference and the excitation's initial deck
+        displacement (free decay) is applied.
+
+        Args:
+          excitation: object with ``force(t)``, ``armature_reference(t, shaking_mass)`` and
+            ``initial_deck_displacement`` (see :class:`twin.excitation.Excitation`).
+          duration: [s]; rounded to whole physics steps.
+        """
+        require_finite("duration", duration, "s", minimum=0, strict_minimum=False)
+        d, b = self.data, self.built
+        h = self.model.opt.timestep
+        n = int(round(duration / h))
+        times = d.time + h * np.arange(n)
+        if self.frequency is None:
+            position, velocity = excitation.armature_reference(np.array([d.time]), self.shaker.shaking_mass)
+            d.qpos[b.armature_qpos], d.qvel[b.armature_dof] = position[0], velocity[0]
+            d.qpos[b.deck_qpos] += excitation.initial_deck_displacement
+            d.qpos[b.armature_qpos] -= excitation.initial_deck_displacement  # the armature's reference is absolute
+            self.frequency = math.nan  # the shaker is running
+        position_gain, velocity_gain = self._centering_gains()
+        position, velocity = excitation.armature_reference(times, self.shaker.shaking_mass)
+        forward = -excitation.force(times + 0.5 * h)
+        return self._advance(n, forward.tolist(), (position_gain * position).tolist(),
+                             (velocity_gain * velocity).tolist(), None)
+
+    def _centering_gains(self) -> tuple[float, float]:
+        """Returns the amplifier's centring gains on the armature's position [N/m] and velocity [N s/m]."""
+        ms = self.shaker.shaking_mass
+        wc = 2 * math.pi * self.shaker.centering_frequency
+        return ms * wc * wc, ms * 2 * self.shaker.centering_damping_ratio * wc
+
+    def _advance(self, n: int, forward, position_term, velocity_term, known_frequency) -> Record:
+        """Steps the closed loop n times. The amplifier's drive at step k is forward[k] (the feed-forward,
+        minus the desired deck force) + position_term[k] + velocity_term[k] (the centring loop's gains times
+        the armature's reference) less the centring gains times the armature's absolute position and
+        velocity; the deck receives minus the drive."""
+        m, d, b = self.model, self.data, self.built
+        h = m.opt.timestep
         rec = _empty_record(n, self.energy)
         t_log, x1_log, xd_log, vd_log = rec.time, rec.deck_displacement, rec.stroke, rec.stroke_velocity
         f_log, fw_log, v1_log, e_log = rec.damper_force, rec.disturbing_force, rec.deck_velocity, rec.energy
@@ -155,29 +229,23 @@ class TwinPlant:
         q_deck, v_deck, q_arm, v_arm = b.deck_qpos, b.deck_dof, b.armature_qpos, b.armature_dof
         a_damper, a_shaker = b.damper_actuator, b.shaker_actuator
         controller, damper_force, meas = self.controller, self.damper.force, self.measurements
-        meas.excitation_frequency = omega
+        meas.excitation_frequency = known_frequency
         torque_per_force = -self.tmd.lever_arm  # the torque -f L on the rotor
         substeps = self.settings.substeps
-        # Shaker amplifier: moves the armature (mass ms) along y* = Y sin(phase), Y = Fw / (ms omega^2), so
-        # that the deck receives -ms y*'' = Fw sin(phase); a centring loop removes any deviation. The
-        # feed-forward is sampled at mid-step, the centre of the interval over which it is held, so the
-        # held force has the phase of the continuous one (to O(h^2)); sampled at the step's start it would
-        # lag by h/2 and the centring loop would add about 0.2 % to the force amplitude at 1 ms.
-        ms = self.shaker.shaking_mass
-        stroke_amplitude = force_amplitude / (ms * omega**2)
-        wc = 2 * math.pi * self.shaker.centering_frequency
-        feed_forward = -ms * stroke_amplitude * omega * omega
-        position_gain, velocity_gain = ms * wc * wc, ms * 2 * self.shaker.centering_damping_ratio * wc
-        target_position, target_velocity = position_gain * stroke_amplitude, velocity_gain * stroke_amplitude * omega
-        phase, dphase = self.phase, omega * h
-        half_dphase = 0.5 * dphase
+        position_gain, velocity_gain = self._centering_gains()
         f_act = self.last_damper_force
         t0 = d.time
+        deck_mass = None
+        if self.modal_mass_schedule is not None:
+            deck_mass = (np.asarray(self.modal_mass_schedule(t0 + h * np.arange(n)), dtype=float)
+                         - self.tmd.rotor_mass).tolist()
+            body_mass, deck_body = memoryview(m.body_mass), self.deck_body
         countdown = 0
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-        sin, cos = math.sin, math.cos
 
         for k in range(n):
+            if deck_mass is not None:
+                body_mass[deck_body] = deck_mass[k]
             step1(m, d)
             t = t0 + k * h
             xd, vd = sensordata[i_xd], sensordata[i_vd]
@@ -189,9 +257,9 @@ class TwinPlant:
                 f_act = damper_force(controller(meas), xd, vd)
                 ctrl[a_damper] = torque_per_force * f_act
             countdown -= 1
-            drive = (feed_forward * sin(phase + half_dphase)
-                     + target_position * sin(phase) - position_gain * (qpos[q_deck] + qpos[q_arm])
-                     + target_velocity * cos(phase) - velocity_gain * (qvel[v_deck] + qvel[v_arm]))
+            drive = (forward[k]
+                     + position_term[k] - position_gain * (qpos[q_deck] + qpos[q_arm])
+                     + velocity_term[k] - velocity_gain * (qvel[v_deck] + qvel[v_arm]))
             ctrl[a_shaker] = drive
             t_log[k] = t
             x1_log[k] = qpos[q_deck]
@@ -203,9 +271,7 @@ class TwinPlant:
             if energy is not None:
                 e_log[k] = energy[0] + energy[1]
             step2(m, d)
-            phase += dphase
 
-        self.phase = math.fmod(phase, 2 * math.pi)
         self.last_damper_force = f_act
         self._check(rec)
         return rec
@@ -219,11 +285,11 @@ class TwinPlant:
     def _check(self, rec: Record) -> None:
         """Raises SimulationError if the run diverged or MuJoCo warned, naming the time and the cause."""
         for name, signal in (("deck displacement x1", rec.deck_displacement), ("stroke x_d", rec.stroke)):
-            bad = ~np.isfinite(signal) | (np.abs(signal) > DIVERGENCE_LIMIT)
+            bad = ~np.isfinite(signal) | (np.abs(signal) > self.settings.divergence_limit)
             if bad.any():
                 k = int(np.argmax(bad))
                 raise SimulationError(f"the run diverged at t = {rec.time[k]:.3f} s: |{name}| = {abs(signal[k]):.3g} m "
-                                      f"exceeds {DIVERGENCE_LIMIT:g} m")
+                                      f"exceeds {self.settings.divergence_limit:g} m")
         warnings = [(mujoco.mjtWarning(i).name, w.number) for i, w in enumerate(self.data.warning) if w.number > 0]
         if warnings:
             # On a bad acceleration MuJoCo resets the state, and the time, to the start and goes on.

@@ -1,0 +1,271 @@
+"""``twin run NAME_OR_FILE --out DIR``: one scenario in the time domain, written atomically.
+
+DIR gets ``timeseries.csv`` (time_s, x1_m, xd_m, damper_force_n, disturbing_force_n and more),
+``summary.json`` (the validated parameters, versions, seed, timings and the main measures) and
+``time_histories.png``. ``twin scenarios`` lists the built-in scenarios, one line each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+import tomllib
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from twin.outputs import atomic_directory, package_versions, write_json
+from twin.parameters import ParameterError, den_hartog_damping
+from twin.scenarios import Scenario, build_plant, list_scenarios, load_scenario, make_excitation
+from twin.simulation import Record
+
+__all__ = ["ScenarioRun", "run_scenario", "measures", "write_run", "plot_time_histories", "add_run_parser",
+           "add_scenarios_parser", "TIMESERIES_COLUMNS"]
+
+#: Columns of timeseries.csv (SI units).
+TIMESERIES_COLUMNS = ("time_s", "x1_m", "xd_m", "damper_force_n", "disturbing_force_n", "x1_velocity_m_s",
+                      "xd_velocity_m_s", "excitation_frequency_hz", "modal_mass_kg")
+
+_CHUNK_STEPS = 100_000  # the run goes in pieces of 100 s at 1 ms, to bound the loop's reference lists
+
+
+@dataclass
+class ScenarioRun:
+    """The result of one scenario run.
+
+    Attributes:
+      scenario: the Scenario that ran.
+      record: the twin's Record over the whole run (every physics step).
+      excitation_frequency: instantaneous excitation frequency at each step [Hz] (NaN where none).
+      modal_mass: m1(t) at each step [kg].
+      wall_time: [s] of the simulation.
+    """
+
+    scenario: Scenario
+    record: Record
+    excitation_frequency: np.ndarray
+    modal_mass: np.ndarray
+    wall_time: float
+
+
+def run_scenario(scenario: Scenario, duration: float | None = None) -> ScenarioRun:
+    """Runs the scenario on the MuJoCo twin from rest (or the free decay's initial displacement).
+
+    Args:
+      scenario: a validated Scenario.
+      duration: [s] instead of the scenario's (e.g. a short check).
+
+    Raises:
+      twin.simulation.SimulationError: the run diverged (beyond simulation.divergence_limit) or MuJoCo warned.
+    """
+    total = scenario.duration if duration is None else duration
+    excitation = make_excitation(scenario)
+    plant = build_plant(scenario)
+    h = plant.model.opt.timestep
+    steps = int(round(total / h))
+    start = time.perf_counter()
+    pieces = []
+    done = 0
+    while done < steps:
+        n = min(_CHUNK_STEPS, steps - done)
+        pieces.append(plant.run_excitation(excitation, n * h))
+        done += n
+    wall = time.perf_counter() - start
+    fields = [f for f in Record.__dataclass_fields__ if f != "energy"]
+    record = Record(**{f: np.concatenate([getattr(p, f) for p in pieces]) if pieces else np.empty(0) for f in fields})
+    return ScenarioRun(scenario, record, excitation.frequency_hz(record.time), scenario.modal_mass(record.time), wall)
+
+
+def measures(run: ScenarioRun) -> dict:
+    """Returns the main measures of a run, over the window from ``outputs.measure_from_s`` to the end.
+
+    The energies are integrated over the whole run with the held (zero-order) forces: the damper's
+    dissipation sum(f xdot_d h) (> 0 for a dissipating damper, SPEC §8), the work of the disturbing force
+    on the deck sum(F xdot_1 h), and the bridge's own viscous dissipation sum(c1 xdot_1^2 h).
+    """
+    rec, s = run.record, run.scenario
+    h = s.settings.timestep
+    window = rec.time >= s.outputs["measure_from_s"]
+    if not window.any():
+        window = np.ones_like(rec.time, dtype=bool)
+    x1, xd, f = rec.deck_displacement[window], rec.stroke[window], rec.damper_force[window]
+    c1 = s.bridge.modal_damping
+    return {
+        "window_start_s": float(rec.time[window][0]) if rec.time.size else 0.0,
+        "max_abs_x1_m": float(np.max(np.abs(x1))) if x1.size else 0.0,
+        "rms_x1_m": float(np.sqrt(np.mean(x1**2))) if x1.size else 0.0,
+        "max_abs_stroke_m": float(np.max(np.abs(xd))) if xd.size else 0.0,
+        "rms_stroke_m": float(np.sqrt(np.mean(xd**2))) if xd.size else 0.0,
+        "max_abs_damper_force_n": float(np.max(np.abs(f))) if f.size else 0.0,
+        "max_abs_disturbing_force_n": float(np.max(np.abs(rec.disturbing_force[window]))) if f.size else 0.0,
+        "damper_dissipated_energy_j": float(np.sum(rec.damper_force * rec.stroke_velocity) * h),
+        "disturbing_force_work_j": float(np.sum(rec.disturbing_force * rec.deck_velocity) * h),
+        "bridge_dissipated_energy_j": float(np.sum(c1 * rec.deck_velocity**2) * h),
+    }
+
+
+def _parameters(s: Scenario) -> dict:
+    """Returns the scenario's effective parameters (SI units) for the summary."""
+    return {
+        "scenario": s.data,
+        "bridge": asdict(s.bridge), "design_bridge": asdict(s.design_bridge),
+        "bridge_natural_frequency_hz": s.bridge.natural_frequency,
+        "tmd": asdict(s.tmd), "tmd_natural_frequency_hz": s.tmd.natural_frequency,
+        "mass_ratio": s.tmd.moving_mass / s.design_bridge.modal_mass,
+        "den_hartog_damping_n_s_m": den_hartog_damping(s.tmd, s.design_bridge),
+        "shaker": asdict(s.shaker), "settings": asdict(s.settings),
+        "added_mass": None if s.added_mass is None else {"times_s": s.added_mass[0].tolist(),
+                                                          "added_mass_kg": s.added_mass[1].tolist()},
+    }
+
+
+def _timeseries(run: ScenarioRun) -> tuple[np.ndarray, list[str]]:
+    rec = run.record
+    columns = [rec.time, rec.deck_displacement, rec.stroke, rec.damper_force, rec.disturbing_force,
+               rec.deck_velocity, rec.stroke_velocity, run.excitation_frequency, run.modal_mass]
+    every = run.scenario.outputs["sample_every"]
+    return np.column_stack(columns)[::every], list(TIMESERIES_COLUMNS)
+
+
+def write_run(scenario: Scenario, out: Path, duration: float | None = None) -> dict:
+    """Runs the scenario and writes DIR/timeseries.csv, DIR/summary.json and the figure, atomically.
+
+    Returns the summary. On any error (bad input, divergence, Ctrl-C) nothing is left at ``out``.
+    """
+    out = Path(out)
+    started = time.perf_counter()
+    with atomic_directory(out) as staging:
+        run = run_scenario(scenario, duration)
+        table, columns = _timeseries(run)
+        np.savetxt(staging / "timeseries.csv", table, fmt="%.10g", delimiter=",", header=",".join(columns),
+                   comments="")
+        figures = []
+        if scenario.outputs["figures"]:
+            plot_time_histories(staging / "time_histories.png", run)
+            figures.append("time_histories.png")
+        simulated = float(run.record.time[-1] + scenario.settings.timestep) if run.record.time.size else 0.0
+        summary = {
+            "name": scenario.name, "description": scenario.description, "seed": scenario.seed,
+            "controller": scenario.controller, "excitation": scenario.excitation["type"],
+            "parameters": _parameters(scenario), "versions": package_versions(),
+            "timings": {"simulated_s": simulated, "simulation_wall_s": run.wall_time,
+                        "real_time_factor": simulated / run.wall_time if run.wall_time > 0 else math.inf,
+                        "total_wall_s": time.perf_counter() - started},
+            "measures": measures(run), "files": ["timeseries.csv", "summary.json"] + figures,
+        }
+        write_json(staging / "summary.json", summary)
+    return summary
+
+
+def plot_time_histories(path: Path, run: ScenarioRun) -> None:
+    """Saves the time histories: x1 and x_d; damper and disturbing forces; for a time-varying frequency
+    (chirp, drift, stepped sine) the instantaneous amplitude of x1 (Hilbert envelope) and the frequencies."""
+    from scipy.signal import hilbert
+
+    from twin.plots import STYLE, plt
+
+    rec, s = run.record, run.scenario
+    varying = bool(np.any(np.isfinite(run.excitation_frequency))) and (
+        np.nanmax(run.excitation_frequency) > np.nanmin(run.excitation_frequency) or s.added_mass is not None)
+    rows = 3 if varying else 2
+    t = rec.time
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(rows, 1, figsize=(7.5, 2.3 * rows + 0.6), sharex=True)
+        ax = axes[0]
+        ax.plot(t, 1e3 * rec.deck_displacement, lw=0.6, color="C0", label="deck $x_1$")
+        ax.plot(t, 1e3 * rec.stroke, lw=0.6, color="C1", alpha=0.8, label="stroke $x_d$")
+        ax.set_ylabel("displacement [mm]")
+        ax.legend(loc="upper right")
+        ax.set_title(f"{s.name}: {s.description}", fontsize=8)
+        ax = axes[1]
+        ax.plot(t, rec.disturbing_force, lw=0.5, color="0.5", label="disturbing force $F$")
+        ax.plot(t, rec.damper_force, lw=0.6, color="C2", label="damper force $f$")
+        ax.set_ylabel("force [N]")
+        ax.legend(loc="upper right")
+        if varying:
+            ax = axes[2]
+            envelope = np.abs(hilbert(rec.deck_displacement)) if t.size > 1 else np.abs(rec.deck_displacement)
+            ax.plot(t, 1e3 * envelope, lw=0.9, color="C0", label="amplitude of $x_1$ (Hilbert envelope)")
+            ax.set_ylabel("$|x_1|$ amplitude [mm]", color="C0")
+            ax_f = ax.twinx()
+            ax_f.plot(t, run.excitation_frequency, lw=0.9, color="C3", label="excitation frequency")
+            if s.added_mass is not None:
+                ax_f.plot(t, np.sqrt(s.bridge.modal_stiffness / run.modal_mass) / (2 * math.pi), "--", lw=0.9,
+                          color="k", label=r"bridge $\sqrt{k_1/m_1(t)}/2\pi$")
+            ax_f.set_ylabel("frequency [Hz]", color="C3")
+            ax_f.legend(loc="lower right")
+            ax_f.grid(False)
+        axes[-1].set_xlabel("time [s]")
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+
+
+def _parse_override(text: str) -> tuple[str, object]:
+    """Returns (dotted key, value) of ``key=value``; the value is read as a TOML value (number, bool, list,
+    quoted string), an unquoted word as a string."""
+    if "=" not in text:
+        raise ParameterError(f"--set {text!r} is not key=value; allowed: e.g. controller.damping_gain=0.7")
+    key, value = (part.strip() for part in text.split("=", 1))
+    try:
+        return key, tomllib.loads(f"value = {value}")["value"]
+    except tomllib.TOMLDecodeError:
+        return key, value
+
+
+def _run(args) -> int:
+    from twin.simulation import SimulationError
+
+    overrides = dict(_parse_override(item) for item in args.set or [])
+    scenario = load_scenario(args.scenario, overrides)
+    if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= 1e5):
+        raise ParameterError(f"--duration = {args.duration!r} s is out of range; allowed: > 0 and <= 100000 s")
+    out = Path(args.out if args.out else f"out/run/{scenario.name}")
+    try:
+        summary = write_run(scenario, out, args.duration)
+    except SimulationError as error:
+        print(f"twin run: {error}; no output written", file=sys.stderr)
+        return 1
+    m = summary["measures"]
+    print(f"{scenario.name}: max |x1| = {1e3 * m['max_abs_x1_m']:.3f} mm, rms x1 = {1e3 * m['rms_x1_m']:.3f} mm, "
+          f"max stroke = {1e3 * m['max_abs_stroke_m']:.2f} mm, max damper force = "
+          f"{m['max_abs_damper_force_n']:.4g} N (from t = {m['window_start_s']:g} s); "
+          f"{summary['timings']['simulated_s']:g} s simulated in {summary['timings']['simulation_wall_s']:.1f} s "
+          f"-> {out}")
+    return 0
+
+
+def _scenarios(args) -> int:
+    entries = list_scenarios()
+    width = max(len(name) for name, _ in entries)
+    for name, description in entries:
+        print(f"{name:<{width}}  {description}")
+    return 0
+
+
+def add_run_parser(commands) -> None:
+    """Adds ``twin run`` to the command line's subparsers."""
+    parser = commands.add_parser("run", help="run one scenario in time: timeseries.csv, summary.json, figure")
+    parser.add_argument("scenario", help="built-in scenario name (twin scenarios lists them) or a .toml file")
+    parser.add_argument("--out", default=None, help="output folder (default out/run/NAME)")
+    parser.add_argument("--duration", type=float, default=None, help="simulated time [s] instead of the scenario's")
+    parser.add_argument("--set", action="append", metavar="KEY=VALUE",
+                        help="override a scenario value by dotted key, e.g. --set controller.damping_gain=0.7 "
+                             "(repeatable)")
+    parser.set_defaults(handler=_run)
+
+
+def add_scenarios_parser(commands) -> None:
+    """Adds ``twin scenarios`` to the command line's subparsers."""
+    parser = commands.add_parser("scenarios", help="list the built-in scenarios")
+    parser.set_defaults(handler=_scenarios)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    parser = argparse.ArgumentParser(prog="twin-run")
+    add_run_parser(parser.add_subparsers(dest="command", required=True))
+    arguments = parser.parse_args()
+    sys.exit(arguments.handler(arguments))

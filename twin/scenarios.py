@@ -1,0 +1,529 @@
+"""Scenario files: one TOML file says which bridge, MR-STMD, damper, excitation and controller to run.
+
+A scenario is parsed with :mod:`tomllib` and validated on load: an unknown key, a wrong type or an
+out-of-range value raises :class:`twin.parameters.ParameterError` with one line naming the dotted key
+and the allowed values (the command line turns it into exit code 2). Sections (all optional but
+``excitation``; the schema is :data:`SCHEMA`)::
+
+    name, description, duration_s, seed          top level
+    [bridge]      preset (nominal, lighter, heavier, wolgograd), modal_mass, modal_stiffness,
+                  damping_ratio (explicit values override the preset's), added_mass_times_s and
+                  added_mass_kg (a modal mass changing during the run, linear between the points)
+    [tmd]         preset (prototype, wolgograd), moving_mass, spring_stiffness, lever_arm, ...
+    [damper]      model (twin.dampers.DAMPER_MODELS) and that model's constructor arguments
+    [sensors]     passed through untouched (for sensor models and the dm_env environment)
+    [shaker]      preset (prototype, wolgograd), shaking_mass, centering_frequency, ...
+    [excitation]  type (harmonic, stepped_sine, chirp, frequency_drift, free_decay, force_history)
+                  and its keys (see EXCITATION_KEYS)
+    [controller]  name (none, passive, C1, C2, C3), damping_gain, frequency_source, ...
+    [simulation]  timestep, control_period, integrator, divergence_limit
+    [outputs]     figures, sample_every (write every n-th step), measure_from_s (start of the window
+                  the summary's measures are taken over)
+
+Any value can be overridden by its dotted key, ``load_scenario("c2_near_resonance",
+{"controller.damping_gain": 1.0, "bridge.modal_mass": 1800.0})``, or ``scenario.override({...})``;
+overrides are validated as the file is.
+
+The controller (its nominal k1, mu, omega1, and the passive c2 of Den Hartog) is designed for the
+bridge *preset* named by ``controller.design_bridge`` (default: ``bridge.preset``), not for explicit
+bridge values or added mass: overriding ``bridge.modal_mass`` detunes the bridge against a fixed design.
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from twin import excitation as excitations
+from twin.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, FULL_SCALE_BRIDGES, SHAKER_PRESETS,
+                             TMD_PRESETS, WOLGOGRAD_SETTINGS, BridgeParameters, ParameterError, SimulationSettings,
+                             den_hartog_damping, require_finite)
+
+__all__ = ["SCHEMA", "EXCITATION_KEYS", "CONTROLLERS", "Scenario", "load_scenario", "parse_scenario",
+           "list_scenarios", "apply_overrides", "make_excitation", "make_controller", "make_damper", "build_plant"]
+
+CONTROLLERS = ("none", "passive", "C1", "C2", "C3")
+_BRIDGES = {**BRIDGE_PRESETS, **FULL_SCALE_BRIDGES}
+
+
+@dataclass(frozen=True)
+class Field:
+    """One scenario key: its kind ('number', 'integer', 'bool', 'string', 'choice', 'numbers'), unit,
+    range (minimum/maximum, strict_minimum), allowed choices, default (None: not set)."""
+
+    kind: str
+    unit: str = ""
+    minimum: float | None = None
+    maximum: float | None = None
+    strict_minimum: bool = True
+    choices: tuple = ()
+    default: object = None
+
+
+def _number(unit="", minimum=None, maximum=None, strict=True, default=None):
+    return Field("number", unit, minimum, maximum, strict, (), default)
+
+
+EXCITATION_TYPES = ("harmonic", "stepped_sine", "chirp", "frequency_drift", "free_decay", "force_history")
+
+SCHEMA: dict[str, dict[str, Field]] = {
+    "": {
+        "name": Field("string"),
+        "description": Field("string", default=""),
+        "duration_s": _number("s", 0, 1e5, default=10.0),
+        "seed": Field("integer", minimum=0, maximum=2**63 - 1, strict_minimum=False, default=0),
+    },
+    "bridge": {
+        "preset": Field("choice", choices=tuple(_BRIDGES), default="nominal"),
+        "modal_mass": _number("kg", 0, 1e10),
+        "modal_stiffness": _number("N/m", 0, 1e12),
+        "damping_ratio": _number("", 0, 1, strict=False),
+        "added_mass_times_s": Field("numbers", "s"),
+        "added_mass_kg": Field("numbers", "kg"),
+    },
+    "tmd": {
+        "preset": Field("choice", choices=tuple(TMD_PRESETS), default="prototype"),
+        "moving_mass": _number("kg", 0, 1e8),
+        "spring_stiffness": _number("N/m", 0, 1e12),
+        "lever_arm": _number("m", 0, 1e3),
+        "rotor_inertia": _number("kg m^2", 0, 1e12, strict=False),
+        "rotor_mass": _number("kg", 0, 1e8, strict=False),
+        "rotor_inertia_in_moving_mass": Field("bool"),
+    },
+    "damper": {"model": Field("choice", choices=(), default="ideal")},  # + the model's constructor arguments
+    "sensors": {},  # passed through
+    "shaker": {
+        "preset": Field("choice", choices=tuple(SHAKER_PRESETS), default="prototype"),
+        "shaking_mass": _number("kg", 0, 1e8),
+        "centering_frequency": _number("Hz", 0, 100),
+        "centering_damping_ratio": _number("", 0, 10),
+    },
+    "excitation": {
+        "type": Field("choice", choices=EXCITATION_TYPES),
+        "amplitude_n": _number("N", 0, 1e9, strict=False, default=DEFAULT_FORCE_AMPLITUDE),
+        "frequency_hz": _number("Hz", 0, 1e3),
+        "frequencies_hz": Field("numbers", "Hz"),
+        "dwell_s": _number("s", 0, 1e5),
+        "start_hz": _number("Hz", 0, 1e3),
+        "end_hz": _number("Hz", 0, 1e3),
+        "sweep_duration_s": _number("s", 0, 1e5),
+        "start_time_s": _number("s", 0, 1e5, strict=False, default=0.0),
+        "times_s": Field("numbers", "s"),
+        "follow_bridge": Field("bool", default=False),
+        "initial_displacement_m": _number("m", -100, 100),
+        "file": Field("string"),
+        "scale": _number("", -1e6, 1e6, default=1.0),
+    },
+    "controller": {
+        "name": Field("choice", choices=CONTROLLERS, default="passive"),
+        "design_bridge": Field("choice", choices=tuple(_BRIDGES)),
+        "damping_gain": _number("", 0, 100, strict=False, default=1.0),
+        "frequency_source": Field("choice", choices=("zero_crossings", "known"), default="zero_crossings"),
+        "residual_force": _number("N", 0, 1e8, strict=False),
+        "filter_time_constant": _number("s", 0, 1e4, strict=False),
+        "hysteresis": _number("m", 0, 10, strict=False),
+        "minimum_amplitude": _number("m", 0, 10),
+        "initial_amplitude": _number("m", 0, 10, strict=False),
+    },
+    "simulation": {
+        "timestep": _number("s", 0, 0.01),
+        "control_period": _number("s", 0, 0.1),
+        "integrator": Field("choice", choices=("implicitfast", "RK4", "Euler", "implicit")),
+        "divergence_limit": _number("m", 0, 1e3),
+    },
+    "outputs": {
+        "figures": Field("bool", default=True),
+        "sample_every": Field("integer", minimum=1, maximum=10**6, strict_minimum=False, default=1),
+        "measure_from_s": _number("s", 0, 1e5, strict=False, default=0.0),
+    },
+}
+
+#: Keys each excitation type needs (required) and accepts (optional), besides ``type``.
+EXCITATION_KEYS = {
+    "harmonic": (("frequency_hz",), ("amplitude_n",)),
+    "stepped_sine": (("frequencies_hz", "dwell_s"), ("amplitude_n", "start_time_s")),
+    "chirp": (("start_hz", "end_hz", "sweep_duration_s"), ("amplitude_n", "start_time_s")),
+    "frequency_drift": ((), ("times_s", "frequencies_hz", "follow_bridge", "amplitude_n")),
+    "free_decay": (("initial_displacement_m",), ()),
+    "force_history": (("file",), ("scale",)),
+}
+
+_FULL_SCALE_SETTINGS = {"wolgograd": WOLGOGRAD_SETTINGS}
+_CONTROLLER_OPTIONS = ("filter_time_constant", "hysteresis", "minimum_amplitude", "initial_amplitude")
+
+
+def _scenario_dir():
+    return resources.files("twin") / "scenario_files"
+
+
+def _damper_models() -> dict:
+    from twin.dampers import DAMPER_MODELS
+
+    return DAMPER_MODELS
+
+
+def _check_value(key: str, spec: Field, value):
+    """Returns the value checked against its field, or raises ParameterError (one line)."""
+    kind = spec.kind
+    if kind == "number":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"{key} = {value!r} has the wrong type ({type(value).__name__}); allowed: a number"
+                                 + (f" [{spec.unit}]" if spec.unit else ""))
+        return require_finite(key, value, spec.unit, minimum=spec.minimum, maximum=spec.maximum,
+                              strict_minimum=spec.strict_minimum)
+    if kind == "integer":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"{key} = {value!r} has the wrong type ({type(value).__name__}); allowed: an integer "
+                                 f"from {spec.minimum:g} to {spec.maximum:g}")
+        if not spec.minimum <= value <= spec.maximum:
+            raise ParameterError(f"{key} = {value} is out of range; allowed: an integer from {spec.minimum:g} "
+                                 f"to {spec.maximum:g}")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ParameterError(f"{key} = {value!r} has the wrong type ({type(value).__name__}); allowed: true, false")
+        return value
+    if kind == "string":
+        if not isinstance(value, str):
+            raise ParameterError(f"{key} = {value!r} has the wrong type ({type(value).__name__}); allowed: a string")
+        return value
+    if kind == "choice":
+        choices = spec.choices or tuple(_damper_models())
+        if value not in choices:
+            raise ParameterError(f"{key} = {value!r} is unknown; allowed: {', '.join(choices)}")
+        return value
+    if kind == "numbers":
+        if not isinstance(value, (list, tuple)) or not value:
+            raise ParameterError(f"{key} = {value!r} has the wrong type; allowed: a non-empty list of numbers"
+                                 + (f" [{spec.unit}]" if spec.unit else ""))
+        return [_check_value(f"{key}[{i}]", Field("number", spec.unit), v) for i, v in enumerate(value)]
+    raise AssertionError(kind)
+
+
+def _damper_fields(model: str) -> dict[str, Field]:
+    """Returns the keys of [damper] for a model: its constructor's keyword arguments (numbers)."""
+    signature = inspect.signature(_damper_models()[model])
+    return {name: _number("", -1e12, 1e12, strict=False) for name, p in signature.parameters.items()
+            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+
+
+def _section_fields(section: str, table: dict) -> dict[str, Field]:
+    fields = dict(SCHEMA[section])
+    if section == "damper":
+        model = _check_value("damper.model", fields["model"], table.get("model", "ideal"))
+        fields.update(_damper_fields(model))
+    return fields
+
+
+def _validate(data: dict) -> dict:
+    """Checks every key and value of the raw scenario dict; returns it with the defaults filled in."""
+    if not isinstance(data, dict):
+        raise ParameterError("scenario is not a table; allowed: a TOML document")
+    out = {}
+    sections = [s for s in SCHEMA if s]
+    for key, value in data.items():
+        if key in SCHEMA[""]:
+            out[key] = _check_value(key, SCHEMA[""][key], value)
+        elif key in sections:
+            if not isinstance(value, dict):
+                raise ParameterError(f"{key} = {value!r} has the wrong type; allowed: a table [{key}]")
+            if key == "sensors":
+                out[key] = copy.deepcopy(value)
+                continue
+            fields = _section_fields(key, value)
+            table = {}
+            for name, item in value.items():
+                if name not in fields:
+                    raise ParameterError(f"{key}.{name} is an unknown key; allowed: {', '.join(fields)}")
+                table[name] = _check_value(f"{key}.{name}", fields[name], item)
+            out[key] = table
+        else:
+            raise ParameterError(f"{key} is an unknown key; allowed: {', '.join(list(SCHEMA[''])) + ', '}"
+                                 f"[{'], ['.join(sections)}]")
+    if "excitation" not in out or "type" not in out["excitation"]:
+        raise ParameterError(f"excitation.type is missing; allowed: {', '.join(EXCITATION_TYPES)}")
+    _validate_excitation(out["excitation"])
+    for section, fields in SCHEMA.items():
+        target = out if section == "" else out.setdefault(section, {})
+        if section in ("sensors", "excitation"):  # passed through; the excitation's defaults depend on its type
+            continue
+        for name, spec in fields.items():
+            if spec.default is not None and name not in target:
+                target[name] = spec.default
+    return out
+
+
+def _validate_excitation(table: dict) -> None:
+    kind = table["type"]
+    required, optional = EXCITATION_KEYS[kind]
+    allowed = ("type",) + required + optional
+    for name in table:
+        if name not in allowed:
+            raise ParameterError(f"excitation.{name} is not a key of type {kind!r}; allowed: {', '.join(allowed)}")
+    for name in required:
+        if name not in table:
+            raise ParameterError(f"excitation.{name} is missing for type {kind!r}; required: {', '.join(required)}")
+    if kind == "frequency_drift" and not table.get("follow_bridge", False) and not (
+            "times_s" in table and "frequencies_hz" in table):
+        raise ParameterError("excitation.times_s and excitation.frequencies_hz are missing for type "
+                             "'frequency_drift'; allowed: both lists, or follow_bridge = true")
+
+
+def apply_overrides(data: dict, overrides: dict | None) -> dict:
+    """Returns a copy of the raw scenario dict with values set by dotted key (``"controller.damping_gain"``).
+
+    The key's section must exist in :data:`SCHEMA`; the values are validated when the result is parsed."""
+    result = copy.deepcopy(data)
+    for dotted, value in (overrides or {}).items():
+        parts = str(dotted).split(".")
+        if len(parts) == 1 and parts[0] in SCHEMA[""]:
+            result[parts[0]] = value
+        elif len(parts) == 2 and parts[0] in SCHEMA and parts[0]:
+            result.setdefault(parts[0], {})[parts[1]] = value
+        else:
+            sections = [s for s in SCHEMA if s]
+            raise ParameterError(f"override {dotted!r} is not a scenario key; allowed: section.key with section one "
+                                 f"of {', '.join(sections)}, or one of {', '.join(SCHEMA[''])}")
+    return result
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario (SI units).
+
+    Attributes:
+      name, description: from the file (name defaults to the file's stem).
+      duration: [s] of the run.
+      seed: seeds every random part of the run (sensor noise in [sensors]); the built-ins are deterministic.
+      bridge: BridgeParameters at the start of the run (preset with explicit values applied).
+      design_bridge: BridgeParameters the controller and the passive c2 are designed for.
+      added_mass: (times [s], added modal mass [kg]) linear between the points and held outside, or None.
+      tmd, shaker, settings: TmdParameters, ShakerParameters, SimulationSettings.
+      damper: damper model name; damper_options: its constructor's keyword arguments.
+      sensors: the [sensors] table as given.
+      excitation: the validated [excitation] table (``make_excitation`` builds the object).
+      controller: 'none', 'passive', 'C1', 'C2' or 'C3'; controller_options: the [controller] table.
+      outputs: the [outputs] table (figures, sample_every).
+      data: the raw validated dict (defaults filled in): what ``override`` starts from and the summary records.
+      base_dir: folder relative paths (excitation.file) are taken from.
+    """
+
+    name: str
+    description: str
+    duration: float
+    seed: int
+    bridge: BridgeParameters
+    design_bridge: BridgeParameters
+    added_mass: tuple | None
+    tmd: object
+    shaker: object
+    settings: SimulationSettings
+    damper: str
+    damper_options: dict
+    sensors: dict
+    excitation: dict
+    controller: str
+    controller_options: dict
+    outputs: dict
+    data: dict = field(repr=False)
+    base_dir: Path = field(repr=False, default=Path("."))
+
+    @property
+    def locked(self) -> bool:
+        """True when the MR-STMD is locked to the deck (controller 'none')."""
+        return self.controller == "none"
+
+    def override(self, overrides: dict) -> "Scenario":
+        """Returns the scenario with values replaced by dotted key, validated."""
+        return parse_scenario(apply_overrides(self.data, overrides), base_dir=self.base_dir)
+
+    def modal_mass(self, t) -> np.ndarray:
+        """Returns the modal mass m1(t) [kg] over an array of times."""
+        t = np.asarray(t, dtype=float)
+        if self.added_mass is None:
+            return np.full(t.shape, self.bridge.modal_mass)
+        times, added = self.added_mass
+        return self.bridge.modal_mass + np.interp(t, times, added)
+
+    def natural_frequency(self, t) -> np.ndarray:
+        """Returns the bridge's natural frequency sqrt(k1 / m1(t)) / 2 pi [Hz] (MR-STMD excluded)."""
+        return np.sqrt(self.bridge.modal_stiffness / self.modal_mass(t)) / (2 * math.pi)
+
+
+def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = ".") -> Scenario:
+    """Returns the Scenario of a raw dict (as tomllib gives it), validated; raises ParameterError."""
+    data = _validate(data)
+    b = data["bridge"]
+    preset = _BRIDGES[b["preset"]]
+    bridge = BridgeParameters(
+        name=b["preset"] if not ({"modal_mass", "modal_stiffness", "damping_ratio"} & set(b)) else "explicit",
+        modal_mass=b.get("modal_mass", preset.modal_mass),
+        modal_stiffness=b.get("modal_stiffness", preset.modal_stiffness),
+        damping_ratio=b.get("damping_ratio", preset.damping_ratio))
+    added = None
+    if "added_mass_times_s" in b or "added_mass_kg" in b:
+        times, masses = np.array(b.get("added_mass_times_s", [])), np.array(b.get("added_mass_kg", []))
+        if times.size != masses.size or times.size < 1 or np.any(np.diff(times) <= 0):
+            raise ParameterError(f"bridge.added_mass_times_s = {b.get('added_mass_times_s')!r} is invalid; allowed: "
+                                 "strictly increasing times [s], as many as bridge.added_mass_kg")
+        if np.any(bridge.modal_mass + masses <= 0):
+            raise ParameterError(f"bridge.added_mass_kg = {b['added_mass_kg']!r} is out of range; allowed: "
+                                 f"> -modal_mass = {-bridge.modal_mass:g} kg")
+        added = (times, masses)
+    tmd_table = dict(data["tmd"])
+    tmd = _in_section("tmd", lambda: replace(TMD_PRESETS[tmd_table.pop("preset")], **tmd_table))
+    shaker_table = dict(data["shaker"])
+    shaker = _in_section("shaker", lambda: replace(SHAKER_PRESETS[shaker_table.pop("preset")], **shaker_table))
+    default_settings = _FULL_SCALE_SETTINGS.get(b["preset"], SimulationSettings())
+    settings = _in_section("simulation", lambda: replace(default_settings, **data["simulation"]))
+    controller_table = data["controller"]
+    design = _BRIDGES[controller_table.get("design_bridge", b["preset"])]
+    damper_table = dict(data["damper"])
+    damper = damper_table.pop("model")
+    if controller_table["frequency_source"] == "known" and data["excitation"]["type"] != "harmonic":
+        raise ParameterError(f"controller.frequency_source = 'known' is not available with excitation.type = "
+                             f"{data['excitation']['type']!r}; allowed: zero_crossings (or a harmonic excitation)")
+    scenario = Scenario(
+        name=data.get("name", name or "scenario"), description=data["description"], duration=data["duration_s"],
+        seed=data["seed"], bridge=bridge, design_bridge=design, added_mass=added, tmd=tmd, shaker=shaker,
+        settings=settings, damper=damper, damper_options=damper_table, sensors=data.get("sensors", {}),
+        excitation=data["excitation"], controller=controller_table["name"], controller_options=controller_table,
+        outputs=data["outputs"], data=data, base_dir=Path(base_dir))
+    make_excitation(scenario)  # validates the excitation's values (and reads a force history)
+    _in_section("damper", lambda: make_damper(scenario))
+    return scenario
+
+
+def _in_section(section: str, build):
+    """Returns build(); a ParameterError of a parameter dataclass gets the section's name in front of the key."""
+    try:
+        return build()
+    except ParameterError as error:
+        text = str(error)
+        raise ParameterError(text if text.startswith(section + ".") else f"{section}.{text}") from None
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as error:
+        raise ParameterError(f"{path}: not valid TOML ({error}); allowed: a TOML scenario file") from None
+
+
+def list_scenarios() -> list[tuple[str, str]]:
+    """Returns (name, description) of every built-in scenario, sorted by name."""
+    out = []
+    for entry in sorted(_scenario_dir().iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            data = tomllib.loads(entry.read_text(encoding="utf-8"))
+            out.append((entry.name[:-5], data.get("description", "")))
+    return out
+
+
+def load_scenario(name_or_path: str | Path, overrides: dict | None = None) -> Scenario:
+    """Returns a built-in scenario by name, or the scenario of a TOML file, with dotted-key overrides.
+
+    Raises:
+      ParameterError: unknown name or missing file, invalid TOML, or a bad key or value (one line).
+    """
+    text = str(name_or_path)
+    builtin = _scenario_dir() / f"{text}.toml"
+    if not text.endswith(".toml") and builtin.is_file():
+        path, base_dir, stem = builtin, Path(str(_scenario_dir())), text
+    else:
+        path = Path(text)
+        if not path.is_file():
+            names = ", ".join(n for n, _ in list_scenarios())
+            raise ParameterError(f"scenario = {text!r} is neither a built-in nor a file; allowed: {names}, "
+                                 "or the path of a .toml file")
+        base_dir, stem = path.resolve().parent, path.stem
+    data = apply_overrides(_read_toml(path), overrides)
+    data.setdefault("name", stem)
+    return parse_scenario(data, stem, base_dir)
+
+
+# --------------------------------------------------------------------------------------------
+# Building the run's objects
+# --------------------------------------------------------------------------------------------
+
+
+
+def make_excitation(scenario: Scenario):
+    """Returns the :mod:`twin.excitation` object of the scenario's [excitation] table."""
+    e = scenario.excitation
+    kind, amplitude = e["type"], e.get("amplitude_n", DEFAULT_FORCE_AMPLITUDE)
+    if kind == "harmonic":
+        return excitations.Harmonic(e["frequency_hz"], amplitude)
+    if kind == "stepped_sine":
+        return excitations.SteppedSine(e["frequencies_hz"], e["dwell_s"], amplitude, e.get("start_time_s", 0.0))
+    if kind == "chirp":
+        return excitations.Chirp(e["start_hz"], e["end_hz"], e["sweep_duration_s"], amplitude, e.get("start_time_s", 0.0))
+    if kind == "frequency_drift":
+        if e.get("follow_bridge", False):
+            # The force follows the bridge's own frequency sqrt(k1/m1(t)): vortex shedding or pedestrians
+            # locked in to the deck's motion, the worst case for a TMD that does not retune.
+            if scenario.added_mass is None:
+                times = np.array([0.0, max(scenario.duration, 1e-3)])
+            else:
+                times = np.unique(np.concatenate([scenario.added_mass[0], [0.0]]))
+                times = times[times >= 0] if np.count_nonzero(times >= 0) >= 2 else np.array([0.0, 1.0])
+            # Linear between the breakpoints of the mass schedule, refined so that the frequency (not linear in
+            # the mass) is followed within 0.01 %.
+            times = np.unique(np.concatenate([np.linspace(a, b, 50) for a, b in zip(times[:-1], times[1:])]))
+            return excitations.FrequencyDrift(times, scenario.natural_frequency(times), amplitude)
+        return excitations.FrequencyDrift(e["times_s"], e["frequencies_hz"], amplitude)
+    if kind == "free_decay":
+        return excitations.FreeDecay(e["initial_displacement_m"])
+    if kind == "force_history":
+        path = Path(e["file"])
+        path = path if path.is_absolute() else scenario.base_dir / path
+        times, forces = excitations.read_force_history(path)
+        return excitations.ForceHistory(times, e.get("scale", 1.0) * forces, source=str(e["file"]))
+    raise AssertionError(kind)
+
+
+def make_damper(scenario: Scenario):
+    """Returns the damper model with the scenario's [damper] arguments."""
+    return _damper_models()[scenario.damper](**scenario.damper_options)
+
+
+def make_controller(scenario: Scenario):
+    """Returns the controller: 'none' (locked MR-STMD), 'passive' (damping_gain * Den Hartog's c2 for the
+    design bridge) or C1-C3 designed for the design bridge (k1, mu = m2/m1, omega1), assuming the residual
+    force ``controller.residual_force`` (default: the damper's)."""
+    from controllers import NoControl, PassiveViscous, c1, c2, c3
+
+    options = scenario.controller_options
+    name, design, tmd = scenario.controller, scenario.design_bridge, scenario.tmd
+    if name == "none":
+        return NoControl()
+    if name == "passive":
+        return PassiveViscous(options["damping_gain"] * den_hartog_damping(tmd, design))
+    law = {"C1": c1, "C2": c2, "C3": c3}[name]
+    residual = options.get("residual_force", scenario.damper_options.get("residual_force", 0.0))
+    extra = {key: options[key] for key in _CONTROLLER_OPTIONS if key in options}
+    return law(damping_gain=options["damping_gain"], primary_stiffness=design.modal_stiffness,
+               nominal_mass_ratio=tmd.moving_mass / design.modal_mass,
+               bridge_angular_frequency=design.angular_frequency, tmd_mass=tmd.moving_mass,
+               spring_stiffness=tmd.spring_stiffness, residual_force=residual,
+               sample_period=scenario.settings.control_period,
+               frequency_source=options["frequency_source"], **extra)
+
+
+def build_plant(scenario: Scenario, *, energy: bool = False, controller=None, damper=None):
+    """Returns the MuJoCo TwinPlant of the scenario (controller and damper from the scenario unless given),
+    with the modal mass schedule when the bridge has added mass."""
+    from twin.simulation import TwinPlant
+
+    schedule = scenario.modal_mass if scenario.added_mass is not None else None
+    return TwinPlant(scenario.bridge, scenario.tmd, scenario.shaker, scenario.settings,
+                     controller if controller is not None else make_controller(scenario),
+                     damper if damper is not None else make_damper(scenario),
+                     locked=scenario.locked, energy=energy, modal_mass_schedule=schedule)
