@@ -12,7 +12,8 @@ from pathlib import Path
 
 import mujoco
 
-from twin.parameters import BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters
+from twin.parameters import (PROTOTYPE_SPRING_LENGTH, BridgeParameters, ShakerParameters, SimulationSettings,
+                             TmdParameters)
 
 __all__ = ["MODELS_DIR", "SPAN_XML", "SCENE_XML", "BuiltModel", "build_spec", "build_model"]
 
@@ -62,7 +63,8 @@ def build_spec(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParam
     mass_body.mass = tmd.block_mass
     mass_body.pos = [tmd.lever_arm, 0, mass_body.pos[2]]
     seat = spec.body("mr_stmd/spring_seat")
-    seat.pos = [tmd.lever_arm, 0, seat.pos[2]]
+    # Longer springs than the file's (a full-scale device): the seat moves down by the difference.
+    seat.pos = [tmd.lever_arm, 0, seat.pos[2] - (tmd.spring_length - PROTOTYPE_SPRING_LENGTH)]
     for name in _SPRINGS:
         spec.tendon(name).stiffness = [tmd.spring_stiffness / len(_SPRINGS), 0, 0]
     coupling = spec.equality("mr_stmd/cantilever_coupling")

@@ -122,6 +122,8 @@ _LEVER_ARM = 45.0 / 40.0  # m
 _BEAM_MASS = _STEEL_DENSITY * 0.030 * 0.008 * _LEVER_ARM  # 2.12 kg
 _DISC_MASS = _STEEL_DENSITY * math.pi * 0.060**2 * 0.010  # 0.89 kg
 _ROTOR_INERTIA = _BEAM_MASS * _LEVER_ARM**2 / 3 + 0.5 * _DISC_MASS * 0.060**2  # 0.896 kg m^2 about the hinge
+#: Rest length of the MR-STMD's springs in models/mr_stmd.xml [m] (seat sites to mass sites).
+PROTOTYPE_SPRING_LENGTH = 0.22
 
 
 @dataclass(frozen=True)
@@ -138,6 +140,9 @@ class TmdParameters:
       rotor_inertia_in_moving_mass: if True (default) the mass block is m2 - J/L^2 so that the total
         effective mass is m2 as identified; if False the block is m2 and the rotor comes on top (the
         detuning the validation table reports).
+      spring_length: [m] length of the springs at rest (models/mr_stmd.xml: 0.22 m). Only geometry, but a
+        spring tendon shorter than the stroke would pass through zero length and turn its force round,
+        so a full-scale device needs longer ones.
     """
 
     moving_mass: float = 26.325
@@ -146,8 +151,10 @@ class TmdParameters:
     rotor_inertia: float = _ROTOR_INERTIA
     rotor_mass: float = _BEAM_MASS + _DISC_MASS
     rotor_inertia_in_moving_mass: bool = True
+    spring_length: float = PROTOTYPE_SPRING_LENGTH
 
     def __post_init__(self):
+        require_finite("spring_length", self.spring_length, "m", minimum=0, maximum=100)
         require_finite("moving_mass", self.moving_mass, "kg", minimum=0)
         require_finite("spring_stiffness", self.spring_stiffness, "N/m", minimum=0)
         require_finite("lever_arm", self.lever_arm, "m", minimum=0)
@@ -290,8 +297,8 @@ def as_dict(*parameter_sets) -> dict:
 #    time scale lambda_T = 3.145 / 0.45 = 6.99 and length scale lambda_L = 9.07, the ratio of the 40 cm
 #    amplitude to the prototype's locked resonant amplitude under its Fw = 230 N (4.41 cm): force scale
 #    lambda_M lambda_L / lambda_T^2 = 440 (the prototype's 40 N damper -> 17.6 kN, 1.47 kN per unit;
-#    F0 = 2 N -> 880 N), stiffness k2 by Den Hartog tuning, lever arm 1.125 m x lambda_L = 10.2 m and rotor
-#    inertia x lambda_M lambda_L^2 (in the twin the lever arm is only the transmission ratio of the rotary
+#    F0 = 2 N -> 880 N), stiffness k2 by Den Hartog tuning, lever arm 1.125 m x lambda_L = 10.2 m, spring
+#    length 0.22 m x lambda_L = 2.0 m and rotor inertia x lambda_M lambda_L^2 (in the twin the lever arm is only the transmission ratio of the rotary
 #    damper: J / L^2 stays 2.7 % of m2 and the rotor turns through the prototype's angles).
 WOLGOGRAD_FREQUENCY = 0.45  # Hz, literature.md §1
 WOLGOGRAD_AMPLITUDE = 0.40  # m, literature.md §1 (uncontrolled, 2010)
@@ -329,7 +336,8 @@ WOLGOGRAD_TMD = TmdParameters(
     * (2 * math.pi * WOLGOGRAD_FREQUENCY / (1 + _PROTOTYPE_MASS_RATIO)) ** 2,
     lever_arm=_LEVER_ARM * _LENGTH_SCALE,
     rotor_inertia=_ROTOR_INERTIA * _MASS_SCALE * _LENGTH_SCALE**2,
-    rotor_mass=(_BEAM_MASS + _DISC_MASS) * _MASS_SCALE)
+    rotor_mass=(_BEAM_MASS + _DISC_MASS) * _MASS_SCALE,
+    spring_length=PROTOTYPE_SPRING_LENGTH * _LENGTH_SCALE)
 #: The exciter of the full-scale twin stands for the wind's resonant force (vortex shedding locked in);
 #: scaled so that its armature strokes and its centring loop (far below the deck's frequency) are similar.
 WOLGOGRAD_SHAKER = ShakerParameters(shaking_mass=32.5 * _MASS_SCALE, centering_frequency=0.5 / _TIME_SCALE)

@@ -200,7 +200,7 @@ class TwinPlant:
         position, velocity = excitation.armature_reference(times, self.shaker.shaking_mass)
         forward = -excitation.force(times + 0.5 * h)
         return self._advance(n, forward.tolist(), (position_gain * position).tolist(),
-                             (velocity_gain * velocity).tolist(), None)
+                             (velocity_gain * velocity).tolist(), excitation.known_angular_frequency)
 
     def _centering_gains(self) -> tuple[float, float]:
         """Returns the amplifier's centring gains on the armature's position [N/m] and velocity [N s/m]."""
