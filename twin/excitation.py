@@ -13,8 +13,8 @@ Every excitation gives, vectorised over an array of absolute times t [s]:
 
 Phase-based excitations (harmonic, stepped sine, chirp, frequency drift) are F = Fw sin(phi(t)) with the
 phase phi = 2 pi * integral of f(t) dt in closed form, so runs in consecutive pieces continue them
-seamlessly. Their armature reference is the quasi-harmonic one y* = Fw / (ms omega^2) sin(phi): exact for
-a constant frequency; while the frequency changes its acceleration differs from -F/ms by the relative
+seamlessly. Their armature reference is the quasi-harmonic one y* = Fw / (ms omega^2) sin(phi) (and y*' its
+exact derivative): exact for a constant frequency; while the frequency changes its acceleration differs from -F/ms by the relative
 amount 3 omega' / omega^2 (0.1 % for a 1.5 Hz / 60 s chirp at 3 Hz), which the centring loop takes up.
 A measured force history's reference is integrated exactly (linear force between samples) and has its
 linear trend removed, which leaves y*'' unchanged. An inertial shaker cannot apply a static force: a
@@ -74,6 +74,11 @@ class _PhaseExcitation(Excitation):
 
     def phase(self, t) -> tuple[np.ndarray, np.ndarray]:
         """Returns the phase phi(t) [rad] and the angular frequency omega(t) [rad/s]."""
+        phi, omega, _ = self._phase_and_rate(t)
+        return phi, omega
+
+    def _phase_and_rate(self, t):
+        """Returns phi(t) [rad], omega(t) [rad/s] and omega'(t) [rad/s^2]."""
         t = np.asarray(t, dtype=float)
         times, last = self.times, len(self.times) - 2
         i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, last)
@@ -86,16 +91,18 @@ class _PhaseExcitation(Excitation):
         phi = np.where(before, _TWO_PI * self.start_hz[0] * (t - times[0]), phi)
         phi = np.where(after, self.breakpoint_phase[-1] + _TWO_PI * self.end_hz[-1] * (t - times[-1]), phi)
         frequency = np.where(before, self.start_hz[0], np.where(after, self.end_hz[-1], frequency))
-        return phi, _TWO_PI * frequency
+        sweeping = (tau < duration) & ~before & ~after
+        return phi, _TWO_PI * frequency, np.where(sweeping, _TWO_PI * self.rates[i], 0.0)
 
     def force(self, t):
         phi, _ = self.phase(t)
         return self.amplitude * np.sin(phi)
 
     def armature_reference(self, t, shaking_mass):
-        phi, omega = self.phase(t)
+        # y* = a sin(phi), a = Fw / (ms omega^2); y*' its exact derivative (a' = -2 a omega' / omega).
+        phi, omega, rate = self._phase_and_rate(t)
         stroke = self.amplitude / (shaking_mass * omega**2)
-        return stroke * np.sin(phi), stroke * omega * np.cos(phi)
+        return stroke * np.sin(phi), stroke * omega * np.cos(phi) - 2 * stroke * rate / omega * np.sin(phi)
 
     def frequency_hz(self, t):
         return self.phase(t)[1] / _TWO_PI

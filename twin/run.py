@@ -82,9 +82,10 @@ def run_scenario(scenario: Scenario, duration: float | None = None) -> ScenarioR
 def measures(run: ScenarioRun) -> dict:
     """Returns the main measures of a run, over the window from ``outputs.measure_from_s`` to the end.
 
-    The energies are integrated over the whole run with the held (zero-order) forces: the damper's
-    dissipation sum(f xdot_d h) (> 0 for a dissipating damper, SPEC §8), the work of the disturbing force
-    on the deck sum(F xdot_1 h), and the bridge's own viscous dissipation sum(c1 xdot_1^2 h).
+    The energies are integrated over the whole run with the forces held over each step and the mean
+    velocity of the step (trapezoid, O(h^2)): the damper's dissipation sum(f xdot_d h) (> 0 for a
+    dissipating damper, SPEC §8), the work of the disturbing force on the deck sum(F xdot_1 h), and the
+    bridge's own viscous dissipation sum(c1 xdot_1^2 h).
     """
     rec, s = run.record, run.scenario
     h = s.settings.timestep
@@ -101,10 +102,17 @@ def measures(run: ScenarioRun) -> dict:
         "rms_stroke_m": float(np.sqrt(np.mean(xd**2))) if xd.size else 0.0,
         "max_abs_damper_force_n": float(np.max(np.abs(f))) if f.size else 0.0,
         "max_abs_disturbing_force_n": float(np.max(np.abs(rec.disturbing_force[window]))) if f.size else 0.0,
-        "damper_dissipated_energy_j": float(np.sum(rec.damper_force * rec.stroke_velocity) * h),
-        "disturbing_force_work_j": float(np.sum(rec.disturbing_force * rec.deck_velocity) * h),
-        "bridge_dissipated_energy_j": float(np.sum(c1 * rec.deck_velocity**2) * h),
+        "damper_dissipated_energy_j": float(np.sum(rec.damper_force * _step_mean(rec.stroke_velocity)) * h),
+        "disturbing_force_work_j": float(np.sum(rec.disturbing_force * _step_mean(rec.deck_velocity)) * h),
+        "bridge_dissipated_energy_j": float(np.sum(c1 * _step_mean(rec.deck_velocity**2)) * h),
     }
+
+
+def _step_mean(signal: np.ndarray) -> np.ndarray:
+    """Returns the mean of each step's start and end values (the last step: its start value)."""
+    out = signal.copy()
+    out[:-1] = 0.5 * (signal[:-1] + signal[1:])
+    return out
 
 
 def _parameters(s: Scenario) -> dict:

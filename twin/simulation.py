@@ -290,6 +290,8 @@ class TwinPlant:
                 k = int(np.argmax(bad))
                 raise SimulationError(f"the run diverged at t = {rec.time[k]:.3f} s: |{name}| = {abs(signal[k]):.3g} m "
                                       f"exceeds {self.settings.divergence_limit:g} m")
+        if not self.data.warning.number.any():  # the list below costs 1 ms: only when there is a warning
+            return
         warnings = [(mujoco.mjtWarning(i).name, w.number) for i, w in enumerate(self.data.warning) if w.number > 0]
         if warnings:
             # On a bad acceleration MuJoCo resets the state, and the time, to the start and goes on.

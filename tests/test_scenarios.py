@@ -1,0 +1,181 @@
+"""Scenario files: one-line validation errors, every built-in runs, and the physics of the transient
+scenarios (free decay, a bridge whose modal mass changes during the run, the full-scale similitude)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import twin.parameters as parameters
+from twin import dampers
+from twin.run import run_scenario
+from twin.scenarios import list_scenarios, load_scenario, parse_scenario
+from twin.parameters import ParameterError
+from twin.simulation import SimulationError
+
+BUILT_INS = [name for name, _ in list_scenarios()]
+
+
+def test_the_built_ins_are_listed_with_a_description():
+    assert {"passive_nominal", "c1_near_resonance", "c2_near_resonance", "bridge_drift_passive", "bridge_drift_c2",
+            "chirp_passive", "free_decay_locked", "force_history_example", "wolgograd_locked",
+            "wolgograd_c2"} <= set(BUILT_INS)
+    assert all(description for _, description in list_scenarios())
+
+
+@pytest.mark.parametrize("name", BUILT_INS)
+def test_every_built_in_loads_and_runs_briefly(name):
+    scenario = load_scenario(name)
+    run = run_scenario(scenario, duration=0.3)
+    record = run.record
+    assert record.time.size == 300
+    assert np.all(np.isfinite(record.deck_displacement)) and np.all(np.isfinite(record.stroke))
+    # Something moves: a force acts on the deck or the deck starts displaced.
+    assert np.max(np.abs(record.deck_displacement)) > 0
+
+
+def _minimal(**sections):
+    data = {"excitation": {"type": "harmonic", "frequency_hz": 3.0}}
+    for key, value in sections.items():
+        data[key] = value
+    return data
+
+
+@pytest.mark.parametrize("data, key, allowed", [
+    (_minimal(bridge={"modal_mas": 1700.0}), "bridge.modal_mas", "modal_mass"),
+    (_minimal(bridge={"damping_ratio": 2.0}), "bridge.damping_ratio", "<= 1"),
+    (_minimal(bridge={"preset": "wooden"}), "bridge.preset", "nominal, lighter, heavier, wolgograd"),
+    (_minimal(controller={"damping_gain": "high"}), "controller.damping_gain", "a number"),
+    (_minimal(controller={"name": "C4"}), "controller.name", "none, passive, C1, C2, C3"),
+    (_minimal(damper={"model": "oil"}), "damper.model", "ideal"),
+    (_minimal(damper={"residual_force": -1.0}), "damper.residual_force", ">= 0"),
+    (_minimal(damper={"current": 1.0}), "damper.current", "residual_force"),
+    (_minimal(tmd={"moving_mass": 0.0}), "tmd.moving_mass", "> 0"),
+    (_minimal(simulation={"timestep": 0.1}), "simulation.timestep", "<= 0.01"),
+    (_minimal(outputs={"figures": 1}), "outputs.figures", "true, false"),
+    (_minimal(duration_s=-1.0), "duration_s", "> 0"),
+    (_minimal(seed=1.5), "seed", "an integer"),
+    (_minimal(colour="red"), "colour", "duration_s"),
+    ({"excitation": {"type": "sawtooth"}}, "excitation.type", "harmonic, stepped_sine, chirp"),
+    ({"excitation": {"type": "harmonic"}}, "excitation.frequency_hz", "required: frequency_hz"),
+    ({"excitation": {"type": "harmonic", "frequency_hz": 3.0, "end_hz": 3.5}}, "excitation.end_hz", "frequency_hz"),
+    ({"excitation": {"type": "chirp", "start_hz": -1.0, "end_hz": 3.0, "sweep_duration_s": 5.0}},
+     "excitation.start_hz", "> 0"),
+    ({"excitation": {"type": "force_history", "file": "nowhere.csv"}}, "excitation.file", "time_s, force_n"),
+    (_minimal(bridge={"added_mass_times_s": [0.0, 10.0], "added_mass_kg": [0.0]}), "bridge.added_mass_times_s",
+     "as many as"),
+    (_minimal(controller={"name": "C2", "frequency_source": "known"}) | {
+        "excitation": {"type": "chirp", "start_hz": 2.6, "end_hz": 3.8, "sweep_duration_s": 5.0}},
+     "controller.frequency_source", "zero_crossings"),
+])
+def test_validation_errors_are_one_line_naming_the_key_and_the_allowed_values(data, key, allowed):
+    with pytest.raises(ParameterError) as error:
+        parse_scenario(data)
+    text = str(error.value)
+    assert "\n" not in text
+    assert key in text and allowed in text
+
+
+def test_bad_files_and_overrides_are_one_line_errors(tmp_path):
+    broken = tmp_path / "broken.toml"
+    broken.write_text("duration_s = = 3\n")
+    for call, words in ((lambda: load_scenario(broken), "not valid TOML"),
+                        (lambda: load_scenario("no_such_scenario"), "passive_nominal"),
+                        (lambda: load_scenario("passive_nominal", {"bridge.colour": 1}), "bridge.colour"),
+                        (lambda: load_scenario("passive_nominal", {"nowhere.key": 1}), "nowhere.key"),
+                        (lambda: load_scenario("passive_nominal", {"controller.damping_gain": -0.5}),
+                         "controller.damping_gain = -0.5")):
+        with pytest.raises(ParameterError, match=words) as error:
+            call()
+        assert "\n" not in str(error.value)
+
+
+def test_dotted_overrides_change_the_plant_but_not_the_design():
+    base = load_scenario("passive_nominal")
+    heavier = base.override({"bridge.modal_mass": 1900.0, "controller.damping_gain": 0.7, "seed": 7})
+    assert heavier.bridge.modal_mass == 1900.0 and heavier.bridge.modal_stiffness == base.bridge.modal_stiffness
+    assert heavier.design_bridge == base.design_bridge  # the TMD stays designed for the nominal bridge
+    assert heavier.controller_options["damping_gain"] == 0.7 and heavier.seed == 7
+    assert base.bridge.modal_mass == parameters.BRIDGE_PRESETS["nominal"].modal_mass  # the original is unchanged
+
+
+def test_a_registered_damper_model_is_accepted_with_its_own_arguments(monkeypatch):
+    class DamperWithCurrent(dampers.IdealDamper):
+        name = "mr"
+
+        def __init__(self, residual_force: float = 0.0, maximum_current: float = 2.0):
+            super().__init__(residual_force)
+            self.maximum_current = maximum_current
+
+    monkeypatch.setitem(dampers.DAMPER_MODELS, "mr", DamperWithCurrent)
+    scenario = parse_scenario(_minimal(damper={"model": "mr", "maximum_current": 1.5}))
+    assert scenario.damper == "mr" and scenario.damper_options == {"maximum_current": 1.5}
+    with pytest.raises(ParameterError, match="damper.voltage is an unknown key; allowed: model, residual_force, "
+                                             "maximum_current"):
+        parse_scenario(_minimal(damper={"model": "mr", "voltage": 1.0}))
+
+
+def _locked_frequency(scenario, t):
+    """Natural frequency of the deck with the MR-STMD locked: sqrt(k1 / (m1(t) + block mass)) / 2 pi."""
+    return np.sqrt(scenario.bridge.modal_stiffness / (scenario.modal_mass(t) + scenario.tmd.block_mass)) / (2 * math.pi)
+
+
+def _zero_crossings(t, x):
+    i = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
+    return t[i] + (t[i + 1] - t[i]) * (-x[i]) / (x[i + 1] - x[i])
+
+
+def test_free_decay_gives_the_bridge_damping_ratio():
+    scenario = load_scenario("free_decay_locked")
+    record = run_scenario(scenario).record
+    t, x = record.time, record.deck_displacement
+    peaks = np.flatnonzero((x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:])) + 1
+    damped_frequency = 1 / np.mean(np.diff(t[peaks]))
+    decrement = -np.polyfit(t[peaks], np.log(x[peaks]), 1)[0] / damped_frequency  # per period
+    measured = decrement / math.sqrt(4 * math.pi**2 + decrement**2)
+    # The locked MR-STMD adds its block's mass (the rotor is in m1): zeta = c1 / (2 sqrt(k1 (m1 + m_block))).
+    bridge, block = scenario.bridge, scenario.tmd.block_mass
+    expected = bridge.modal_damping / (2 * math.sqrt(bridge.modal_stiffness * (bridge.modal_mass + block)))
+    assert expected == pytest.approx(bridge.damping_ratio * math.sqrt(bridge.modal_mass / (bridge.modal_mass + block)))
+    # Tolerance 0.2 %: the peak fit over 94 periods; the integrator's own damping at omega h = 0.02 is far below.
+    assert measured == pytest.approx(expected, rel=2e-3)
+    assert damped_frequency == pytest.approx(_locked_frequency(scenario, 0.0) * math.sqrt(1 - expected**2), rel=1e-3)
+
+
+def test_free_vibration_follows_a_changing_modal_mass():
+    # Snow or a crowd: +501 kg over 30 s (nominal -> heavier bridge); MuJoCo's body mass is changed between steps.
+    scenario = load_scenario("free_decay_locked", {"bridge.added_mass_times_s": [5.0, 35.0],
+                                                   "bridge.added_mass_kg": [0.0, 501.3], "duration_s": 40.0})
+    record = run_scenario(scenario).record
+    crossings = _zero_crossings(record.time, record.deck_displacement)
+    measured = 1 / np.diff(crossings)
+    middle = 0.5 * (crossings[1:] + crossings[:-1])
+    expected = _locked_frequency(scenario, middle)
+    assert expected.min() < 0.89 * expected.max()  # the frequency really drifts (3.12 -> 2.74 Hz)
+    # A period spans a mass change of 0.5 %: its mean frequency is the mid-period one to second order.
+    assert np.max(np.abs(measured / expected - 1)) < 1e-3
+
+
+def test_a_displacement_beyond_the_divergence_limit_stops_the_run():
+    scenario = load_scenario("free_decay_locked", {"simulation.divergence_limit": 0.005})
+    with pytest.raises(SimulationError, match="exceeds 0.005 m"):
+        run_scenario(scenario, duration=0.1)
+
+
+def test_full_scale_wolgograd_twin_is_similar_to_the_prototype():
+    # Same mass ratio, damping ratio and Den Hartog tuning, and every MR-STMD quantity scaled: the full-scale
+    # response under C2 is the prototype's with lengths x lambda_L and times x lambda_T (SPEC-free check of the
+    # scaling and of MuJoCo at 3985 t, 1 ms, strokes near 0.2 m).
+    length, period = parameters.WOLGOGRAD_LENGTH_SCALE, parameters.WOLGOGRAD_TIME_SCALE
+    full = load_scenario("wolgograd_c2", {"duration_s": 10.0 * period})
+    assert full.settings.divergence_limit == pytest.approx(9.1)
+    prototype = load_scenario("c2_near_resonance", {"duration_s": 10.0,
+                                                    "excitation.frequency_hz": full.excitation["frequency_hz"] * period})
+    big, small = run_scenario(full).record, run_scenario(prototype).record
+    window = small.time > 5.0
+    scaled = np.interp(small.time[window] * period, big.time, big.deck_displacement) / length
+    amplitude = np.max(np.abs(small.deck_displacement[window]))
+    # 1 %: the same 1 ms step is 7x finer against the full-scale period (the control force's zero-order hold
+    # lags h/2, omega h / 2 = 0.01 rad on the prototype); measured 0.44 % on x1.
+    assert np.max(np.abs(scaled - small.deck_displacement[window])) < 0.01 * amplitude
+    assert np.max(np.abs(big.stroke)) / length == pytest.approx(np.max(np.abs(small.stroke)), rel=0.01)
