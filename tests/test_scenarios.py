@@ -17,7 +17,7 @@ BUILT_INS = [name for name, _ in list_scenarios()]
 
 
 def test_the_built_ins_are_listed_with_a_description():
-    assert {"passive_nominal", "c1_near_resonance", "c2_near_resonance", "bridge_drift_passive", "bridge_drift_c2",
+    assert {"passive_nominal", "c1_near_resonance", "c2_near_resonance", "bridge_drift_passive", "bridge_drift_c2", "bridge_lockin_passive", "bridge_lockin_c2",
             "chirp_passive", "free_decay_locked", "force_history_example", "wolgograd_locked",
             "wolgograd_c2"} <= set(BUILT_INS)
     assert all(description for _, description in list_scenarios())

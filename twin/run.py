@@ -170,8 +170,10 @@ def write_run(scenario: Scenario, out: Path, duration: float | None = None) -> d
 
 def plot_time_histories(path: Path, run: ScenarioRun) -> None:
     """Saves the time histories: x1 and x_d; damper and disturbing forces; for a time-varying frequency
-    (chirp, drift, stepped sine) the instantaneous amplitude of x1 (Hilbert envelope) and the frequencies."""
-    from scipy.signal import hilbert
+    (chirp, drift, stepped sine) the instantaneous amplitude of x1 (its peaks) and the frequencies."""
+    import textwrap
+
+    from scipy.signal import find_peaks
 
     from twin.plots import STYLE, plt
 
@@ -183,11 +185,11 @@ def plot_time_histories(path: Path, run: ScenarioRun) -> None:
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(rows, 1, figsize=(7.5, 2.3 * rows + 0.6), sharex=True)
         ax = axes[0]
-        ax.plot(t, 1e3 * rec.deck_displacement, lw=0.6, color="C0", label="deck $x_1$")
         ax.plot(t, 1e3 * rec.stroke, lw=0.6, color="C1", alpha=0.8, label="stroke $x_d$")
+        ax.plot(t, 1e3 * rec.deck_displacement, lw=0.6, color="C0", label="deck $x_1$")
         ax.set_ylabel("displacement [mm]")
         ax.legend(loc="upper right")
-        ax.set_title(f"{s.name}: {s.description}", fontsize=8)
+        ax.set_title("\n".join(textwrap.wrap(f"{s.name}: {s.description}", 100)), fontsize=8)
         ax = axes[1]
         ax.plot(t, rec.disturbing_force, lw=0.5, color="0.5", label="disturbing force $F$")
         ax.plot(t, rec.damper_force, lw=0.6, color="C2", label="damper force $f$")
@@ -195,8 +197,9 @@ def plot_time_histories(path: Path, run: ScenarioRun) -> None:
         ax.legend(loc="upper right")
         if varying:
             ax = axes[2]
-            envelope = np.abs(hilbert(rec.deck_displacement)) if t.size > 1 else np.abs(rec.deck_displacement)
-            ax.plot(t, 1e3 * envelope, lw=0.9, color="C0", label="amplitude of $x_1$ (Hilbert envelope)")
+            peaks, _ = find_peaks(np.abs(rec.deck_displacement))
+            ax.plot(t[peaks], 1e3 * np.abs(rec.deck_displacement[peaks]), lw=0.9, color="C0",
+                    label="amplitude of $x_1$ (its peaks)")
             ax.set_ylabel("$|x_1|$ amplitude [mm]", color="C0")
             ax_f = ax.twinx()
             ax_f.plot(t, run.excitation_frequency, lw=0.9, color="C3", label="excitation frequency")
@@ -204,7 +207,7 @@ def plot_time_histories(path: Path, run: ScenarioRun) -> None:
                 ax_f.plot(t, np.sqrt(s.bridge.modal_stiffness / run.modal_mass) / (2 * math.pi), "--", lw=0.9,
                           color="k", label=r"bridge $\sqrt{k_1/m_1(t)}/2\pi$")
             ax_f.set_ylabel("frequency [Hz]", color="C3")
-            ax_f.legend(loc="lower right")
+            ax_f.legend(loc="center right")
             ax_f.grid(False)
         axes[-1].set_xlabel("time [s]")
         fig.tight_layout()
