@@ -159,6 +159,25 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_scenario_file_is_viewed_with_its_own_excitation(tmp_path):
+    """A built-in scenario (free decay of the bridge from x1 = 10 mm, MR-STMD locked) runs through
+    ``twin.scenarios``: the animation starts at the scenario's initial deck displacement and decays,
+    which the harmonic default never does."""
+    from twin.view import FileScenario, resolve_scenario
+
+    scenario = resolve_scenario("free_decay_locked")
+    assert isinstance(scenario, FileScenario)
+    motion, record, _ = simulate_motion(replace(scenario, duration=1.0))
+    x1 = motion.qpos["deck_vertical"]
+    x10 = scenario.scenario.excitation["initial_displacement_m"]
+    assert x1[0] == pytest.approx(x10, rel=1e-12)
+    assert np.abs(x1[-13:]).max() < np.abs(x1[:13]).max()  # the last half second below the first
+    assert np.all(record.disturbing_force == 0.0)
+    page = tmp_path / "decay.html"
+    assert main(["view", "free_decay_locked", "--duration", "0.5", "--html", str(page)]) == 0
+    assert page.stat().st_size > 0 and [p.name for p in tmp_path.iterdir()] == ["decay.html"]
+
+
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)

@@ -52,7 +52,7 @@ from twin.parameters import ParameterError, require_finite
 __all__ = ["DEFAULT_MAGNIFICATION", "DEFAULT_FRAME_RATE", "ARROW_LENGTH_PER_NEWTON", "ViewScenario",
            "DEFAULT_SCENARIO", "Motion", "Shape", "TwinScene", "FramePoses", "scene_model", "compile_scene",
            "build_scene", "frame_poses", "force_colour", "CommandLog", "CommandRecorder", "static_page", "caption", "simulate_motion", "draw", "meshcat_server", "write_html", "serve",
-           "resolve_scenario", "add_view_parser"]
+           "resolve_scenario", "FileScenario", "add_view_parser"]
 
 #: Default magnification of every displacement and rotation in the animation [-].
 DEFAULT_MAGNIFICATION = 10.0
@@ -116,6 +116,24 @@ class ViewScenario:
                       residual_force=self.residual_force, damper=self.damper, force_amplitude=self.force_amplitude,
                       frequency_source=self.frequency_source, plant="twin", refined_peaks=0)
 
+    def model_parameters(self) -> tuple:
+        """Returns (bridge, tmd, shaker, settings) of the plant, for the scene."""
+        job = self.job
+        return job.bridge_parameters, job.tmd, job.shaker, job.settings
+
+    def make_plant(self):
+        """Returns the TwinPlant at rest."""
+        from twin.jobs import make_plant
+
+        return make_plant(self.job)
+
+    def start(self, plant) -> None:
+        """The harmonic run starts from rest: nothing to do."""
+
+    def advance(self, plant, duration: float):
+        """Runs the plant on for ``duration`` [s] under the harmonic force; returns the Record."""
+        return plant.run(self.frequency_hz, self.force_amplitude, duration)
+
     @property
     def description(self) -> str:
         """Returns one line saying what runs."""
@@ -130,28 +148,66 @@ class ViewScenario:
 DEFAULT_SCENARIO = ViewScenario()
 
 
-def resolve_scenario(name: str | None) -> ViewScenario:
-    """Returns the scenario to view: the built-in default, or one from ``twin.scenarios``.
-
-    ``twin.scenarios.load_scenario(name_or_path)`` is used when that module exists; its result must
-    provide ``view_scenario()`` returning a :class:`ViewScenario`, or be one.
+def resolve_scenario(name: str | None):
+    """Returns the scenario to view: the built-in default, or a :class:`FileScenario` of ``twin.scenarios``
+    (a built-in scenario name, see ``twin scenarios``, or a TOML file).
 
     Raises:
-      ParameterError: unknown name (one line naming it and what is allowed).
+      ParameterError: unknown name or bad file (one line naming it and what is allowed).
     """
     if name in (None, "default"):
         return DEFAULT_SCENARIO
-    try:
-        from twin.scenarios import load_scenario
-    except ImportError:
-        raise ParameterError(f"scenario = {name!r} is unknown; allowed: default "
-                             "(scenario files need the twin.scenarios module)") from None
-    scenario = load_scenario(name)
-    if isinstance(scenario, ViewScenario):
-        return scenario
-    if hasattr(scenario, "view_scenario"):
-        return scenario.view_scenario()
-    raise ParameterError(f"scenario = {name!r} cannot be viewed: it gives no harmonic run (view_scenario())")
+    from twin.scenarios import load_scenario
+
+    return FileScenario(load_scenario(name))
+
+
+@dataclass(frozen=True)
+class FileScenario:
+    """A scenario of ``twin.scenarios`` (a built-in name or a TOML file) to watch: any excitation, controller,
+    damper and bridge drift the file describes, run on the MuJoCo twin from its start.
+
+    Attributes:
+      scenario: the validated :class:`twin.scenarios.Scenario`.
+      duration: simulated time to show [s] (default: the scenario's own duration).
+    """
+
+    scenario: object
+    duration: float | None = None
+
+    def __post_init__(self):
+        if self.duration is None:
+            object.__setattr__(self, "duration", self.scenario.duration)
+        require_finite("duration", self.duration, "s", minimum=0, maximum=600)
+
+    @property
+    def name(self) -> str:
+        return self.scenario.name
+
+    @property
+    def description(self) -> str:
+        return f"{self.scenario.name}: {self.scenario.description}, {self.duration:g} s"
+
+    def model_parameters(self) -> tuple:
+        """Returns (bridge, tmd, shaker, settings) of the plant, for the scene."""
+        s = self.scenario
+        return s.bridge, s.tmd, s.shaker, s.settings
+
+    def make_plant(self):
+        """Returns the scenario's TwinPlant at rest, with its excitation."""
+        from twin.scenarios import build_plant, make_excitation
+
+        plant = build_plant(self.scenario)
+        plant.view_excitation = make_excitation(self.scenario)
+        return plant
+
+    def start(self, plant) -> None:
+        """Puts the excitation's initial state in place (a free decay's displaced deck) without a step."""
+        plant.run_excitation(plant.view_excitation, 0.0)
+
+    def advance(self, plant, duration: float):
+        """Runs the plant on for ``duration`` [s] under the scenario's excitation; returns the Record."""
+        return plant.run_excitation(plant.view_excitation, duration)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -478,13 +534,11 @@ def simulate_motion(scenario: ViewScenario, frame_rate: float = DEFAULT_FRAME_RA
       the first frame at rest), the whole :class:`twin.simulation.Record` at the physics rate, and the
       :class:`CommandLog` of the controller's commands at the control rate.
     """
-    from twin.jobs import make_plant
-
     require_finite("frame_rate", frame_rate, "1/s", minimum=0, maximum=1000)
-    job = scenario.job
-    plant = make_plant(job)
+    plant = scenario.make_plant()
     plant.controller = commands = CommandLog(plant.controller)
     plant.reset()
+    scenario.start(plant)
     step = plant.model.opt.timestep
     steps = max(1, int(round(1.0 / (frame_rate * step))))
     frames = max(1, int(round(scenario.duration / (steps * step))))
@@ -500,7 +554,7 @@ def simulate_motion(scenario: ViewScenario, frame_rate: float = DEFAULT_FRAME_RA
 
     keep(0)
     for k in range(1, frames + 1):
-        records.append(plant.run(scenario.frequency_hz, job.force_amplitude, steps * step))
+        records.append(scenario.advance(plant, steps * step))
         keep(k)
     motion = Motion(time=np.arange(frames + 1) * steps * step, qpos=qpos, damper_force=force)
     return motion, _concatenate(records), commands
@@ -720,8 +774,7 @@ def _atomic_write(path: Path, text: str) -> None:
 
 def _prepare(scenario: ViewScenario, frame_rate: float):
     motion, record, commands = simulate_motion(scenario, frame_rate)
-    job = scenario.job
-    scene = build_scene(scene_model(job.bridge_parameters, job.tmd, job.shaker, job.settings))
+    scene = build_scene(scene_model(*scenario.model_parameters()))
     return scene, motion, record, commands
 
 
