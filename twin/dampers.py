@@ -12,6 +12,7 @@ The force is positive against the relative motion convention of SPEC §8: +f act
 
 from __future__ import annotations
 
+from twin.mr_damper import MrDamper
 from twin.parameters import require_finite
 
 __all__ = ["IdealDamper", "DAMPER_MODELS"]
@@ -51,4 +52,4 @@ class IdealDamper:
         return 0.0
 
 
-DAMPER_MODELS = {"ideal": IdealDamper}
+DAMPER_MODELS = {"ideal": IdealDamper, "mr": MrDamper}

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_frf"]
+__all__ = ["plot_frf", "plot_mr_damper"]
 
 STYLE = {"figure.dpi": 120, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9, "legend.fontsize": 8}
 
@@ -52,6 +52,32 @@ def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndar
         ax_force.plot(f, result.column("damper_force_peak_n"), "--", color="C2", label="peak damper force")
         ax_force.set_ylabel("peak damper force [N]", color="C2")
         ax_stroke.set_xlabel("excitation frequency [Hz]")
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+
+
+def plot_mr_damper(path: Path, loops: list[dict], title: str) -> None:
+    """Saves the MR damper's force against stroke velocity and against stroke at several currents.
+
+    Args:
+      path: PNG file.
+      loops: from :func:`twin.mr_damper.constant_current_loops` (current [A], stroke [m],
+        stroke_velocity [m/s], force [N]).
+      title: figure title (says the stroke amplitude and frequency).
+    """
+    with plt.rc_context(STYLE):
+        fig, (ax_v, ax_x) = plt.subplots(1, 2, figsize=(8.0, 3.6), sharey=True)
+        for i, loop in enumerate(loops):
+            color = plt.cm.viridis(i / max(1, len(loops) - 1))
+            label = f"{loop['current']:g} A"
+            ax_v.plot(np.asarray(loop["stroke_velocity"]), loop["force"], color=color, lw=1.2, label=label)
+            ax_x.plot(1e3 * np.asarray(loop["stroke"]), loop["force"], color=color, lw=1.2, label=label)
+        ax_v.set_xlabel(r"stroke velocity $\dot x_d$ [m/s]")
+        ax_v.set_ylabel("damper force at the mass [N]")
+        ax_x.set_xlabel("stroke $x_d$ [mm]")
+        ax_v.legend(title="coil current", loc="upper left")
+        fig.suptitle(title)
         fig.tight_layout()
         fig.savefig(path)
         plt.close(fig)

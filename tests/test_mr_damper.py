@@ -1,0 +1,188 @@
+"""The real MR damper (twin.mr_damper): physics checks of the current-driven Dahl + remanence model."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from twin.dampers import DAMPER_MODELS
+from twin.mr_damper import MrDamper, MrDamperParameters, constant_current_loops
+from twin.parameters import ParameterError
+
+FREQUENCY = 3.1   # Hz, the MR-STMD's passive frequency
+AMPLITUDE = 0.008  # m
+
+
+def _drive(damper, current, x, v):
+    """Forces of the damper along the sampled stroke x, v at the current (scalar or array)."""
+    current = np.broadcast_to(current, np.shape(x))
+    return np.array([damper.force(float(i), float(a), float(b)) for i, a, b in zip(current, x, v)])
+
+
+def _harmonic(cycles, h=1e-3, amplitude=AMPLITUDE, frequency=FREQUENCY):
+    omega = 2 * math.pi * frequency
+    t = np.arange(int(round(cycles / (frequency * h)))) * h
+    return t, amplitude * np.sin(omega * t), amplitude * omega * np.cos(omega * t)
+
+
+def _last_cycle_energy(force, x, per_cycle):
+    """Work of the damper force over the last cycle, trapezoidal in the stroke [J]."""
+    f, xs = force[-per_cycle - 1:], x[-per_cycle - 1:]
+    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(xs)))
+
+
+def test_registered_with_the_current_interface():
+    damper = DAMPER_MODELS["mr"](residual_force=2.0)
+    assert damper.name == "mr" and damper.command_kind == "current"
+    assert damper.force(0.0, 0.0, 0.0) == 0.0  # at rest, demagnetised, undeformed: no force
+
+
+@pytest.mark.parametrize("current", [0.0, 0.3, 1.0, 2.0])
+def test_dissipated_energy_per_cycle_is_positive_and_matches_an_independent_integration(current):
+    """Constant current: the loop energy is > 0 and equals the Dahl ODE solved by scipy (rtol 1e-10)."""
+    p = MrDamperParameters()
+    damper = MrDamper(p)
+    t, x, v = _harmonic(3)
+    force = _drive(damper, current, x, v)
+    per_cycle = int(round(1 / (FREQUENCY * 1e-3)))
+    energy = _last_cycle_energy(force, x, per_cycle)
+    assert energy > 0
+    # Independent: dF_h/dt = k_pre xdot (1 - F_h sgn(xdot)/F_y) with the steady yield force of the
+    # current (the lag has settled), plus c xdot; energy = integral of f xdot dt over the third cycle.
+    fy = damper.yield_force
+    omega = 2 * math.pi * FREQUENCY
+
+    def rhs(time, state):
+        vel = AMPLITUDE * omega * math.cos(omega * time)
+        fh = state[0]
+        return [p.preyield_stiffness * vel * (1 - fh * math.copysign(1.0, vel) / fy),
+                (fh + p.viscous_damping * vel) * vel]
+
+    period = 1 / FREQUENCY
+    first = solve_ivp(rhs, (0, 2 * period), [0.0, 0.0], rtol=1e-10, atol=1e-12, max_step=period / 400)
+    third = solve_ivp(rhs, (2 * period, 3 * period), [first.y[0, -1], 0.0], rtol=1e-10, atol=1e-12,
+                      max_step=period / 400)
+    reference = third.y[1, -1]
+    assert energy == pytest.approx(reference, rel=0.02)  # trapezoid over 1 ms samples of a 323 ms cycle
+    # Closed form of the steady Dahl loop (exponent 1): the upper branch from -X rises as
+    # F = F_y - (F_y + F_a) exp(-k (x + X) / F_y) with F_a = F_y (1 - e) / (1 + e), e = exp(-2 k X / F_y),
+    # so the loop encloses 2 [2 F_y X - (F_y + F_a)(F_y / k)(1 - e)], plus the viscous ellipse.
+    k = p.preyield_stiffness
+    e = math.exp(-2 * k * AMPLITUDE / fy)
+    fa = fy * (1 - e) / (1 + e)
+    closed_form = 2 * (2 * fy * AMPLITUDE - (fy + fa) * fy / k * (1 - e)) + math.pi * p.viscous_damping * omega * AMPLITUDE**2
+    assert reference == pytest.approx(closed_form, rel=1e-4)
+
+
+def test_force_is_odd_under_stroke_reversal_with_a_symmetric_magnetic_state():
+    """(x, v) -> (-x, -v) from the same (demagnetised) state gives -f, whatever the current history."""
+    rng = np.random.default_rng(4)
+    t, x, v = _harmonic(4)
+    currents = np.repeat(rng.uniform(-0.5, 2.5, size=len(t) // 50 + 1), 50)[: len(t)]
+    up = _drive(MrDamper(), currents, x, v)
+    down = _drive(MrDamper(), currents, -x, -v)
+    np.testing.assert_allclose(down, -up, rtol=0, atol=1e-12)
+
+
+def test_force_saturates_at_about_40_n_and_the_current_is_limited_to_2_a():
+    levels = [0.5, 1.0, 1.5, 2.0]
+    loops = constant_current_loops(levels + [4.0], amplitude=AMPLITUDE, frequency_hz=FREQUENCY)
+    peak = [max(abs(f) for f in loop["force"]) for loop in loops]
+    viscous = MrDamperParameters().viscous_damping * AMPLITUDE * 2 * math.pi * FREQUENCY
+    assert peak[3] == pytest.approx(40.0 + viscous, abs=0.5)     # 45 N m / 1.125 m at 2 A
+    assert peak[4] == pytest.approx(peak[3], abs=1e-9)          # 4 A asked, 2 A delivered
+    gains = np.diff(peak[:4])
+    assert np.all(gains > 0) and np.all(np.diff(gains) < 0)     # monotonic and saturating
+
+
+def test_residual_force_at_0_a_is_about_2_n_without_remanence():
+    loop = constant_current_loops([0.0], amplitude=0.007, frequency_hz=FREQUENCY)[0]
+    assert max(loop["force"]) == pytest.approx(2.0, abs=0.3)
+
+
+def test_remanence_raises_the_0_a_force_a_short_negative_current_removes_it_too_much_reverses_it():
+    t, x, v = _harmonic(2, amplitude=0.007)
+
+    def zero_amp_force(damper):
+        return np.max(np.abs(_drive(damper, 0.0, x, v)[-200:]))
+
+    fresh = zero_amp_force(MrDamper())
+    magnetised = MrDamper()
+    _drive(magnetised, 2.0, x, v)
+    remanent = zero_amp_force(magnetised)
+    assert 4.0 < remanent <= 5.5 and remanent > fresh + 2.0  # SPEC §1: 2 N -> up to 5 N
+    assert magnetised.magnetisation > 0
+
+    mean_width = float(np.mean(MrDamperParameters().remanence_widths))
+    cancelled = MrDamper()
+    _drive(cancelled, 2.0, x, v)
+    _drive(cancelled, -mean_width, x[:40], v[:40])  # 40 ms: the 5 ms lag has settled
+    assert abs(cancelled.magnetisation) < 0.2 * mean_width
+    assert zero_amp_force(cancelled) < fresh + 0.5
+
+    overdone = MrDamper()
+    _drive(overdone, 2.0, x, v)
+    _drive(overdone, -0.8, x[:100], v[:100])
+    assert overdone.magnetisation < 0  # magnetised the other way ...
+    assert zero_amp_force(overdone) == pytest.approx(remanent, rel=0.02)  # ... with the same dissipative force
+
+
+def test_no_chatter_one_force_sign_change_per_half_cycle():
+    for current in (0.0, 0.5, 2.0):
+        t, x, v = _harmonic(6)
+        force = _drive(MrDamper(), current, x, v)
+        steady = force[len(force) // 6:]
+        changes = int(np.count_nonzero(np.diff(np.sign(steady)) != 0))
+        assert changes == 10  # 5 cycles, 10 half cycles, one sign change each
+
+
+def test_stuck_mass_does_not_chatter_in_the_mujoco_twin():
+    """MR-STMD released from 10 mm against 1 A, bridge free: it sticks, no velocity sign flips at 1 ms."""
+    from twin.parameters import ShakerParameters, SimulationSettings, TmdParameters, bridge_preset
+    from twin.simulation import TwinPlant
+
+    class ConstantCurrent:
+        def reset(self):
+            pass
+
+        def __call__(self, measurements):
+            return 1.0
+
+    plant = TwinPlant(bridge_preset("nominal"), TmdParameters(), ShakerParameters(), SimulationSettings(),
+                      ConstantCurrent(), MrDamper())
+    plant.data.qpos[plant.built.stroke_qpos] = 0.002  # k2 x = 20 N < 34 N yield force: it must stick
+    plant.data.qpos[plant.built.armature_qpos] = 0.0
+    rec = plant.run(3.0, 0.0, 3.0)
+    last = rec.stroke_velocity[-1000:]
+    # What remains is the pre-yield vibration of the mass on k_pre + k2 (about 7 Hz: 14 sign changes
+    # a second), not chatter (a sign change on nearly every 1 ms step, technotes §1.7).
+    flips = np.flatnonzero(np.diff(np.sign(last)) != 0)
+    pre_yield_hz = math.sqrt((MrDamperParameters().preyield_stiffness + 9966) / 26.325) / (2 * math.pi)
+    assert len(flips) <= 2 * pre_yield_hz + 2
+    assert np.min(np.diff(flips)) > 20  # steps between sign changes
+    assert np.ptp(rec.stroke[-1000:]) < 2e-4  # m: stuck within the pre-yield deformation
+
+
+def test_step_size_convergence():
+    """The same stroke and current history at 1, 0.1 and 0.01 ms ticks: first-order convergence."""
+    def run(h):
+        damper = MrDamper(sample_period=h)
+        t, x, v = _harmonic(2, h=h)
+        current = np.where(t < 0.2, 2.0, 0.3)
+        force = _drive(damper, current, x, v)
+        grid = np.arange(0.0, 0.6, 1e-3)
+        return np.interp(grid, t, force)
+
+    coarse, fine, finest = run(1e-3), run(1e-4), run(1e-5)
+    error_coarse = np.sqrt(np.mean((coarse - finest) ** 2))
+    error_fine = np.sqrt(np.mean((fine - finest) ** 2))
+    assert error_coarse < 1.0  # N, against a 40 N force
+    assert error_fine < 0.2 * error_coarse
+
+
+def test_bad_parameters_are_named():
+    with pytest.raises(ParameterError, match="minimum_current"):
+        MrDamperParameters(minimum_current=0.5)
+    with pytest.raises(ParameterError, match="stroke"):
+        MrDamper().force(1.0, math.nan, 0.0)

@@ -1,0 +1,258 @@
+"""The real MR damper of the prototype: current driver, magnetic hysteresis, Dahl friction, viscous part.
+
+Same interface as :class:`twin.dampers.IdealDamper` (``reset()``, ``force(command, stroke,
+stroke_velocity)``), but the command is a **current** [A] and the force follows from the damper's own
+physics instead of tracking the request exactly. Forces and strokes are at the MR-STMD mass (the
+rotational damper's torque divided by the lever arm L = 45/40 = 1.125 m, see ``twin.parameters``);
+the force is positive against the relative motion (SPEC §8), so it dissipates where f xdot_d > 0.
+
+Chain, evaluated once per control tick of length h (1 ms):
+
+1. **Current driver** (SPEC §5: "the current driver tracks its command closely"; KEPCO bipolar
+   amplifier in the paper). The command is clipped to [``minimum_current``, ``maximum_current``]
+   (+2 A is the paper's maximum tolerated constant current; the negative limit is an assumption);
+   the coil current follows it as a first-order lag of time constant ``driver_time_constant``,
+   integrated exactly over the tick (i += (i_cmd - i)(1 - exp(-h/tau))), its rate limited to
+   ``driver_slew_rate`` (the driver's voltage limit on the coil inductance, L di/dt <= V).
+2. **Magnetic hysteresis** (remanent magnetisation, SPEC §1 and §5). The effective magnetising
+   current ``m`` [A] is a Prandtl-Ishlinskii superposition of play (backlash) operators of the coil
+   current, with widths ``remanence_widths`` [A] and equal weights (Brokate M, Sprekels J 1996,
+   *Hysteresis and Phase Transitions*, Springer, ch. 2; the play operator is the elementary
+   rate-independent hysteresis operator). After a high current and back to 0 A each play keeps
+   +w_j: the remanence. A negative current of about -w_j cancels it; a stronger one leaves -w_j,
+   magnetised the other way, which gives the same (dissipative) yield force since the MR effect
+   depends on |field|. The exact update of a play is a clamp, so it has no step-size error.
+3. **Yield force** from the magnetisation, saturating (MR fluids saturate magnetically):
+   F_y(m) = F_y0 + (F_ymax - F_y0) tanh(|m| / m_sat) / tanh(m_2A / m_sat), where m_2A is the
+   magnetisation a steady 2 A reaches (2 A less the mean play width), so F_y = F_ymax at 2 A.
+   F_ymax = 45 N m / 1.125 m = 40 N (SPEC §1); F_y0 is the field-free part (fluid and bearings).
+4. **Hysteretic (pre-yield) force**: Dahl's solid friction model with exponent 1 (Dahl P R 1968,
+   "A solid friction model", Aerospace Corp. TOR-0158(3107-18)-1; reviewed in Astrom K J,
+   "Control of systems with friction", Lund, and Pennestri E et al. 2016, Nonlinear Dyn. 83:1785),
+   dF_h/dx = k_pre (1 - F_h sgn(dx) / F_y). It is rate independent, so over a tick with stroke
+   increment dx it has the exact solution (for F_y held over the tick)
+   F_h <- s F_y + (F_h - s F_y) exp(-k_pre |dx| / F_y),  s = sgn(dx),
+   which keeps |F_h| <= F_y for any step: no chattering at stroke reversals or at rest (an explicit
+   F_y sgn(xdot) chatters at 1 ms; technotes §1.7). A field that drops below |F_h| shrinks the yield
+   surface: F_h is clamped to +-F_y. A rising field does not make the force jump at rest; the force
+   can build up only through pre-yield deformation (slope k_pre), the cause the paper gives for
+   FTE(a) at the displacement extremes (section 5.3.2).
+5. **Viscous part** c_visc xdot_d, almost current independent (the paper's Bingham description).
+
+Residual force at 0 A without remanence: F_y0 + c_visc |xdot_d| = 1.6 N + 0.35 N at 0.14 m/s (a
+7 mm stroke at 3.1 Hz), i.e. about 2 N (SPEC §1); with full remanence the 0 A force is about 5 N.
+All parameter values are listed with their source or assumption in :class:`MrDamperParameters`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from twin.parameters import ParameterError, require_finite
+
+__all__ = ["MrDamperParameters", "MrDamper"]
+
+
+@dataclass(frozen=True)
+class MrDamperParameters:
+    """Parameters of the prototype's rotational MR damper, as forces at the MR-STMD mass (SI units).
+
+    Attributes:
+      maximum_current: [A] +2 A, the paper's maximum tolerated constant current (SPEC §1).
+      minimum_current: [A] most negative current of the bipolar driver. Assumption: -1 A (the paper
+        only says negative current is applied "with limited magnitude").
+      driver_time_constant: [s] first-order lag of coil current to command. Assumption: 5 ms, the
+        order of the Spencer et al. 1997 input filter (eta = 190 1/s, tau = 5.3 ms; literature §2.7);
+        the paper gives no value ("tracks its command closely").
+      driver_slew_rate: [A/s] largest |di/dt| (driver voltage over coil inductance). Assumption:
+        200 A/s, i.e. 0 -> 2 A in 10 ms at least ("limited power of the current driver", §5.3.2).
+      maximum_yield_force: F_ymax [N] at a steady 2 A: 45 N m / 1.125 m = 40 N (SPEC §1).
+      field_free_yield_force: F_y0 [N], the 0 A yield force without remanence (fluid, seals,
+        bearings). Assumption: 1.6 N, so that with the viscous part the 0 A force is about 2 N (SPEC §1).
+      saturation_current: m_sat [A] of the tanh saturation. Assumption: 0.8 A (the yield force is
+        then 91 % of its 2 A value at 1.3 A: a rotary MR damper near magnetic saturation at its rating).
+      remanence_widths: play widths w_j [A] (equal weights). Assumption, chosen so that the 0 A force
+        after a high current is about 5 N (SPEC §1: "up to 5 N with remanent magnetisation").
+      viscous_damping: c_visc [N s/m], current independent. Assumption: 2.5 N s/m (0.35 N at 0.14 m/s,
+        a small part of the 2 N residual force, as the paper's Bingham description says).
+      preyield_stiffness: k_pre [N/m] of the Dahl model. Assumption: 40 kN/m (4 k2): the 40 N yield
+        force builds up over about 1 mm of stroke (63 %), 3 mm (95 %), which makes the paper's
+        pre-yield slope at the displacement extremes visible against a 10-20 mm stroke.
+    """
+
+    maximum_current: float = 2.0
+    minimum_current: float = -1.0
+    driver_time_constant: float = 5e-3
+    driver_slew_rate: float = 200.0
+    maximum_yield_force: float = 40.0
+    field_free_yield_force: float = 1.6
+    saturation_current: float = 0.8
+    remanence_widths: tuple = (0.03, 0.06, 0.09)
+    viscous_damping: float = 2.5
+    preyield_stiffness: float = 40e3
+
+    def __post_init__(self):
+        require_finite("maximum_current", self.maximum_current, "A", minimum=0)
+        require_finite("minimum_current", self.minimum_current, "A", maximum=0)
+        require_finite("driver_time_constant", self.driver_time_constant, "s", minimum=0, strict_minimum=False)
+        require_finite("driver_slew_rate", self.driver_slew_rate, "A/s", minimum=0)
+        require_finite("maximum_yield_force", self.maximum_yield_force, "N", minimum=0)
+        require_finite("field_free_yield_force", self.field_free_yield_force, "N", minimum=0,
+                       maximum=self.maximum_yield_force)
+        require_finite("saturation_current", self.saturation_current, "A", minimum=0)
+        require_finite("viscous_damping", self.viscous_damping, "N s/m", minimum=0, strict_minimum=False)
+        require_finite("preyield_stiffness", self.preyield_stiffness, "N/m", minimum=0)
+        if not self.remanence_widths:
+            raise ParameterError("remanence_widths = () is out of range; allowed: one or more widths >= 0 A")
+        for w in self.remanence_widths:
+            require_finite("remanence_widths", w, "A", minimum=0, maximum=0.5 * self.maximum_current,
+                           strict_minimum=False)
+
+    def as_dict(self) -> dict:
+        """Returns the parameters as a JSON-ready dict."""
+        return asdict(self) | {"remanence_widths": list(self.remanence_widths)}
+
+
+class MrDamper:
+    """The prototype's MR damper driven by a current command (module docstring: the model chain).
+
+    Args:
+      parameters: :class:`MrDamperParameters` (defaults: the prototype, with stated assumptions).
+      sample_period: control tick h [s] over which each command is held (1 ms).
+      residual_force: accepted for the common damper constructor; the MR damper's residual force is
+        not a parameter but a result (F_y0 + viscous part, plus remanence); must be None or >= 0.
+
+    Attributes (state after the last tick, for logs and figures):
+      current: coil current [A]. magnetisation: m [A]. yield_force: F_y [N].
+      hysteretic_force: F_h [N]. last_force: the returned force [N].
+    """
+
+    name = "mr"
+    command_kind = "current"
+
+    def __init__(self, parameters: MrDamperParameters | None = None, *, sample_period: float = 1e-3,
+                 residual_force: float | None = None):
+        self.parameters = parameters or MrDamperParameters()
+        self.sample_period = require_finite("sample_period", sample_period, "s", minimum=0, maximum=0.1)
+        if residual_force is not None:
+            require_finite("residual_force", residual_force, "N", minimum=0, strict_minimum=False)
+        p = self.parameters
+        self._widths = tuple(float(w) for w in p.remanence_widths)
+        self._weight = 1.0 / len(self._widths)
+        mean_width = sum(self._widths) * self._weight
+        self._yield_scale = (p.maximum_yield_force - p.field_free_yield_force) / math.tanh(
+            (p.maximum_current - mean_width) / p.saturation_current)
+        self._lag = 1.0 - math.exp(-self.sample_period / p.driver_time_constant) if p.driver_time_constant > 0 else 1.0
+        self._max_step = p.driver_slew_rate * self.sample_period
+        self.reset()
+
+    def reset(self) -> None:
+        """Demagnetised, no current, no pre-yield deformation."""
+        self.current = 0.0
+        self._plays = [0.0] * len(self._widths)
+        self.magnetisation = 0.0
+        self.yield_force = self.parameters.field_free_yield_force
+        self.hysteretic_force = 0.0
+        self.last_force = 0.0
+        self._stroke = None
+
+    def yield_force_of(self, magnetisation: float) -> float:
+        """Returns F_y(m) [N], the saturating yield force of the magnetisation m [A] (step 3)."""
+        p = self.parameters
+        return p.field_free_yield_force + self._yield_scale * math.tanh(abs(magnetisation) / p.saturation_current)
+
+    def _drive(self, command: float) -> None:
+        """Steps 1 and 2: the coil current and the magnetisation after one tick of ``command`` [A]."""
+        p = self.parameters
+        target = command if command < p.maximum_current else p.maximum_current
+        if target < p.minimum_current:
+            target = p.minimum_current
+        step = (target - self.current) * self._lag
+        if step > self._max_step:
+            step = self._max_step
+        elif step < -self._max_step:
+            step = -self._max_step
+        i = self.current + step
+        self.current = i
+        plays, total = self._plays, 0.0
+        for j, w in enumerate(self._widths):
+            m = plays[j]
+            if i - w > m:
+                m = i - w
+            elif i + w < m:
+                m = i + w
+            plays[j] = m
+            total += m
+        self.magnetisation = total * self._weight
+
+    def force(self, command: float, stroke: float, stroke_velocity: float) -> float:
+        """Returns the damper force [N] for the current command [A] and the measured relative motion.
+
+        The current command is held over the tick; the hysteretic force is advanced exactly over the
+        stroke increment since the previous tick (Dahl, step 4), so the result does not chatter.
+        """
+        if not (math.isfinite(command) and math.isfinite(stroke) and math.isfinite(stroke_velocity)):
+            raise ParameterError(f"MR damper input is not finite: command = {command!r} A, stroke = {stroke!r} m, "
+                                 f"stroke_velocity = {stroke_velocity!r} m/s")
+        self._drive(command)
+        fy = self.yield_force_of(self.magnetisation)
+        self.yield_force = fy
+        fh = self.hysteretic_force
+        if fh > fy:
+            fh = fy
+        elif fh < -fy:
+            fh = -fy
+        previous = self._stroke
+        if previous is not None:
+            dx = stroke - previous
+            if dx > 0.0:
+                fh = fy + (fh - fy) * math.exp(-self.parameters.preyield_stiffness * dx / fy)
+            elif dx < 0.0:
+                fh = -fy + (fh + fy) * math.exp(self.parameters.preyield_stiffness * dx / fy)
+        self._stroke = stroke
+        self.hysteretic_force = fh
+        f = fh + self.parameters.viscous_damping * stroke_velocity
+        self.last_force = f
+        return f
+
+
+def constant_current_loops(currents, *, frequency_hz: float = 3.1, amplitude: float = 0.010, cycles: int = 3,
+                           parameters: MrDamperParameters | None = None, sample_period: float = 1e-3) -> list[dict]:
+    """Returns the steady force loops of the damper under a harmonic stroke at constant currents.
+
+    Each loop starts from a demagnetised damper, runs ``cycles`` periods of x_d = X sin(omega t) at the
+    current and keeps the last one (steady state), as a constant-current characterisation test on a
+    test rig would.
+
+    Args:
+      currents: coil current commands [A].
+      frequency_hz, amplitude: the stroke's frequency [Hz] and amplitude X [m].
+      cycles: periods run (>= 2); the last is returned.
+      parameters, sample_period: the damper's parameters and tick [s].
+
+    Returns:
+      one dict per current: current [A], time [s], stroke [m], stroke_velocity [m/s], force [N].
+    """
+    require_finite("frequency_hz", frequency_hz, "Hz", minimum=0)
+    require_finite("amplitude", amplitude, "m", minimum=0)
+    if int(cycles) != cycles or cycles < 2:
+        raise ParameterError(f"cycles = {cycles!r} is out of range; allowed: integer >= 2")
+    omega = 2 * math.pi * frequency_hz
+    per_cycle = int(round(1.0 / (frequency_hz * sample_period)))
+    loops = []
+    for current in currents:
+        damper = MrDamper(parameters, sample_period=sample_period)
+        time, stroke, velocity, force = [], [], [], []
+        for k in range(per_cycle * int(cycles)):
+            t = k * sample_period
+            x, v = amplitude * math.sin(omega * t), amplitude * omega * math.cos(omega * t)
+            f = damper.force(float(current), x, v)
+            if k >= per_cycle * (int(cycles) - 1):
+                time.append(t)
+                stroke.append(x)
+                velocity.append(v)
+                force.append(f)
+        loops.append({"current": float(current), "time": time, "stroke": stroke, "stroke_velocity": velocity,
+                      "force": force})
+    return loops
