@@ -90,7 +90,7 @@ class MrDamperParameters:
     saturation_current: float = 0.8
     remanence_widths: tuple = (0.03, 0.06, 0.09)
     viscous_damping: float = 2.5
-    preyield_stiffness: float = 40e3
+    preyield_stiffness: float = 100e3
 
     def __post_init__(self):
         require_finite("maximum_current", self.maximum_current, "A", minimum=0)
@@ -256,3 +256,35 @@ def constant_current_loops(currents, *, frequency_hz: float = 3.1, amplitude: fl
         loops.append({"current": float(current), "time": time, "stroke": stroke, "stroke_velocity": velocity,
                       "force": force})
     return loops
+
+
+IDENTIFICATION_CURRENTS = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0)
+
+
+def identify_bingham(parameters: MrDamperParameters | None = None, *, currents=IDENTIFICATION_CURRENTS,
+                     frequency_hz: float = 3.1, amplitude: float = 0.010, sample_period: float = 1e-3):
+    """Returns the Bingham model (controllers.force_tracking.BinghamModel) identified from constant-current loops.
+
+    As a characterisation on a test rig: a harmonic stroke of amplitude X (default 10 mm) at each
+    constant current, from a demagnetised state, at two frequencies (``frequency_hz`` and half of it, so
+    two peak velocities). At the stroke's zero crossings (peak velocity, X away from the reversal, so
+    the Dahl force has yielded) the force is F_c + c_0 |xdot|: the two velocities give c_0 and F_c per
+    current; c_0 is then averaged over the currents (the 'almost current independent' viscous force).
+    """
+    from controllers.force_tracking import BinghamModel
+
+    def forces_at_peak_velocity(f_hz):
+        loops = constant_current_loops(currents, frequency_hz=f_hz, amplitude=amplitude, cycles=3,
+                                       parameters=parameters, sample_period=sample_period)
+        result = []
+        for loop in loops:
+            v, f = loop["stroke_velocity"], loop["force"]
+            up, down = max(range(len(v)), key=v.__getitem__), min(range(len(v)), key=v.__getitem__)
+            result.append((0.5 * (f[up] - f[down]), 0.5 * (v[up] - v[down])))
+        return result
+
+    fast, slow = forces_at_peak_velocity(frequency_hz), forces_at_peak_velocity(0.5 * frequency_hz)
+    viscous = [(ff - fs) / (vf - vs) for (ff, vf), (fs, vs) in zip(fast, slow)]
+    c0 = sum(viscous) / len(viscous)
+    coulomb = tuple(ff - c0 * vf for ff, vf in fast)
+    return BinghamModel(tuple(float(i) for i in currents), coulomb, float(c0))

@@ -1,0 +1,242 @@
+"""Force tracking in the MR damper: the current that makes the real damper exert a desired force (SPEC §5).
+
+The control laws (passive viscous emulation, C1, C2, C3) return a desired force f_des. The real MR
+damper takes a current. :class:`ForceTrackingController` wraps a force law and turns its output into
+a current command, as the paper's scheme (section 2.3 and 5.3.2):
+
+1. **Clipping** (7): f_clip = f_des where f_des xdot_d > 0, else 0 (the damper cannot push).
+2. **Feed-forward** from an inverse Bingham model (Stanway et al. 1987; the paper's ref. [34]):
+   f = F_c(i) sgn(xdot_d) + c_0 xdot_d, a current-dependent Coulomb force plus an almost
+   current-independent viscous force. It is invertible because it has no pre-yield state: the
+   Coulomb force needed is |f_clip| - c_0 |xdot_d| and i_ff = F_c^-1 of it (monotonic table).
+3. **Proportional feedback** on the load-cell force error: i = i_ff + K_p (|f_clip| - s f_meas),
+   s = sgn(xdot_d), i.e. more current while the measured force in the direction of motion is below
+   the target.
+4. **Demagnetising pulse**: when the target is far below the residual force
+   (|f_clip| < ``far_below_ratio`` F0), the current is set to the (negative) ``demagnetising_current``,
+   corrected by the same feedback, for at most ``demagnetising_duration`` per half cycle of the
+   motion (a new half cycle starts at each sign change of xdot_d); after the pulse the command is
+   0 A. The pulse cancels remanent magnetisation; a longer or stronger one would magnetise the
+   damper the other way (paper, section 5.3.2).
+
+The command is limited to [``minimum_current``, ``maximum_current``]. Nothing here imports the
+simulator; measurements in, current out (``Measurements.damper_force`` is the load cell).
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+
+from controllers.measurements import Measurements
+
+__all__ = ["BinghamModel", "ForceTrackingController", "tracking_errors"]
+
+
+def _finite(name: str, value, unit: str, *, minimum: float | None = None, maximum: float | None = None) -> float:
+    number = float(value)
+    bad = not math.isfinite(number) or (minimum is not None and number < minimum) \
+        or (maximum is not None and number > maximum)
+    if bad:
+        low = "" if minimum is None else f">= {minimum:g}"
+        high = "" if maximum is None else f"<= {maximum:g}"
+        allowed = " and ".join(part for part in (low, high) if part) or "finite"
+        raise ValueError(f"{name} = {value!r} {unit} is out of range; allowed: {allowed} {unit}".replace("  ", " "))
+    return number
+
+
+@dataclass(frozen=True)
+class BinghamModel:
+    """Bingham model of the MR damper, f = F_c(i) sgn(xdot) + c_0 xdot, as identified on a test rig.
+
+    Attributes:
+      currents: constant test currents [A], ascending, >= 0.
+      coulomb_forces: F_c at those currents [N], strictly ascending (the yield force grows with
+        the current).
+      viscous_damping: c_0 [N s/m], >= 0, current independent.
+    """
+
+    currents: tuple
+    coulomb_forces: tuple
+    viscous_damping: float
+
+    def __post_init__(self):
+        if len(self.currents) < 2 or len(self.currents) != len(self.coulomb_forces):
+            raise ValueError(f"currents has {len(self.currents)} values and coulomb_forces {len(self.coulomb_forces)}; "
+                             "allowed: the same number, at least 2")
+        for name, values in (("currents", self.currents), ("coulomb_forces", self.coulomb_forces)):
+            for a, b in zip(values, values[1:]):
+                if not b > a:
+                    raise ValueError(f"{name} = {tuple(values)!r} is out of range; allowed: strictly ascending")
+        _finite("currents[0]", self.currents[0], "A", minimum=0.0)
+        _finite("viscous_damping", self.viscous_damping, "N s/m", minimum=0.0)
+
+    def force(self, current: float, velocity: float) -> float:
+        """Returns the model's force [N] at a constant current [A] and velocity [m/s] (forward model)."""
+        fc = _interpolate(self.currents, self.coulomb_forces, current)
+        sign = 1.0 if velocity > 0 else -1.0 if velocity < 0 else 0.0
+        return fc * sign + self.viscous_damping * velocity
+
+    def current_for(self, force: float, velocity: float) -> float:
+        """Returns the current [A] for which the model gives the force magnitude ``force`` [N] at the
+        speed |velocity| [m/s] (inverse model; clamped to the identified current range)."""
+        coulomb = force - self.viscous_damping * abs(velocity)
+        return _interpolate(self.coulomb_forces, self.currents, coulomb)
+
+
+def _interpolate(xs, ys, x: float) -> float:
+    """Piecewise-linear y(x) through ascending xs, held constant outside (scalar, no numpy)."""
+    if x <= xs[0]:
+        return float(ys[0])
+    if x >= xs[-1]:
+        return float(ys[-1])
+    j = bisect.bisect_right(xs, x)
+    x0, x1, y0, y1 = xs[j - 1], xs[j], ys[j - 1], ys[j]
+    return y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+
+
+class ForceTrackingController:
+    """A force law (passive, C1, C2, C3) with the paper's force tracking: current out (module docstring).
+
+    Args:
+      force_law: callable ``law(measurements) -> f_des`` [N] with ``reset()``.
+      bingham: the inverse model's :class:`BinghamModel`.
+      residual_force: F0 [N] the scheme assumes (2 N for the prototype without remanence, SPEC §1).
+      feedback_gain: K_p [A/N], >= 0. Assumption: 0.03 A/N (a 10 N deficit adds 0.3 A). With the
+        damper's slope of at most about 80 N/A and the driver's 5 ms lag (18 % of a step per 1 ms tick)
+        the loop gain per tick is about 0.4: well damped despite the load cell's one-tick delay. On a
+        10 mm, 3 Hz viscous emulation it halves the rms tracking error of the feed-forward alone.
+      far_below_ratio: the pulse condition |f_clip| < ratio F0, 0 <= ratio <= 1 (assumption: 0.5).
+      demagnetising_current: pulse level [A], <= 0. Assumption: -0.06 A, the mean remanent
+        magnetisation of the model after high currents (twin.mr_damper).
+      demagnetising_duration: longest pulse per half cycle [s], >= 0. Assumption: 20 ms (short
+        against the 160 ms half period at 3.1 Hz, long against the driver's 5 ms lag).
+      maximum_current, minimum_current: command limits [A] (+2 A; the driver's -1 A).
+      sample_period: control tick [s] (1 ms).
+
+    Attributes (after each call, for logs): desired_force, clipped_force, feed_forward_current,
+    command_current [A], demagnetising (bool).
+    """
+
+    command_kind = "current"
+
+    def __init__(self, force_law, bingham: BinghamModel, *, residual_force: float = 2.0,
+                 feedback_gain: float = 0.03, far_below_ratio: float = 0.5, demagnetising_current: float = -0.06,
+                 demagnetising_duration: float = 0.02, maximum_current: float = 2.0, minimum_current: float = -1.0,
+                 sample_period: float = 1e-3):
+        self.force_law = force_law
+        self.bingham = bingham
+        self.name = f"{getattr(force_law, 'name', 'law')}+tracking"
+        self.residual_force = _finite("residual_force", residual_force, "N", minimum=0.0)
+        self.feedback_gain = _finite("feedback_gain", feedback_gain, "A/N", minimum=0.0)
+        self.far_below_ratio = _finite("far_below_ratio", far_below_ratio, "", minimum=0.0, maximum=1.0)
+        self.maximum_current = _finite("maximum_current", maximum_current, "A", minimum=0.0)
+        self.minimum_current = _finite("minimum_current", minimum_current, "A", maximum=0.0)
+        self.demagnetising_current = _finite("demagnetising_current", demagnetising_current, "A",
+                                             minimum=self.minimum_current, maximum=0.0)
+        self.demagnetising_duration = _finite("demagnetising_duration", demagnetising_duration, "s", minimum=0.0)
+        self.sample_period = _finite("sample_period", sample_period, "s", minimum=1e-6)
+        self._pulse_ticks = int(round(self.demagnetising_duration / self.sample_period))
+        self._threshold = self.far_below_ratio * self.residual_force
+        self.reset()
+
+    def reset(self) -> None:
+        """Resets the force law and the half-cycle bookkeeping."""
+        self.force_law.reset()
+        self._direction = 0.0
+        self._pulse_left = 0
+        self.desired_force = 0.0
+        self.clipped_force = 0.0
+        self.feed_forward_current = 0.0
+        self.command_current = 0.0
+        self.demagnetising = False
+
+    def __call__(self, measurements: Measurements) -> float:
+        """Returns the current command [A] for the wrapped law's desired force (steps 1-4)."""
+        desired = self.force_law(measurements)
+        v = measurements.stroke_velocity
+        direction = 1.0 if v > 0.0 else -1.0 if v < 0.0 else 0.0
+        if direction != 0.0 and direction != self._direction:
+            self._direction = direction
+            self._pulse_left = self._pulse_ticks  # a new half cycle: a new pulse allowance
+        clipped = desired if desired * v > 0.0 else 0.0  # (7)
+        target = abs(clipped)
+        error = target - self._direction * measurements.damper_force
+        self.desired_force, self.clipped_force = desired, clipped
+        if target >= self._threshold:
+            feed_forward = self.bingham.current_for(target, v)
+            current = feed_forward + self.feedback_gain * error
+            low = 0.0
+            self.demagnetising = False
+            self._pulse_left = 0 if self._pulse_left < self._pulse_ticks else self._pulse_left
+        else:
+            feed_forward = 0.0
+            if self._pulse_left > 0:
+                self._pulse_left -= 1
+                current = self.demagnetising_current + self.feedback_gain * error
+                low = self.minimum_current
+                self.demagnetising = True
+                if current > 0.0:
+                    current = 0.0
+            else:
+                current, low = 0.0, 0.0
+                self.demagnetising = False
+        if current > self.maximum_current:
+            current = self.maximum_current
+        elif current < low:
+            current = low
+        self.feed_forward_current = feed_forward
+        self.command_current = current
+        return current
+
+    def __getattr__(self, name):
+        # The wrapped law's state (estimated frequency, desired stiffness, ...) for logs and FRF columns.
+        if name.startswith("_") or name == "force_law":
+            raise AttributeError(name)
+        return getattr(self.force_law, name)
+
+
+def tracking_errors(desired, actual, velocity, residual_force: float = 0.0) -> dict:
+    """Force tracking errors of a record against the clipped desired force (SPEC §5), SI units.
+
+    The target is f_clip of (7), or, with ``residual_force`` F0 > 0, the force of the ideal damper
+    (8) (f_clip raised to +-F0 while moving), so that only the error the real damper adds to (8) is
+    counted. With s = sgn(xdot_d) and e = s (f_act - target), the part e < 0 is the deficit of type
+    FTE(a) (the force does not rise as fast as asked, at the displacement extremes) and e > 0 the
+    excess of type FTE(b) (the force does not drop to the target near or below F0: remanence,
+    overshoot). rms_a^2 + rms_b^2 = rms^2, all over the whole record.
+
+    Args:
+      desired: clipped desired force f_clip [N] per sample.
+      actual: f_act [N] per sample (true or load cell).
+      velocity: xdot_d [m/s] per sample.
+      residual_force: F0 [N] of the ideal damper to compare with (0: compare with f_clip).
+
+    Returns:
+      dict: rms, rms_a, rms_b, peak_a, peak_b [N]; normalised_rms = rms / rms(target) [-].
+    """
+    n = len(desired)
+    if n == 0 or len(actual) != n or len(velocity) != n:
+        raise ValueError(f"desired, actual and velocity have {len(desired)}, {len(actual)}, {len(velocity)} samples; "
+                         "allowed: the same number, > 0")
+    f0 = _finite("residual_force", residual_force, "N", minimum=0.0)
+    sum_a = sum_b = sum_d = 0.0
+    peak_a = peak_b = 0.0
+    for d, a, v in zip(desired, actual, velocity):
+        s = 1.0 if v > 0 else -1.0 if v < 0 else 0.0
+        if s != 0.0 and s * d < f0:
+            d = s * f0
+        e = s * (a - d) if s != 0.0 else a - d
+        if e < 0.0:
+            sum_a += e * e
+            peak_a = max(peak_a, -e)
+        else:
+            sum_b += e * e
+            peak_b = max(peak_b, e)
+        sum_d += d * d
+    rms_a, rms_b = math.sqrt(sum_a / n), math.sqrt(sum_b / n)
+    rms = math.hypot(rms_a, rms_b)
+    reference = math.sqrt(sum_d / n)
+    return {"rms": rms, "rms_a": rms_a, "rms_b": rms_b, "peak_a": peak_a, "peak_b": peak_b,
+            "normalised_rms": rms / reference if reference > 0 else math.nan}

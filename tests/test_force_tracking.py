@@ -1,0 +1,140 @@
+"""Force tracking (controllers.force_tracking) against the real MR damper model, on a prescribed stroke."""
+
+import math
+import subprocess
+import sys
+
+import pytest
+
+from controllers.force_tracking import BinghamModel, ForceTrackingController, tracking_errors
+from controllers.measurements import Measurements
+from controllers.passive import PassiveViscous
+from twin.mr_damper import MrDamper, identify_bingham
+
+C2_DEN_HARTOG = 78.6  # N s/m, Den Hartog's c2 of the prototype (SPEC §1)
+
+
+class StiffnessFriction:
+    """f_des = k x + Fc sgn(xdot), eq. (1) with fixed k and Fc."""
+
+    name = "k+Fc"
+
+    def __init__(self, stiffness, friction):
+        self.stiffness, self.friction = stiffness, friction
+
+    def reset(self):
+        pass
+
+    def __call__(self, m):
+        sign = 1.0 if m.stroke_velocity > 0 else -1.0 if m.stroke_velocity < 0 else 0.0
+        return self.stiffness * m.stroke + sign * self.friction
+
+
+@pytest.fixture(scope="module")
+def bingham():
+    return identify_bingham()
+
+
+def _track(controller, *, amplitude=0.010, frequency=3.0, cycles=6, damper=None):
+    """Closes the loop on a prescribed harmonic stroke; returns the last half of the record."""
+    damper = damper or MrDamper()
+    controller.reset()
+    m = Measurements()
+    omega = 2 * math.pi * frequency
+    load_cell = 0.0
+    rec = {k: [] for k in ("clipped", "actual", "velocity", "command", "current")}
+    for n in range(int(round(cycles / (frequency * 1e-3)))):
+        t = n * 1e-3
+        x, v = amplitude * math.sin(omega * t), amplitude * omega * math.cos(omega * t)
+        m.time, m.stroke, m.stroke_velocity, m.damper_force = t, x, v, load_cell
+        command = controller(m)
+        load_cell = damper.force(command, x, v)
+        for key, value in zip(rec, (controller.clipped_force, load_cell, v, command, damper.current)):
+            rec[key].append(value)
+    half = len(rec["actual"]) // 2
+    return {k: values[half:] for k, values in rec.items()}
+
+
+def test_identified_bingham_model_recovers_the_damper_and_inverts_exactly(bingham):
+    assert bingham.coulomb_forces[0] == pytest.approx(1.6, abs=0.05)   # F_y0 of the damper model
+    assert bingham.coulomb_forces[-1] == pytest.approx(40.0, abs=0.2)  # 45 N m / 1.125 m at 2 A
+    assert bingham.viscous_damping == pytest.approx(2.5, rel=0.02)
+    for current in (0.1, 0.7, 1.3):
+        force = bingham.force(current, 0.12)
+        assert bingham.current_for(force, -0.12) == pytest.approx(current, abs=1e-9)
+
+
+def test_viscous_emulation_is_tracked_and_feedback_reduces_the_error(bingham):
+    """The passive TMD's 1.0 c2 on a 10 mm, 3 Hz stroke: error vs the ideal damper (8) with F0 = 2 N."""
+    errors = {}
+    for gain in (0.0, 0.03):
+        rec = _track(ForceTrackingController(PassiveViscous(C2_DEN_HARTOG), bingham, feedback_gain=gain))
+        errors[gain] = tracking_errors(rec["clipped"], rec["actual"], rec["velocity"], residual_force=2.0)
+    assert errors[0.03]["rms"] < 0.75 * errors[0.0]["rms"]
+    # What matters to the TMD: the energy per cycle is that of the ideal damper (8), c xdot^2 or F0 |xdot|.
+    work = sum(f * v for f, v in zip(rec["actual"], rec["velocity"])) * 1e-3 / 3  # 3 cycles
+    ideal = sum(max(C2_DEN_HARTOG * abs(v), 2.0) * abs(v) for v in rec["velocity"]) * 1e-3 / 3
+    # The excess FTE(b) (remanence, residual force) only adds dissipation; the paper calls the passive
+    # emulation "very precisely realized" (section 5.3.1): within 10 % of the ideal energy.
+    assert ideal < work < 1.1 * ideal
+
+
+def test_feedback_corrects_a_wrong_model(bingham):
+    wrong = BinghamModel(bingham.currents, tuple(1.3 * f for f in bingham.coulomb_forces), bingham.viscous_damping)
+    law = PassiveViscous(C2_DEN_HARTOG)
+    open_loop = _track(ForceTrackingController(law, wrong, feedback_gain=0.0))
+    closed_loop = _track(ForceTrackingController(law, wrong, feedback_gain=0.03))
+    deficit = [tracking_errors(r["clipped"], r["actual"], r["velocity"], 2.0)["rms_a"] for r in (open_loop, closed_loop)]
+    assert deficit[1] < 0.6 * deficit[0]
+
+
+def test_demagnetising_pulse_reduces_the_excess_force_and_stays_short(bingham):
+    """Positive stiffness with friction (figure 16's case): the force steps down to zero at each
+    extreme after a high force; the negative pulse lowers FTE(b); it lasts <= 20 ms per half cycle."""
+    law = StiffnessFriction(2000.0, 5.0)
+    without = _track(ForceTrackingController(law, bingham, demagnetising_duration=0.0))
+    with_pulse = _track(ForceTrackingController(law, bingham, demagnetising_duration=0.02))
+    excess = [tracking_errors(r["clipped"], r["actual"], r["velocity"], 2.0)["rms_b"] for r in (without, with_pulse)]
+    assert excess[1] < 0.8 * excess[0]
+    assert min(without["command"]) >= 0.0
+    negative = [c < 0 for c in with_pulse["command"]]
+    half_cycles = 6  # 3 cycles in the record's half
+    assert 0 < sum(negative) <= half_cycles * 20 + 20
+    assert min(with_pulse["command"]) >= -1.0 and max(with_pulse["command"]) <= 2.0
+
+
+def test_step_up_at_the_extremes_is_limited_by_the_pre_yield_stiffness(bingham):
+    """Negative stiffness with friction (figure 15's case): the force must jump at the extremes; the
+    deficit FTE(a) is the larger error, and it shrinks with a stiffer pre-yield zone."""
+    from twin.mr_damper import MrDamperParameters
+
+    law = StiffnessFriction(-1500.0, 15.0)
+    deficits = []
+    for stiffness in (100e3, 1e6):
+        damper = MrDamper(MrDamperParameters(preyield_stiffness=stiffness))
+        rec = _track(ForceTrackingController(law, bingham), damper=damper)
+        e = tracking_errors(rec["clipped"], rec["actual"], rec["velocity"], 2.0)
+        deficits.append(e["rms_a"])
+        assert e["rms_a"] > e["rms_b"]
+    assert deficits[1] < 0.7 * deficits[0]
+
+
+def test_tracking_errors_split_deficit_and_excess():
+    e = tracking_errors([10.0, 10.0, -10.0, 0.0], [7.0, 12.0, -6.0, 1.0], [1.0, 1.0, -1.0, 1.0], residual_force=2.0)
+    # targets 10, 10, -10, 2 (F0); signed errors -3, +2, -4, -1
+    assert e["rms_a"] == pytest.approx(math.sqrt((9 + 16 + 1) / 4))
+    assert e["rms_b"] == pytest.approx(math.sqrt(4 / 4))
+    assert e["rms"] == pytest.approx(math.sqrt(30 / 4))
+    assert e["peak_a"] == 4.0 and e["peak_b"] == 2.0
+
+
+def test_bad_arguments_are_named(bingham):
+    with pytest.raises(ValueError, match="demagnetising_current"):
+        ForceTrackingController(PassiveViscous(1.0), bingham, demagnetising_current=0.5)
+    with pytest.raises(ValueError, match="coulomb_forces"):
+        BinghamModel((0.0, 1.0), (5.0, 3.0), 1.0)
+
+
+def test_controllers_never_import_mujoco():
+    code = "import sys, controllers.force_tracking, controllers; assert 'mujoco' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)
