@@ -16,7 +16,10 @@ a current command, as the paper's scheme (section 2.3 and 5.3.2):
    (|f_clip| < ``far_below_ratio`` F0), the current is set to the (negative) ``demagnetising_current``,
    corrected by the same feedback, for at most ``demagnetising_duration`` per half cycle of the
    motion (a new half cycle starts at each sign change of xdot_d); after the pulse the command is
-   0 A. The pulse cancels remanent magnetisation; a longer or stronger one would magnetise the
+   0 A. Noise on xdot_d can count extra sign changes near a reversal; they only renew the allowance
+   during the millisecond or two the noise straddles zero, so a pulse lasts at most about the
+   duration plus that (``direction_band`` > 0 would suppress them, at the price of starting each
+   pulse late). The pulse cancels remanent magnetisation; a longer or stronger one would magnetise the
    damper the other way (paper, section 5.3.2).
 
 The command is limited to [``minimum_current``, ``maximum_current``]. Nothing here imports the
@@ -113,6 +116,9 @@ class ForceTrackingController:
       demagnetising_duration: longest pulse per half cycle [s], >= 0. Assumption: 20 ms (short
         against the 160 ms half period at 3.1 Hz, long against the driver's 5 ms lag).
       maximum_current, minimum_current: command limits [A] (+2 A; the driver's -1 A).
+      direction_band: |xdot_d| [m/s] beyond which a sign change starts a new half cycle (default 0;
+        0.01 m/s, above the filtered LVDT derivative's noise, delays each pulse by about 3 ms at
+        3 Hz and 10 mm, which costs most of its effect where the force steps down at the extreme).
       sample_period: control tick [s] (1 ms).
 
     Attributes (after each call, for logs): desired_force, clipped_force, feed_forward_current,
@@ -124,7 +130,7 @@ class ForceTrackingController:
     def __init__(self, force_law, bingham: BinghamModel, *, residual_force: float = 2.0,
                  feedback_gain: float = 0.03, far_below_ratio: float = 0.5, demagnetising_current: float = -0.06,
                  demagnetising_duration: float = 0.02, maximum_current: float = 2.0, minimum_current: float = -1.0,
-                 sample_period: float = 1e-3):
+                 direction_band: float = 0.0, sample_period: float = 1e-3):
         self.force_law = force_law
         self.bingham = bingham
         self.name = f"{getattr(force_law, 'name', 'law')}+tracking"
@@ -136,6 +142,7 @@ class ForceTrackingController:
         self.demagnetising_current = _finite("demagnetising_current", demagnetising_current, "A",
                                              minimum=self.minimum_current, maximum=0.0)
         self.demagnetising_duration = _finite("demagnetising_duration", demagnetising_duration, "s", minimum=0.0)
+        self.direction_band = _finite("direction_band", direction_band, "m/s", minimum=0.0)
         self.sample_period = _finite("sample_period", sample_period, "s", minimum=1e-6)
         self._pulse_ticks = int(round(self.demagnetising_duration / self.sample_period))
         self._threshold = self.far_below_ratio * self.residual_force
@@ -156,7 +163,8 @@ class ForceTrackingController:
         """Returns the current command [A] for the wrapped law's desired force (steps 1-4)."""
         desired = self.force_law(measurements)
         v = measurements.stroke_velocity
-        direction = 1.0 if v > 0.0 else -1.0 if v < 0.0 else 0.0
+        band = self.direction_band
+        direction = 1.0 if v > band else -1.0 if v < -band else 0.0
         if direction != 0.0 and direction != self._direction:
             self._direction = direction
             self._pulse_left = self._pulse_ticks  # a new half cycle: a new pulse allowance

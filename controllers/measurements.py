@@ -20,18 +20,22 @@ class Measurements:
         relative motion convention of SPEC §8 (+f on the deck, -f on the mass).
       excitation_frequency: the known disturbing angular frequency [rad/s], for controllers that are
         told it instead of estimating it (None on hardware).
+      shaker_acceleration: acceleration of the shaker's shaking mass [m/s^2] (accelerometer; None
+        without a sensor model).
     """
 
-    __slots__ = ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force", "excitation_frequency")
+    __slots__ = ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force", "excitation_frequency",
+                 "shaker_acceleration")
 
     def __init__(self, time=0.0, deck_displacement=0.0, stroke=0.0, stroke_velocity=0.0, damper_force=0.0,
-                 excitation_frequency=None):
+                 excitation_frequency=None, shaker_acceleration=None):
         self.time = time
         self.deck_displacement = deck_displacement
         self.stroke = stroke
         self.stroke_velocity = stroke_velocity
         self.damper_force = damper_force
         self.excitation_frequency = excitation_frequency
+        self.shaker_acceleration = shaker_acceleration
 
     def __repr__(self):
         fields = ", ".join(f"{name}={getattr(self, name)!r}" for name in self.__slots__)

@@ -75,11 +75,14 @@ class TwinPlant:
       damper: damper model with ``reset()`` and ``force(command, stroke, stroke_velocity) -> f``.
       locked: lock the MR-STMD mass to the deck (the 'none' reference).
       energy: record MuJoCo's total energy (slower; for the energy-balance check).
+      sensors: optional sensor model (``twin.sensors.SensorSuite``) between the true state and the
+        controller; None (default): the controller sees the true x1, x_d, xdot_d and f_act.
     """
 
     def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
                  settings: SimulationSettings, controller, damper, *, locked: bool = False,
-                 energy: bool = False):
+                 energy: bool = False, sensors=None):
+        self.sensors = sensors
         self.bridge, self.tmd, self.shaker, self.settings = bridge, tmd, shaker, settings
         self.controller, self.damper, self.locked = controller, damper, locked
         self.built: BuiltModel = build_model(bridge, tmd, shaker, settings, locked=locked, energy=energy)
@@ -94,6 +97,8 @@ class TwinPlant:
         mujoco.mj_resetData(self.model, self.data)
         self.controller.reset()
         self.damper.reset()
+        if self.sensors is not None:
+            self.sensors.reset()
         self.phase = 0.0
         self.frequency = None
         self.last_damper_force = 0.0
@@ -155,6 +160,7 @@ class TwinPlant:
         q_deck, v_deck, q_arm, v_arm = b.deck_qpos, b.deck_dof, b.armature_qpos, b.armature_dof
         a_damper, a_shaker = b.damper_actuator, b.shaker_actuator
         controller, damper_force, meas = self.controller, self.damper.force, self.measurements
+        sensors, i_acc = self.sensors, b.sensor_armature_acceleration
         meas.excitation_frequency = omega
         torque_per_force = -self.tmd.lever_arm  # the torque -f L on the rotor
         substeps = self.settings.substeps
@@ -184,8 +190,11 @@ class TwinPlant:
             if countdown == 0:
                 countdown = substeps
                 meas.time = t
-                meas.deck_displacement = sensordata[i_x1]
-                meas.stroke, meas.stroke_velocity, meas.damper_force = xd, vd, f_act
+                if sensors is None:
+                    meas.deck_displacement = sensordata[i_x1]
+                    meas.stroke, meas.stroke_velocity, meas.damper_force = xd, vd, f_act
+                else:  # the accelerometer holds the acceleration of the previous step (mj_step2)
+                    sensors.measure(meas, sensordata[i_x1], xd, vd, f_act, sensordata[i_acc])
                 f_act = damper_force(controller(meas), xd, vd)
                 ctrl[a_damper] = torque_per_force * f_act
             countdown -= 1

@@ -1,0 +1,151 @@
+"""The test set-up's sensors: what the controller and the FRF of eq. (28) see instead of the true state.
+
+Four sensors of the experiments (SPEC §1 and §5.2 of the paper), sampled at the control rate (1 kHz),
+each with seeded Gaussian white noise of a stated level and saturation at its range:
+
+| sensor | quantity | range | noise (rms) | source of the number |
+|---|---|---|---|---|
+| LVDT | stroke x_d | +-25 mm (a "50 mm" LVDT) | 10 um | range: paper; noise: assumption, 0.02 % of the 50 mm span, typical of an LVDT with its conditioner at 1 kHz bandwidth |
+| load cell | damper force f_act | +-500 N | 0.25 N | range: paper; noise: assumption, 0.05 % of 500 N (strain-gauge cell and amplifier at 1 kHz) |
+| laser triangulation | deck displacement x1 | +-25 mm | 5 um | range and noise: assumption (a 50 mm measuring-range laser triangulation sensor; the paper gives no model) |
+| accelerometer | shaking-mass acceleration | +-490 m/s^2 (50 g) | 0.01 m/s^2 | assumption (a 50 g piezoelectric accelerometer with conditioner, 1 kHz bandwidth) |
+
+The stroke velocity is not measured: as on the prototype's controller, it is the derivative of the
+LVDT signal (backward difference) through a first-order low-pass filter of corner frequency
+``velocity_filter_hz`` (assumption: 50 Hz; 3.4 degrees of phase lag at 3 Hz, the noise on xdot_d is then
+about 3 mm/s rms against a 150 mm/s amplitude).
+
+The noise is drawn from ``numpy.random.default_rng(seed)`` in blocks (no per-sample allocation), so a
+run with the same seed is reproducible; :meth:`SensorSuite.reset` restarts the stream.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from twin.parameters import ParameterError, require_finite
+
+__all__ = ["SensorParameters", "SensorSuite"]
+
+_BLOCK = 4096
+
+
+@dataclass(frozen=True)
+class SensorParameters:
+    """Ranges (half spans) and noise levels of the sensors, SI units (module docstring: sources).
+
+    Attributes:
+      stroke_range, stroke_noise: LVDT [m].
+      force_range, force_noise: load cell [N].
+      deck_range, deck_noise: laser on x1 [m].
+      acceleration_range, acceleration_noise: accelerometer on the shaking mass [m/s^2].
+      velocity_filter_hz: corner frequency of the filtered LVDT derivative [Hz].
+    """
+
+    stroke_range: float = 0.025
+    stroke_noise: float = 10e-6
+    force_range: float = 500.0
+    force_noise: float = 0.25
+    deck_range: float = 0.025
+    deck_noise: float = 5e-6
+    acceleration_range: float = 490.0
+    acceleration_noise: float = 0.01
+    velocity_filter_hz: float = 50.0
+
+    def __post_init__(self):
+        for name in ("stroke_range", "force_range", "deck_range", "acceleration_range", "velocity_filter_hz"):
+            require_finite(name, getattr(self, name), minimum=0)
+        for name in ("stroke_noise", "force_noise", "deck_noise", "acceleration_noise"):
+            require_finite(name, getattr(self, name), minimum=0, strict_minimum=False)
+
+    def as_dict(self) -> dict:
+        """Returns the parameters as a JSON-ready dict."""
+        return asdict(self)
+
+
+class SensorSuite:
+    """LVDT, load cell, laser and accelerometer, sampled once per control tick.
+
+    Args:
+      parameters: :class:`SensorParameters`.
+      sample_period: control tick [s].
+      seed: seed of the noise generator (an int).
+
+    Attributes:
+      log: when not None (see :meth:`start_log`), a dict of lists with the true and measured signals
+        of every tick since :meth:`start_log`.
+    """
+
+    def __init__(self, parameters: SensorParameters | None = None, *, sample_period: float = 1e-3, seed: int = 0):
+        self.parameters = parameters or SensorParameters()
+        self.sample_period = require_finite("sample_period", sample_period, "s", minimum=0, maximum=0.1)
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ParameterError(f"seed = {seed!r} is out of range; allowed: an integer >= 0")
+        self.seed = seed
+        p = self.parameters
+        self._alpha = 1.0 - math.exp(-2 * math.pi * p.velocity_filter_hz * self.sample_period)
+        self._scales = np.array([p.deck_noise, p.stroke_noise, p.force_noise, p.acceleration_noise])
+        self.log = None
+        self.reset()
+
+    def reset(self) -> None:
+        """Restarts the noise stream from the seed and the velocity filter from rest."""
+        self._rng = np.random.default_rng(self.seed)
+        self._next_block()
+        self._previous_stroke = None
+        self._velocity = 0.0
+
+    def _next_block(self) -> None:
+        noise = self._rng.standard_normal((_BLOCK, 4)) * self._scales
+        self._noise = noise.tolist()
+        self._index = 0
+
+    def start_log(self) -> None:
+        """Starts (or restarts) recording the true and measured signals at every tick."""
+        self.log = {name: [] for name in ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force",
+                                          "shaker_acceleration", "measured_deck_displacement", "measured_stroke",
+                                          "measured_stroke_velocity", "measured_damper_force",
+                                          "measured_shaker_acceleration")}
+
+    def measure(self, measurements, deck_displacement: float, stroke: float, stroke_velocity: float,
+                damper_force: float, shaker_acceleration: float) -> None:
+        """Fills ``measurements`` (in place) with the sensors' readings of the true values given (SI)."""
+        p = self.parameters
+        if self._index == _BLOCK:
+            self._next_block()
+        n_deck, n_stroke, n_force, n_acc = self._noise[self._index]
+        self._index += 1
+        x1 = _saturate(deck_displacement + n_deck, p.deck_range)
+        xd = _saturate(stroke + n_stroke, p.stroke_range)
+        force = _saturate(damper_force + n_force, p.force_range)
+        acc = _saturate(shaker_acceleration + n_acc, p.acceleration_range)
+        if self._previous_stroke is not None:
+            self._velocity += self._alpha * ((xd - self._previous_stroke) / self.sample_period - self._velocity)
+        self._previous_stroke = xd
+        measurements.deck_displacement = x1
+        measurements.stroke = xd
+        measurements.stroke_velocity = self._velocity
+        measurements.damper_force = force
+        measurements.shaker_acceleration = acc
+        log = self.log
+        if log is not None:
+            for name, value in (("time", measurements.time), ("deck_displacement", deck_displacement),
+                                ("stroke", stroke), ("stroke_velocity", stroke_velocity),
+                                ("damper_force", damper_force), ("shaker_acceleration", shaker_acceleration),
+                                ("measured_deck_displacement", x1), ("measured_stroke", xd),
+                                ("measured_stroke_velocity", self._velocity), ("measured_damper_force", force),
+                                ("measured_shaker_acceleration", acc)):
+                log[name].append(value)
+
+    def take_log(self) -> dict:
+        """Returns the log as numpy arrays and starts a new one."""
+        log = {name: np.asarray(values) for name, values in (self.log or {}).items()}
+        self.start_log()
+        return log
+
+
+def _saturate(value: float, limit: float) -> float:
+    return limit if value > limit else -limit if value < -limit else value
