@@ -134,6 +134,12 @@ def make_plant(job: FrfJob):
     """Returns the plant (MuJoCo twin or modal model) with the job's controller and damper."""
     locked = job.controller == "none"
     controller = make_controller(job)
+    if job.damper == "mr":  # the experiments' chain: force tracking, sensors, MR damper (twin.experiment)
+        from twin.experiment import make_mr_plant
+
+        if job.plant != "twin":
+            raise ParameterError(f"plant = {job.plant!r} is out of range with damper = 'mr'; allowed: twin")
+        return make_mr_plant(job.bridge_parameters, job.tmd, job.shaker, job.settings, controller, locked=locked)
     damper = DAMPER_MODELS[job.damper](residual_force=job.residual_force)
     if job.plant == "modal":
         return modal.ModalPlant(job.bridge_parameters, job.tmd, job.settings, controller, damper, locked=locked)
@@ -149,7 +155,11 @@ def _sweep_segment(job: FrfJob, frequencies: np.ndarray):
     stiffness = job.bridge_parameters.modal_stiffness
     points, snapshots = [], []
     for f in frequencies:
-        point, _ = steady_state_point(plant, f, job.force_amplitude, job.criterion, stiffness)
+        point, records = steady_state_point(plant, f, job.force_amplitude, job.criterion, stiffness)
+        if job.damper == "mr":  # eq. (28) from the measured signals, as in the experiments
+            from twin.experiment import measured_point
+
+            point = measured_point(point, records, stiffness, job.shaker.shaking_mass)
         points.append(point)
         snapshots.append(plant.snapshot())
     return points, snapshots
@@ -173,7 +183,8 @@ def run_frf(job: FrfJob) -> FrfResult:
     snapshots = [s for part in parts for s in part[1]]
     result = FrfResult(points=points, force_amplitude=job.force_amplitude)
     plant = None
-    for i in interior_maxima(result.column("amplitude_ratio"), job.refined_peaks):
+    # The real damper's points are discrete measurements by eq. (28), not refined (the search uses eq. 27).
+    for i in interior_maxima(result.column("amplitude_ratio"), job.refined_peaks if job.damper != "mr" else 0):
         plant = plant or make_plant(job)
         result.peaks.append(refine_peak(plant, snapshots[i], frequencies[i - 1], frequencies[i + 1],
                                         job.force_amplitude, job.bridge_parameters.modal_stiffness,

@@ -75,8 +75,8 @@ class SensorSuite:
       seed: seed of the noise generator (an int).
 
     Attributes:
-      log: when not None (see :meth:`start_log`), a dict of lists with the true and measured signals
-        of every tick since :meth:`start_log`.
+      log: when not None (see :meth:`start_log`), the true and measured signals of every tick since
+        :meth:`start_log`, read with :meth:`take_log`.
     """
 
     def __init__(self, parameters: SensorParameters | None = None, *, sample_period: float = 1e-3, seed: int = 0):
@@ -103,12 +103,13 @@ class SensorSuite:
         self._noise = noise.tolist()
         self._index = 0
 
+    _LOG_NAMES = ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force", "shaker_acceleration",
+                  "measured_deck_displacement", "measured_stroke", "measured_stroke_velocity",
+                  "measured_damper_force", "measured_shaker_acceleration")
+
     def start_log(self) -> None:
         """Starts (or restarts) recording the true and measured signals at every tick."""
-        self.log = {name: [] for name in ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force",
-                                          "shaker_acceleration", "measured_deck_displacement", "measured_stroke",
-                                          "measured_stroke_velocity", "measured_damper_force",
-                                          "measured_shaker_acceleration")}
+        self.log = []
 
     def measure(self, measurements, deck_displacement: float, stroke: float, stroke_velocity: float,
                 damper_force: float, shaker_acceleration: float) -> None:
@@ -125,26 +126,23 @@ class SensorSuite:
         if self._previous_stroke is not None:
             self._velocity += self._alpha * ((xd - self._previous_stroke) / self.sample_period - self._velocity)
         self._previous_stroke = xd
+        velocity = self._velocity
         measurements.deck_displacement = x1
         measurements.stroke = xd
-        measurements.stroke_velocity = self._velocity
+        measurements.stroke_velocity = velocity
         measurements.damper_force = force
         measurements.shaker_acceleration = acc
-        log = self.log
-        if log is not None:
-            for name, value in (("time", measurements.time), ("deck_displacement", deck_displacement),
-                                ("stroke", stroke), ("stroke_velocity", stroke_velocity),
-                                ("damper_force", damper_force), ("shaker_acceleration", shaker_acceleration),
-                                ("measured_deck_displacement", x1), ("measured_stroke", xd),
-                                ("measured_stroke_velocity", self._velocity), ("measured_damper_force", force),
-                                ("measured_shaker_acceleration", acc)):
-                log[name].append(value)
+        if self.log is not None:
+            self.log.append((measurements.time, deck_displacement, stroke, stroke_velocity, damper_force,
+                             shaker_acceleration, x1, xd, velocity, force, acc))
 
     def take_log(self) -> dict:
-        """Returns the log as numpy arrays and starts a new one."""
-        log = {name: np.asarray(values) for name, values in (self.log or {}).items()}
+        """Returns the log since :meth:`start_log` as a dict of numpy arrays (keys: true signals
+        time, deck_displacement, stroke, stroke_velocity, damper_force, shaker_acceleration, and their
+        readings measured_*) and starts a new one."""
+        rows = np.asarray(self.log or [], dtype=float).reshape(-1, len(self._LOG_NAMES))
         self.start_log()
-        return log
+        return {name: rows[:, j].copy() for j, name in enumerate(self._LOG_NAMES)}
 
 
 def _saturate(value: float, limit: float) -> float:
