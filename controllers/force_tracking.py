@@ -9,14 +9,17 @@ a current command, as the paper's scheme (section 2.3 and 5.3.2):
    f = F_c(i) sgn(xdot_d) + c_0 xdot_d, a current-dependent Coulomb force plus an almost
    current-independent viscous force. It is invertible because it has no pre-yield state: the
    Coulomb force needed is |f_clip| - c_0 |xdot_d| and i_ff = F_c^-1 of it (monotonic table).
-3. **Proportional feedback** on the load-cell force error: i = i_ff + K_p (|f_clip| - s f_meas),
-   s = sgn(xdot_d), i.e. more current while the measured force in the direction of motion is below
-   the target.
+3. **Proportional feedback** on the load-cell force error: i = i_ff + K_p (|f_clip| - max(s f_meas, 0)),
+   s = sgn(xdot_d), i.e. more current while the measured dissipative force is below the target. Just
+   after a reversal the pre-yield force still has the previous half cycle's sign (s f_meas < 0); no
+   current changes that sign faster, so that part is not fed back (it would hold the current up
+   exactly where the target steps down, and the force would overshoot).
 4. **Demagnetising pulse**: when the target is far below the residual force
    (|f_clip| < ``far_below_ratio`` F0), the current is set to the (negative) ``demagnetising_current``,
-   corrected by the same feedback, for at most ``demagnetising_duration`` per half cycle of the
-   motion (a new half cycle starts at each sign change of xdot_d); after the pulse the command is
-   0 A. Noise on xdot_d can count extra sign changes near a reversal; they only renew the allowance
+   corrected by the same feedback. Negative current, from there or from the feedback where the force
+   exceeds its target (the overshoot after a step down), is allowed for at most
+   ``demagnetising_duration`` per half cycle of the motion (a new half cycle starts at each sign
+   change of xdot_d) and never below ``demagnetising_limit``; otherwise the command stays >= 0 A. Noise on xdot_d can count extra sign changes near a reversal; they only renew the allowance
    during the millisecond or two the noise straddles zero, so a pulse lasts at most about the
    duration plus that (``direction_band`` > 0 would suppress them, at the price of starting each
    pulse late). The pulse cancels remanent magnetisation; a longer or stronger one would magnetise the
@@ -113,6 +116,12 @@ class ForceTrackingController:
       far_below_ratio: the pulse condition |f_clip| < ratio F0, 0 <= ratio <= 1 (assumption: 0.5).
       demagnetising_current: pulse level [A], <= 0. Assumption: -0.06 A, the mean remanent
         magnetisation of the model after high currents (twin.mr_damper).
+      demagnetising_limit: the most negative pulse current [A], between ``minimum_current`` and
+        ``demagnetising_current``. Assumption: -0.09 A (1.5 times the pulse level). The limit matters:
+        the yield force grows with |magnetisation|, so once the feedback has driven the damper past
+        zero magnetisation a larger force asks for a still more negative current, a runaway that
+        re-magnetises the damper the other way (the paper: the negative current "must be limited in
+        time and magnitude").
       demagnetising_duration: longest pulse per half cycle [s], >= 0. Assumption: 20 ms (short
         against the 160 ms half period at 3.1 Hz, long against the driver's 5 ms lag).
       maximum_current, minimum_current: command limits [A] (+2 A; the driver's -1 A).
@@ -129,7 +138,7 @@ class ForceTrackingController:
 
     def __init__(self, force_law, bingham: BinghamModel, *, residual_force: float = 2.0,
                  feedback_gain: float = 0.03, far_below_ratio: float = 0.5, demagnetising_current: float = -0.06,
-                 demagnetising_duration: float = 0.02, maximum_current: float = 2.0, minimum_current: float = -1.0,
+                 demagnetising_limit: float = -0.09, demagnetising_duration: float = 0.02, maximum_current: float = 2.0, minimum_current: float = -1.0,
                  direction_band: float = 0.0, sample_period: float = 1e-3):
         self.force_law = force_law
         self.bingham = bingham
@@ -141,6 +150,8 @@ class ForceTrackingController:
         self.minimum_current = _finite("minimum_current", minimum_current, "A", maximum=0.0)
         self.demagnetising_current = _finite("demagnetising_current", demagnetising_current, "A",
                                              minimum=self.minimum_current, maximum=0.0)
+        self.demagnetising_limit = _finite("demagnetising_limit", demagnetising_limit, "A",
+                                           minimum=self.minimum_current, maximum=self.demagnetising_current)
         self.demagnetising_duration = _finite("demagnetising_duration", demagnetising_duration, "s", minimum=0.0)
         self.direction_band = _finite("direction_band", direction_band, "m/s", minimum=0.0)
         self.sample_period = _finite("sample_period", sample_period, "s", minimum=1e-6)
@@ -170,30 +181,30 @@ class ForceTrackingController:
             self._pulse_left = self._pulse_ticks  # a new half cycle: a new pulse allowance
         clipped = desired if desired * v > 0.0 else 0.0  # (7)
         target = abs(clipped)
-        error = target - self._direction * measurements.damper_force
+        delivered = self._direction * measurements.damper_force
+        if delivered < 0.0:  # pre-yield force still of the previous half cycle: no current corrects its sign
+            delivered = 0.0
+        error = target - delivered
         self.desired_force, self.clipped_force = desired, clipped
         if target >= self._threshold:
             feed_forward = self.bingham.current_for(target, v)
             current = feed_forward + self.feedback_gain * error
-            low = 0.0
-            self.demagnetising = False
-            self._pulse_left = 0 if self._pulse_left < self._pulse_ticks else self._pulse_left
         else:
             feed_forward = 0.0
-            if self._pulse_left > 0:
+            current = self.demagnetising_current + self.feedback_gain * error
+            if current > 0.0:
+                current = 0.0
+        self.demagnetising = False
+        if current < 0.0:
+            if self._pulse_left > 0:  # negative current: limited in time (per half cycle) and magnitude
                 self._pulse_left -= 1
-                current = self.demagnetising_current + self.feedback_gain * error
-                low = self.minimum_current
                 self.demagnetising = True
-                if current > 0.0:
-                    current = 0.0
+                if current < self.demagnetising_limit:
+                    current = self.demagnetising_limit
             else:
-                current, low = 0.0, 0.0
-                self.demagnetising = False
-        if current > self.maximum_current:
+                current = 0.0
+        elif current > self.maximum_current:
             current = self.maximum_current
-        elif current < low:
-            current = low
         self.feed_forward_current = feed_forward
         self.command_current = current
         return current

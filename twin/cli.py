@@ -10,6 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from twin.experiment import add_experiment_parser
 from twin.parameters import BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError
 
 __all__ = ["main"]
@@ -90,6 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
                             "zero_crossings (the paper's estimator)")
     paper.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
     paper.set_defaults(handler=_paper)
+    add_experiment_parser(commands)
     validate = commands.add_parser("validate", help="validate the twin against the modal simplification")
     validate.add_argument("--out", default="out/validation", help="output folder (default out/validation)")
     validate.add_argument("--df", type=float, default=0.02, help="frequency step of the validation grids [Hz] (default 0.02)")

@@ -21,6 +21,7 @@ import numpy as np
 
 from controllers.force_tracking import ForceTrackingController
 from twin.mr_damper import MrDamper, identify_bingham
+from twin.parameters import DEFAULT_FORCE_AMPLITUDE
 from twin.sensors import SensorSuite
 from twin.simulation import Record, TwinPlant
 
@@ -178,3 +179,396 @@ def measured_point(point, records, primary_stiffness: float, shaking_mass: float
     eq. (27) value of the true x1 is replaced, as in the experiments)."""
     point.amplitude_ratio = eq28_ratio(records, primary_stiffness, shaking_mass)
     return point
+
+
+# ------------------------------------------------------------------------------------------------
+# twin experiment: figures 14-19, the transient, ideal against real damper
+# ------------------------------------------------------------------------------------------------
+
+#: Improvements over the passive TMD at 1.0 c2 measured in the paper (section 5.3.1 and 5.4), at
+#: damping gain 0.7: nominal bridge "19-41 %" for C1 and C2; lighter 42 % (C1) and 52 % (C2); heavier
+#: 40 % (C1) and 50 % (C2).
+PAPER_IMPROVEMENTS = {"nominal": {"C1": (0.19, 0.41), "C2": (0.19, 0.41)},
+                      "lighter": {"C1": (0.42, 0.42), "C2": (0.52, 0.52)},
+                      "heavier": {"C1": (0.40, 0.40), "C2": (0.50, 0.50)}}
+#: Tolerance (percentage points) for a single measured improvement; stated, not fitted.
+IMPROVEMENT_TOLERANCE = 0.10
+#: Force tracking cases of figures 15, 16 and 19: (figure, bridge, frequency [Hz], laws).
+TRACKING_CASES = (("fig15", "nominal", 2.92, ("C1", "C2")), ("fig16", "nominal", 3.28, ("C1", "C2")),
+                  ("fig19", "lighter", 3.56, ("C1", "C2", "passive")),
+                  ("fig19", "heavier", 2.70, ("C1", "C2", "passive")))
+BRIDGES = ("nominal", "lighter", "heavier")
+LAWS = (("passive", 1.0), ("C1", 1.0), ("C2", 1.0), ("C1", 0.7), ("C2", 0.7))
+DAMPERS = ("mr", "ideal")
+#: Residual force the laws C1/C2 assume (and the ideal damper has): the prototype's 2 N (SPEC §1).
+LAW_RESIDUAL_FORCE = 2.0
+
+
+@dataclass(frozen=True)
+class ExperimentRun:
+    """Settings of ``twin experiment``.
+
+    Attributes:
+      quick: coarse grid (0.1 Hz) and short dwells (6-20 s per point) for a first look, a few minutes.
+      force_amplitude: Fw [N] (the paper does not give it; twin.parameters.DEFAULT_FORCE_AMPLITUDE).
+      df: grid step [Hz]; default 0.1 (quick) or 0.02 (full).
+      workers: processes (curves run in parallel).
+      seed: the sensors' noise seed.
+    """
+
+    quick: bool = False
+    force_amplitude: float = DEFAULT_FORCE_AMPLITUDE
+    df: float | None = None
+    workers: int = 1
+    seed: int = 0
+
+    def __post_init__(self):
+        from twin.parameters import ParameterError, require_finite
+
+        require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=2e3)
+        if self.df is not None:
+            require_finite("df", self.df, "Hz", minimum=0, maximum=0.5)
+        if int(self.workers) != self.workers or self.workers < 1:
+            raise ParameterError(f"workers = {self.workers!r} is out of range; allowed: integer >= 1")
+        if isinstance(self.seed, bool) or int(self.seed) != self.seed or self.seed < 0:
+            raise ParameterError(f"seed = {self.seed!r} is out of range; allowed: integer >= 0")
+
+    @property
+    def grid_step(self) -> float:
+        """Returns the FRF grid step [Hz]."""
+        return self.df if self.df is not None else (0.1 if self.quick else 0.02)
+
+    @property
+    def criterion(self):
+        """Returns the steady-state criterion (quick: 6-20 s per point; full: the semi-active default)."""
+        from twin.frf import SteadyStateCriterion
+
+        return SteadyStateCriterion(min_dwell=6.0, max_dwell=20.0) if self.quick else SteadyStateCriterion(max_dwell=60.0)
+
+    @property
+    def settle_time(self) -> float:
+        """Returns the time [s] a force tracking case runs from rest before its record (4 x 5 s filter)."""
+        return 20.0 if self.quick else 40.0
+
+
+def curve_key(bridge: str, damper: str, law: str, beta: float) -> str:
+    """Returns the key of one FRF curve, e.g. 'nominal mr C2 beta=0.7'."""
+    return f"{bridge} {damper} {law} beta={beta:g}"
+
+
+def curve_jobs(run: ExperimentRun) -> dict:
+    """Returns every FRF job: 3 bridges x (real, ideal damper) x (passive 1.0 c2, C1 and C2 at 1 and 0.7).
+
+    The laws estimate the frequency from the zero crossings of x_d, as in the experiments. The real
+    damper's passive reference emulates 1.0 c2 through force tracking; the ideal one is computed
+    without residual force, as in the paper's simulations; C1/C2 assume (and the ideal damper has)
+    F0 = 2 N.
+    """
+    from twin.jobs import FrfJob
+
+    jobs = {}
+    for bridge in BRIDGES:
+        for damper in DAMPERS:
+            for law, beta in LAWS:
+                f0 = 0.0 if (law == "passive" and damper == "ideal") else LAW_RESIDUAL_FORCE
+                jobs[curve_key(bridge, damper, law, beta)] = FrfJob(
+                    bridge=bridge, controller=law, damping_gain=beta, force_amplitude=run.force_amplitude,
+                    residual_force=f0, damper=damper, frequency_source="zero_crossings", df=run.grid_step,
+                    workers=1, refined_peaks=0, criterion=run.criterion)
+    return jobs
+
+
+def _curve(job):
+    import time
+
+    from twin.jobs import run_frf
+
+    start = time.perf_counter()
+    return run_frf(job), time.perf_counter() - start
+
+
+def _tracking_job(bridge: str, law: str, run: ExperimentRun, damper: str):
+    from twin.jobs import FrfJob
+
+    beta = 1.0 if law == "passive" else 0.7
+    f0 = 0.0 if (law == "passive" and damper == "ideal") else LAW_RESIDUAL_FORCE
+    return FrfJob(bridge=bridge, controller=law, damping_gain=beta, force_amplitude=run.force_amplitude,
+                  residual_force=f0, damper=damper, frequency_source="zero_crossings", workers=1, refined_peaks=0)
+
+
+def tracking_case(bridge: str, frequency: float, law: str, run: ExperimentRun) -> dict:
+    """Runs one force tracking case of figures 15, 16, 19 from rest and returns its record and numbers.
+
+    The real chain runs ``settle_time`` at the frequency, then 2 s are recorded: time, x_d, f_des,
+    f_clip, f_act (true and load cell), current command and coil current. Numbers: the tracking errors
+    (rms, FTE(a), FTE(b); against f_clip and against the ideal damper (8) with F0 = 2 N), the equivalent
+    stiffness (17) of the actual and of the desired loop, and the same case with the ideal damper.
+    """
+    from controllers.closed_forms import loop_equivalent_damping, loop_equivalent_stiffness
+    from controllers.force_tracking import tracking_errors
+    from twin.jobs import make_plant
+
+    out = {"bridge": bridge, "frequency_hz": frequency, "law": law}
+    for damper in DAMPERS:
+        job = _tracking_job(bridge, law, run, damper)
+        plant = make_plant(job)
+        plant.reset()
+        plant.run(frequency, job.force_amplitude, run.settle_time)
+        cycles = max(2, round(2.0 * frequency))
+        rec = plant.run(frequency, job.force_amplitude, cycles / frequency)
+        omega = 2 * math.pi * frequency
+        stroke, force = rec.stroke, rec.damper_force
+        law_state = plant.controller
+        numbers = {
+            "stroke_amplitude_m": float(np.max(np.abs(stroke))),
+            "deck_amplitude_m": float(math.sqrt(2 * np.mean(rec.deck_displacement**2))),
+            "peak_force_n": float(np.max(np.abs(force))),
+            "desired_stiffness_n_per_m": float(getattr(law_state, "desired_stiffness", math.nan)),
+            "applied_stiffness_n_per_m": float(getattr(law_state, "applied_stiffness", math.nan)),
+            "equivalent_stiffness_n_per_m": loop_equivalent_stiffness(stroke, force),
+            "equivalent_damping_n_s_per_m": loop_equivalent_damping(stroke, force, omega),
+        }
+        if damper == "mr":
+            numbers["desired_loop_equivalent_stiffness_n_per_m"] = loop_equivalent_stiffness(stroke, rec.clipped_force)
+            numbers["errors_vs_clipped"] = tracking_errors(rec.clipped_force, force, rec.stroke_velocity)
+            numbers["errors_vs_ideal_damper"] = tracking_errors(rec.clipped_force, force, rec.stroke_velocity,
+                                                               TRACKING_RESIDUAL_FORCE)
+            numbers["current_range_a"] = [float(rec.coil_current.min()), float(rec.coil_current.max())]
+            out["record"] = {"time": rec.time - rec.time[0], "stroke": stroke, "desired_force": rec.desired_force,
+                             "clipped_force": rec.clipped_force, "damper_force": force,
+                             "measured_damper_force": rec.measured_damper_force,
+                             "current_command": rec.current_command, "coil_current": rec.coil_current}
+        out[damper] = numbers
+    return out
+
+
+#: The transient: (frequency [Hz], Fw scale, duration [s]) steps, as when the stepped-sine tests move on.
+TRANSIENT_STEPS = ((2.90, 1.0, 20.0), (3.00, 1.0, 15.0), (3.10, 0.6, 15.0), (3.20, 1.3, 15.0), (3.40, 1.0, 15.0),
+                   (3.05, 0.8, 20.0))
+
+
+def transient_run(law: str, run: ExperimentRun) -> dict:
+    """Nominal bridge, damping gain 0.7, real chain: the excitation steps in frequency and amplitude
+    (TRANSIENT_STEPS, from rest). Returns the signals (decimated to 100 Hz) and, per step, the deck
+    amplitude over the last and the second-to-last 2 s: a growing oscillation shows as a ratio > 1."""
+    from twin.jobs import make_plant
+
+    job = _tracking_job("nominal", law, run, "mr")
+    plant = make_plant(job)
+    plant.reset()
+    signals = {k: [] for k in ("time", "deck_displacement", "stroke", "excitation_hz", "estimated_hz", "coil_current")}
+    steps = []
+    for frequency, scale, duration in TRANSIENT_STEPS:
+        amplitudes = []
+        for _ in range(int(duration / 2.0)):
+            rec = plant.run(frequency, scale * job.force_amplitude, 2.0)
+            amplitudes.append(float(math.sqrt(2 * np.mean(rec.deck_displacement**2))))
+            for name, values in (("time", rec.time), ("deck_displacement", rec.deck_displacement),
+                                 ("stroke", rec.stroke), ("coil_current", rec.coil_current)):
+                signals[name].extend(values[::10].tolist())
+            estimated = getattr(plant.controller, "estimated_frequency", math.nan) / (2 * math.pi)
+            signals["excitation_hz"].extend([frequency] * len(rec.time[::10]))
+            signals["estimated_hz"].extend([estimated] * len(rec.time[::10]))
+        steps.append({"frequency_hz": frequency, "force_amplitude_n": scale * job.force_amplitude,
+                      "deck_amplitudes_m": amplitudes, "growth_last_block": amplitudes[-1] / amplitudes[-2],
+                      "max_stroke_m": float(np.max(np.abs(rec.stroke)))})
+    return {"law": law, "steps": steps, "signals": {k: np.asarray(v) for k, v in signals.items()},
+            "stable": all(s["growth_last_block"] < 1.1 for s in steps)
+            and max(abs(x) for x in signals["stroke"]) < 0.025}
+
+
+def _improvement(curve, reference) -> float:
+    return 1.0 - float(np.max(curve.column("amplitude_ratio"))) / float(np.max(reference.column("amplitude_ratio")))
+
+
+def summarize(run: ExperimentRun, jobs: dict, curves: dict, tracking: list, transients: dict, wall: float) -> dict:
+    """Returns the summary: curve maxima, improvements (real and ideal damper) against the paper's
+    measured ones, the claims, the force tracking numbers and the transient's stability."""
+    from twin.mr_damper import MrDamperParameters
+    from twin.sensors import SensorParameters
+
+    table = {}
+    for key, (result, seconds) in curves.items():
+        ratio = result.column("amplitude_ratio")
+        i = int(np.argmax(ratio))
+        table[key] = {"max_amplitude_ratio": float(ratio[i]), "frequency_at_max_hz": float(result.points[i].frequency_hz),
+                      "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
+                      "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
+                      "steady_points": int(sum(p.steady for p in result.points)), "points": len(result.points),
+                      "wall_time_s": seconds}
+    improvements = {}
+    for bridge in BRIDGES:
+        for damper in DAMPERS:
+            passive = curves[curve_key(bridge, damper, "passive", 1.0)][0]
+            for law, beta in LAWS[1:]:
+                improvements[curve_key(bridge, damper, law, beta)] = _improvement(
+                    curves[curve_key(bridge, damper, law, beta)][0], passive)
+    claims = []
+
+    def claim(text, twin_text, holds, evidence):
+        claims.append({"claim": text, "twin": twin_text, "holds": bool(holds), "evidence": evidence})
+
+    for bridge in BRIDGES:
+        for law in ("C1", "C2"):
+            low, high = PAPER_IMPROVEMENTS[bridge][law]
+            real = improvements[curve_key(bridge, "mr", law, 0.7)]
+            ideal = improvements[curve_key(bridge, "ideal", law, 0.7)]
+            paper = f"{100 * low:.0f}-{100 * high:.0f} %" if low != high else f"{100 * low:.0f} %"
+            claim(f"{bridge}: {law} at beta = 0.7 improves on the passive TMD 1.0 c2 by {paper} (measured)",
+                  f"real damper {100 * real:.1f} % (ideal damper {100 * ideal:.1f} %)",
+                  low - IMPROVEMENT_TOLERANCE <= real <= high + IMPROVEMENT_TOLERANCE,
+                  f"1 - max(C)/max(passive), both by eq. (28) with the real damper; holds within "
+                  f"{100 * IMPROVEMENT_TOLERANCE:.0f} points of the paper")
+        c1, c2 = (improvements[curve_key(bridge, "mr", law, 0.7)] for law in ("C1", "C2"))
+        claim(f"{bridge}: C2 beats C1 at beta = 0.7", f"C2 {100 * c2:.1f} % vs C1 {100 * c1:.1f} %", c2 > c1,
+              "improvements over the passive TMD, real damper")
+        b1, b2 = (improvements[curve_key(bridge, "mr", law, 1.0)] for law in ("C1", "C2"))
+        claim(f"{bridge}: at beta = 1 C1 and C2 about equal and better than the passive TMD",
+              f"C1 {100 * b1:.1f} %, C2 {100 * b2:.1f} %", abs(b1 - b2) < 0.05 and min(b1, b2) > 0,
+              "improvements over the passive TMD, real damper; 'about equal': within 5 points")
+    for law, result in transients.items():
+        worst = max(s["growth_last_block"] for s in result["steps"])
+        claim(f"transient (stepped frequency and amplitude): {law} stays stable", f"largest growth of the deck "
+              f"amplitude over the last 2 s of a step: {100 * (worst - 1):+.1f} %", result["stable"],
+              "no block-to-block growth above 10 % at the end of any step, stroke inside the LVDT's +-25 mm")
+    cases = []
+    for case in tracking:
+        row = {k: v for k, v in case.items() if k != "record"}
+        cases.append(row)
+    return {
+        "run": {"quick": run.quick, "force_amplitude_n": run.force_amplitude, "df_hz": run.grid_step,
+                "seed": run.seed, "workers": run.workers, "settle_time_s": run.settle_time,
+                "criterion": {"min_dwell_s": run.criterion.min_dwell, "max_dwell_s": run.criterion.max_dwell}},
+        "damper_parameters": MrDamperParameters().as_dict(),
+        "sensor_parameters": SensorParameters().as_dict(),
+        "bingham_model": {"currents_a": list(bingham_model().currents),
+                          "coulomb_forces_n": list(bingham_model().coulomb_forces),
+                          "viscous_damping_n_s_per_m": bingham_model().viscous_damping},
+        "curves": table,
+        "improvements": improvements,
+        "survival_of_improvement": {key.replace(" mr ", " "): (improvements[key] / improvements[key.replace(" mr ", " ideal ")]
+                                                               if improvements[key.replace(" mr ", " ideal ")] else math.nan)
+                                    for key in improvements if " mr " in key},
+        "claims": claims,
+        "tracking": cases,
+        "transient": {law: {"stable": r["stable"], "steps": r["steps"]} for law, r in transients.items()},
+        "wall_time_s": wall,
+    }
+
+
+def claims_markdown(summary: dict) -> str:
+    """Returns the claims and results as markdown (claims.md)."""
+    run = summary["run"]
+    lines = [f"# The paper's experimental claims against the twin with the real MR damper "
+             f"(Fw = {run['force_amplitude_n']:g} N, grid {run['df_hz']:g} Hz, "
+             f"{'quick' if run['quick'] else 'full'} run, frequency from the zero crossings of x_d)", "",
+             "| claim (SPEC §7) | twin | holds | evidence |", "|---|---|---|---|"]
+    for c in summary["claims"]:
+        lines.append(f"| {c['claim']} | {c['twin']} | {'yes' if c['holds'] else '**no**'} | {c['evidence']} |")
+    lines += ["", "## FRF maxima (eq. 28 for the real damper, eq. 27 for the ideal one) and improvements over "
+              "the passive TMD of the same damper", "",
+              "| bridge | law | beta | max real | max ideal | improvement real | improvement ideal | real/ideal |"
+              " max force real N |", "|---|---|---|---|---|---|---|---|---|"]
+    for bridge in BRIDGES:
+        for law, beta in LAWS:
+            real = summary["curves"][curve_key(bridge, "mr", law, beta)]
+            ideal = summary["curves"][curve_key(bridge, "ideal", law, beta)]
+            if law == "passive":
+                imp_r = imp_i = share = "-"
+            else:
+                ir = summary["improvements"][curve_key(bridge, "mr", law, beta)]
+                ii = summary["improvements"][curve_key(bridge, "ideal", law, beta)]
+                imp_r, imp_i = f"{100 * ir:.1f} %", f"{100 * ii:.1f} %"
+                share = f"{ir / ii:.2f}" if ii else "-"
+            lines.append(f"| {bridge} | {law} | {beta:g} | {real['max_amplitude_ratio']:.3f} at "
+                         f"{real['frequency_at_max_hz']:.2f} Hz | {ideal['max_amplitude_ratio']:.3f} at "
+                         f"{ideal['frequency_at_max_hz']:.2f} Hz | {imp_r} | {imp_i} | {share} | "
+                         f"{real['max_damper_force_n']:.1f} |")
+    lines += ["", "## Force tracking (figures 15, 16, 19), real damper, 2 s of steady state", "",
+              "| case | law | rms error N | FTE(a) rms N | FTE(b) rms N | rms vs ideal (8) N | FTE(b) vs (8) N |"
+              " normalised | k_des N/m | k_equiv actual | k_equiv desired loop | k_equiv ideal damper |"
+              " current A |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for case in summary["tracking"]:
+        mr, ideal = case["mr"], case["ideal"]
+        e, e8 = mr["errors_vs_clipped"], mr["errors_vs_ideal_damper"]
+        lines.append(f"| {case['bridge']} {case['frequency_hz']:.2f} Hz | {case['law']} | {e['rms']:.2f} | "
+                     f"{e['rms_a']:.2f} | {e['rms_b']:.2f} | {e8['rms']:.2f} | {e8['rms_b']:.2f} | "
+                     f"{e8['normalised_rms']:.3f} | {mr['desired_stiffness_n_per_m']:.0f} | "
+                     f"{mr['equivalent_stiffness_n_per_m']:.0f} | {mr['desired_loop_equivalent_stiffness_n_per_m']:.0f} | "
+                     f"{ideal['equivalent_stiffness_n_per_m']:.0f} | {mr['current_range_a'][0]:.2f} to "
+                     f"{mr['current_range_a'][1]:.2f} |")
+    lines += ["", f"Wall time {summary['wall_time_s']:.0f} s.", ""]
+    return "\n".join(lines)
+
+
+def run_experiment(out, run: ExperimentRun, verbose: bool = True) -> dict:
+    """Runs every curve, tracking case and transient, writes figures, CSVs, summary.json and claims.md."""
+    import time
+    from concurrent.futures import ProcessPoolExecutor
+    from pathlib import Path
+
+    from twin.frf import CSV_COLUMNS
+    from twin.outputs import atomic_directory, package_versions, write_csv, write_json
+    from twin.plots import plot_experiment_frfs, plot_force_tracking, plot_transient
+
+    start = time.perf_counter()
+    jobs = curve_jobs(run)
+    with ProcessPoolExecutor(max_workers=run.workers) as pool:
+        transient_futures = {law: pool.submit(transient_run, law, run) for law in ("C1", "C2")}
+        tracking_futures = [(figure, pool.submit(tracking_case, bridge, f, law, run))
+                            for figure, bridge, f, laws in TRACKING_CASES for law in laws]
+        curve_futures = {key: pool.submit(_curve, job) for key, job in jobs.items()}
+        curves = {key: future.result() for key, future in curve_futures.items()}
+        tracking = [{"figure": figure} | future.result() for figure, future in tracking_futures]
+        transients = {law: future.result() for law, future in transient_futures.items()}
+    wall = time.perf_counter() - start
+    summary = summarize(run, jobs, curves, tracking, transients, wall)
+    summary["versions"] = package_versions()
+    with atomic_directory(Path(out)) as staging:
+        (staging / "curves").mkdir()
+        for key, (result, _) in curves.items():
+            write_csv(staging / "curves" / f"{key.replace(' ', '_').replace('=', '')}.csv", result.rows(), CSV_COLUMNS)
+        fw = run.force_amplitude
+        for figure, bridges in (("fig14_frf_nominal", ("nominal",)), ("fig17_frf_lighter", ("lighter",)),
+                                ("fig18_frf_heavier", ("heavier",))):
+            plot_experiment_frfs(staging / f"{figure}.png", curves, bridges, curve_key,
+                                 f"{bridges[0]} bridge, Fw = {fw:g} N: real MR damper (eq. 28, solid) and ideal "
+                                 "damper (8) (thin dashed)")
+        for figure in ("fig15", "fig16", "fig19"):
+            cases = [c for c in tracking if c["figure"] == figure]
+            plot_force_tracking(staging / f"{figure}_force_tracking.png", cases,
+                                f"force tracking in the MR damper model (Fw = {fw:g} N; C1/C2 at damping gain 0.7)")
+        plot_transient(staging / "transient.png", transients,
+                       f"nominal bridge, damping gain 0.7, real damper: stepped frequency and amplitude (Fw = {fw:g} N x scale)")
+        write_json(staging / "summary.json", summary)
+        (staging / "claims.md").write_text(claims_markdown(summary))
+    if verbose:
+        print(claims_markdown(summary), end="")
+    return summary
+
+
+def add_experiment_parser(commands) -> None:
+    """Adds ``twin experiment`` to the command line."""
+
+    def handler(args) -> int:
+        from pathlib import Path
+
+        from twin.jobs import available_workers
+
+        run = ExperimentRun(quick=args.quick, force_amplitude=args.force_amplitude, df=args.df, seed=args.seed,
+                            workers=args.workers if args.workers is not None else available_workers())
+        summary = run_experiment(Path(args.out), run)
+        failed = [c for c in summary["claims"] if not c["holds"]]
+        print(f"{len(summary['claims']) - len(failed)} of {len(summary['claims'])} claims hold; "
+              f"{summary['wall_time_s']:.0f} s -> {args.out}")
+        return 0
+
+    parser = commands.add_parser("experiment", help="the paper's experiments (figures 14-19) with the real MR damper")
+    parser.add_argument("--out", default="out/experiment", help="output folder (default out/experiment)")
+    parser.add_argument("--quick", action="store_true", help="coarse grid (0.1 Hz) and short dwells, a few minutes")
+    parser.add_argument("--df", type=float, default=None, help="grid step [Hz] (default 0.02, with --quick 0.1)")
+    parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
+                        help=f"disturbing force amplitude Fw [N] (default {DEFAULT_FORCE_AMPLITUDE:g})")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the sensors' noise (default 0)")
+    parser.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
+    parser.set_defaults(handler=handler)

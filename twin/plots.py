@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_frf", "plot_mr_damper"]
+__all__ = ["plot_frf", "plot_mr_damper", "plot_experiment_frfs", "plot_force_tracking", "plot_transient"]
 
 STYLE = {"figure.dpi": 120, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9, "legend.fontsize": 8}
 
@@ -77,6 +77,110 @@ def plot_mr_damper(path: Path, loops: list[dict], title: str) -> None:
         ax_v.set_ylabel("damper force at the mass [N]")
         ax_x.set_xlabel("stroke $x_d$ [mm]")
         ax_v.legend(title="coil current", loc="upper left")
+        fig.suptitle(title)
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+
+
+def plot_experiment_frfs(path: Path, curves: dict, bridges, key, title: str) -> None:
+    """Saves the experiments' FRFs (figures 14, 17, 18): passive 1.0 c2, C1 and C2 at damping gain 1
+    (left) and 0.7 (right), real MR damper (solid, eq. 28) and ideal damper (8) (thin dashed).
+
+    Args:
+      path: PNG file.
+      curves: {key: (FrfResult, seconds)}.
+      bridges: bridge names, one row each.
+      key: function (bridge, damper, law, beta) -> curve key.
+      title: figure title (says Fw).
+    """
+    colours = {"passive": "k", "C1": "C0", "C2": "C3"}
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(len(bridges), 2, figsize=(9.5, 3.6 * len(bridges)), sharey="row", squeeze=False)
+        for row, bridge in zip(axes, bridges):
+            for ax, beta in zip(row, (1.0, 0.7)):
+                for law, b in (("passive", 1.0), ("C1", beta), ("C2", beta)):
+                    label = "passive TMD 1.0 $c_2$" if law == "passive" else f"{law}, gain {b:g}"
+                    for damper, style in (("mr", {"lw": 1.4, "marker": "o", "ms": 2.5}),
+                                          ("ideal", {"lw": 0.8, "ls": "--"})):
+                        result = curves[key(bridge, damper, law, b)][0]
+                        ax.plot(result.column("frequency_hz"), result.column("amplitude_ratio"), color=colours[law],
+                                label=label if damper == "mr" else None, **style)
+                ax.set_title(f"{bridge} bridge, damping gain {beta:g}")
+                ax.set_xlabel("excitation frequency [Hz]")
+                ax.legend(loc="upper right")
+            row[0].set_ylabel(r"$X_1/X_{1,static}$  [-]")
+        fig.suptitle(title)
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+
+
+def plot_force_tracking(path: Path, cases: list[dict], title: str) -> None:
+    """Saves force tracking records (figures 15, 16, 19): per case, desired, clipped and actual force
+    against time, the force against the stroke, and the current.
+
+    Args:
+      path: PNG file.
+      cases: from :func:`twin.experiment.tracking_case` (with 'record').
+      title: figure title.
+    """
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(len(cases), 3, figsize=(11.0, 2.6 * len(cases)), squeeze=False)
+        for (ax_t, ax_x, ax_i), case in zip(axes, cases):
+            r = case["record"]
+            t = r["time"]
+            ax_t.plot(t, r["desired_force"], color="0.6", lw=0.8, label="$f_{des}$ (1)")
+            ax_t.plot(t, r["clipped_force"], color="k", lw=1.0, ls="--", label="$f_{clip}$ (7)")
+            ax_t.plot(t, r["measured_damper_force"], color="C3", lw=1.0, label="$f_{act}$ (load cell)")
+            ax_t.set_ylabel("force [N]")
+            ax_t.set_title(f"{case['bridge']}, {case['frequency_hz']:.2f} Hz, {case['law']}", fontsize=9)
+            ax_x.plot(1e3 * r["stroke"], r["clipped_force"], color="k", lw=0.9, ls="--", label="$f_{clip}$")
+            ax_x.plot(1e3 * r["stroke"], r["damper_force"], color="C3", lw=1.0, label="$f_{act}$")
+            mr = case["mr"]
+            ax_x.set_title(f"$k_{{des}}$ = {mr['desired_stiffness_n_per_m']:.0f}, $k_{{equiv}}$ = "
+                           f"{mr['equivalent_stiffness_n_per_m']:.0f} N/m (17)", fontsize=8)
+            ax_x.set_ylabel("force [N]")
+            ax_i.plot(t, r["current_command"], color="0.5", lw=0.8, label="command")
+            ax_i.plot(t, r["coil_current"], color="C0", lw=1.1, label="coil current")
+            ax_i.axhline(0, color="k", lw=0.5)
+            e = mr["errors_vs_ideal_damper"]
+            ax_i.set_title(f"error vs (8): rms {e['rms']:.1f} N, FTE(a) {e['rms_a']:.1f}, FTE(b) {e['rms_b']:.1f}",
+                           fontsize=8)
+            ax_i.set_ylabel("current [A]")
+        for ax, label in zip(axes[-1], ("time [s]", "stroke $x_d$ [mm]", "time [s]")):
+            ax.set_xlabel(label)
+        for ax in axes[0]:
+            ax.legend(loc="upper right", fontsize=7)
+        fig.suptitle(title)
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+
+
+def plot_transient(path: Path, transients: dict, title: str) -> None:
+    """Saves the transient runs: deck displacement, stroke, excitation and estimated frequency, current.
+
+    Args:
+      path: PNG file.
+      transients: {law: result of :func:`twin.experiment.transient_run`}.
+      title: figure title.
+    """
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(3, 1, figsize=(9.0, 7.0), sharex=True)
+        for i, (law, result) in enumerate(transients.items()):
+            s = result["signals"]
+            axes[0].plot(s["time"], 1e3 * s["deck_displacement"], lw=0.6, color=f"C{i}", label=f"$x_1$, {law}")
+            axes[1].plot(s["time"], 1e3 * s["stroke"], lw=0.6, color=f"C{i}", label=f"$x_d$, {law}")
+            axes[2].plot(s["time"], s["estimated_hz"], lw=1.2, color=f"C{i}", label=f"estimated, {law}")
+        first = next(iter(transients.values()))["signals"]
+        axes[2].plot(first["time"], first["excitation_hz"], color="k", lw=0.9, ls="--", label="excitation")
+        axes[0].set_ylabel("deck $x_1$ [mm]")
+        axes[1].set_ylabel("stroke $x_d$ [mm]")
+        axes[2].set_ylabel("frequency [Hz]")
+        axes[2].set_xlabel("time [s]")
+        for ax in axes:
+            ax.legend(loc="upper right", fontsize=7)
         fig.suptitle(title)
         fig.tight_layout()
         fig.savefig(path)
