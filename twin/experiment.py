@@ -216,7 +216,7 @@ class ExperimentRun:
     """Settings of ``twin experiment``.
 
     Attributes:
-      quick: coarse grid (0.1 Hz) and short dwells (6-20 s per point) for a first look, a few minutes.
+      quick: coarse grid (0.1 Hz) and short dwells (5-10 s per point) for a first look.
       force_amplitude: Fw [N] (the paper does not give it; twin.parameters.DEFAULT_FORCE_AMPLITUDE).
       df: grid step [Hz]; default 0.1 (quick) or 0.02 (full).
       workers: processes (curves run in parallel).
@@ -269,7 +269,7 @@ class ExperimentRun:
         """Returns the steady-state criterion (quick: 6-20 s per point; full: the semi-active default)."""
         from twin.frf import SteadyStateCriterion
 
-        return SteadyStateCriterion(min_dwell=6.0, max_dwell=15.0) if self.quick else SteadyStateCriterion(max_dwell=60.0)
+        return SteadyStateCriterion(min_dwell=5.0, max_dwell=10.0) if self.quick else SteadyStateCriterion(max_dwell=60.0)
 
     @property
     def settle_time(self) -> float:
@@ -457,9 +457,14 @@ def summarize(run: ExperimentRun, jobs: dict, curves: dict, tracking: list, tran
               c2 >= c1 - 0.005 and np.mean(ratio) < 0,
               "real damper: C2's maximum not above C1's (0.5 point margin) and C2 below C1 on average")
         b1, b2 = (improvements[curve_key(bridge, "mr", law, 1.0)] for law in ("C1", "C2"))
-        claim(f"{bridge}: at beta = 1 C1 and C2 about equal and better than the passive TMD",
-              f"C1 {100 * b1:.1f} %, C2 {100 * b2:.1f} %", abs(b1 - b2) < 0.05 and min(b1, b2) > 0,
-              "improvements over the passive TMD, real damper; 'about equal': within 5 points")
+        if bridge == "nominal":  # SPEC §7: at beta = 1 both about equal and better than the passive TMD
+            claim(f"{bridge}: at beta = 1 C1 and C2 about equal and better than the passive TMD",
+                  f"C1 {100 * b1:.1f} %, C2 {100 * b2:.1f} %", abs(b1 - b2) < 0.05 and min(b1, b2) > 0,
+                  "improvements over the passive TMD, real damper; 'about equal': within 5 points")
+        else:  # paper 5.4: "C2 outperforms C1 by more when the MR-STMD is operated at reduced damping"
+            claim(f"{bridge}: C2's lead over C1 is larger at beta = 0.7 than at beta = 1",
+                  f"C2 - C1: {100 * (c2 - c1):+.1f} points at 0.7, {100 * (b2 - b1):+.1f} points at 1",
+                  c2 - c1 > b2 - b1, "improvements over the passive TMD, real damper")
     for law, result in transients.items():
         worst = max(s["growth_last_block"] for s in result["steps"])
         claim(f"transient (stepped frequency and amplitude): {law} stays stable", f"largest growth of the deck "
@@ -617,3 +622,31 @@ def add_experiment_parser(commands) -> None:
                         help="FRF curves: zero_crossings (default of the full run) or known (default with --quick)")
     parser.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
     parser.set_defaults(handler=handler)
+
+
+def force_study(bridge: str, scales, run: ExperimentRun, *, fmin: float, fmax: float, df: float = 0.05) -> dict:
+    """Improvements of C1 and C2 (gain 0.7) over the passive TMD, all with the real damper, at several
+    Fw = scale x ``run.force_amplitude`` on one bridge: how the damper's 40 N capacity (saturation of
+    the stiffness force k_des X_d on a detuned bridge) and F0/Fw change the improvement.
+
+    Returns {scale: {"force_amplitude_n", "passive", "C1", "C2" (maxima), "improvement_C1",
+    "improvement_C2", "max_force_C2_n"}}.
+    """
+    from dataclasses import replace
+
+    from twin.jobs import FrfJob, run_frf
+
+    out = {}
+    for scale in scales:
+        base = FrfJob(bridge=bridge, force_amplitude=scale * run.force_amplitude, damper="mr",
+                      residual_force=LAW_RESIDUAL_FORCE, frequency_source=run.curve_frequency_source, fmin=fmin,
+                      fmax=fmax, df=df, workers=1, refined_peaks=0, criterion=run.criterion)
+        results = {law: run_frf(replace(base, controller=law, damping_gain=beta))
+                   for law, beta in (("passive", 1.0), ("C1", 0.7), ("C2", 0.7))}
+        maxima = {law: float(r.column("amplitude_ratio").max()) for law, r in results.items()}
+        out[scale] = {"force_amplitude_n": scale * run.force_amplitude, **maxima,
+                      "improvement_C1": 1 - maxima["C1"] / maxima["passive"],
+                      "improvement_C2": 1 - maxima["C2"] / maxima["passive"],
+                      "max_force_C2_n": float(results["C2"].column("damper_force_peak_n").max()),
+                      "max_stroke_C2_m": float(results["C2"].column("stroke_amplitude_m").max())}
+    return out
