@@ -541,6 +541,14 @@ def claims_markdown(summary: dict) -> str:
                      f"{mr['equivalent_stiffness_n_per_m']:.0f} | {mr['desired_loop_equivalent_stiffness_n_per_m']:.0f} | "
                      f"{ideal['equivalent_stiffness_n_per_m']:.0f} | {mr['current_range_a'][0]:.2f} to "
                      f"{mr['current_range_a'][1]:.2f} |")
+    if summary.get("force_study"):
+        lines += ["", "## Fw study: improvements with the real damper against the disturbing force amplitude", "",
+                  "| bridge, Fw | passive max | C1 max | C2 max | improvement C1 | improvement C2 | max force C2 N |"
+                  " max stroke C2 mm |", "|---|---|---|---|---|---|---|---|"]
+        for key, row in summary["force_study"].items():
+            lines.append(f"| {key.split()[0]} {row['force_amplitude_n']:.0f} N | {row['passive']:.2f} | {row['C1']:.2f} | "
+                         f"{row['C2']:.2f} | {100 * row['improvement_C1']:.1f} % | {100 * row['improvement_C2']:.1f} % | "
+                         f"{row['max_force_C2_n']:.1f} | {1e3 * row['max_stroke_C2_m']:.1f} |")
     lines += ["", f"Wall time {summary['wall_time_s']:.0f} s.", ""]
     return "\n".join(lines)
 
@@ -562,11 +570,16 @@ def run_experiment(out, run: ExperimentRun, verbose: bool = True) -> dict:
         tracking_futures = [(figure, pool.submit(tracking_case, bridge, f, law, run))
                             for figure, bridge, f, laws in TRACKING_CASES for law in laws]
         curve_futures = {key: pool.submit(_curve, job) for key, job in jobs.items()}
+        study_futures = {} if run.quick else {
+            (bridge, scale): pool.submit(force_study, bridge, [scale], run, fmin=low, fmax=high)
+            for bridge, (low, high, scales) in FORCE_STUDY.items() for scale in scales}
         curves = {key: future.result() for key, future in curve_futures.items()}
+        study = {f"{bridge} {scale:g}": future.result()[scale] for (bridge, scale), future in study_futures.items()}
         tracking = [{"figure": figure} | future.result() for figure, future in tracking_futures]
         transients = {law: future.result() for law, future in transient_futures.items()}
     wall = time.perf_counter() - start
     summary = summarize(run, jobs, curves, tracking, transients, wall)
+    summary["force_study"] = study
     summary["versions"] = package_versions()
     with atomic_directory(Path(out)) as staging:
         (staging / "curves").mkdir()
@@ -622,6 +635,10 @@ def add_experiment_parser(commands) -> None:
                         help="FRF curves: zero_crossings (default of the full run) or known (default with --quick)")
     parser.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
     parser.set_defaults(handler=handler)
+
+
+#: Fw study of the full run: bridge -> (fmin, fmax, scales of the nominal Fw); the grid is 0.05 Hz.
+FORCE_STUDY = {"lighter": (3.3, 3.8, (0.46, 0.6, 0.75, 1.0)), "heavier": (2.5, 2.95, (0.38, 0.5, 0.7, 1.0))}
 
 
 def force_study(bridge: str, scales, run: ExperimentRun, *, fmin: float, fmax: float, df: float = 0.05) -> dict:
