@@ -25,7 +25,9 @@ from twin.parameters import DEFAULT_FORCE_AMPLITUDE
 from twin.sensors import SensorSuite
 from twin.simulation import Record, TwinPlant
 
-__all__ = ["MeasuredRecord", "MeasuredPlant", "make_mr_plant", "measured_point", "TRACKING_RESIDUAL_FORCE"]
+__all__ = ["MeasuredRecord", "MeasuredPlant", "make_mr_plant", "measured_point", "eq28_ratio", "TRACKING_RESIDUAL_FORCE",
+           "ExperimentRun", "curve_jobs", "tracking_case", "transient_run", "force_study", "run_experiment",
+           "add_experiment_parser"]
 
 # F0 the force tracking assumes for its pulse condition: the prototype's 2 N without remanence (SPEC §1).
 TRACKING_RESIDUAL_FORCE = 2.0
@@ -216,7 +218,7 @@ class ExperimentRun:
     """Settings of ``twin experiment``.
 
     Attributes:
-      quick: coarse grid (0.1 Hz) and short dwells (5-10 s per point) for a first look.
+      quick: coarse grid (0.1 Hz) and short dwells (5-10 s per point, passive up to 30 s) for a first look.
       force_amplitude: Fw [N] (the paper does not give it; twin.parameters.DEFAULT_FORCE_AMPLITUDE).
       df: grid step [Hz]; default 0.1 (quick) or 0.02 (full).
       workers: processes (curves run in parallel).
@@ -264,12 +266,15 @@ class ExperimentRun:
         """Returns the FRF grid step [Hz]."""
         return self.df if self.df is not None else (0.1 if self.quick else 0.02)
 
-    @property
-    def criterion(self):
-        """Returns the steady-state criterion (quick: 6-20 s per point; full: the semi-active default)."""
+    def criterion_for(self, law: str):
+        """Returns the steady-state criterion of a curve. Quick: 5-10 s per point for C1/C2, and up to
+        30 s for the passive TMD, whose sharp peak on a detuned bridge (lightly damped) is still growing
+        after 10 s; full: up to 60 s (semi-active) and 300 s (passive), as ``twin frf``."""
         from twin.frf import SteadyStateCriterion
 
-        return SteadyStateCriterion(min_dwell=5.0, max_dwell=10.0) if self.quick else SteadyStateCriterion(max_dwell=60.0)
+        if self.quick:
+            return SteadyStateCriterion(min_dwell=5.0, max_dwell=30.0 if law == "passive" else 10.0)
+        return SteadyStateCriterion(max_dwell=300.0 if law == "passive" else 60.0)
 
     @property
     def settle_time(self) -> float:
@@ -300,7 +305,7 @@ def curve_jobs(run: ExperimentRun) -> dict:
                 jobs[curve_key(bridge, damper, law, beta)] = FrfJob(
                     bridge=bridge, controller=law, damping_gain=beta, force_amplitude=run.force_for(bridge),
                     residual_force=f0, damper=damper, frequency_source=run.curve_frequency_source, df=run.grid_step,
-                    workers=1, refined_peaks=0, criterion=run.criterion)
+                    workers=1, refined_peaks=0, criterion=run.criterion_for(law))
     return jobs
 
 
@@ -480,7 +485,8 @@ def summarize(run: ExperimentRun, jobs: dict, curves: dict, tracking: list, tran
                 "force_amplitude_per_bridge_n": {b: run.force_for(b) for b in BRIDGES},
                 "curve_frequency_source": run.curve_frequency_source,
                 "seed": run.seed, "workers": run.workers, "settle_time_s": run.settle_time,
-                "criterion": {"min_dwell_s": run.criterion.min_dwell, "max_dwell_s": run.criterion.max_dwell}},
+                "criterion": {law: {"min_dwell_s": run.criterion_for(law).min_dwell,
+                                    "max_dwell_s": run.criterion_for(law).max_dwell} for law in ("passive", "C1")}},
         "damper_parameters": MrDamperParameters().as_dict(),
         "sensor_parameters": SensorParameters().as_dict(),
         "bingham_model": {"currents_a": list(bingham_model().currents),
@@ -657,8 +663,8 @@ def force_study(bridge: str, scales, run: ExperimentRun, *, fmin: float, fmax: f
     for scale in scales:
         base = FrfJob(bridge=bridge, force_amplitude=scale * run.force_amplitude, damper="mr",
                       residual_force=LAW_RESIDUAL_FORCE, frequency_source=run.curve_frequency_source, fmin=fmin,
-                      fmax=fmax, df=df, workers=1, refined_peaks=0, criterion=run.criterion)
-        results = {law: run_frf(replace(base, controller=law, damping_gain=beta))
+                      fmax=fmax, df=df, workers=1, refined_peaks=0)
+        results = {law: run_frf(replace(base, controller=law, damping_gain=beta, criterion=run.criterion_for(law)))
                    for law, beta in (("passive", 1.0), ("C1", 0.7), ("C2", 0.7))}
         maxima = {law: float(r.column("amplitude_ratio").max()) for law, r in results.items()}
         out[scale] = {"force_amplitude_n": scale * run.force_amplitude, **maxima,
