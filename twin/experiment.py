@@ -374,7 +374,8 @@ def tracking_case(bridge: str, frequency: float, law: str, run: ExperimentRun) -
 
 
 #: The transient: (frequency [Hz], Fw scale, duration [s]) steps, as when the stepped-sine tests move on.
-TRANSIENT_STEPS = ((2.90, 1.0, 20.0), (3.00, 1.0, 15.0), (3.10, 0.6, 15.0), (3.20, 1.3, 15.0), (3.40, 1.0, 15.0),
+#: The scales keep the stroke inside the LVDT's +-25 mm (at 3.2 Hz, 230 N already gives about 22 mm).
+TRANSIENT_STEPS = ((2.90, 1.0, 20.0), (3.00, 0.8, 15.0), (3.10, 0.6, 15.0), (3.20, 1.0, 15.0), (3.40, 1.2, 15.0),
                    (3.05, 0.8, 20.0))
 
 

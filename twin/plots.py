@@ -153,7 +153,7 @@ def plot_force_tracking(path: Path, cases: list[dict], title: str) -> None:
         for ax in axes[0]:
             ax.legend(loc="upper right", fontsize=7)
         fig.suptitle(title)
-        fig.tight_layout()
+        fig.tight_layout(rect=(0, 0, 1, 0.98))
         fig.savefig(path)
         plt.close(fig)
 
