@@ -112,7 +112,7 @@ class ForceTrackingController:
       feedback_gain: K_p [A/N], >= 0. Assumption: 0.03 A/N (a 10 N deficit adds 0.3 A). With the
         damper's slope of at most about 80 N/A and the driver's 5 ms lag (18 % of a step per 1 ms tick)
         the loop gain per tick is about 0.4: well damped despite the load cell's one-tick delay. On a
-        10 mm, 3 Hz viscous emulation it halves the rms tracking error of the feed-forward alone.
+        10 mm, 3 Hz viscous emulation it lowers the rms tracking error of the feed-forward alone by about 40 %.
       far_below_ratio: the pulse condition |f_clip| < ratio F0, 0 <= ratio <= 1 (assumption: 0.5).
       demagnetising_current: pulse level [A], <= 0. Assumption: -0.06 A, the mean remanent
         magnetisation of the model after high currents (twin.mr_damper).

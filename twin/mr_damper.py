@@ -76,9 +76,12 @@ class MrDamperParameters:
         after a high current is about 5 N (SPEC §1: "up to 5 N with remanent magnetisation").
       viscous_damping: c_visc [N s/m], current independent. Assumption: 2.5 N s/m (0.35 N at 0.14 m/s,
         a small part of the 2 N residual force, as the paper's Bingham description says).
-      preyield_stiffness: k_pre [N/m] of the Dahl model. Assumption: 40 kN/m (4 k2): the 40 N yield
-        force builds up over about 1 mm of stroke (63 %), 3 mm (95 %), which makes the paper's
-        pre-yield slope at the displacement extremes visible against a 10-20 mm stroke.
+      preyield_stiffness: k_pre [N/m] of the Dahl model. Assumption: 100 kN/m (10 k2): the 40 N yield
+        force builds up over 0.4 mm of stroke (63 %), 1.2 mm (95 %). Reasoning: an MR fluid's pre-yield
+        shear strain of order 1e-2 in a gap of order 1 mm at a 60 mm rotor radius is about 0.2 mm at
+        the mass through the 1.125 m lever; the cantilever's bending and the coupling add compliance;
+        and the paper sees the pre-yield slope limit the force rise at the displacement extremes
+        (section 5.3.2), so it is not negligible against a 10-20 mm stroke. The paper gives no value.
     """
 
     maximum_current: float = 2.0
