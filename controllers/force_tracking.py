@@ -19,13 +19,15 @@ a current command, as the paper's scheme (section 2.3 and 5.3.2):
    corrected by the same feedback. Negative current, from there or from the feedback where the force
    exceeds its target (the overshoot after a step down), is allowed for at most
    ``demagnetising_duration`` per half cycle of the motion (a new half cycle starts at each sign
-   change of xdot_d) and never below ``demagnetising_limit``; otherwise the command stays >= 0 A. Noise on xdot_d can count extra sign changes near a reversal; they only renew the allowance
+   change of xdot_d) and never below ``demagnetising_limit``; otherwise the command stays >= 0 A.
+   Noise on xdot_d can count extra sign changes near a reversal; they only renew the allowance
    during the millisecond or two the noise straddles zero, so a pulse lasts at most about the
    duration plus that (``direction_band`` > 0 would suppress them, at the price of starting each
-   pulse late). The pulse cancels remanent magnetisation; a longer or stronger one would magnetise the
-   damper the other way (paper, section 5.3.2).
+   pulse late). The pulse cancels remanent magnetisation; a longer or stronger one would magnetise
+   the damper the other way (paper, section 5.3.2).
 
-The command is limited to [``minimum_current``, ``maximum_current``]. Nothing here imports the
+The command is limited to [``demagnetising_limit``, ``maximum_current``] (``minimum_current`` is the
+driver's limit, which the command never reaches with the default pulse limit). Nothing here imports the
 simulator; measurements in, current out (``Measurements.damper_force`` is the load cell).
 """
 
@@ -112,7 +114,8 @@ class ForceTrackingController:
       feedback_gain: K_p [A/N], >= 0. Assumption: 0.03 A/N (a 10 N deficit adds 0.3 A). With the
         damper's slope of at most about 80 N/A and the driver's 5 ms lag (18 % of a step per 1 ms tick)
         the loop gain per tick is about 0.4: well damped despite the load cell's one-tick delay. On a
-        10 mm, 3 Hz viscous emulation it lowers the rms tracking error of the feed-forward alone by about 40 %.
+        10 mm, 3 Hz viscous emulation it lowers the rms tracking error of the feed-forward alone by
+        about 40 %.
       far_below_ratio: the pulse condition |f_clip| < ratio F0, 0 <= ratio <= 1 (assumption: 0.5).
       demagnetising_current: pulse level [A], <= 0. Assumption: -0.06 A, the mean remanent
         magnetisation of the model after high currents (twin.mr_damper).
@@ -138,7 +141,8 @@ class ForceTrackingController:
 
     def __init__(self, force_law, bingham: BinghamModel, *, residual_force: float = 2.0,
                  feedback_gain: float = 0.03, far_below_ratio: float = 0.5, demagnetising_current: float = -0.06,
-                 demagnetising_limit: float = -0.09, demagnetising_duration: float = 0.02, maximum_current: float = 2.0, minimum_current: float = -1.0,
+                 demagnetising_limit: float = -0.09, demagnetising_duration: float = 0.02,
+                 maximum_current: float = 2.0, minimum_current: float = -1.0,
                  direction_band: float = 0.0, sample_period: float = 1e-3):
         self.force_law = force_law
         self.bingham = bingham

@@ -28,7 +28,8 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
                         help=f"disturbing force amplitude Fw [N] (default {DEFAULT_FORCE_AMPLITUDE:g})")
     parser.add_argument("--residual-force", type=float, default=0.0, help="residual damper force F0 at 0 A [N] (default 0)")
-    parser.add_argument("--damper", default="ideal", help="damper model: ideal (eq. 8) or mr (real MR damper with force tracking and sensors, eq. 28)")
+    parser.add_argument("--damper", default="ideal",
+                        help="damper model: ideal (eq. 8) or mr (real MR damper, force tracking, sensors; FRF by eq. 28)")
     parser.add_argument("--fmin", type=float, default=None, help="lowest frequency [Hz] (default: 0.827 f1)")
     parser.add_argument("--fmax", type=float, default=None, help="highest frequency [Hz] (default: 1.208 f1)")
     parser.add_argument("--df", type=float, default=0.005, help="frequency step [Hz] (default 0.005)")
