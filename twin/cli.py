@@ -10,6 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from twin.experiment import add_experiment_parser
 from twin.parameters import BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError
 from twin.run import add_run_parser, add_scenarios_parser
 from twin.view import add_view_parser
@@ -29,7 +30,8 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
                         help=f"disturbing force amplitude Fw [N] (default {DEFAULT_FORCE_AMPLITUDE:g})")
     parser.add_argument("--residual-force", type=float, default=0.0, help="residual damper force F0 at 0 A [N] (default 0)")
-    parser.add_argument("--damper", default="ideal", help="damper model: ideal (eq. 8)")
+    parser.add_argument("--damper", default="ideal",
+                        help="damper model: ideal (eq. 8) or mr (real MR damper, force tracking, sensors; FRF by eq. 28)")
     parser.add_argument("--fmin", type=float, default=None, help="lowest frequency [Hz] (default: 0.827 f1)")
     parser.add_argument("--fmax", type=float, default=None, help="highest frequency [Hz] (default: 1.208 f1)")
     parser.add_argument("--df", type=float, default=0.005, help="frequency step [Hz] (default 0.005)")
@@ -92,6 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
                             "zero_crossings (the paper's estimator)")
     paper.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
     paper.set_defaults(handler=_paper)
+    add_experiment_parser(commands)
     validate = commands.add_parser("validate", help="validate the twin against the modal simplification")
     validate.add_argument("--out", default="out/validation", help="output folder (default out/validation)")
     validate.add_argument("--df", type=float, default=0.02, help="frequency step of the validation grids [Hz] (default 0.02)")

@@ -1,0 +1,676 @@
+"""The experiments of the paper (section 5, figures 14-19) on the twin with the real MR damper chain.
+
+The chain (``--damper mr``): a force law (passive viscous emulation '1.0 c2', C1, C2 or C3) ->
+:class:`controllers.force_tracking.ForceTrackingController` (inverse Bingham feed-forward, load-cell
+feedback, demagnetising pulses) -> current -> :class:`twin.mr_damper.MrDamper` -> force on the MuJoCo
+twin; the controller sees the sensors of :mod:`twin.sensors` (LVDT, load cell), and the FRF is the
+experiments' eq. (28) from the laser (x1) and the shaking mass's accelerometer:
+
+    (28)  X1/X1static = rms(x1) k1 / (rms(xw'') ms),  rms over the 5 s steady-state window.
+
+``twin experiment --out DIR`` runs figures 14, 17, 18 (FRFs), 15, 16, 19 (force tracking), a transient
+with stepped frequency and amplitude, and the ideal damper (8) on the same cases.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.force_tracking import ForceTrackingController
+from twin.mr_damper import MrDamper, identify_bingham
+from twin.parameters import DEFAULT_FORCE_AMPLITUDE
+from twin.sensors import SensorSuite
+from twin.simulation import Record, TwinPlant
+
+__all__ = ["MeasuredRecord", "MeasuredPlant", "make_mr_plant", "measured_point", "eq28_ratio", "TRACKING_RESIDUAL_FORCE",
+           "ExperimentRun", "curve_jobs", "tracking_case", "transient_run", "force_study", "run_experiment",
+           "add_experiment_parser"]
+
+# F0 the force tracking assumes for its pulse condition: the prototype's 2 N without remanence (SPEC §1).
+TRACKING_RESIDUAL_FORCE = 2.0
+
+_BINGHAM = None
+
+
+def bingham_model():
+    """Returns the inverse model of the force tracking, identified once from the damper model's
+    constant-current loops (``twin.mr_damper.identify_bingham``), as on a test rig before the tests."""
+    global _BINGHAM
+    if _BINGHAM is None:
+        _BINGHAM = identify_bingham()
+    return _BINGHAM
+
+
+@dataclass
+class MeasuredRecord(Record):
+    """A :class:`Record` with the sensors' readings and the force tracking's signals at every step.
+
+    Extra attributes (arrays, SI units): measured_deck_displacement (laser), measured_stroke (LVDT),
+    measured_damper_force (load cell), measured_shaker_acceleration (accelerometer), desired_force
+    f_des, clipped_force f_clip (7), current_command and coil_current [A].
+    """
+
+    measured_deck_displacement: np.ndarray | None = None
+    measured_stroke: np.ndarray | None = None
+    measured_damper_force: np.ndarray | None = None
+    measured_shaker_acceleration: np.ndarray | None = None
+    desired_force: np.ndarray | None = None
+    clipped_force: np.ndarray | None = None
+    current_command: np.ndarray | None = None
+    coil_current: np.ndarray | None = None
+
+
+class _Logged:
+    """Wraps the force tracking controller and the damper to keep, per tick, what the figures show."""
+
+    def __init__(self, controller, damper):
+        self.controller, self.damper = controller, damper
+        self.start()
+
+    def start(self):
+        self.desired, self.clipped, self.command, self.current = [], [], [], []
+
+    def reset(self):
+        self.controller.reset()
+
+    def __call__(self, measurements):
+        command = self.controller(measurements)
+        self.desired.append(self.controller.desired_force)
+        self.clipped.append(self.controller.clipped_force)
+        self.command.append(command)
+        return command
+
+    def force(self, command, stroke, stroke_velocity):
+        f = self.damper.force(command, stroke, stroke_velocity)
+        self.current.append(self.damper.current)
+        return f
+
+    def __getattr__(self, name):
+        if name.startswith("_") or name in ("controller", "damper"):
+            raise AttributeError(name)
+        return getattr(self.controller, name)
+
+
+class MeasuredPlant:
+    """A :class:`TwinPlant` with sensors, force tracking and the MR damper, whose ``run`` returns a
+    :class:`MeasuredRecord`; otherwise the plant interface of ``twin.frf`` (reset, run, snapshot,
+    restore, controller)."""
+
+    def __init__(self, plant: TwinPlant):
+        self.plant = plant
+
+    @property
+    def controller(self) -> _Logged:
+        """The logged force tracking controller (its law's state is reachable through it)."""
+        return self.plant.controller
+
+    def reset(self):
+        self.plant.reset()
+
+    def snapshot(self):
+        return self.plant.snapshot()
+
+    def restore(self, snapshot):
+        # One deepcopy restores the controller and the damper view together, so they stay linked.
+        self.plant.restore(snapshot)
+
+    def run(self, frequency_hz, force_amplitude, duration) -> MeasuredRecord:
+        sensors, logged = self.plant.sensors, self.plant.controller
+        sensors.start_log()
+        logged.start()
+        rec = self.plant.run(frequency_hz, force_amplitude, duration)
+        log = sensors.take_log()
+        return MeasuredRecord(
+            **{name: getattr(rec, name) for name in Record.__dataclass_fields__},
+            measured_deck_displacement=log["measured_deck_displacement"],
+            measured_stroke=log["measured_stroke"],
+            measured_damper_force=log["measured_damper_force"],
+            measured_shaker_acceleration=log["measured_shaker_acceleration"],
+            desired_force=np.asarray(logged.desired), clipped_force=np.asarray(logged.clipped),
+            current_command=np.asarray(logged.command), coil_current=np.asarray(logged.current))
+
+
+def make_mr_plant(bridge, tmd, shaker, settings, force_law, *, locked: bool = False, seed: int = 0,
+                  sensor_parameters=None, damper_parameters=None, tracking: dict | None = None) -> MeasuredPlant:
+    """Returns the whole experimental chain around the MuJoCo twin (module docstring).
+
+    Args:
+      bridge, tmd, shaker, settings: parameter sets.
+      force_law: the law returning f_des [N] (PassiveViscous, C1-C3).
+      locked: lock the MR-STMD to the deck.
+      seed: the sensors' noise seed.
+      sensor_parameters, damper_parameters: ``SensorParameters`` / ``MrDamperParameters`` (defaults).
+      tracking: keyword arguments for :class:`ForceTrackingController` (defaults otherwise).
+    """
+    period = settings.control_period
+    controller = ForceTrackingController(force_law, bingham_model(), sample_period=period,
+                                         **({"residual_force": TRACKING_RESIDUAL_FORCE} | (tracking or {})))
+    damper = MrDamper(damper_parameters, sample_period=period)
+    logged = _Logged(controller, damper)
+    sensors = SensorSuite(sensor_parameters, sample_period=period, seed=seed)
+    plant = TwinPlant(bridge, tmd, shaker, settings, logged, _DamperView(logged), locked=locked, sensors=sensors)
+    return MeasuredPlant(plant)
+
+
+class _DamperView:
+    """The damper side of :class:`_Logged`, with the damper interface (reset, force)."""
+
+    def __init__(self, logged: _Logged):
+        self.logged = logged
+
+    def reset(self):
+        self.logged.damper.reset()
+
+    def force(self, command, stroke, stroke_velocity):
+        return self.logged.force(command, stroke, stroke_velocity)
+
+
+def eq28_ratio(records, primary_stiffness: float, shaking_mass: float) -> float:
+    """Returns X1/X1static of eq. (28), rms(x1) k1 / (rms(xw'') ms), over the records (measured signals)."""
+    x1 = np.concatenate([r.measured_deck_displacement for r in records])
+    acceleration = np.concatenate([r.measured_shaker_acceleration for r in records])
+    force_rms = math.sqrt(float(np.mean(acceleration**2))) * shaking_mass
+    return math.sqrt(float(np.mean(x1**2))) * primary_stiffness / force_rms if force_rms > 0 else math.nan
+
+
+def measured_point(point, records, primary_stiffness: float, shaking_mass: float):
+    """Returns the FRF point with its amplitude ratio from eq. (28) of the measured window (the
+    eq. (27) value of the true x1 is replaced, as in the experiments)."""
+    point.amplitude_ratio = eq28_ratio(records, primary_stiffness, shaking_mass)
+    return point
+
+
+# ------------------------------------------------------------------------------------------------
+# twin experiment: figures 14-19, the transient, ideal against real damper
+# ------------------------------------------------------------------------------------------------
+
+#: Improvements over the passive TMD at 1.0 c2 measured in the paper (section 5.3.1 and 5.4), at
+#: damping gain 0.7: nominal bridge "19-41 %" for C1 and C2; lighter 42 % (C1) and 52 % (C2); heavier
+#: 40 % (C1) and 50 % (C2).
+PAPER_IMPROVEMENTS = {"nominal": {"C1": (0.19, 0.41), "C2": (0.19, 0.41)},
+                      "lighter": {"C1": (0.42, 0.42), "C2": (0.52, 0.52)},
+                      "heavier": {"C1": (0.40, 0.40), "C2": (0.50, 0.50)}}
+#: Tolerance (percentage points) for a single measured improvement; stated, not fitted.
+IMPROVEMENT_TOLERANCE = 0.10
+#: Force tracking cases of figures 15, 16 and 19: (figure, bridge, frequency [Hz], laws).
+TRACKING_CASES = (("fig15", "nominal", 2.92, ("C1", "C2")), ("fig16", "nominal", 3.28, ("C1", "C2")),
+                  ("fig19", "lighter", 3.56, ("C1", "C2", "passive")),
+                  ("fig19", "heavier", 2.70, ("C1", "C2", "passive")))
+BRIDGES = ("nominal", "lighter", "heavier")
+LAWS = (("passive", 1.0), ("C1", 1.0), ("C2", 1.0), ("C1", 0.7), ("C2", 0.7))
+DAMPERS = ("mr", "ideal")
+#: Residual force the laws C1/C2 assume (and the ideal damper has): the prototype's 2 N (SPEC §1).
+LAW_RESIDUAL_FORCE = 2.0
+#: Fw of each bridge relative to the nominal bridge's. The paper gives no Fw. The nominal 230 N follows
+#: the criterion of twin.parameters.DEFAULT_FORCE_AMPLITUDE (the largest force C2 at gain 0.7 asks of
+#: the ideal damper over the sweep is near the 40 N the real one can give). At 230 N the detuned bridges
+#: ask far more: 86 N (lighter) and 105 N (heavier), with strokes of 26-31 mm beyond the LVDT's +-25 mm
+#: (twin experiment --quick --uniform-force, 2026-12-13), so the tests there cannot have run at that
+#: force. The same 40 N criterion gives 230 x 40/86 = 107 N and 230 x 40/105 = 88 N: scales 0.46, 0.38.
+FORCE_SCALES = {"nominal": 1.0, "lighter": 0.46, "heavier": 0.38}
+
+
+@dataclass(frozen=True)
+class ExperimentRun:
+    """Settings of ``twin experiment``.
+
+    Attributes:
+      quick: coarse grid (0.1 Hz) and short dwells (5-10 s per point, passive up to 30 s) for a first look.
+      force_amplitude: Fw [N] (the paper does not give it; twin.parameters.DEFAULT_FORCE_AMPLITUDE).
+      df: grid step [Hz]; default 0.1 (quick) or 0.02 (full).
+      workers: processes (curves run in parallel).
+      seed: the sensors' noise seed.
+      uniform_force: use ``force_amplitude`` on every bridge instead of scaling it by FORCE_SCALES.
+      frequency_source: the FRF curves' frequency for the laws: 'zero_crossings' (the experiments'
+        estimator) or 'known'; default 'known' with ``quick`` (the 5 s filter makes a point settle
+        three to four times slower), else 'zero_crossings'. Force tracking cases and the transient
+        always use the zero crossings.
+    """
+
+    quick: bool = False
+    force_amplitude: float = DEFAULT_FORCE_AMPLITUDE
+    df: float | None = None
+    workers: int = 1
+    seed: int = 0
+    uniform_force: bool = False
+    frequency_source: str | None = None
+
+    def __post_init__(self):
+        from twin.parameters import ParameterError, require_finite
+
+        require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=2e3)
+        if self.df is not None:
+            require_finite("df", self.df, "Hz", minimum=0, maximum=0.5)
+        if int(self.workers) != self.workers or self.workers < 1:
+            raise ParameterError(f"workers = {self.workers!r} is out of range; allowed: integer >= 1")
+        if isinstance(self.seed, bool) or int(self.seed) != self.seed or self.seed < 0:
+            raise ParameterError(f"seed = {self.seed!r} is out of range; allowed: integer >= 0")
+        if self.frequency_source not in (None, "zero_crossings", "known"):
+            raise ParameterError(f"frequency_source = {self.frequency_source!r} is unknown; allowed: "
+                                 "zero_crossings, known")
+
+    @property
+    def curve_frequency_source(self) -> str:
+        """Returns the FRF curves' frequency source (see the class docstring)."""
+        return self.frequency_source or ("known" if self.quick else "zero_crossings")
+
+    def force_for(self, bridge: str) -> float:
+        """Returns Fw [N] on the bridge (``force_amplitude`` scaled by FORCE_SCALES unless uniform)."""
+        return self.force_amplitude * (1.0 if self.uniform_force else FORCE_SCALES[bridge])
+
+    @property
+    def grid_step(self) -> float:
+        """Returns the FRF grid step [Hz]."""
+        return self.df if self.df is not None else (0.1 if self.quick else 0.02)
+
+    def criterion_for(self, law: str):
+        """Returns the steady-state criterion of a curve. Quick: 5-10 s per point for C1/C2, and up to
+        30 s for the passive TMD, whose sharp peak on a detuned bridge (lightly damped) is still growing
+        after 10 s; full: up to 60 s (semi-active) and 300 s (passive), as ``twin frf``."""
+        from twin.frf import SteadyStateCriterion
+
+        if self.quick:
+            return SteadyStateCriterion(min_dwell=5.0, max_dwell=30.0 if law == "passive" else 10.0)
+        return SteadyStateCriterion(max_dwell=300.0 if law == "passive" else 60.0)
+
+    @property
+    def settle_time(self) -> float:
+        """Returns the time [s] a force tracking case runs from rest before its record (4 x 5 s filter)."""
+        return 25.0 if self.quick else 40.0
+
+
+def curve_key(bridge: str, damper: str, law: str, beta: float) -> str:
+    """Returns the key of one FRF curve, e.g. 'nominal mr C2 beta=0.7'."""
+    return f"{bridge} {damper} {law} beta={beta:g}"
+
+
+def curve_jobs(run: ExperimentRun) -> dict:
+    """Returns every FRF job: 3 bridges x (real, ideal damper) x (passive 1.0 c2, C1 and C2 at 1 and 0.7).
+
+    The laws estimate the frequency from the zero crossings of x_d, as in the experiments. The real
+    damper's passive reference emulates 1.0 c2 through force tracking; the ideal one is computed
+    without residual force, as in the paper's simulations; C1/C2 assume (and the ideal damper has)
+    F0 = 2 N.
+    """
+    from twin.jobs import FrfJob
+
+    jobs = {}
+    for bridge in BRIDGES:
+        for damper in DAMPERS:
+            for law, beta in LAWS:
+                f0 = 0.0 if (law == "passive" and damper == "ideal") else LAW_RESIDUAL_FORCE
+                jobs[curve_key(bridge, damper, law, beta)] = FrfJob(
+                    bridge=bridge, controller=law, damping_gain=beta, force_amplitude=run.force_for(bridge),
+                    residual_force=f0, damper=damper, frequency_source=run.curve_frequency_source, df=run.grid_step,
+                    workers=1, refined_peaks=0, criterion=run.criterion_for(law))
+    return jobs
+
+
+def _curve(job):
+    import time
+
+    from twin.jobs import run_frf
+
+    start = time.perf_counter()
+    return run_frf(job), time.perf_counter() - start
+
+
+def _tracking_job(bridge: str, law: str, run: ExperimentRun, damper: str):
+    from twin.jobs import FrfJob
+
+    beta = 1.0 if law == "passive" else 0.7
+    f0 = 0.0 if (law == "passive" and damper == "ideal") else LAW_RESIDUAL_FORCE
+    return FrfJob(bridge=bridge, controller=law, damping_gain=beta, force_amplitude=run.force_for(bridge),
+                  residual_force=f0, damper=damper, frequency_source="zero_crossings", workers=1, refined_peaks=0)
+
+
+def tracking_case(bridge: str, frequency: float, law: str, run: ExperimentRun) -> dict:
+    """Runs one force tracking case of figures 15, 16, 19 from rest and returns its record and numbers.
+
+    The real chain runs ``settle_time`` at the frequency, then 2 s are recorded: time, x_d, f_des,
+    f_clip, f_act (true and load cell), current command and coil current. Numbers: the tracking errors
+    (rms, FTE(a), FTE(b); against f_clip and against the ideal damper (8) with F0 = 2 N), the equivalent
+    stiffness (17) of the actual and of the desired loop, and the same case with the ideal damper.
+    """
+    from controllers.closed_forms import loop_equivalent_damping, loop_equivalent_stiffness
+    from controllers.force_tracking import tracking_errors
+    from twin.jobs import make_plant
+
+    out = {"bridge": bridge, "frequency_hz": frequency, "law": law}
+    for damper in DAMPERS:
+        job = _tracking_job(bridge, law, run, damper)
+        plant = make_plant(job)
+        plant.reset()
+        plant.run(frequency, job.force_amplitude, run.settle_time)
+        cycles = max(2, round(2.0 * frequency))
+        rec = plant.run(frequency, job.force_amplitude, cycles / frequency)
+        omega = 2 * math.pi * frequency
+        stroke, force = rec.stroke, rec.damper_force
+        law_state = plant.controller
+        numbers = {
+            "stroke_amplitude_m": float(np.max(np.abs(stroke))),
+            "deck_amplitude_m": float(math.sqrt(2 * np.mean(rec.deck_displacement**2))),
+            "peak_force_n": float(np.max(np.abs(force))),
+            "desired_stiffness_n_per_m": float(getattr(law_state, "desired_stiffness", math.nan)),
+            "applied_stiffness_n_per_m": float(getattr(law_state, "applied_stiffness", math.nan)),
+            "equivalent_stiffness_n_per_m": loop_equivalent_stiffness(stroke, force),
+            "equivalent_damping_n_s_per_m": loop_equivalent_damping(stroke, force, omega),
+        }
+        if damper == "mr":
+            numbers["desired_loop_equivalent_stiffness_n_per_m"] = loop_equivalent_stiffness(stroke, rec.clipped_force)
+            numbers["errors_vs_clipped"] = tracking_errors(rec.clipped_force, force, rec.stroke_velocity)
+            numbers["errors_vs_ideal_damper"] = tracking_errors(rec.clipped_force, force, rec.stroke_velocity,
+                                                               TRACKING_RESIDUAL_FORCE)
+            numbers["current_range_a"] = [float(rec.coil_current.min()), float(rec.coil_current.max())]
+            out["record"] = {"time": rec.time - rec.time[0], "stroke": stroke, "desired_force": rec.desired_force,
+                             "clipped_force": rec.clipped_force, "damper_force": force,
+                             "measured_damper_force": rec.measured_damper_force,
+                             "current_command": rec.current_command, "coil_current": rec.coil_current}
+        out[damper] = numbers
+    return out
+
+
+#: The transient: (frequency [Hz], Fw scale, duration [s]) steps, as when the stepped-sine tests move on.
+#: The scales keep the stroke inside the LVDT's +-25 mm (at 3.2 Hz, 230 N already gives about 22 mm).
+TRANSIENT_STEPS = ((2.90, 1.0, 20.0), (3.00, 0.8, 15.0), (3.10, 0.6, 15.0), (3.20, 1.0, 15.0), (3.40, 1.2, 15.0),
+                   (3.05, 0.8, 20.0))
+
+
+def transient_run(law: str, run: ExperimentRun) -> dict:
+    """Nominal bridge, damping gain 0.7, real chain: the excitation steps in frequency and amplitude
+    (TRANSIENT_STEPS, from rest). Returns the signals (decimated to 100 Hz) and, per step, the deck
+    amplitude over the last and the second-to-last 2 s: a growing oscillation shows as a ratio > 1."""
+    from twin.jobs import make_plant
+
+    job = _tracking_job("nominal", law, run, "mr")
+    plant = make_plant(job)
+    plant.reset()
+    signals = {k: [] for k in ("time", "deck_displacement", "stroke", "excitation_hz", "estimated_hz", "coil_current")}
+    steps = []
+    for frequency, scale, duration in TRANSIENT_STEPS:
+        amplitudes = []
+        for _ in range(int(duration / 2.0)):
+            rec = plant.run(frequency, scale * job.force_amplitude, 2.0)
+            amplitudes.append(float(math.sqrt(2 * np.mean(rec.deck_displacement**2))))
+            for name, values in (("time", rec.time), ("deck_displacement", rec.deck_displacement),
+                                 ("stroke", rec.stroke), ("coil_current", rec.coil_current)):
+                signals[name].extend(values[::10].tolist())
+            estimated = getattr(plant.controller, "estimated_frequency", math.nan) / (2 * math.pi)
+            signals["excitation_hz"].extend([frequency] * len(rec.time[::10]))
+            signals["estimated_hz"].extend([estimated] * len(rec.time[::10]))
+        steps.append({"frequency_hz": frequency, "force_amplitude_n": scale * job.force_amplitude,
+                      "deck_amplitudes_m": amplitudes, "growth_last_block": amplitudes[-1] / amplitudes[-2],
+                      "max_stroke_m": float(np.max(np.abs(rec.stroke)))})
+    return {"law": law, "steps": steps, "signals": {k: np.asarray(v) for k, v in signals.items()},
+            "stable": all(s["growth_last_block"] < 1.1 for s in steps),
+            "max_stroke_m": float(max(abs(x) for x in signals["stroke"]))}
+
+
+def _improvement(curve, reference) -> float:
+    return 1.0 - float(np.max(curve.column("amplitude_ratio"))) / float(np.max(reference.column("amplitude_ratio")))
+
+
+def summarize(run: ExperimentRun, jobs: dict, curves: dict, tracking: list, transients: dict, wall: float) -> dict:
+    """Returns the summary: curve maxima, improvements (real and ideal damper) against the paper's
+    measured ones, the claims, the force tracking numbers and the transient's stability."""
+    from twin.mr_damper import MrDamperParameters
+    from twin.sensors import SensorParameters
+
+    table = {}
+    for key, (result, seconds) in curves.items():
+        ratio = result.column("amplitude_ratio")
+        i = int(np.argmax(ratio))
+        table[key] = {"max_amplitude_ratio": float(ratio[i]), "frequency_at_max_hz": float(result.points[i].frequency_hz),
+                      "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
+                      "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
+                      "steady_points": int(sum(p.steady for p in result.points)), "points": len(result.points),
+                      "wall_time_s": seconds}
+    improvements = {}
+    for bridge in BRIDGES:
+        for damper in DAMPERS:
+            passive = curves[curve_key(bridge, damper, "passive", 1.0)][0]
+            for law, beta in LAWS[1:]:
+                improvements[curve_key(bridge, damper, law, beta)] = _improvement(
+                    curves[curve_key(bridge, damper, law, beta)][0], passive)
+    claims = []
+
+    def claim(text, twin_text, holds, evidence):
+        claims.append({"claim": text, "twin": twin_text, "holds": bool(holds), "evidence": evidence})
+
+    for bridge in BRIDGES:
+        for law in ("C1", "C2"):
+            low, high = PAPER_IMPROVEMENTS[bridge][law]
+            real = improvements[curve_key(bridge, "mr", law, 0.7)]
+            ideal = improvements[curve_key(bridge, "ideal", law, 0.7)]
+            paper = f"{100 * low:.0f}-{100 * high:.0f} %" if low != high else f"{100 * low:.0f} %"
+            claim(f"{bridge}: {law} at beta = 0.7 improves on the passive TMD 1.0 c2 by {paper} (measured)",
+                  f"real damper {100 * real:.1f} % (ideal damper {100 * ideal:.1f} %)",
+                  low - IMPROVEMENT_TOLERANCE <= real <= high + IMPROVEMENT_TOLERANCE,
+                  f"1 - max(C)/max(passive), both by eq. (28) with the real damper; holds within "
+                  f"{100 * IMPROVEMENT_TOLERANCE:.0f} points of the paper")
+        c1, c2 = (improvements[curve_key(bridge, "mr", law, 0.7)] for law in ("C1", "C2"))
+        ratio = (curves[curve_key(bridge, "mr", "C2", 0.7)][0].column("amplitude_ratio")
+                 / curves[curve_key(bridge, "mr", "C1", 0.7)][0].column("amplitude_ratio") - 1)
+        ideal_ratio = (curves[curve_key(bridge, "ideal", "C2", 0.7)][0].column("amplitude_ratio")
+                       / curves[curve_key(bridge, "ideal", "C1", 0.7)][0].column("amplitude_ratio") - 1)
+        claim(f"{bridge}: C2 beats C1 at beta = 0.7",
+              f"improvement C2 {100 * c2:.1f} % vs C1 {100 * c1:.1f} %; C2/C1 - 1 over the grid: mean "
+              f"{100 * np.mean(ratio):+.1f} %, C2 < C1 at {100 * np.mean(ratio < 0):.0f} % of the points "
+              f"(ideal damper: mean {100 * np.mean(ideal_ratio):+.1f} %)",
+              c2 >= c1 - 0.005 and np.mean(ratio) < 0,
+              "real damper: C2's maximum not above C1's (0.5 point margin) and C2 below C1 on average")
+        b1, b2 = (improvements[curve_key(bridge, "mr", law, 1.0)] for law in ("C1", "C2"))
+        if bridge == "nominal":  # SPEC §7: at beta = 1 both about equal and better than the passive TMD
+            claim(f"{bridge}: at beta = 1 C1 and C2 about equal and better than the passive TMD",
+                  f"C1 {100 * b1:.1f} %, C2 {100 * b2:.1f} %", abs(b1 - b2) < 0.05 and min(b1, b2) > 0,
+                  "improvements over the passive TMD, real damper; 'about equal': within 5 points")
+        else:  # paper 5.4: "C2 outperforms C1 by more when the MR-STMD is operated at reduced damping"
+            claim(f"{bridge}: C2's lead over C1 is larger at beta = 0.7 than at beta = 1",
+                  f"C2 - C1: {100 * (c2 - c1):+.1f} points at 0.7, {100 * (b2 - b1):+.1f} points at 1",
+                  c2 - c1 > b2 - b1, "improvements over the passive TMD, real damper")
+    for law, result in transients.items():
+        worst = max(s["growth_last_block"] for s in result["steps"])
+        claim(f"transient (stepped frequency and amplitude): {law} stays stable", f"largest growth of the deck "
+              f"amplitude over the last 2 s of a step: {100 * (worst - 1):+.1f} %; largest stroke "
+              f"{1e3 * result['max_stroke_m']:.1f} mm", result["stable"],
+              "no block-to-block growth above 10 % at the end of any step (the LVDT reads +-25 mm)")
+    cases = []
+    for case in tracking:
+        row = {k: v for k, v in case.items() if k != "record"}
+        cases.append(row)
+    return {
+        "run": {"quick": run.quick, "force_amplitude_n": run.force_amplitude, "df_hz": run.grid_step,
+                "force_amplitude_per_bridge_n": {b: run.force_for(b) for b in BRIDGES},
+                "curve_frequency_source": run.curve_frequency_source,
+                "seed": run.seed, "workers": run.workers, "settle_time_s": run.settle_time,
+                "criterion": {law: {"min_dwell_s": run.criterion_for(law).min_dwell,
+                                    "max_dwell_s": run.criterion_for(law).max_dwell} for law in ("passive", "C1")}},
+        "damper_parameters": MrDamperParameters().as_dict(),
+        "sensor_parameters": SensorParameters().as_dict(),
+        "bingham_model": {"currents_a": list(bingham_model().currents),
+                          "coulomb_forces_n": list(bingham_model().coulomb_forces),
+                          "viscous_damping_n_s_per_m": bingham_model().viscous_damping},
+        "curves": table,
+        "improvements": improvements,
+        "survival_of_improvement": {key.replace(" mr ", " "): (improvements[key] / improvements[key.replace(" mr ", " ideal ")]
+                                                               if improvements[key.replace(" mr ", " ideal ")] else math.nan)
+                                    for key in improvements if " mr " in key},
+        "claims": claims,
+        "tracking": cases,
+        "transient": {law: {"stable": r["stable"], "max_stroke_m": r["max_stroke_m"], "steps": r["steps"]}
+                      for law, r in transients.items()},
+        "wall_time_s": wall,
+    }
+
+
+def claims_markdown(summary: dict) -> str:
+    """Returns the claims and results as markdown (claims.md)."""
+    run = summary["run"]
+    forces = ", ".join(f"{b} {f:.0f} N" for b, f in run["force_amplitude_per_bridge_n"].items())
+    lines = [f"# The paper's experimental claims against the twin with the real MR damper "
+             f"(Fw: {forces}; grid {run['df_hz']:g} Hz, {'quick' if run['quick'] else 'full'} run, FRF laws' "
+             f"frequency: {run['curve_frequency_source']})", "",
+             "| claim (SPEC §7) | twin | holds | evidence |", "|---|---|---|---|"]
+    for c in summary["claims"]:
+        lines.append(f"| {c['claim']} | {c['twin']} | {'yes' if c['holds'] else '**no**'} | {c['evidence']} |")
+    lines += ["", "## FRF maxima (eq. 28 for the real damper, eq. 27 for the ideal one) and improvements over "
+              "the passive TMD of the same damper", "",
+              "| bridge | law | beta | max real | max ideal | improvement real | improvement ideal | real/ideal |"
+              " max force real N |", "|---|---|---|---|---|---|---|---|---|"]
+    for bridge in BRIDGES:
+        for law, beta in LAWS:
+            real = summary["curves"][curve_key(bridge, "mr", law, beta)]
+            ideal = summary["curves"][curve_key(bridge, "ideal", law, beta)]
+            if law == "passive":
+                imp_r = imp_i = share = "-"
+            else:
+                ir = summary["improvements"][curve_key(bridge, "mr", law, beta)]
+                ii = summary["improvements"][curve_key(bridge, "ideal", law, beta)]
+                imp_r, imp_i = f"{100 * ir:.1f} %", f"{100 * ii:.1f} %"
+                share = f"{ir / ii:.2f}" if ii else "-"
+            lines.append(f"| {bridge} | {law} | {beta:g} | {real['max_amplitude_ratio']:.3f} at "
+                         f"{real['frequency_at_max_hz']:.2f} Hz | {ideal['max_amplitude_ratio']:.3f} at "
+                         f"{ideal['frequency_at_max_hz']:.2f} Hz | {imp_r} | {imp_i} | {share} | "
+                         f"{real['max_damper_force_n']:.1f} |")
+    lines += ["", "## Force tracking (figures 15, 16, 19), real damper, 2 s of steady state", "",
+              "| case | law | rms error N | FTE(a) rms N | FTE(b) rms N | rms vs ideal (8) N | FTE(b) vs (8) N |"
+              " normalised | k_des N/m | k_equiv actual | k_equiv desired loop | k_equiv ideal damper |"
+              " current A |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for case in summary["tracking"]:
+        mr, ideal = case["mr"], case["ideal"]
+        e, e8 = mr["errors_vs_clipped"], mr["errors_vs_ideal_damper"]
+        lines.append(f"| {case['bridge']} {case['frequency_hz']:.2f} Hz | {case['law']} | {e['rms']:.2f} | "
+                     f"{e['rms_a']:.2f} | {e['rms_b']:.2f} | {e8['rms']:.2f} | {e8['rms_b']:.2f} | "
+                     f"{e8['normalised_rms']:.3f} | {mr['desired_stiffness_n_per_m']:.0f} | "
+                     f"{mr['equivalent_stiffness_n_per_m']:.0f} | {mr['desired_loop_equivalent_stiffness_n_per_m']:.0f} | "
+                     f"{ideal['equivalent_stiffness_n_per_m']:.0f} | {mr['current_range_a'][0]:.2f} to "
+                     f"{mr['current_range_a'][1]:.2f} |")
+    if summary.get("force_study"):
+        lines += ["", "## Fw study: improvements with the real damper against the disturbing force amplitude", "",
+                  "| bridge, Fw | passive max | C1 max | C2 max | improvement C1 | improvement C2 | max force C2 N |"
+                  " max stroke C2 mm |", "|---|---|---|---|---|---|---|---|"]
+        for key, row in summary["force_study"].items():
+            lines.append(f"| {key.split()[0]} {row['force_amplitude_n']:.0f} N | {row['passive']:.2f} | {row['C1']:.2f} | "
+                         f"{row['C2']:.2f} | {100 * row['improvement_C1']:.1f} % | {100 * row['improvement_C2']:.1f} % | "
+                         f"{row['max_force_C2_n']:.1f} | {1e3 * row['max_stroke_C2_m']:.1f} |")
+    lines += ["", f"Wall time {summary['wall_time_s']:.0f} s.", ""]
+    return "\n".join(lines)
+
+
+def run_experiment(out, run: ExperimentRun, verbose: bool = True) -> dict:
+    """Runs every curve, tracking case and transient, writes figures, CSVs, summary.json and claims.md."""
+    import time
+    from concurrent.futures import ProcessPoolExecutor
+    from pathlib import Path
+
+    from twin.frf import CSV_COLUMNS
+    from twin.outputs import atomic_directory, package_versions, write_csv, write_json
+    from twin.plots import plot_experiment_frfs, plot_force_tracking_cases, plot_transient
+
+    start = time.perf_counter()
+    jobs = curve_jobs(run)
+    with ProcessPoolExecutor(max_workers=run.workers) as pool:
+        transient_futures = {law: pool.submit(transient_run, law, run) for law in ("C1", "C2")}
+        tracking_futures = [(figure, pool.submit(tracking_case, bridge, f, law, run))
+                            for figure, bridge, f, laws in TRACKING_CASES for law in laws]
+        curve_futures = {key: pool.submit(_curve, job) for key, job in jobs.items()}
+        study_futures = {} if run.quick else {
+            (bridge, scale): pool.submit(force_study, bridge, [scale], run, fmin=low, fmax=high)
+            for bridge, (low, high, scales) in FORCE_STUDY.items() for scale in scales}
+        curves = {key: future.result() for key, future in curve_futures.items()}
+        study = {f"{bridge} {scale:g}": future.result()[scale] for (bridge, scale), future in study_futures.items()}
+        tracking = [{"figure": figure} | future.result() for figure, future in tracking_futures]
+        transients = {law: future.result() for law, future in transient_futures.items()}
+    wall = time.perf_counter() - start
+    summary = summarize(run, jobs, curves, tracking, transients, wall)
+    summary["force_study"] = study
+    summary["versions"] = package_versions()
+    with atomic_directory(Path(out)) as staging:
+        (staging / "curves").mkdir()
+        for key, (result, _) in curves.items():
+            write_csv(staging / "curves" / f"{key.replace(' ', '_').replace('=', '')}.csv", result.rows(), CSV_COLUMNS)
+        for figure, bridges in (("fig14_frf_nominal", ("nominal",)), ("fig17_frf_lighter", ("lighter",)),
+                                ("fig18_frf_heavier", ("heavier",))):
+            plot_experiment_frfs(staging / f"{figure}.png", curves, bridges, curve_key,
+                                 f"{bridges[0]} bridge, Fw = {run.force_for(bridges[0]):.0f} N: real MR damper (eq. 28, solid) and ideal "
+                                 "damper (8) (thin dashed)")
+        for figure in ("fig15", "fig16", "fig19"):
+            cases = [c for c in tracking if c["figure"] == figure]
+            plot_force_tracking_cases(staging / f"{figure}_force_tracking.png", cases,
+                                f"force tracking in the MR damper model (Fw: {', '.join(f'{b} {run.force_for(b):.0f} N' for b in BRIDGES)}; "
+                                "C1/C2 at damping gain 0.7)")
+        plot_transient(staging / "transient.png", transients,
+                       f"nominal bridge, damping gain 0.7, real damper: stepped frequency and amplitude "
+                       f"(Fw = {run.force_for('nominal'):g} N x step scale)")
+        write_json(staging / "summary.json", summary)
+        (staging / "claims.md").write_text(claims_markdown(summary))
+    if verbose:
+        print(claims_markdown(summary), end="")
+    return summary
+
+
+def add_experiment_parser(commands) -> None:
+    """Adds ``twin experiment`` to the command line."""
+
+    def handler(args) -> int:
+        from pathlib import Path
+
+        from twin.jobs import available_workers
+
+        run = ExperimentRun(quick=args.quick, force_amplitude=args.force_amplitude, df=args.df, seed=args.seed,
+                            uniform_force=args.uniform_force, frequency_source=args.frequency_source,
+                            workers=args.workers if args.workers is not None else available_workers())
+        summary = run_experiment(Path(args.out), run)
+        failed = [c for c in summary["claims"] if not c["holds"]]
+        print(f"{len(summary['claims']) - len(failed)} of {len(summary['claims'])} claims hold; "
+              f"{summary['wall_time_s']:.0f} s -> {args.out}")
+        return 0
+
+    parser = commands.add_parser("experiment", help="the paper's experiments (figures 14-19) with the real MR damper")
+    parser.add_argument("--out", default="out/experiment", help="output folder (default out/experiment)")
+    parser.add_argument("--quick", action="store_true", help="coarse grid (0.1 Hz) and short dwells, a few minutes")
+    parser.add_argument("--df", type=float, default=None, help="grid step [Hz] (default 0.02, with --quick 0.1)")
+    parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
+                        help=f"disturbing force amplitude Fw [N] (default {DEFAULT_FORCE_AMPLITUDE:g})")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the sensors' noise (default 0)")
+    parser.add_argument("--uniform-force", action="store_true",
+                        help="the same Fw on every bridge (default: lighter 0.46 Fw, heavier 0.38 Fw, see FORCE_SCALES)")
+    parser.add_argument("--frequency-source", default=None,
+                        help="FRF curves: zero_crossings (default of the full run) or known (default with --quick)")
+    parser.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
+    parser.set_defaults(handler=handler)
+
+
+#: Fw study of the full run: bridge -> (fmin, fmax, scales of the nominal Fw); the grid is 0.05 Hz.
+FORCE_STUDY = {"lighter": (3.3, 3.8, (0.46, 0.6, 0.75, 1.0)), "heavier": (2.5, 2.95, (0.38, 0.5, 0.7, 1.0))}
+
+
+def force_study(bridge: str, scales, run: ExperimentRun, *, fmin: float, fmax: float, df: float = 0.05) -> dict:
+    """Improvements of C1 and C2 (gain 0.7) over the passive TMD, all with the real damper, at several
+    Fw = scale x ``run.force_amplitude`` on one bridge: how the damper's 40 N capacity (saturation of
+    the stiffness force k_des X_d on a detuned bridge) and F0/Fw change the improvement.
+
+    Returns {scale: {"force_amplitude_n", "passive", "C1", "C2" (maxima), "improvement_C1",
+    "improvement_C2", "max_force_C2_n"}}.
+    """
+    from dataclasses import replace
+
+    from twin.jobs import FrfJob, run_frf
+
+    out = {}
+    for scale in scales:
+        base = FrfJob(bridge=bridge, force_amplitude=scale * run.force_amplitude, damper="mr",
+                      residual_force=LAW_RESIDUAL_FORCE, frequency_source=run.curve_frequency_source, fmin=fmin,
+                      fmax=fmax, df=df, workers=1, refined_peaks=0)
+        results = {law: run_frf(replace(base, controller=law, damping_gain=beta, criterion=run.criterion_for(law)))
+                   for law, beta in (("passive", 1.0), ("C1", 0.7), ("C2", 0.7))}
+        maxima = {law: float(r.column("amplitude_ratio").max()) for law, r in results.items()}
+        out[scale] = {"force_amplitude_n": scale * run.force_amplitude, **maxima,
+                      "improvement_C1": 1 - maxima["C1"] / maxima["passive"],
+                      "improvement_C2": 1 - maxima["C2"] / maxima["passive"],
+                      "max_force_C2_n": float(results["C2"].column("damper_force_peak_n").max()),
+                      "max_stroke_C2_m": float(results["C2"].column("stroke_amplitude_m").max())}
+    return out
