@@ -179,3 +179,35 @@ def test_full_scale_wolgograd_twin_is_similar_to_the_prototype():
     # lags h/2, omega h / 2 = 0.01 rad on the prototype); measured 0.44 % on x1.
     assert np.max(np.abs(scaled - small.deck_displacement[window])) < 0.01 * amplitude
     assert np.max(np.abs(big.stroke)) / length == pytest.approx(np.max(np.abs(small.stroke)), rel=0.01)
+
+
+def test_the_real_mr_damper_runs_through_force_tracking_and_sensors():
+    """``[damper] model = "mr"``: the scenario's force law is wrapped in the experiments' force tracking,
+    the MR damper gets the control tick, and the controller sees the seeded, noisy sensors, not the truth;
+    the damper's force stays within its yield force plus its viscous part (it saturates, SPEC §1)."""
+    from controllers.force_tracking import ForceTrackingController
+    from twin.mr_damper import MrDamper
+    from twin.scenarios import build_plant, make_excitation
+
+    scenario = load_scenario("c2_mr_damper", {"duration_s": 3.0})
+    plant = build_plant(scenario)
+    assert isinstance(plant.controller, ForceTrackingController) and isinstance(plant.damper, MrDamper)
+    assert plant.damper.sample_period == scenario.settings.control_period
+    assert plant.sensors is not None and plant.sensors.seed == scenario.seed
+    record = plant.run_excitation(make_excitation(scenario), 3.0)
+    p = plant.damper.parameters
+    bound = p.maximum_yield_force + p.viscous_damping * np.abs(record.stroke_velocity).max()
+    assert 5.0 < np.abs(record.damper_force).max() <= bound
+    # the measurement the controller last saw differs from the true stroke by the LVDT's noise only
+    error = abs(plant.measurements.stroke - record.stroke[-1])
+    assert 0 < error < 10 * scenario.sensors["stroke_noise"] + np.abs(record.stroke_velocity).max() * 1e-3
+
+
+def test_mr_damper_and_sensor_keys_are_checked():
+    with pytest.raises(ParameterError) as error:
+        load_scenario("c2_mr_damper", {"damper.coil_resistance": 3.0})
+    assert "maximum_current" in str(error.value) and "damper.coil_resistance" in str(error.value)
+    with pytest.raises(ParameterError) as error:
+        load_scenario("c2_mr_damper", {"sensors.lvdt_noise": 1e-6})
+    assert "stroke_noise" in str(error.value) and "\n" not in str(error.value)
+

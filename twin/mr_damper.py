@@ -133,6 +133,8 @@ class MrDamper:
 
     name = "mr"
     command_kind = "current"
+    #: The dataclass whose fields a scenario's [damper] table may set (``twin.scenarios``).
+    parameters_class = MrDamperParameters
 
     def __init__(self, parameters: MrDamperParameters | None = None, *, sample_period: float = 1e-3,
                  residual_force: float | None = None):

@@ -11,7 +11,8 @@ and the allowed values (the command line turns it into exit code 2). Sections (a
                   added_mass_kg (a modal mass changing during the run, linear between the points)
     [tmd]         preset (prototype, wolgograd), moving_mass, spring_stiffness, lever_arm, ...
     [damper]      model (twin.dampers.DAMPER_MODELS) and that model's constructor arguments
-    [sensors]     passed through untouched (for sensor models and the dm_env environment)
+    [sensors]     ranges and noise levels of twin.sensors.SensorParameters; with this table, or with a
+                  current-driven damper (model = "mr"), the controller sees the sensors, not the true state
     [shaker]      preset (prototype, wolgograd), shaking_mass, centering_frequency, ...
     [excitation]  type (harmonic, stepped_sine, chirp, frequency_drift, free_decay, force_history)
                   and its keys (see EXCITATION_KEYS)
@@ -32,6 +33,7 @@ bridge values or added mass: overriding ``bridge.modal_mass`` detunes the bridge
 from __future__ import annotations
 
 import copy
+import dataclasses
 import inspect
 import math
 import tomllib
@@ -98,7 +100,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "rotor_inertia_in_moving_mass": Field("bool"),
     },
     "damper": {"model": Field("choice", choices=(), default="ideal")},  # + the model's constructor arguments
-    "sensors": {},  # passed through
+    "sensors": {},  # the fields of twin.sensors.SensorParameters (added in _section_fields)
     "shaker": {
         "preset": Field("choice", choices=tuple(SHAKER_PRESETS), default="prototype"),
         "shaking_mass": _number("kg", 0, 1e8),
@@ -208,10 +210,24 @@ def _check_value(key: str, spec: Field, value):
 
 
 def _damper_fields(model: str) -> dict[str, Field]:
-    """Returns the keys of [damper] for a model: its constructor's keyword arguments (numbers)."""
-    signature = inspect.signature(_damper_models()[model])
-    return {name: _number("", -1e12, 1e12, strict=False) for name, p in signature.parameters.items()
-            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+    """Returns the keys of [damper] for a model: its constructor's keyword arguments (numbers) and, for a
+    model with a ``parameters_class`` (the MR damper), that dataclass's fields. The control tick is not a
+    key: the damper gets ``simulation.control_period``."""
+    cls = _damper_models()[model]
+    signature = inspect.signature(cls)
+    names = [name for name, p in signature.parameters.items()
+             if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and name not in ("parameters", "sample_period")]
+    parameters_class = getattr(cls, "parameters_class", None)
+    if parameters_class is not None:
+        names += [f.name for f in dataclasses.fields(parameters_class)]
+    return {name: _number("", -1e12, 1e12, strict=False) for name in names}
+
+
+def _sensor_fields() -> dict[str, Field]:
+    """Returns the keys of [sensors]: the fields of :class:`twin.sensors.SensorParameters` (ranges, noise)."""
+    from twin.sensors import SensorParameters
+
+    return {f.name: _number("", 0, 1e12, strict=False) for f in dataclasses.fields(SensorParameters)}
 
 
 def _section_fields(section: str, table: dict) -> dict[str, Field]:
@@ -219,6 +235,8 @@ def _section_fields(section: str, table: dict) -> dict[str, Field]:
     if section == "damper":
         model = _check_value("damper.model", fields["model"], table.get("model", "ideal"))
         fields.update(_damper_fields(model))
+    if section == "sensors":
+        fields.update(_sensor_fields())
     return fields
 
 
@@ -234,9 +252,6 @@ def _validate(data: dict) -> dict:
         elif key in sections:
             if not isinstance(value, dict):
                 raise ParameterError(f"{key} = {value!r} has the wrong type; allowed: a table [{key}]")
-            if key == "sensors":
-                out[key] = copy.deepcopy(value)
-                continue
             fields = _section_fields(key, value)
             table = {}
             for name, item in value.items():
@@ -490,8 +505,30 @@ def make_excitation(scenario: Scenario):
 
 
 def make_damper(scenario: Scenario):
-    """Returns the damper model with the scenario's [damper] arguments."""
-    return _damper_models()[scenario.damper](**scenario.damper_options)
+    """Returns the damper model with the scenario's [damper] arguments (and, for a model with a
+    ``parameters_class``, its parameter dataclass built from the table), at the scenario's control tick."""
+    cls = _damper_models()[scenario.damper]
+    options = dict(scenario.damper_options)
+    parameters_class = getattr(cls, "parameters_class", None)
+    kwargs = {}
+    if parameters_class is not None:
+        names = {f.name for f in dataclasses.fields(parameters_class)}
+        kwargs["parameters"] = parameters_class(**{k: options.pop(k) for k in list(options) if k in names})
+    if "sample_period" in inspect.signature(cls).parameters:
+        kwargs["sample_period"] = scenario.settings.control_period
+    return cls(**kwargs, **options)
+
+
+def make_sensors(scenario: Scenario):
+    """Returns the sensor model (LVDT, load cell, laser, accelerometer with seeded noise, ``twin.sensors``)
+    when the scenario has a [sensors] table or a current-driven damper (the experiments' chain), else None
+    (the controller sees the true signals)."""
+    if not scenario.sensors and getattr(_damper_models()[scenario.damper], "command_kind", "force") != "current":
+        return None
+    from twin.sensors import SensorParameters, SensorSuite
+
+    return SensorSuite(SensorParameters(**scenario.sensors), sample_period=scenario.settings.control_period,
+                       seed=scenario.seed)
 
 
 def make_controller(scenario: Scenario):
@@ -519,11 +556,26 @@ def make_controller(scenario: Scenario):
 
 def build_plant(scenario: Scenario, *, energy: bool = False, controller=None, damper=None):
     """Returns the MuJoCo TwinPlant of the scenario (controller and damper from the scenario unless given),
-    with the modal mass schedule when the bridge has added mass."""
+    with the modal mass schedule when the bridge has added mass.
+
+    With a current-driven damper (``[damper] model = "mr"``) the scenario's force law is wrapped in the
+    experiments' force tracking (:class:`controllers.force_tracking.ForceTrackingController`: inverse Bingham
+    feed-forward, load-cell feedback, demagnetising pulse) and the sensors of :func:`make_sensors` sit
+    between the twin and the controller, as in ``twin frf --damper mr``.
+    """
     from twin.simulation import TwinPlant
 
+    damper = damper if damper is not None else make_damper(scenario)
+    if controller is None:
+        controller = make_controller(scenario)
+        if getattr(damper, "command_kind", "force") == "current":
+            from controllers.force_tracking import ForceTrackingController
+            from twin.experiment import TRACKING_RESIDUAL_FORCE, bingham_model
+
+            controller = ForceTrackingController(controller, bingham_model(),
+                                                 sample_period=scenario.settings.control_period,
+                                                 residual_force=TRACKING_RESIDUAL_FORCE)
     schedule = scenario.modal_mass if scenario.added_mass is not None else None
-    return TwinPlant(scenario.bridge, scenario.tmd, scenario.shaker, scenario.settings,
-                     controller if controller is not None else make_controller(scenario),
-                     damper if damper is not None else make_damper(scenario),
-                     locked=scenario.locked, energy=energy, modal_mass_schedule=schedule)
+    return TwinPlant(scenario.bridge, scenario.tmd, scenario.shaker, scenario.settings, controller, damper,
+                     locked=scenario.locked, energy=energy, modal_mass_schedule=schedule,
+                     sensors=make_sensors(scenario))
