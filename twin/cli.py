@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from twin.parameters import BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError
+from twin.sweep import add_sweep_parser
 
 __all__ = ["main"]
 
@@ -95,6 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("--df", type=float, default=0.02, help="frequency step of the validation grids [Hz] (default 0.02)")
     validate.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
     validate.set_defaults(handler=_validate)
+    add_sweep_parser(commands)
     return parser
 
 

@@ -1,0 +1,608 @@
+"""Parameter sweeps: a grid of independent points, run in parallel, written point by point, resumable.
+
+A sweep is a TOML file (built-in ones in ``twin/sweep_files/``)::
+
+    description = "one line"
+    kind = "frf"                      # what one point computes (see TASKS)
+    figure = "robustness"             # optional: a figure drawn from results.csv
+    [base]                            # parameters shared by every point
+    force_amplitude = 230.0
+    [grid]                            # axes; the points are their Cartesian product, in file order
+    damping_gain = [1.0, 0.7]
+    frequency_shift = [-0.15, 0.0, 0.15]
+    law = [{controller = "passive", residual_force = 0.0}, {controller = "C2", residual_force = 2.0}]
+    [quick.base]                      # --quick: overrides for a coarse first look
+    df = 0.05
+    [quick.grid]
+    frequency_shift = [-0.15, 0.15]
+
+An axis whose values are tables (``law`` above) sets several parameters together. ``--grid
+key=v1,v2,...`` (or ``key=start:stop:step``, stop included) adds an axis or replaces every axis that sets
+``key``.
+
+Each point runs in a fresh worker through the top-level :func:`run_point` with plain values only (an
+``MjSpec`` cannot be pickled): the worker builds its own model. A point's identity is the hash of its
+kind and complete parameters; its result goes to ``DIR/points/<hash>.json`` by an atomic rename as soon
+as it finishes, so a sweep stopped by Ctrl-C, a killed worker or a killed machine resumes where it
+stopped: finished points are read back, never recomputed. Points are independent and deterministic,
+so the numbers do not depend on the number of workers or on the order in which they finish.
+``DIR/results.csv`` (grid order) and ``DIR/summary.json`` are written when every point is done.
+
+Execution: in this process (``workers=1``), in local processes (``concurrent.futures`` with the
+``spawn`` start method; a pool whose worker dies is restarted for the unfinished points, at most
+three times), or on a Dask distributed cluster (``scheduler``: an address such as
+``tcp://host:8786``, or a ``Cluster``/``Client`` object), which retries lost tasks itself.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import hashlib
+import io
+import itertools
+import json
+import math
+import multiprocessing
+import os
+import re
+import sys
+import tempfile
+import time
+import tomllib
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from twin.parameters import ParameterError
+
+__all__ = ["SweepDefinition", "SweepError", "TASKS", "BUILTIN_DIR", "builtin_sweeps", "load_sweep",
+           "parse_grid_option", "expand", "point_key", "run_point", "run_sweep", "add_sweep_parser"]
+
+BUILTIN_DIR = Path(__file__).resolve().parent / "sweep_files"
+# Part of every point's hash: bump it when a change of the code changes the numbers of a point.
+SWEEP_FORMAT = 1
+_RETRIES = 3
+
+
+class SweepError(RuntimeError):
+    """Points could not be finished (their worker died repeatedly)."""
+
+
+@dataclass(frozen=True)
+class SweepDefinition:
+    """A sweep: what a point computes, the shared parameters and the grid axes (in order)."""
+
+    name: str
+    kind: str
+    base: dict
+    axes: list = field(default_factory=list)  # [(axis name, [value or dict of values, ...]), ...]
+    description: str = ""
+    figure: str | None = None
+    quick: bool = False
+
+    def as_dict(self) -> dict:
+        """Returns the definition as plain data (for summary.json)."""
+        return {"name": self.name, "kind": self.kind, "description": self.description, "figure": self.figure,
+                "quick": self.quick, "base": self.base, "grid": {name: values for name, values in self.axes}}
+
+
+# ---------------------------------------------------------------------------------------------
+# The point kinds
+# ---------------------------------------------------------------------------------------------
+
+# Parameters of an 'frf' point: the fields of twin.jobs.FrfJob, the bridge's frequency shift or modal
+# mass, and the steady-state criterion's dwell limits. Type of each (float, int or str).
+_FRF_KEYS = {
+    "bridge": str, "controller": str, "damping_gain": float, "force_amplitude": float, "residual_force": float,
+    "damper": str, "frequency_source": str, "fmin": float, "fmax": float, "df": float, "plant": str,
+    "refined_peaks": int, "frequency_shift": float, "modal_mass": float, "min_dwell": float, "max_dwell": float,
+}
+FRF_RESULTS = ("bridge_frequency_hz", "max_amplitude_ratio", "frequency_at_max_hz", "max_damper_force_n",
+               "max_stroke_amplitude_m", "steady_points", "grid_points", "simulated_time_s")
+
+
+def _typed(key: str, value, kind: type):
+    if kind is str:
+        if not isinstance(value, str):
+            raise ParameterError(f"{key} = {value!r} is not a string")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{key} = {value!r} is not a number")
+    if kind is int:
+        if int(value) != value:
+            raise ParameterError(f"{key} = {value!r} is out of range; allowed: an integer")
+        return int(value)
+    return float(value)
+
+
+def _frf_normalize(parameters: dict) -> dict:
+    """Returns the point's parameters with their types fixed; raises ParameterError on unknown keys."""
+    unknown = sorted(set(parameters) - set(_FRF_KEYS))
+    if unknown:
+        raise ParameterError(f"sweep key {unknown[0]!r} is unknown for kind 'frf'; allowed: {', '.join(_FRF_KEYS)}")
+    if "frequency_shift" in parameters and "modal_mass" in parameters:
+        raise ParameterError("frequency_shift and modal_mass are out of range together; allowed: one of them "
+                             "(both set the bridge's modal mass)")
+    return {key: _typed(key, value, _FRF_KEYS[key]) for key, value in sorted(parameters.items())}
+
+
+def _frf_job(parameters: dict):
+    """Returns the (validated) FrfJob of an 'frf' point."""
+    from twin.frf import SteadyStateCriterion
+    from twin.parameters import BridgeParameters, bridge_preset, default_frequency_range, require_finite
+
+    p = dict(parameters)
+    shift, mass = p.pop("frequency_shift", None), p.pop("modal_mass", None)
+    min_dwell, max_dwell = p.pop("min_dwell", None), p.pop("max_dwell", None)
+    preset = bridge_preset(p.get("bridge", "nominal"))
+    if shift is not None:
+        require_finite("frequency_shift", shift, minimum=-0.5, maximum=1.0, strict_minimum=True)
+        # The frequency changes through the modal mass, k1 kept (as the paper's lighter/heavier bridges).
+        mass = preset.modal_stiffness / (preset.angular_frequency * (1 + shift)) ** 2
+    if mass is not None:
+        require_finite("modal_mass", mass, "kg", minimum=0, maximum=1e9)
+    bridge = preset if mass is None else BridgeParameters(f"{preset.name}, m1 = {mass:.6g} kg", mass,
+                                                          preset.modal_stiffness, preset.damping_ratio)
+    low, high = default_frequency_range(bridge)
+    p.setdefault("fmin", low)
+    p.setdefault("fmax", high)
+    p["workers"] = 1  # inside a point: the same warm-started stepped sine whatever the sweep's workers
+    job = _modal_mass_job_class()(**p, modal_mass=mass)
+    if min_dwell is not None or max_dwell is not None:
+        criterion = job.criterion
+        criterion = SteadyStateCriterion(min_dwell=criterion.min_dwell if min_dwell is None else min_dwell,
+                                         max_dwell=criterion.max_dwell if max_dwell is None else max_dwell)
+        job = replace(job, criterion=criterion)
+    return job
+
+
+@functools.cache
+def _modal_mass_job_class():
+    """Returns an FrfJob subclass whose bridge is a preset with another modal mass (k1 and zeta1 kept).
+
+    Built on first use, so that ``import twin.sweep`` (done by the CLI's parser) stays light.
+    """
+    from twin.jobs import FrfJob
+    from twin.parameters import BridgeParameters, bridge_preset
+
+    @dataclass(frozen=True)
+    class ModalMassFrfJob(FrfJob):
+        modal_mass: float | None = None
+
+        @property
+        def bridge_parameters(self):
+            preset = bridge_preset(self.bridge)
+            if self.modal_mass is None:
+                return preset
+            return BridgeParameters(f"{preset.name}, m1 = {self.modal_mass:.6g} kg", self.modal_mass,
+                                    preset.modal_stiffness, preset.damping_ratio)
+
+    return ModalMassFrfJob
+
+
+def frf_point(parameters: dict) -> dict:
+    """Runs the stepped-sine FRF of one point (``twin.jobs.run_frf``); returns its main measures.
+
+    ``max_amplitude_ratio`` is the highest X1 k1 / Fw of eq. (27) over the band, the interior maxima
+    refined; a point whose twin diverges returns NaN measures and the error's text.
+    """
+    from twin.jobs import run_frf
+    from twin.simulation import SimulationError
+
+    job = _frf_job(parameters)
+    bridge = job.bridge_parameters
+    try:
+        result = run_frf(job)
+    except SimulationError as error:
+        return dict.fromkeys(FRF_RESULTS, math.nan) | {"bridge_frequency_hz": bridge.natural_frequency,
+                                                        "error": str(error)}
+    maximum = result.maximum
+    return {
+        "bridge_frequency_hz": bridge.natural_frequency,
+        "max_amplitude_ratio": maximum.amplitude_ratio,
+        "frequency_at_max_hz": maximum.frequency_hz,
+        "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
+        "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
+        "steady_points": int(sum(p.steady for p in result.points)),
+        "grid_points": len(result.points),
+        "simulated_time_s": float(result.column("dwell_s").sum()),
+    }
+
+
+def _frf_validate(parameters: dict) -> dict:
+    parameters = _frf_normalize(parameters)
+    _frf_job(parameters)
+    return parameters
+
+
+#: kind -> (validate(parameters) -> normalised parameters, run(parameters) -> results, result columns)
+TASKS = {"frf": (_frf_validate, frf_point, FRF_RESULTS)}
+
+
+def run_point(kind: str, parameters: dict) -> dict:
+    """Runs one point of a sweep in the calling process (the top-level task sent to workers)."""
+    os.environ.setdefault("MUJOCO_GL", "disable")
+    start = time.perf_counter()
+    results = TASKS[kind][1](parameters)
+    return {"results": results, "wall_time_s": time.perf_counter() - start, "pid": os.getpid()}
+
+
+# ---------------------------------------------------------------------------------------------
+# Definitions and grids
+# ---------------------------------------------------------------------------------------------
+
+
+def builtin_sweeps() -> dict[str, Path]:
+    """Returns the built-in sweeps by name."""
+    return {path.stem: path for path in sorted(BUILTIN_DIR.glob("*.toml"))}
+
+
+def _parse_value(token: str):
+    token = token.strip()
+    try:
+        return tomllib.loads(f"v = {token}")["v"]
+    except tomllib.TOMLDecodeError:
+        return token  # a bare word: a string (controller=passive,C2)
+
+
+_RANGE = re.compile(r"^\s*([-+0-9.eE]+):([-+0-9.eE]+):([-+0-9.eE]+)\s*$")
+
+
+def parse_grid_option(text: str) -> tuple[str, list]:
+    """Returns (key, values) of ``key=v1,v2,...`` or ``key=start:stop:step`` (stop included)."""
+    key, sep, values = text.partition("=")
+    key = key.strip()
+    if not sep or not key or not values.strip():
+        raise ParameterError(f"--grid {text!r} is malformed; allowed: key=v1,v2,... or key=start:stop:step")
+    match = _RANGE.match(values)
+    if match:
+        start, stop, step = (float(v) for v in match.groups())
+        if step <= 0 or stop < start:
+            raise ParameterError(f"--grid {text!r} is out of range; allowed: step > 0 and stop >= start")
+        count = int(math.floor((stop - start) / step + 1e-9)) + 1
+        if count > 10_000:
+            raise ParameterError(f"--grid {text!r} is out of range; allowed: at most 10000 values")
+        return key, [round(start + i * step, 12) for i in range(count)]
+    return key, [_parse_value(v) for v in values.split(",")]
+
+
+def _axis_keys(values: list) -> set:
+    keys = set()
+    for value in values:
+        keys |= set(value) if isinstance(value, dict) else set()
+    return keys
+
+
+def load_sweep(name_or_file: str, *, quick: bool = False, grid: list[str] | None = None) -> SweepDefinition:
+    """Returns the sweep named (built-in) or stored in a TOML file, with --quick and --grid applied.
+
+    Raises:
+      ParameterError: unknown name, unreadable file, unknown keys or bad values (one line each).
+    """
+    builtins = builtin_sweeps()
+    path = builtins.get(name_or_file, Path(name_or_file))
+    if not path.is_file():
+        raise ParameterError(f"sweep {name_or_file!r} is unknown; allowed: {', '.join(builtins)} or a .toml file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ParameterError(f"sweep file {str(path)!r} is not valid TOML: {error}") from None
+    allowed = {"description", "kind", "figure", "base", "grid", "quick"}
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ParameterError(f"sweep key {unknown[0]!r} is unknown; allowed: {', '.join(sorted(allowed))}")
+    kind = data.get("kind", "frf")
+    if kind not in TASKS:
+        raise ParameterError(f"kind = {kind!r} is unknown; allowed: {', '.join(TASKS)}")
+    base, axes = dict(data.get("base", {})), dict(data.get("grid", {}))
+    if quick:
+        quick_data = data.get("quick", {})
+        base.update(quick_data.get("base", {}))
+        axes.update(quick_data.get("grid", {}))
+    for text in grid or []:
+        key, values = parse_grid_option(text)
+        axes = {name: vals for name, vals in axes.items() if name != key and key not in _axis_keys(vals)}
+        base.pop(key, None)
+        axes[key] = values
+    for name, values in axes.items():
+        if not isinstance(values, list) or not values:
+            raise ParameterError(f"grid axis {name!r} = {values!r} is out of range; allowed: a non-empty list")
+    figure = data.get("figure")
+    if figure is not None and figure not in FIGURES:
+        raise ParameterError(f"figure = {figure!r} is unknown; allowed: {', '.join(FIGURES)}")
+    definition = SweepDefinition(name=path.stem, kind=kind, base=base, axes=list(axes.items()),
+                                 description=data.get("description", ""), figure=figure, quick=quick)
+    expand(definition)  # validates every point before anything is written
+    return definition
+
+
+def expand(definition: SweepDefinition) -> list[dict]:
+    """Returns the points of the grid (normalised parameter dicts), in grid order; validates each."""
+    validate = TASKS[definition.kind][0]
+    points = []
+    for combination in itertools.product(*(values for _, values in definition.axes)):
+        parameters = dict(definition.base)
+        for (name, _), value in zip(definition.axes, combination):
+            parameters.update(value if isinstance(value, dict) else {name: value})
+        points.append(validate(parameters))
+    return points
+
+
+def point_key(kind: str, parameters: dict) -> str:
+    """Returns the point's identity: a hash of the sweep format, its kind and all its parameters."""
+    text = json.dumps({"format": SWEEP_FORMAT, "kind": kind, "parameters": parameters}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+# ---------------------------------------------------------------------------------------------
+# Running
+# ---------------------------------------------------------------------------------------------
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    """Writes ``text`` to ``path`` through a temporary file and a rename (never half-written)."""
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(handle, "w") as stream:
+            stream.write(text)
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def _read_point(path: Path):
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None  # absent, or not ours: the point is run again
+
+
+def _run_local(kind, pending: dict, workers: int, on_result) -> None:
+    remaining = dict(pending)
+    for _ in range(_RETRIES):
+        if not remaining:
+            return
+        context = multiprocessing.get_context("spawn")  # no fork of a process that may hold threads
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(remaining)), mp_context=context)
+        try:
+            futures = {pool.submit(run_point, kind, remaining[key]): key for key in remaining}
+            for future in as_completed(futures):
+                try:
+                    outcome = future.result()
+                except BrokenProcessPool:
+                    continue  # a worker died: this point is retried in a new pool
+                key = futures[future]
+                on_result(key, outcome)
+                del remaining[key]
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
+    if remaining:
+        raise SweepError(f"{len(remaining)} points lost their worker {_RETRIES} times; finished points are kept, "
+                         "rerun to retry")
+
+
+def _run_dask(kind, pending: dict, scheduler, on_result) -> None:
+    from distributed import Client, as_completed as dask_completed
+
+    own_client = not isinstance(scheduler, Client)
+    client = Client(scheduler) if own_client else scheduler
+    try:
+        futures = {client.submit(run_point, kind, parameters, pure=False): key for key, parameters in pending.items()}
+        try:
+            for future in dask_completed(futures):
+                on_result(futures[future], future.result())
+        except BaseException:
+            client.cancel(list(futures))
+            raise
+    finally:
+        if own_client:
+            client.close()
+
+
+@dataclass
+class SweepRun:
+    """What :func:`run_sweep` did: the rows (grid order), how many points it computed and reused."""
+
+    rows: list
+    computed: int
+    reused: int
+    wall_time_s: float
+    out: Path
+
+
+def _columns(definition: SweepDefinition, rows: list) -> list:
+    keys = []
+    for name, values in definition.axes:
+        for key in sorted(_axis_keys(values)) if _axis_keys(values) else [name]:
+            if key not in keys:
+                keys.append(key)
+    results = list(TASKS[definition.kind][2])
+    extra = sorted({k for row in rows for k in row["results"]} - set(results))
+    return ["point"] + keys + results + extra
+
+
+def _csv_text(definition: SweepDefinition, rows: list) -> str:
+    columns = _columns(definition, rows)
+    stream = io.StringIO()
+    writer = csv.writer(stream, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        values = {"point": row["key"]} | row["parameters"] | row["results"]
+        writer.writerow([_cell(values.get(c, "")) for c in columns])
+    return stream.getvalue()
+
+
+def _cell(value):
+    if isinstance(value, float):
+        return f"{value:.10g}" if math.isfinite(value) else ""
+    return value
+
+
+def run_sweep(definition: SweepDefinition, out: Path, *, workers: int = 1, scheduler=None,
+              progress: bool | None = None, on_point=None) -> SweepRun:
+    """Runs the points of ``definition`` not yet in ``out/points``; writes results.csv and summary.json.
+
+    Args:
+      definition: from :func:`load_sweep`.
+      out: result folder; created if missing, reused (resumed) if it holds points already.
+      workers: local processes (1: in this process); ignored with ``scheduler``.
+      scheduler: Dask scheduler address, or a ``distributed`` Cluster or Client, to run on that cluster.
+      progress: show a tqdm bar (None: only when stderr is a terminal).
+      on_point: optional callable(done, total) after each newly finished point.
+    """
+    from tqdm import tqdm
+
+    from twin.outputs import package_versions
+
+    start = time.perf_counter()
+    if int(workers) != workers or not 1 <= workers <= 1024:
+        raise ParameterError(f"workers = {workers!r} is out of range; allowed: integer 1 to 1024")
+    points = expand(definition)
+    keys = [point_key(definition.kind, p) for p in points]
+    out = Path(out)
+    folder = out / "points"
+    folder.mkdir(parents=True, exist_ok=True)
+    finished = {}
+    for key, parameters in zip(keys, points):
+        stored = _read_point(folder / f"{key}.json")
+        if stored is not None and stored.get("parameters") == parameters and stored.get("kind") == definition.kind:
+            finished[key] = stored
+    pending = {key: p for key, p in zip(keys, points) if key not in finished}
+    reused = len(finished)
+    bar = tqdm(total=len(set(keys)), initial=reused, unit="point", desc=f"sweep {definition.name}",
+               disable=(None if progress is None else not progress), file=sys.stderr)
+
+    def on_result(key, outcome):
+        record = {"kind": definition.kind, "parameters": pending[key], **outcome}
+        _atomic_write(folder / f"{key}.json", json.dumps(_plain(record), indent=1, sort_keys=True) + "\n")
+        finished[key] = record
+        bar.update(1)
+        if on_point is not None:
+            on_point(len(finished) - reused, len(pending))
+
+    try:
+        if pending:
+            if scheduler is not None:
+                _run_dask(definition.kind, pending, scheduler, on_result)
+            elif workers == 1:
+                for key, parameters in pending.items():
+                    on_result(key, run_point(definition.kind, parameters))
+            else:
+                _run_local(definition.kind, pending, workers, on_result)
+    finally:
+        bar.close()
+    rows = [{"key": key, "parameters": finished[key]["parameters"], "results": finished[key]["results"]}
+            for key in keys]
+    _atomic_write(out / "results.csv", _csv_text(definition, rows))
+    wall = time.perf_counter() - start
+    summary = {"sweep": definition.as_dict(), "points": len(keys), "computed": len(pending), "reused": reused,
+               "point_wall_time_s": sum(finished[k].get("wall_time_s", 0.0) for k in set(keys)),
+               "wall_time_s": wall, "workers": workers if scheduler is None else str(scheduler),
+               "versions": package_versions()}
+    if definition.figure is not None:
+        summary |= FIGURES[definition.figure](out, rows)
+    _atomic_write(out / "summary.json", json.dumps(_plain(summary), indent=2) + "\n")
+    return SweepRun(rows=rows, computed=len(pending), reused=reused, wall_time_s=wall, out=out)
+
+
+def _plain(value):
+    from twin.outputs import _plain as plain
+
+    return plain(value)
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures of built-in sweeps
+# ---------------------------------------------------------------------------------------------
+
+
+def robustness_figure(out: Path, rows: list) -> dict:
+    """Draws ``out/robustness.png``: the FRF maximum against the bridge's frequency shift per law and
+    damping gain; returns the worst case of each (for summary.json)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from twin.plots import STYLE
+
+    curves = {}
+    for row in rows:
+        p, r = row["parameters"], row["results"]
+        curves.setdefault((p.get("controller", "passive"), p.get("damping_gain", 1.0)), []).append(
+            (100 * p.get("frequency_shift", 0.0), r["max_amplitude_ratio"], r["bridge_frequency_hz"]))
+    worst = []
+    colors = {"passive": "k", "C1": "C0", "C2": "C3", "C3": "C2", "none": "0.5"}
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(7.0, 4.2))
+        for (controller, gain), points in sorted(curves.items(), key=lambda item: (item[0][0], -item[0][1])):
+            points.sort()
+            shift, ratio, _ = zip(*points)
+            label = f"passive TMD {gain:g} $c_2$" if controller == "passive" else f"{controller}, gain {gain:g}"
+            ax.plot(shift, ratio, "o-" if gain == 1.0 else "s--", ms=3.5, lw=1.3, color=colors.get(controller),
+                    label=label)
+            finite = [pt for pt in points if math.isfinite(pt[1])]
+            if finite:
+                top = max(finite, key=lambda pt: pt[1])
+                worst.append({"controller": controller, "damping_gain": gain, "worst_amplitude_ratio": top[1],
+                              "at_frequency_shift_percent": top[0], "at_bridge_frequency_hz": top[2]})
+        ax.set_xlabel("bridge frequency shift by modal mass change, $k_1$ kept [%]")
+        ax.set_ylabel(r"max over frequency of $X_1 k_1 / F_w$ (eq. 27) [-]")
+        ax.set_title("Robustness to detuning: FRF maximum of the MR-STMD (designed for the nominal bridge)")
+        ax.legend(ncol=2)
+        fig.tight_layout()
+        fig.savefig(out / "robustness.png")
+        plt.close(fig)
+    return {"worst_case": worst}
+
+
+FIGURES = {"robustness": robustness_figure}
+
+
+# ---------------------------------------------------------------------------------------------
+# Command line
+# ---------------------------------------------------------------------------------------------
+
+
+def _sweep_command(args) -> int:
+    from twin.jobs import available_workers
+
+    definition = load_sweep(args.sweep, quick=args.quick, grid=args.grid)
+    workers = args.workers if args.workers is not None else available_workers()
+    total = len(expand(definition))
+    done = []
+    try:
+        run = run_sweep(definition, Path(args.out), workers=workers, scheduler=args.scheduler,
+                        on_point=lambda n, _: done.append(n))
+    except KeyboardInterrupt:
+        print(f"twin sweep: interrupted; {len(done)} new points saved in {args.out}/points, "
+              "rerun the same command to resume", file=sys.stderr)
+        return 130
+    except SweepError as error:
+        print(f"twin sweep: {error}", file=sys.stderr)
+        return 1
+    print(f"sweep {definition.name}: {total} points ({run.computed} computed, {run.reused} reused) in "
+          f"{run.wall_time_s:.1f} s -> {args.out}/results.csv")
+    return 0
+
+
+def add_sweep_parser(commands) -> None:
+    """Adds ``twin sweep`` to the subcommands of the ``twin`` parser."""
+    names = ", ".join(builtin_sweeps())
+    parser = commands.add_parser("sweep", help="parameter sweep in parallel, resumable: points/*.json, results.csv")
+    parser.add_argument("sweep", help=f"built-in sweep ({names}) or a sweep .toml file")
+    parser.add_argument("--out", required=True, help="result folder (an existing one is resumed)")
+    parser.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    parser.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786 "
+                                                          "(runs the points on that cluster)")
+    parser.add_argument("--quick", action="store_true", help="the sweep's coarse grid")
+    parser.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
+                        help="add or replace a grid axis (also KEY=START:STOP:STEP, stop included); repeatable")
+    parser.set_defaults(handler=_sweep_command)
