@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import psutil
@@ -37,11 +38,19 @@ frequency_shift = [-0.1, 0.0, 0.1]
 ROOT = Path(__file__).resolve().parent.parent
 
 
-@pytest.fixture
-def tiny(tmp_path):
-    path = tmp_path / "tiny.toml"
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    path = tmp_path_factory.mktemp("definition") / "tiny.toml"
     path.write_text(TINY)
     return load_sweep(str(path))
+
+
+@pytest.fixture(scope="module")
+def serial_csv(tiny, tmp_path_factory):
+    """results.csv of the tiny sweep run point after point in this process: the reference."""
+    out = tmp_path_factory.mktemp("serial")
+    assert run_sweep(tiny, out, workers=1).computed == 6
+    return (out / "results.csv").read_text()
 
 
 def test_grid_expansion_and_point_identity(tiny):
@@ -56,16 +65,14 @@ def test_grid_expansion_and_point_identity(tiny):
     assert [point_key("frf", p) for p in as_integer] == [point_key("frf", p) for p in as_float]
 
 
-def test_one_and_two_workers_and_dask_give_identical_files(tiny, tmp_path):
+def test_one_and_two_workers_and_dask_give_identical_files(tiny, serial_csv, tmp_path):
     from distributed import LocalCluster
 
-    serial = run_sweep(tiny, tmp_path / "serial", workers=1)
     parallel = run_sweep(tiny, tmp_path / "parallel", workers=2)
     with LocalCluster(processes=True, n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
         on_dask = run_sweep(tiny, tmp_path / "dask", scheduler=cluster)
-    assert serial.computed == parallel.computed == on_dask.computed == 6
-    text = (tmp_path / "serial" / "results.csv").read_text()
-    assert text == (tmp_path / "parallel" / "results.csv").read_text() == (tmp_path / "dask" / "results.csv").read_text()
+    assert parallel.computed == on_dask.computed == 6
+    assert serial_csv == (tmp_path / "parallel" / "results.csv").read_text() == (tmp_path / "dask" / "results.csv").read_text()
     pids = {json.loads(p.read_text())["pid"] for p in (tmp_path / "dask" / "points").glob("*.json")}
     assert os.getpid() not in pids  # the points really ran in the cluster's workers
 
@@ -93,8 +100,7 @@ def test_a_frequency_shift_is_a_modal_mass_change_with_k1_kept(tmp_path):
     assert result["max_amplitude_ratio"] == pytest.approx(exact.max(), rel=5e-3)
 
 
-def test_resume_after_ctrl_c_redoes_nothing_and_loses_nothing(tiny, tmp_path):
-    reference = run_sweep(tiny, tmp_path / "reference")
+def test_resume_after_ctrl_c_redoes_nothing_and_loses_nothing(tiny, serial_csv, tmp_path):
 
     def interrupt_after_two(done, total):
         if done == 2:
@@ -106,26 +112,25 @@ def test_resume_after_ctrl_c_redoes_nothing_and_loses_nothing(tiny, tmp_path):
     assert not (tmp_path / "resumed" / "results.csv").exists()
     resumed = run_sweep(tiny, tmp_path / "resumed")
     assert (resumed.computed, resumed.reused) == (4, 2)
-    assert (tmp_path / "resumed" / "results.csv").read_text() == (tmp_path / "reference" / "results.csv").read_text()
+    assert (tmp_path / "resumed" / "results.csv").read_text() == serial_csv
     assert run_sweep(tiny, tmp_path / "resumed").computed == 0
 
 
-def test_a_killed_worker_loses_no_point(tiny, tmp_path):
+def test_a_killed_worker_loses_no_point(tiny, serial_csv, tmp_path):
     """SIGKILL one of the two local worker processes after the first point: the pool is restarted for the
-    unfinished points and the results equal a serial run."""
+    unfinished points and the results equal a serial run. (The workers are forked by the forkserver.)"""
     killed = []
 
     def kill_a_worker(done, total):
         if not killed:
-            children = psutil.Process().children(recursive=True)
-            workers = [c for c in children if "spawn" in " ".join(c.cmdline())]
+            servers = [c for c in psutil.Process().children() if "forkserver" in " ".join(c.cmdline())]
+            workers = [w for server in servers for w in server.children()]  # the pool's processes
             workers[0].kill()
             killed.append(workers[0].pid)
 
     run = run_sweep(tiny, tmp_path / "killed", workers=2, on_point=kill_a_worker)
     assert killed and run.computed == 6
-    serial = run_sweep(tiny, tmp_path / "serial", workers=1)
-    assert (tmp_path / "killed" / "results.csv").read_text() == (tmp_path / "serial" / "results.csv").read_text()
+    assert (tmp_path / "killed" / "results.csv").read_text() == serial_csv
 
 
 def test_cli_ctrl_c_then_resume(tmp_path):
@@ -138,17 +143,28 @@ def test_cli_ctrl_c_then_resume(tmp_path):
     process = subprocess.Popen(command, env=env, stderr=subprocess.PIPE, text=True)
     points = out / "points"
     while process.poll() is None and not (points.exists() and any(points.glob("*.json"))):
-        pass
+        time.sleep(0.02)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
     saved = len(list(points.glob("*.json")))
-    if process.returncode == 130:
-        assert "rerun the same command to resume" in stderr
-        assert 1 <= saved < 6
+    # The signal comes within 20 ms of the first point file; the five other points take > 0.3 s.
+    assert process.returncode == 130 and "rerun the same command to resume" in stderr
+    assert 1 <= saved < 6
     finished = subprocess.run(command, env=env, capture_output=True, text=True, timeout=120)
     assert finished.returncode == 0, finished.stderr
     assert f"({6 - saved} computed, {saved} reused)" in finished.stdout
     assert len(list(points.glob("*.json"))) == 6
+
+
+def test_a_scenario_swept_by_its_dotted_keys(tmp_path):
+    """A scenario as the sweep: the grid keys are its dotted keys. Physics: with the same passive TMD, a
+    lower damping gain lets the MR-STMD stroke more (0.7 c2 against 1.0 c2, 2 s from rest at f1)."""
+    definition = load_sweep("passive_nominal", grid=["controller.damping_gain=1.0,0.7", "duration_s=2"])
+    assert definition.kind == "scenario" and len(expand(definition)) == 2
+    run = run_sweep(definition, tmp_path / "out")
+    full, reduced = (row["results"] for row in run.rows)
+    assert reduced["max_abs_stroke_m"] > full["max_abs_stroke_m"]
+    assert full["damper_dissipated_energy_j"] > 0 and reduced["damper_dissipated_energy_j"] > 0
 
 
 def test_bad_input_writes_nothing(tmp_path, capsys):

@@ -29,7 +29,7 @@ so the numbers do not depend on the number of workers or on the order in which t
 ``DIR/results.csv`` (grid order) and ``DIR/summary.json`` are written when every point is done.
 
 Execution: in this process (``workers=1``), in local processes (``concurrent.futures`` with the
-``spawn`` start method; a pool whose worker dies is restarted for the unfinished points, at most
+``forkserver`` start method; a pool whose worker dies is restarted for the unfinished points, at most
 three times), or on a Dask distributed cluster (``scheduler``: an address such as
 ``tcp://host:8786``, or a ``Cluster``/``Client`` object), which retries lost tasks itself.
 """
@@ -217,8 +217,51 @@ def _frf_validate(parameters: dict) -> dict:
     return parameters
 
 
+def _scenario_split(parameters: dict) -> tuple[str, dict]:
+    parameters = dict(parameters)
+    name = parameters.pop("scenario", None)
+    if not isinstance(name, str):
+        raise ParameterError(f"scenario = {name!r} is out of range; allowed: a built-in scenario name or a .toml file "
+                             "(the 'scenario' key of the sweep's [base])")
+    return name, parameters
+
+
+def _scenario_validate(parameters: dict) -> dict:
+    """Returns the point's parameters (the scenario's file as an absolute path); raises ParameterError
+    for an unknown scenario or a bad dotted key, through :func:`twin.scenarios.load_scenario`."""
+    from twin.scenarios import load_scenario
+
+    name, overrides = _scenario_split(parameters)
+    load_scenario(name, overrides)
+    if name.endswith(".toml") or Path(name).is_file():
+        name = str(Path(name).resolve())
+    return {"scenario": name} | dict(sorted(overrides.items()))
+
+
+SCENARIO_RESULTS = ("natural_frequency_hz", "max_abs_x1_m", "rms_x1_m", "max_abs_stroke_m", "rms_stroke_m",
+                    "max_abs_damper_force_n", "damper_dissipated_energy_j", "disturbing_force_work_j")
+
+
+def scenario_point(parameters: dict) -> dict:
+    """Runs one scenario (``twin.run.run_scenario``) with the point's dotted-key overrides; returns
+    ``twin.run.measures`` and the bridge's natural frequency at the start; NaN and the error's text
+    if the twin diverges."""
+    from twin.run import measures, run_scenario
+    from twin.scenarios import load_scenario
+    from twin.simulation import SimulationError
+
+    name, overrides = _scenario_split(parameters)
+    scenario = load_scenario(name, overrides)
+    frequency = float(scenario.natural_frequency(0.0))
+    try:
+        return {"natural_frequency_hz": frequency} | measures(run_scenario(scenario))
+    except SimulationError as error:
+        return dict.fromkeys(SCENARIO_RESULTS, math.nan) | {"natural_frequency_hz": frequency, "error": str(error)}
+
+
 #: kind -> (validate(parameters) -> normalised parameters, run(parameters) -> results, result columns)
-TASKS = {"frf": (_frf_validate, frf_point, FRF_RESULTS)}
+TASKS = {"frf": (_frf_validate, frf_point, FRF_RESULTS),
+         "scenario": (_scenario_validate, scenario_point, SCENARIO_RESULTS)}
 
 
 def run_point(kind: str, parameters: dict) -> dict:
@@ -283,12 +326,22 @@ def load_sweep(name_or_file: str, *, quick: bool = False, grid: list[str] | None
     """
     builtins = builtin_sweeps()
     path = builtins.get(name_or_file, Path(name_or_file))
-    if not path.is_file():
-        raise ParameterError(f"sweep {name_or_file!r} is unknown; allowed: {', '.join(builtins)} or a .toml file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise ParameterError(f"sweep file {str(path)!r} is not valid TOML: {error}") from None
+    data = None
+    if path.is_file():
+        try:
+            data = tomllib.loads(path.read_text())
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+            raise ParameterError(f"sweep file {str(path)!r} is not valid TOML: {error}") from None
+    if data is None or not ({"kind", "grid"} & set(data)):
+        # Not a sweep: a scenario (built-in or file), swept over the --grid axes by its dotted keys.
+        from twin.scenarios import list_scenarios
+
+        scenarios = [name for name, _ in list_scenarios()]
+        if data is None and name_or_file not in scenarios:
+            raise ParameterError(f"sweep {name_or_file!r} is unknown; allowed: {', '.join(builtins)}, a scenario "
+                                 f"({', '.join(scenarios)}) or a .toml file")
+        data = {"kind": "scenario", "base": {"scenario": name_or_file},
+                "description": f"scenario {name_or_file} over the --grid axes"}
     allowed = {"description", "kind", "figure", "base", "grid", "quick"}
     unknown = sorted(set(data) - allowed)
     if unknown:
@@ -312,7 +365,7 @@ def load_sweep(name_or_file: str, *, quick: bool = False, grid: list[str] | None
     figure = data.get("figure")
     if figure is not None and figure not in FIGURES:
         raise ParameterError(f"figure = {figure!r} is unknown; allowed: {', '.join(FIGURES)}")
-    definition = SweepDefinition(name=path.stem, kind=kind, base=base, axes=list(axes.items()),
+    definition = SweepDefinition(name=Path(name_or_file).stem, kind=kind, base=base, axes=list(axes.items()),
                                  description=data.get("description", ""), figure=figure, quick=quick)
     expand(definition)  # validates every point before anything is written
     return definition
@@ -362,12 +415,22 @@ def _read_point(path: Path):
         return None  # absent, or not ours: the point is run again
 
 
+@functools.cache
+def _process_context():
+    """Returns the 'forkserver' start method with the twin preloaded: workers fork from a clean,
+    single-threaded server process (never from this one, which may hold Dask's or tqdm's threads) and
+    start without re-importing mujoco and scipy."""
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["twin.sweep", "twin.jobs", "twin.run"])
+    return context
+
+
 def _run_local(kind, pending: dict, workers: int, on_result) -> None:
     remaining = dict(pending)
     for _ in range(_RETRIES):
         if not remaining:
             return
-        context = multiprocessing.get_context("spawn")  # no fork of a process that may hold threads
+        context = _process_context()
         pool = ProcessPoolExecutor(max_workers=min(workers, len(remaining)), mp_context=context)
         try:
             futures = {pool.submit(run_point, kind, remaining[key]): key for key in remaining}
@@ -597,7 +660,8 @@ def add_sweep_parser(commands) -> None:
     """Adds ``twin sweep`` to the subcommands of the ``twin`` parser."""
     names = ", ".join(builtin_sweeps())
     parser = commands.add_parser("sweep", help="parameter sweep in parallel, resumable: points/*.json, results.csv")
-    parser.add_argument("sweep", help=f"built-in sweep ({names}) or a sweep .toml file")
+    parser.add_argument("sweep", help=f"built-in sweep ({names}), a sweep .toml file, or a scenario (built-in name or "
+                                      ".toml file) swept over the --grid axes, whose keys are its dotted keys")
     parser.add_argument("--out", required=True, help="result folder (an existing one is resumed)")
     parser.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     parser.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786 "
