@@ -81,42 +81,30 @@ def test_viscous_action_reproduces_the_passive_controller_run():
 
 
 def test_mean_reward_is_minus_the_squared_amplitude_ratio_of_the_closed_form():
-    """Passive TMD (c2 xdot_d, F0 = 0) at 3.0 Hz on the MuJoCo twin: over whole periods of the steady
-    state, -mean(reward) = (X1 k1 / Fw)^2 of the exact sampled-data closed form (1 kHz hold).
+    """Passive TMD (c2 xdot_d, F0 = 0) at 3.0 Hz: over whole periods of the steady state, -mean(reward)
+    = (X1 k1 / Fw)^2 of the exact sampled-data closed form (1 kHz hold). On the modal plant, which
+    integrates the zero-order hold exactly (the MuJoCo twin follows the agent's force tick for tick as
+    the passive controller's run, test above, and agrees with this closed form to 1.5e-3:
+    docs/validation.txt); 14 s of the twin at one tick per step would cost several seconds of test time.
 
-    Tolerance 5e-3: the validation target of twin against that closed form (docs/validation.txt
-    measures <= 1.5e-3). The window starts at 8 s; the slowest free mode of the passive TMD (sigma =
-    0.75 1/s) has decayed by exp(-sigma 8 s) < 3e-3 by then (checked below from the modal model's
-    eigenvalues), so the start-up transient contributes less than that to the ratio.
+    Tolerance 3e-3: the window starts at 8 s, when the slowest free mode of the passive TMD (sigma =
+    0.75 1/s, from the modal model's eigenvalues below) has decayed to exp(-sigma 8 s) < 3e-3 of its
+    start, so the start-up transient contributes less than that to the ratio.
     """
     f, duration, start = 3.0, 14.0, 8.0
-    steps = run_episode(make(frequency_hz=f, episode_duration=duration, max_force=1e3),
+    steps = run_episode(make(frequency_hz=f, episode_duration=duration, plant="modal", max_force=1e3),
                         lambda obs: np.array([C2 * obs["stroke_velocity"]]))
     rewards = np.array([s.reward for s in steps[1:]])
     window = rewards[int(round(start / 1e-3)):]  # 6 s = 18 whole periods at 3 Hz
-    twin_ratio = math.sqrt(-window.mean())
     bridge, tmd = BRIDGE_PRESETS["nominal"], TmdParameters()
     exact = modal.sampled_amplitude_ratio(f, bridge, tmd, passive_damping=C2, control_period=1e-3)
-    assert twin_ratio == pytest.approx(exact, rel=5e-3)
+    assert math.sqrt(-window.mean()) == pytest.approx(exact, rel=3e-3)
 
     mass, damping, stiffness = modal.modal_matrices(bridge, tmd, passive_damping=C2)
     n = mass.shape[0]
     system = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(mass, stiffness), -np.linalg.solve(mass, damping)]])
     slowest_decay = -np.linalg.eigvals(system).real.max()
     assert math.exp(-slowest_decay * start) < 3e-3
-
-
-def test_modal_plant_gives_the_same_physics():
-    """The same passive agent on the modal simplification (exact ZOH integration): the steady deck
-    amplitude of the closed form; the window (the last 19 periods, from 8.06 s) starts after the
-    transient has decayed below 3e-3 as in the previous test."""
-    f = 3.2
-    steps = run_episode(make(frequency_hz=f, episode_duration=14.0, plant="modal", max_force=1e3),
-                        lambda obs: np.array([C2 * obs["stroke_velocity"]]))
-    window = np.array([s.reward for s in steps[1:]])[-int(round(19 / f / 1e-3)):]
-    exact = modal.sampled_amplitude_ratio(f, BRIDGE_PRESETS["nominal"], TmdParameters(), passive_damping=C2,
-                                          control_period=1e-3)
-    assert math.sqrt(-window.mean()) == pytest.approx(exact, rel=5e-3)
 
 
 def test_clipped_action_and_ideal_damper_physics():
@@ -152,3 +140,21 @@ def test_bad_arguments_name_the_value():
         make(control_decimation=0)
     with pytest.raises(ParameterError, match="force_amplitude = 0 N"):
         make(force_amplitude=0.0)
+
+
+def test_a_scenario_runs_with_the_agent_as_its_controller():
+    """On a scenario the agent replaces the scenario's controller: an agent applying the scenario's own
+    passive law c xdot_d reproduces ``twin.run.run_scenario`` (the same plant, excitation and damper)."""
+    from twin.run import run_scenario
+    from twin.scenarios import load_scenario, make_controller
+
+    scenario = load_scenario("passive_nominal", {"duration_s": 1.0})
+    damping = make_controller(scenario).damping
+    env = make(scenario=scenario, max_force=1e3)
+    assert env.steps_per_episode == 1000 and "excitation_phase" in env.observation_spec()
+    steps = run_episode(env, lambda obs: np.array([damping * obs["stroke_velocity"]]))
+    reference = run_scenario(scenario).record
+    env_x1 = np.array([float(s.observation["deck_displacement"]) for s in steps[:-1]])
+    assert np.max(np.abs(env_x1 - reference.deck_displacement)) < 1e-9 * np.abs(reference.deck_displacement).max()
+    with pytest.raises(ParameterError, match="locks the MR-STMD"):
+        make(scenario="free_decay_locked")

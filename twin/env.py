@@ -127,7 +127,7 @@ class MrStmdEnv(dm_env.Environment):
                  force_amplitude: float, frequency_hz: float | None, frequency_band: tuple[float, float] | None,
                  episode_duration: float, control_decimation: int, max_force: float,
                  reference_displacement: float | None, observe_excitation: bool, plant: str, seed,
-                 tmd: TmdParameters, shaker: ShakerParameters, settings: SimulationSettings):
+                 tmd: TmdParameters, shaker: ShakerParameters, settings: SimulationSettings, scenario=None):
         if plant not in PLANTS:
             raise ParameterError(f"plant = {plant!r} is unknown; allowed: {', '.join(PLANTS)}")
         if damper not in DAMPER_MODELS:
@@ -135,8 +135,32 @@ class MrStmdEnv(dm_env.Environment):
         if int(control_decimation) != control_decimation or not 1 <= control_decimation <= 10_000:
             raise ParameterError(f"control_decimation = {control_decimation!r} is out of range; "
                                  "allowed: integer 1 to 10000")
-        self.bridge = bridge_preset(bridge)
-        self.force_amplitude = require_finite("force_amplitude", force_amplitude, "N", minimum=0, maximum=1e6)
+        self.scenario, self.excitation = scenario, None
+        if scenario is not None:
+            from twin.scenarios import make_excitation
+
+            if plant != "twin":
+                raise ParameterError(f"plant = {plant!r} is out of range with a scenario; allowed: twin")
+            if scenario.locked:
+                raise ParameterError(f"scenario {scenario.name!r} locks the MR-STMD (controller 'none'); allowed: a "
+                                     "scenario whose MR-STMD moves")
+            bridge, damper, tmd, shaker, settings = None, scenario.damper, scenario.tmd, scenario.shaker, scenario.settings
+            damper_parameters = dict(scenario.damper_options) | (damper_parameters or {})
+            residual_force = damper_parameters.pop("residual_force", residual_force)
+            self.excitation = make_excitation(scenario)
+            force_amplitude = getattr(self.excitation, "amplitude", 0.0)
+            if reference_displacement is None and force_amplitude == 0:
+                initial = abs(getattr(self.excitation, "initial_deck_displacement", 0.0) or 0.0)
+                if initial == 0:
+                    raise ParameterError(f"reference_displacement = None is out of range for scenario "
+                                         f"{scenario.name!r} (no harmonic amplitude); allowed: a displacement > 0 m")
+                reference_displacement = initial
+            observe_excitation = observe_excitation and hasattr(self.excitation, "phase")
+            episode_duration = scenario.duration if episode_duration is None else episode_duration
+        self.bridge = scenario.bridge if scenario is not None else bridge_preset(bridge)
+        episode_duration = 30.0 if episode_duration is None else episode_duration
+        self.force_amplitude = require_finite("force_amplitude", force_amplitude, "N", minimum=0, maximum=1e9,
+                                              strict_minimum=scenario is None)
         self.control_decimation = int(control_decimation)
         self.step_duration = self.control_decimation * settings.control_period
         require_finite("episode_duration", episode_duration, "s", minimum=self.step_duration * (1 - 1e-9),
@@ -167,7 +191,11 @@ class MrStmdEnv(dm_env.Environment):
             bounds, self.action_unit = tuple(getattr(damper_class, "command_range", _CURRENT_RANGE)), "A"
         self.damper = damper_class(**parameters)
         self.controller = HeldCommand()
-        if plant == "twin":
+        if scenario is not None:
+            from twin.scenarios import build_plant
+
+            self.plant = build_plant(scenario, controller=self.controller, damper=self.damper)
+        elif plant == "twin":
             from twin.simulation import TwinPlant
 
             self.plant = TwinPlant(self.bridge, tmd, shaker, settings, self.controller, self.damper)
@@ -195,8 +223,11 @@ class MrStmdEnv(dm_env.Environment):
 
     def reset(self) -> dm_env.TimeStep:
         """Starts an episode from rest: draws the excitation frequency, resets the plant (phase 0)."""
-        self.episode_frequency_hz = (self.frequency_hz if self.frequency_hz is not None
-                                     else float(self._rng.uniform(*self.frequency_band)))
+        if self.excitation is not None:
+            self.episode_frequency_hz = math.nan  # the scenario's excitation sets it, at every instant
+        else:
+            self.episode_frequency_hz = (self.frequency_hz if self.frequency_hz is not None
+                                         else float(self._rng.uniform(*self.frequency_band)))
         self.plant.reset()
         self._step_count = 0
         self._reset_next_step = False
@@ -209,7 +240,10 @@ class MrStmdEnv(dm_env.Environment):
         command = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0],
                                 self._action_spec.minimum[0], self._action_spec.maximum[0]))
         self.controller.command = command
-        record = self.plant.run(self.episode_frequency_hz, self.force_amplitude, self.step_duration)
+        if self.excitation is not None:
+            record = self.plant.run_excitation(self.excitation, self.step_duration)
+        else:
+            record = self.plant.run(self.episode_frequency_hz, self.force_amplitude, self.step_duration)
         x1 = record.deck_displacement / self.reference_displacement
         reward = -2.0 * float(np.mean(x1 * x1))
         self._step_count += 1
@@ -236,6 +270,9 @@ class MrStmdEnv(dm_env.Environment):
             x1, xd, vd = (float(sensors[built.sensor_deck_displacement]), float(sensors[built.sensor_stroke]),
                           float(sensors[built.sensor_stroke_velocity]))
             phase = plant.phase
+            if self.excitation is not None and self.observe_excitation:
+                phi, angular = self.excitation.phase(plant.time)
+                phase, omega = float(phi), float(angular)
         else:
             state, n = plant.state, plant.ndof
             x1, xd, vd = float(state[0]), float(state[1]), float(state[n + 1])
@@ -249,10 +286,10 @@ class MrStmdEnv(dm_env.Environment):
 def make(*, bridge: str = "nominal", damper: str = "ideal", residual_force: float = 0.0,
          damper_parameters: dict | None = None, force_amplitude: float = DEFAULT_FORCE_AMPLITUDE,
          frequency_hz: float | None = None, frequency_band: tuple[float, float] | None = None,
-         episode_duration: float = 30.0, control_decimation: int = 1, max_force: float = _RATED_FORCE,
+         episode_duration: float | None = None, control_decimation: int = 1, max_force: float = _RATED_FORCE,
          reference_displacement: float | None = None, observe_excitation: bool = True, plant: str = "twin",
          seed=None, tmd: TmdParameters | None = None, shaker: ShakerParameters | None = None,
-         settings: SimulationSettings | None = None) -> MrStmdEnv:
+         settings: SimulationSettings | None = None, scenario=None, overrides: dict | None = None) -> MrStmdEnv:
     """Returns the MR-STMD environment (specs, reward and seeding in the module docstring).
 
     Args:
@@ -264,7 +301,8 @@ def make(*, bridge: str = "nominal", damper: str = "ideal", residual_force: floa
       force_amplitude: Fw of the shaker [N].
       frequency_hz: fixed excitation frequency [Hz]; None: drawn at each reset from ``frequency_band``.
       frequency_band: (low, high) [Hz] of that draw; None: the bridge's FRF band.
-      episode_duration: [s] of simulated time per episode (rounded to whole env steps).
+      episode_duration: [s] of simulated time per episode (rounded to whole env steps); None: 30 s, or the
+        scenario's duration.
       control_decimation: control ticks per env step (the action is held over them).
       max_force: bound of the force action [N] (ideal damper); default the rated 40 N.
       reference_displacement: x_ref of the reward [m]; None: Fw / k1.
@@ -272,10 +310,23 @@ def make(*, bridge: str = "nominal", damper: str = "ideal", residual_force: floa
       plant: 'twin' (MuJoCo) or 'modal' (the exact modal simplification; faster, same interface).
       seed: seed of the excitation-frequency draw (int, or anything numpy.random.default_rng takes).
       tmd, shaker, settings: parameter sets (defaults: the prototype, 1 kHz control).
+      scenario: a scenario (built-in name, .toml file or ``twin.scenarios.Scenario``) whose bridge
+        (a drifting modal mass too), MR-STMD, damper, settings and excitation (any type) replace the
+        arguments above; the agent replaces its controller. Then nothing is random (the scenario fixes
+        the excitation), ``excitation_frequency`` / ``excitation_phase`` are observed only for phase-based
+        excitations (harmonic, stepped sine, chirp, drift), and x_ref = amplitude_n / k1 (free decay: the
+        initial displacement).
+      overrides: dotted-key overrides of the scenario (``{"controller.damping_gain": 0.7}``, ...).
     """
+    if scenario is not None and not hasattr(scenario, "excitation"):
+        from twin.scenarios import load_scenario
+
+        scenario = load_scenario(scenario, overrides)
+    elif scenario is not None and overrides:
+        scenario = scenario.override(overrides)
     return MrStmdEnv(bridge=bridge, damper=damper, residual_force=residual_force, damper_parameters=damper_parameters,
                      force_amplitude=force_amplitude, frequency_hz=frequency_hz, frequency_band=frequency_band,
                      episode_duration=episode_duration, control_decimation=control_decimation, max_force=max_force,
                      reference_displacement=reference_displacement, observe_excitation=observe_excitation,
                      plant=plant, seed=seed, tmd=tmd or TmdParameters(), shaker=shaker or ShakerParameters(),
-                     settings=settings or SimulationSettings())
+                     settings=settings or SimulationSettings(), scenario=scenario)
