@@ -478,6 +478,7 @@ class SweepRun:
     reused: int
     wall_time_s: float
     out: Path
+    summary: dict = field(default_factory=dict)
 
 
 def _columns(definition: SweepDefinition, rows: list) -> list:
@@ -572,7 +573,7 @@ def run_sweep(definition: SweepDefinition, out: Path, *, workers: int = 1, sched
     if definition.figure is not None:
         summary |= FIGURES[definition.figure](out, rows)
     _atomic_write(out / "summary.json", json.dumps(_plain(summary), indent=2) + "\n")
-    return SweepRun(rows=rows, computed=len(pending), reused=reused, wall_time_s=wall, out=out)
+    return SweepRun(rows=rows, computed=len(pending), reused=reused, wall_time_s=wall, out=out, summary=summary)
 
 
 def _plain(value):
@@ -594,6 +595,7 @@ def robustness_figure(out: Path, rows: list) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from twin.parameters import DEFAULT_FORCE_AMPLITUDE
     from twin.plots import STYLE
 
     curves = {}
@@ -618,7 +620,12 @@ def robustness_figure(out: Path, rows: list) -> dict:
                               "at_frequency_shift_percent": top[0], "at_bridge_frequency_hz": top[2]})
         ax.set_xlabel("bridge frequency shift by modal mass change, $k_1$ kept [%]")
         ax.set_ylabel(r"max over frequency of $X_1 k_1 / F_w$ (eq. 27) [-]")
-        ax.set_title("Robustness to detuning: FRF maximum of the MR-STMD (designed for the nominal bridge)")
+        forces = sorted({row["parameters"].get("force_amplitude", DEFAULT_FORCE_AMPLITUDE) for row in rows})
+        residual = sorted({(row["parameters"].get("controller", "passive"), row["parameters"].get("residual_force", 0.0))
+                           for row in rows})
+        ax.set_title("FRF maximum as the bridge detunes (MR-STMD designed for the nominal bridge)\n"
+                     f"Fw = {', '.join(f'{f:g}' for f in forces)} N; F0: "
+                     + ", ".join(f"{c} {f0:g} N" for c, f0 in residual), fontsize=8)
         ax.legend(ncol=2)
         fig.tight_layout()
         fig.savefig(out / "robustness.png")
@@ -653,6 +660,9 @@ def _sweep_command(args) -> int:
         return 1
     print(f"sweep {definition.name}: {total} points ({run.computed} computed, {run.reused} reused) in "
           f"{run.wall_time_s:.1f} s -> {args.out}/results.csv")
+    for worst in run.summary.get("worst_case", []):
+        print(f"  {worst['controller']:>7} gain {worst['damping_gain']:g}: worst max X1 k1/Fw = "
+              f"{worst['worst_amplitude_ratio']:.2f} at a frequency shift of {worst['at_frequency_shift_percent']:+.1f} %")
     return 0
 
 
