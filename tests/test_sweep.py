@@ -100,17 +100,18 @@ def test_a_frequency_shift_is_a_modal_mass_change_with_k1_kept(tmp_path):
     assert result["max_amplitude_ratio"] == pytest.approx(exact.max(), rel=5e-3)
 
 
-def test_resume_after_ctrl_c_redoes_nothing_and_loses_nothing(tiny, serial_csv, tmp_path):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_resume_after_ctrl_c_redoes_nothing_and_loses_nothing(tiny, serial_csv, tmp_path, workers):
 
     def interrupt_after_two(done, total):
         if done == 2:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        run_sweep(tiny, tmp_path / "resumed", on_point=interrupt_after_two)
+        run_sweep(tiny, tmp_path / "resumed", workers=workers, on_point=interrupt_after_two)
     assert len(list((tmp_path / "resumed" / "points").glob("*.json"))) == 2
     assert not (tmp_path / "resumed" / "results.csv").exists()
-    resumed = run_sweep(tiny, tmp_path / "resumed")
+    resumed = run_sweep(tiny, tmp_path / "resumed", workers=workers)
     assert (resumed.computed, resumed.reused) == (4, 2)
     assert (tmp_path / "resumed" / "results.csv").read_text() == serial_csv
     assert run_sweep(tiny, tmp_path / "resumed").computed == 0

@@ -131,7 +131,7 @@ def _frf_normalize(parameters: dict) -> dict:
 def _frf_job(parameters: dict):
     """Returns the (validated) FrfJob of an 'frf' point."""
     from twin.frf import SteadyStateCriterion
-    from twin.parameters import BridgeParameters, bridge_preset, default_frequency_range, require_finite
+    from twin.parameters import bridge_preset, default_frequency_range, require_finite
 
     p = dict(parameters)
     shift, mass = p.pop("frequency_shift", None), p.pop("modal_mass", None)
@@ -143,9 +143,7 @@ def _frf_job(parameters: dict):
         mass = preset.modal_stiffness / (preset.angular_frequency * (1 + shift)) ** 2
     if mass is not None:
         require_finite("modal_mass", mass, "kg", minimum=0, maximum=1e9)
-    bridge = preset if mass is None else BridgeParameters(f"{preset.name}, m1 = {mass:.6g} kg", mass,
-                                                          preset.modal_stiffness, preset.damping_ratio)
-    low, high = default_frequency_range(bridge)
+    low, high = default_frequency_range(_with_modal_mass(preset, mass))
     p.setdefault("fmin", low)
     p.setdefault("fmax", high)
     p["workers"] = 1  # inside a point: the same warm-started stepped sine whatever the sweep's workers
@@ -158,6 +156,15 @@ def _frf_job(parameters: dict):
     return job
 
 
+def _with_modal_mass(preset, mass: float | None):
+    """Returns the bridge preset with another modal mass m1 [kg] (k1 and zeta1 kept); None: the preset."""
+    from twin.parameters import BridgeParameters
+
+    if mass is None:
+        return preset
+    return BridgeParameters(f"{preset.name}, m1 = {mass:.6g} kg", mass, preset.modal_stiffness, preset.damping_ratio)
+
+
 @functools.cache
 def _modal_mass_job_class():
     """Returns an FrfJob subclass whose bridge is a preset with another modal mass (k1 and zeta1 kept).
@@ -165,7 +172,7 @@ def _modal_mass_job_class():
     Built on first use, so that ``import twin.sweep`` (done by the CLI's parser) stays light.
     """
     from twin.jobs import FrfJob
-    from twin.parameters import BridgeParameters, bridge_preset
+    from twin.parameters import bridge_preset
 
     @dataclass(frozen=True)
     class ModalMassFrfJob(FrfJob):
@@ -173,11 +180,7 @@ def _modal_mass_job_class():
 
         @property
         def bridge_parameters(self):
-            preset = bridge_preset(self.bridge)
-            if self.modal_mass is None:
-                return preset
-            return BridgeParameters(f"{preset.name}, m1 = {self.modal_mass:.6g} kg", self.modal_mass,
-                                    preset.modal_stiffness, preset.damping_ratio)
+            return _with_modal_mass(bridge_preset(self.bridge), self.modal_mass)
 
     return ModalMassFrfJob
 
