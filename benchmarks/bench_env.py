@@ -2,7 +2,7 @@
 
     python benchmarks/bench_env.py
 
-Prints microseconds per control tick for: the plant's own loop (one ``TwinPlant.run`` of 10 s), the
+Prints microseconds per control tick for: the plant's own loop (one ``TwinPlant.run`` of 6 s, best of 7), the
 environment at 1, 10 and 100 ticks per step, one 1-tick ``TwinPlant.run`` call (its fixed cost), and
 the part of that cost spent in ``TwinPlant._check``'s loop over ``MjData.warning``.
 """
@@ -25,11 +25,11 @@ from twin.simulation import TwinPlant  # noqa: E402
 
 
 def per_tick_of_env(decimation: int, ticks: int = 6000) -> float:
-    """Returns the wall time per control tick [us] of an episode of ``ticks`` ticks (best of 3)."""
+    """Returns the wall time per control tick [us] of an episode of ``ticks`` ticks (best of 5)."""
     env = make(frequency_hz=3.0, episode_duration=ticks * 1e-3, control_decimation=decimation)
     action = np.zeros(1)
     best = float("inf")
-    for _ in range(3):
+    for _ in range(5):
         step = env.reset()
         start = time.perf_counter()
         while not step.last():
@@ -41,13 +41,13 @@ def per_tick_of_env(decimation: int, ticks: int = 6000) -> float:
 def main() -> None:
     plant = TwinPlant(BRIDGE_PRESETS["nominal"], TmdParameters(), ShakerParameters(), SimulationSettings(),
                       NoControl(), IdealDamper())
-    own = min(timeit.repeat(lambda: (plant.reset(), plant.run(3.0, 230.0, 10.0)), number=1, repeat=3)) / 10_000 * 1e6
+    own = min(timeit.repeat(lambda: (plant.reset(), plant.run(3.0, 230.0, 6.0)), number=1, repeat=7)) / 6000 * 1e6
     plant.reset()
     one_call = min(timeit.repeat(lambda: plant.run(3.0, 230.0, 1e-3), number=500, repeat=3)) / 500 * 1e6
     data = plant.data
     warning_loop = min(timeit.repeat(lambda: [w.number for w in data.warning], number=2000, repeat=3)) / 2000 * 1e6
     vectorised = min(timeit.repeat(lambda: data.warning.number.any(), number=2000, repeat=3)) / 2000 * 1e6
-    print(f"twin's own loop (10 s in one run call):   {own:8.1f} us/tick   1.0x")
+    print(f"twin's own loop (6 s in one run call):    {own:8.1f} us/tick   1.0x")
     for decimation in (1, 10, 100):
         cost = per_tick_of_env(decimation)
         print(f"env, control_decimation = {decimation:3d}:           {cost:8.1f} us/tick  {cost / own:5.1f}x")
