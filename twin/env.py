@@ -181,7 +181,8 @@ class MrStmdEnv(dm_env.Environment):
         self.seed = seed
 
         damper_class = DAMPER_MODELS[damper]
-        self.command_kind = getattr(damper_class, "command_kind", "force")
+        # The ideal damper takes a desired force; any other model (the real MR damper) a current.
+        self.command_kind = getattr(damper_class, "command_kind", "force" if damper == "ideal" else "current")
         if self.command_kind == "force":
             parameters = {"residual_force": residual_force} | (damper_parameters or {})
             require_finite("max_force", max_force, "N", minimum=0)
