@@ -3,8 +3,7 @@
     python benchmarks/bench_env.py
 
 Prints microseconds per control tick for: the plant's own loop (one ``TwinPlant.run`` of 6 s, best of 7), the
-environment at 1, 10 and 100 ticks per step, one 1-tick ``TwinPlant.run`` call (its fixed cost), and
-the part of that cost spent in ``TwinPlant._check``'s loop over ``MjData.warning``.
+environment at 1, 10 and 100 ticks per step, and one 1-tick ``TwinPlant.run`` call (its fixed cost).
 """
 
 from __future__ import annotations
@@ -44,16 +43,11 @@ def main() -> None:
     own = min(timeit.repeat(lambda: (plant.reset(), plant.run(3.0, 230.0, 6.0)), number=1, repeat=7)) / 6000 * 1e6
     plant.reset()
     one_call = min(timeit.repeat(lambda: plant.run(3.0, 230.0, 1e-3), number=500, repeat=3)) / 500 * 1e6
-    data = plant.data
-    warning_loop = min(timeit.repeat(lambda: [w.number for w in data.warning], number=2000, repeat=3)) / 2000 * 1e6
-    vectorised = min(timeit.repeat(lambda: data.warning.number.any(), number=2000, repeat=3)) / 2000 * 1e6
     print(f"twin's own loop (6 s in one run call):    {own:8.1f} us/tick   1.0x")
     for decimation in (1, 10, 100):
         cost = per_tick_of_env(decimation)
         print(f"env, control_decimation = {decimation:3d}:           {cost:8.1f} us/tick  {cost / own:5.1f}x")
     print(f"one 1-tick TwinPlant.run call:             {one_call:8.1f} us")
-    print(f"  of it, the loop over MjData.warning:     {warning_loop:8.1f} us "
-          f"(data.warning.number.any(): {vectorised:.1f} us)")
 
 
 if __name__ == "__main__":

@@ -63,9 +63,9 @@ frequency uniformly from ``frequency_band`` (default: the bridge's FRF band, 2.6
 nominal bridge) unless ``frequency_hz`` fixes it. The plant itself is deterministic, so the same
 seed gives the identical sequence of episodes.
 
-Speed: ``TwinPlant.run`` has a fixed cost per call (record allocation, index look-ups) on top of the
-few microseconds per physics step, so one tick per env step is several times slower than the plant's
-own loop; see ``benchmarks/bench_env.py`` and docs/readme/env_sweep.md for the measured numbers. Use
+Speed: ``TwinPlant.run`` has a fixed cost per call (record allocation, index look-ups, checks) on top
+of the few microseconds per physics step, so one tick per env step is several times slower than the
+plant's own loop; see ``benchmarks/bench_env.py`` and docs/readme/env_sweep.md for the measured numbers. Use
 ``control_decimation`` (e.g. 10: the agent acts at 100 Hz, about 30 actions per period at 3 Hz) to
 amortise it.
 """
