@@ -13,6 +13,7 @@ from pathlib import Path
 from twin.experiment import add_experiment_parser
 from twin.parameters import BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError
 from twin.run import add_run_parser, add_scenarios_parser
+from twin.sweep import add_sweep_parser
 from twin.view import add_view_parser
 
 __all__ = ["main"]
@@ -94,7 +95,6 @@ def build_parser() -> argparse.ArgumentParser:
                             "zero_crossings (the paper's estimator)")
     paper.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
     paper.set_defaults(handler=_paper)
-    add_experiment_parser(commands)
     validate = commands.add_parser("validate", help="validate the twin against the modal simplification")
     validate.add_argument("--out", default="out/validation", help="output folder (default out/validation)")
     validate.add_argument("--df", type=float, default=0.02, help="frequency step of the validation grids [Hz] (default 0.02)")
@@ -103,6 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_parser(commands)  # twin run (twin/run.py)
     add_scenarios_parser(commands)  # twin scenarios (twin/run.py)
     add_view_parser(commands)  # twin view (twin/view.py)
+    add_sweep_parser(commands)  # twin sweep (twin/sweep.py)
+    add_experiment_parser(commands)  # twin experiment (twin/experiment.py)
     return parser
 
 
