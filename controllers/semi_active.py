@@ -359,11 +359,20 @@ class SemiActiveController:
     def _new_half_cycle(self) -> None:
         """A zero crossing of x_d was confirmed: take the new X_d (and omega_w) and recompute."""
         estimator = self.amplitude_estimator
-        self._half_cycles = estimator.half_cycles
-        self._amplitude = estimator.amplitude
-        if self.frequency_estimator is not None:
-            self._omega = self.frequency_estimator.angular_frequency
-        if self._half_cycles >= self.startup_half_cycles:
+        omega = self._omega if self.frequency_estimator is None else self.frequency_estimator.angular_frequency
+        self.apply_estimates(omega, estimator.amplitude, estimator.half_cycles)
+
+    def apply_estimates(self, angular_frequency: float, stroke_amplitude: float, half_cycles: int) -> None:
+        """Takes omega_w [rad/s], X_d [m] and the count of completed half cycles from the estimators and
+        recomputes the law (2)-(6), (22)/(26) and the guard, as at a confirmed zero crossing.
+
+        The controller's own estimators call this; :class:`controllers.vectorised.VectorisedController`
+        runs the same estimators over many simulations at once and calls it for each one whose law changes.
+        """
+        self._half_cycles = half_cycles
+        self._amplitude = stroke_amplitude
+        self._omega = angular_frequency
+        if half_cycles >= self.startup_half_cycles:
             self._corrections_on = True
         self._update_law()
 

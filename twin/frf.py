@@ -27,7 +27,7 @@ from twin.evaluation import cycle_measures
 from twin.parameters import ParameterError, require_finite
 
 __all__ = ["SteadyStateCriterion", "FrfPoint", "FrfResult", "frequency_grid", "stepped_sine", "steady_state_point",
-           "CSV_COLUMNS"]
+           "CSV_COLUMNS", "block_duration", "block_verdict", "window_point"]
 
 CSV_COLUMNS = ("frequency_hz", "amplitude_ratio", "deck_amplitude_m", "stroke_amplitude_m", "damper_force_peak_n",
                "disturbing_force_amplitude_n", "dwell_s", "steady",
@@ -131,44 +131,45 @@ def _amplitude(signal: np.ndarray) -> float:
     return math.sqrt(2.0 * float(np.mean(signal * signal)))
 
 
-def steady_state_point(plant, frequency_hz: float, force_amplitude: float,
-                       criterion: SteadyStateCriterion, stiffness: float) -> tuple[FrfPoint, object]:
-    """Holds one frequency until steady; returns the point and the record of its evaluation window."""
+def block_duration(frequency_hz: float, criterion: SteadyStateCriterion) -> float:
+    """Returns the duration of one block [s]: the whole excitation periods nearest above block_duration."""
     periods = max(1, math.ceil(criterion.block_duration * frequency_hz))
-    block = periods / frequency_hz
+    return periods / frequency_hz
+
+
+def block_verdict(amplitudes: list[float], dwell: float, block: float,
+                  criterion: SteadyStateCriterion) -> tuple[bool, bool]:
+    """Returns (done, steady) after a block: whether to leave the frequency and whether it is steady.
+
+    Args:
+      amplitudes: deck amplitude of every block so far at this frequency [m].
+      dwell: time spent at this frequency [s]; block: the block's duration [s].
+    """
     window = criterion.window_blocks
-    amplitudes, records = [], []
-    dwell = 0.0
-    while True:
-        rec = plant.run(frequency_hz, force_amplitude, block)
-        dwell += block
-        amplitudes.append(_amplitude(rec.deck_displacement))
-        records.append(rec)
-        records = records[-window:]
-        if len(amplitudes) >= window and dwell >= criterion.min_dwell:
-            recent = np.array(amplitudes[-window:])
-            mean = recent.mean()
-            spread = (recent.max() - recent.min()) / mean if mean > 0 else 0.0
-            steady = spread < criterion.tolerance
-            if steady or dwell + block > criterion.max_dwell:
-                break
-    x1 = np.concatenate([r.deck_displacement for r in records])
-    xd = np.concatenate([r.stroke for r in records])
-    force = np.concatenate([r.damper_force for r in records])
-    disturbing = np.concatenate([r.disturbing_force for r in records])
-    deck_amplitude = _amplitude(x1)
-    time = np.concatenate([r.time for r in records])
-    cycle = cycle_measures(time, xd, force, 2 * math.pi * frequency_hz)
-    controller = plant.controller
+    if len(amplitudes) < window or dwell < criterion.min_dwell:
+        return False, False
+    recent = np.array(amplitudes[-window:])
+    mean = recent.mean()
+    spread = (recent.max() - recent.min()) / mean if mean > 0 else 0.0
+    steady = bool(spread < criterion.tolerance)
+    return steady or dwell + block > criterion.max_dwell, steady
+
+
+def window_point(frequency_hz: float, force_amplitude: float, stiffness: float, dwell: float, steady: bool,
+                 time: np.ndarray, deck_displacement: np.ndarray, stroke: np.ndarray, damper_force: np.ndarray,
+                 disturbing_force: np.ndarray, controller) -> FrfPoint:
+    """Returns the FRF point of an evaluation window (whole periods) and the controller's state at its end."""
+    deck_amplitude = _amplitude(deck_displacement)
+    cycle = cycle_measures(time, stroke, damper_force, 2 * math.pi * frequency_hz)
     state = {column: float(getattr(controller, name, math.nan)) for column, name in _CONTROLLER_STATE.items()}
     estimated = getattr(controller, "estimated_frequency", math.nan)
-    point = FrfPoint(
+    return FrfPoint(
         frequency_hz=float(frequency_hz),
         amplitude_ratio=deck_amplitude * stiffness / force_amplitude if force_amplitude > 0 else float("nan"),
         deck_amplitude_m=deck_amplitude,
-        stroke_amplitude_m=_amplitude(xd),
-        damper_force_peak_n=float(np.max(np.abs(force))),
-        disturbing_force_amplitude_n=_amplitude(disturbing),
+        stroke_amplitude_m=_amplitude(stroke),
+        damper_force_peak_n=float(np.max(np.abs(damper_force))),
+        disturbing_force_amplitude_n=_amplitude(disturbing_force),
         dwell_s=dwell,
         steady=bool(steady),
         equivalent_stiffness_n_per_m=cycle["equivalent_stiffness"],
@@ -179,6 +180,27 @@ def steady_state_point(plant, frequency_hz: float, force_amplitude: float,
         guard_active=bool(getattr(controller, "guard_active", False)),
         **state,
     )
+
+
+def steady_state_point(plant, frequency_hz: float, force_amplitude: float,
+                       criterion: SteadyStateCriterion, stiffness: float) -> tuple[FrfPoint, object]:
+    """Holds one frequency until steady; returns the point and the record of its evaluation window."""
+    block = block_duration(frequency_hz, criterion)
+    amplitudes, records = [], []
+    dwell = 0.0
+    while True:
+        rec = plant.run(frequency_hz, force_amplitude, block)
+        dwell += block
+        amplitudes.append(_amplitude(rec.deck_displacement))
+        records.append(rec)
+        records = records[-criterion.window_blocks:]
+        done, steady = block_verdict(amplitudes, dwell, block, criterion)
+        if done:
+            break
+    joined = {name: np.concatenate([getattr(r, name) for r in records])
+              for name in ("time", "deck_displacement", "stroke", "damper_force", "disturbing_force")}
+    point = window_point(frequency_hz, force_amplitude, stiffness, dwell, steady, controller=plant.controller,
+                         **joined)
     return point, records
 
 

@@ -1,0 +1,453 @@
+"""Batch engine of stepped-sine FRFs: many sweeps of the MuJoCo twin stepped together on both cores.
+
+``mujoco.batch.Batch`` steps ``nsim`` simulations of the twin's model on a C thread pool (technotes
+§1.5). Each simulation ("slot") runs one task at a time: a contiguous segment of one stepped-sine curve
+(from rest, warm-started from point to point as in :func:`twin.frf.stepped_sine`), the refinement of
+one peak, or one steady state. Each slot leaves a frequency when *its own* steady-state criterion is
+met, so a slot's dwell and results do not depend on the other slots.
+
+What a slot computes is, operation by operation, what :class:`twin.simulation.TwinPlant` computes for
+the same job (tests/test_batch.py checks the FRF points against TwinPlant's):
+
+* the control tick sees the sensors of the current state: the batch is persistent and every
+  ``step(stage=mjSTAGE_VEL)`` leaves the position and velocity stages (sensors included) computed at
+  the new state, from which the next step continues; this is TwinPlant's ``mj_step1`` -> controller ->
+  ``mj_step2`` split, with the same arithmetic (trajectories are bit-identical on this machine);
+* the controllers are the scalar objects of :mod:`controllers`, run over all slots by
+  :class:`controllers.vectorised.VectorisedController`; the ideal damper (7)-(8) and the shaker's
+  amplifier are the same formulas as ``twin.dampers.IdealDamper`` and ``TwinPlant.run``, over arrays;
+* blocks, dwell, the steady-state verdict and the evaluation window are those of :mod:`twin.frf`
+  (``block_duration``, ``block_verdict``, ``window_point``); peaks are refined with the same bounded
+  scipy search, its objective answered by the slot that holds the peak's task.
+
+Only the ideal damper and a control period equal to the physics step are supported here; everything
+else (the modal plant, other dampers, sub-stepped control) runs on TwinPlant (:func:`supports`).
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+from collections import deque
+from dataclasses import dataclass, field
+
+import mujoco
+from mujoco import batch as mujoco_batch
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from controllers.vectorised import VectorisedController
+from twin.frf import FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, window_point
+from twin.model import build_model
+from twin.parameters import ParameterError
+from twin.simulation import DIVERGENCE_LIMIT, SimulationError
+
+__all__ = ["supports", "run_batch", "BatchTask", "DEFAULT_SLOTS"]
+
+# Simulations stepped together. The per-sim-step cost with two threads falls from 4.6 us at 16 to 4.0 us
+# at 64 and stays there (technotes §1.5 and benchmarks/bench_twin.py).
+DEFAULT_SLOTS = 64
+_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
+_NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
+_TWO_PI = 2 * math.pi
+_RESET = object()
+
+
+def supports(job) -> bool:
+    """Whether the batch engine can run this FrfJob (MuJoCo twin, ideal damper, control at every step,
+    a controller :class:`VectorisedController` runs)."""
+    from twin.jobs import make_controller
+
+    return (job.plant == "twin" and job.damper == "ideal" and job.settings.substeps == 1
+            and VectorisedController.supports(make_controller(job)))
+
+
+@dataclass
+class _Dwell:
+    """A task's request: hold ``frequency_hz`` until steady, starting from rest, a snapshot or (None)
+    where the slot is."""
+
+    frequency_hz: float
+    start: object = None
+    keep_window: bool = False
+
+
+@dataclass
+class _Outcome:
+    point: FrfPoint
+    snapshot: object
+    window: dict | None
+
+
+@dataclass
+class BatchTask:
+    """One steady state of a job at ``frequency_hz`` from rest, whose evaluation window is kept
+    (``outcome.window`` holds time, deck_displacement, stroke, damper_force, disturbing_force)."""
+
+    job: object
+    frequency_hz: float
+    outcome: _Outcome | None = None
+
+
+@dataclass
+class _Curve:
+    job: object
+    label: str
+    frequencies: np.ndarray
+    points: list = field(default_factory=list)
+    snapshots: list = field(default_factory=list)
+    peaks: list = field(default_factory=list)
+    pending: int = 0
+    bar: object = None
+
+
+def _segment(curve: _Curve, start: int, stop: int):
+    """Task: points start..stop-1 of a curve, the first from rest."""
+    for i in range(start, stop):
+        outcome = yield _Dwell(curve.frequencies[i], _RESET if i == start else None)
+        curve.points[i], curve.snapshots[i] = outcome.point, outcome.snapshot
+        if curve.bar is not None:
+            curve.bar.update(1)
+
+
+class _Abort(Exception):
+    pass
+
+
+def _refinement(curve: _Curve, index: int, tolerance: float = 2e-4):
+    """Task: the bounded scalar search of twin.frf._refine around grid point ``index``, every evaluation
+    from the state saved at that point. scipy's search runs in a helper thread; each objective call
+    is answered by this task's slot."""
+    requests, answers = queue.Queue(), queue.Queue()
+    evaluated = {}
+    done = object()
+    snapshot = curve.snapshots[index]
+
+    def objective(f):
+        requests.put(f)
+        point = answers.get()
+        if point is None:
+            raise _Abort
+        evaluated[f] = point
+        return -point.amplitude_ratio
+
+    def search():
+        try:
+            minimize_scalar(objective, bounds=(curve.frequencies[index - 1], curve.frequencies[index + 1]),
+                            method="bounded", options={"xatol": tolerance})
+        except _Abort:
+            pass
+        finally:
+            requests.put(done)
+
+    thread = threading.Thread(target=search, daemon=True)
+    thread.start()
+    try:
+        while (f := requests.get()) is not done:
+            outcome = yield _Dwell(float(f), snapshot)
+            answers.put(outcome.point)
+    finally:
+        answers.put(None)
+        thread.join()
+    curve.peaks.append(max(evaluated.values(), key=lambda p: p.amplitude_ratio))
+
+
+def _single(task: BatchTask):
+    task.outcome = yield _Dwell(task.frequency_hz, _RESET, keep_window=True)
+
+
+class _Engine:
+    """The slots, their batch and the step loop (one SimulationSettings for all jobs)."""
+
+    def __init__(self, settings, slots: int, nthread: int):
+        self.settings = settings
+        self.slots = slots
+        self.nthread = nthread
+        self._built = {}
+        self.batch = None
+
+    def built(self, job):
+        key = (job.bridge_parameters, job.tmd, job.shaker, job.controller == "none")
+        if key not in self._built:
+            self._built[key] = build_model(job.bridge_parameters, job.tmd, job.shaker, job.settings,
+                                           locked=job.controller == "none")
+        return self._built[key]
+
+    def run(self, tasks: deque) -> None:
+        """Runs every task of the queue (tasks may append more) to completion."""
+        from twin.jobs import make_controller
+
+        n = min(self.slots, len(tasks))
+        first = tasks[0][0]
+        built = self.built(first)
+        model = built.model
+        b = mujoco_batch.Batch(model, nsim=n, nthread=self.nthread, persistent=True)
+        self.batch = b
+        slot_models = [model] * n
+        h = model.opt.timestep
+        qpos, qvel, ctrl, sens, sim_time = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("sensordata"), \
+            b.bind("time")
+        xd, vd = sens[:, built.sensor_stroke], sens[:, built.sensor_stroke_velocity]
+        deck_q, arm_q = qpos[:, built.deck_qpos], qpos[:, built.armature_qpos]
+        deck_v, arm_v = qvel[:, built.deck_dof], qvel[:, built.armature_dof]
+        a_damper, a_shaker = built.damper_actuator, built.shaker_actuator
+        controller = VectorisedController(n)
+        # per-slot shaker amplifier (TwinPlant.run) and damper constants
+        phase, dphase, half_dphase = np.zeros(n), np.zeros(n), np.zeros(n)
+        feed_forward, target_position, target_velocity = np.zeros(n), np.zeros(n), np.zeros(n)
+        position_gain, velocity_gain = np.zeros(n), np.zeros(n)
+        residual, torque_per_force = np.zeros(n), np.zeros(n)
+        # logs: a ring of the last `length` steps of every slot (long enough for any evaluation window)
+        length = 8
+        slot_task = [None] * n
+        slot_job = [None] * n
+        request = [None] * n
+        block_steps = np.zeros(n, dtype=np.int64)
+        block_end = np.full(n, np.iinfo(np.int64).max)
+        block_starts = [[] for _ in range(n)]
+        amplitudes = [[] for _ in range(n)]
+        dwell = [0.0] * n
+        active = np.zeros(n, dtype=bool)
+        logs = None
+        step = 0
+        scratch = mujoco.MjData(model)
+
+        def start_dwell(s, dwell_request):
+            job = slot_job[s]
+            f = dwell_request.frequency_hz
+            if dwell_request.start is _RESET:
+                model_s = self.built(job).model
+                if model_s is not slot_models[s]:
+                    slot_models[s] = model_s
+                    b.set_models(slot_models)
+                b.reset(ids=[s], stage=_NONE)
+                controller.assign(s, make_controller(job))
+                phase[s] = 0.0
+                ms = job.shaker.shaking_mass
+                omega = _TWO_PI * f
+                # TwinPlant._start_shaker: the armature on its steady trajectory, deck at rest
+                qvel[s, built.armature_dof] = job.force_amplitude / (ms * omega) * math.cos(0.0)
+                qpos[s, built.armature_qpos] = job.force_amplitude / (ms * omega**2) * math.sin(0.0)
+                b.forward(ids=[s], stage=_VEL)
+            elif dwell_request.start is not None:
+                state, slot_phase, control_state = dwell_request.start
+                b.state[s] = state
+                phase[s] = slot_phase
+                controller.restore(s, control_state)
+                b.forward(ids=[s], stage=_VEL)
+            ms = job.shaker.shaking_mass
+            omega = _TWO_PI * f
+            stroke_amplitude = job.force_amplitude / (ms * omega**2)
+            wc = _TWO_PI * job.shaker.centering_frequency
+            feed_forward[s] = -ms * stroke_amplitude * omega * omega
+            position_gain[s] = pg = ms * wc * wc
+            velocity_gain[s] = vg = ms * 2 * job.shaker.centering_damping_ratio * wc
+            target_position[s] = pg * stroke_amplitude
+            target_velocity[s] = vg * stroke_amplitude * omega
+            dphase[s] = omega * h
+            half_dphase[s] = 0.5 * (omega * h)
+            residual[s] = job.residual_force
+            torque_per_force[s] = -job.tmd.lever_arm
+            controller.set_known_frequency(s, omega)
+            request[s] = dwell_request
+            amplitudes[s] = []
+            dwell[s] = 0.0
+            start_block(s)
+
+        def start_block(s):
+            f = request[s].frequency_hz
+            steps = int(round(block_duration(f, slot_job[s].criterion) / h))
+            block_steps[s] = steps
+            block_end[s] = step + steps
+            block_starts[s].append(float(sim_time[s]))
+            del block_starts[s][:-slot_job[s].criterion.window_blocks]
+
+        def next_task(s):
+            """Gives slot s the next task (or leaves it idle); returns whether it got one."""
+            while tasks:
+                job, generator = tasks.popleft()
+                slot_task[s], slot_job[s] = generator, job
+                try:
+                    dwell_request = next(generator)
+                except StopIteration:
+                    continue
+                start_dwell(s, dwell_request)
+                active[s] = True
+                return True
+            slot_task[s] = slot_job[s] = None
+            active[s] = False
+            block_end[s] = np.iinfo(np.int64).max
+            return False
+
+        def rows(s, count):
+            return (step - count + np.arange(count)) % length
+
+        def end_block(s):
+            steps = int(block_steps[s])
+            block = block_duration(request[s].frequency_hz, slot_job[s].criterion)
+            phase[s] = math.fmod(phase[s], _TWO_PI)
+            index = rows(s, steps)
+            x1, stroke = logs[0][index, s], logs[1][index, s]
+            for name, signal in (("deck displacement x1", x1), ("stroke x_d", stroke)):
+                if not np.all(np.abs(signal) <= DIVERGENCE_LIMIT):
+                    raise SimulationError(f"{slot_job[s]!r} diverged at {request[s].frequency_hz:g} Hz: |{name}| "
+                                          f"exceeds {DIVERGENCE_LIMIT:g} m")
+            dwell[s] += block
+            amplitudes[s].append(_amplitude(x1))
+            criterion = slot_job[s].criterion
+            done, steady = block_verdict(amplitudes[s], dwell[s], block, criterion)
+            if not done:
+                start_block(s)
+                return
+            b.get_data(s, scratch)
+            warned = [(mujoco.mjtWarning(i).name, w.number) for i, w in enumerate(scratch.warning) if w.number]
+            if warned:
+                raise SimulationError(f"MuJoCo warned in {slot_job[s]!r} at {request[s].frequency_hz:g} Hz: {warned}; "
+                                      "the simulation is unstable")
+            count = steps * criterion.window_blocks
+            index = rows(s, count)
+            start_times = block_starts[s][-criterion.window_blocks:]
+            window = {"time": np.concatenate([t0 + np.arange(steps) * h for t0 in start_times]),
+                      "deck_displacement": logs[0][index, s], "stroke": logs[1][index, s],
+                      "damper_force": logs[2][index, s], "disturbing_force": logs[3][index, s]}
+            job = slot_job[s]
+            point = window_point(request[s].frequency_hz, job.force_amplitude, job.bridge_parameters.modal_stiffness,
+                                 dwell[s], steady, controller=controller.slot_controller(s), **window)
+            snapshot = (b.state[s].copy(), float(phase[s]), controller.snapshot(s))
+            block_starts[s].clear()
+            outcome = _Outcome(point, snapshot, window if request[s].keep_window else None)
+            try:
+                dwell_request = slot_task[s].send(outcome)
+            except StopIteration:
+                next_task(s)
+                return
+            start_dwell(s, dwell_request)
+
+        # the ring must hold the longest evaluation window of any task (refinements stay inside the grid)
+        length = 0
+        for job in {job for job, _ in tasks}:
+            grid = job.frequencies
+            longest = max(int(round(block_duration(f, job.criterion) / h)) for f in grid)
+            slowest = int(math.ceil(1.0 / (grid[0] * h)))  # one period more covers frequencies between grid points
+            length = max(length, job.criterion.window_blocks * (longest + slowest) + 1)
+        for s in range(n):
+            next_task(s)
+        logs = [np.zeros((length, n)) for _ in range(4)]
+        log_x1, log_xd, log_force, log_disturbing = logs
+        all_ids = None
+        ids = all_ids
+        next_event = int(block_end.min())
+        while active.any():
+            command = controller(xd, vd)
+            force = np.where(vd > 0.0, np.maximum(command, residual),
+                             np.where(vd < 0.0, np.minimum(command, -residual), 0.0))
+            ctrl[:, a_damper] = torque_per_force * force
+            drive = (feed_forward * np.sin(phase + half_dphase) + target_position * np.sin(phase)
+                     - position_gain * (deck_q + arm_q)
+                     + target_velocity * np.cos(phase) - velocity_gain * (deck_v + arm_v))
+            ctrl[:, a_shaker] = drive
+            row = step % length
+            log_x1[row] = deck_q
+            log_xd[row] = xd
+            log_force[row] = force
+            log_disturbing[row] = -drive
+            b.step(ids, stage=_VEL)
+            phase += dphase
+            step += 1
+            if step == next_event:
+                for s in np.flatnonzero(block_end == step):
+                    end_block(int(s))
+                for s in np.flatnonzero(~active):  # tasks queued since (refinements) go to idle slots
+                    if not tasks:
+                        break
+                    next_task(int(s))
+                next_event = int(block_end.min())
+                ids = all_ids if active.all() else np.flatnonzero(active)
+
+
+def _label(job) -> str:
+    if job.controller in ("none", "passive"):
+        name = {"none": "locked", "passive": f"passive {job.damping_gain:g} c2"}[job.controller]
+    else:
+        name = f"{job.controller} beta={job.damping_gain:g} F0={job.residual_force:g}"
+    return f"{name} Fw={job.force_amplitude:g}"
+
+
+def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int = 2, segments: int | None = None,
+              progress: bool = True) -> list[FrfResult]:
+    """Runs the stepped-sine FRFs of ``jobs`` (FrfJob, all with the same SimulationSettings) and the
+    single steady states ``extra_tasks`` (BatchTask) in one batch; returns the FrfResults in job order.
+
+    Args:
+      jobs: FrfJobs the engine supports (:func:`supports`).
+      extra_tasks: BatchTasks, filled in place (``task.outcome``).
+      slots: simulations stepped together (at most; fewer when there are fewer tasks).
+      nthread: threads of the batch (the machine's cores).
+      segments: contiguous segments each curve is split into (each starts from rest); default: enough
+        to give every slot a segment, at least 8 grid points each.
+      progress: a progress bar per curve on a terminal (tqdm; silent when stderr is not a terminal).
+
+    Each curve's ``refined_peaks`` highest interior maxima are refined as in :func:`twin.jobs.run_frf`.
+    """
+    from twin.jobs import interior_maxima
+
+    jobs, extra_tasks = list(jobs), list(extra_tasks)
+    every = jobs + [t.job for t in extra_tasks]
+    if not every:
+        return []
+    for job in every:
+        if not supports(job):
+            raise ParameterError(f"the batch engine cannot run {job!r}; allowed: plant twin, damper ideal, "
+                                 "control_period = timestep")
+    if len({job.settings for job in every}) != 1:
+        raise ParameterError("the batch engine needs one SimulationSettings for all jobs of a call")
+    if int(slots) != slots or slots < 1:
+        raise ParameterError(f"slots = {slots!r} is out of range; allowed: integer >= 1")
+    curves = [_Curve(job, _label(job), job.frequencies) for job in jobs]
+    tasks = deque()
+    for curve in curves:
+        count = len(curve.frequencies)
+        curve.points, curve.snapshots = [None] * count, [None] * count
+        parts = segments or max(1, min(math.ceil(slots / max(1, len(curves))), count // 8))
+        bounds = np.linspace(0, count, min(parts, count) + 1).round().astype(int)
+        for start, stop in zip(bounds[:-1], bounds[1:]):
+            tasks.append((curve.job, _with_completion(curve, _segment(curve, start, stop), tasks, interior_maxima)))
+            curve.pending += 1
+    for task in extra_tasks:
+        tasks.append((task.job, _single(task)))
+    # the slowest first: semi-active curves dwell longest (the generators keep this deque for later tasks)
+    ordered = sorted(tasks, key=lambda t: t[0].controller in ("none", "passive"))
+    tasks.clear()
+    tasks.extend(ordered)
+    bars = _progress_bars(curves) if progress else []
+    try:
+        _Engine(every[0].settings, int(slots), int(nthread)).run(tasks)
+    finally:
+        for bar in bars:
+            bar.close()
+    return [FrfResult(points=c.points, peaks=sorted(c.peaks, key=lambda p: p.frequency_hz),
+                      force_amplitude=c.job.force_amplitude) for c in curves]
+
+
+def _with_completion(curve: _Curve, generator, tasks: deque, interior_maxima):
+    """Runs a segment task; when the curve's last segment ends, queues the refinement of its peaks."""
+    result = yield from generator
+    curve.pending -= 1
+    if curve.pending == 0:
+        ratio = np.array([p.amplitude_ratio for p in curve.points])
+        for index in interior_maxima(ratio, curve.job.refined_peaks):
+            tasks.appendleft((curve.job, _refinement(curve, index)))
+    return result
+
+
+def _progress_bars(curves):
+    """One tqdm bar per curve, on stderr; tqdm disables them when stderr is not a terminal."""
+    from tqdm import tqdm
+
+    bars = []
+    for position, curve in enumerate(curves):
+        curve.bar = tqdm(total=len(curve.frequencies), desc=curve.label, position=position, leave=True,
+                         disable=None, unit="pt", dynamic_ncols=True)
+        bars.append(curve.bar)
+    return bars
