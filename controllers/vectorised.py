@@ -67,9 +67,14 @@ class VectorisedController:
         self._minimum_amplitude = np.full(n, 1e-4)
         # estimator state (ZeroCrossingFrequencyEstimator and HalfCycleAmplitudeEstimator: both see the
         # same samples through the same band, so they share the side of the band and the sample count)
-        self._count = np.zeros(n, dtype=np.int64)
-        self._previous = np.zeros(n)
+        self._tick = 0                               # calls so far; a slot's sample count is tick - origin
+        self._origin = np.zeros(n, dtype=np.int64)
+        self._previous = np.full(n, math.nan)        # NaN: no sample yet (never a sign change, see __call__)
+        self._previous_negative = np.zeros(n, dtype=bool)
         self._side = np.zeros(n, dtype=np.int8)
+        self._upper = np.full(n, math.inf)           # the band's edges the slot's next event lies beyond
+        self._lower = np.full(n, -math.inf)
+        self._scratch = np.zeros(n)
         self._candidate = np.zeros(n)
         self._last_crossing = np.full(n, math.nan)
         self._crossing_before = np.full(n, math.nan)
@@ -112,8 +117,11 @@ class VectorisedController:
                 self._sample_period[slot] = estimator.sample_period
                 self._gain[slot] = estimator._gain
                 self._raw[slot] = self._filtered[slot] = estimator.initial_frequency
-        self._count[slot] = 0
+        self._origin[slot] = self._tick
+        self._previous[slot] = math.nan
+        self._previous_negative[slot] = False
         self._side[slot] = 0
+        self._set_band(slot)
         self._candidate[slot] = 0.0
         self._last_crossing[slot] = self._crossing_before[slot] = math.nan
         self._peak[slot] = 0.0
@@ -136,38 +144,50 @@ class VectorisedController:
         else:
             self.stiffness[slot] = self.friction[slot] = 0.0
 
+    def _set_band(self, slot: int) -> None:
+        """Where x_d must go for the slot's next event: out of the band on the side not yet left."""
+        h, side = self._hysteresis[slot], self._side[slot]
+        self._upper[slot] = math.inf if side == 1 else h
+        self._lower[slot] = -math.inf if side == -1 else -h
+
     def __call__(self, stroke: np.ndarray, stroke_velocity: np.ndarray) -> np.ndarray:
         """Takes one sample of x_d [m] and xdot_d [m/s] per slot; returns f_des of (1) per slot [N]."""
         x = stroke
-        count = self._count
-        previous = self._previous
-        # ZeroCrossingFrequencyEstimator.update: interpolated time of a sign change between samples
-        change = ((previous < 0.0) != (x < 0.0)) & (count > 0)
+        # ZeroCrossingFrequencyEstimator.update: the interpolated time of a sign change between samples.
+        # Before the first sample `previous` is NaN, so the first sample may be flagged, with a NaN
+        # candidate; a confirmed crossing needs a later sign change, which overwrites it first.
+        negative = x < 0.0
+        change = negative != self._previous_negative
         if change.any():
             i = np.flatnonzero(change)
-            p = previous[i]
-            self._candidate[i] = (count[i] - 1 + p / (p - x[i])) * self._sample_period[i]
-        side = (x > self._hysteresis).astype(np.int8) - (x < -self._hysteresis).astype(np.int8)
-        entered = (side != 0) & (side != self._side)
+            p = self._previous[i]
+            count = self._tick - self._origin[i]
+            self._candidate[i] = (count - 1 + p / (p - x[i])) * self._sample_period[i]
+        # Both estimators: x_d leaves the hysteresis band on a side other than the last one left
         events = ()
+        entered = (x > self._upper) | (x < self._lower)
         if entered.any():
-            i = np.flatnonzero(entered)
-            confirmed = i[self._side[i] != 0]
-            for slot in confirmed:
-                self._confirm_crossing(slot)
-            self._side[i] = side[i]
-            self._peak[i] = 0.0
-            events = confirmed
-        self._filtered += self._gain * (self._raw - self._filtered)
+            events = np.flatnonzero(entered)
+            for slot in events:
+                if self._side[slot] != 0:
+                    self._confirm_crossing(slot)
+                self._side[slot] = 1 if x[slot] > 0.0 else -1
+                self._peak[slot] = 0.0
+                self._set_band(slot)
+        scratch = self._scratch
+        np.subtract(self._raw, self._filtered, out=scratch)
+        scratch *= self._gain
+        self._filtered += scratch
         np.maximum(self._peak, np.abs(x), out=self._peak)
         for slot in events:
-            if self._semi_active[slot]:
+            if self._semi_active[slot] and self._half_cycles[slot] != self._controllers[slot]._half_cycles:
                 controller = self._controllers[slot]
                 omega = self._filtered[slot] if self._estimating[slot] else controller.estimated_frequency
                 controller.apply_estimates(float(omega), float(self._amplitude[slot]), int(self._half_cycles[slot]))
                 self._copy_law(slot)
-        self._count += 1
-        self._previous = x.copy()
+        self._tick += 1
+        np.copyto(self._previous, x)
+        self._previous_negative = negative
         return (self.viscous * stroke_velocity + self.stiffness * x) + self.friction * np.sign(stroke_velocity)
 
     def _confirm_crossing(self, slot: int) -> None:
@@ -185,15 +205,17 @@ class VectorisedController:
     def snapshot(self, slot: int):
         """Returns the slot's whole controller state, for :meth:`restore`."""
         arrays = {name: getattr(self, name)[slot].copy() for name in self._STATE}
-        return copy.deepcopy(self._controllers[slot]), arrays
+        return copy.deepcopy(self._controllers[slot]), arrays, int(self._tick - self._origin[slot])
 
     def restore(self, slot: int, snapshot) -> None:
         """Restores a state taken by :meth:`snapshot` into ``slot``."""
-        controller, arrays = snapshot
+        controller, arrays, count = snapshot
         self._controllers[slot] = copy.deepcopy(controller)
         for name, value in arrays.items():
             getattr(self, name)[slot] = value
+        self._origin[slot] = self._tick - count
 
-    _STATE = ("viscous", "stiffness", "friction", "_semi_active", "_estimating", "_sample_period",
-              "_hysteresis", "_gain", "_minimum_amplitude", "_count", "_previous", "_side", "_candidate",
-              "_last_crossing", "_crossing_before", "_raw", "_filtered", "_peak", "_half_cycles", "_amplitude")
+    _STATE = ("viscous", "stiffness", "friction", "_semi_active", "_estimating", "_sample_period", "_hysteresis",
+              "_gain", "_minimum_amplitude", "_previous", "_previous_negative", "_side", "_upper", "_lower",
+              "_candidate", "_last_crossing", "_crossing_before", "_raw", "_filtered", "_peak", "_half_cycles",
+              "_amplitude")

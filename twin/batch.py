@@ -261,7 +261,7 @@ class _Engine:
             block_steps[s] = steps
             block_end[s] = step + steps
             block_starts[s].append(float(sim_time[s]))
-            del block_starts[s][:-slot_job[s].criterion.window_blocks]
+            del block_starts[s][:-slot_job[s].criterion.longest_window]
 
         def next_task(s):
             """Gives slot s the next task (or leaves it idle); returns whether it got one."""
@@ -296,7 +296,7 @@ class _Engine:
             dwell[s] += block
             amplitudes[s].append(_amplitude(x1))
             criterion = slot_job[s].criterion
-            done, steady = block_verdict(amplitudes[s], dwell[s], block, criterion)
+            done, steady, blocks = block_verdict(amplitudes[s], dwell[s], block, criterion)
             if not done:
                 start_block(s)
                 return
@@ -305,15 +305,15 @@ class _Engine:
             if warned:
                 raise SimulationError(f"MuJoCo warned in {slot_job[s]!r} at {request[s].frequency_hz:g} Hz: {warned}; "
                                       "the simulation is unstable")
-            count = steps * criterion.window_blocks
-            index = rows(s, count)
-            start_times = block_starts[s][-criterion.window_blocks:]
+            index = rows(s, steps * blocks)
+            start_times = block_starts[s][-blocks:]
             window = {"time": np.concatenate([t0 + np.arange(steps) * h for t0 in start_times]),
                       "deck_displacement": logs[0][index, s], "stroke": logs[1][index, s],
                       "damper_force": logs[2][index, s], "disturbing_force": logs[3][index, s]}
             job = slot_job[s]
             point = window_point(request[s].frequency_hz, job.force_amplitude, job.bridge_parameters.modal_stiffness,
-                                 dwell[s], steady, controller=controller.slot_controller(s), **window)
+                                 dwell[s], steady, controller=controller.slot_controller(s),
+                                 block_amplitudes=amplitudes[s][-blocks:], **window)
             snapshot = (b.state[s].copy(), float(phase[s]), controller.snapshot(s))
             block_starts[s].clear()
             outcome = _Outcome(point, snapshot, window if request[s].keep_window else None)
@@ -330,29 +330,43 @@ class _Engine:
             grid = job.frequencies
             longest = max(int(round(block_duration(f, job.criterion) / h)) for f in grid)
             slowest = int(math.ceil(1.0 / (grid[0] * h)))  # one period more covers frequencies between grid points
-            length = max(length, job.criterion.window_blocks * (longest + slowest) + 1)
+            length = max(length, job.criterion.longest_window * (longest + slowest) + 1)
         for s in range(n):
             next_task(s)
         logs = [np.zeros((length, n)) for _ in range(4)]
         log_x1, log_xd, log_force, log_disturbing = logs
-        all_ids = None
-        ids = all_ids
+        ids = None  # all slots; else the int32 ids of the active ones
+        step_batch = b._b.step  # the C call behind Batch.step, given ids validated once per change
         next_event = int(block_end.min())
+        damper_column, shaker_column = ctrl[:, a_damper], ctrl[:, a_shaker]
+        positive, negative, force, drive, work = (np.empty(n, dtype=bool), np.empty(n, dtype=bool), np.empty(n),
+                                                  np.empty(n), np.empty(n))
         while active.any():
             command = controller(xd, vd)
-            force = np.where(vd > 0.0, np.maximum(command, residual),
-                             np.where(vd < 0.0, np.minimum(command, -residual), 0.0))
-            ctrl[:, a_damper] = torque_per_force * force
-            drive = (feed_forward * np.sin(phase + half_dphase) + target_position * np.sin(phase)
-                     - position_gain * (deck_q + arm_q)
-                     + target_velocity * np.cos(phase) - velocity_gain * (deck_v + arm_v))
-            ctrl[:, a_shaker] = drive
+            # the ideal damper (7)-(8), as IdealDamper.force: max(f_des, F0) moving up, min(f_des, -F0) down
+            np.greater(vd, 0.0, out=positive)
+            np.less(vd, 0.0, out=negative)
+            force[:] = 0.0
+            np.copyto(force, np.maximum(command, residual), where=positive)
+            np.copyto(force, np.minimum(command, -residual), where=negative)
+            np.multiply(torque_per_force, force, out=damper_column)
+            # the shaker's amplifier, as TwinPlant.run (same operations in the same order)
+            np.add(phase, half_dphase, out=work)
+            np.sin(work, out=work)
+            np.multiply(feed_forward, work, out=drive)
+            drive += target_position * np.sin(phase)
+            drive -= position_gain * (deck_q + arm_q)
+            drive += target_velocity * np.cos(phase)
+            drive -= velocity_gain * (deck_v + arm_v)
+            shaker_column[:] = drive
             row = step % length
             log_x1[row] = deck_q
             log_xd[row] = xd
             log_force[row] = force
-            log_disturbing[row] = -drive
-            b.step(ids, stage=_VEL)
+            np.negative(drive, out=log_disturbing[row])
+            failed = step_batch(ids, 1, _VEL)
+            if failed:
+                b._check(ids, failed)
             phase += dphase
             step += 1
             if step == next_event:
@@ -363,7 +377,7 @@ class _Engine:
                         break
                     next_task(int(s))
                 next_event = int(block_end.min())
-                ids = all_ids if active.all() else np.flatnonzero(active)
+                ids = None if active.all() else np.flatnonzero(active).astype(np.int32)
 
 
 def _label(job) -> str:
@@ -410,7 +424,8 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
         count = len(curve.frequencies)
         curve.points, curve.snapshots = [None] * count, [None] * count
         parts = segments or max(1, min(math.ceil(slots / max(1, len(curves))), count // 8))
-        bounds = np.linspace(0, count, min(parts, count) + 1).round().astype(int)
+        # the segments of twin.jobs.run_frf with `parts` workers
+        bounds = np.cumsum([0] + [len(p) for p in np.array_split(np.arange(count), min(parts, count))])
         for start, stop in zip(bounds[:-1], bounds[1:]):
             tasks.append((curve.job, _with_completion(curve, _segment(curve, start, stop), tasks, interior_maxima)))
             curve.pending += 1

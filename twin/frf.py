@@ -5,10 +5,28 @@ A plant has ``reset()``, ``run(frequency_hz, force_amplitude, duration) -> Recor
 
 Stepped sine with warm start, as in a test on the bridge: each frequency starts from the final state
 of the previous one. Each frequency is held in blocks of whole excitation periods (about 1 s each)
-until the response is steady: the amplitudes of the last ``window_blocks`` blocks (5 s, the paper's
-evaluation window) differ by less than ``tolerance`` relative to their mean, after at least
-``min_dwell`` and at most ``max_dwell`` seconds. Amplitudes are sqrt(2) times the rms over that window
-(whole periods), the same definition as the experiments' eq. (28), for the twin and the closed form.
+until the response is steady, in one of two senses (:func:`block_verdict`):
+
+* **fixed amplitude**: the amplitudes of the last ``window_blocks`` blocks (5 s, the paper's
+  evaluation window) differ by less than ``tolerance`` relative to their mean, after at least
+  ``min_dwell`` seconds; the point is evaluated over those 5 s;
+* **stationary modulation**: some semi-active states never reach a fixed amplitude but settle into a
+  limit cycle whose amplitude is modulated periodically (C2 at 2.9 Hz, damping gain 0.7, F0 = 2 N:
+  +-1.5 % with a period of about 5 s, also at 4 kHz control, so physical, not sampling). Its rms over
+  whole modulation periods is constant. The state is taken as stationary when the block amplitudes
+  cross their mean at least ``modulation_crossings`` times within the last 2 ``stationary_blocks``
+  blocks (an oscillating, not a monotonically settling, envelope) and the rms over the last
+  ``stationary_blocks`` blocks differs from the rms over the ``stationary_blocks`` before them by
+  less than ``stationary_tolerance``; the point is then evaluated over the last ``stationary_blocks``
+  blocks (10 s, two modulation periods). A window that is not a whole number of modulation periods
+  biases the rms by at most (modulation depth) x (period) / (pi x window): 0.015 x 5 s / (pi x 10 s) =
+  0.24 %, which is why ``stationary_tolerance`` is 3e-3 and not 1e-3; benchmarks/steady_state_study.py
+  compares these amplitudes with the rms over 250 s of 300-s dwells.
+
+A point that is neither by ``max_dwell`` is flagged ``steady = False`` and evaluated over its last 5 s.
+Amplitudes are sqrt(2) times the rms over the evaluation window (whole periods), the same definition as
+the experiments' eq. (28), for the twin and the closed form. ``amplitude_modulation`` reports the
+spread (max - min) / mean of the block amplitudes inside the window.
 
 Interior maxima of the grid curve are refined by a bounded scalar search (scipy), each evaluation
 warm-started from the grid point of the maximum, so a peak narrower than the grid spacing (the locked
@@ -34,7 +52,8 @@ CSV_COLUMNS = ("frequency_hz", "amplitude_ratio", "deck_amplitude_m", "stroke_am
                "equivalent_stiffness_n_per_m", "equivalent_damping_n_s_per_m",
                "first_harmonic_stiffness_n_per_m", "first_harmonic_damping_n_s_per_m",
                "desired_stiffness_n_per_m", "applied_stiffness_n_per_m", "desired_damping_n_s_per_m",
-               "applied_friction_n", "estimated_frequency_hz", "guard_active")
+               "applied_friction_n", "estimated_frequency_hz", "guard_active", "amplitude_modulation",
+               "evaluation_window_s")
 
 # Controller properties recorded at the end of each point (NaN for controllers without them).
 _CONTROLLER_STATE = {"desired_stiffness_n_per_m": "desired_stiffness", "applied_stiffness_n_per_m": "applied_stiffness",
@@ -51,6 +70,11 @@ class SteadyStateCriterion:
       tolerance: largest relative spread of the block amplitudes inside the window.
       min_dwell: [s] at each frequency.
       max_dwell: [s] at each frequency; a point that is not steady by then is flagged ``steady = False``.
+      stationary_blocks: blocks in each of the two windows compared for a stationary modulation; 0
+        disables that verdict.
+      stationary_tolerance: largest relative difference of the rms of those two windows.
+      modulation_crossings: least number of crossings of the mean by the block amplitudes in both
+        windows for the envelope to count as oscillating.
     """
 
     block_duration: float = 1.0
@@ -58,6 +82,9 @@ class SteadyStateCriterion:
     tolerance: float = 1e-3
     min_dwell: float = 6.0
     max_dwell: float = 300.0
+    stationary_blocks: int = 10
+    stationary_tolerance: float = 3e-3
+    modulation_crossings: int = 4
 
     def __post_init__(self):
         require_finite("block_duration", self.block_duration, "s", minimum=0)
@@ -66,6 +93,19 @@ class SteadyStateCriterion:
         require_finite("max_dwell", self.max_dwell, "s", minimum=self.min_dwell)
         if int(self.window_blocks) != self.window_blocks or self.window_blocks < 2:
             raise ParameterError(f"window_blocks = {self.window_blocks!r} is out of range; allowed: integer >= 2")
+        if int(self.stationary_blocks) != self.stationary_blocks or not (
+                self.stationary_blocks == 0 or self.stationary_blocks >= self.window_blocks):
+            raise ParameterError(f"stationary_blocks = {self.stationary_blocks!r} is out of range; allowed: 0 or an "
+                                 f"integer >= window_blocks = {self.window_blocks}")
+        require_finite("stationary_tolerance", self.stationary_tolerance, minimum=0)
+        if int(self.modulation_crossings) != self.modulation_crossings or self.modulation_crossings < 1:
+            raise ParameterError(f"modulation_crossings = {self.modulation_crossings!r} is out of range; "
+                                 "allowed: integer >= 1")
+
+    @property
+    def longest_window(self) -> int:
+        """Returns the most blocks an evaluation window can hold."""
+        return max(self.window_blocks, self.stationary_blocks)
 
 
 @dataclass
@@ -90,6 +130,8 @@ class FrfPoint:
     applied_friction_n: float = math.nan
     estimated_frequency_hz: float = math.nan
     guard_active: bool = False
+    amplitude_modulation: float = math.nan
+    evaluation_window_s: float = math.nan
 
 
 @dataclass
@@ -138,28 +180,44 @@ def block_duration(frequency_hz: float, criterion: SteadyStateCriterion) -> floa
 
 
 def block_verdict(amplitudes: list[float], dwell: float, block: float,
-                  criterion: SteadyStateCriterion) -> tuple[bool, bool]:
-    """Returns (done, steady) after a block: whether to leave the frequency and whether it is steady.
+                  criterion: SteadyStateCriterion) -> tuple[bool, bool, int]:
+    """Returns (done, steady, window) after a block: whether to leave the frequency, whether it is steady
+    (fixed amplitude or stationary modulation, see the module docstring) and how many of the last blocks
+    the point is evaluated over.
 
     Args:
-      amplitudes: deck amplitude of every block so far at this frequency [m].
+      amplitudes: deck amplitude sqrt(2) rms of every block so far at this frequency [m] (equal blocks,
+        so the rms over several blocks is the root of the mean of their squared amplitudes).
       dwell: time spent at this frequency [s]; block: the block's duration [s].
     """
     window = criterion.window_blocks
     if len(amplitudes) < window or dwell < criterion.min_dwell:
-        return False, False
+        return False, False, window
     recent = np.array(amplitudes[-window:])
     mean = recent.mean()
     spread = (recent.max() - recent.min()) / mean if mean > 0 else 0.0
-    steady = bool(spread < criterion.tolerance)
-    return steady or dwell + block > criterion.max_dwell, steady
+    if spread < criterion.tolerance:
+        return True, True, window
+    long = criterion.stationary_blocks
+    if long and len(amplitudes) >= 2 * long:
+        squares = np.square(amplitudes[-2 * long:])
+        later, earlier = math.sqrt(squares[long:].mean()), math.sqrt(squares[:long].mean())
+        deviation = np.sign(np.sqrt(squares) - math.sqrt(squares.mean()))
+        deviation = deviation[deviation != 0]
+        crossings = int(np.count_nonzero(deviation[1:] != deviation[:-1]))
+        if (earlier > 0 and abs(later / earlier - 1) < criterion.stationary_tolerance
+                and crossings >= criterion.modulation_crossings):
+            return True, True, long
+    return dwell + block > criterion.max_dwell, False, window
 
 
 def window_point(frequency_hz: float, force_amplitude: float, stiffness: float, dwell: float, steady: bool,
                  time: np.ndarray, deck_displacement: np.ndarray, stroke: np.ndarray, damper_force: np.ndarray,
-                 disturbing_force: np.ndarray, controller) -> FrfPoint:
-    """Returns the FRF point of an evaluation window (whole periods) and the controller's state at its end."""
+                 disturbing_force: np.ndarray, controller, block_amplitudes) -> FrfPoint:
+    """Returns the FRF point of an evaluation window (whole periods) and the controller's state at its end;
+    ``block_amplitudes`` are the amplitudes of the window's blocks [m]."""
     deck_amplitude = _amplitude(deck_displacement)
+    blocks = np.asarray(block_amplitudes)
     cycle = cycle_measures(time, stroke, damper_force, 2 * math.pi * frequency_hz)
     state = {column: float(getattr(controller, name, math.nan)) for column, name in _CONTROLLER_STATE.items()}
     estimated = getattr(controller, "estimated_frequency", math.nan)
@@ -178,6 +236,8 @@ def window_point(frequency_hz: float, force_amplitude: float, stiffness: float, 
         first_harmonic_damping_n_s_per_m=cycle["first_harmonic_damping"],
         estimated_frequency_hz=estimated / (2 * math.pi),
         guard_active=bool(getattr(controller, "guard_active", False)),
+        amplitude_modulation=float((blocks.max() - blocks.min()) / blocks.mean()) if blocks.mean() > 0 else 0.0,
+        evaluation_window_s=float(time[-1] - time[0] + (time[1] - time[0])),
         **state,
     )
 
@@ -193,14 +253,15 @@ def steady_state_point(plant, frequency_hz: float, force_amplitude: float,
         dwell += block
         amplitudes.append(_amplitude(rec.deck_displacement))
         records.append(rec)
-        records = records[-criterion.window_blocks:]
-        done, steady = block_verdict(amplitudes, dwell, block, criterion)
+        records = records[-criterion.longest_window:]
+        done, steady, window = block_verdict(amplitudes, dwell, block, criterion)
         if done:
             break
+    records = records[-window:]
     joined = {name: np.concatenate([getattr(r, name) for r in records])
               for name in ("time", "deck_displacement", "stroke", "damper_force", "disturbing_force")}
     point = window_point(frequency_hz, force_amplitude, stiffness, dwell, steady, controller=plant.controller,
-                         **joined)
+                         block_amplitudes=amplitudes[-window:], **joined)
     return point, records
 
 

@@ -20,7 +20,7 @@ from twin.parameters import (DEFAULT_FORCE_AMPLITUDE, ParameterError, ShakerPara
                              TmdParameters, bridge_preset, default_frequency_range, den_hartog_damping,
                              require_finite)
 
-__all__ = ["CONTROLLERS", "PLANTS", "FREQUENCY_SOURCES", "FrfJob", "make_controller", "make_plant", "run_frf", "write_frf"]
+__all__ = ["CONTROLLERS", "PLANTS", "FREQUENCY_SOURCES", "FrfJob", "make_controller", "make_plant", "run_frf", "write_frf", "ENGINES"]
 
 CONTROLLERS = ("none", "passive", "C1", "C2", "C3")
 PLANTS = ("twin", "modal")
@@ -142,30 +142,54 @@ def make_plant(job: FrfJob):
     return TwinPlant(job.bridge_parameters, job.tmd, job.shaker, job.settings, controller, damper, locked=locked)
 
 
-def _sweep_segment(job: FrfJob, frequencies: np.ndarray):
+def _sweep_segment(job: FrfJob, frequencies: np.ndarray, progress: bool = False):
     """Runs a contiguous part of the grid from rest; returns its points and the plant state after each."""
     plant = make_plant(job)
     plant.reset()
     stiffness = job.bridge_parameters.modal_stiffness
     points, snapshots = [], []
+    bar = _progress_bar(job, len(frequencies)) if progress else None
     for f in frequencies:
         point, _ = steady_state_point(plant, f, job.force_amplitude, job.criterion, stiffness)
         points.append(point)
         snapshots.append(plant.snapshot())
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
     return points, snapshots
 
 
-def run_frf(job: FrfJob) -> FrfResult:
+def _progress_bar(job: FrfJob, total: int):
+    """A tqdm bar for one sweep on stderr; tqdm keeps it silent when stderr is not a terminal."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=f"{job.controller} {job.bridge}", unit="pt", disable=None, dynamic_ncols=True)
+
+
+ENGINES = ("auto", "batch", "plant")
+
+
+def run_frf(job: FrfJob, engine: str = "auto", progress: bool = True) -> FrfResult:
     """Returns the stepped-sine FRF of the job, its interior maxima refined.
 
-    With ``workers > 1`` the grid is split into contiguous segments swept in parallel processes, each
-    warm-started along its own segment from rest (its first point simply dwells longer); the peaks are
-    then refined from the state saved at the grid maximum.
+    Engines: 'batch' (:mod:`twin.batch`: the grid split into contiguous segments, each from rest, all
+    stepped together by mujoco.batch on ``workers`` threads; MuJoCo twin with the ideal damper only),
+    'plant' (TwinPlant or ModalPlant; with ``workers > 1`` the grid is split into contiguous segments
+    swept in parallel processes, each warm-started along its own segment from rest, and the peaks are
+    then refined from the state saved at the grid maximum), 'auto' (batch where it can run, else plant).
+    ``progress`` shows a bar per sweep on a terminal.
     """
+    if engine not in ENGINES:
+        raise ParameterError(f"engine = {engine!r} is unknown; allowed: {', '.join(ENGINES)}")
+    from twin import batch
+
+    if engine == "batch" or (engine == "auto" and batch.supports(job)):
+        return batch.run_batch([job], nthread=job.workers, progress=progress)[0]
     frequencies = job.frequencies
     segments = [s for s in np.array_split(frequencies, min(job.workers, len(frequencies))) if len(s)]
     if len(segments) == 1:
-        parts = [_sweep_segment(job, frequencies)]
+        parts = [_sweep_segment(job, frequencies, progress)]
     else:
         with ProcessPoolExecutor(max_workers=len(segments)) as pool:
             parts = list(pool.map(_sweep_segment, [job] * len(segments), segments))

@@ -1,0 +1,73 @@
+"""The batch engine (twin.batch) gives TwinPlant's stepped-sine FRF points, and runs only what it supports."""
+
+import math
+from dataclasses import astuple, replace
+
+import numpy as np
+import pytest
+
+from twin.batch import BatchTask, run_batch, supports
+from twin.frf import SteadyStateCriterion
+from twin.jobs import FrfJob, run_frf
+from twin.parameters import ParameterError, SimulationSettings
+
+# Short dwells keep the test cheap; the criterion is the same object on both engines.
+SHORT = SteadyStateCriterion(max_dwell=20.0)
+
+
+def _jobs():
+    return [
+        FrfJob(controller="passive", fmin=2.95, fmax=3.05, df=0.05, refined_peaks=1, workers=1),
+        FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, fmin=2.9, fmax=3.0, df=0.05,
+               refined_peaks=0, workers=1, criterion=SHORT),
+        FrfJob(controller="C3", damping_gain=1.0, residual_force=2.0, frequency_source="known", fmin=3.3, fmax=3.4,
+               df=0.05, refined_peaks=0, workers=1, criterion=SHORT),
+        FrfJob(controller="none", fmin=3.05, fmax=3.1, df=0.05, refined_peaks=0, workers=1, criterion=SHORT),
+    ]
+
+
+def test_batch_engine_reproduces_twinplant_points_and_peaks():
+    """Same physics step by step: the per-slot arithmetic is TwinPlant's, sensors at the current state.
+
+    On this machine the numbers are bit-identical. The tolerance 1e-9 leaves room for numpy's and libm's
+    sin/cos differing by an ulp on other CPUs: a 1e-16 perturbation of the drive stays near 1e-15 in a
+    damped response over a dwell. A tolerance at the level of physics (1e-4) would hide a changed step
+    order, which shifts the 1 kHz hold by a sample and the amplitudes by about 1e-3."""
+    jobs = _jobs()
+    batch = run_batch(jobs, segments=1, nthread=2, progress=False)
+    for job, result in zip(jobs, batch):
+        reference = run_frf(job, engine="plant", progress=False)
+        assert len(result.points) == len(reference.points) and len(result.peaks) == len(reference.peaks)
+        for ours, theirs in zip(result.points + result.peaks, reference.points + reference.peaks):
+            a, b = np.array(astuple(ours), dtype=float), np.array(astuple(theirs), dtype=float)
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=0, equal_nan=True, err_msg=job.controller)
+    # the curves are physical: passive near its Den Hartog peak, locked at resonance far above
+    assert batch[0].peaks and 2.95 <= batch[0].peaks[0].frequency_hz <= 3.05
+    assert max(p.amplitude_ratio for p in batch[3].points) > 3 * batch[0].maximum.amplitude_ratio
+
+
+def test_single_steady_states_keep_their_window():
+    job = _jobs()[1]
+    task = BatchTask(job, 2.9)
+    run_batch([], [task], progress=False)
+    window = task.outcome.window
+    period = 1 / 2.9
+    assert window["time"][-1] - window["time"][0] == pytest.approx(task.outcome.point.evaluation_window_s - 1e-3)
+    # whole periods: the window's length is a multiple of the excitation period
+    assert (task.outcome.point.evaluation_window_s / period) == pytest.approx(
+        round(task.outcome.point.evaluation_window_s / period), abs=0.01)
+    assert np.all(np.diff(window["time"]) > 0)
+
+
+def test_unsupported_jobs_go_to_twinplant_or_are_refused():
+    assert supports(FrfJob())
+    assert not supports(FrfJob(plant="modal"))
+    fast_hold = FrfJob(settings=SimulationSettings(timestep=2.5e-4, control_period=1e-3))
+    assert not supports(fast_hold)
+    with pytest.raises(ParameterError, match="batch engine cannot run"):
+        run_batch([fast_hold], progress=False)
+    with pytest.raises(ParameterError, match="one SimulationSettings"):
+        run_batch([FrfJob(), replace(FrfJob(), settings=SimulationSettings(timestep=5e-4, control_period=5e-4))],
+                  progress=False)
+    assert math.isfinite(run_frf(FrfJob(plant="modal", fmin=3.0, fmax=3.1, df=0.1, refined_peaks=0),
+                                 progress=False).maximum.amplitude_ratio)
