@@ -1,32 +1,39 @@
 """Speed of the twin, measured as ratios within one run (absolute microseconds vary on shared VMs).
 
-    python benchmarks/bench_twin.py            # everything, including the default FRF sweep
-    python benchmarks/bench_twin.py --quick    # without the sweep
+    python benchmarks/bench_twin.py            # everything: step costs, one full C2 sweep, twin paper --quick
+    python benchmarks/bench_twin.py --quick    # the step costs only
 
-Prints microseconds per closed-loop twin step (sensors, controller, damper, shaker amplifier,
-mj_step1/mj_step2, logging), per bare mj_step of the same model, per bare mj_step1 + mj_step2, their
-ratios, and the wall time of the default ``twin frf`` sweep.
+Prints, per simulated step (1 ms):
+
+* a bare ``mj_step`` of the twin's model, and bare ``mj_step1`` + ``mj_step2``;
+* the closed-loop TwinPlant step (sensors, controller, damper, shaker amplifier, logging), passive and C2;
+* a bare ``mujoco.batch`` step of 64 simulations on two threads, per simulation;
+* the closed-loop batch engine (twin.batch) per simulation and step, passive and C2, 64 slots;
+
+their ratios to the bare ``mj_step``; then the wall time of one full C2 sweep (2.6-3.8 Hz at 0.005 Hz,
+damping gain 0.7, F0 = 2 N, the zero-crossing estimator, ``twin frf`` defaults) and of ``twin paper
+--quick``. The load average of the machine is printed at the start and the end: the CPU may be shared.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+from mujoco import batch as mujoco_batch  # noqa: E402
 
-from controllers import PassiveViscous  # noqa: E402
-from twin.dampers import IdealDamper  # noqa: E402
+from twin.batch import run_batch  # noqa: E402
 from twin.jobs import FrfJob, available_workers, make_plant, run_frf  # noqa: E402
-from twin.parameters import BRIDGE_PRESETS, ShakerParameters, SimulationSettings, TmdParameters, den_hartog_damping  # noqa: E402
-from twin.simulation import TwinPlant  # noqa: E402
 
 
-def best_of(function, repeats: int = 7) -> float:
+def best_of(function, repeats: int = 5) -> float:
     """Returns the least wall time of ``repeats`` calls [s]."""
     times = []
     for _ in range(repeats):
@@ -36,20 +43,35 @@ def best_of(function, repeats: int = 7) -> float:
     return min(times)
 
 
+def load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
+
+
+def batch_closed_loop(job: FrfJob, slots: int = 64) -> float:
+    """Returns the wall time per simulation and step [us] of the batch engine: `slots` points from rest."""
+    frequencies = 2.9 + 0.005 * np.arange(slots)
+    segment = FrfJob(**{**job.__dict__, "fmin": frequencies[0], "fmax": frequencies[-1], "df": 0.005,
+                        "refined_peaks": 0})
+    start = time.perf_counter()
+    result, = run_batch([segment], slots=slots, segments=slots, nthread=2, progress=False)
+    wall = time.perf_counter() - start
+    steps = sum(round(p.dwell_s / segment.settings.timestep) for p in result.points)
+    return wall / steps * 1e6
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="skip the FRF sweep")
+    parser.add_argument("--quick", action="store_true", help="step costs only (no sweep, no twin paper)")
     parser.add_argument("--steps", type=int, default=20_000, help="steps per timing (default 20000)")
     args = parser.parse_args()
+    print(load())
     n = args.steps
-    tmd = TmdParameters()
-    plant = TwinPlant(BRIDGE_PRESETS["nominal"], tmd, ShakerParameters(), SimulationSettings(),
-                      PassiveViscous(den_hartog_damping(tmd)), IdealDamper())
+    passive_job = FrfJob(controller="passive")
+    c2_job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0)
+    plant = make_plant(passive_job)
     h = plant.model.opt.timestep
     model, data = plant.model, plant.data
-
-    def twin_steps():
-        plant.run(3.0, 100.0, n * h)
 
     def bare_steps():
         for _ in range(n):
@@ -60,27 +82,47 @@ def main() -> None:
             mujoco.mj_step1(model, data)
             mujoco.mj_step2(model, data)
 
-    plant.run(3.0, 100.0, 1.0)  # warm up
-    twin = best_of(twin_steps) / n * 1e6
+    plant.run(3.0, 230.0, 1.0)  # warm up
+    twin = best_of(lambda: plant.run(3.0, 230.0, n * h)) / n * 1e6
     bare = best_of(bare_steps) / n * 1e6
     split = best_of(split_steps) / n * 1e6
-    semi_active = make_plant(FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0))
+    semi_active = make_plant(c2_job)
     semi_active.run(3.0, 230.0, 1.0)
     c2_step = best_of(lambda: semi_active.run(3.0, 230.0, n * h)) / n * 1e6
-    print(f"closed-loop twin step      {twin:7.2f} us  (passive TMD)")
-    print(f"closed-loop twin step      {c2_step:7.2f} us  (C2, zero-crossing estimator)")
-    print(f"bare mj_step               {bare:7.2f} us")
-    print(f"bare mj_step1 + mj_step2   {split:7.2f} us")
-    print(f"ratio twin / bare mj_step  {twin / bare:7.2f}  (passive), {c2_step / bare:.2f} (C2)")
-    print(f"ratio twin / step1+step2   {twin / split:7.2f}")
+    sims = 64
+    b = mujoco_batch.Batch(model, nsim=sims, nthread=2, persistent=True)
+    b.reset()
+    batch_steps = max(1, n // 16)
+    bare_batch = best_of(lambda: [b.step(stage=mujoco.mjtStage.mjSTAGE_VEL) for _ in range(batch_steps)]) \
+        / (batch_steps * sims) * 1e6
+    batch_passive = batch_closed_loop(passive_job)
+    batch_c2 = batch_closed_loop(c2_job)
+    rows = [("bare mj_step", bare), ("bare mj_step1 + mj_step2", split),
+            ("TwinPlant closed-loop step, passive", twin), ("TwinPlant closed-loop step, C2", c2_step),
+            ("bare mujoco.batch step, 64 sims, 2 threads, per sim", bare_batch),
+            ("batch engine closed loop, passive, 64 slots, per sim", batch_passive),
+            ("batch engine closed loop, C2, 64 slots, per sim", batch_c2)]
+    for name, value in rows:
+        print(f"{name:55s} {value:7.2f} us  {value / bare:5.2f} x bare mj_step")
+    print(f"batch engine overhead over the bare batch step: passive {batch_passive / bare_batch:.2f} x, "
+          f"C2 {batch_c2 / bare_batch:.2f} x")
     if not args.quick:
-        job = FrfJob(workers=available_workers())
+        job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, workers=available_workers())
         start = time.perf_counter()
-        result = run_frf(job)
+        result = run_frf(job, progress=False)
         wall = time.perf_counter() - start
-        simulated = float(np.sum(result.column("dwell_s")))
-        print(f"default FRF sweep (twin frf, {len(result.points)} points, {job.workers} workers): {wall:.1f} s wall, "
-              f"{simulated:.0f} s simulated, {simulated / wall:.0f}x real time")
+        simulated = float(np.sum(result.column("dwell_s")) + sum(p.dwell_s for p in result.peaks))
+        steady = sum(p.steady for p in result.points)
+        print(f"full C2 sweep (twin frf --controller C2 --damping-gain 0.7 --residual-force 2, {len(result.points)} "
+              f"points, {steady} steady, {job.workers} threads): {wall:.1f} s wall, {simulated:.0f} s simulated")
+        from twin.paper import PaperRun, run_paper
+
+        with tempfile.TemporaryDirectory() as folder:
+            start = time.perf_counter()
+            run_paper(Path(folder) / "paper", PaperRun(quick=True, workers=available_workers(), progress=False),
+                      verbose=False)
+            print(f"twin paper --quick: {time.perf_counter() - start:.1f} s wall")
+    print(load())
 
 
 if __name__ == "__main__":

@@ -158,7 +158,7 @@ class VectorisedController:
         # candidate; a confirmed crossing needs a later sign change, which overwrites it first.
         negative = x < 0.0
         change = negative != self._previous_negative
-        if change.any():
+        if np.count_nonzero(change):  # (count_nonzero: a C call, several times cheaper than .any())
             i = np.flatnonzero(change)
             p = self._previous[i]
             count = self._tick - self._origin[i]
@@ -166,7 +166,7 @@ class VectorisedController:
         # Both estimators: x_d leaves the hysteresis band on a side other than the last one left
         events = ()
         entered = (x > self._upper) | (x < self._lower)
-        if entered.any():
+        if np.count_nonzero(entered):
             events = np.flatnonzero(entered)
             for slot in events:
                 if self._side[slot] != 0:

@@ -17,7 +17,7 @@ SHORT = SteadyStateCriterion(max_dwell=20.0)
 
 def _jobs():
     return [
-        FrfJob(controller="passive", fmin=2.95, fmax=3.05, df=0.05, refined_peaks=1, workers=1),
+        FrfJob(controller="passive", fmin=2.95, fmax=3.05, df=0.05, refined_peaks=1, workers=1, criterion=SHORT),
         FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, fmin=2.9, fmax=3.0, df=0.05,
                refined_peaks=0, workers=1, criterion=SHORT),
         FrfJob(controller="C3", damping_gain=1.0, residual_force=2.0, frequency_source="known", fmin=3.3, fmax=3.4,
@@ -34,7 +34,8 @@ def test_batch_engine_reproduces_twinplant_points_and_peaks():
     damped response over a dwell. A tolerance at the level of physics (1e-4) would hide a changed step
     order, which shifts the 1 kHz hold by a sample and the amplitudes by about 1e-3."""
     jobs = _jobs()
-    batch = run_batch(jobs, segments=1, nthread=2, progress=False)
+    single = BatchTask(jobs[1], 2.9)
+    batch = run_batch(jobs, [single], segments=1, nthread=2, progress=False)
     for job, result in zip(jobs, batch):
         reference = run_frf(job, engine="plant", progress=False)
         assert len(result.points) == len(reference.points) and len(result.peaks) == len(reference.peaks)
@@ -44,12 +45,9 @@ def test_batch_engine_reproduces_twinplant_points_and_peaks():
     # the curves are physical: passive near its Den Hartog peak, locked at resonance far above
     assert batch[0].peaks and 2.95 <= batch[0].peaks[0].frequency_hz <= 3.05
     assert max(p.amplitude_ratio for p in batch[3].points) > 3 * batch[0].maximum.amplitude_ratio
-
-
-def test_single_steady_states_keep_their_window():
-    job = _jobs()[1]
-    task = BatchTask(job, 2.9)
-    run_batch([], [task], progress=False)
+    # a single steady state from rest is the first point of the C2 curve, with its evaluation window kept
+    task = single
+    np.testing.assert_array_equal(astuple(task.outcome.point)[:8], astuple(batch[1].points[0])[:8])
     window = task.outcome.window
     period = 1 / 2.9
     assert window["time"][-1] - window["time"][0] == pytest.approx(task.outcome.point.evaluation_window_s - 1e-3)

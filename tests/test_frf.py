@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from twin import modal
-from twin.frf import frequency_grid
+from twin.frf import SteadyStateCriterion, block_verdict, frequency_grid
 from twin.jobs import FrfJob, run_frf
 from twin.parameters import BRIDGE_PRESETS, ParameterError, TmdParameters, den_hartog_damping
 
@@ -34,3 +34,32 @@ def test_parallel_segments_give_the_same_curve_as_one_sweep():
     parallel = run_frf(FrfJob(df=0.1, workers=2))
     np.testing.assert_allclose(parallel.column("amplitude_ratio"), serial.column("amplitude_ratio"), rtol=2e-3)
     assert parallel.maximum.amplitude_ratio == pytest.approx(serial.maximum.amplitude_ratio, rel=2e-3)
+
+
+def _verdicts(envelope, criterion):
+    """Feeds block amplitudes one by one; returns (blocks used, steady, window) at the first 'done'."""
+    for count in range(1, len(envelope) + 1):
+        done, steady, window = block_verdict(list(envelope[:count]), float(count), 1.0, criterion)
+        if done:
+            return count, steady, window
+    return None
+
+
+def test_steady_state_verdicts_tell_fixed_modulated_and_drifting_envelopes_apart():
+    criterion = SteadyStateCriterion(max_dwell=60.0)
+    t = np.arange(1, 61, dtype=float)  # 1-s blocks
+    # a settling amplitude: fixed verdict over the paper's 5 s window once the decay is below 1e-3
+    count, steady, window = _verdicts(1.0 + 0.05 * np.exp(-t / 1.5), criterion)
+    assert steady and window == 5 and 0.05 * np.exp(-(count - 4) / 1.5) < 1e-3
+    # a limit cycle modulated by +-1.5 % with a 5 s period: stationary verdict over 10 blocks after 20
+    depth, period = 0.015, 5.0
+    modulated = np.sqrt(1.0 + 2 * depth * np.sin(2 * np.pi * t / period))  # block amplitudes from mean squares
+    count, steady, window = _verdicts(modulated, criterion)
+    assert steady and window == criterion.stationary_blocks and count >= 2 * criterion.stationary_blocks
+    reported = np.sqrt(np.mean(modulated[count - window:count] ** 2))
+    # a window of whole blocks, not whole modulation periods, biases the rms by at most depth P / (pi W)
+    assert abs(reported - 1.0) <= depth * period / (np.pi * window)
+    # a slow monotonic drift is not stationary, although its 10-block windows differ by less than 3e-3 (and
+    # its 5 blocks by more than 1e-3): its envelope does not oscillate about its mean
+    count, steady, window = _verdicts(1.0 + 2.8e-4 * t, criterion)
+    assert not steady and window == 5 and count == 60

@@ -43,7 +43,7 @@ from twin.model import build_model
 from twin.parameters import ParameterError
 from twin.simulation import DIVERGENCE_LIMIT, SimulationError
 
-__all__ = ["supports", "run_batch", "BatchTask", "DEFAULT_SLOTS"]
+__all__ = ["supports", "run_batch", "BatchTask", "DEFAULT_SLOTS", "WORTHWHILE_SLOTS", "default_segments"]
 
 # Simulations stepped together. The per-sim-step cost with two threads falls from 4.6 us at 16 to 4.0 us
 # at 64 and stays there (technotes §1.5 and benchmarks/bench_twin.py).
@@ -182,7 +182,8 @@ class _Engine:
         first = tasks[0][0]
         built = self.built(first)
         model = built.model
-        b = mujoco_batch.Batch(model, nsim=n, nthread=self.nthread, persistent=True)
+        # A second thread pays from about four simulations on; below, its synchronisation costs more.
+        b = mujoco_batch.Batch(model, nsim=n, nthread=max(1, min(self.nthread, n // 4)), persistent=True)
         self.batch = b
         slot_models = [model] * n
         h = model.opt.timestep
@@ -341,7 +342,7 @@ class _Engine:
         damper_column, shaker_column = ctrl[:, a_damper], ctrl[:, a_shaker]
         positive, negative, force, drive, work = (np.empty(n, dtype=bool), np.empty(n, dtype=bool), np.empty(n),
                                                   np.empty(n), np.empty(n))
-        while active.any():
+        while np.count_nonzero(active):
             command = controller(xd, vd)
             # the ideal damper (7)-(8), as IdealDamper.force: max(f_des, F0) moving up, min(f_des, -F0) down
             np.greater(vd, 0.0, out=positive)
@@ -423,7 +424,7 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
     for curve in curves:
         count = len(curve.frequencies)
         curve.points, curve.snapshots = [None] * count, [None] * count
-        parts = segments or max(1, min(math.ceil(slots / max(1, len(curves))), count // 8))
+        parts = segments or default_segments(len(curve.frequencies), len(curves), slots)
         # the segments of twin.jobs.run_frf with `parts` workers
         bounds = np.cumsum([0] + [len(p) for p in np.array_split(np.arange(count), min(parts, count))])
         for start, stop in zip(bounds[:-1], bounds[1:]):
@@ -443,6 +444,17 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
             bar.close()
     return [FrfResult(points=c.points, peaks=sorted(c.peaks, key=lambda p: p.frequency_hz),
                       force_amplitude=c.job.force_amplitude) for c in curves]
+
+
+def default_segments(points: int, curves: int, slots: int = DEFAULT_SLOTS) -> int:
+    """Returns how many segments a curve of ``points`` is split into when ``curves`` curves share ``slots``:
+    enough to give every slot one, but at least 8 points each (a segment's first point starts from rest)."""
+    return max(1, min(math.ceil(slots / max(1, curves)), points // 8))
+
+
+# Fewer simulations than this in a batch and the per-step work in Python (about 0.1 ms for the whole
+# batch) costs more than TwinPlant's loop; run_frf's 'auto' then keeps TwinPlant.
+WORTHWHILE_SLOTS = 8
 
 
 def _with_completion(curve: _Curve, generator, tasks: deque, interior_maxima):

@@ -11,17 +11,19 @@ until the response is steady, in one of two senses (:func:`block_verdict`):
   evaluation window) differ by less than ``tolerance`` relative to their mean, after at least
   ``min_dwell`` seconds; the point is evaluated over those 5 s;
 * **stationary modulation**: some semi-active states never reach a fixed amplitude but settle into a
-  limit cycle whose amplitude is modulated periodically (C2 at 2.9 Hz, damping gain 0.7, F0 = 2 N:
-  +-1.5 % with a period of about 5 s, also at 4 kHz control, so physical, not sampling). Its rms over
-  whole modulation periods is constant. The state is taken as stationary when the block amplitudes
-  cross their mean at least ``modulation_crossings`` times within the last 2 ``stationary_blocks``
-  blocks (an oscillating, not a monotonically settling, envelope) and the rms over the last
-  ``stationary_blocks`` blocks differs from the rms over the ``stationary_blocks`` before them by
-  less than ``stationary_tolerance``; the point is then evaluated over the last ``stationary_blocks``
-  blocks (10 s, two modulation periods). A window that is not a whole number of modulation periods
-  biases the rms by at most (modulation depth) x (period) / (pi x window): 0.015 x 5 s / (pi x 10 s) =
-  0.24 %, which is why ``stationary_tolerance`` is 3e-3 and not 1e-3; benchmarks/steady_state_study.py
-  compares these amplitudes with the rms over 250 s of 300-s dwells.
+  limit cycle whose amplitude is modulated periodically (C2 at 2.9 Hz, damping gain 0.7, F0 = 2 N with
+  the zero-crossing estimator: +-1.5 % with a period of about 5 s, also at 4 kHz control, so physical,
+  not sampling; with the known frequency mostly 0.2-0.6 % peak to peak). Its rms over whole modulation
+  periods is constant. The state is taken as stationary when the block amplitudes cross their mean at
+  least ``modulation_crossings`` times within the last 2 ``stationary_blocks`` blocks (an oscillating,
+  not a monotonically settling, envelope) and the rms over the last ``stationary_blocks`` blocks
+  differs from the rms over the ``stationary_blocks`` before them by less than
+  ``stationary_tolerance``; the point is then evaluated over the last ``stationary_blocks`` blocks.
+  A window that is not a whole number of modulation periods biases the rms by at most (modulation
+  depth) x (period) / (pi x window); two adjacent windows agreeing within the tolerance bound what is
+  left of it. The rms also converges faster than the envelope: a decaying transient of relative size
+  a adds only about a^2 / 4 to it. benchmarks/steady_state_study.py compares the amplitudes this
+  reports with the rms over the last 250 s of 300-s dwells (docs/readme/speed.md: within 4e-4).
 
 A point that is neither by ``max_dwell`` is flagged ``steady = False`` and evaluated over its last 5 s.
 Amplitudes are sqrt(2) times the rms over the evaluation window (whole periods), the same definition as
@@ -82,9 +84,9 @@ class SteadyStateCriterion:
     tolerance: float = 1e-3
     min_dwell: float = 6.0
     max_dwell: float = 300.0
-    stationary_blocks: int = 10
-    stationary_tolerance: float = 3e-3
-    modulation_crossings: int = 4
+    stationary_blocks: int = 5
+    stationary_tolerance: float = 1e-3
+    modulation_crossings: int = 3
 
     def __post_init__(self):
         require_finite("block_duration", self.block_duration, "s", minimum=0)

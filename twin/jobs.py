@@ -177,14 +177,16 @@ def run_frf(job: FrfJob, engine: str = "auto", progress: bool = True) -> FrfResu
     stepped together by mujoco.batch on ``workers`` threads; MuJoCo twin with the ideal damper only),
     'plant' (TwinPlant or ModalPlant; with ``workers > 1`` the grid is split into contiguous segments
     swept in parallel processes, each warm-started along its own segment from rest, and the peaks are
-    then refined from the state saved at the grid maximum), 'auto' (batch where it can run, else plant).
+    then refined from the state saved at the grid maximum), 'auto' (batch where it can run and the grid
+    gives at least ``twin.batch.WORTHWHILE_SLOTS`` segments of 8 points, else plant).
     ``progress`` shows a bar per sweep on a terminal.
     """
     if engine not in ENGINES:
         raise ParameterError(f"engine = {engine!r} is unknown; allowed: {', '.join(ENGINES)}")
     from twin import batch
 
-    if engine == "batch" or (engine == "auto" and batch.supports(job)):
+    worthwhile = batch.default_segments(len(job.frequencies), 1) >= batch.WORTHWHILE_SLOTS
+    if engine == "batch" or (engine == "auto" and worthwhile and batch.supports(job)):
         return batch.run_batch([job], nthread=job.workers, progress=progress)[0]
     frequencies = job.frequencies
     segments = [s for s in np.array_split(frequencies, min(job.workers, len(frequencies))) if len(s)]

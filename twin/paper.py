@@ -38,8 +38,11 @@ class PaperRun:
         'zero_crossings' (the paper's estimator). In steady state the estimator converges to the
         excitation frequency, so the FRFs agree (tests/test_paper.py measures by how much); the
         estimator's 5 s filter only makes every frequency step dwell three to four times longer.
-      workers: processes (curves run in parallel).
+      workers: cores: threads of the batch engine, or processes of the 'plant' engine (curves in parallel).
       plant: 'twin' (MuJoCo) or 'modal' (the modal simplification, e.g. for a fast check of the pipeline).
+      engine: 'auto' (the batch engine, twin.batch, for the MuJoCo twin; TwinPlant/ModalPlant processes
+        otherwise) or 'plant' (always the latter).
+      progress: a progress bar per curve on a terminal (batch engine).
     """
 
     quick: bool = False
@@ -48,6 +51,8 @@ class PaperRun:
     frequency_source: str = "known"
     workers: int = 1
     plant: str = "twin"
+    engine: str = "auto"
+    progress: bool = True
 
     def __post_init__(self):
         from twin.jobs import FREQUENCY_SOURCES
@@ -58,6 +63,8 @@ class PaperRun:
                                  f"{', '.join(FREQUENCY_SOURCES)}")
         if self.df is not None:
             require_finite("df", self.df, "Hz", minimum=0, maximum=0.5)
+        if self.engine not in ("auto", "plant"):
+            raise ParameterError(f"engine = {self.engine!r} is unknown; allowed: auto, plant")
         if int(self.workers) != self.workers or self.workers < 1:
             raise ParameterError(f"workers = {self.workers!r} is out of range; allowed: integer >= 1")
 
@@ -99,7 +106,7 @@ def curve_jobs(run: PaperRun) -> dict[str, FrfJob]:
 
 def _curve(job: FrfJob):
     start = time.perf_counter()
-    return run_frf(job), time.perf_counter() - start
+    return run_frf(job, engine="plant", progress=False), time.perf_counter() - start
 
 
 def _loop(job: FrfJob, frequency: float):
@@ -115,20 +122,40 @@ def _loop(job: FrfJob, frequency: float):
     return point, xd[keep], force[keep]
 
 
+def _batch_curves_and_loops(jobs: dict, loop_jobs: dict, run: PaperRun):
+    """Every curve and loop in one mujoco.batch run (twin.batch) on ``run.workers`` threads. A curve's
+    wall time is not its own there (the curves share the batch): it is reported as NaN."""
+    from twin.batch import BatchTask, run_batch
+
+    tasks = {key: BatchTask(job, frequency) for key, (job, frequency) in loop_jobs.items()}
+    results = run_batch(list(jobs.values()), list(tasks.values()), nthread=run.workers, progress=run.progress)
+    curves = {key: (result, float("nan")) for key, result in zip(jobs, results)}
+    loops = {}
+    for key, task in tasks.items():
+        window, frequency = task.outcome.window, task.frequency_hz
+        keep = window["time"] >= window["time"][-1] - 2.0 / frequency
+        loops[key] = (task.outcome.point, window["stroke"][keep], window["damper_force"][keep])
+    return curves, loops
+
+
 def run_paper(out: Path, run: PaperRun, verbose: bool = True) -> dict:
     """Runs every curve and loop, writes the figures, the tables and summary.json; returns the summary."""
     from twin import paper_report
+    from twin.batch import supports
 
     start = time.perf_counter()
     jobs = curve_jobs(run)
     loop_jobs = {(controller, name): (replace(jobs[f"{controller} beta=0.7 F0=2 Fw={run.force_amplitude:g}"]),
                                       frequency)
                  for controller in ("C1", "C2", "C3") for name, frequency in LOOP_FREQUENCIES.items()}
-    with ProcessPoolExecutor(max_workers=run.workers) as pool:
-        curve_futures = {key: pool.submit(_curve, job) for key, job in jobs.items()}
-        loop_futures = {key: pool.submit(_loop, job, f) for key, (job, f) in loop_jobs.items()}
-        curves = {key: future.result() for key, future in curve_futures.items()}
-        loops = {key: future.result() for key, future in loop_futures.items()}
+    if run.engine != "plant" and all(supports(job) for job in jobs.values()):
+        curves, loops = _batch_curves_and_loops(jobs, loop_jobs, run)
+    else:
+        with ProcessPoolExecutor(max_workers=run.workers) as pool:
+            curve_futures = {key: pool.submit(_curve, job) for key, job in jobs.items()}
+            loop_futures = {key: pool.submit(_loop, job, f) for key, (job, f) in loop_jobs.items()}
+            curves = {key: future.result() for key, future in curve_futures.items()}
+            loops = {key: future.result() for key, future in loop_futures.items()}
     wall = time.perf_counter() - start
     summary = paper_report.summarize(run, jobs, curves, loops, wall)
     summary["versions"] = package_versions()

@@ -134,8 +134,27 @@ def _peak_inequality(result) -> tuple[float, str]:
 
 def _frf_case(job: FrfJob):
     start = time.perf_counter()
-    result = run_frf(job)
+    result = run_frf(job, engine="plant", progress=False)
     return result, time.perf_counter() - start
+
+
+def _run_cases(jobs: dict, workers: int) -> dict:
+    """Returns {key: (FrfResult, wall time [s])}: the MuJoCo twin's cases on the batch engine (one batch per
+    SimulationSettings; a case's own wall time is then NaN, the cases share the batch), the others
+    (modal model) in ``workers`` processes, one after the other so that each has the cores."""
+    from twin.batch import run_batch, supports
+
+    batched = [k for k in jobs if supports(jobs[k])]
+    others = [k for k in jobs if k not in batched]
+    outcomes = {}
+    if others:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            outcomes.update(zip(others, pool.map(_frf_case, [jobs[k] for k in others])))
+    for settings in dict.fromkeys(jobs[k].settings for k in batched):
+        group = [k for k in batched if jobs[k].settings == settings]
+        results = run_batch([jobs[k] for k in group], nthread=workers)
+        outcomes.update((k, (r, float("nan"))) for k, r in zip(group, results))
+    return outcomes
 
 
 def run_validation(out: Path, df: float = 0.02, workers: int | None = None, bridges=tuple(BRIDGE_PRESETS),
@@ -166,9 +185,7 @@ def run_validation(out: Path, df: float = 0.02, workers: int | None = None, brid
     if "nominal" in bridges:
         jobs[("nominal", "passive", "twin_4khz")] = FrfJob(bridge="nominal", controller="passive", df=df,
                                                           settings=fast_control, fmin=2.8, fmax=3.4)
-    keys = list(jobs)
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        outcomes = dict(zip(keys, pool.map(_frf_case, [jobs[k] for k in keys])))
+    outcomes = _run_cases(jobs, workers)
 
     rows, checks = [], []
 
