@@ -8,7 +8,9 @@ Prints, per simulated step (1 ms):
 * a bare ``mj_step`` of the twin's model, and bare ``mj_step1`` + ``mj_step2``;
 * the closed-loop TwinPlant step (sensors, controller, damper, shaker amplifier, logging), passive and C2;
 * a bare ``mujoco.batch`` step of 64 simulations on two threads, per simulation;
-* the closed-loop batch engine (twin.batch) per simulation and step, passive and C2, 64 slots;
+* the closed-loop batch engine (twin.batch) per simulation and step, passive and C2, 64 slots all busy
+  (every slot holds one point from rest for 20 s: the engine's cost without the tail of a sweep, where
+  fewer slots are left);
 
 their ratios to the bare ``mj_step``; then the wall time of one full C2 sweep (2.6-3.8 Hz at 0.005 Hz,
 damping gain 0.7, F0 = 2 N, the zero-crossing estimator, ``twin frf`` defaults) and of ``twin paper
@@ -30,6 +32,7 @@ import numpy as np  # noqa: E402
 from mujoco import batch as mujoco_batch  # noqa: E402
 
 from twin.batch import run_batch  # noqa: E402
+from twin.frf import SteadyStateCriterion  # noqa: E402
 from twin.jobs import FrfJob, available_workers, make_plant, run_frf  # noqa: E402
 
 
@@ -48,11 +51,13 @@ def load() -> str:
     return f"load average {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
 
 
-def batch_closed_loop(job: FrfJob, slots: int = 64) -> float:
-    """Returns the wall time per simulation and step [us] of the batch engine: `slots` points from rest."""
+def batch_closed_loop(job: FrfJob, slots: int = 64, dwell: float = 20.0) -> float:
+    """Returns the wall time per simulation and step [us] of the batch engine: `slots` points from rest,
+    each held for the same `dwell` (a criterion that is never met), so all slots stay busy to the end."""
     frequencies = 2.9 + 0.005 * np.arange(slots)
+    fixed = SteadyStateCriterion(tolerance=1e-300, min_dwell=dwell, max_dwell=dwell + 0.5, stationary_blocks=0)
     segment = FrfJob(**{**job.__dict__, "fmin": frequencies[0], "fmax": frequencies[-1], "df": 0.005,
-                        "refined_peaks": 0})
+                        "refined_peaks": 0, "criterion": fixed})
     start = time.perf_counter()
     result, = run_batch([segment], slots=slots, segments=slots, nthread=2, progress=False)
     wall = time.perf_counter() - start
@@ -95,6 +100,7 @@ def main() -> None:
     batch_steps = max(1, n // 16)
     bare_batch = best_of(lambda: [b.step(stage=mujoco.mjtStage.mjSTAGE_VEL) for _ in range(batch_steps)]) \
         / (batch_steps * sims) * 1e6
+    print("(CPU time of the process counts both threads; wall = CPU / 2 only on two otherwise idle cores)")
     batch_passive = batch_closed_loop(passive_job)
     batch_c2 = batch_closed_loop(c2_job)
     rows = [("bare mj_step", bare), ("bare mj_step1 + mj_step2", split),
@@ -108,20 +114,21 @@ def main() -> None:
           f"C2 {batch_c2 / bare_batch:.2f} x")
     if not args.quick:
         job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, workers=available_workers())
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         result = run_frf(job, progress=False)
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu
         simulated = float(np.sum(result.column("dwell_s")) + sum(p.dwell_s for p in result.peaks))
         steady = sum(p.steady for p in result.points)
         print(f"full C2 sweep (twin frf --controller C2 --damping-gain 0.7 --residual-force 2, {len(result.points)} "
-              f"points, {steady} steady, {job.workers} threads): {wall:.1f} s wall, {simulated:.0f} s simulated")
+              f"points, {steady} steady, {job.workers} threads): {wall:.1f} s wall, {cpu:.1f} s CPU, {simulated:.0f} s "
+              "simulated")
         from twin.paper import PaperRun, run_paper
 
         with tempfile.TemporaryDirectory() as folder:
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             run_paper(Path(folder) / "paper", PaperRun(quick=True, workers=available_workers(), progress=False),
                       verbose=False)
-            print(f"twin paper --quick: {time.perf_counter() - start:.1f} s wall")
+            print(f"twin paper --quick: {time.perf_counter() - start:.1f} s wall, {time.process_time() - cpu:.1f} s CPU")
     print(load())
 
 

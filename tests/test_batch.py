@@ -35,7 +35,9 @@ def test_batch_engine_reproduces_twinplant_points_and_peaks():
     order, which shifts the 1 kHz hold by a sample and the amplitudes by about 1e-3."""
     jobs = _jobs()
     single = BatchTask(jobs[1], 2.9)
-    batch = run_batch(jobs, [single], segments=1, nthread=2, progress=False)
+    # 5 tasks on 3 slots: slots move between models (locked or not) and the refinement restores a saved
+    # state into whichever slot is free
+    batch = run_batch(jobs, [single], segments=1, slots=3, nthread=2, progress=False)
     for job, result in zip(jobs, batch):
         reference = run_frf(job, engine="plant", progress=False)
         assert len(result.points) == len(reference.points) and len(result.peaks) == len(reference.peaks)

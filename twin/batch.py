@@ -217,11 +217,11 @@ class _Engine:
         def start_dwell(s, dwell_request):
             job = slot_job[s]
             f = dwell_request.frequency_hz
+            model_s = self.built(job).model
+            if dwell_request.start is not None and model_s is not slot_models[s]:
+                slot_models[s] = model_s  # the job's model (bridge preset, MR-STMD locked or not)
+                b.set_models(slot_models)
             if dwell_request.start is _RESET:
-                model_s = self.built(job).model
-                if model_s is not slot_models[s]:
-                    slot_models[s] = model_s
-                    b.set_models(slot_models)
                 b.reset(ids=[s], stage=_NONE)
                 controller.assign(s, make_controller(job))
                 phase[s] = 0.0
