@@ -58,10 +58,11 @@ def batch_closed_loop(job: FrfJob, slots: int = 64, dwell: float = 20.0) -> floa
     fixed = SteadyStateCriterion(tolerance=1e-300, min_dwell=dwell, max_dwell=dwell + 0.5, stationary_blocks=0)
     segment = FrfJob(**{**job.__dict__, "fmin": frequencies[0], "fmax": frequencies[-1], "df": 0.005,
                         "refined_peaks": 0, "criterion": fixed})
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     result, = run_batch([segment], slots=slots, segments=slots, nthread=2, progress=False)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     steps = sum(round(p.dwell_s / segment.settings.timestep) for p in result.points)
+    print(f"  ({job.controller}: {cpu / steps * 1e6:.2f} us CPU per sim-step, both threads)")
     return wall / steps * 1e6
 
 

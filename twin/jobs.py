@@ -73,7 +73,7 @@ class FrfJob:
         if self.criterion is None:
             # C1-C3 can settle into a slowly modulated state instead of a fixed amplitude (e.g. C2 at
             # 2.9 Hz, gain 0.7, F0 = 2 N: +-1.5 % with a 5 s period, also at 4 kHz control, so not a sampling
-            # effect). Dwelling longer does not change the window's rms; such points are flagged unsteady.
+            # effect); the stationary verdict of twin.frf takes those, and the cap flags what is left.
             semi_active = self.controller in _SEMI_ACTIVE
             object.__setattr__(self, "criterion", SteadyStateCriterion(max_dwell=60.0 if semi_active else 300.0))
         bridge = bridge_preset(self.bridge)
