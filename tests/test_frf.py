@@ -46,7 +46,7 @@ def _verdicts(envelope, criterion):
 
 
 def test_steady_state_verdicts_tell_fixed_modulated_and_drifting_envelopes_apart():
-    criterion = SteadyStateCriterion(max_dwell=60.0)
+    criterion = SteadyStateCriterion(max_dwell=60.0, stationary_blocks=5)  # as twin.jobs gives C1-C3
     t = np.arange(1, 61, dtype=float)  # 1-s blocks
     # a settling amplitude: fixed verdict over the paper's 5 s window once the decay is below 1e-3
     count, steady, window = _verdicts(1.0 + 0.05 * np.exp(-t / 1.5), criterion)
@@ -63,3 +63,5 @@ def test_steady_state_verdicts_tell_fixed_modulated_and_drifting_envelopes_apart
     # its 5 blocks by more than 1e-3): its envelope does not oscillate about its mean
     count, steady, window = _verdicts(1.0 + 2.8e-4 * t, criterion)
     assert not steady and window == 5 and count == 60
+    # without the stationary verdict (the default: linear systems) the modulated envelope runs to the cap
+    assert _verdicts(modulated, SteadyStateCriterion(max_dwell=60.0))[1:] == (False, 5)

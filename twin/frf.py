@@ -23,7 +23,8 @@ until the response is steady, in one of two senses (:func:`block_verdict`):
   depth) x (period) / (pi x window); two adjacent windows agreeing within the tolerance bound what is
   left of it. The rms also converges faster than the envelope: a decaying transient of relative size
   a adds only about a^2 / 4 to it. benchmarks/steady_state_study.py compares the amplitudes this
-  reports with the rms over the last 250 s of 300-s dwells (docs/readme/speed.md: within 4e-4).
+  reports with the rms over the last 250 s of 300-s dwells (docs/readme/speed.md: within about 1e-3).
+  Only the semi-active laws use this verdict (``stationary_blocks`` > 0, set by twin.jobs).
 
 A point that is neither by ``max_dwell`` is flagged ``steady = False`` and evaluated over its last 5 s.
 Amplitudes are sqrt(2) times the rms over the evaluation window (whole periods), the same definition as
@@ -73,7 +74,10 @@ class SteadyStateCriterion:
       min_dwell: [s] at each frequency.
       max_dwell: [s] at each frequency; a point that is not steady by then is flagged ``steady = False``.
       stationary_blocks: blocks in each of the two windows compared for a stationary modulation; 0
-        disables that verdict.
+        (default) disables that verdict. Only a nonlinear law can settle into a modulated limit cycle:
+        in a linear system (locked, passive) an oscillating envelope is a decaying beat of the free
+        vibration against the forced one, whose rms the verdict would take too early. twin.jobs
+        enables it (5 blocks) for the semi-active laws C1-C3.
       stationary_tolerance: largest relative difference of the rms of those two windows.
       modulation_crossings: least number of crossings of the mean by the block amplitudes in both
         windows for the envelope to count as oscillating.
@@ -84,7 +88,7 @@ class SteadyStateCriterion:
     tolerance: float = 1e-3
     min_dwell: float = 6.0
     max_dwell: float = 300.0
-    stationary_blocks: int = 5
+    stationary_blocks: int = 0
     stationary_tolerance: float = 1e-3
     modulation_crossings: int = 3
 

@@ -75,7 +75,9 @@ class FrfJob:
             # 2.9 Hz, gain 0.7, F0 = 2 N: +-1.5 % with a 5 s period, also at 4 kHz control, so not a sampling
             # effect); the stationary verdict of twin.frf takes those, and the cap flags what is left.
             semi_active = self.controller in _SEMI_ACTIVE
-            object.__setattr__(self, "criterion", SteadyStateCriterion(max_dwell=60.0 if semi_active else 300.0))
+            criterion = (SteadyStateCriterion(max_dwell=60.0, stationary_blocks=5) if semi_active
+                         else SteadyStateCriterion(max_dwell=300.0))
+            object.__setattr__(self, "criterion", criterion)
         bridge = bridge_preset(self.bridge)
         if self.controller not in CONTROLLERS:
             raise ParameterError(f"controller = {self.controller!r} is unknown; allowed: {', '.join(CONTROLLERS)}")
