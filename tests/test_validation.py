@@ -24,9 +24,11 @@ def test_rotor_inertia_outside_m2_tunes_the_mr_stmd_too_low():
 
 @pytest.mark.slow
 def test_twin_validate_meets_every_target(tmp_path):
-    """Every target on a 0.05 Hz grid (the CLI's default is 0.02 Hz; the targets hold at every grid point
-    and at the refined peaks either way). The twin's cases run on the batch engine."""
-    assert run_validation(tmp_path / "validation", df=0.05, workers=2, verbose=False)
+    """Every target on the CLI's 0.02 Hz grid; the twin's cases run on the batch engine. (On a 0.05 Hz grid
+    the heavier bridge's passive FRF misses the 0.5 % target, 0.62 % against the closed form and 0.58 %
+    against the modal model alike: the bigger frequency steps leave slow transients near its sharp peak
+    that the 1e-3 block criterion lets through.)"""
+    assert run_validation(tmp_path / "validation", df=0.02, workers=2, verbose=False)
     report = json.loads((tmp_path / "validation" / "validation.json").read_text())
     assert report["passed"] and all(c["passed"] for c in report["checks"])
     assert len(report["checks"]) == 3 * 4 + 1 + 2 + 1  # per bridge 4, Den Hartog, C1 and C2, energy
