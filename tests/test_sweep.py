@@ -17,6 +17,8 @@ from twin.cli import main
 from twin.parameters import BRIDGE_PRESETS, BridgeParameters, ParameterError, TmdParameters, den_hartog_damping
 from twin.sweep import expand, load_sweep, parse_grid_option, point_key, run_sweep
 
+from _signals import terminal_sigint
+
 # A deliberately tiny sweep: the modal plant, one frequency (3.0 Hz), no peak refinement, 5 s from rest
 # (not steady, which does not matter for comparing runs with each other).
 TINY = """
@@ -141,7 +143,7 @@ def test_cli_ctrl_c_then_resume(tmp_path):
     out = tmp_path / "out"
     command = [sys.executable, "-m", "twin", "sweep", str(sweep), "--out", str(out), "--workers", "1"]
     env = os.environ | {"PYTHONPATH": str(ROOT)}
-    process = subprocess.Popen(command, env=env, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(command, env=env, stderr=subprocess.PIPE, text=True, preexec_fn=terminal_sigint)
     points = out / "points"
     while process.poll() is None and not (points.exists() and any(points.glob("*.json"))):
         time.sleep(0.02)

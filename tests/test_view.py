@@ -23,6 +23,8 @@ from twin.parameters import ShakerParameters, SimulationSettings, TmdParameters,
 from twin.view import (DEFAULT_SCENARIO, HOT_COLOUR, CommandRecorder, Motion, build_scene, compile_scene, draw,
                        force_colour, frame_poses, scene_model, simulate_motion)
 
+from _signals import terminal_sigint
+
 ROOT = Path(__file__).resolve().parent.parent
 PARAMETERS = (bridge_preset("nominal"), TmdParameters(), ShakerParameters(), SimulationSettings())
 
@@ -191,6 +193,7 @@ def test_live_view_serves_then_stops_its_server_leaving_no_orphan():
     leaves an orphan server on SIGTERM). The two runs go side by side to save time."""
     env = dict(os.environ, PYTHONPATH=str(ROOT), MUJOCO_GL="disable")
     runs = {stop: subprocess.Popen([sys.executable, "-m", "twin", "view", "--duration", "0.5"], cwd=ROOT, env=env,
+                                   preexec_fn=terminal_sigint,
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
             for stop in (signal.SIGINT, signal.SIGTERM)}
     servers = {}
