@@ -189,15 +189,19 @@ def run_frf(job: FrfJob, engine: str = "auto", progress: bool = True) -> FrfResu
     stepped together by mujoco.batch on ``workers`` threads; MuJoCo twin with the ideal damper only),
     'plant' (TwinPlant or ModalPlant; with ``workers > 1`` the grid is split into contiguous segments
     swept in parallel processes, each warm-started along its own segment from rest, and the peaks are
-    then refined from the state saved at the grid maximum), 'auto' (batch where it can run and the grid
-    gives at least ``twin.batch.WORTHWHILE_SLOTS`` segments of 8 points, else plant).
+    then refined from the state saved at the grid maximum), 'auto' (batch for C1-C3 where it can run and the
+    grid gives at least ``twin.batch.WORTHWHILE_SLOTS`` segments of 8 points, else plant).
     ``progress`` shows a bar per sweep on a terminal.
     """
     if engine not in ENGINES:
         raise ParameterError(f"engine = {engine!r} is unknown; allowed: {', '.join(ENGINES)}")
     from twin import batch
 
-    worthwhile = batch.default_segments(len(job.frequencies), 1) >= batch.WORTHWHILE_SLOTS
+    # Measured on an idle 2-core machine (2026-12-13, default 241-point sweeps): passive 25.0 s on two
+    # processes against 43.1 s on the batch engine (its segments each start from rest), C2 57.4 s against
+    # 56.9 s. So 'auto' takes the batch engine only for the semi-active laws.
+    worthwhile = (job.controller in ("C1", "C2", "C3")
+                  and batch.default_segments(len(job.frequencies), 1) >= batch.WORTHWHILE_SLOTS)
     if engine == "batch" or (engine == "auto" and worthwhile and batch.supports(job)):
         return batch.run_batch([job], nthread=job.workers, progress=progress)[0]
     frequencies = job.frequencies
