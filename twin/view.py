@@ -157,8 +157,11 @@ def resolve_scenario(name: str | None):
     """
     if name in (None, "default"):
         return DEFAULT_SCENARIO
-    from twin.scenarios import load_scenario
+    from twin.scenarios import list_scenarios, load_scenario
 
+    if not Path(name).is_file() and name not in {n for n, _ in list_scenarios()}:
+        raise ParameterError(f"scenario = {name!r} is neither a built-in nor a file; allowed: default, "
+                             f"{', '.join(n for n, _ in list_scenarios())}, or the path of a .toml file")
     return FileScenario(load_scenario(name))
 
 
