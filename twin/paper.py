@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.frf import CSV_COLUMNS, steady_state_point
+from twin.frf import CSV_COLUMNS, predicted_point, steady_state_point
 from twin.jobs import FrfJob, make_plant, run_frf
 from twin.outputs import atomic_directory, package_versions, write_csv, write_json
 from twin.parameters import DEFAULT_FORCE_AMPLITUDE, ParameterError, require_finite
@@ -87,7 +87,10 @@ def curve_jobs(run: PaperRun) -> dict[str, FrfJob]:
 
     def add(controller, beta, f0, fw):
         key = f"{controller} beta={beta:g} F0={f0:g} Fw={fw:g}"
-        jobs[key] = replace(base, controller=controller, damping_gain=beta, residual_force=f0, force_amplitude=fw)
+        # criterion=None: each job takes its controller's steady-state criterion (FrfJob.__post_init__); the
+        # base's is the passive one, without the stationary verdict and with a 300 s cap
+        jobs[key] = replace(base, controller=controller, damping_gain=beta, residual_force=f0, force_amplitude=fw,
+                            criterion=None)
 
     fw = run.force_amplitude
     for scale in (1.0, 0.5, 2.0):  # the Fw study: passive, C1, C2 at 0.7 with Fw halved and doubled
@@ -111,11 +114,13 @@ def _curve(job: FrfJob):
 
 
 def _loop(job: FrfJob, frequency: float):
-    """Steady state at one frequency from rest; returns the last two cycles of x_d, f and the point."""
+    """Steady state at one frequency (from its predicted steady state, or from rest with start 'warm'); returns
+    the last two cycles of x_d, f and the point."""
     plant = make_plant(job)
     plant.reset()
-    point, records = steady_state_point(plant, frequency, job.force_amplitude, job.criterion,
-                                        job.bridge_parameters.modal_stiffness)
+    point_at = predicted_point if job.start == "predicted" else steady_state_point
+    point, records = point_at(plant, frequency, job.force_amplitude, job.criterion,
+                              job.bridge_parameters.modal_stiffness)
     t = np.concatenate([r.time for r in records])
     xd = np.concatenate([r.stroke for r in records])
     force = np.concatenate([r.damper_force for r in records])

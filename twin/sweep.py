@@ -130,7 +130,6 @@ def _frf_normalize(parameters: dict) -> dict:
 
 def _frf_job(parameters: dict):
     """Returns the (validated) FrfJob of an 'frf' point."""
-    from twin.frf import SteadyStateCriterion
     from twin.parameters import bridge_preset, default_frequency_range, require_finite
 
     p = dict(parameters)
@@ -149,9 +148,9 @@ def _frf_job(parameters: dict):
     p["workers"] = 1  # inside a point: the same warm-started stepped sine whatever the sweep's workers
     job = _modal_mass_job_class()(**p, modal_mass=mass)
     if min_dwell is not None or max_dwell is not None:
-        criterion = job.criterion
-        criterion = SteadyStateCriterion(min_dwell=criterion.min_dwell if min_dwell is None else min_dwell,
-                                         max_dwell=criterion.max_dwell if max_dwell is None else max_dwell)
+        criterion = job.criterion  # the controller's (the stationary verdict of C1-C3 kept)
+        criterion = replace(criterion, min_dwell=criterion.min_dwell if min_dwell is None else min_dwell,
+                            max_dwell=criterion.max_dwell if max_dwell is None else max_dwell)
         job = replace(job, criterion=criterion)
     return job
 
