@@ -105,6 +105,13 @@ class ZeroCrossingFrequencyEstimator:
         self._filtered = self.initial_frequency
         self._seeded = False
 
+    def seed(self, angular_frequency: float) -> None:
+        """Resets and sets the raw and filtered estimates to ``angular_frequency`` [rad/s]: the state after a
+        long periodic x_d of that frequency (the crossing times are still unknown, so the raw value is held
+        until two new crossings give a full period)."""
+        self.reset()
+        self._raw = self._filtered = _require("angular_frequency", angular_frequency, positive=True)
+
     @property
     def angular_frequency(self) -> float:
         """The filtered estimate omega_w [rad/s]."""
@@ -214,6 +221,13 @@ class HalfCycleAmplitudeEstimator:
         self._candidate_square = 0.0  # sign change (where the half cycle will end)
         self._amplitude = max(self.initial_amplitude, self.minimum_amplitude)
         self._half_cycles = 0
+
+    def seed(self, amplitude: float, half_cycles: int) -> None:
+        """Resets, then takes ``amplitude`` [m] (floored) as the last half cycle's and counts ``half_cycles``
+        completed: the state after a long harmonic x_d of that amplitude."""
+        self.reset()
+        self._amplitude = max(_require("amplitude", amplitude), self.minimum_amplitude)
+        self._half_cycles = int(half_cycles)
 
     @property
     def amplitude(self) -> float:

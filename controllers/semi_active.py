@@ -322,6 +322,17 @@ class SemiActiveController:
         self._amplitude = self.amplitude_estimator.amplitude
         self._update_law()
 
+    def seed_steady_state(self, angular_frequency: float, stroke_amplitude: float) -> None:
+        """Resets into the state after a long harmonic stroke x_d = X_d sin(omega t): omega_w (and its
+        filter) at ``angular_frequency`` [rad/s], X_d at ``stroke_amplitude`` [m], the start-up half cycles
+        over (C2/C3 correct), the law recomputed. Used to start an FRF point from its predicted steady
+        state (twin.steady_start); the crossing times are unknown until the next crossings."""
+        self.reset()
+        if self.frequency_estimator is not None:
+            self.frequency_estimator.seed(angular_frequency)
+        self.amplitude_estimator.seed(stroke_amplitude, self.startup_half_cycles)
+        self.apply_estimates(float(angular_frequency), self.amplitude_estimator.amplitude, self.startup_half_cycles)
+
     def __call__(self, measurements: Measurements) -> float:
         """Updates the estimators with one sample and returns the desired force f_des of (1) [N].
 

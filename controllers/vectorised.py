@@ -95,13 +95,18 @@ class VectorisedController:
         """Returns the scalar controller of ``slot`` (its law state is current)."""
         return self._controllers[slot]
 
-    def assign(self, slot: int, controller) -> None:
-        """Gives ``slot`` the controller and resets it (and the slot's estimators)."""
+    def assign(self, slot: int, controller, steady_state=None) -> None:
+        """Gives ``slot`` the controller and resets it (and the slot's estimators), or, with
+        ``steady_state = (omega [rad/s], X_d [m])`` for a semi-active controller, seeds it as
+        :meth:`~controllers.semi_active.SemiActiveController.seed_steady_state` does."""
         if not self.supports(controller):
             raise ValueError(f"controller {controller!r} cannot be vectorised; allowed: NoControl, PassiveViscous, "
                              "SemiActiveController with amplitude_method='peak'")
         self._controllers[slot] = controller
-        controller.reset()
+        if steady_state is not None and isinstance(controller, SemiActiveController):
+            controller.seed_steady_state(*steady_state)
+        else:
+            controller.reset()
         semi = isinstance(controller, SemiActiveController)
         self._semi_active[slot] = semi
         self._estimating[slot] = semi and controller.frequency_estimator is not None
@@ -116,7 +121,7 @@ class VectorisedController:
             if estimator is not None:
                 self._sample_period[slot] = estimator.sample_period
                 self._gain[slot] = estimator._gain
-                self._raw[slot] = self._filtered[slot] = estimator.initial_frequency
+                self._raw[slot], self._filtered[slot] = estimator.raw_angular_frequency, estimator.angular_frequency
         self._origin[slot] = self._tick
         self._previous[slot] = math.nan
         self._previous_negative[slot] = False
@@ -125,7 +130,7 @@ class VectorisedController:
         self._candidate[slot] = 0.0
         self._last_crossing[slot] = self._crossing_before[slot] = math.nan
         self._peak[slot] = 0.0
-        self._half_cycles[slot] = 0
+        self._half_cycles[slot] = controller.amplitude_estimator.half_cycles if semi else 0
         self._copy_law(slot)
 
     def set_known_frequency(self, slot: int, angular_frequency: float) -> None:

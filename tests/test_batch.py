@@ -15,28 +15,32 @@ from twin.parameters import ParameterError, SimulationSettings
 SHORT = SteadyStateCriterion(max_dwell=20.0)
 
 
-def _jobs():
+def _jobs(start):
     return [
-        FrfJob(controller="passive", fmin=2.95, fmax=3.05, df=0.05, refined_peaks=1, workers=1, criterion=SHORT),
+        FrfJob(controller="passive", fmin=2.95, fmax=3.05, df=0.05, refined_peaks=1, workers=1, criterion=SHORT,
+               start=start),
         FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, fmin=2.9, fmax=3.0, df=0.05,
-               refined_peaks=0, workers=1, criterion=SHORT),
+               refined_peaks=0, workers=1, criterion=SHORT, start=start),
         FrfJob(controller="C3", damping_gain=1.0, residual_force=2.0, frequency_source="known", fmin=3.3, fmax=3.4,
-               df=0.05, refined_peaks=0, workers=1, criterion=SHORT),
-        FrfJob(controller="none", fmin=3.05, fmax=3.1, df=0.05, refined_peaks=0, workers=1, criterion=SHORT),
+               df=0.05, refined_peaks=0, workers=1, criterion=SHORT, start=start),
+        FrfJob(controller="none", fmin=3.05, fmax=3.1, df=0.05, refined_peaks=0, workers=1, criterion=SHORT,
+               start=start),
     ]
 
 
-def test_batch_engine_reproduces_twinplant_points_and_peaks():
+@pytest.mark.parametrize("start", ["predicted", "warm"])
+def test_batch_engine_reproduces_twinplant_points_and_peaks(start):
     """Same physics step by step: the per-slot arithmetic is TwinPlant's, sensors at the current state.
 
     On this machine the numbers are bit-identical. The tolerance 1e-9 leaves room for numpy's and libm's
     sin/cos differing by an ulp on other CPUs: a 1e-16 perturbation of the drive stays near 1e-15 in a
     damped response over a dwell. A tolerance at the level of physics (1e-4) would hide a changed step
     order, which shifts the 1 kHz hold by a sample and the amplitudes by about 1e-3."""
-    jobs = _jobs()
+    jobs = _jobs(start)
     single = BatchTask(jobs[1], 2.9)
-    # 5 tasks on 3 slots: slots move between models (locked or not) and the refinement restores a saved
-    # state into whichever slot is free
+    # more tasks than the 3 slots: slots move between models (locked or not); 'warm': the refinement restores
+    # a saved state into whichever slot is free; 'predicted': every point and each refinement round's
+    # points are tasks of their own
     batch = run_batch(jobs, [single], segments=1, slots=3, nthread=2, progress=False)
     for job, result in zip(jobs, batch):
         reference = run_frf(job, engine="plant", progress=False)
@@ -47,7 +51,7 @@ def test_batch_engine_reproduces_twinplant_points_and_peaks():
     # the curves are physical: passive near its Den Hartog peak, locked at resonance far above
     assert batch[0].peaks and 2.95 <= batch[0].peaks[0].frequency_hz <= 3.05
     assert max(p.amplitude_ratio for p in batch[3].points) > 3 * batch[0].maximum.amplitude_ratio
-    # a single steady state from rest is the first point of the C2 curve, with its evaluation window kept
+    # a single steady state (from rest, or predicted) is the first point of the C2 curve, with its window kept
     task = single
     np.testing.assert_array_equal(astuple(task.outcome.point)[:8], astuple(batch[1].points[0])[:8])
     window = task.outcome.window

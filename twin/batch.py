@@ -38,10 +38,12 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from controllers.vectorised import VectorisedController
-from twin.frf import FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, window_point
-from twin.model import build_model
+from twin.frf import (REFINEMENT_POINTS, REFINEMENT_ROUNDS, FrfPoint, FrfResult, _amplitude, block_duration,
+                      block_verdict, refinement_frequencies, window_point)
+from twin.model import build_model, set_steady_state
 from twin.parameters import ParameterError
 from twin.simulation import DIVERGENCE_LIMIT, SimulationError
+from twin.steady_start import predict_steady_state
 
 __all__ = ["supports", "run_batch", "BatchTask", "DEFAULT_SLOTS", "WORTHWHILE_SLOTS", "default_segments"]
 
@@ -52,6 +54,7 @@ _VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 _NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 _TWO_PI = 2 * math.pi
 _RESET = object()
+_PREDICTED = object()
 
 
 def supports(job) -> bool:
@@ -99,6 +102,9 @@ class _Curve:
     snapshots: list = field(default_factory=list)
     peaks: list = field(default_factory=list)
     pending: int = 0
+    unstarted: int = 0                                 # 'predicted': grid points not yet given to a slot
+    refining: dict = field(default_factory=dict)       # 'predicted': grid index -> its refined peak (or None)
+    maxima: list | None = None                         # the refined maxima, once the grid is complete
     bar: object = None
 
 
@@ -109,6 +115,49 @@ def _segment(curve: _Curve, start: int, stop: int):
         curve.points[i], curve.snapshots[i] = outcome.point, outcome.snapshot
         if curve.bar is not None:
             curve.bar.update(1)
+
+
+def _point(curve: _Curve, index: int):
+    """Task: one grid point from its predicted steady state."""
+    curve.unstarted -= 1
+    outcome = yield _Dwell(curve.frequencies[index], _PREDICTED)
+    curve.points[index] = outcome.point
+    if curve.bar is not None:
+        curve.bar.update(1)
+
+
+class _Rounds:
+    """The refinement of one maximum in rounds (:func:`twin.frf.refine_in_rounds`, the same points and the same
+    choice), each round's predicted points queued as tasks of their own; the last of a round queues the next."""
+
+    def __init__(self, curve: _Curve, index: int, tasks: deque):
+        self.curve, self.tasks, self.index = curve, tasks, index
+        curve.refining[index] = None
+        self.low, self.high = curve.frequencies[index - 1], curve.frequencies[index + 1]
+        self.best = curve.points[index]
+        self.round = 0
+        self._queue_round()
+
+    def _queue_round(self):
+        frequencies = refinement_frequencies(self.low, self.high, REFINEMENT_POINTS)
+        self.pending, self.results = len(frequencies), []
+        for f in frequencies[::-1]:  # appendleft: the round's points first, in ascending order
+            self.tasks.appendleft((self.curve.job, self._evaluate(float(f))))
+
+    def _evaluate(self, frequency: float):
+        outcome = yield _Dwell(frequency, _PREDICTED)
+        self.results.append(outcome.point)
+        self.pending -= 1
+        if self.pending == 0:
+            spacing = (self.high - self.low) / (REFINEMENT_POINTS + 1)
+            ordered = sorted(self.results, key=lambda p: p.frequency_hz)
+            self.best = max([self.best, *ordered], key=lambda p: p.amplitude_ratio)
+            self.round += 1
+            if self.round < REFINEMENT_ROUNDS:
+                self.low, self.high = self.best.frequency_hz - spacing, self.best.frequency_hz + spacing
+                self._queue_round()
+            else:
+                self.curve.refining[self.index] = self.best
 
 
 class _Abort(Exception):
@@ -154,7 +203,8 @@ def _refinement(curve: _Curve, index: int, tolerance: float = 2e-4):
 
 
 def _single(task: BatchTask):
-    task.outcome = yield _Dwell(task.frequency_hz, _RESET, keep_window=True)
+    start = _PREDICTED if task.job.start == "predicted" else _RESET
+    task.outcome = yield _Dwell(task.frequency_hz, start, keep_window=True)
 
 
 class _Engine:
@@ -221,6 +271,23 @@ class _Engine:
             if dwell_request.start is not None and model_s is not slot_models[s]:
                 slot_models[s] = model_s  # the job's model (bridge preset, MR-STMD locked or not)
                 b.set_models(slot_models)
+            predicted = None
+            if dwell_request.start is _PREDICTED:  # as TwinPlant.start_in_steady_state
+                b.reset(ids=[s], stage=_NONE)
+                slot_controller = make_controller(job)
+                predicted = predict_steady_state(
+                    job.bridge_parameters, job.tmd, slot_controller, frequency_hz=f,
+                    force_amplitude=job.force_amplitude, residual_force=job.residual_force,
+                    control_period=job.settings.control_period, locked=job.controller == "none")
+                if predicted is None:
+                    dwell_request.start = _RESET
+                else:
+                    controller.assign(s, slot_controller, steady_state=(predicted.angular_frequency,
+                                                                        predicted.stroke_amplitude))
+                    phase[s] = 0.0
+                    set_steady_state(self.built(job), qpos[s], qvel[s], predicted, job.force_amplitude,
+                                     job.shaker.shaking_mass, job.tmd.lever_arm)
+                    b.forward(ids=[s], stage=_VEL)
             if dwell_request.start is _RESET:
                 b.reset(ids=[s], stage=_NONE)
                 controller.assign(s, make_controller(job))
@@ -231,7 +298,7 @@ class _Engine:
                 qvel[s, built.armature_dof] = job.force_amplitude / (ms * omega) * math.cos(0.0)
                 qpos[s, built.armature_qpos] = job.force_amplitude / (ms * omega**2) * math.sin(0.0)
                 b.forward(ids=[s], stage=_VEL)
-            elif dwell_request.start is not None:
+            elif dwell_request.start is not None and predicted is None:
                 state, slot_phase, control_state = dwell_request.start
                 b.state[s] = state
                 phase[s] = slot_phase
@@ -424,6 +491,12 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
     for curve in curves:
         count = len(curve.frequencies)
         curve.points, curve.snapshots = [None] * count, [None] * count
+        if curve.job.start == "predicted":  # every point a task of its own
+            for index in range(count):
+                tasks.append((curve.job, _with_completion(curve, _point(curve, index), tasks, interior_maxima)))
+                curve.pending += 1
+                curve.unstarted += 1
+            continue
         parts = segments or default_segments(len(curve.frequencies), len(curves), slots)
         # the segments of twin.jobs.run_frf with `parts` workers
         bounds = np.cumsum([0] + [len(p) for p in np.array_split(np.arange(count), min(parts, count))])
@@ -442,6 +515,9 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
     finally:
         for bar in bars:
             bar.close()
+    for c in curves:
+        if c.maxima is not None:  # 'predicted': the refined maxima of the complete grid, speculative ones dropped
+            c.peaks = [c.refining[index] for index in c.maxima]
     return [FrfResult(points=c.points, peaks=sorted(c.peaks, key=lambda p: p.frequency_hz),
                       force_amplitude=c.job.force_amplitude) for c in curves]
 
@@ -461,10 +537,32 @@ def _with_completion(curve: _Curve, generator, tasks: deque, interior_maxima):
     """Runs a segment task; when the curve's last segment ends, queues the refinement of its peaks."""
     result = yield from generator
     curve.pending -= 1
+    count = curve.job.refined_peaks
     if curve.pending == 0:
         ratio = np.array([p.amplitude_ratio for p in curve.points])
-        for index in interior_maxima(ratio, curve.job.refined_peaks):
-            tasks.appendleft((curve.job, _refinement(curve, index)))
+        maxima = interior_maxima(ratio, count)
+        if curve.job.start == "predicted":
+            curve.maxima = maxima
+            for index in maxima:
+                if index not in curve.refining:
+                    _Rounds(curve, index, tasks)
+        else:
+            for index in maxima:
+                tasks.appendleft((curve.job, _refinement(curve, index)))
+    elif curve.job.start == "predicted" and count and curve.unstarted == 0:
+        # The last points are running (often one that dwells to the cap): refine the maxima the known points
+        # already show, away from the missing ones, instead of waiting. A refinement depends only on its
+        # grid point and bracket, so the result is the same; a maximum the last points change is refined
+        # once the grid is complete, and a speculative one that is not among the final maxima is dropped.
+        known = np.array([-math.inf if p is None else p.amplitude_ratio for p in curve.points])
+        missing = np.flatnonzero(~np.isfinite(known))
+        near_missing = set((missing[:, None] + np.arange(-1, 2)).ravel().tolist())
+        candidates = [i for i in interior_maxima(np.nan_to_num(known, neginf=-1e300), len(known))
+                      if i not in near_missing]
+        candidates = sorted(candidates, key=lambda i: known[i], reverse=True)[:count]
+        for index in candidates:
+            if index not in curve.refining:
+                _Rounds(curve, index, tasks)
     return result
 
 

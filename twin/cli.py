@@ -37,6 +37,10 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fmax", type=float, default=None, help="highest frequency [Hz] (default: 1.208 f1)")
     parser.add_argument("--df", type=float, default=0.005, help="frequency step [Hz] (default 0.005)")
     parser.add_argument("--plant", default="twin", help="twin (MuJoCo, default) or modal (the modal simplification)")
+    parser.add_argument("--start", default=None,
+                        help="where each frequency starts: predicted (its predicted steady state; default with the "
+                             "ideal damper) or warm (a stepped sine from the previous frequency; default, and the "
+                             "only choice, with --damper mr)")
     parser.add_argument("--workers", type=int, default=None, help="parallel processes for the sweep (default: all cores)")
 
 
@@ -46,7 +50,7 @@ def _frf(args) -> int:
     job = FrfJob(bridge=args.bridge, controller=args.controller, damping_gain=args.damping_gain,
                  force_amplitude=args.force_amplitude, residual_force=args.residual_force, damper=args.damper,
                  frequency_source=args.frequency_source,
-                 fmin=args.fmin, fmax=args.fmax, df=args.df, plant=args.plant,
+                 fmin=args.fmin, fmax=args.fmax, df=args.df, plant=args.plant, start=args.start,
                  workers=args.workers if args.workers is not None else available_workers())
     summary = write_frf(job, Path(args.out))
     print(f"{job.bridge} bridge, controller {job.controller}, Fw = {job.force_amplitude:g} N: max X1 k1/Fw = "

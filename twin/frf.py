@@ -3,8 +3,17 @@
 A plant has ``reset()``, ``run(frequency_hz, force_amplitude, duration) -> Record``, ``snapshot()`` and
 ``restore(snapshot)``; :class:`twin.simulation.TwinPlant` and :class:`twin.modal.ModalPlant` both do.
 
-Stepped sine with warm start, as in a test on the bridge: each frequency starts from the final state
-of the previous one. Each frequency is held in blocks of whole excitation periods (about 1 s each)
+Where each frequency starts (``start``):
+
+* **predicted** (the default of twin.jobs for the ideal damper): from the steady state the closed forms
+  predict (:mod:`twin.steady_start`, ``plant.start_in_steady_state``): exact for the locked and passive
+  cases, within a few per cent for C1-C3. Every point is then independent of the others, and only the
+  prediction's error has to decay;
+* **warm** (a stepped sine, as in a test on the bridge, and the experiments' way): each frequency starts
+  from the final state of the previous one, the first from rest.
+
+The steady state reached is the same either way (for C1-C3 up to the coexisting limit cycles of the
+piecewise law, about 1e-3 apart: docs/speed.md). Each frequency is held in blocks of whole excitation periods (about 1 s each)
 until the response is steady, in one of two senses (:func:`block_verdict`):
 
 * **fixed amplitude**: the amplitudes of the last ``window_blocks`` blocks (5 s, the paper's
@@ -31,9 +40,10 @@ Amplitudes are sqrt(2) times the rms over the evaluation window (whole periods),
 the experiments' eq. (28), for the twin and the closed form. ``amplitude_modulation`` reports the
 spread (max - min) / mean of the block amplitudes inside the window.
 
-Interior maxima of the grid curve are refined by a bounded scalar search (scipy), each evaluation
-warm-started from the grid point of the maximum, so a peak narrower than the grid spacing (the locked
-MR-STMD: half-power bandwidth 0.025 Hz) is not missed.
+Interior maxima of the grid curve are refined, so a peak narrower than the grid spacing (the locked
+MR-STMD: half-power bandwidth 0.025 Hz) is not missed: 'warm' by a bounded scalar search (scipy), each
+evaluation from the state at the grid maximum; 'predicted' in rounds of independent points
+(:func:`refine_in_rounds`).
 """
 
 from __future__ import annotations
@@ -48,7 +58,8 @@ from twin.evaluation import cycle_measures
 from twin.parameters import ParameterError, require_finite
 
 __all__ = ["SteadyStateCriterion", "FrfPoint", "FrfResult", "frequency_grid", "stepped_sine", "steady_state_point",
-           "CSV_COLUMNS", "block_duration", "block_verdict", "window_point"]
+           "CSV_COLUMNS", "block_duration", "block_verdict", "window_point", "STARTS", "predicted_point",
+           "refine_in_rounds", "refinement_frequencies", "REFINEMENT_POINTS", "REFINEMENT_ROUNDS"]
 
 CSV_COLUMNS = ("frequency_hz", "amplitude_ratio", "deck_amplitude_m", "stroke_amplitude_m", "damper_force_peak_n",
                "disturbing_force_amplitude_n", "dwell_s", "steady",
@@ -271,10 +282,22 @@ def steady_state_point(plant, frequency_hz: float, force_amplitude: float,
     return point, records
 
 
+STARTS = ("predicted", "warm")
+
+
+def predicted_point(plant, frequency_hz: float, force_amplitude: float, criterion: SteadyStateCriterion,
+                    stiffness: float) -> tuple[FrfPoint, object]:
+    """One steady-state point started from its predicted steady state (``plant.start_in_steady_state``,
+    twin.steady_start; from rest where the plant has no prediction); returns what
+    :func:`steady_state_point` returns."""
+    plant.start_in_steady_state(frequency_hz, force_amplitude)
+    return steady_state_point(plant, frequency_hz, force_amplitude, criterion, stiffness)
+
+
 def stepped_sine(plant, frequencies, force_amplitude: float, stiffness: float,
                  criterion: SteadyStateCriterion | None = None, *, refine_peaks: bool = True,
-                 peak_tolerance_hz: float = 2e-4, progress=None) -> FrfResult:
-    """Returns the stepped-sine FRF of ``plant`` over ``frequencies`` (ascending, Hz).
+                 peak_tolerance_hz: float = 2e-4, progress=None, start: str = "warm") -> FrfResult:
+    """Returns the FRF of ``plant`` over ``frequencies`` (ascending, Hz).
 
     Args:
       plant: a plant with the twin's interface; it is reset first.
@@ -282,19 +305,28 @@ def stepped_sine(plant, frequencies, force_amplitude: float, stiffness: float,
       force_amplitude: Fw [N], > 0.
       stiffness: k1 [N/m] for the ratio X1 k1 / Fw of eq. (27).
       criterion: steady-state criterion (defaults above).
-      refine_peaks: refine each interior maximum of the grid curve by a bounded search.
-      peak_tolerance_hz: frequency tolerance of that search.
+      refine_peaks: refine each interior maximum of the grid curve.
+      peak_tolerance_hz: frequency tolerance of the bounded search ('warm').
       progress: optional callable(done, total) after each grid point.
+      start: 'warm' (a stepped sine: each frequency from the end of the previous one, the first from rest;
+        maxima refined by scipy's bounded search from the state at the grid maximum) or 'predicted'
+        (each frequency from its predicted steady state, twin.steady_start; maxima refined in
+        :func:`refine_in_rounds`).
     """
     criterion = criterion or SteadyStateCriterion()
     require_finite("force_amplitude", force_amplitude, "N", minimum=0)
+    if start not in STARTS:
+        raise ParameterError(f"start = {start!r} is unknown; allowed: {', '.join(STARTS)}")
     frequencies = np.asarray(frequencies, dtype=float)
     plant.reset()
     points, snapshots = [], []
     for i, f in enumerate(frequencies):
-        point, _ = steady_state_point(plant, f, force_amplitude, criterion, stiffness)
+        if start == "predicted":
+            point, _ = predicted_point(plant, f, force_amplitude, criterion, stiffness)
+        else:
+            point, _ = steady_state_point(plant, f, force_amplitude, criterion, stiffness)
         points.append(point)
-        snapshots.append(plant.snapshot() if refine_peaks else None)
+        snapshots.append(plant.snapshot() if refine_peaks and start == "warm" else None)
         if progress is not None:
             progress(i + 1, len(frequencies))
     result = FrfResult(points=points, force_amplitude=force_amplitude)
@@ -302,9 +334,43 @@ def stepped_sine(plant, frequencies, force_amplitude: float, stiffness: float,
         ratio = result.column("amplitude_ratio")
         for i in range(1, len(points) - 1):
             if ratio[i] > ratio[i - 1] and ratio[i] >= ratio[i + 1]:
-                result.peaks.append(_refine(plant, snapshots[i], frequencies[i - 1], frequencies[i + 1],
-                                            force_amplitude, stiffness, criterion, peak_tolerance_hz))
+                if start == "predicted":
+                    result.peaks.append(refine_in_rounds(
+                        lambda fs: [predicted_point(plant, f, force_amplitude, criterion, stiffness)[0] for f in fs],
+                        frequencies[i - 1], frequencies[i + 1], points[i]))
+                else:
+                    result.peaks.append(_refine(plant, snapshots[i], frequencies[i - 1], frequencies[i + 1],
+                                                force_amplitude, stiffness, criterion, peak_tolerance_hz))
     return result
+
+
+# Refinement of a maximum in rounds: each round evaluates REFINEMENT_POINTS equally spaced frequencies
+# inside the current bracket, all independent (so the batch engine runs them at once), and narrows the
+# bracket to the best point +- one spacing. One round of 16 inside the bracket of two grid steps 2 df
+# leaves a spacing of 2 df / 17 (5.9e-4 Hz at df = 0.005 Hz, 1.2e-3 Hz at the full paper's 0.01 Hz), in
+# one dwell instead of the bounded search's ten or so dependent ones. The maximum found is then low by at
+# most about (spacing / 2 / w)^2 for a peak of half-power half-width w: 6e-4 for the narrowest peak here,
+# the locked MR-STMD's (w = 0.0125 Hz) at df = 0.005 Hz; below 1e-4 for the TMD's peaks (w > 0.05 Hz).
+REFINEMENT_POINTS = 16
+REFINEMENT_ROUNDS = 1
+
+
+def refinement_frequencies(low: float, high: float, points: int = REFINEMENT_POINTS) -> np.ndarray:
+    """Returns ``points`` frequencies equally spaced strictly inside (low, high) [Hz]."""
+    return low + (high - low) * np.arange(1, points + 1) / (points + 1)
+
+
+def refine_in_rounds(evaluate, low: float, high: float, grid_point: FrfPoint, rounds: int = REFINEMENT_ROUNDS,
+                     points: int = REFINEMENT_POINTS) -> FrfPoint:
+    """Returns the highest point found around a grid maximum (``grid_point``, between ``low`` and ``high``):
+    ``rounds`` rounds of ``evaluate(frequencies) -> [FrfPoint]``, each inside the bracket the previous one
+    left (the best so far +- one spacing). The result is a simulated point, not an interpolation."""
+    best = grid_point
+    for _ in range(rounds):
+        spacing = (high - low) / (points + 1)
+        best = max([best, *evaluate(refinement_frequencies(low, high, points))], key=lambda p: p.amplitude_ratio)
+        low, high = best.frequency_hz - spacing, best.frequency_hz + spacing
+    return best
 
 
 def _refine(plant, snapshot, low, high, force_amplitude, stiffness, criterion, tolerance) -> FrfPoint:

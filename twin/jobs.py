@@ -13,7 +13,8 @@ import numpy as np
 from controllers import NoControl, PassiveViscous, c1, c2, c3
 from twin import modal
 from twin.dampers import DAMPER_MODELS
-from twin.frf import CSV_COLUMNS, FrfResult, SteadyStateCriterion, frequency_grid, steady_state_point
+from twin.frf import (CSV_COLUMNS, STARTS, FrfResult, SteadyStateCriterion, frequency_grid, predicted_point,
+                      refine_in_rounds, steady_state_point)
 from twin.frf import _refine as refine_peak
 from twin.outputs import atomic_directory, package_versions, write_csv, write_json
 from twin.parameters import (DEFAULT_FORCE_AMPLITUDE, ParameterError, ShakerParameters, SimulationSettings,
@@ -48,6 +49,10 @@ class FrfJob:
       workers: processes for the sweep (the grid is split into contiguous segments).
       refined_peaks: how many of the highest interior maxima of the grid curve are refined (the two
         Den Hartog peaks by default; 0 for none).
+      start: where each frequency starts (twin.frf): 'predicted' (its predicted steady state; the default
+        for the ideal damper) or 'warm' (a stepped sine from the previous frequency; the default, and
+        the only choice, for the real MR damper, whose hysteresis and remanence the closed forms do not
+        predict).
       tmd, shaker, settings, criterion: parameter sets (defaults: the prototype).
     """
 
@@ -64,6 +69,7 @@ class FrfJob:
     plant: str = "twin"
     workers: int = 1
     refined_peaks: int = 2
+    start: str | None = None
     tmd: TmdParameters = TmdParameters()
     shaker: ShakerParameters = ShakerParameters()
     settings: SimulationSettings = SimulationSettings()
@@ -78,6 +84,12 @@ class FrfJob:
             criterion = (SteadyStateCriterion(max_dwell=60.0, stationary_blocks=5) if semi_active
                          else SteadyStateCriterion(max_dwell=300.0))
             object.__setattr__(self, "criterion", criterion)
+        if self.start is None:
+            object.__setattr__(self, "start", "predicted" if self.damper == "ideal" else "warm")
+        if self.start not in STARTS:
+            raise ParameterError(f"start = {self.start!r} is unknown; allowed: {', '.join(STARTS)}")
+        if self.start == "predicted" and self.damper != "ideal":
+            raise ParameterError(f"start = 'predicted' is out of range with damper = {self.damper!r}; allowed: warm")
         bridge = bridge_preset(self.bridge)
         if self.controller not in CONTROLLERS:
             raise ParameterError(f"controller = {self.controller!r} is unknown; allowed: {', '.join(CONTROLLERS)}")
@@ -151,14 +163,16 @@ def make_plant(job: FrfJob):
 
 
 def _sweep_segment(job: FrfJob, frequencies: np.ndarray, progress: bool = False):
-    """Runs a contiguous part of the grid from rest; returns its points and the plant state after each."""
+    """Runs a contiguous part of the grid ('warm': from rest, each point from the previous one; 'predicted':
+    each point from its predicted steady state); returns its points and the plant state after each."""
     plant = make_plant(job)
     plant.reset()
     stiffness = job.bridge_parameters.modal_stiffness
     points, snapshots = [], []
     bar = _progress_bar(job, len(frequencies)) if progress else None
+    point_at = predicted_point if job.start == "predicted" else steady_state_point
     for f in frequencies:
-        point, records = steady_state_point(plant, f, job.force_amplitude, job.criterion, stiffness)
+        point, records = point_at(plant, f, job.force_amplitude, job.criterion, stiffness)
         if job.damper == "mr":  # eq. (28) from the measured signals, as in the experiments
             from twin.experiment import measured_point
 
@@ -185,23 +199,29 @@ ENGINES = ("auto", "batch", "plant")
 def run_frf(job: FrfJob, engine: str = "auto", progress: bool = True) -> FrfResult:
     """Returns the stepped-sine FRF of the job, its interior maxima refined.
 
-    Engines: 'batch' (:mod:`twin.batch`: the grid split into contiguous segments, each from rest, all
-    stepped together by mujoco.batch on ``workers`` threads; MuJoCo twin with the ideal damper only),
+    Engines: 'batch' (:mod:`twin.batch`: every point a task of its own ('predicted'), or the grid split into
+    contiguous segments, each from rest ('warm'), all stepped together by mujoco.batch on ``workers``
+    threads; MuJoCo twin with the ideal damper only),
     'plant' (TwinPlant or ModalPlant; with ``workers > 1`` the grid is split into contiguous segments
     swept in parallel processes, each warm-started along its own segment from rest, and the peaks are
-    then refined from the state saved at the grid maximum), 'auto' (batch for C1-C3 where it can run and the
-    grid gives at least ``twin.batch.WORTHWHILE_SLOTS`` segments of 8 points, else plant).
+    then refined from the state saved at the grid maximum, or in rounds of predicted points), 'auto'
+    (batch where it can run and the grid has at least ``twin.batch.WORTHWHILE_SLOTS`` points ('predicted'),
+    or for C1-C3 where it gives that many segments of 8 points ('warm'); else plant).
     ``progress`` shows a bar per sweep on a terminal.
     """
     if engine not in ENGINES:
         raise ParameterError(f"engine = {engine!r} is unknown; allowed: {', '.join(ENGINES)}")
     from twin import batch
 
-    # Measured on an idle 2-core machine (2026-12-13, default 241-point sweeps): passive 25.0 s on two
-    # processes against 43.1 s on the batch engine (its segments each start from rest), C2 57.4 s against
-    # 56.9 s. So 'auto' takes the batch engine only for the semi-active laws.
-    worthwhile = (job.controller in ("C1", "C2", "C3")
-                  and batch.default_segments(len(job.frequencies), 1) >= batch.WORTHWHILE_SLOTS)
+    # 'warm' on the batch engine splits a curve into segments that each start from rest: measured on an idle
+    # 2-core machine (2026-12-13, default 241-point sweeps) passive 25.0 s on two processes against 43.1 s
+    # batched, C2 57.4 s against 56.9 s; so 'auto' batches 'warm' curves only for the semi-active laws.
+    # 'predicted' points are independent: every point is a task of its own.
+    if job.start == "predicted":
+        worthwhile = len(job.frequencies) >= batch.WORTHWHILE_SLOTS
+    else:
+        worthwhile = (job.controller in ("C1", "C2", "C3")
+                      and batch.default_segments(len(job.frequencies), 1) >= batch.WORTHWHILE_SLOTS)
     if engine == "batch" or (engine == "auto" and worthwhile and batch.supports(job)):
         return batch.run_batch([job], nthread=job.workers, progress=progress)[0]
     frequencies = job.frequencies
@@ -216,11 +236,16 @@ def run_frf(job: FrfJob, engine: str = "auto", progress: bool = True) -> FrfResu
     result = FrfResult(points=points, force_amplitude=job.force_amplitude)
     plant = None
     # The real damper's points are discrete measurements by eq. (28), not refined (the search uses eq. 27).
+    stiffness = job.bridge_parameters.modal_stiffness
     for i in interior_maxima(result.column("amplitude_ratio"), job.refined_peaks if job.damper != "mr" else 0):
         plant = plant or make_plant(job)
-        result.peaks.append(refine_peak(plant, snapshots[i], frequencies[i - 1], frequencies[i + 1],
-                                        job.force_amplitude, job.bridge_parameters.modal_stiffness,
-                                        job.criterion, 2e-4))
+        if job.start == "predicted":
+            result.peaks.append(refine_in_rounds(
+                lambda fs: [predicted_point(plant, f, job.force_amplitude, job.criterion, stiffness)[0] for f in fs],
+                frequencies[i - 1], frequencies[i + 1], points[i]))
+        else:
+            result.peaks.append(refine_peak(plant, snapshots[i], frequencies[i - 1], frequencies[i + 1],
+                                            job.force_amplitude, stiffness, job.criterion, 2e-4))
     return result
 
 

@@ -30,7 +30,7 @@ from twin.parameters import BridgeParameters, SimulationSettings, TmdParameters,
 from twin.simulation import DIVERGENCE_LIMIT, Record, SimulationError
 
 __all__ = ["modal_matrices", "frequency_response", "amplitude_ratio", "sampled_amplitude_ratio",
-           "zero_order_hold_transition", "ModalPlant"]
+           "zero_order_hold_transition", "sampled_steady_response", "ModalPlant"]
 
 
 def modal_matrices(bridge: BridgeParameters, tmd: TmdParameters | None, *, passive_damping: float = 0.0,
@@ -96,30 +96,50 @@ def zero_order_hold_transition(mass, damping, stiffness, omega: float, force_amp
     return phi[:2 * n + 2, :2 * n + 2].copy(), phi[:2 * n + 2, 2 * n + 2].copy()
 
 
+def sampled_steady_response(mass, damping, stiffness, omega: float, force_amplitude: float, control_period: float,
+                            feedback_stiffness: float = 0.0, feedback_damping: float = 0.0,
+                            transition=None) -> np.ndarray:
+    """Returns the complex amplitudes Z of the sampled-data steady state, z = [q, q'] (x1, x_d, x1dot,
+    xdot_d; or x1, x1dot locked): at tick k, z_k = Im(Z exp(i omega k h)), so the state at phase 0 is Im(Z)
+    and each amplitude is |Z|.
+
+    The modal model under Fw sin(omega t) with the damper force f = k x_d + c xdot_d sampled at the ticks
+    and held (-f on the stroke coordinate, SPEC §8). Over one tick z+ = A z + B w with w_k = (sin, cos)
+    of omega k h = Im((1, i) exp(i omega k h)) (the exact propagation of :func:`zero_order_hold_transition`),
+    so Z = (exp(i omega h) I - A)^-1 B (1, i).
+
+    Args:
+      mass, damping, stiffness: of :func:`twin.modal.modal_matrices` (2 DOF, or 1 DOF locked).
+      transition: optional (Phi, gamma) of :func:`twin.modal.zero_order_hold_transition` for this omega
+        and a unit force amplitude (to reuse it).
+    """
+    n = mass.shape[0]
+    phi, gamma = transition or zero_order_hold_transition(mass, damping, stiffness, omega, 1.0, control_period)
+    closed = phi.copy()
+    if n == 2:
+        feedback = np.zeros(2 * n + 2)
+        feedback[1], feedback[n + 1] = feedback_stiffness, feedback_damping
+        closed += np.outer(gamma, feedback)
+    a, b = closed[:2 * n, :2 * n], closed[:2 * n, 2 * n:] * force_amplitude
+    rotation = np.exp(1j * omega * control_period)
+    phasor = np.linalg.solve(rotation * np.eye(2 * n) - a, b @ np.array([1.0, 1j]))
+    return phasor
+
+
 def sampled_amplitude_ratio(frequency_hz, bridge: BridgeParameters, tmd: TmdParameters, *,
                             passive_damping: float, control_period: float) -> np.ndarray:
     """Returns X1 k1 / Fw of the passive TMD whose force c xdot_d is sampled and held at the control rate.
 
     The closed form of the sampled-data system: with z = [x, w], w = (sin, cos) of the excitation, the
     closed loop over one period is x+ = A x + B w, w+ = R w (a rotation by omega h); its steady state is
-    x = T w with T R = A T + B (a Sylvester equation), and the amplitude of x1 is the norm of T's first row.
+    x_k = Im(Z exp(i omega k h)) (:func:`sampled_steady_response`), and the amplitude of x1 is |Z_1|.
     This is the reference for a twin whose controller runs at 1 kHz: the hold delays the damper force by
     half a period, which moves the FRF by up to about 1 % near the Den Hartog peaks (README, 'Numerics').
     """
-    from scipy.linalg import solve_sylvester
-
     mass, damping, stiffness = modal_matrices(bridge, tmd)
-    n = mass.shape[0]
-    ratios = []
-    for f in np.atleast_1d(np.asarray(frequency_hz, dtype=float)):
-        omega = 2 * np.pi * f
-        phi, gamma = zero_order_hold_transition(mass, damping, stiffness, omega, 1.0, control_period)
-        feedback = np.zeros(2 * n + 2)
-        feedback[n + 1] = passive_damping  # f = c xdot_d
-        closed = phi + np.outer(gamma, feedback)
-        a, b, r = closed[:2 * n, :2 * n], closed[:2 * n, 2 * n:], closed[2 * n:, 2 * n:]
-        t = solve_sylvester(-a, r, b)
-        ratios.append(np.hypot(*t[0]) * bridge.modal_stiffness)
+    ratios = [abs(sampled_steady_response(mass, damping, stiffness, 2 * np.pi * f, 1.0, control_period,
+                                          feedback_damping=passive_damping)[0]) * bridge.modal_stiffness
+              for f in np.atleast_1d(np.asarray(frequency_hz, dtype=float))]
     return np.array(ratios) if np.ndim(frequency_hz) else ratios[0]
 
 
@@ -149,6 +169,30 @@ class ModalPlant:
         self.controller.reset()
         self.damper.reset()
         self.last_damper_force = 0.0
+
+    def start_in_steady_state(self, frequency_hz: float, force_amplitude: float) -> bool:
+        """Resets into the steady state predicted at ``frequency_hz`` (twin.steady_start, exact here for the
+        locked and passive cases), the controller seeded (C1-C3); returns False, at rest, where there is no
+        prediction (a damper other than the ideal one, a controller without one)."""
+        from twin.dampers import IdealDamper
+        from twin.steady_start import predict_steady_state
+
+        self.reset()
+        if type(self.damper) is not IdealDamper:
+            return False
+        start = predict_steady_state(self.bridge, self.tmd, self.controller, frequency_hz=frequency_hz,
+                                     force_amplitude=force_amplitude, residual_force=self.damper.residual_force,
+                                     control_period=self.settings.control_period, locked=self.locked)
+        if start is None:
+            return False
+        if self.ndof == 2:
+            self.state[:4] = start.deck.imag, start.stroke.imag, start.deck_velocity.imag, start.stroke_velocity.imag
+        else:
+            self.state[:2] = start.deck.imag, start.deck_velocity.imag
+        seed = getattr(self.controller, "seed_steady_state", None)
+        if seed is not None:
+            seed(start.angular_frequency, start.stroke_amplitude)
+        return True
 
     def snapshot(self):
         """Returns a copy of the whole state (model, controller, damper) for :meth:`restore`."""

@@ -11,11 +11,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 from twin.parameters import (PROTOTYPE_SPRING_LENGTH, BridgeParameters, ShakerParameters, SimulationSettings,
                              TmdParameters)
 
-__all__ = ["MODELS_DIR", "SPAN_XML", "SCENE_XML", "BuiltModel", "build_spec", "build_model"]
+__all__ = ["MODELS_DIR", "SPAN_XML", "SCENE_XML", "BuiltModel", "build_spec", "build_model", "set_steady_state"]
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 SPAN_XML = MODELS_DIR / "empa_span.xml"
@@ -88,6 +89,8 @@ class BuiltModel:
     stroke_dof: int
     armature_qpos: int
     armature_dof: int
+    rotor_qpos: int
+    rotor_dof: int
     damper_actuator: int
     shaker_actuator: int
     sensor_deck_displacement: int
@@ -108,11 +111,13 @@ def build_model(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerPara
     deck_qpos, deck_dof = joint("deck_vertical")
     stroke_qpos, stroke_dof = joint("mr_stmd/stroke")
     armature_qpos, armature_dof = joint("shaker/armature_stroke")
+    rotor_qpos, rotor_dof = joint("mr_stmd/rotor_angle")
     return BuiltModel(
         model=model,
         deck_qpos=deck_qpos, deck_dof=deck_dof,
         stroke_qpos=stroke_qpos, stroke_dof=stroke_dof,
         armature_qpos=armature_qpos, armature_dof=armature_dof,
+        rotor_qpos=rotor_qpos, rotor_dof=rotor_dof,
         damper_actuator=model.actuator("mr_stmd/damper_torque").id,
         shaker_actuator=model.actuator("shaker/drive").id,
         sensor_deck_displacement=int(model.sensor("deck_displacement").adr[0]),
@@ -121,3 +126,37 @@ def build_model(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerPara
         # The accelerometer's third component is vertical (the site frame is the world frame).
         sensor_armature_acceleration=int(model.sensor("shaker/armature_acceleration").adr[0]) + 2,
     )
+
+
+def set_steady_state(built: BuiltModel, qpos, qvel, start, force_amplitude: float, shaking_mass: float,
+                     lever_arm: float) -> None:
+    """Writes a predicted steady state at phase 0 (:class:`twin.steady_start.SteadyStart`) into ``qpos`` and
+    ``qvel`` (an MjData's, or a row of a batch's), which are at rest (qpos0) before: the deck and the stroke,
+    the rotor through the cantilever (angle = x_d / L, the coupling equality), and the shaker's armature on
+    its steady trajectory, absolute position Y sin(phase) with Y = Fw / (ms omega^2) (its joint is relative
+    to the deck).
+
+    The state is that of the integrator's own steady state, not the continuous one, which would start a
+    beat of relative size omega h / 2 (1 % at 3 Hz and 1 ms) decaying only with the bridge's damping:
+
+    * the twin's positions lead the continuous steady state by half a step, q_k = q(t_k + h/2), because the
+      force held over a step is the excitation at mid-step and positions are updated with the new
+      velocity (measured: deck, stroke and armature phases lead by 0.99-1.03 omega h / 2);
+    * MuJoCo's Euler-type integrators update q+ = q + h v+, so a sampled harmonic q_k = Im(Z exp(i omega k h))
+      has v_k = (q_k - q_(k-1)) / h = Im(Z (1 - exp(-i omega h))) / h.
+    """
+    h = built.model.opt.timestep
+    omega = start.angular_frequency
+    lead = np.exp(0.5j * omega * h)
+    lag = (1.0 - np.exp(-1j * omega * h)) / h
+    deck, stroke = start.deck * lead, start.stroke * lead
+    armature = force_amplitude / (shaking_mass * omega**2) * lead  # absolute, Y sin(phase)
+    deck_velocity, stroke_velocity = (deck * lag).imag, (stroke * lag).imag
+    qpos[built.deck_qpos] = deck.imag
+    qvel[built.deck_dof] = deck_velocity
+    qpos[built.stroke_qpos] = stroke.imag
+    qvel[built.stroke_dof] = stroke_velocity
+    qpos[built.rotor_qpos] = stroke.imag / lever_arm
+    qvel[built.rotor_dof] = stroke_velocity / lever_arm
+    qpos[built.armature_qpos] = armature.imag - deck.imag
+    qvel[built.armature_dof] = (armature * lag).imag - deck_velocity

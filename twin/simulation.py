@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from controllers.measurements import Measurements
-from twin.model import BuiltModel, build_model
+from twin.model import BuiltModel, build_model, set_steady_state
 from twin.parameters import (BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters,
                              require_finite)
 
@@ -112,6 +112,30 @@ class TwinPlant:
         self.frequency = None
         self.last_damper_force = 0.0
         self.measurements.damper_force = 0.0
+
+    def start_in_steady_state(self, frequency_hz: float, force_amplitude: float) -> bool:
+        """Resets into the steady state predicted for Fw sin(phase) at ``frequency_hz`` (twin.steady_start):
+        deck, stroke, rotor and the running shaker at phase 0, the controller seeded (C1-C3). Returns False,
+        leaving the twin at rest as after :meth:`reset`, where there is no prediction (a damper other than
+        the ideal one, sensors, a modal-mass schedule, a controller without one)."""
+        from twin.dampers import IdealDamper
+        from twin.steady_start import predict_steady_state
+
+        self.reset()
+        if type(self.damper) is not IdealDamper or self.sensors is not None or self.modal_mass_schedule is not None:
+            return False
+        start = predict_steady_state(self.bridge, self.tmd, self.controller, frequency_hz=frequency_hz,
+                                     force_amplitude=force_amplitude, residual_force=self.damper.residual_force,
+                                     control_period=self.settings.control_period, locked=self.locked)
+        if start is None:
+            return False
+        set_steady_state(self.built, self.data.qpos, self.data.qvel, start, force_amplitude,
+                         self.shaker.shaking_mass, self.tmd.lever_arm)
+        self.frequency = frequency_hz  # the shaker is on its steady trajectory already
+        seed = getattr(self.controller, "seed_steady_state", None)
+        if seed is not None:
+            seed(start.angular_frequency, start.stroke_amplitude)
+        return True
 
     def snapshot(self):
         """Returns a copy of the whole state (physics, shaker phase, controller, damper) for :meth:`restore`."""

@@ -144,10 +144,9 @@ def _run_cases(jobs: dict, workers: int) -> dict:
     (modal model) in ``workers`` processes, one after the other so that each has the cores."""
     from twin.batch import run_batch, supports
 
-    # Measured (2026-12-13, one run each): tests/test_validation.py took 560 s with every twin case on the
-    # batch engine (each batch segment starts from rest; the locked and passive cases settle slowly from
-    # rest) and 470 s with only the semi-active cases batched, the linear ones on TwinPlant processes.
-    batched = [k for k in jobs if supports(jobs[k]) and jobs[k].controller in ("C1", "C2", "C3")]
+    # Every point starts from its predicted steady state (FrfJob.start = 'predicted'), so every twin case runs
+    # on the batch engine, all points at once.
+    batched = [k for k in jobs if supports(jobs[k])]
     others = [k for k in jobs if k not in batched]
     outcomes = {}
     if others:
