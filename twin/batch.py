@@ -1,9 +1,11 @@
-"""Batch engine of stepped-sine FRFs: many sweeps of the MuJoCo twin stepped together on both cores.
+"""Batch engine of FRFs: many points of many curves of the MuJoCo twin stepped together on both cores.
 
 ``mujoco.batch.Batch`` steps ``nsim`` simulations of the twin's model on a C thread pool (technotes
-§1.5). Each simulation ("slot") runs one task at a time: a contiguous segment of one stepped-sine curve
-(from rest, warm-started from point to point as in :func:`twin.frf.stepped_sine`), the refinement of
-one peak, or one steady state. Each slot leaves a frequency when *its own* steady-state criterion is
+§1.5). Each simulation ("slot") runs one task at a time: with ``FrfJob.start = 'predicted'`` one grid
+point from its predicted steady state (twin.steady_start, as ``TwinPlant.start_in_steady_state``) or one
+point of a refinement round (:func:`twin.frf.refine_in_rounds`); with 'warm' a contiguous segment of one
+stepped-sine curve (from rest, warm-started from point to point as in :func:`twin.frf.stepped_sine`) or
+the bounded search of one peak; or one steady state (:class:`BatchTask`). Each slot leaves a frequency when *its own* steady-state criterion is
 met, so a slot's dwell and results do not depend on the other slots.
 
 What a slot computes is, operation by operation, what :class:`twin.simulation.TwinPlant` computes for
