@@ -8,8 +8,9 @@ returns the desired forces as an array, with the same numbers, operation by oper
 scalar controller (tests/test_batch_controllers.py checks this sample by sample):
 
 * the per-sample work of the estimators of SPEC §2 (the Schmitt trigger of the zero crossings, the
-  interpolated crossing time, the first-order filter of omega_w, the running peak of |x_d|) is done in
-  numpy over all slots, with the arithmetic of :mod:`controllers.estimators` written the same way;
+  interpolated crossing time, the first-order filter of omega_w, the running peak of |x_d|) is one
+  compiled loop over all slots (numba, without fast-math), with the arithmetic of
+  :mod:`controllers.estimators` written the same way;
 * the rare events (a confirmed crossing, about six per second and slot) are handled per slot: the new
   omega_w and X_d go to the slot's scalar controller through
   :meth:`~controllers.semi_active.SemiActiveController.apply_estimates`, which recomputes its law
@@ -30,6 +31,7 @@ import copy
 import math
 
 import numpy as np
+from numba import njit
 
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController
@@ -83,6 +85,7 @@ class VectorisedController:
         self._peak = np.zeros(n)
         self._half_cycles = np.zeros(n, dtype=np.int64)
         self._amplitude = np.zeros(n)
+        self._events = np.zeros(n, dtype=np.int64)  # slots with an event in the current sample
 
     @staticmethod
     def supports(controller) -> bool:
@@ -157,55 +160,24 @@ class VectorisedController:
 
     def __call__(self, stroke: np.ndarray, stroke_velocity: np.ndarray) -> np.ndarray:
         """Takes one sample of x_d [m] and xdot_d [m/s] per slot; returns f_des of (1) per slot [N]."""
-        x = stroke
-        # ZeroCrossingFrequencyEstimator.update: the interpolated time of a sign change between samples.
-        # Before the first sample `previous` is NaN, so the first sample may be flagged, with a NaN
-        # candidate; a confirmed crossing needs a later sign change, which overwrites it first.
-        negative = x < 0.0
-        change = negative != self._previous_negative
-        if np.count_nonzero(change):  # (count_nonzero: a C call, several times cheaper than .any())
-            i = np.flatnonzero(change)
-            p = self._previous[i]
-            count = self._tick - self._origin[i]
-            self._candidate[i] = (count - 1 + p / (p - x[i])) * self._sample_period[i]
-        # Both estimators: x_d leaves the hysteresis band on a side other than the last one left
-        events = ()
-        entered = (x > self._upper) | (x < self._lower)
-        if np.count_nonzero(entered):
-            events = np.flatnonzero(entered)
-            for slot in events:
-                if self._side[slot] != 0:
-                    self._confirm_crossing(slot)
-                self._side[slot] = 1 if x[slot] > 0.0 else -1
-                self._peak[slot] = 0.0
-                self._set_band(slot)
-        scratch = self._scratch
-        np.subtract(self._raw, self._filtered, out=scratch)
-        scratch *= self._gain
-        self._filtered += scratch
-        np.maximum(self._peak, np.abs(x), out=self._peak)
-        for slot in events:
+        self.estimate(stroke)
+        return (self.viscous * stroke_velocity + self.stiffness * stroke) + self.friction * np.sign(stroke_velocity)
+
+    def estimate(self, stroke: np.ndarray) -> None:
+        """Takes one sample of x_d [m] per slot into the estimators and, at a slot's confirmed crossing, gives
+        its scalar controller the new omega_w and X_d (the law arrays ``stiffness`` and ``friction`` are then
+        current for this sample). The per-sample arithmetic runs compiled (:func:`_estimate`)."""
+        events = _estimate(stroke, self._tick, self._origin, self._previous, self._previous_negative, self._side,
+                           self._upper, self._lower, self._hysteresis, self._candidate, self._last_crossing,
+                           self._crossing_before, self._raw, self._filtered, self._gain, self._peak, self._half_cycles,
+                           self._amplitude, self._minimum_amplitude, self._sample_period, self._events)
+        for slot in self._events[:events]:
             if self._semi_active[slot] and self._half_cycles[slot] != self._controllers[slot]._half_cycles:
                 controller = self._controllers[slot]
                 omega = self._filtered[slot] if self._estimating[slot] else controller.estimated_frequency
                 controller.apply_estimates(float(omega), float(self._amplitude[slot]), int(self._half_cycles[slot]))
                 self._copy_law(slot)
         self._tick += 1
-        np.copyto(self._previous, x)
-        self._previous_negative = negative
-        return (self.viscous * stroke_velocity + self.stiffness * x) + self.friction * np.sign(stroke_velocity)
-
-    def _confirm_crossing(self, slot: int) -> None:
-        """A confirmed crossing: the frequency estimator's raw period and the amplitude of the half cycle."""
-        time = self._candidate[slot]
-        before = self._last_crossing[slot]
-        period = time - self._crossing_before[slot]  # NaN until two crossings are known
-        if period > 0.0:
-            self._raw[slot] = 2.0 * math.pi / period
-        self._crossing_before[slot] = before
-        self._last_crossing[slot] = time
-        self._amplitude[slot] = max(self._peak[slot], self._minimum_amplitude[slot])
-        self._half_cycles[slot] += 1
 
     def snapshot(self, slot: int):
         """Returns the slot's whole controller state, for :meth:`restore`."""
@@ -224,3 +196,50 @@ class VectorisedController:
               "_gain", "_minimum_amplitude", "_previous", "_previous_negative", "_side", "_upper", "_lower",
               "_candidate", "_last_crossing", "_crossing_before", "_raw", "_filtered", "_peak", "_half_cycles",
               "_amplitude")
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def _estimate(x, tick, origin, previous, previous_negative, side, upper, lower, hysteresis, candidate, last_crossing,
+              crossing_before, raw, filtered, gain, peak, half_cycles, amplitude, minimum_amplitude, sample_period,
+              events):  # pragma: no cover - compiled
+    """One sample of every slot's estimators, the arithmetic of ZeroCrossingFrequencyEstimator.update and
+    HalfCycleAmplitudeEstimator.update in the same order (no fast-math: the floats are the scalar ones).
+
+    The interpolated time of a sign change between samples (before the first sample ``previous`` is NaN, so
+    the first sample may be flagged with a NaN candidate; a confirmed crossing needs a later sign change,
+    which overwrites it first); a confirmed crossing where x_d leaves the hysteresis band on a side other
+    than the last one left (the raw period and the half cycle's amplitude); the first-order filter of
+    omega_w; the running peak of |x_d|. Writes the slots with an event into ``events``; returns their count.
+    """
+    count_events = 0
+    for i in range(x.shape[0]):
+        xi = x[i]
+        negative = xi < 0.0
+        if negative != previous_negative[i]:
+            p = previous[i]
+            candidate[i] = (tick - origin[i] - 1 + p / (p - xi)) * sample_period[i]
+        if xi > upper[i] or xi < lower[i]:
+            if side[i] != 0:  # a confirmed crossing
+                time = candidate[i]
+                before = last_crossing[i]
+                period = time - crossing_before[i]  # NaN until two crossings are known
+                if period > 0.0:
+                    raw[i] = 2.0 * math.pi / period
+                crossing_before[i] = before
+                last_crossing[i] = time
+                amplitude[i] = minimum_amplitude[i] if minimum_amplitude[i] > peak[i] else peak[i]
+                half_cycles[i] += 1
+            side[i] = 1 if xi > 0.0 else -1
+            peak[i] = 0.0
+            h = hysteresis[i]
+            upper[i] = math.inf if side[i] == 1 else h
+            lower[i] = -math.inf if side[i] == -1 else -h
+            events[count_events] = i
+            count_events += 1
+        filtered[i] += (raw[i] - filtered[i]) * gain[i]
+        magnitude = abs(xi)
+        if magnitude > peak[i]:
+            peak[i] = magnitude
+        previous[i] = xi
+        previous_negative[i] = negative
+    return count_events

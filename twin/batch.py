@@ -11,10 +11,13 @@ met, so a slot's dwell and results do not depend on the other slots.
 What a slot computes is, operation by operation, what :class:`twin.simulation.TwinPlant` computes for
 the same job (tests/test_batch.py checks the FRF points against TwinPlant's):
 
-* the control tick sees the sensors of the current state: the batch is persistent and every
-  ``step(stage=mjSTAGE_VEL)`` leaves the position and velocity stages (sensors included) computed at
-  the new state, from which the next step continues; this is TwinPlant's ``mj_step1`` -> controller ->
-  ``mj_step2`` split, with the same arithmetic (trajectories are bit-identical on this machine);
+* the control tick sees the current state: the batch is persistent and every ``step(stage=mjSTAGE_VEL)``
+  leaves the position and velocity stages computed at the new state, from which the next step
+  continues; this is TwinPlant's ``mj_step1`` -> controller -> ``mj_step2`` split, with the same
+  arithmetic (trajectories are bit-identical on this machine). The controller's x_d and xdot_d are read
+  from ``qpos``/``qvel``, of which the model's ``jointpos``/``jointvel`` sensors that TwinPlant reads are
+  exact copies; the batch's models skip the sensor stage (mjDSBL_SENSOR: it would compute the shaker's
+  accelerometer, an ``mj_rnePostConstraint``, every step for nothing);
 * the controllers are the scalar objects of :mod:`controllers`, run over all slots by
   :class:`controllers.vectorised.VectorisedController`; the ideal damper (7)-(8) and the shaker's
   amplifier are the same formulas as ``twin.dampers.IdealDamper`` and ``TwinPlant.run``, over arrays;
@@ -37,6 +40,7 @@ from dataclasses import dataclass, field
 import mujoco
 from mujoco import batch as mujoco_batch
 import numpy as np
+from numba import njit
 from scipy.optimize import minimize_scalar
 
 from controllers.vectorised import VectorisedController
@@ -222,8 +226,10 @@ class _Engine:
     def built(self, job):
         key = (job.bridge_parameters, job.tmd, job.shaker, job.controller == "none")
         if key not in self._built:
-            self._built[key] = build_model(job.bridge_parameters, job.tmd, job.shaker, job.settings,
-                                           locked=job.controller == "none")
+            built = build_model(job.bridge_parameters, job.tmd, job.shaker, job.settings,
+                                locked=job.controller == "none")
+            built.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)  # x_d, xdot_d from the state
+            self._built[key] = built
         return self._built[key]
 
     def run(self, tasks: deque) -> None:
@@ -239,9 +245,8 @@ class _Engine:
         self.batch = b
         slot_models = [model] * n
         h = model.opt.timestep
-        qpos, qvel, ctrl, sens, sim_time = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("sensordata"), \
-            b.bind("time")
-        xd, vd = sens[:, built.sensor_stroke], sens[:, built.sensor_stroke_velocity]
+        qpos, qvel, ctrl, sim_time = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("time")
+        xd, vd = qpos[:, built.stroke_qpos], qvel[:, built.stroke_dof]  # = the stroke sensors (see above)
         deck_q, arm_q = qpos[:, built.deck_qpos], qpos[:, built.armature_qpos]
         deck_v, arm_v = qvel[:, built.deck_dof], qvel[:, built.armature_dof]
         a_damper, a_shaker = built.damper_actuator, built.shaker_actuator
@@ -409,31 +414,12 @@ class _Engine:
         step_batch = b._b.step  # the C call behind Batch.step, given ids validated once per change
         next_event = int(block_end.min())
         damper_column, shaker_column = ctrl[:, a_damper], ctrl[:, a_shaker]
-        positive, negative, force, drive, work = (np.empty(n, dtype=bool), np.empty(n, dtype=bool), np.empty(n),
-                                                  np.empty(n), np.empty(n))
         while np.count_nonzero(active):
-            command = controller(xd, vd)
-            # the ideal damper (7)-(8), as IdealDamper.force: max(f_des, F0) moving up, min(f_des, -F0) down
-            np.greater(vd, 0.0, out=positive)
-            np.less(vd, 0.0, out=negative)
-            force[:] = 0.0
-            np.copyto(force, np.maximum(command, residual), where=positive)
-            np.copyto(force, np.minimum(command, -residual), where=negative)
-            np.multiply(torque_per_force, force, out=damper_column)
-            # the shaker's amplifier, as TwinPlant.run (same operations in the same order)
-            np.add(phase, half_dphase, out=work)
-            np.sin(work, out=work)
-            np.multiply(feed_forward, work, out=drive)
-            drive += target_position * np.sin(phase)
-            drive -= position_gain * (deck_q + arm_q)
-            drive += target_velocity * np.cos(phase)
-            drive -= velocity_gain * (deck_v + arm_v)
-            shaker_column[:] = drive
-            row = step % length
-            log_x1[row] = deck_q
-            log_xd[row] = xd
-            log_force[row] = force
-            np.negative(drive, out=log_disturbing[row])
+            controller.estimate(xd)
+            _actuate(xd, vd, controller.viscous, controller.stiffness, controller.friction, residual, torque_per_force,
+                     damper_column, phase, half_dphase, feed_forward, target_position, target_velocity, position_gain,
+                     velocity_gain, deck_q, arm_q, deck_v, arm_v, shaker_column, log_x1, log_xd, log_force,
+                     log_disturbing, step % length)
             failed = step_batch(ids, 1, _VEL)
             if failed:
                 b._check(ids, failed)
@@ -448,6 +434,44 @@ class _Engine:
                     next_task(int(s))
                 next_event = int(block_end.min())
                 ids = None if active.all() else np.flatnonzero(active).astype(np.int32)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def _actuate(xd, vd, viscous, stiffness, friction, residual, torque_per_force, damper_column, phase, half_dphase,
+             feed_forward, target_position, target_velocity, position_gain, velocity_gain, deck_q, arm_q, deck_v, arm_v,
+             shaker_column, log_x1, log_xd, log_force, log_disturbing, row):  # pragma: no cover - compiled
+    """One control tick of every slot, compiled (numba, no fast-math), each value with the operations of the
+    scalar code in the same order:
+
+    * the force law (1), f_des = (c xdot_d + k x_d) + Fc sgn(xdot_d) (VectorisedController.__call__);
+    * the ideal damper (7)-(8), as IdealDamper.force: max(f_des, F0) moving up, min(f_des, -F0) down, 0 at rest;
+      the torque -f L on the rotor;
+    * the shaker's amplifier, as TwinPlant.run: feed-forward at mid-step plus the centring loop on the
+      armature's absolute position and velocity;
+    * the logs of row ``row``: x1, x_d, f_act and the force the deck receives.
+    """
+    for i in range(xd.shape[0]):
+        v = vd[i]
+        x = xd[i]
+        sign = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+        command = (viscous[i] * v + stiffness[i] * x) + friction[i] * sign
+        force = 0.0
+        if v > 0.0:
+            force = residual[i] if residual[i] > command else command
+        elif v < 0.0:
+            force = -residual[i] if -residual[i] < command else command
+        damper_column[i] = torque_per_force[i] * force
+        p = phase[i]
+        drive = feed_forward[i] * math.sin(p + half_dphase[i])
+        drive += target_position[i] * math.sin(p)
+        drive -= position_gain[i] * (deck_q[i] + arm_q[i])
+        drive += target_velocity[i] * math.cos(p)
+        drive -= velocity_gain[i] * (deck_v[i] + arm_v[i])
+        shaker_column[i] = drive
+        log_x1[row, i] = deck_q[i]
+        log_xd[row, i] = x
+        log_force[row, i] = force
+        log_disturbing[row, i] = -drive
 
 
 def _label(job) -> str:
