@@ -2,6 +2,7 @@
 
     python benchmarks/bench_twin.py            # everything: step costs, one full C2 sweep, twin paper --quick
     python benchmarks/bench_twin.py --quick    # the step costs only
+    python benchmarks/bench_twin.py --full-paper   # everything, and the full twin paper
 
 Prints, per simulated step (1 ms):
 
@@ -13,8 +14,8 @@ Prints, per simulated step (1 ms):
   fewer slots are left);
 
 their ratios to the bare ``mj_step``; then the wall time of one full C2 sweep (2.6-3.8 Hz at 0.005 Hz,
-damping gain 0.7, F0 = 2 N, the zero-crossing estimator, ``twin frf`` defaults) and of ``twin paper
---quick``. The load average of the machine is printed at the start and the end: the CPU may be shared.
+damping gain 0.7, F0 = 2 N, the zero-crossing estimator, ``twin frf`` defaults), of the passive sweep and
+of ``twin paper --quick`` (and of the full ``twin paper``), and the bare ``mj_step`` again. The load average of the machine is printed at the start and the end: the CPU may be shared.
 """
 
 from __future__ import annotations
@@ -70,6 +71,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="step costs only (no sweep, no twin paper)")
     parser.add_argument("--steps", type=int, default=20_000, help="steps per timing (default 20000)")
+    parser.add_argument("--full-paper", action="store_true", help="also time the full twin paper (several minutes)")
     args = parser.parse_args()
     print(load())
     n = args.steps
@@ -123,6 +125,11 @@ def main() -> None:
         print(f"full C2 sweep (twin frf --controller C2 --damping-gain 0.7 --residual-force 2, {len(result.points)} "
               f"points, {steady} steady, {job.workers} threads): {wall:.1f} s wall, {cpu:.1f} s CPU, {simulated:.0f} s "
               "simulated")
+        job = FrfJob(controller="passive", workers=available_workers())
+        start = time.perf_counter()
+        result = run_frf(job, progress=False)
+        print(f"full passive sweep (twin frf): {time.perf_counter() - start:.1f} s wall, "
+              f"{float(np.sum(result.column('dwell_s'))):.0f} s simulated")
         from twin.paper import PaperRun, run_paper
 
         with tempfile.TemporaryDirectory() as folder:
@@ -130,6 +137,11 @@ def main() -> None:
             run_paper(Path(folder) / "paper", PaperRun(quick=True, workers=available_workers(), progress=False),
                       verbose=False)
             print(f"twin paper --quick: {time.perf_counter() - start:.1f} s wall, {time.process_time() - cpu:.1f} s CPU")
+            if args.full_paper:
+                start, cpu = time.perf_counter(), time.process_time()
+                run_paper(Path(folder) / "full", PaperRun(workers=available_workers(), progress=False), verbose=False)
+                print(f"twin paper: {time.perf_counter() - start:.1f} s wall, {time.process_time() - cpu:.1f} s CPU")
+        print(f"bare mj_step again: {best_of(bare_steps) / n * 1e6:.2f} us (the VM's speed drifts; compare)")
     print(load())
 
 

@@ -76,7 +76,6 @@ class VectorisedController:
         self._side = np.zeros(n, dtype=np.int8)
         self._upper = np.full(n, math.inf)           # the band's edges the slot's next event lies beyond
         self._lower = np.full(n, -math.inf)
-        self._scratch = np.zeros(n)
         self._candidate = np.zeros(n)
         self._last_crossing = np.full(n, math.nan)
         self._crossing_before = np.full(n, math.nan)

@@ -145,7 +145,7 @@ def _frf_job(parameters: dict):
     low, high = default_frequency_range(_with_modal_mass(preset, mass))
     p.setdefault("fmin", low)
     p.setdefault("fmax", high)
-    p["workers"] = 1  # inside a point: the same warm-started stepped sine whatever the sweep's workers
+    p["workers"] = 1  # inside a point: the same FRF (engine and segments) whatever the sweep's workers
     job = _modal_mass_job_class()(**p, modal_mass=mass)
     if min_dwell is not None or max_dwell is not None:
         criterion = job.criterion  # the controller's (the stationary verdict of C1-C3 kept)
