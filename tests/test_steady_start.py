@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from controllers.closed_forms import desired_stiffness
-from twin.frf import FrfPoint, SteadyStateCriterion, _amplitude, block_duration, refine_in_rounds, stepped_sine
+from twin.frf import (REFINEMENT_TOLERANCE_HZ, FrfPoint, SteadyStateCriterion, _amplitude, block_duration,
+                      refine_in_rounds, stepped_sine)
 from twin.jobs import FrfJob, make_controller, make_plant
 from twin.modal import modal_matrices, sampled_steady_response
 from twin.steady_start import predict_steady_state
@@ -100,11 +101,15 @@ def _point(f, ratio):
                     damper_force_peak_n=0.0, disturbing_force_amplitude_n=0.0, dwell_s=0.0, steady=True)
 
 
-def test_refinement_in_rounds_finds_a_maximum_between_grid_points():
-    peak = 3.0123
+@pytest.mark.parametrize("grid_step", [0.005, 0.05])
+def test_refinement_in_rounds_finds_a_maximum_between_grid_points(grid_step):
+    """Rounds narrow the bracket until the spacing is the tolerance, whatever the grid step: a sharp peak
+    (half-power half-width 0.013 Hz, a detuned passive TMD's) between points of a 0.05 Hz grid is found
+    as closely as between points of a 0.005 Hz grid."""
+    peak = 3.0 + 0.37 * grid_step
 
     def curve(f):
-        return 10.0 / (1.0 + ((f - peak) / 0.05) ** 2)
+        return 10.0 / (1.0 + ((f - peak) / 0.013) ** 2)
 
     evaluated = []
 
@@ -112,11 +117,12 @@ def test_refinement_in_rounds_finds_a_maximum_between_grid_points():
         evaluated.extend(frequencies)
         return [_point(float(f), curve(f)) for f in frequencies]
 
-    best = refine_in_rounds(evaluate, 3.005, 3.015, _point(3.01, curve(3.01)))
-    spacing = 0.01 / 17
-    assert abs(best.frequency_hz - peak) <= spacing / 2 + 1e-12
+    low, high = 3.0 - grid_step, 3.0 + grid_step
+    best = refine_in_rounds(evaluate, low, high, _point(3.0, curve(3.0)))
+    assert abs(best.frequency_hz - peak) <= REFINEMENT_TOLERANCE_HZ / 2
+    assert best.amplitude_ratio == pytest.approx(10.0, rel=1e-4)
     assert best.amplitude_ratio == max(curve(f) for f in evaluated)
-    assert all(3.005 < f < 3.015 for f in evaluated)
+    assert all(low < f < high for f in evaluated)
 
 
 @pytest.mark.parametrize("arguments, fragment", [

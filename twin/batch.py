@@ -44,7 +44,7 @@ from numba import njit
 from scipy.optimize import minimize_scalar
 
 from controllers.vectorised import VectorisedController
-from twin.frf import (REFINEMENT_POINTS, REFINEMENT_ROUNDS, FrfPoint, FrfResult, _amplitude, block_duration,
+from twin.frf import (REFINEMENT_POINTS, REFINEMENT_TOLERANCE_HZ, FrfPoint, FrfResult, _amplitude, block_duration,
                       block_verdict, refinement_frequencies, window_point)
 from twin.model import build_model, set_steady_state
 from twin.parameters import ParameterError
@@ -141,7 +141,6 @@ class _Rounds:
         curve.refining[index] = None
         self.low, self.high = curve.frequencies[index - 1], curve.frequencies[index + 1]
         self.best = curve.points[index]
-        self.round = 0
         self._queue_round()
 
     def _queue_round(self):
@@ -158,8 +157,7 @@ class _Rounds:
             spacing = (self.high - self.low) / (REFINEMENT_POINTS + 1)
             ordered = sorted(self.results, key=lambda p: p.frequency_hz)
             self.best = max([self.best, *ordered], key=lambda p: p.amplitude_ratio)
-            self.round += 1
-            if self.round < REFINEMENT_ROUNDS:
+            if spacing > REFINEMENT_TOLERANCE_HZ:
                 self.low, self.high = self.best.frequency_hz - spacing, self.best.frequency_hz + spacing
                 self._queue_round()
             else:

@@ -59,7 +59,7 @@ from twin.parameters import ParameterError, require_finite
 
 __all__ = ["SteadyStateCriterion", "FrfPoint", "FrfResult", "frequency_grid", "stepped_sine", "steady_state_point",
            "CSV_COLUMNS", "block_duration", "block_verdict", "window_point", "STARTS", "predicted_point",
-           "refine_in_rounds", "refinement_frequencies", "REFINEMENT_POINTS", "REFINEMENT_ROUNDS"]
+           "refine_in_rounds", "refinement_frequencies", "REFINEMENT_POINTS", "REFINEMENT_TOLERANCE_HZ"]
 
 CSV_COLUMNS = ("frequency_hz", "amplitude_ratio", "deck_amplitude_m", "stroke_amplitude_m", "damper_force_peak_n",
                "disturbing_force_amplitude_n", "dwell_s", "steady",
@@ -346,13 +346,14 @@ def stepped_sine(plant, frequencies, force_amplitude: float, stiffness: float,
 
 # Refinement of a maximum in rounds: each round evaluates REFINEMENT_POINTS equally spaced frequencies
 # inside the current bracket, all independent (so the batch engine runs them at once), and narrows the
-# bracket to the best point +- one spacing. One round of 16 inside the bracket of two grid steps 2 df
-# leaves a spacing of 2 df / 17 (5.9e-4 Hz at df = 0.005 Hz, 1.2e-3 Hz at the full paper's 0.01 Hz), in
-# one dwell instead of the bounded search's ten or so dependent ones. The maximum found is then low by at
-# most about (spacing / 2 / w)^2 for a peak of half-power half-width w: 6e-4 for the narrowest peak here,
-# the locked MR-STMD's (w = 0.0125 Hz) at df = 0.005 Hz; below 1e-4 for the TMD's peaks (w > 0.05 Hz).
+# bracket to the best point +- one spacing, until the spacing is at most REFINEMENT_TOLERANCE_HZ (the
+# bounded search's 2e-4 Hz of 'warm'). From the bracket of two grid steps 2 df, round r leaves a spacing of
+# (2 df / 17) (2 / 17)^(r - 1): two rounds at df = 0.005 or 0.01 Hz (6.9e-5, 1.4e-4 Hz), three at 0.05 Hz,
+# each one dwell, where the bounded search takes ten or so dependent ones. One round would leave 5.9e-3 Hz
+# at df = 0.05 Hz, and a peak of half-power half-width w is then missed by up to (spacing / 2 / w)^2:
+# 5 % for a detuned passive TMD's sharp peak (w about 0.013 Hz).
 REFINEMENT_POINTS = 16
-REFINEMENT_ROUNDS = 1
+REFINEMENT_TOLERANCE_HZ = 2e-4
 
 
 def refinement_frequencies(low: float, high: float, points: int = REFINEMENT_POINTS) -> np.ndarray:
@@ -360,17 +361,19 @@ def refinement_frequencies(low: float, high: float, points: int = REFINEMENT_POI
     return low + (high - low) * np.arange(1, points + 1) / (points + 1)
 
 
-def refine_in_rounds(evaluate, low: float, high: float, grid_point: FrfPoint, rounds: int = REFINEMENT_ROUNDS,
-                     points: int = REFINEMENT_POINTS) -> FrfPoint:
+def refine_in_rounds(evaluate, low: float, high: float, grid_point: FrfPoint, points: int = REFINEMENT_POINTS,
+                     tolerance_hz: float = REFINEMENT_TOLERANCE_HZ) -> FrfPoint:
     """Returns the highest point found around a grid maximum (``grid_point``, between ``low`` and ``high``):
-    ``rounds`` rounds of ``evaluate(frequencies) -> [FrfPoint]``, each inside the bracket the previous one
-    left (the best so far +- one spacing). The result is a simulated point, not an interpolation."""
+    rounds of ``evaluate(frequencies) -> [FrfPoint]``, each inside the bracket the previous one left (the
+    best so far +- one spacing), until the spacing is at most ``tolerance_hz``. The result is a simulated
+    point, not an interpolation."""
     best = grid_point
-    for _ in range(rounds):
+    while True:
         spacing = (high - low) / (points + 1)
         best = max([best, *evaluate(refinement_frequencies(low, high, points))], key=lambda p: p.amplitude_ratio)
+        if spacing <= tolerance_hz:
+            return best
         low, high = best.frequency_hz - spacing, best.frequency_hz + spacing
-    return best
 
 
 def _refine(plant, snapshot, low, high, force_amplitude, stiffness, criterion, tolerance) -> FrfPoint:
