@@ -278,7 +278,6 @@ class _Engine:
                 b.set_models(slot_models)
             predicted = None
             if dwell_request.start is _PREDICTED:  # as TwinPlant.start_in_steady_state
-                b.reset(ids=[s], stage=_NONE)
                 slot_controller = make_controller(job)
                 predicted = predict_steady_state(
                     job.bridge_parameters, job.tmd, slot_controller, frequency_hz=f,
@@ -287,6 +286,7 @@ class _Engine:
                 if predicted is None:
                     dwell_request.start = _RESET
                 else:
+                    b.reset(ids=[s], stage=_NONE)
                     controller.assign(s, slot_controller, steady_state=(predicted.angular_frequency,
                                                                         predicted.stroke_amplitude))
                     phase[s] = 0.0

@@ -174,24 +174,16 @@ class ModalPlant:
         """Resets into the steady state predicted at ``frequency_hz`` (twin.steady_start, exact here for the
         locked and passive cases), the controller seeded (C1-C3); returns False, at rest, where there is no
         prediction (a damper other than the ideal one, a controller without one)."""
-        from twin.dampers import IdealDamper
-        from twin.steady_start import predict_steady_state
+        from twin.steady_start import plant_steady_start
 
         self.reset()
-        if type(self.damper) is not IdealDamper:
-            return False
-        start = predict_steady_state(self.bridge, self.tmd, self.controller, frequency_hz=frequency_hz,
-                                     force_amplitude=force_amplitude, residual_force=self.damper.residual_force,
-                                     control_period=self.settings.control_period, locked=self.locked)
+        start = plant_steady_start(self, frequency_hz, force_amplitude)
         if start is None:
             return False
         if self.ndof == 2:
             self.state[:4] = start.deck.imag, start.stroke.imag, start.deck_velocity.imag, start.stroke_velocity.imag
         else:
             self.state[:2] = start.deck.imag, start.deck_velocity.imag
-        seed = getattr(self.controller, "seed_steady_state", None)
-        if seed is not None:
-            seed(start.angular_frequency, start.stroke_amplitude)
         return True
 
     def snapshot(self):

@@ -118,23 +118,17 @@ class TwinPlant:
         deck, stroke, rotor and the running shaker at phase 0, the controller seeded (C1-C3). Returns False,
         leaving the twin at rest as after :meth:`reset`, where there is no prediction (a damper other than
         the ideal one, sensors, a modal-mass schedule, a controller without one)."""
-        from twin.dampers import IdealDamper
-        from twin.steady_start import predict_steady_state
+        from twin.steady_start import plant_steady_start
 
         self.reset()
-        if type(self.damper) is not IdealDamper or self.sensors is not None or self.modal_mass_schedule is not None:
+        if self.sensors is not None or self.modal_mass_schedule is not None:
             return False
-        start = predict_steady_state(self.bridge, self.tmd, self.controller, frequency_hz=frequency_hz,
-                                     force_amplitude=force_amplitude, residual_force=self.damper.residual_force,
-                                     control_period=self.settings.control_period, locked=self.locked)
+        start = plant_steady_start(self, frequency_hz, force_amplitude)
         if start is None:
             return False
         set_steady_state(self.built, self.data.qpos, self.data.qvel, start, force_amplitude,
                          self.shaker.shaking_mass, self.tmd.lever_arm)
         self.frequency = frequency_hz  # the shaker is on its steady trajectory already
-        seed = getattr(self.controller, "seed_steady_state", None)
-        if seed is not None:
-            seed(start.angular_frequency, start.stroke_amplitude)
         return True
 
     def snapshot(self):

@@ -39,7 +39,7 @@ from controllers.semi_active import SemiActiveController
 from twin.modal import modal_matrices, sampled_steady_response, zero_order_hold_transition
 from twin.parameters import BridgeParameters, TmdParameters
 
-__all__ = ["SteadyStart", "predict_steady_state"]
+__all__ = ["SteadyStart", "predict_steady_state", "plant_steady_start"]
 
 # Describing-function iteration: samples of the cycle (a multiple of 4; the first-harmonic integrals
 # are second order with the force jumps between samples: 1e-5 relative at 400), relaxation, tolerance.
@@ -129,3 +129,21 @@ def predict_steady_state(bridge: BridgeParameters, tmd: TmdParameters, controlle
     else:
         return None
     return SteadyStart(complex(z[0]), complex(z[1]), complex(z[2]), complex(z[3]), omega)
+
+
+def plant_steady_start(plant, frequency_hz: float, force_amplitude: float) -> SteadyStart | None:
+    """The prediction for a plant (TwinPlant or ModalPlant: ``bridge``, ``tmd``, ``controller``, ``damper``,
+    ``settings``, ``locked``) that has just been reset, with its controller seeded (C1-C3,
+    ``seed_steady_state``); None, and the controller left as reset, where there is none (a damper other
+    than the ideal one, a controller without a prediction). The plant then writes the state itself."""
+    from twin.dampers import IdealDamper
+
+    if type(plant.damper) is not IdealDamper:
+        return None
+    start = predict_steady_state(plant.bridge, plant.tmd, plant.controller, frequency_hz=frequency_hz,
+                                 force_amplitude=force_amplitude, residual_force=plant.damper.residual_force,
+                                 control_period=plant.settings.control_period, locked=plant.locked)
+    seed = getattr(plant.controller, "seed_steady_state", None)
+    if start is not None and seed is not None:
+        seed(start.angular_frequency, start.stroke_amplitude)
+    return start
