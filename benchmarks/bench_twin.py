@@ -6,7 +6,9 @@
 
 Prints, per simulated step (1 ms):
 
-* a bare ``mj_step`` of the twin's model, and bare ``mj_step1`` + ``mj_step2``;
+* a bare ``mj_step`` of the twin's model (the rotor reflected to the stroke, the default), of the model with
+  the rotor on its hinge and the coupling equality (``rotor_model = 'hinge'``), and bare ``mj_step1`` +
+  ``mj_step2``;
 * the closed-loop TwinPlant step (sensors, controller, damper, shaker amplifier, logging), passive and C2;
 * a bare ``mujoco.batch`` step of 64 simulations on two threads, per simulation;
 * the closed-loop batch engine (twin.batch) per simulation and step, passive and C2, 64 slots all busy
@@ -24,6 +26,7 @@ import argparse
 import os
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "disable")
@@ -35,6 +38,7 @@ from mujoco import batch as mujoco_batch  # noqa: E402
 from twin.batch import run_batch  # noqa: E402
 from twin.frf import SteadyStateCriterion  # noqa: E402
 from twin.jobs import FrfJob, available_workers, make_plant, run_frf  # noqa: E402
+from twin.parameters import SimulationSettings  # noqa: E402
 
 
 def best_of(function, repeats: int = 5) -> float:
@@ -90,7 +94,16 @@ def main() -> None:
             mujoco.mj_step1(model, data)
             mujoco.mj_step2(model, data)
 
+    hinge_plant = make_plant(replace(passive_job, settings=SimulationSettings(rotor_model="hinge")))
+    hinge_model, hinge_data = hinge_plant.model, hinge_plant.data
+
+    def hinge_steps():
+        for _ in range(n):
+            mujoco.mj_step(hinge_model, hinge_data)
+
     plant.run(3.0, 230.0, 1.0)  # warm up
+    hinge_plant.run(3.0, 230.0, 1.0)
+    hinge = best_of(hinge_steps) / n * 1e6
     twin = best_of(lambda: plant.run(3.0, 230.0, n * h)) / n * 1e6
     bare = best_of(bare_steps) / n * 1e6
     split = best_of(split_steps) / n * 1e6
@@ -106,7 +119,8 @@ def main() -> None:
     print("(CPU time of the process counts both threads; wall = CPU / 2 only on two otherwise idle cores)")
     batch_passive = batch_closed_loop(passive_job)
     batch_c2 = batch_closed_loop(c2_job)
-    rows = [("bare mj_step", bare), ("bare mj_step1 + mj_step2", split),
+    rows = [("bare mj_step", bare), ("bare mj_step, rotor on its hinge (rotor_model hinge)", hinge),
+            ("bare mj_step1 + mj_step2", split),
             ("TwinPlant closed-loop step, passive", twin), ("TwinPlant closed-loop step, C2", c2_step),
             ("bare mujoco.batch step, 64 sims, 2 threads, per sim", bare_batch),
             ("batch engine closed loop, passive, 64 slots, per sim", batch_passive),

@@ -6,7 +6,7 @@ import pytest
 
 from twin import modal
 from twin.model import MODELS_DIR, SCENE_XML, SPAN_XML, build_model
-from twin.parameters import BRIDGE_PRESETS, ShakerParameters, SimulationSettings, TmdParameters
+from twin.parameters import BRIDGE_PRESETS, ROTOR_MODELS, ShakerParameters, SimulationSettings, TmdParameters
 
 MJCF_FILES = sorted(MODELS_DIR.glob("*.xml"))
 
@@ -66,21 +66,23 @@ def test_xml_nominal_values_match_the_python_presets():
         pytest.approx(tmd.lever_arm)
 
 
+@pytest.mark.parametrize("rotor_model", ROTOR_MODELS)
 @pytest.mark.parametrize("bridge_name", list(BRIDGE_PRESETS))
-def test_compiled_mass_and_stiffness_equal_the_modal_model(bridge_name):
-    """M and K of MuJoCo, reduced to (x1, x_d) through rotor_angle = x_d / L, equal the modal matrices."""
+def test_compiled_mass_and_stiffness_equal_the_modal_model(bridge_name, rotor_model):
+    """M and K of MuJoCo, reduced to (x1, x_d) (with the hinge through rotor_angle = x_d / L), equal the modal
+    matrices: the reflected inertia J / L^2 on the stroke is the hinge's rotor seen through the cantilever."""
     bridge, tmd = BRIDGE_PRESETS[bridge_name], TmdParameters()
-    built = build_model(bridge, tmd, ShakerParameters(), SimulationSettings())
+    built = build_model(bridge, tmd, ShakerParameters(), SimulationSettings(rotor_model=rotor_model))
     m, d = built.model, mujoco.MjData(built.model)
     mujoco.mj_forward(m, d)
     full = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, full)
-    rotor = m.joint("mr_stmd/rotor_angle").dofadr[0]
     # q_full = T q_reduced for q_reduced = (x1, x_d), with the shaker armature fixed.
     t = np.zeros((m.nv, 2))
     t[built.deck_dof, 0] = 1
     t[built.stroke_dof, 1] = 1
-    t[rotor, 1] = 1 / tmd.lever_arm
+    if built.rotor_dof is not None:
+        t[built.rotor_dof, 1] = 1 / tmd.lever_arm
     mass_reduced = t.T @ full @ t
     # the shaker armature rides on the deck: remove its share to compare with the modal model
     mass_reduced[0, 0] -= ShakerParameters().shaking_mass
@@ -91,8 +93,63 @@ def test_compiled_mass_and_stiffness_equal_the_modal_model(bridge_name):
     for j, dof in enumerate((built.deck_qpos, built.stroke_qpos)):
         d.qpos[:] = 0
         d.qpos[dof] = 1e-6
-        if dof == built.stroke_qpos:
-            d.qpos[m.joint("mr_stmd/rotor_angle").qposadr[0]] = 1e-6 / tmd.lever_arm
+        if dof == built.stroke_qpos and built.rotor_qpos is not None:
+            d.qpos[built.rotor_qpos] = 1e-6 / tmd.lever_arm
         mujoco.mj_forward(m, d)
         stiffness[:, j] = -(t.T @ d.qfrc_passive) / 1e-6
     np.testing.assert_allclose(stiffness, stiffness_modal, rtol=1e-6, atol=1e-6 * stiffness_modal.max())
+
+
+def test_reflected_rotor_has_no_hinge_and_turns_the_torque_into_the_force_at_the_mass():
+    """rotor_model 'reflected': no rotor joint and no coupling constraint; the rotor's inertia is the stroke's
+    armature J / L^2 and a torque tau on the damper actuator is the generalized force tau / L on x_d (the
+    virtual work tau d(x_d / L)), with the reaction -tau / L on the deck."""
+    tmd = TmdParameters()
+    built = build_model(BRIDGE_PRESETS["nominal"], tmd, ShakerParameters(), SimulationSettings())
+    m = built.model
+    assert (m.nq, m.nv, m.nu, m.neq, m.ntendon) == (3, 3, 2, 1, 4)  # the inactive stroke lock stays
+    assert built.rotor_qpos is None and built.rotor_dof is None
+    assert m.dof_armature[built.stroke_dof] == pytest.approx(tmd.rotor_inertia / tmd.lever_arm**2, rel=1e-12)
+    d = mujoco.MjData(m)
+    torque = 45.0  # N m, the rated torque
+    d.ctrl[built.damper_actuator] = torque
+    mujoco.mj_forward(m, d)
+    assert d.qfrc_actuator[built.stroke_dof] == pytest.approx(torque / tmd.lever_arm, rel=1e-12)
+    # the stroke is relative to the deck: the force on the mass pushes the deck the other way
+    expected = np.linalg.solve(_full_mass(m, d), d.qfrc_actuator)
+    np.testing.assert_allclose(d.qacc, expected, rtol=1e-10, atol=1e-14)
+    assert d.qacc[built.deck_dof] < 0 < d.qacc[built.stroke_dof]
+
+
+def _full_mass(m, d):
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    return full
+
+
+@pytest.mark.parametrize("controller", ["passive", "C2"])
+def test_hinge_and_reflected_rotor_give_the_same_motion(controller):
+    """The two rotor models differ only by the coupling equality's softness (solref 2 ms): 4 s of the
+    closed loop from rest at 3.1 Hz (passive, and C2 with its clipped force) agree within 5e-5 of the
+    largest stroke and deck displacement (measured: 0.6-0.8e-5 and 1.4-1.7e-5), and the hinge's rotor
+    angle follows x_d / L within 1e-4 of the largest stroke (measured 5.7e-5 at the end)."""
+    from twin.jobs import FrfJob, make_plant
+
+    runs = {}
+    for rotor_model in ROTOR_MODELS:
+        job = FrfJob(controller=controller, damping_gain=0.7, residual_force=2.0,
+                     settings=SimulationSettings(rotor_model=rotor_model))
+        plant = make_plant(job)
+        plant.reset()
+        record = plant.run(3.1, job.force_amplitude, 4.0)
+        runs[rotor_model] = record
+        if rotor_model == "hinge":
+            angle = plant.data.qpos[plant.built.rotor_qpos]
+            stroke = plant.data.qpos[plant.built.stroke_qpos]
+            assert abs(angle * job.tmd.lever_arm - stroke) < 1e-4 * np.max(np.abs(record.stroke))
+    hinge, reflected = runs["hinge"], runs["reflected"]
+    scale = np.max(np.abs(reflected.stroke))
+    assert scale > 1e-3  # the mass moves by millimetres
+    np.testing.assert_allclose(hinge.stroke, reflected.stroke, rtol=0, atol=5e-5 * scale)
+    np.testing.assert_allclose(hinge.deck_displacement, reflected.deck_displacement, rtol=0,
+                               atol=5e-5 * np.max(np.abs(reflected.deck_displacement)))

@@ -63,28 +63,37 @@ def test_scene_has_a_shape_per_visible_geom_and_tendon_and_follows_a_model_chang
 
 def test_replayed_poses_equal_mujocos_own_kinematics_of_the_run(run, model):
     """With magnification 1 the replay through mj_kinematics on the scene model puts every body where
-    the plant's own MjData has it after the run."""
+    the plant's own MjData has it after the run; the rotor, which has no hinge in the plant (rotor_model
+    'reflected'), is turned by x_d / L, the rigid cantilever's angle."""
     motion, record, _ = run
     from twin.jobs import make_plant
 
     plant = make_plant(DEFAULT_SCENARIO.job)
     last = Motion(time=motion.time[-1:], qpos={k: v[-1:] for k, v in motion.qpos.items()},
                   damper_force=motion.damper_force[-1:])
+    plant_joints = {plant.model.joint(j).name for j in range(plant.model.njnt)}
+    assert "mr_stmd/rotor_angle" not in plant_joints
     for name, values in last.qpos.items():
-        plant.data.qpos[plant.model.joint(name).qposadr[0]] = values[0]
+        if name in plant_joints:
+            plant.data.qpos[plant.model.joint(name).qposadr[0]] = values[0]
     mujoco.mj_kinematics(plant.model, plant.data)
     poses = frame_poses(model, last, 1.0)
-    for body in ("deck", "mr_stmd/rotor", "mr_stmd/mass", "shaker/armature"):
+    for body in ("deck", "mr_stmd/mass", "shaker/armature"):
         np.testing.assert_allclose(poses.body_pos[0, model.body(body).id], plant.data.body(body).xpos, atol=1e-12)
         np.testing.assert_allclose(poses.body_quat[0, model.body(body).id], plant.data.body(body).xquat, atol=1e-12)
     # The frames sample the physics-rate record: x1 and x_d at frame k are those at step 40 k.
     steps = int(round((motion.time[1] - motion.time[0]) / plant.model.opt.timestep))
     np.testing.assert_array_equal(motion.qpos["deck_vertical"][:-1], record.deck_displacement[::steps])
     np.testing.assert_array_equal(motion.qpos["mr_stmd/stroke"][:-1], record.stroke[::steps])
-    # The rotor follows the stroke through the cantilever coupling: angle = x_d / L (hardened equality).
+    # The rotor turns with the stroke through the rigid cantilever: angle = x_d / L about -y, at its hinge.
     lever = TmdParameters().lever_arm
     xd = motion.qpos["mr_stmd/stroke"]
-    assert np.max(np.abs(motion.qpos["mr_stmd/rotor_angle"] * lever - xd)) < 2e-3 * np.max(np.abs(xd))
+    np.testing.assert_allclose(motion.qpos["mr_stmd/rotor_angle"], xd / lever, rtol=1e-15, atol=0)
+    rotor = model.body("mr_stmd/rotor").id
+    quat = poses.body_quat[0, rotor]
+    assert 2 * np.arctan2(-quat[2], quat[0]) == pytest.approx(xd[-1] / lever, rel=1e-9)
+    rotor_in_plant = plant.data.body("mr_stmd/rotor")
+    np.testing.assert_allclose(poses.body_pos[0, rotor], rotor_in_plant.xpos, atol=1e-12)
 
 
 @pytest.mark.parametrize("magnification", [0.5, 1.0, 7.5, 20.0])

@@ -16,7 +16,7 @@ import numpy as np
 from twin.parameters import (PROTOTYPE_SPRING_LENGTH, BridgeParameters, ShakerParameters, SimulationSettings,
                              TmdParameters)
 
-__all__ = ["MODELS_DIR", "SPAN_XML", "SCENE_XML", "BuiltModel", "build_spec", "build_model", "set_steady_state"]
+__all__ = ["MODELS_DIR", "SPAN_XML", "SCENE_XML", "BuiltModel", "build_spec", "build_model", "reflect_rotor", "set_steady_state"]
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 SPAN_XML = MODELS_DIR / "empa_span.xml"
@@ -73,9 +73,32 @@ def build_spec(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParam
     data[:5] = [0.0, 1.0 / tmd.lever_arm, 0.0, 0.0, 0.0]  # rotor_angle = stroke / L
     coupling.data = data
     spec.equality("mr_stmd/stroke_lock").active = bool(locked)
+    if settings.rotor_model == "reflected":
+        reflect_rotor(spec, tmd)
 
     spec.body("shaker/armature").mass = shaker.shaking_mass
     return spec
+
+
+def reflect_rotor(spec: mujoco.MjSpec, tmd: TmdParameters) -> None:
+    """Eliminates the rotor's hinge from ``spec`` exactly (``SimulationSettings.rotor_model = 'reflected'``).
+
+    The cantilever is rigid and its kinematics linear, rotor_angle = x_d / L (models/README.md, step 5),
+    so the rotor is not a degree of freedom of its own: its kinetic energy J (x_d' / L)^2 / 2 is that of a
+    mass J / L^2 on the stroke, which MuJoCo models as the joint's ``armature`` (the reflected inertia of a
+    geared rotor), and the damper torque tau does the virtual work tau d(x_d / L), a force tau / L on the
+    mass: the motor ``damper_torque`` acts on the stroke with the gear 1 / L (its control stays the torque
+    in N m). The rotor body stays, without its joint, on the rack (its mass rides on the deck, as with the
+    hinge, whose axis is fixed on the rack). What goes is the joint equality ``cantilever_coupling``, a
+    soft constraint (solref 2 ms) that MuJoCo solves at every step: 35-40 % of the step's cost.
+    """
+    spec.delete(spec.equality("mr_stmd/cantilever_coupling"))
+    spec.delete(spec.sensor("mr_stmd/rotor_angle"))
+    spec.delete(spec.joint("mr_stmd/rotor_angle"))
+    spec.joint("mr_stmd/stroke").armature = tmd.rotor_inertia_at_mass
+    actuator = spec.actuator("mr_stmd/damper_torque")
+    actuator.target = "mr_stmd/stroke"
+    actuator.gear = [1.0 / tmd.lever_arm, 0, 0, 0, 0, 0]
 
 
 @dataclass(frozen=True)
@@ -89,8 +112,8 @@ class BuiltModel:
     stroke_dof: int
     armature_qpos: int
     armature_dof: int
-    rotor_qpos: int
-    rotor_dof: int
+    rotor_qpos: int | None   # None with rotor_model 'reflected' (the rotor angle is x_d / L)
+    rotor_dof: int | None
     damper_actuator: int
     shaker_actuator: int
     sensor_deck_displacement: int
@@ -111,7 +134,7 @@ def build_model(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerPara
     deck_qpos, deck_dof = joint("deck_vertical")
     stroke_qpos, stroke_dof = joint("mr_stmd/stroke")
     armature_qpos, armature_dof = joint("shaker/armature_stroke")
-    rotor_qpos, rotor_dof = joint("mr_stmd/rotor_angle")
+    rotor_qpos, rotor_dof = joint("mr_stmd/rotor_angle") if settings.rotor_model == "hinge" else (None, None)
     return BuiltModel(
         model=model,
         deck_qpos=deck_qpos, deck_dof=deck_dof,
@@ -156,7 +179,8 @@ def set_steady_state(built: BuiltModel, qpos, qvel, start, force_amplitude: floa
     qvel[built.deck_dof] = deck_velocity
     qpos[built.stroke_qpos] = stroke.imag
     qvel[built.stroke_dof] = stroke_velocity
-    qpos[built.rotor_qpos] = stroke.imag / lever_arm
-    qvel[built.rotor_dof] = stroke_velocity / lever_arm
+    if built.rotor_qpos is not None:
+        qpos[built.rotor_qpos] = stroke.imag / lever_arm
+        qvel[built.rotor_dof] = stroke_velocity / lever_arm
     qpos[built.armature_qpos] = armature.imag - deck.imag
     qvel[built.armature_dof] = (armature * lag).imag - deck_velocity

@@ -18,6 +18,7 @@ __all__ = [
     "TmdParameters",
     "ShakerParameters",
     "SimulationSettings",
+    "ROTOR_MODELS",
     "BRIDGE_PRESETS",
     "bridge_preset",
     "den_hartog_damping",
@@ -222,6 +223,9 @@ class ShakerParameters:
         require_finite("centering_damping_ratio", self.centering_damping_ratio, minimum=0)
 
 
+ROTOR_MODELS = ("reflected", "hinge")
+
+
 @dataclass(frozen=True)
 class SimulationSettings:
     """Numerical settings of the twin.
@@ -232,12 +236,21 @@ class SimulationSettings:
       integrator: MuJoCo integrator name ('implicitfast' or 'RK4'; see README 'Numerics').
       divergence_limit: [m] a deck displacement or stroke beyond this ends the run as diverged (1 m for the
         Empa prototype, whose LVDT reads +-25 mm; a full-scale bridge needs a larger one).
+      rotor_model: how the MR damper's rotor enters the MuJoCo model (models/README.md, step 5):
+        'reflected' (default): the rigid cantilever's kinematics rotor_angle = x_d / L eliminated exactly,
+        the rotor's inertia J reflected to the stroke as the joint armature J / L^2 and the damper torque
+        applied through the transmission gear 1 / L (MuJoCo's model of a geared rotor; research/technotes.md
+        §1.3). No constraint: 35-40 % cheaper per step, and no constraint softness.
+        'hinge': the rotor as a body on its hinge, coupled to the mass by the joint equality
+        ``cantilever_coupling`` (hardened soft constraint, solref 2 ms); the rotor angle is a coordinate of
+        its own. The two agree within the equality's softness (twin validate reports by how much).
     """
 
     timestep: float = 1e-3
     control_period: float = 1e-3
     integrator: str = "implicitfast"
     divergence_limit: float = 1.0
+    rotor_model: str = "reflected"
 
     def __post_init__(self):
         require_finite("timestep", self.timestep, "s", minimum=0, maximum=0.01)
@@ -250,6 +263,8 @@ class SimulationSettings:
         if self.integrator not in ("implicitfast", "RK4", "Euler", "implicit"):
             raise ParameterError(f"integrator = {self.integrator!r} is unknown; allowed: implicitfast, RK4, Euler, "
                                  "implicit ('discrete' adds about 1 % numerical damping at 3 Hz and is excluded)")
+        if self.rotor_model not in ROTOR_MODELS:
+            raise ParameterError(f"rotor_model = {self.rotor_model!r} is unknown; allowed: {', '.join(ROTOR_MODELS)}")
 
     @property
     def substeps(self) -> int:

@@ -17,7 +17,7 @@ and the allowed values (the command line turns it into exit code 2). Sections (a
     [excitation]  type (harmonic, stepped_sine, chirp, frequency_drift, free_decay, force_history)
                   and its keys (see EXCITATION_KEYS)
     [controller]  name (none, passive, C1, C2, C3), damping_gain, frequency_source, ...
-    [simulation]  timestep, control_period, integrator, divergence_limit
+    [simulation]  timestep, control_period, integrator, divergence_limit, rotor_model
     [outputs]     figures, sample_every (write every n-th step), measure_from_s (start of the window
                   the summary's measures are taken over)
 
@@ -45,7 +45,8 @@ import numpy as np
 
 from twin import excitation as excitations
 from twin.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, FULL_SCALE_BRIDGES, SHAKER_PRESETS,
-                             TMD_PRESETS, WOLGOGRAD_SETTINGS, BridgeParameters, ParameterError, SimulationSettings,
+                             ROTOR_MODELS, TMD_PRESETS, WOLGOGRAD_SETTINGS, BridgeParameters, ParameterError,
+                             SimulationSettings,
                              den_hartog_damping, require_finite)
 
 __all__ = ["SCHEMA", "EXCITATION_KEYS", "CONTROLLERS", "Scenario", "load_scenario", "parse_scenario",
@@ -139,6 +140,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "control_period": _number("s", 0, 0.1),
         "integrator": Field("choice", choices=("implicitfast", "RK4", "Euler", "implicit")),
         "divergence_limit": _number("m", 0, 1e3),
+        "rotor_model": Field("choice", choices=ROTOR_MODELS),
     },
     "outputs": {
         "figures": Field("bool", default=True),

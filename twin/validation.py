@@ -8,8 +8,9 @@ stepped-sine FRF is compared with
     continuous closed form is reported beside it), and
 (b) the modal model integrated by scipy (``ModalPlant``) with the same controller and damper objects.
 
-Plus: the Den Hartog peaks of the nominal passive TMD, an energy balance over a run, and what the
-rotor's inertia does to the tuning when it is not counted in m2.
+Plus: the Den Hartog peaks of the nominal passive TMD, an energy balance over a run, the rotor on its
+hinge (coupling equality) against the default reflected rotor, and what the rotor's inertia does to the
+tuning when it is not counted in m2.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ TARGETS = {
     "locked_peak": 0.01,
     "den_hartog_peak_equality": 0.02,
     "energy_balance": 0.005,
+    "rotor_models": 1e-3,  # nominal passive FRF with the rotor on its hinge vs reflected (the default)
 }
 
 
@@ -185,6 +187,10 @@ def run_validation(out: Path, df: float = 0.02, workers: int | None = None, brid
                                                    damping_gain=0.7, residual_force=2.0)
     fast_control = SimulationSettings(timestep=2.5e-4, control_period=2.5e-4)
     if "nominal" in bridges:
+        # The rotor on its hinge with the coupling equality (SimulationSettings.rotor_model = 'hinge') against
+        # the default, its inertia reflected to the stroke: they differ by the equality's softness only.
+        jobs[("nominal", "passive", "twin_hinge")] = FrfJob(bridge="nominal", controller="passive", df=df,
+                                                           settings=SimulationSettings(rotor_model="hinge"))
         jobs[("nominal", "passive", "twin_4khz")] = FrfJob(bridge="nominal", controller="passive", df=df,
                                                           settings=fast_control, fmin=2.8, fmax=3.4)
     outcomes = _run_cases(jobs, workers)
@@ -220,6 +226,11 @@ def run_validation(out: Path, df: float = 0.02, workers: int | None = None, brid
                 check(f"{bridge_name} passive: twin vs scipy modal model", vs_modal, TARGETS["passive_vs_modal"],
                       "largest relative FRF error over the grid")
                 if bridge_name == "nominal":
+                    hinge, _ = outcomes[("nominal", "passive", "twin_hinge")]
+                    row["max_difference_hinge_rotor"] = float(np.max(np.abs(hinge.column("amplitude_ratio") / ratio - 1)))
+                    check("nominal passive: rotor on its hinge vs reflected", row["max_difference_hinge_rotor"],
+                          TARGETS["rotor_models"], "largest relative FRF difference over the grid (the coupling "
+                          "equality's softness)")
                     inequality_1khz, detail_1khz = _peak_inequality(twin)
                     fast, _ = outcomes[("nominal", "passive", "twin_4khz")]
                     inequality, detail = _peak_inequality(fast)

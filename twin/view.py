@@ -13,7 +13,9 @@ How it moves. The run is split into chunks of one animation frame (40 physics st
 with :meth:`twin.simulation.TwinPlant.run`; after each chunk the generalized coordinates ``qpos`` of
 every joint are kept. The animation replays them through ``mj_kinematics`` on a separate ``MjData``
 of the scene model (joints matched by name), so the poses are MuJoCo's own kinematics of the
-recorded state: deck slide x1, stroke x_d, rotor angle (= x_d / L through the coupling), armature.
+recorded state: deck slide x1, stroke x_d, rotor angle, armature. The scene's rotor is always on its
+hinge; with the plant's default ``rotor_model = 'reflected'`` (no rotor joint) the recorded rotor
+angle is x_d / L, the rigid cantilever's kinematics.
 The plant's loop is not touched.
 
 Displacements are magnified: every slide and hinge coordinate is drawn at
@@ -65,6 +67,8 @@ HOT_COLOUR = (0.9, 0.08, 0.05)
 _ARROW_COLOUR = 0xD81B60
 _CANTILEVER = "mr_stmd/cantilever"
 _MOVING_MASS = "mr_stmd/mass"
+_ROTOR_JOINT = "mr_stmd/rotor_angle"
+_STROKE_JOINT = "mr_stmd/stroke"
 _RATED_FORCE = "mr_stmd/rated_force"
 _FALLBACK_RATED_FORCE = 40.0  # N, SPEC §1 (used only if the model has no rated_force numeric)
 _ROOT = "twin"
@@ -366,11 +370,13 @@ def build_scene(model: mujoco.MjModel) -> TwinScene:
 
 
 def scene_model(bridge, tmd, shaker, settings) -> mujoco.MjModel:
-    """Returns the compiled ``models/scene.xml`` with the given parameters (as the plant's model)."""
+    """Returns the compiled ``models/scene.xml`` with the given parameters (as the plant's model), its rotor
+    on its hinge whatever the plant's ``rotor_model``, so that the cantilever can be drawn turning."""
     from twin.model import SCENE_XML, build_spec
 
     with _quiet_empty_prefix():
-        return compile_scene(build_spec(bridge, tmd, shaker, settings, path=SCENE_XML))
+        return compile_scene(build_spec(bridge, tmd, shaker, replace(settings, rotor_model="hinge"),
+                                        path=SCENE_XML))
 
 
 def compile_scene(spec: mujoco.MjSpec) -> mujoco.MjModel:
@@ -559,6 +565,8 @@ def simulate_motion(scenario: ViewScenario, frame_rate: float = DEFAULT_FRAME_RA
     for k in range(1, frames + 1):
         records.append(scenario.advance(plant, steps * step))
         keep(k)
+    if _ROTOR_JOINT not in qpos:  # rotor_model 'reflected': the rotor turns with the mass, angle x_d / L
+        qpos[_ROTOR_JOINT] = qpos[_STROKE_JOINT] / plant.tmd.lever_arm
     motion = Motion(time=np.arange(frames + 1) * steps * step, qpos=qpos, damper_force=force)
     return motion, _concatenate(records), commands
 
