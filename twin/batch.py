@@ -60,6 +60,10 @@ _VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 _NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 _TWO_PI = 2 * math.pi
 _RESET = object()
+# The predicted steady states are within 1-4 % of the twin's for C1-C3 (exact for the locked and passive
+# cases): a speculative refinement waits until the known maximum exceeds every missing point's prediction by
+# this much (docs/speed.md).
+_PREDICTION_MARGIN = 0.05
 _PREDICTED = object()
 
 
@@ -80,6 +84,7 @@ class _Dwell:
     frequency_hz: float
     start: object = None
     keep_window: bool = False
+    prediction: object = None  # with start _PREDICTED: the SteadyStart if already computed (None: compute it)
 
 
 @dataclass
@@ -110,6 +115,8 @@ class _Curve:
     pending: int = 0
     unstarted: int = 0                                 # 'predicted': grid points not yet given to a slot
     refining: dict = field(default_factory=dict)       # 'predicted': grid index -> its refined peak (or None)
+    expected_ratio: np.ndarray | None = None           # 'predicted': each point's predicted X1 k1 / Fw (inf: none)
+    predictions: list = field(default_factory=list)    # 'predicted': each grid point's SteadyStart (or None)
     maxima: list | None = None                         # the refined maxima, once the grid is complete
     bar: object = None
 
@@ -126,7 +133,7 @@ def _segment(curve: _Curve, start: int, stop: int):
 def _point(curve: _Curve, index: int):
     """Task: one grid point from its predicted steady state."""
     curve.unstarted -= 1
-    outcome = yield _Dwell(curve.frequencies[index], _PREDICTED)
+    outcome = yield _Dwell(curve.frequencies[index], _PREDICTED, prediction=curve.predictions[index])
     curve.points[index] = outcome.point
     if curve.bar is not None:
         curve.bar.update(1)
@@ -206,6 +213,16 @@ def _refinement(curve: _Curve, index: int, tolerance: float = 2e-4):
     curve.peaks.append(max(evaluated.values(), key=lambda p: p.amplitude_ratio))
 
 
+def _prediction(job, frequency_hz: float):
+    """Returns the predicted steady state of ``job`` at ``frequency_hz`` (as TwinPlant.start_in_steady_state),
+    or None where there is none."""
+    from twin.jobs import make_controller
+
+    return predict_steady_state(job.bridge_parameters, job.tmd, make_controller(job), frequency_hz=frequency_hz,
+                                force_amplitude=job.force_amplitude, residual_force=job.residual_force,
+                                control_period=job.settings.control_period, locked=job.controller == "none")
+
+
 def _single(task: BatchTask):
     start = _PREDICTED if task.job.start == "predicted" else _RESET
     task.outcome = yield _Dwell(task.frequency_hz, start, keep_window=True)
@@ -220,6 +237,7 @@ class _Engine:
         self.nthread = nthread
         self._built = {}
         self.batch = None
+        self.ticks = 0  # batch steps taken by the last run (each steps every busy slot once)
 
     def built(self, job):
         key = (job.bridge_parameters, job.tmd, job.shaker, job.controller == "none")
@@ -279,10 +297,7 @@ class _Engine:
             predicted = None
             if dwell_request.start is _PREDICTED:  # as TwinPlant.start_in_steady_state
                 slot_controller = make_controller(job)
-                predicted = predict_steady_state(
-                    job.bridge_parameters, job.tmd, slot_controller, frequency_hz=f,
-                    force_amplitude=job.force_amplitude, residual_force=job.residual_force,
-                    control_period=job.settings.control_period, locked=job.controller == "none")
+                predicted = dwell_request.prediction or _prediction(job, f)
                 if predicted is None:
                     dwell_request.start = _RESET
                 else:
@@ -423,6 +438,7 @@ class _Engine:
                 b._check(ids, failed)
             phase += dphase
             step += 1
+            self.ticks = step
             if step == next_event:
                 for s in np.flatnonzero(block_end == step):
                     end_block(int(s))
@@ -481,7 +497,7 @@ def _label(job) -> str:
 
 
 def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int = 2, segments: int | None = None,
-              progress: bool = True) -> list[FrfResult]:
+              progress: bool = True, statistics: dict | None = None) -> list[FrfResult]:
     """Runs the stepped-sine FRFs of ``jobs`` (FrfJob, all with the same SimulationSettings) and the
     single steady states ``extra_tasks`` (BatchTask) in one batch; returns the FrfResults in job order.
 
@@ -493,6 +509,8 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
       segments: contiguous segments each curve is split into (each starts from rest); default: enough
         to give every slot a segment, at least 8 grid points each.
       progress: a progress bar per curve on a terminal (tqdm; silent when stderr is not a terminal).
+      statistics: a dict that, if given, receives ``ticks`` (batch steps, each stepping every busy slot once)
+        and ``slots`` (the batch's simulations), for benchmarks/bench_twin.py.
 
     Each curve's ``refined_peaks`` highest interior maxima are refined as in :func:`twin.jobs.run_frf`.
     """
@@ -512,12 +530,20 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
         raise ParameterError(f"slots = {slots!r} is out of range; allowed: integer >= 1")
     curves = [_Curve(job, _label(job), job.frequencies) for job in jobs]
     tasks = deque()
+    priority = {}  # id(task generator) -> the point's predicted deck amplitude / the curve's largest one
     for curve in curves:
         count = len(curve.frequencies)
         curve.points, curve.snapshots = [None] * count, [None] * count
         if curve.job.start == "predicted":  # every point a task of its own
+            curve.predictions = [_prediction(curve.job, float(f)) for f in curve.frequencies]
+            curve.expected_ratio = np.array([math.inf if p is None else p.deck_amplitude for p in curve.predictions]) \
+                * curve.job.bridge_parameters.modal_stiffness / curve.job.force_amplitude
+            finite = curve.expected_ratio[np.isfinite(curve.expected_ratio)]
+            share = curve.expected_ratio / finite.max() if finite.size and finite.max() > 0 else np.ones(count)
             for index in range(count):
-                tasks.append((curve.job, _with_completion(curve, _point(curve, index), tasks, interior_maxima)))
+                generator = _with_completion(curve, _point(curve, index), tasks, interior_maxima)
+                tasks.append((curve.job, generator))
+                priority[id(generator)] = float(share[index])
                 curve.pending += 1
                 curve.unstarted += 1
             continue
@@ -529,13 +555,22 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
             curve.pending += 1
     for task in extra_tasks:
         tasks.append((task.job, _single(task)))
-    # the slowest first: semi-active curves dwell longest (the generators keep this deque for later tasks)
-    ordered = sorted(tasks, key=lambda t: t[0].controller in ("none", "passive"))
+    # The slowest first: semi-active curves dwell longest. Within them, each curve's points from its highest
+    # predicted amplitude down: a sweep ends when the refinement rounds of its maxima, which wait for the
+    # points around them, and the points that dwell to the cap (for C2 the modulated ones beside a maximum)
+    # are done, so those start first and the rest of the grid fills the slots meanwhile. Every point is
+    # independent, so the order changes no result. (The generators keep this deque for later tasks.)
+    order = {id(generator): rank for rank, (_, generator) in enumerate(tasks)}
+    ordered = sorted(tasks, key=lambda t: (t[0].controller in ("none", "passive"), -priority.get(id(t[1]), 0.0),
+                                           order[id(t[1])]))
     tasks.clear()
     tasks.extend(ordered)
     bars = _progress_bars(curves) if progress else []
     try:
-        _Engine(every[0].settings, int(slots), int(nthread)).run(tasks)
+        engine = _Engine(every[0].settings, int(slots), int(nthread))
+        engine.run(tasks)
+        if statistics is not None:
+            statistics.update(ticks=engine.ticks, slots=engine.batch.nsim if engine.batch is not None else 0)
     finally:
         for bar in bars:
             bar.close()
@@ -573,19 +608,24 @@ def _with_completion(curve: _Curve, generator, tasks: deque, interior_maxima):
         else:
             for index in maxima:
                 tasks.appendleft((curve.job, _refinement(curve, index)))
-    elif curve.job.start == "predicted" and count and curve.unstarted == 0:
-        # The last points are running (often one that dwells to the cap): refine the maxima the known points
-        # already show, away from the missing ones, instead of waiting. A refinement depends only on its
-        # grid point and bracket, so the result is the same; a maximum the last points change is refined
-        # once the grid is complete, and a speculative one that is not among the final maxima is dropped.
+    elif curve.job.start == "predicted" and count:
+        # Points are still missing (queued, or running; often one that dwells to the cap): refine the maxima
+        # the known points already show, away from the missing ones, instead of waiting for the whole grid,
+        # once no missing point is predicted to rise above them (the points start from the highest predicted
+        # down, so the peaks are known after the first wave and their rounds overlap the rest of the grid;
+        # the margin covers the predictions' error for C1-C3, 1-4 %).
+        # A refinement depends only on its grid point and bracket, so the result is the same; a maximum the
+        # missing points change is refined once the grid is complete, and a speculative one that is not among
+        # the final maxima is dropped.
         known = np.array([-math.inf if p is None else p.amplitude_ratio for p in curve.points])
         missing = np.flatnonzero(~np.isfinite(known))
+        expected = float(np.max(curve.expected_ratio[missing])) if missing.size else -math.inf
         near_missing = set((missing[:, None] + np.arange(-1, 2)).ravel().tolist())
         candidates = [i for i in interior_maxima(np.nan_to_num(known, neginf=-1e300), len(known))
                       if i not in near_missing]
         candidates = sorted(candidates, key=lambda i: known[i], reverse=True)[:count]
         for index in candidates:
-            if index not in curve.refining:
+            if index not in curve.refining and known[index] >= (1 + _PREDICTION_MARGIN) * expected:
                 _Rounds(curve, index, tasks)
     return result
 
