@@ -31,4 +31,8 @@ def test_twin_validate_meets_every_target(tmp_path):
     assert run_validation(tmp_path / "validation", df=0.02, workers=2, verbose=False)
     report = json.loads((tmp_path / "validation" / "validation.json").read_text())
     assert report["passed"] and all(c["passed"] for c in report["checks"])
-    assert len(report["checks"]) == 3 * 4 + 1 + 2 + 1  # per bridge 4, Den Hartog, C1 and C2, energy
+    # per bridge 4, hinge vs reflected rotor, Den Hartog, C1 and C2, energy
+    assert len(report["checks"]) == 3 * 4 + 1 + 1 + 2 + 1
+    nominal_passive = next(r for r in report["frf_cases"] if r["bridge"] == "nominal" and r["controller"] == "passive")
+    # the two rotor models differ only by the coupling equality's softness
+    assert nominal_passive["max_difference_hinge_rotor"] < TARGETS["rotor_models"]
