@@ -16,7 +16,8 @@ Prints, per simulated step (1 ms):
   fewer slots are left);
 
 their ratios to the bare ``mj_step``; then the wall time of one full C2 sweep (2.6-3.8 Hz at 0.005 Hz,
-damping gain 0.7, F0 = 2 N, the zero-crossing estimator, ``twin frf`` defaults), of the passive sweep and
+damping gain 0.7, F0 = 2 N, the zero-crossing estimator, ``twin frf`` defaults; with its batch steps and the
+mean number of busy slots), of the passive sweep and
 of ``twin paper --quick`` (and of the full ``twin paper``), and the bare ``mj_step`` again. The load average of the machine is printed at the start and the end: the CPU may be shared.
 """
 
@@ -131,14 +132,18 @@ def main() -> None:
           f"C2 {batch_c2 / bare_batch:.2f} x")
     if not args.quick:
         job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, workers=available_workers())
+        statistics = {}
         start, cpu = time.perf_counter(), time.process_time()
-        result = run_frf(job, progress=False)
+        result, = run_batch([job], nthread=job.workers, progress=False, statistics=statistics)  # as run_frf's
         wall, cpu = time.perf_counter() - start, time.process_time() - cpu
         simulated = float(np.sum(result.column("dwell_s")) + sum(p.dwell_s for p in result.peaks))
         steady = sum(p.steady for p in result.points)
+        ticks = statistics["ticks"]
         print(f"full C2 sweep (twin frf --controller C2 --damping-gain 0.7 --residual-force 2, {len(result.points)} "
               f"points, {steady} steady, {job.workers} threads): {wall:.1f} s wall, {cpu:.1f} s CPU, {simulated:.0f} s "
-              "simulated")
+              f"simulated, {ticks} batch steps ({simulated / job.settings.timestep / ticks:.1f} of "
+              f"{statistics['slots']} slots busy on average); maximum {result.maximum.amplitude_ratio:.4f} at "
+              f"{result.maximum.frequency_hz:.4f} Hz")
         job = FrfJob(controller="passive", workers=available_workers())
         start = time.perf_counter()
         result = run_frf(job, progress=False)

@@ -35,6 +35,7 @@ import math
 import queue
 import threading
 from collections import deque
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import mujoco
@@ -42,6 +43,7 @@ from mujoco import batch as mujoco_batch
 import numpy as np
 from numba import njit
 from scipy.optimize import minimize_scalar
+from threadpoolctl import threadpool_limits
 
 from controllers.vectorised import VectorisedController
 from twin.frf import (REFINEMENT_POINTS, REFINEMENT_TOLERANCE_HZ, FrfPoint, FrfResult, _amplitude, block_duration,
@@ -221,6 +223,31 @@ def _prediction(job, frequency_hz: float):
     return predict_steady_state(job.bridge_parameters, job.tmd, make_controller(job), frequency_hz=frequency_hz,
                                 force_amplitude=job.force_amplitude, residual_force=job.residual_force,
                                 control_period=job.settings.control_period, locked=job.controller == "none")
+
+
+# From this many predicted grid points on, they are computed in ``nthread`` processes before the batch starts
+# (about 12 ms each for C1-C3: 5 % of a single C2 sweep, a fifth of the full twin paper, on one core).
+PARALLEL_PREDICTIONS = 100
+
+
+def _prediction_request(request):
+    return _prediction(*request)
+
+
+def _grid_predictions(curves, nthread: int) -> list[list]:
+    """Returns each curve's predicted steady states at its grid frequencies (:func:`_prediction`), computed in
+    ``nthread`` processes when there are many (the same numbers: the same code on the same machine)."""
+    requests = [(curve.job, float(f)) for curve in curves for f in curve.frequencies]
+    if nthread > 1 and len(requests) >= PARALLEL_PREDICTIONS:
+        with ProcessPoolExecutor(max_workers=nthread) as pool:
+            flat = list(pool.map(_prediction_request, requests, chunksize=max(1, len(requests) // (8 * nthread))))
+    else:
+        flat = [_prediction(*request) for request in requests]
+    out, start = [], 0
+    for curve in curves:
+        out.append(flat[start:start + len(curve.frequencies)])
+        start += len(curve.frequencies)
+    return out
 
 
 def _single(task: BatchTask):
@@ -514,8 +541,6 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
 
     Each curve's ``refined_peaks`` highest interior maxima are refined as in :func:`twin.jobs.run_frf`.
     """
-    from twin.jobs import interior_maxima
-
     jobs, extra_tasks = list(jobs), list(extra_tasks)
     every = jobs + [t.job for t in extra_tasks]
     if not every:
@@ -528,14 +553,25 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
         raise ParameterError("the batch engine needs one SimulationSettings for all jobs of a call")
     if int(slots) != slots or slots < 1:
         raise ParameterError(f"slots = {slots!r} is out of range; allowed: integer >= 1")
+    # numpy's BLAS (OpenBLAS) starts threads of its own for the predictions' small solves, which then compete
+    # with MuJoCo's threads for the two cores: measured, the C2 sweep 27.2 s with one BLAS thread against
+    # 30.0 s, and the predictions in two processes slower than in one (15.5 s against 10.4 s) without it.
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run(jobs, extra_tasks, every, int(slots), int(nthread), segments, progress, statistics)
+
+
+def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistics):
+    from twin.jobs import interior_maxima
+
     curves = [_Curve(job, _label(job), job.frequencies) for job in jobs]
+    predictions = iter(_grid_predictions([c for c in curves if c.job.start == "predicted"], nthread))
     tasks = deque()
     priority = {}  # id(task generator) -> the point's predicted deck amplitude / the curve's largest one
     for curve in curves:
         count = len(curve.frequencies)
         curve.points, curve.snapshots = [None] * count, [None] * count
         if curve.job.start == "predicted":  # every point a task of its own
-            curve.predictions = [_prediction(curve.job, float(f)) for f in curve.frequencies]
+            curve.predictions = next(predictions)
             curve.expected_ratio = np.array([math.inf if p is None else p.deck_amplitude for p in curve.predictions]) \
                 * curve.job.bridge_parameters.modal_stiffness / curve.job.force_amplitude
             finite = curve.expected_ratio[np.isfinite(curve.expected_ratio)]
@@ -567,7 +603,7 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
     tasks.extend(ordered)
     bars = _progress_bars(curves) if progress else []
     try:
-        engine = _Engine(every[0].settings, int(slots), int(nthread))
+        engine = _Engine(every[0].settings, slots, nthread)
         engine.run(tasks)
         if statistics is not None:
             statistics.update(ticks=engine.ticks, slots=engine.batch.nsim if engine.batch is not None else 0)
