@@ -62,11 +62,11 @@ _VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 _NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 _TWO_PI = 2 * math.pi
 _RESET = object()
+_PREDICTED = object()
 # The predicted steady states are within 1-4 % of the twin's for C1-C3 (exact for the locked and passive
 # cases): a speculative refinement waits until the known maximum exceeds every missing point's prediction by
 # this much (docs/speed.md).
 _PREDICTION_MARGIN = 0.05
-_PREDICTED = object()
 
 
 def supports(job) -> bool:
@@ -115,7 +115,6 @@ class _Curve:
     snapshots: list = field(default_factory=list)
     peaks: list = field(default_factory=list)
     pending: int = 0
-    unstarted: int = 0                                 # 'predicted': grid points not yet given to a slot
     refining: dict = field(default_factory=dict)       # 'predicted': grid index -> its refined peak (or None)
     expected_ratio: np.ndarray | None = None           # 'predicted': each point's predicted X1 k1 / Fw (inf: none)
     predictions: list = field(default_factory=list)    # 'predicted': each grid point's SteadyStart (or None)
@@ -134,7 +133,6 @@ def _segment(curve: _Curve, start: int, stop: int):
 
 def _point(curve: _Curve, index: int):
     """Task: one grid point from its predicted steady state."""
-    curve.unstarted -= 1
     outcome = yield _Dwell(curve.frequencies[index], _PREDICTED, prediction=curve.predictions[index])
     curve.points[index] = outcome.point
     if curve.bar is not None:
@@ -324,7 +322,9 @@ class _Engine:
             predicted = None
             if dwell_request.start is _PREDICTED:  # as TwinPlant.start_in_steady_state
                 slot_controller = make_controller(job)
-                predicted = dwell_request.prediction or _prediction(job, f)
+                predicted = dwell_request.prediction
+                if predicted is None:
+                    predicted = _prediction(job, f)
                 if predicted is None:
                     dwell_request.start = _RESET
                 else:
@@ -465,7 +465,6 @@ class _Engine:
                 b._check(ids, failed)
             phase += dphase
             step += 1
-            self.ticks = step
             if step == next_event:
                 for s in np.flatnonzero(block_end == step):
                     end_block(int(s))
@@ -475,6 +474,7 @@ class _Engine:
                     next_task(int(s))
                 next_event = int(block_end.min())
                 ids = None if active.all() else np.flatnonzero(active).astype(np.int32)
+        self.ticks = step
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -581,7 +581,6 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
                 tasks.append((curve.job, generator))
                 priority[id(generator)] = float(share[index])
                 curve.pending += 1
-                curve.unstarted += 1
             continue
         parts = segments or default_segments(len(curve.frequencies), len(curves), slots)
         # the segments of twin.jobs.run_frf with `parts` workers
@@ -591,11 +590,11 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
             curve.pending += 1
     for task in extra_tasks:
         tasks.append((task.job, _single(task)))
-    # The slowest first: semi-active curves dwell longest. Within them, each curve's points from its highest
-    # predicted amplitude down: a sweep ends when the refinement rounds of its maxima, which wait for the
-    # points around them, and the points that dwell to the cap (for C2 the modulated ones beside a maximum)
-    # are done, so those start first and the rest of the grid fills the slots meanwhile. Every point is
-    # independent, so the order changes no result. (The generators keep this deque for later tasks.)
+    # The slowest first: semi-active curves dwell longest. Within each kind, a curve's points from its highest
+    # predicted amplitude down: the refinement rounds of the maxima wait for the points around them and are
+    # sequential (each as long as its slowest point), so those points go first and the rounds then run beside
+    # the rest of the grid (_with_completion). Every point is independent, so the order changes no result.
+    # (The generators keep this deque for later tasks.)
     order = {id(generator): rank for rank, (_, generator) in enumerate(tasks)}
     ordered = sorted(tasks, key=lambda t: (t[0].controller in ("none", "passive"), -priority.get(id(t[1]), 0.0),
                                            order[id(t[1])]))

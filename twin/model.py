@@ -90,7 +90,7 @@ def reflect_rotor(spec: mujoco.MjSpec, tmd: TmdParameters) -> None:
     mass: the motor ``damper_torque`` acts on the stroke with the gear 1 / L (its control stays the torque
     in N m). The rotor body stays, without its joint, on the rack (its mass rides on the deck, as with the
     hinge, whose axis is fixed on the rack). What goes is the joint equality ``cantilever_coupling``, a
-    soft constraint (solref 2 ms) that MuJoCo solves at every step: 35-40 % of the step's cost.
+    soft constraint (solref 2 ms) that MuJoCo solves at every step: 21-32 % of the step's cost (measured).
     """
     spec.delete(spec.equality("mr_stmd/cantilever_coupling"))
     spec.delete(spec.sensor("mr_stmd/rotor_angle"))

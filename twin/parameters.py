@@ -240,7 +240,7 @@ class SimulationSettings:
         'reflected' (default): the rigid cantilever's kinematics rotor_angle = x_d / L eliminated exactly,
         the rotor's inertia J reflected to the stroke as the joint armature J / L^2 and the damper torque
         applied through the transmission gear 1 / L (MuJoCo's model of a geared rotor; research/technotes.md
-        §1.3). No constraint: 35-40 % cheaper per step, and no constraint softness.
+        §1.3). No constraint: 21-32 % cheaper per step, and no constraint softness.
         'hinge': the rotor as a body on its hinge, coupled to the mass by the joint equality
         ``cantilever_coupling`` (hardened soft constraint, solref 2 ms); the rotor angle is a coordinate of
         its own. The two agree within the equality's softness (twin validate reports by how much).
