@@ -75,3 +75,22 @@ def test_unsupported_jobs_go_to_twinplant_or_are_refused():
                   progress=False)
     assert math.isfinite(run_frf(FrfJob(plant="modal", fmin=3.0, fmax=3.1, df=0.1, refined_peaks=0),
                                  progress=False).maximum.amplitude_ratio)
+
+
+def test_peaks_first_and_early_refinement_change_no_number():
+    """The batch engine gives a semi-active curve's points to the slots from the highest predicted amplitude
+    down and refines a maximum before the grid is complete, once no missing point is predicted above it;
+    TwinPlant sweeps the grid in order and refines after it. Both give the same points and the same refined
+    maximum (C2 around its maximum near 3.17 Hz; with two slots the point at 3.25 Hz, predicted lowest,
+    is still missing when the refinement of 3.15 Hz starts)."""
+    job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, fmin=3.1, fmax=3.25, df=0.05,
+                 refined_peaks=1, workers=1, criterion=SHORT)
+    statistics = {}
+    result, = run_batch([job], slots=2, nthread=1, progress=False, statistics=statistics)
+    reference = run_frf(job, engine="plant", progress=False)
+    assert len(result.peaks) == len(reference.peaks) == 1
+    for ours, theirs in zip(result.points + result.peaks, reference.points + reference.peaks):
+        a, b = np.array(astuple(ours), dtype=float), np.array(astuple(theirs), dtype=float)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=0, equal_nan=True)
+    assert 3.15 < result.peaks[0].frequency_hz < 3.2 and result.peaks[0].amplitude_ratio >= result.maximum.amplitude_ratio
+    assert statistics["ticks"] > 0 and statistics["slots"] == 2
