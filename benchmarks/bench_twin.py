@@ -141,7 +141,8 @@ def main() -> None:
         ticks = statistics["ticks"]
         print(f"full C2 sweep (twin frf --controller C2 --damping-gain 0.7 --residual-force 2, {len(result.points)} "
               f"points, {steady} steady, {job.workers} threads): {wall:.1f} s wall, {cpu:.1f} s CPU, {simulated:.0f} s "
-              f"simulated, {ticks} batch steps ({simulated / job.settings.timestep / ticks:.1f} of "
+              f"in the grid and the refined maxima ({statistics['slot_steps'] * job.settings.timestep:.0f} s with "
+              f"every refinement point), {ticks} batch steps ({statistics['slot_steps'] / ticks:.1f} of "
               f"{statistics['slots']} slots busy on average); maximum {result.maximum.amplitude_ratio:.4f} at "
               f"{result.maximum.frequency_hz:.4f} Hz")
         job = FrfJob(controller="passive", workers=available_workers())

@@ -263,6 +263,7 @@ class _Engine:
         self._built = {}
         self.batch = None
         self.ticks = 0  # batch steps taken by the last run (each steps every busy slot once)
+        self.slot_steps = 0  # simulation steps taken by the last run (the busy slots summed over its batch steps)
 
     def built(self, job):
         key = (job.bridge_parameters, job.tmd, job.shaker, job.controller == "none")
@@ -454,7 +455,9 @@ class _Engine:
         step_batch = b._b.step  # the C call behind Batch.step, given ids validated once per change
         next_event = int(block_end.min())
         damper_column, shaker_column = ctrl[:, a_damper], ctrl[:, a_shaker]
-        while np.count_nonzero(active):
+        slot_steps = 0
+        while busy := int(np.count_nonzero(active)):
+            slot_steps += busy
             controller.estimate(xd)
             _actuate(xd, vd, controller.viscous, controller.stiffness, controller.friction, residual, torque_per_force,
                      damper_column, phase, half_dphase, feed_forward, target_position, target_velocity, position_gain,
@@ -474,7 +477,7 @@ class _Engine:
                     next_task(int(s))
                 next_event = int(block_end.min())
                 ids = None if active.all() else np.flatnonzero(active).astype(np.int32)
-        self.ticks = step
+        self.ticks, self.slot_steps = step, slot_steps
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -536,8 +539,9 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
       segments: contiguous segments each curve is split into (each starts from rest); default: enough
         to give every slot a segment, at least 8 grid points each.
       progress: a progress bar per curve on a terminal (tqdm; silent when stderr is not a terminal).
-      statistics: a dict that, if given, receives ``ticks`` (batch steps, each stepping every busy slot once)
-        and ``slots`` (the batch's simulations), for benchmarks/bench_twin.py.
+      statistics: a dict that, if given, receives ``ticks`` (batch steps, each stepping every busy slot once),
+        ``slot_steps`` (simulation steps, refinement rounds included) and ``slots`` (the batch's
+        simulations), for benchmarks/bench_twin.py.
 
     Each curve's ``refined_peaks`` highest interior maxima are refined as in :func:`twin.jobs.run_frf`.
     """
@@ -605,7 +609,8 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
         engine = _Engine(every[0].settings, slots, nthread)
         engine.run(tasks)
         if statistics is not None:
-            statistics.update(ticks=engine.ticks, slots=engine.batch.nsim if engine.batch is not None else 0)
+            statistics.update(ticks=engine.ticks, slot_steps=engine.slot_steps,
+                              slots=engine.batch.nsim if engine.batch is not None else 0)
     finally:
         for bar in bars:
             bar.close()
