@@ -9,7 +9,7 @@ import pytest
 import twin.parameters as parameters
 from twin import dampers
 from twin.run import run_scenario
-from twin.scenarios import list_scenarios, load_scenario, parse_scenario
+from twin.scenarios import build_plant, list_scenarios, load_scenario, parse_scenario
 from twin.parameters import ParameterError
 from twin.simulation import SimulationError
 
@@ -52,6 +52,7 @@ def _minimal(**sections):
     (_minimal(damper={"current": 1.0}), "damper.current", "residual_force"),
     (_minimal(tmd={"moving_mass": 0.0}), "tmd.moving_mass", "> 0"),
     (_minimal(simulation={"timestep": 0.1}), "simulation.timestep", "<= 0.01"),
+    (_minimal(simulation={"rotor_model": "gear"}), "simulation.rotor_model", "reflected, hinge"),
     (_minimal(outputs={"figures": 1}), "outputs.figures", "true, false"),
     (_minimal(duration_s=-1.0), "duration_s", "> 0"),
     (_minimal(seed=1.5), "seed", "an integer"),
@@ -154,6 +155,15 @@ def test_free_vibration_follows_a_changing_modal_mass():
     assert expected.min() < 0.89 * expected.max()  # the frequency really drifts (3.12 -> 2.74 Hz)
     # A period spans a mass change of 0.5 %: its mean frequency is the mid-period one to second order.
     assert np.max(np.abs(measured / expected - 1)) < 1e-3
+
+
+def test_the_rotor_model_is_a_scenario_key():
+    """[simulation] rotor_model: 'reflected' (the default, no rotor joint) or 'hinge' (the rotor on its hinge)."""
+    plants = {name: build_plant(load_scenario("passive_nominal", {"simulation.rotor_model": name}))
+              for name in ("reflected", "hinge")}
+    assert load_scenario("passive_nominal").settings.rotor_model == "reflected"
+    assert plants["reflected"].built.rotor_qpos is None and plants["hinge"].built.rotor_qpos is not None
+    assert plants["hinge"].model.nv == plants["reflected"].model.nv + 1
 
 
 def test_a_displacement_beyond_the_divergence_limit_stops_the_run():
