@@ -75,8 +75,7 @@ def test_compiled_mass_and_stiffness_equal_the_modal_model(bridge_name, rotor_mo
     built = build_model(bridge, tmd, ShakerParameters(), SimulationSettings(rotor_model=rotor_model))
     m, d = built.model, mujoco.MjData(built.model)
     mujoco.mj_forward(m, d)
-    full = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, full)
+    full = _full_mass(m, d)
     # q_full = T q_reduced for q_reduced = (x1, x_d), with the shaker armature fixed.
     t = np.zeros((m.nv, 2))
     t[built.deck_dof, 0] = 1

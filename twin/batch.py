@@ -86,7 +86,7 @@ class _Dwell:
     frequency_hz: float
     start: object = None
     keep_window: bool = False
-    prediction: object = None  # with start _PREDICTED: the SteadyStart if already computed (None: compute it)
+    prediction: object = None  # with start _PREDICTED: the SteadyStart (None: there is none, start from rest)
 
 
 @dataclass
@@ -157,7 +157,7 @@ class _Rounds:
             self.tasks.appendleft((self.curve.job, self._evaluate(float(f))))
 
     def _evaluate(self, frequency: float):
-        outcome = yield _Dwell(frequency, _PREDICTED)
+        outcome = yield _Dwell(frequency, _PREDICTED, prediction=_prediction(self.curve.job, frequency))
         self.results.append(outcome.point)
         self.pending -= 1
         if self.pending == 0:
@@ -249,8 +249,12 @@ def _grid_predictions(curves, nthread: int) -> list[list]:
 
 
 def _single(task: BatchTask):
-    start = _PREDICTED if task.job.start == "predicted" else _RESET
-    task.outcome = yield _Dwell(task.frequency_hz, start, keep_window=True)
+    if task.job.start == "predicted":
+        request = _Dwell(task.frequency_hz, _PREDICTED, keep_window=True,
+                         prediction=_prediction(task.job, task.frequency_hz))
+    else:
+        request = _Dwell(task.frequency_hz, _RESET, keep_window=True)
+    task.outcome = yield request
 
 
 class _Engine:
@@ -324,8 +328,6 @@ class _Engine:
             if dwell_request.start is _PREDICTED:  # as TwinPlant.start_in_steady_state
                 slot_controller = make_controller(job)
                 predicted = dwell_request.prediction
-                if predicted is None:
-                    predicted = _prediction(job, f)
                 if predicted is None:
                     dwell_request.start = _RESET
                 else:
@@ -455,9 +457,9 @@ class _Engine:
         step_batch = b._b.step  # the C call behind Batch.step, given ids validated once per change
         next_event = int(block_end.min())
         damper_column, shaker_column = ctrl[:, a_damper], ctrl[:, a_shaker]
-        slot_steps = 0
-        while busy := int(np.count_nonzero(active)):
-            slot_steps += busy
+        # the busy slots change only at block ends: counted there, and the simulation steps summed per stretch
+        busy, slot_steps, counted_to = int(np.count_nonzero(active)), 0, 0
+        while busy:
             controller.estimate(xd)
             _actuate(xd, vd, controller.viscous, controller.stiffness, controller.friction, residual, torque_per_force,
                      damper_column, phase, half_dphase, feed_forward, target_position, target_velocity, position_gain,
@@ -469,6 +471,8 @@ class _Engine:
             phase += dphase
             step += 1
             if step == next_event:
+                slot_steps += busy * (step - counted_to)
+                counted_to = step
                 for s in np.flatnonzero(block_end == step):
                     end_block(int(s))
                 for s in np.flatnonzero(~active):  # tasks queued since (refinements) go to idle slots
@@ -477,6 +481,7 @@ class _Engine:
                     next_task(int(s))
                 next_event = int(block_end.min())
                 ids = None if active.all() else np.flatnonzero(active).astype(np.int32)
+                busy = int(np.count_nonzero(active))
         self.ticks, self.slot_steps = step, slot_steps
 
 
