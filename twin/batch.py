@@ -224,7 +224,7 @@ def _prediction(job, frequency_hz: float):
 
 
 # From this many predicted grid points on, they are computed in ``nthread`` processes before the batch starts
-# (about 12 ms each for C1-C3: 5 % of a single C2 sweep, a fifth of the full twin paper, on one core).
+# (about 12 ms each for C1-C3: 2.4 s of a single C2 sweep, an estimated fifth of the full twin paper, on one core).
 PARALLEL_PREDICTIONS = 100
 
 
