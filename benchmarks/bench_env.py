@@ -17,10 +17,10 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 import numpy as np  # noqa: E402
 
 from controllers import NoControl  # noqa: E402
-from twin.dampers import IdealDamper  # noqa: E402
+from twin.plant.dampers import IdealDamper  # noqa: E402
 from twin.env import make  # noqa: E402
-from twin.parameters import BRIDGE_PRESETS, ShakerParameters, SimulationSettings, TmdParameters  # noqa: E402
-from twin.simulation import TwinPlant  # noqa: E402
+from twin.plant.parameters import BRIDGE_PRESETS, ShakerParameters, SimulationSettings, TmdParameters  # noqa: E402
+from twin.engine.simulation import TwinPlant  # noqa: E402
 
 
 def per_tick_of_env(decimation: int, ticks: int = 6000) -> float:

@@ -12,7 +12,7 @@ Prints, per simulated step (1 ms):
   ``mj_step2``;
 * the closed-loop TwinPlant step (sensors, controller, damper, shaker amplifier, logging), passive and C2;
 * a bare ``mujoco.batch`` step of 64 simulations on two threads, per simulation;
-* the closed-loop batch engine (twin.batch) per simulation and step, passive and C2, 64 slots all busy
+* the closed-loop batch engine (twin.engine.batch) per simulation and step, passive and C2, 64 slots all busy
   (every slot holds one point from rest for 20 s: the engine's cost without the tail of a sweep, where
   fewer slots are left);
 
@@ -37,10 +37,10 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from mujoco import batch as mujoco_batch  # noqa: E402
 
-from twin.batch import run_batch  # noqa: E402
-from twin.frf import SteadyStateCriterion  # noqa: E402
-from twin.jobs import FrfJob, available_workers, make_plant, run_frf  # noqa: E402
-from twin.parameters import TmdParameters  # noqa: E402
+from twin.engine.batch import run_batch  # noqa: E402
+from twin.engine.stepped_sine import SteadyStateCriterion  # noqa: E402
+from twin.engine.jobs import FrfJob, available_workers, make_plant, run_frf  # noqa: E402
+from twin.plant.parameters import TmdParameters  # noqa: E402
 
 
 def best_of(function, repeats: int = 5) -> float:
@@ -151,7 +151,7 @@ def main() -> None:
         result = run_frf(job, progress=False)
         print(f"full passive sweep (twin frf): {time.perf_counter() - start:.1f} s wall, "
               f"{float(np.sum(result.column('dwell_s'))):.0f} s simulated")
-        from twin.paper import PaperRun, run_paper
+        from twin.studies.paper import PaperRun, run_paper
 
         with tempfile.TemporaryDirectory() as folder:
             start, cpu = time.perf_counter(), time.process_time()

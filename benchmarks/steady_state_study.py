@@ -1,10 +1,10 @@
-"""Does the stationary-modulation verdict of twin.frf report the amplitude of a long dwell?
+"""Does the stationary-modulation verdict of twin.engine.stepped_sine report the amplitude of a long dwell?
 
 For semi-active points whose amplitude never settles to a fixed value (C1/C2 at damping gain 0.7,
 F0 = 2 N, between about 2.85 and 3.0 Hz), this script reaches each frequency by a warm-started sweep (as
 in an FRF), saves the state, and then
 
-* runs ``twin.frf.steady_state_point`` with the default semi-active criterion (what the FRF reports);
+* runs ``twin.engine.stepped_sine.steady_state_point`` with the default semi-active criterion (what the FRF reports);
 * from the same state, holds the frequency for 300 s and takes sqrt(2) rms of x1 over the last 250 s
   (whole excitation periods; some fifty modulation periods): the reference;
 * reports the old criterion's number beside them: the last 5 s at the 60-s cap, flagged unsteady.
@@ -25,8 +25,8 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 
 import numpy as np  # noqa: E402
 
-from twin.frf import SteadyStateCriterion, block_duration, steady_state_point  # noqa: E402
-from twin.jobs import FrfJob, make_plant  # noqa: E402
+from twin.engine.stepped_sine import SteadyStateCriterion, block_duration, steady_state_point  # noqa: E402
+from twin.engine.jobs import FrfJob, make_plant  # noqa: E402
 
 
 def long_dwell(plant, frequency, force_amplitude, duration=300.0, tail=250.0):

@@ -113,7 +113,7 @@ class ForceTrackingController:
       residual_force: F0 [N] the scheme assumes (2 N for the prototype without remanence, SPEC §1).
       feedback_gain: K_p [A/N], >= 0. Assumption: 0.03 A/N (a 10 N deficit adds 0.3 A). The load cell
         reads the previous tick's force, so the loop's pole is at about -K_p dF/di: with the damper's
-        slope of about 49 N/A at low current (twin.mr_damper), the driver's 0.5 ms lag (86 % of a step
+        slope of about 49 N/A at low current (twin.plant.mr_damper), the driver's 0.5 ms lag (86 % of a step
         per 1 ms tick) and the pre-yield deformation's share of the change in one tick, K_p dF/di per
         tick is about 1, the stability limit of a proportional loop with a one-tick delay. A larger gain
         chatters where the damper has no magnetic hysteresis (1-3 N tick to tick at 0.04-0.05 A/N). On
@@ -121,7 +121,7 @@ class ForceTrackingController:
         +140 N/m (no feedback) to +55 N/m (0.6 % of k2).
       far_below_ratio: the pulse condition |f_clip| < ratio F0, 0 <= ratio <= 1 (assumption: 0.5).
       demagnetising_current: pulse level [A], <= 0. Assumption: -0.06 A, the mean remanent
-        magnetisation of the model after high currents (twin.mr_damper).
+        magnetisation of the model after high currents (twin.plant.mr_damper).
       demagnetising_limit: the most negative pulse current [A], between ``minimum_current`` and
         ``demagnetising_current``. Assumption: -0.09 A (1.5 times the pulse level). The limit matters:
         the yield force grows with |magnetisation|, so once the feedback has driven the damper past

@@ -26,7 +26,7 @@ a call costs two estimator updates, one multiplication and one addition. Changin
 crossing of x_d also means the stiffness part k x_d does not jump.
 
 The controllers return the desired force f_des [N]; clipping (7) and the residual force (8) are the
-damper model's job (``twin.dampers.IdealDamper``). Nothing here imports the simulator or mujoco.
+damper model's job (``twin.plant.dampers.IdealDamper``). Nothing here imports the simulator or mujoco.
 """
 
 from __future__ import annotations
@@ -326,7 +326,7 @@ class SemiActiveController:
         """Resets into the state after a long harmonic stroke x_d = X_d sin(omega t): omega_w (and its
         filter) at ``angular_frequency`` [rad/s], X_d at ``stroke_amplitude`` [m], the start-up half cycles
         over (C2/C3 correct), the law recomputed. Used to start an FRF point from its predicted steady
-        state (twin.steady_start); the crossing times are unknown until the next crossings."""
+        state (twin.plant.steady_start); the crossing times are unknown until the next crossings."""
         self.reset()
         if self.frequency_estimator is not None:
             self.frequency_estimator.seed(angular_frequency)

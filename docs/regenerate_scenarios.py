@@ -15,8 +15,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from twin.run import write_run
-from twin.scenarios import list_scenarios, load_scenario
+from twin.studies.run import write_run
+from twin.plant.scenarios import list_scenarios, load_scenario
 
 FIGURES = ("bridge_drift_passive", "bridge_drift_c2", "chirp_passive", "wolgograd_c2")
 

@@ -19,7 +19,7 @@ os.environ.setdefault("MUJOCO_GL", "disable")  # no rendering; set before dm_con
 import numpy as np  # noqa: E402
 
 from twin.env import make  # noqa: E402
-from twin.parameters import TmdParameters, den_hartog_damping  # noqa: E402
+from twin.plant.parameters import TmdParameters, den_hartog_damping  # noqa: E402
 
 DEN_HARTOG = den_hartog_damping(TmdParameters())  # c2 = 77.7 N s/m for the prototype
 

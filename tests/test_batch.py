@@ -1,4 +1,4 @@
-"""The batch engine (twin.batch) gives TwinPlant's stepped-sine FRF points, and runs only what it supports."""
+"""The batch engine (twin.engine.batch) gives TwinPlant's stepped-sine FRF points, and runs only what it supports."""
 
 import math
 from dataclasses import astuple, replace
@@ -6,10 +6,10 @@ from dataclasses import astuple, replace
 import numpy as np
 import pytest
 
-from twin.batch import BatchTask, run_batch, supports
-from twin.frf import SteadyStateCriterion
-from twin.jobs import FrfJob, run_frf
-from twin.parameters import ParameterError, SimulationSettings
+from twin.engine.batch import BatchTask, run_batch, supports
+from twin.engine.stepped_sine import SteadyStateCriterion
+from twin.engine.jobs import FrfJob, run_frf
+from twin.plant.parameters import ParameterError, SimulationSettings
 
 # Short dwells keep the test cheap; the criterion is the same object on both engines.
 SHORT = SteadyStateCriterion(max_dwell=20.0)

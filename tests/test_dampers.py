@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from twin.dampers import IdealDamper
+from twin.plant.dampers import IdealDamper
 
 finite = st.floats(-1e3, 1e3, allow_nan=False)
 

@@ -9,12 +9,12 @@ from absl.testing import absltest
 from dm_env import test_utils
 
 from controllers import PassiveViscous
-from twin import modal
-from twin.dampers import DAMPER_MODELS, IdealDamper
+from twin.plant import modal
+from twin.plant.dampers import DAMPER_MODELS, IdealDamper
 from twin.env import OBSERVATION_UNITS, make
-from twin.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError, ShakerParameters,
+from twin.plant.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError, ShakerParameters,
                              SimulationSettings, TmdParameters, den_hartog_damping)
-from twin.simulation import TwinPlant
+from twin.engine.simulation import TwinPlant
 
 C2 = den_hartog_damping(TmdParameters())
 
@@ -144,10 +144,10 @@ def test_bad_arguments_name_the_value():
 
 def test_a_scenario_runs_with_the_agent_as_its_controller():
     """On a scenario the agent replaces the scenario's controller: an agent applying the scenario's own
-    passive law c xdot_d (the emulated passive TMD) reproduces ``twin.run.run_scenario`` (the same plant,
+    passive law c xdot_d (the emulated passive TMD) reproduces ``twin.studies.run.run_scenario`` (the same plant,
     excitation and damper)."""
-    from twin.run import run_scenario
-    from twin.scenarios import load_scenario, make_controller
+    from twin.studies.run import run_scenario
+    from twin.plant.scenarios import load_scenario, make_controller
 
     scenario = load_scenario("passive_nominal", {"duration_s": 1.0, "outputs.measure_from_s": 0.0,
                                                  "controller.name": "passive_emulated"})

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers import closed_forms
-from twin.evaluation import cycle_measures
+from twin.engine.evaluation import cycle_measures
 
 
 def harmonic(frequency=3.0, amplitude=5e-3, periods=10, rate=1000.0, phase=0.4):

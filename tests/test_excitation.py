@@ -8,11 +8,11 @@ import pytest
 from scipy.integrate import cumulative_trapezoid
 
 from controllers import PassiveViscous
-from twin.dampers import IdealDamper
-from twin.excitation import Chirp, ForceHistory, FrequencyDrift, Harmonic, SteppedSine, read_force_history
-from twin.parameters import BRIDGE_PRESETS, ParameterError, ShakerParameters, SimulationSettings, TmdParameters, \
+from twin.plant.dampers import IdealDamper
+from twin.plant.excitation import Chirp, ForceHistory, FrequencyDrift, Harmonic, SteppedSine, read_force_history
+from twin.plant.parameters import BRIDGE_PRESETS, ParameterError, ShakerParameters, SimulationSettings, TmdParameters, \
     den_hartog_damping
-from twin.simulation import TwinPlant
+from twin.engine.simulation import TwinPlant
 
 SHAKING_MASS = ShakerParameters().shaking_mass
 

@@ -1,4 +1,4 @@
-"""The experiments' chain (twin.experiment): eq. (28), twin frf --damper mr, twin experiment's CLI."""
+"""The experiments' chain (twin.studies.experiment): eq. (28), twin frf --damper mr, twin experiment's CLI."""
 
 import math
 
@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from controllers import PassiveViscous
-from twin import modal
+from twin.plant import modal
 from twin.cli import main
-from twin.experiment import eq28_ratio, make_mr_plant
-from twin.frf import SteadyStateCriterion
-from twin.jobs import FrfJob, make_controller, write_frf
-from twin.parameters import ShakerParameters, SimulationSettings, TmdParameters, bridge_preset, den_hartog_damping
-from twin.sensors import SensorParameters
+from twin.studies.experiment import eq28_ratio, make_mr_plant
+from twin.engine.stepped_sine import SteadyStateCriterion
+from twin.engine.jobs import FrfJob, make_controller, write_frf
+from twin.plant.parameters import ShakerParameters, SimulationSettings, TmdParameters, bridge_preset, den_hartog_damping
+from twin.plant.sensors import SensorParameters
 
 QUIET = SensorParameters(stroke_noise=0.0, force_noise=0.0, deck_noise=0.0, acceleration_noise=0.0)
 ARGS = (bridge_preset("nominal"), TmdParameters(), ShakerParameters(), SimulationSettings())
@@ -39,7 +39,7 @@ def test_passive_tmd_emulated_by_the_real_damper_is_den_hartog_at_its_peak():
     passive TMD. Without the hysteresis (and with quiet sensors) the chain is the exact passive TMD
     within 2 %."""
     from controllers.closed_forms import loop_equivalent_stiffness
-    from twin.mr_damper import MrDamperParameters
+    from twin.plant.mr_damper import MrDamperParameters
 
     c2 = den_hartog_damping(TmdParameters())
     k1, k2 = bridge_preset("nominal").modal_stiffness, TmdParameters().spring_stiffness
@@ -72,7 +72,7 @@ def test_real_damper_passive_tmd_is_the_ideal_emulation_within_3_percent_and_its
     10 %). The two peaks differ by 7.4 % (the ideal emulation's: 3.2 %; before issue 12: 24 %): the
     magnetic hysteresis that the proportional feedback only partly removes still adds about +45 N/m of
     stiffness (0.5 % of k2); the check is that they differ by less than 8 %, not that they are equal."""
-    from twin.jobs import run_frf
+    from twin.engine.jobs import run_frf
 
     grid = dict(fmin=2.6, fmax=3.8, df=0.02, workers=2, refined_peaks=0)
     real = run_frf(FrfJob(controller="passive", damper="mr", **grid))
@@ -114,8 +114,8 @@ def test_experiment_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
 
 
 def test_mr_damper_only_on_the_mujoco_twin():
-    from twin.jobs import make_plant
-    from twin.parameters import ParameterError
+    from twin.engine.jobs import make_plant
+    from twin.plant.parameters import ParameterError
 
     with pytest.raises(ParameterError, match="plant"):
         make_plant(FrfJob(damper="mr", plant="modal"))

@@ -9,7 +9,7 @@ import pytest
 from controllers.force_tracking import BinghamModel, ForceTrackingController, tracking_errors
 from controllers.measurements import Measurements
 from controllers.passive import PassiveViscous
-from twin.mr_damper import MrDamper, identify_bingham
+from twin.plant.mr_damper import MrDamper, identify_bingham
 
 C2_DEN_HARTOG = 78.6  # N s/m, Den Hartog's c2 of the prototype (SPEC §1)
 
@@ -85,10 +85,10 @@ def test_viscous_emulation_is_tracked_and_feedback_reduces_the_error(bingham):
 def _chain_first_harmonic(bingham, *, frequency=3.0, amplitude=0.021, damper_parameters=None,
                           sensor_parameters=None, cycles=12):
     """The whole experimental chain on a prescribed stroke x_d = X sin(omega t): the LVDT and load cell
-    (twin.sensors, default noise, seed 0) -> the passive law c2 xdot_d with force tracking -> current ->
+    (twin.plant.sensors, default noise, seed 0) -> the passive law c2 xdot_d with force tracking -> current ->
     the MR damper. Returns the first-harmonic stiffness [N/m] and damping [N s/m] of the damper force
     over the last 4 periods, each force integrated exactly over the tick it is held."""
-    from twin.sensors import SensorSuite
+    from twin.plant.sensors import SensorSuite
 
     h, omega = 1e-3, 2 * math.pi * frequency
     controller = ForceTrackingController(PassiveViscous(C2_DEN_HARTOG), bingham, residual_force=2.0)
@@ -119,8 +119,8 @@ def test_chain_emulates_the_viscous_damper_without_the_detuning_stiffness(bingha
     those two elements alone still adds more than 40 N/m."""
     from dataclasses import replace
 
-    from twin.mr_damper import MrDamperParameters
-    from twin.sensors import SensorParameters
+    from twin.plant.mr_damper import MrDamperParameters
+    from twin.plant.sensors import SensorParameters
 
     frequency = 3.0
     omega = 2 * math.pi * frequency
@@ -161,7 +161,7 @@ def test_demagnetising_pulse_reduces_the_excess_force_and_stays_short(bingham):
 def test_step_up_at_the_extremes_is_limited_by_the_pre_yield_stiffness(bingham):
     """Negative stiffness with friction (figure 15's case): the force must jump at the extremes; the
     deficit FTE(a) is the larger error, and it shrinks with a stiffer pre-yield zone."""
-    from twin.mr_damper import MrDamperParameters
+    from twin.plant.mr_damper import MrDamperParameters
 
     law = StiffnessFriction(-1500.0, 15.0)
     deficits = []

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from twin import modal
-from twin.frf import SteadyStateCriterion, block_verdict, frequency_grid
-from twin.jobs import FrfJob, run_frf
-from twin.parameters import BRIDGE_PRESETS, ParameterError, TmdParameters, den_hartog_damping
-from twin.validation import exact_peaks
+from twin.plant import modal
+from twin.engine.stepped_sine import SteadyStateCriterion, block_verdict, frequency_grid
+from twin.engine.jobs import FrfJob, run_frf
+from twin.plant.parameters import BRIDGE_PRESETS, ParameterError, TmdParameters, den_hartog_damping
+from twin.studies.validation import exact_peaks
 
 
 def test_frequency_grid_includes_both_ends_and_rejects_bad_bands():
@@ -78,7 +78,7 @@ def _verdicts(envelope, criterion):
 
 
 def test_steady_state_verdicts_tell_fixed_modulated_and_drifting_envelopes_apart():
-    criterion = SteadyStateCriterion(max_dwell=60.0, stationary_blocks=5)  # as twin.jobs gives C1-C3
+    criterion = SteadyStateCriterion(max_dwell=60.0, stationary_blocks=5)  # as twin.engine.jobs gives C1-C3
     t = np.arange(1, 61, dtype=float)  # 1-s blocks
     # a settling amplitude: fixed verdict over the paper's 5 s window once the decay is below 1e-3
     count, steady, window = _verdicts(1.0 + 0.05 * np.exp(-t / 1.5), criterion)

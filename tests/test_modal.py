@@ -7,10 +7,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from controllers import NoControl, PassiveViscous
-from twin import modal
-from twin.dampers import IdealDamper
-from twin.frf import SteadyStateCriterion, frequency_grid, stepped_sine
-from twin.parameters import BRIDGE_PRESETS, SimulationSettings, TmdParameters, den_hartog_damping
+from twin.plant import modal
+from twin.plant.dampers import IdealDamper
+from twin.engine.stepped_sine import SteadyStateCriterion, frequency_grid, stepped_sine
+from twin.plant.parameters import BRIDGE_PRESETS, SimulationSettings, TmdParameters, den_hartog_damping
 
 NOMINAL = BRIDGE_PRESETS["nominal"]
 TMD = TmdParameters()

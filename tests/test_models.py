@@ -4,9 +4,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from twin import modal
-from twin.model import MODELS_DIR, SCENE_XML, SPAN_XML, build_model
-from twin.parameters import BRIDGE_PRESETS, ROTOR_MODELS, ShakerParameters, SimulationSettings, TmdParameters
+from twin.plant import modal
+from twin.plant.model import MODELS_DIR, SCENE_XML, SPAN_XML, build_model
+from twin.plant.parameters import BRIDGE_PRESETS, ROTOR_MODELS, ShakerParameters, SimulationSettings, TmdParameters
 
 MJCF_FILES = sorted(MODELS_DIR.glob("*.xml"))
 
@@ -67,7 +67,7 @@ def test_xml_nominal_values_match_the_python_presets():
 
 
 def _analytic_mass(bridge, tmd):
-    """The mass matrix in (x1, x_d) from the kinetic energy, written out independently of twin.modal.
+    """The mass matrix in (x1, x_d) from the kinetic energy, written out independently of twin.plant.modal.
 
     massless (the paper's 2-DOF, SPEC §8): T = m1 x1'^2 / 2 + m2 (x1' + x_d')^2 / 2.
     prototype: the block m_b = m2 - J/L^2 on x1 + x_d; the rotor body (mass M_r, centre at c = m_bar L/(2 M_r)
@@ -156,9 +156,9 @@ def test_prototype_rotor_follows_the_cantilever_and_its_frf_is_the_coupled_modal
     (the 2-DOF) differs by more."""
     from dataclasses import replace
 
-    from twin.frf import SteadyStateCriterion, predicted_point
-    from twin.jobs import FrfJob, make_plant
-    from twin.parameters import den_hartog_damping
+    from twin.engine.stepped_sine import SteadyStateCriterion, predicted_point
+    from twin.engine.jobs import FrfJob, make_plant
+    from twin.plant.parameters import den_hartog_damping
 
     tmd = TmdParameters(rotor_model="prototype")
     job = FrfJob(tmd=tmd)

@@ -1,4 +1,4 @@
-"""The real MR damper (twin.mr_damper): physics checks of the current-driven Dahl + remanence model."""
+"""The real MR damper (twin.plant.mr_damper): physics checks of the current-driven Dahl + remanence model."""
 
 import math
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from twin.dampers import DAMPER_MODELS
-from twin.mr_damper import MrDamper, MrDamperParameters, constant_current_loops
-from twin.parameters import ParameterError
+from twin.plant.dampers import DAMPER_MODELS
+from twin.plant.mr_damper import MrDamper, MrDamperParameters, constant_current_loops
+from twin.plant.parameters import ParameterError
 
 FREQUENCY = 3.1   # Hz, the MR-STMD's passive frequency
 AMPLITUDE = 0.008  # m
@@ -139,8 +139,8 @@ def test_no_chatter_one_force_sign_change_per_half_cycle():
 
 def test_stuck_mass_does_not_chatter_in_the_mujoco_twin():
     """MR-STMD released from 10 mm against 1 A, bridge free: it sticks, no velocity sign flips at 1 ms."""
-    from twin.parameters import ShakerParameters, SimulationSettings, TmdParameters, bridge_preset
-    from twin.simulation import TwinPlant
+    from twin.plant.parameters import ShakerParameters, SimulationSettings, TmdParameters, bridge_preset
+    from twin.engine.simulation import TwinPlant
 
     class ConstantCurrent:
         def reset(self):

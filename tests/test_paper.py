@@ -2,7 +2,7 @@
 
 import json
 
-from twin.paper import PaperRun, curve_jobs, run_paper
+from twin.studies.paper import PaperRun, curve_jobs, run_paper
 
 
 def test_curve_list_covers_figures_8_and_11_and_the_force_amplitude_study():

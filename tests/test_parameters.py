@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from twin.parameters import (BRIDGE_PRESETS, ParameterError, BridgeParameters, SimulationSettings, TmdParameters,
+from twin.plant.parameters import (BRIDGE_PRESETS, ParameterError, BridgeParameters, SimulationSettings, TmdParameters,
                              bridge_preset, default_frequency_range, den_hartog_damping)
 
 

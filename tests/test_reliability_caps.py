@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from twin.cli import main
-from twin.parameters import ParameterError, check_workers, max_workers
+from twin.plant.parameters import ParameterError, check_workers, max_workers
 
 ROOT = Path(__file__).resolve().parents[1]
 HARMONIC = '[excitation]\ntype = "harmonic"\nfrequency_hz = 3.0\n'
@@ -132,9 +132,9 @@ def test_a_mujoco_warning_ends_the_run_with_one_line_and_no_log_file(tmp_path):
 def test_the_twin_ends_at_the_first_warning_and_records_it():
     import tomllib
 
-    from twin import simulation
-    from twin.run import run_scenario
-    from twin.scenarios import parse_scenario
+    from twin.engine import simulation
+    from twin.studies.run import run_scenario
+    from twin.plant.scenarios import parse_scenario
 
     scenario = parse_scenario(tomllib.loads(WARNS))
     before = simulation._WARNING_COUNT[0]
@@ -193,7 +193,7 @@ def test_mr_damper_keys_of_the_wrong_type_are_one_line(key, message, tmp_path, c
 
 
 def test_mr_damper_remanence_widths_as_a_list():
-    from twin.scenarios import load_scenario, make_damper
+    from twin.plant.scenarios import load_scenario, make_damper
 
     scenario = load_scenario("c2_mr_damper", {"damper.remanence_widths": [0.02, 0.04]})
     assert make_damper(scenario).parameters.remanence_widths == (0.02, 0.04)
@@ -209,8 +209,7 @@ def test_an_empty_force_history_is_one_line(content, tmp_path, capsys):
 
 
 def test_a_silent_dask_scheduler_is_one_line_and_leaves_nothing(tmp_path, capsys, monkeypatch):
-    from twin import sweep
-
+    from twin.studies import sweep
     monkeypatch.setattr(sweep, "CONNECT_TIMEOUT_S", 1.0)
     start = time.perf_counter()
     assert main(["sweep", "robustness", "--quick", "--scheduler", "tcp://127.0.0.1:1", "--out",

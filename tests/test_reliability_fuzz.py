@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from twin.cli import main
-from twin.scenarios import SCHEMA
+from twin.plant.scenarios import SCHEMA
 
 SECTIONS = [s for s in SCHEMA if s] + ["colour"]
 KEYS = {section: list(fields) + ["unknown_key"] for section, fields in SCHEMA.items()}

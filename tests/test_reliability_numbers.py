@@ -11,8 +11,8 @@ import re
 import numpy as np
 import pytest
 
-from twin.parameters import ParameterError
-from twin.sweep import load_sweep, point_inputs, point_key, run_sweep
+from twin.plant.parameters import ParameterError
+from twin.studies.sweep import load_sweep, point_inputs, point_key, run_sweep
 
 SCENARIO = """
 description = "sweep cache test"
@@ -79,8 +79,8 @@ def test_inside_the_travel_the_stroke_scales_linearly_and_beyond_it_the_run_ends
     """Within the travel the twin is linear (the stroke doubles with Fw); 4600 N on the nominal bridge (a
     740 mm stroke before) ends with one line naming the time and the stroke, in the MuJoCo twin and in the
     modal plant."""
-    from twin.jobs import FrfJob, make_plant
-    from twin.simulation import SimulationError
+    from twin.engine.jobs import FrfJob, make_plant
+    from twin.engine.simulation import SimulationError
 
     strokes = []
     for force in (230.0, 460.0):
@@ -99,9 +99,9 @@ def test_inside_the_travel_the_stroke_scales_linearly_and_beyond_it_the_run_ends
 
 
 def test_a_sweep_point_beyond_the_travel_is_nan_with_the_error_in_every_engine(tmp_path):
-    from twin.jobs import FrfJob, run_frf
-    from twin.simulation import SimulationError
-    from twin.sweep import frf_point
+    from twin.engine.jobs import FrfJob, run_frf
+    from twin.engine.simulation import SimulationError
+    from twin.studies.sweep import frf_point
 
     job = FrfJob(force_amplitude=1500.0, fmin=2.9, fmax=3.1, df=0.1)
     for engine in ("batch", "plant"):
@@ -112,10 +112,10 @@ def test_a_sweep_point_beyond_the_travel_is_nan_with_the_error_in_every_engine(t
 
 
 def test_the_travel_is_a_scenario_key_and_scaled_for_the_full_scale_preset():
-    from twin.parameters import PROTOTYPE_TRAVEL, WOLGOGRAD_LENGTH_SCALE, WOLGOGRAD_TMD, TmdParameters
-    from twin.run import run_scenario
-    from twin.scenarios import load_scenario
-    from twin.simulation import SimulationError
+    from twin.plant.parameters import PROTOTYPE_TRAVEL, WOLGOGRAD_LENGTH_SCALE, WOLGOGRAD_TMD, TmdParameters
+    from twin.studies.run import run_scenario
+    from twin.plant.scenarios import load_scenario
+    from twin.engine.simulation import SimulationError
 
     assert TmdParameters().travel == PROTOTYPE_TRAVEL == 0.11
     assert WOLGOGRAD_TMD.travel == pytest.approx(0.11 * WOLGOGRAD_LENGTH_SCALE) and WOLGOGRAD_TMD.travel > 0.2
@@ -134,8 +134,8 @@ def test_the_frf_band_is_bounded_by_the_control_tick_and_a_lowest_frequency(tmp_
     """1000 Hz at the 1 ms tick (one tick per period) returned 'steady' points with 8e-9 N at the deck; now
     the band is 0.1 Hz to 1 / (20 ticks) = 50 Hz, scaled with the tick, and the full-scale bridge passes."""
     from twin.cli import main
-    from twin.jobs import FrfJob
-    from twin.parameters import SimulationSettings, excitation_frequency_range
+    from twin.engine.jobs import FrfJob
+    from twin.plant.parameters import SimulationSettings, excitation_frequency_range
 
     assert excitation_frequency_range(1e-3) == (0.1, 50.0)
     out = tmp_path / "never"
@@ -148,7 +148,7 @@ def test_the_frf_band_is_bounded_by_the_control_tick_and_a_lowest_frequency(tmp_
     with pytest.raises(ParameterError, match=r"^fmax = 6 Hz is out of range; allowed: 0.1 to 5 Hz"):
         FrfJob(fmin=2.6, fmax=6.0, settings=SimulationSettings(timestep=1e-3, control_period=1e-2))
     FrfJob(fmin=2.6, fmax=50.0, df=1.0)
-    from twin.parameters import WOLGOGRAD_BRIDGE, default_frequency_range
+    from twin.plant.parameters import WOLGOGRAD_BRIDGE, default_frequency_range
     low, high = default_frequency_range(WOLGOGRAD_BRIDGE)
     FrfJob(fmin=low, fmax=high)
 
@@ -163,7 +163,7 @@ def test_the_frf_band_is_bounded_by_the_control_tick_and_a_lowest_frequency(tmp_
      "excitation.frequencies_hz = 0.0001 Hz"),
 ])
 def test_every_scenario_excitation_is_bounded(excitation, key):
-    from twin.scenarios import parse_scenario
+    from twin.plant.scenarios import parse_scenario
 
     with pytest.raises(ParameterError, match=re.escape(key) + r" is out of range; allowed: 0.1 to 50 Hz \(at least "
                                                r"20 control ticks"):
@@ -171,7 +171,7 @@ def test_every_scenario_excitation_is_bounded(excitation, key):
 
 
 def test_the_band_follows_the_scenarios_control_tick_and_the_bridge_it_follows():
-    from twin.scenarios import load_scenario, parse_scenario
+    from twin.plant.scenarios import load_scenario, parse_scenario
 
     slow_tick = {"simulation": {"timestep": 1e-3, "control_period": 5e-3}}
     with pytest.raises(ParameterError, match=r"frequency_hz = 12 Hz is out of range; allowed: 0.1 to 10 Hz"):
@@ -186,7 +186,7 @@ def test_the_band_follows_the_scenarios_control_tick_and_the_bridge_it_follows()
 
 def test_the_environment_and_the_view_are_bounded_too():
     from twin.env import make
-    from twin.view import ViewScenario
+    from twin.outputs.view import ViewScenario
 
     with pytest.raises(ParameterError, match=r"^frequency_hz = 200 Hz is out of range; allowed: 0.1 to 50 Hz"):
         make(frequency_hz=200.0)
@@ -215,9 +215,9 @@ def test_the_residual_force_is_bounded_by_the_rated_force():
     """10 kN of residual force on a 26 kg mass was accepted; F0 is the damper's force at zero current, so at
     most its rated force at the mass: 40 N for the prototype, 40 N x the force scale at full scale."""
     from twin.env import make
-    from twin.jobs import FrfJob
-    from twin.parameters import WOLGOGRAD_FORCE_SCALE, WOLGOGRAD_TMD
-    from twin.scenarios import load_scenario
+    from twin.engine.jobs import FrfJob
+    from twin.plant.parameters import WOLGOGRAD_FORCE_SCALE, WOLGOGRAD_TMD
+    from twin.plant.scenarios import load_scenario
 
     line = r"residual_force = 10000 N is out of range; allowed: >= 0 and <= 40 N \(the MR damper's rated force"
     with pytest.raises(ParameterError, match="^" + line):
@@ -237,8 +237,8 @@ def test_the_residual_force_is_bounded_by_the_rated_force():
 
 def test_a_measure_window_after_the_end_is_an_error_on_load(tmp_path, capsys):
     from twin.cli import main
-    from twin.run import measures, run_scenario
-    from twin.scenarios import load_scenario
+    from twin.studies.run import measures, run_scenario
+    from twin.plant.scenarios import load_scenario
 
     with pytest.raises(ParameterError, match=r"^outputs.measure_from_s = 40 s is out of range; allowed: 0 to 1.999 s"):
         load_scenario("passive_nominal", {"duration_s": 2.0})

@@ -12,7 +12,7 @@ import stat
 import pytest
 
 from twin.cli import main
-from twin.outputs import MANIFEST, ordinary_mode
+from twin.outputs.files import MANIFEST, ordinary_mode
 
 FRF = ["frf", "--fmin", "2.9", "--fmax", "3.1", "--df", "0.1", "--workers", "1"]
 RUN = ["run", "free_decay_locked", "--duration", "0.05"]

@@ -22,8 +22,8 @@ import psutil
 import pytest
 
 from twin.cli import main
-from twin.outputs import MANIFEST
-from twin.processes import Terminated, termination_as_interrupt, worker_pool
+from twin.outputs.files import MANIFEST
+from twin.engine.processes import Terminated, termination_as_interrupt, worker_pool
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = dict(os.environ, PYTHONPATH=str(ROOT), MUJOCO_GL="disable")
@@ -106,7 +106,7 @@ def _running(process: psutil.Process) -> bool:
 
 def _hidden(folder: Path) -> list[Path]:
     """Staging folders and temporary files: names starting with a dot, anywhere below ``folder`` (not the
-    output's manifest, twin.outputs.MANIFEST)."""
+    output's manifest, twin.outputs.files.MANIFEST)."""
     return [p for p in folder.rglob(".*") if p.name != MANIFEST]
 
 

@@ -1,7 +1,7 @@
 """``twin paper`` writes DIR/index.html: every figure with a caption, the claims, the parameters and the
 animation, and the page opens from disk in a browser with no errors and shows its images.
 
-The report is built by the real pipeline (:func:`twin.paper.run_paper`) on the modal plant, with
+The report is built by the real pipeline (:func:`twin.studies.paper.run_paper`) on the modal plant, with
 every curve cut to one grid point, 3.0 Hz, and a one-second dwell: the numbers are real simulations,
 only too short to be steady, which is all a test of the report needs.
 """
@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 from _browser import Page, browser, require_browser
-from twin import paper
-from twin.frf import SteadyStateCriterion
-from twin.report import CAPTIONS, curve_file, read_curve
+from twin.studies import paper
+from twin.engine.stepped_sine import SteadyStateCriterion
+from twin.outputs.report import CAPTIONS, curve_file, read_curve
 
 _SHORT = SteadyStateCriterion(block_duration=0.5, window_blocks=2, min_dwell=1.0, max_dwell=1.2)
 

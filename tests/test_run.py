@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from twin.cli import main
-from twin.run import TIMESERIES_COLUMNS, measures, run_scenario
-from twin.scenarios import list_scenarios, load_scenario
+from twin.studies.run import TIMESERIES_COLUMNS, measures, run_scenario
+from twin.plant.scenarios import list_scenarios, load_scenario
 
 
 def _staging_left(folder):

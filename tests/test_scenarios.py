@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 
-import twin.parameters as parameters
-from twin import dampers
-from twin.run import run_scenario
-from twin.scenarios import build_plant, list_scenarios, load_scenario, parse_scenario
-from twin.parameters import ParameterError, den_hartog_damping
-from twin.simulation import SimulationError
+import twin.plant.parameters as parameters
+from twin.plant import dampers
+from twin.studies.run import run_scenario
+from twin.plant.scenarios import build_plant, list_scenarios, load_scenario, parse_scenario
+from twin.plant.parameters import ParameterError, den_hartog_damping
+from twin.engine.simulation import SimulationError
 
 BUILT_INS = [name for name, _ in list_scenarios()]
 
@@ -211,8 +211,8 @@ def test_the_real_mr_damper_runs_through_force_tracking_and_sensors():
     the MR damper gets the control tick, and the controller sees the seeded, noisy sensors, not the truth;
     the damper's force stays within its yield force plus its viscous part (it saturates, SPEC §1)."""
     from controllers.force_tracking import ForceTrackingController
-    from twin.mr_damper import MrDamper
-    from twin.scenarios import build_plant, make_excitation
+    from twin.plant.mr_damper import MrDamper
+    from twin.plant.scenarios import build_plant, make_excitation
 
     scenario = load_scenario("c2_mr_damper", {"duration_s": 3.0, "outputs.measure_from_s": 0.0})
     plant = build_plant(scenario)

@@ -3,7 +3,7 @@
 The controllers are fed a synthetic harmonic stroke x_d = X sin(omega t), xdot_d = X omega cos(omega t)
 at 1 kHz, tick by tick through one in-place ``Measurements`` object as the plants do. The ideal damper
 (7)+(8) is applied here with the vectorised closed forms, so the loops the tests evaluate are the ones
-the twin would see with ``twin.dampers.IdealDamper``.
+the twin would see with ``twin.plant.dampers.IdealDamper``.
 
 Nominal system (SPEC §1): m1 = 1681 kg, f1 = 3.145 Hz, k1 = m1 (2 pi f1)^2, m2 = 26.325 kg,
 k2 = 9966 N/m, mu = m2/m1.

@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from twin.frf import steady_state_point
-from twin.jobs import FrfJob, make_plant
+from twin.engine.stepped_sine import steady_state_point
+from twin.engine.jobs import FrfJob, make_plant
 
 
 def steady(job, frequency):

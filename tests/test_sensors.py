@@ -1,4 +1,4 @@
-"""Sensor models (twin.sensors) and their hook into the stepping loop."""
+"""Sensor models (twin.plant.sensors) and their hook into the stepping loop."""
 
 import math
 
@@ -7,10 +7,10 @@ import pytest
 
 from controllers import PassiveViscous
 from controllers.measurements import Measurements
-from twin.dampers import IdealDamper
-from twin.parameters import ParameterError, ShakerParameters, SimulationSettings, TmdParameters, bridge_preset
-from twin.sensors import SensorParameters, SensorSuite
-from twin.simulation import TwinPlant
+from twin.plant.dampers import IdealDamper
+from twin.plant.parameters import ParameterError, ShakerParameters, SimulationSettings, TmdParameters, bridge_preset
+from twin.plant.sensors import SensorParameters, SensorSuite
+from twin.engine.simulation import TwinPlant
 
 QUIET = SensorParameters(stroke_noise=0.0, force_noise=0.0, deck_noise=0.0, acceleration_noise=0.0)
 

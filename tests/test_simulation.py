@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from controllers import NoControl, PassiveViscous
-from twin.dampers import IdealDamper
-from twin.parameters import BRIDGE_PRESETS, BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters, den_hartog_damping
-from twin.simulation import SimulationError, TwinPlant
+from twin.plant.dampers import IdealDamper
+from twin.plant.parameters import BRIDGE_PRESETS, BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters, den_hartog_damping
+from twin.engine.simulation import SimulationError, TwinPlant
 
 
 class ConstantPlusViscous:

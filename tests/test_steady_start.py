@@ -1,4 +1,4 @@
-"""Predicted steady states (twin.steady_start): they are steady states, and FRFs started from them are the
+"""Predicted steady states (twin.plant.steady_start): they are steady states, and FRFs started from them are the
 stepped sine's."""
 
 import math
@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from controllers.closed_forms import desired_stiffness
-from twin.frf import (REFINEMENT_TOLERANCE_HZ, FrfPoint, SteadyStateCriterion, _amplitude, block_duration,
+from twin.engine.stepped_sine import (REFINEMENT_TOLERANCE_HZ, FrfPoint, SteadyStateCriterion, _amplitude, block_duration,
                       refine_in_rounds, stepped_sine)
-from twin.jobs import FrfJob, make_controller, make_plant
-from twin.modal import modal_matrices, sampled_steady_response
-from twin.steady_start import predict_steady_state
+from twin.engine.jobs import FrfJob, make_controller, make_plant
+from twin.plant.modal import modal_matrices, sampled_steady_response
+from twin.plant.steady_start import predict_steady_state
 
 
 def _block_amplitudes(plant, frequency, force, blocks):

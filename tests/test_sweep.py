@@ -12,10 +12,10 @@ from pathlib import Path
 import psutil
 import pytest
 
-from twin import modal
+from twin.plant import modal
 from twin.cli import main
-from twin.parameters import BRIDGE_PRESETS, BridgeParameters, ParameterError, TmdParameters, den_hartog_damping
-from twin.sweep import expand, load_sweep, parse_grid_option, point_key, run_sweep
+from twin.plant.parameters import BRIDGE_PRESETS, BridgeParameters, ParameterError, TmdParameters, den_hartog_damping
+from twin.studies.sweep import expand, load_sweep, parse_grid_option, point_key, run_sweep
 
 from _signals import terminal_sigint
 

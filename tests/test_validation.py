@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from twin.validation import (SEMI_ACTIVE_CASES, TARGETS, energy_balance, rotor_sensitivity_closed_forms,
+from twin.studies.validation import (SEMI_ACTIVE_CASES, TARGETS, energy_balance, rotor_sensitivity_closed_forms,
                              run_validation)
 
 

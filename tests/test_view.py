@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 from twin.cli import main
-from twin.dampers import IdealDamper
-from twin.model import SCENE_XML, build_spec
-from twin.parameters import ShakerParameters, SimulationSettings, TmdParameters, bridge_preset
-from twin.view import (DEFAULT_SCENARIO, HOT_COLOUR, CommandRecorder, Motion, build_scene, compile_scene, draw,
+from twin.plant.dampers import IdealDamper
+from twin.plant.model import SCENE_XML, build_spec
+from twin.plant.parameters import ShakerParameters, SimulationSettings, TmdParameters, bridge_preset
+from twin.outputs.view import (DEFAULT_SCENARIO, HOT_COLOUR, CommandRecorder, Motion, build_scene, compile_scene, draw,
                        force_colour, frame_poses, scene_model, simulate_motion)
 
 from _signals import terminal_sigint
@@ -66,7 +66,7 @@ def test_replayed_poses_equal_mujocos_own_kinematics_of_the_run(run, model):
     the plant's own MjData has it after the run; the rotor, which has no hinge in the plant (rotor_model
     'reflected'), is turned by x_d / L, the rigid cantilever's angle."""
     motion, record, _ = run
-    from twin.jobs import make_plant
+    from twin.engine.jobs import make_plant
 
     plant = make_plant(DEFAULT_SCENARIO.job)
     last = Motion(time=motion.time[-1:], qpos={k: v[-1:] for k, v in motion.qpos.items()},
@@ -172,9 +172,9 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys):
 
 def test_a_scenario_file_is_viewed_with_its_own_excitation(tmp_path):
     """A built-in scenario (free decay of the bridge from x1 = 10 mm, MR-STMD locked) runs through
-    ``twin.scenarios``: the animation starts at the scenario's initial deck displacement and decays,
+    ``twin.plant.scenarios``: the animation starts at the scenario's initial deck displacement and decays,
     which the harmonic default never does."""
-    from twin.view import FileScenario, resolve_scenario
+    from twin.outputs.view import FileScenario, resolve_scenario
 
     scenario = resolve_scenario("free_decay_locked")
     assert isinstance(scenario, FileScenario)

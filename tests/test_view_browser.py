@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from _browser import Page, browser, changed_pixels, red_pixels, require_browser
-from twin.view import DEFAULT_SCENARIO, static_page, write_html
+from twin.outputs.view import DEFAULT_SCENARIO, static_page, write_html
 
 DURATION = 1.2  # s of simulated time: short, so that the test sees the animation wrap around
 

@@ -12,12 +12,12 @@ import os
 import sys
 from pathlib import Path
 
-from twin.experiment import add_experiment_parser
-from twin.parameters import BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError
-from twin.processes import terminating, termination_as_interrupt
-from twin.run import add_run_parser, add_scenarios_parser
-from twin.sweep import add_sweep_parser
-from twin.view import add_view_parser
+from twin.studies.experiment import add_experiment_parser
+from twin.plant.parameters import BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError
+from twin.engine.processes import terminating, termination_as_interrupt
+from twin.studies.run import add_run_parser, add_scenarios_parser
+from twin.studies.sweep import add_sweep_parser
+from twin.outputs.view import add_view_parser
 
 __all__ = ["OneLineParser", "main"]
 
@@ -72,8 +72,8 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _frf(args) -> int:
-    from twin.jobs import FrfJob, available_workers, require_frf_grid, write_frf
-    from twin.parameters import TmdParameters
+    from twin.engine.jobs import FrfJob, available_workers, require_frf_grid, write_frf
+    from twin.plant.parameters import TmdParameters
 
     job = FrfJob(bridge=args.bridge, controller=args.controller, damping_gain=args.damping_gain,
                  tmd=TmdParameters(rotor_model=args.rotor_model),
@@ -90,15 +90,15 @@ def _frf(args) -> int:
 
 
 def _validate(args) -> int:
-    from twin.validation import run_validation
+    from twin.studies.validation import run_validation
 
     ok = run_validation(Path(args.out), df=args.df, workers=args.workers)
     return 0 if ok else 1
 
 
 def _paper(args) -> int:
-    from twin.jobs import available_workers
-    from twin.paper import PaperRun, run_paper
+    from twin.engine.jobs import available_workers
+    from twin.studies.paper import PaperRun, run_paper
 
     run = PaperRun(quick=args.quick, force_amplitude=args.force_amplitude, df=args.df,
                    frequency_source=args.frequency_source,
@@ -135,11 +135,11 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("--df", type=float, default=0.02, help="frequency step of the validation grids [Hz] (default 0.02)")
     validate.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
     validate.set_defaults(handler=_validate)
-    add_run_parser(commands)  # twin run (twin/run.py)
-    add_scenarios_parser(commands)  # twin scenarios (twin/run.py)
-    add_view_parser(commands)  # twin view (twin/view.py)
-    add_sweep_parser(commands)  # twin sweep (twin/sweep.py)
-    add_experiment_parser(commands)  # twin experiment (twin/experiment.py)
+    add_run_parser(commands)  # twin run (twin/studies/run.py)
+    add_scenarios_parser(commands)  # twin scenarios (twin/studies/run.py)
+    add_view_parser(commands)  # twin view (twin/outputs/view.py)
+    add_sweep_parser(commands)  # twin sweep (twin/studies/sweep.py)
+    add_experiment_parser(commands)  # twin experiment (twin/studies/experiment.py)
     return parser
 
 
@@ -152,7 +152,7 @@ def main(argv=None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:  # named by the subcommand that got them (argparse names the top-level parser)
         parser.commands.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
-    from twin.simulation import SimulationError, record_mujoco_warnings
+    from twin.engine.simulation import SimulationError, record_mujoco_warnings
 
     record_mujoco_warnings()  # MuJoCo's warnings end the run as a SimulationError; none printed or logged
     # SIGTERM and SIGHUP end every command as Ctrl-C does (same cleanup), with exit code 128 + signum.

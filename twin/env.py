@@ -4,8 +4,8 @@
 in dm_control's conventions (``reset()`` / ``step(action)`` return a ``TimeStep``; ``action_spec()``
 is a ``BoundedArray``; ``observation_spec()`` an ``OrderedDict`` of ``Array`` specs; the episode ends
 at a time limit with ``discount = 1``, a truncation, and the step after the last one starts a new
-episode). The plant is the MuJoCo twin (:class:`twin.simulation.TwinPlant`, unchanged) or the modal
-simplification (:class:`twin.modal.ModalPlant`) with the shaker's harmonic disturbing force
+episode). The plant is the MuJoCo twin (:class:`twin.engine.simulation.TwinPlant`, unchanged) or the modal
+simplification (:class:`twin.plant.modal.ModalPlant`) with the shaker's harmonic disturbing force
 Fw sin(omega t) on the deck.
 
 **One environment step = ``control_decimation`` control ticks** (1 ms each by default,
@@ -23,7 +23,7 @@ index  meaning                                       range (default)     unit
        +f on the deck, -f on the MR-STMD mass
        (SPEC §8); clipped by eq. (7), F0 by eq. (8)
 0      'mr' damper (when registered in               the damper class'   A
-       ``twin.dampers.DAMPER_MODELS``): coil         ``command_range``,
+       ``twin.plant.dampers.DAMPER_MODELS``): coil         ``command_range``,
        current command                               else -2 ... 2
 =====  ============================================  ==================  ======
 
@@ -82,9 +82,9 @@ import numpy as np
 from dm_env import specs
 
 from controllers.measurements import Measurements
-from twin import modal
-from twin.dampers import DAMPER_MODELS
-from twin.parameters import (DEFAULT_FORCE_AMPLITUDE, ParameterError, ShakerParameters, SimulationSettings,
+from twin.plant import modal
+from twin.plant.dampers import DAMPER_MODELS
+from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, ParameterError, ShakerParameters, SimulationSettings,
                              TmdParameters, bridge_preset, default_frequency_range,
                              require_excitation_frequency, require_finite, require_residual_force)
 
@@ -140,7 +140,7 @@ class MrStmdEnv(dm_env.Environment):
                                  "allowed: integer 1 to 10000")
         self.scenario, self.excitation = scenario, None
         if scenario is not None:
-            from twin.scenarios import make_excitation
+            from twin.plant.scenarios import make_excitation
 
             if plant != "twin":
                 raise ParameterError(f"plant = {plant!r} is out of range with a scenario; allowed: twin")
@@ -169,7 +169,7 @@ class MrStmdEnv(dm_env.Environment):
         require_finite("episode_duration", episode_duration, "s", minimum=self.step_duration * (1 - 1e-9),
                        strict_minimum=False, maximum=1e6)
         self.steps_per_episode = int(round(episode_duration / self.step_duration))
-        tick = settings.control_period  # the excitation band it resolves (twin.parameters)
+        tick = settings.control_period  # the excitation band it resolves (twin.plant.parameters)
         self.frequency_hz = None if frequency_hz is None else require_excitation_frequency("frequency_hz", frequency_hz,
                                                                                            tick)
         low, high = frequency_band if frequency_band is not None else default_frequency_range(self.bridge)
@@ -199,11 +199,11 @@ class MrStmdEnv(dm_env.Environment):
         self.damper = damper_class(**parameters)
         self.controller = HeldCommand()
         if scenario is not None:
-            from twin.scenarios import build_plant
+            from twin.plant.scenarios import build_plant
 
             self.plant = build_plant(scenario, controller=self.controller, damper=self.damper)
         elif plant == "twin":
-            from twin.simulation import TwinPlant
+            from twin.engine.simulation import TwinPlant
 
             self.plant = TwinPlant(self.bridge, tmd, shaker, settings, self.controller, self.damper)
         else:
@@ -318,7 +318,7 @@ def make(*, bridge: str = "nominal", damper: str = "ideal", residual_force: floa
 
     Args:
       bridge: bridge preset (nominal, lighter, heavier).
-      damper: damper model name in ``twin.dampers.DAMPER_MODELS``: 'ideal' (action = desired force) or
+      damper: damper model name in ``twin.plant.dampers.DAMPER_MODELS``: 'ideal' (action = desired force) or
         a current-driven one such as 'mr' (action = current).
       residual_force: F0 of the ideal damper [N] (eq. 8); 0 as in the paper's passive reference.
       damper_parameters: extra keyword arguments for the damper's constructor.
@@ -334,7 +334,7 @@ def make(*, bridge: str = "nominal", damper: str = "ideal", residual_force: floa
       plant: 'twin' (MuJoCo) or 'modal' (the exact modal simplification; faster, same interface).
       seed: seed of the excitation-frequency draw (int, or anything numpy.random.default_rng takes).
       tmd, shaker, settings: parameter sets (defaults: the prototype, 1 kHz control).
-      scenario: a scenario (built-in name, .toml file or ``twin.scenarios.Scenario``) whose bridge
+      scenario: a scenario (built-in name, .toml file or ``twin.plant.scenarios.Scenario``) whose bridge
         (a drifting modal mass too), MR-STMD, damper, settings and excitation (any type) replace the
         arguments above; the agent replaces its controller. Then nothing is random (the scenario fixes
         the excitation), ``excitation_frequency`` / ``excitation_phase`` are observed only for phase-based
@@ -343,7 +343,7 @@ def make(*, bridge: str = "nominal", damper: str = "ideal", residual_force: floa
       overrides: dotted-key overrides of the scenario (``{"controller.damping_gain": 0.7}``, ...).
     """
     if scenario is not None and not hasattr(scenario, "excitation"):
-        from twin.scenarios import load_scenario
+        from twin.plant.scenarios import load_scenario
 
         scenario = load_scenario(scenario, overrides)
     elif scenario is not None and overrides:

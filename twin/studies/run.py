@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.outputs import atomic_directory, check_output_folder, package_versions, write_json
-from twin.parameters import ParameterError, den_hartog_damping
-from twin.scenarios import Scenario, build_plant, check_steps, list_scenarios, load_scenario, make_excitation
-from twin.simulation import Record
+from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_json
+from twin.plant.parameters import ParameterError, den_hartog_damping
+from twin.plant.scenarios import Scenario, build_plant, check_steps, list_scenarios, load_scenario, make_excitation
+from twin.engine.simulation import Record
 
 __all__ = ["ScenarioRun", "run_scenario", "measures", "write_run", "plot_time_histories", "add_run_parser",
            "add_scenarios_parser", "TIMESERIES_COLUMNS"]
@@ -59,7 +59,7 @@ def run_scenario(scenario: Scenario, duration: float | None = None) -> ScenarioR
       duration: [s] instead of the scenario's (e.g. a short check).
 
     Raises:
-      twin.simulation.SimulationError: the run diverged (beyond simulation.divergence_limit) or MuJoCo warned.
+      twin.engine.simulation.SimulationError: the run diverged (beyond simulation.divergence_limit) or MuJoCo warned.
     """
     total = scenario.duration if duration is None else duration
     if duration is not None:
@@ -180,7 +180,7 @@ def plot_time_histories(path: Path, run: ScenarioRun) -> None:
 
     from scipy.signal import find_peaks
 
-    from twin.plots import STYLE, plt
+    from twin.outputs.plots import STYLE, plt
 
     rec, s = run.record, run.scenario
     varying = bool(np.any(np.isfinite(run.excitation_frequency))) and (
@@ -233,7 +233,7 @@ def _parse_override(text: str) -> tuple[str, object]:
 
 
 def _run(args) -> int:
-    from twin.simulation import SimulationError
+    from twin.engine.simulation import SimulationError
 
     overrides = dict(_parse_override(item) for item in args.set or [])
     scenario = load_scenario(args.scenario, overrides)

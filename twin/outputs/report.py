@@ -19,8 +19,8 @@ import math
 from dataclasses import fields, replace
 from pathlib import Path
 
-from twin.frf import FrfPoint, FrfResult
-from twin.outputs import atomic_write_text
+from twin.engine.stepped_sine import FrfPoint, FrfResult
+from twin.outputs.files import atomic_write_text
 
 __all__ = ["write_report", "read_curve", "CAPTIONS"]
 
@@ -80,8 +80,8 @@ def _key(controller, beta, f0, fw) -> str:
 
 
 def _frf_references_figure(folder: Path, force_amplitude: float) -> bool:
-    from twin.jobs import FrfJob, closed_form_references
-    from twin.plots import plot_frf
+    from twin.engine.jobs import FrfJob, closed_form_references
+    from twin.outputs.plots import plot_frf
 
     c2, passive = (folder / "curves" / curve_file(_key(*k, force_amplitude)) for k in (("C2", 0.7, 2.0),
                                                                                         ("passive", 1.0, 0.0)))
@@ -103,8 +103,8 @@ def _frf_references_figure(folder: Path, force_amplitude: float) -> bool:
 
 def _run_figures(folder: Path, force_amplitude: float, duration: float) -> str:
     """Runs the default view scenario; writes animation.html and its figures; returns its description."""
-    from twin import view
-    from twin.plots import plot_force_displacement, plot_force_tracking, plot_time_histories
+    from twin.outputs.files import view
+    from twin.outputs.plots import plot_force_displacement, plot_force_tracking, plot_time_histories
 
     scenario = view.DEFAULT_SCENARIO
     scenario = replace(scenario, duration=duration, force_amplitude=force_amplitude)
@@ -139,7 +139,7 @@ def _number(value, digits: int = 4) -> str:
 
 
 def _parameters() -> list[list[str]]:
-    from twin.parameters import (ShakerParameters, SimulationSettings, TmdParameters, as_dict, bridge_preset,
+    from twin.plant.parameters import (ShakerParameters, SimulationSettings, TmdParameters, as_dict, bridge_preset,
                                  den_hartog_damping)
 
     bridge, tmd = bridge_preset("nominal"), TmdParameters()
@@ -215,7 +215,7 @@ def write_report(folder: Path, summary: dict | None = None, *, animation_duratio
     parts.append(f'<p>{html.escape(animation_caption)} <a href="animation.html">Open it on its own page</a> '
                  "(drag to turn, scroll to zoom; the controls at the top right pause and scrub it).</p>")
     parts.append('<iframe src="animation.html" title="animation of the twin"></iframe>')
-    parts.append("<h2>Parameters</h2><p>The nominal presets of twin/parameters.py (SI units), as used by every "
+    parts.append("<h2>Parameters</h2><p>The nominal presets of twin/plant/parameters.py (SI units), as used by every "
                  "curve; the run's own settings are listed at the top.</p>")
     parts.append(_table(["group", "parameter", "value"], _parameters()))
     versions = summary.get("versions", {})

@@ -32,7 +32,7 @@ the numbers do not depend on the number of workers or on the order in which they
 Execution: in this process (``workers=1``), in local processes (``concurrent.futures`` with the
 ``forkserver`` start method; a pool whose worker dies is restarted for the unfinished points, at most
 three times; the workers, the forkserver and the resource tracker end with this process, see
-:mod:`twin.processes`), or on a Dask distributed cluster (``scheduler``: an address such as
+:mod:`twin.engine.processes`), or on a Dask distributed cluster (``scheduler``: an address such as
 ``tcp://host:8786``, or a ``Cluster``/``Client`` object), which retries lost tasks itself.
 """
 
@@ -56,13 +56,13 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from twin.parameters import ParameterError, check_workers
-from twin.processes import terminating, worker_pool
+from twin.plant.parameters import ParameterError, check_workers
+from twin.engine.processes import terminating, worker_pool
 
 __all__ = ["SweepDefinition", "SweepError", "TASKS", "BUILTIN_DIR", "builtin_sweeps", "load_sweep",
            "parse_grid_option", "expand", "point_inputs", "point_key", "run_point", "run_sweep", "add_sweep_parser"]
 
-BUILTIN_DIR = Path(__file__).resolve().parent / "sweep_files"
+BUILTIN_DIR = Path(__file__).resolve().parents[1] / "sweep_files"
 # The code-version part of every point's hash (the inputs are the rest, see point_key): bump it when a
 # change of the code changes the numbers of a point with the same inputs (a model, a default that is not
 # written into the point's parameters or resolved scenario, an engine), so that old points are recomputed.
@@ -102,7 +102,7 @@ class SweepDefinition:
 # The point kinds
 # ---------------------------------------------------------------------------------------------
 
-# Parameters of an 'frf' point: the fields of twin.jobs.FrfJob, the bridge's frequency shift or modal
+# Parameters of an 'frf' point: the fields of twin.engine.jobs.FrfJob, the bridge's frequency shift or modal
 # mass, and the steady-state criterion's dwell limits. Type of each (float, int or str).
 _FRF_KEYS = {
     "bridge": str, "controller": str, "damping_gain": float, "force_amplitude": float, "residual_force": float,
@@ -140,7 +140,7 @@ def _frf_normalize(parameters: dict) -> dict:
 
 def _frf_job(parameters: dict):
     """Returns the (validated) FrfJob of an 'frf' point."""
-    from twin.parameters import bridge_preset, default_frequency_range, require_finite
+    from twin.plant.parameters import bridge_preset, default_frequency_range, require_finite
 
     p = dict(parameters)
     shift, mass = p.pop("frequency_shift", None), p.pop("modal_mass", None)
@@ -167,7 +167,7 @@ def _frf_job(parameters: dict):
 
 def _with_modal_mass(preset, mass: float | None):
     """Returns the bridge preset with another modal mass m1 [kg] (k1 and zeta1 kept); None: the preset."""
-    from twin.parameters import BridgeParameters
+    from twin.plant.parameters import BridgeParameters
 
     if mass is None:
         return preset
@@ -178,10 +178,10 @@ def _with_modal_mass(preset, mass: float | None):
 def _modal_mass_job_class():
     """Returns an FrfJob subclass whose bridge is a preset with another modal mass (k1 and zeta1 kept).
 
-    Built on first use, so that ``import twin.sweep`` (done by the CLI's parser) stays light.
+    Built on first use, so that ``import twin.studies.sweep`` (done by the CLI's parser) stays light.
     """
-    from twin.jobs import FrfJob
-    from twin.parameters import bridge_preset
+    from twin.engine.jobs import FrfJob
+    from twin.plant.parameters import bridge_preset
 
     @dataclass(frozen=True)
     class ModalMassFrfJob(FrfJob):
@@ -195,13 +195,13 @@ def _modal_mass_job_class():
 
 
 def frf_point(parameters: dict) -> dict:
-    """Runs the stepped-sine FRF of one point (``twin.jobs.run_frf``); returns its main measures.
+    """Runs the stepped-sine FRF of one point (``twin.engine.jobs.run_frf``); returns its main measures.
 
     ``max_amplitude_ratio`` is the highest X1 k1 / Fw of eq. (27) over the band, the interior maxima
     refined; a point whose twin diverges returns NaN measures and the error's text.
     """
-    from twin.jobs import run_frf
-    from twin.simulation import SimulationError
+    from twin.engine.jobs import run_frf
+    from twin.engine.simulation import SimulationError
 
     job = _frf_job(parameters)
     bridge = job.bridge_parameters
@@ -240,8 +240,8 @@ def _scenario_split(parameters: dict) -> tuple[str, dict]:
 
 def _scenario_validate(parameters: dict) -> dict:
     """Returns the point's parameters (the scenario's file as an absolute path); raises ParameterError
-    for an unknown scenario or a bad dotted key, through :func:`twin.scenarios.load_scenario`."""
-    from twin.scenarios import load_scenario
+    for an unknown scenario or a bad dotted key, through :func:`twin.plant.scenarios.load_scenario`."""
+    from twin.plant.scenarios import load_scenario
 
     name, overrides = _scenario_split(parameters)
     load_scenario(name, overrides)
@@ -254,7 +254,7 @@ def _scenario_inputs(parameters: dict) -> dict:
     """Returns what a scenario point's result depends on besides the code: the resolved scenario (the
     validated data after the point's overrides, defaults filled in) and the SHA-256 of every file it reads
     (a force history's CSV), so that editing the scenario file or its CSV changes the point's key."""
-    from twin.scenarios import load_scenario, scenario_files
+    from twin.plant.scenarios import load_scenario, scenario_files
 
     name, overrides = _scenario_split(parameters)
     scenario = load_scenario(name, overrides)
@@ -267,12 +267,12 @@ SCENARIO_RESULTS = ("natural_frequency_hz", "max_abs_x1_m", "rms_x1_m", "max_abs
 
 
 def scenario_point(parameters: dict) -> dict:
-    """Runs one scenario (``twin.run.run_scenario``) with the point's dotted-key overrides; returns
-    ``twin.run.measures`` and the bridge's natural frequency at the start; NaN and the error's text
+    """Runs one scenario (``twin.studies.run.run_scenario``) with the point's dotted-key overrides; returns
+    ``twin.studies.run.measures`` and the bridge's natural frequency at the start; NaN and the error's text
     if the twin diverges."""
-    from twin.run import measures, run_scenario
-    from twin.scenarios import load_scenario
-    from twin.simulation import SimulationError
+    from twin.studies.run import measures, run_scenario
+    from twin.plant.scenarios import load_scenario
+    from twin.engine.simulation import SimulationError
 
     name, overrides = _scenario_split(parameters)
     scenario = load_scenario(name, overrides)
@@ -370,7 +370,7 @@ def load_sweep(name_or_file: str, *, quick: bool = False, grid: list[str] | None
         data = _read_sweep_file(path)
     if data is None or not ({"kind", "grid"} & set(data)):
         # Not a sweep: a scenario (built-in or file), swept over the --grid axes by its dotted keys.
-        from twin.scenarios import list_scenarios
+        from twin.plant.scenarios import list_scenarios
 
         scenarios = [name for name, _ in list_scenarios()]
         if data is None and name_or_file not in scenarios:
@@ -492,7 +492,7 @@ def _process_context():
     single-threaded server process (never from this one, which may hold Dask's or tqdm's threads) and
     start without re-importing mujoco and scipy."""
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["twin.sweep", "twin.jobs", "twin.run", "twin.processes"])
+    context.set_forkserver_preload(["twin.studies.sweep", "twin.engine.jobs", "twin.studies.run", "twin.engine.processes"])
     return context
 
 
@@ -502,7 +502,7 @@ def _run_local(kind, pending: dict, workers: int, on_result) -> None:
         if not remaining:
             return
         # On an interruption (Ctrl-C, SIGTERM, SIGHUP) worker_pool terminates the busy workers; each
-        # worker also ends by itself if this process is killed outright (twin/processes.py).
+        # worker also ends by itself if this process is killed outright (twin/engine/processes.py).
         with worker_pool(min(workers, len(remaining)), _process_context()) as pool:
             futures = {pool.submit(run_point, kind, remaining[key]): key for key in remaining}
             for future in as_completed(futures):
@@ -600,7 +600,7 @@ def run_sweep(definition: SweepDefinition, out: Path, *, workers: int = 1, sched
     Raises:
       ParameterError: bad workers, a bad point, or a scheduler that does not answer (nothing written).
     """
-    from twin.outputs import check_output_folder
+    from twin.outputs.files import check_output_folder
 
     start = time.perf_counter()
     if scheduler is None:
@@ -624,7 +624,7 @@ def _run_points(definition, out, points, keys, inputs_of, workers, scheduler, cl
     """run_sweep once the points are known, the folder checked and the Dask client (or None) connected."""
     from tqdm import tqdm
 
-    from twin.outputs import atomic_write_text, package_versions, write_manifest
+    from twin.outputs.files import atomic_write_text, package_versions, write_manifest
 
     folder = out / "points"
     out.mkdir(parents=True, exist_ok=True)
@@ -678,7 +678,7 @@ def _run_points(definition, out, points, keys, inputs_of, workers, scheduler, cl
 
 
 def _plain(value):
-    from twin.outputs import _plain as plain
+    from twin.outputs.files import _plain as plain
 
     return plain(value)
 
@@ -696,8 +696,8 @@ def robustness_figure(out: Path, rows: list) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from twin.parameters import DEFAULT_FORCE_AMPLITUDE
-    from twin.plots import STYLE
+    from twin.plant.parameters import DEFAULT_FORCE_AMPLITUDE
+    from twin.outputs.plots import STYLE
 
     curves = {}
     for row in rows:
@@ -745,7 +745,7 @@ FIGURE_FILES = {"robustness": ("robustness.png",)}
 
 
 def _sweep_command(args) -> int:
-    from twin.jobs import available_workers
+    from twin.engine.jobs import available_workers
 
     definition = load_sweep(args.sweep, quick=args.quick, grid=args.grid)
     workers = args.workers if args.workers is not None else available_workers()

@@ -1,8 +1,8 @@
 """Reproduction of the paper's simulations (figures 8-11) with the MuJoCo twin: ``twin paper``.
 
-Every curve is a stepped-sine FRF (:mod:`twin.frf`) of the nominal bridge with the ideal damper (8).
+Every curve is a stepped-sine FRF (:mod:`twin.engine.stepped_sine`) of the nominal bridge with the ideal damper (8).
 The disturbing force amplitude Fw is not given in the paper (SPEC §6); the default and its criterion
-are in :data:`twin.parameters.DEFAULT_FORCE_AMPLITUDE`, and the main comparison (passive, C1, C2 at
+are in :data:`twin.plant.parameters.DEFAULT_FORCE_AMPLITUDE`, and the main comparison (passive, C1, C2 at
 damping gain 0.7) is repeated with Fw halved and doubled, because with the ideal damper the FRF
 depends on Fw through F0/Fw only (SPEC §8).
 """
@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.frf import CSV_COLUMNS, predicted_point, steady_state_point
-from twin.jobs import FrfJob, make_plant, run_frf
-from twin.outputs import atomic_directory, check_output_folder, package_versions, write_csv, write_json
-from twin.parameters import DEFAULT_FORCE_AMPLITUDE, ParameterError, check_workers, require_finite
-from twin.processes import worker_pool
-from twin.report import write_report
+from twin.engine.stepped_sine import CSV_COLUMNS, predicted_point, steady_state_point
+from twin.engine.jobs import FrfJob, make_plant, run_frf
+from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
+from twin.plant.parameters import DEFAULT_FORCE_AMPLITUDE, ParameterError, check_workers, require_finite
+from twin.engine.processes import worker_pool
+from twin.outputs.report import write_report
 
 __all__ = ["PaperRun", "curve_jobs", "run_paper"]
 
@@ -41,7 +41,7 @@ class PaperRun:
         estimator's 5 s filter only makes every frequency step dwell three to four times longer.
       workers: cores: threads of the batch engine, or processes of the 'plant' engine (curves in parallel).
       plant: 'twin' (MuJoCo) or 'modal' (the modal simplification, e.g. for a fast check of the pipeline).
-      engine: 'auto' (the batch engine, twin.batch, for the MuJoCo twin; TwinPlant/ModalPlant processes
+      engine: 'auto' (the batch engine, twin.engine.batch, for the MuJoCo twin; TwinPlant/ModalPlant processes
         otherwise) or 'plant' (always the latter).
       progress: a progress bar per curve on a terminal (batch engine).
     """
@@ -56,7 +56,7 @@ class PaperRun:
     progress: bool = True
 
     def __post_init__(self):
-        from twin.jobs import FREQUENCY_SOURCES
+        from twin.engine.jobs import FREQUENCY_SOURCES
 
         require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=1e5)
         if self.frequency_source not in FREQUENCY_SOURCES:
@@ -128,9 +128,9 @@ def _loop(job: FrfJob, frequency: float):
 
 
 def _batch_curves_and_loops(jobs: dict, loop_jobs: dict, run: PaperRun):
-    """Every curve and loop in one mujoco.batch run (twin.batch) on ``run.workers`` threads. A curve's
+    """Every curve and loop in one mujoco.batch run (twin.engine.batch) on ``run.workers`` threads. A curve's
     wall time is not its own there (the curves share the batch): it is reported as NaN."""
-    from twin.batch import BatchTask, run_batch
+    from twin.engine.batch import BatchTask, run_batch
 
     tasks = {key: BatchTask(job, frequency) for key, (job, frequency) in loop_jobs.items()}
     results = run_batch(list(jobs.values()), list(tasks.values()), nthread=run.workers, progress=run.progress)
@@ -145,8 +145,8 @@ def _batch_curves_and_loops(jobs: dict, loop_jobs: dict, run: PaperRun):
 
 def run_paper(out: Path, run: PaperRun, verbose: bool = True) -> dict:
     """Runs every curve and loop, writes the figures, the tables and summary.json; returns the summary."""
-    from twin import paper_report
-    from twin.batch import supports
+    from twin.outputs.files import paper_report
+    from twin.engine.batch import supports
 
     check_output_folder(out, "paper")  # before computing: a folder that holds a user's files is refused
     start = time.perf_counter()

@@ -42,7 +42,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from twin.parameters import ParameterError, require_finite
+from twin.plant.parameters import ParameterError, require_finite
 
 __all__ = ["SensorParameters", "SensorSuite"]
 

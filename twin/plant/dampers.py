@@ -12,8 +12,8 @@ The force is positive against the relative motion convention of SPEC §8: +f act
 
 from __future__ import annotations
 
-from twin.mr_damper import MrDamper
-from twin.parameters import require_finite
+from twin.plant.mr_damper import MrDamper
+from twin.plant.parameters import require_finite
 
 __all__ = ["IdealDamper", "DAMPER_MODELS"]
 

@@ -2,8 +2,8 @@
 
 The chain (``--damper mr``): a force law (passive viscous emulation '1.0 c2', C1, C2 or C3) ->
 :class:`controllers.force_tracking.ForceTrackingController` (inverse Bingham feed-forward, load-cell
-feedback, demagnetising pulses) -> current -> :class:`twin.mr_damper.MrDamper` -> force on the MuJoCo
-twin; the controller sees the sensors of :mod:`twin.sensors` (LVDT, load cell), and the FRF is the
+feedback, demagnetising pulses) -> current -> :class:`twin.plant.mr_damper.MrDamper` -> force on the MuJoCo
+twin; the controller sees the sensors of :mod:`twin.plant.sensors` (LVDT, load cell), and the FRF is the
 experiments' eq. (28) from the laser (x1) and the shaking mass's accelerometer:
 
     (28)  X1/X1static = rms(x1) k1 / (rms(xw'') ms),  rms over the 5 s steady-state window.
@@ -20,10 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.force_tracking import ForceTrackingController
-from twin.mr_damper import MrDamper, identify_bingham
-from twin.parameters import DEFAULT_FORCE_AMPLITUDE, check_workers
-from twin.sensors import SensorSuite
-from twin.simulation import Record, TwinPlant
+from twin.plant.mr_damper import MrDamper, identify_bingham
+from twin.plant.parameters import DEFAULT_FORCE_AMPLITUDE, check_workers
+from twin.plant.sensors import SensorSuite
+from twin.engine.simulation import Record, TwinPlant
 
 __all__ = ["MeasuredRecord", "MeasuredPlant", "make_mr_plant", "measured_point", "eq28_ratio", "TRACKING_RESIDUAL_FORCE",
            "ExperimentRun", "curve_jobs", "tracking_case", "transient_run", "force_study", "run_experiment",
@@ -37,7 +37,7 @@ _BINGHAM = None
 
 def bingham_model():
     """Returns the inverse model of the force tracking, identified once from the damper model's
-    constant-current loops (``twin.mr_damper.identify_bingham``), as on a test rig before the tests."""
+    constant-current loops (``twin.plant.mr_damper.identify_bingham``), as on a test rig before the tests."""
     global _BINGHAM
     if _BINGHAM is None:
         _BINGHAM = identify_bingham()
@@ -96,7 +96,7 @@ class _Logged:
 
 class MeasuredPlant:
     """A :class:`TwinPlant` with sensors, force tracking and the MR damper, whose ``run`` returns a
-    :class:`MeasuredRecord`; otherwise the plant interface of ``twin.frf`` (reset, run, snapshot,
+    :class:`MeasuredRecord`; otherwise the plant interface of ``twin.engine.stepped_sine`` (reset, run, snapshot,
     restore, controller)."""
 
     def __init__(self, plant: TwinPlant):
@@ -205,7 +205,7 @@ DAMPERS = ("mr", "ideal")
 #: Residual force the laws C1/C2 assume (and the ideal damper has): the prototype's 2 N (SPEC §1).
 LAW_RESIDUAL_FORCE = 2.0
 #: Fw of each bridge relative to the nominal bridge's. The paper gives no Fw. The nominal 230 N follows
-#: the criterion of twin.parameters.DEFAULT_FORCE_AMPLITUDE (the largest force C2 at gain 0.7 asks of
+#: the criterion of twin.plant.parameters.DEFAULT_FORCE_AMPLITUDE (the largest force C2 at gain 0.7 asks of
 #: the ideal damper over the sweep is near the 40 N the real one can give). At 230 N the detuned bridges
 #: ask far more: 86 N (lighter) and 105 N (heavier), with strokes of 26-31 mm beyond the LVDT's +-25 mm
 #: (twin experiment --quick --uniform-force, 2026-12-13), so the tests there cannot have run at that
@@ -219,7 +219,7 @@ class ExperimentRun:
 
     Attributes:
       quick: coarse grid (0.1 Hz) and short dwells (5-10 s per point, passive up to 30 s) for a first look.
-      force_amplitude: Fw [N] (the paper does not give it; twin.parameters.DEFAULT_FORCE_AMPLITUDE).
+      force_amplitude: Fw [N] (the paper does not give it; twin.plant.parameters.DEFAULT_FORCE_AMPLITUDE).
       df: grid step [Hz]; default 0.1 (quick) or 0.02 (full).
       workers: processes (curves run in parallel).
       seed: the sensors' noise seed.
@@ -239,7 +239,7 @@ class ExperimentRun:
     frequency_source: str | None = None
 
     def __post_init__(self):
-        from twin.parameters import ParameterError, require_finite
+        from twin.plant.parameters import ParameterError, require_finite
 
         require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=2e3)
         if self.df is not None:
@@ -269,7 +269,7 @@ class ExperimentRun:
         """Returns the steady-state criterion of a curve. Quick: 5-10 s per point for C1/C2, and up to
         30 s for the passive TMD, whose sharp peak on a detuned bridge (lightly damped) is still growing
         after 10 s; full: up to 60 s (semi-active) and 300 s (passive), as ``twin frf``."""
-        from twin.frf import SteadyStateCriterion
+        from twin.engine.stepped_sine import SteadyStateCriterion
 
         if self.quick:
             return SteadyStateCriterion(min_dwell=5.0, max_dwell=30.0 if law == "passive" else 10.0)
@@ -295,7 +295,7 @@ def curve_jobs(run: ExperimentRun) -> dict:
     compare the damper, not a continuous oil damper against a held force; C1/C2 assume (and the ideal
     damper has) F0 = 2 N.
     """
-    from twin.jobs import FrfJob
+    from twin.engine.jobs import FrfJob
 
     jobs = {}
     for bridge in BRIDGES:
@@ -318,14 +318,14 @@ def _controller(law: str, damper: str) -> str:
 def _curve(job):
     import time
 
-    from twin.jobs import run_frf
+    from twin.engine.jobs import run_frf
 
     start = time.perf_counter()
     return run_frf(job), time.perf_counter() - start
 
 
 def _tracking_job(bridge: str, law: str, run: ExperimentRun, damper: str):
-    from twin.jobs import FrfJob
+    from twin.engine.jobs import FrfJob
 
     beta = 1.0 if law == "passive" else 0.7
     f0 = 0.0 if (law == "passive" and damper == "ideal") else LAW_RESIDUAL_FORCE
@@ -343,7 +343,7 @@ def tracking_case(bridge: str, frequency: float, law: str, run: ExperimentRun) -
     """
     from controllers.closed_forms import loop_equivalent_damping, loop_equivalent_stiffness
     from controllers.force_tracking import tracking_errors
-    from twin.jobs import make_plant
+    from twin.engine.jobs import make_plant
 
     out = {"bridge": bridge, "frequency_hz": frequency, "law": law}
     for damper in DAMPERS:
@@ -389,7 +389,7 @@ def transient_run(law: str, run: ExperimentRun) -> dict:
     """Nominal bridge, damping gain 0.7, real chain: the excitation steps in frequency and amplitude
     (TRANSIENT_STEPS, from rest). Returns the signals (decimated to 100 Hz) and, per step, the deck
     amplitude over the last and the second-to-last 2 s: a growing oscillation shows as a ratio > 1."""
-    from twin.jobs import make_plant
+    from twin.engine.jobs import make_plant
 
     job = _tracking_job("nominal", law, run, "mr")
     plant = make_plant(job)
@@ -422,8 +422,8 @@ def _improvement(curve, reference) -> float:
 def summarize(run: ExperimentRun, jobs: dict, curves: dict, tracking: list, transients: dict, wall: float) -> dict:
     """Returns the summary: curve maxima, improvements (real and ideal damper) against the paper's
     measured ones, the claims, the force tracking numbers and the transient's stability."""
-    from twin.mr_damper import MrDamperParameters
-    from twin.sensors import SensorParameters
+    from twin.plant.mr_damper import MrDamperParameters
+    from twin.plant.sensors import SensorParameters
 
     table = {}
     for key, (result, seconds) in curves.items():
@@ -569,12 +569,12 @@ def claims_markdown(summary: dict) -> str:
 def run_experiment(out, run: ExperimentRun, verbose: bool = True) -> dict:
     """Runs every curve, tracking case and transient, writes figures, CSVs, summary.json and claims.md."""
     import time
-    from twin.processes import worker_pool
+    from twin.engine.processes import worker_pool
     from pathlib import Path
 
-    from twin.frf import CSV_COLUMNS
-    from twin.outputs import atomic_directory, check_output_folder, package_versions, write_csv, write_json
-    from twin.plots import plot_experiment_frfs, plot_force_tracking_cases, plot_transient
+    from twin.engine.stepped_sine import CSV_COLUMNS
+    from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
+    from twin.outputs.plots import plot_experiment_frfs, plot_force_tracking_cases, plot_transient
 
     check_output_folder(out, "experiment")  # before computing: a folder that holds a user's files is refused
     start = time.perf_counter()
@@ -625,7 +625,7 @@ def add_experiment_parser(commands) -> None:
     def handler(args) -> int:
         from pathlib import Path
 
-        from twin.jobs import available_workers
+        from twin.engine.jobs import available_workers
 
         run = ExperimentRun(quick=args.quick, force_amplitude=args.force_amplitude, df=args.df, seed=args.seed,
                             uniform_force=args.uniform_force, frequency_source=args.frequency_source,
@@ -665,7 +665,7 @@ def force_study(bridge: str, scales, run: ExperimentRun, *, fmin: float, fmax: f
     """
     from dataclasses import replace
 
-    from twin.jobs import FrfJob, run_frf
+    from twin.engine.jobs import FrfJob, run_frf
 
     out = {}
     for scale in scales:

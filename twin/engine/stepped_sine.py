@@ -1,12 +1,12 @@
 """Stepped-sine frequency response functions (eq. 27), for any plant with the twin's interface.
 
 A plant has ``reset()``, ``run(frequency_hz, force_amplitude, duration) -> Record``, ``snapshot()`` and
-``restore(snapshot)``; :class:`twin.simulation.TwinPlant` and :class:`twin.modal.ModalPlant` both do.
+``restore(snapshot)``; :class:`twin.engine.simulation.TwinPlant` and :class:`twin.plant.modal.ModalPlant` both do.
 
 Where each frequency starts (``start``):
 
-* **predicted** (the default of twin.jobs for the ideal damper): from the steady state the closed forms
-  predict (:mod:`twin.steady_start`, ``plant.start_in_steady_state``): exact for the locked and passive
+* **predicted** (the default of twin.engine.jobs for the ideal damper): from the steady state the closed forms
+  predict (:mod:`twin.plant.steady_start`, ``plant.start_in_steady_state``): exact for the locked and passive
   cases, within a few per cent for C1-C3. Every point is then independent of the others, and only the
   prediction's error has to decay;
 * **warm** (a stepped sine, as in a test on the bridge, and the experiments' way): each frequency starts
@@ -33,7 +33,7 @@ until the response is steady, in one of two senses (:func:`block_verdict`):
   left of it. The rms also converges faster than the envelope: a decaying transient of relative size
   a adds only about a^2 / 4 to it. benchmarks/steady_state_study.py compares the amplitudes this
   reports with the rms over the last 250 s of 300-s dwells (docs/readme/speed.md: within about 1e-3).
-  Only the semi-active laws use this verdict (``stationary_blocks`` > 0, set by twin.jobs).
+  Only the semi-active laws use this verdict (``stationary_blocks`` > 0, set by twin.engine.jobs).
 
 A point that is neither by ``max_dwell`` is flagged ``steady = False`` and evaluated over its last 5 s.
 Amplitudes are sqrt(2) times the rms over the evaluation window (whole periods), the same definition as
@@ -54,8 +54,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from twin.evaluation import cycle_measures
-from twin.parameters import ParameterError, require_finite
+from twin.engine.evaluation import cycle_measures
+from twin.plant.parameters import ParameterError, require_finite
 
 __all__ = ["SteadyStateCriterion", "FrfPoint", "FrfResult", "frequency_grid", "stepped_sine", "steady_state_point",
            "CSV_COLUMNS", "block_duration", "block_verdict", "window_point", "STARTS", "predicted_point",
@@ -87,7 +87,7 @@ class SteadyStateCriterion:
       stationary_blocks: blocks in each of the two windows compared for a stationary modulation; 0
         (default) disables that verdict. Only a nonlinear law can settle into a modulated limit cycle:
         in a linear system (locked, passive) an oscillating envelope is a decaying beat of the free
-        vibration against the forced one, whose rms the verdict would take too early. twin.jobs
+        vibration against the forced one, whose rms the verdict would take too early. twin.engine.jobs
         enables it (5 blocks) for the semi-active laws C1-C3.
       stationary_tolerance: largest relative difference of the rms of those two windows.
       modulation_crossings: least number of crossings of the mean by the block amplitudes in both
@@ -288,7 +288,7 @@ STARTS = ("predicted", "warm")
 def predicted_point(plant, frequency_hz: float, force_amplitude: float, criterion: SteadyStateCriterion,
                     stiffness: float) -> tuple[FrfPoint, object]:
     """One steady-state point started from its predicted steady state (``plant.start_in_steady_state``,
-    twin.steady_start; from rest where the plant has no prediction); returns what
+    twin.plant.steady_start; from rest where the plant has no prediction); returns what
     :func:`steady_state_point` returns."""
     plant.start_in_steady_state(frequency_hz, force_amplitude)
     return steady_state_point(plant, frequency_hz, force_amplitude, criterion, stiffness)
@@ -310,7 +310,7 @@ def stepped_sine(plant, frequencies, force_amplitude: float, stiffness: float,
       progress: optional callable(done, total) after each grid point.
       start: 'warm' (a stepped sine: each frequency from the end of the previous one, the first from rest;
         maxima refined by scipy's bounded search from the state at the grid maximum) or 'predicted'
-        (each frequency from its predicted steady state, twin.steady_start; maxima refined in
+        (each frequency from its predicted steady state, twin.plant.steady_start; maxima refined in
         :func:`refine_in_rounds`).
     """
     criterion = criterion or SteadyStateCriterion()

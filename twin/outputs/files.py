@@ -4,7 +4,7 @@ The rule for every command's ``--out`` (:func:`check_output_folder`): a command 
 folder that does not exist, is empty, or holds this tool's own earlier output of the same kind, marked
 by the manifest ``.twin-output.json`` that lists what the tool wrote there. Anything else (a user's
 file, another command's output, a file, a symbolic link, the working folder or one of its parents, a
-place that cannot be written) is a one-line :class:`~twin.parameters.ParameterError` before any
+place that cannot be written) is a one-line :class:`~twin.plant.parameters.ParameterError` before any
 computation. Replacing an earlier output is atomic (:func:`atomic_directory`), and the folder keeps the
 permissions it had; a new folder gets the ordinary ones (0777 less the umask).
 """
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.parameters import ParameterError
+from twin.plant.parameters import ParameterError
 
 __all__ = ["MANIFEST", "OUTPUT_KINDS", "check_output_folder", "check_output_file", "write_manifest",
            "atomic_directory", "atomic_write_text", "ordinary_mode", "write_csv", "write_json", "package_versions"]

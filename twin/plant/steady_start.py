@@ -4,11 +4,11 @@ A stepped-sine point is a steady state; how the simulation gets there does not c
 semi-active laws up to the coexisting limit cycles of the piecewise law, about 1e-3 apart, see
 docs/speed.md). Starting each point from the state the closed forms predict, instead of from rest or
 from the previous frequency, makes every point independent of the others (so all points of all
-curves can run at once, twin.batch) and leaves only the error of the prediction to decay.
+curves can run at once, twin.engine.batch) and leaves only the error of the prediction to decay.
 
-The prediction is the steady state of the modal model (twin.modal, the same M and K as the twin's
+The prediction is the steady state of the modal model (twin.plant.modal, the same M and K as the twin's
 compiled model) with the damper force sampled and held at the control rate (zero-order hold, exact
-for a linear feedback f = k x_d + c xdot_d, as :func:`twin.modal.sampled_amplitude_ratio`):
+for a linear feedback f = k x_d + c xdot_d, as :func:`twin.plant.modal.sampled_amplitude_ratio`):
 
 * MR-STMD locked, or passive TMD (f = c xdot_d): exact for the modal model;
 * C1-C3 with the ideal damper (1), (7), (8): the describing function (first-harmonic stiffness and
@@ -36,8 +36,8 @@ import numpy as np
 from controllers.closed_forms import first_harmonic_coefficients, ideal_damper_cycle
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController
-from twin.modal import modal_matrices, sampled_steady_response, zero_order_hold_transition
-from twin.parameters import BridgeParameters, TmdParameters
+from twin.plant.modal import modal_matrices, sampled_steady_response, zero_order_hold_transition
+from twin.plant.parameters import BridgeParameters, TmdParameters
 
 __all__ = ["SteadyStart", "predict_steady_state", "plant_steady_start"]
 
@@ -58,7 +58,7 @@ class SteadyStart:
       deck, stroke: x1 and x_d [m] (stroke 0 when the MR-STMD is locked).
       deck_velocity, stroke_velocity: x1dot, xdot_d [m/s] of the continuous-time states (the modal plant's
         state variables). The MuJoCo twin's velocities are instead taken from the displacements, see
-        :func:`twin.model.set_steady_state`.
+        :func:`twin.plant.model.set_steady_state`.
       angular_frequency: omega of the excitation [rad/s].
     """
 
@@ -136,7 +136,7 @@ def plant_steady_start(plant, frequency_hz: float, force_amplitude: float) -> St
     ``settings``, ``locked``) that has just been reset, with its controller seeded (C1-C3,
     ``seed_steady_state``); None, and the controller left as reset, where there is none (a damper other
     than the ideal one, a controller without a prediction). The plant then writes the state itself."""
-    from twin.dampers import IdealDamper
+    from twin.plant.dampers import IdealDamper
 
     if type(plant.damper) is not IdealDamper:
         return None

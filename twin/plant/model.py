@@ -13,13 +13,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from twin.parameters import (PROTOTYPE_SPRING_LENGTH, BridgeParameters, ShakerParameters, SimulationSettings,
+from twin.plant.parameters import (PROTOTYPE_SPRING_LENGTH, BridgeParameters, ShakerParameters, SimulationSettings,
                              TmdParameters)
 
 __all__ = ["MODELS_DIR", "SPAN_XML", "SCENE_XML", "BuiltModel", "build_spec", "build_model", "remove_rotor_hinge",
            "set_steady_state"]
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 SPAN_XML = MODELS_DIR / "empa_span.xml"
 SCENE_XML = MODELS_DIR / "scene.xml"
 
@@ -70,7 +70,7 @@ def build_spec(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParam
     # The classical TMD's oil damper (TmdParameters.viscous_damping), a continuous force c xdot_d, by the
     # trapezoidal rule: half of c as the stroke's joint damping, which implicitfast integrates implicitly
     # (with the step's end velocity, a lead of h/2), the other half applied explicitly with the step's
-    # start velocity through the damper actuator (a lag of h/2; TwinPlant, twin.batch). Their mean is the
+    # start velocity through the damper actuator (a lag of h/2; TwinPlant, twin.engine.batch). Their mean is the
     # force at the step's own time: measured on the nominal bridge, within 6e-4 of the continuous closed
     # form at 1 ms, where either half alone is 0.6-0.9 % off near the peaks.
     spec.joint("mr_stmd/stroke").damping = [0.5 * tmd.viscous_damping, 0, 0]
@@ -172,7 +172,7 @@ def build_model(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerPara
 
 def set_steady_state(built: BuiltModel, qpos, qvel, start, force_amplitude: float, shaking_mass: float,
                      lever_arm: float) -> None:
-    """Writes a predicted steady state at phase 0 (:class:`twin.steady_start.SteadyStart`) into ``qpos`` and
+    """Writes a predicted steady state at phase 0 (:class:`twin.plant.steady_start.SteadyStart`) into ``qpos`` and
     ``qvel`` (an MjData's, or a row of a batch's), which are at rest (qpos0) before: the deck and the stroke,
     the rotor through the cantilever (angle = x_d / L, the coupling equality), and the shaker's armature on
     its steady trajectory, absolute position Y sin(phase) with Y = Fw / (ms omega^2) (its joint is relative

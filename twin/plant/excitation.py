@@ -13,7 +13,7 @@ Every excitation gives, vectorised over an array of absolute times t [s]:
 
 Phase-based excitations (harmonic, stepped sine, chirp, frequency drift) are F = Fw sin(phi(t)) with the
 phase phi = 2 pi * integral of f(t) dt in closed form (every frequency 0.1 Hz to 1 / (20 control_period),
-50 Hz at 1 kHz: ``twin.parameters.require_excitation_frequency``), so runs in consecutive pieces continue them
+50 Hz at 1 kHz: ``twin.plant.parameters.require_excitation_frequency``), so runs in consecutive pieces continue them
 seamlessly. Their armature reference is the quasi-harmonic one y* = Fw / (ms omega^2) sin(phi) (and y*' its
 exact derivative): exact for a constant frequency; while the frequency changes its acceleration differs from -F/ms by the relative
 amount 3 omega' / omega^2 (0.1 % for a 1.5 Hz / 60 s chirp at 3 Hz), which the centring loop takes up.
@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
-from twin.parameters import ParameterError, require_excitation_frequency, require_finite
+from twin.plant.parameters import ParameterError, require_excitation_frequency, require_finite
 
 __all__ = ["Excitation", "Harmonic", "SteppedSine", "Chirp", "FrequencyDrift", "FreeDecay", "ForceHistory",
            "read_force_history"]
@@ -113,7 +113,7 @@ class _PhaseExcitation(Excitation):
 
 def _frequency(name: str, value, control_period: float) -> float:
     """Returns an excitation frequency [Hz] inside the band the control tick resolves (at least 20 ticks per
-    period) and above the lowest one (twin.parameters.MIN_EXCITATION_FREQUENCY), or raises ParameterError."""
+    period) and above the lowest one (twin.plant.parameters.MIN_EXCITATION_FREQUENCY), or raises ParameterError."""
     return require_excitation_frequency(name, value, control_period)
 
 

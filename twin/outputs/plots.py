@@ -21,7 +21,7 @@ def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndar
 
     Args:
       path: PNG file.
-      result: :class:`twin.frf.FrfResult`.
+      result: :class:`twin.engine.stepped_sine.FrfResult`.
       title: figure title (says which Fw was used).
       references: (label, frequency_hz, amplitude_ratio, matplotlib kwargs) drawn as thin lines.
     """
@@ -63,7 +63,7 @@ def plot_mr_damper(path: Path, loops: list[dict], title: str) -> None:
 
     Args:
       path: PNG file.
-      loops: from :func:`twin.mr_damper.constant_current_loops` (current [A], stroke [m],
+      loops: from :func:`twin.plant.mr_damper.constant_current_loops` (current [A], stroke [m],
         stroke_velocity [m/s], force [N]).
       title: figure title (says the stroke amplitude and frequency).
     """
@@ -123,7 +123,7 @@ def plot_force_tracking_cases(path: Path, cases: list[dict], title: str) -> None
 
     Args:
       path: PNG file.
-      cases: from :func:`twin.experiment.tracking_case` (with 'record').
+      cases: from :func:`twin.studies.experiment.tracking_case` (with 'record').
       title: figure title.
     """
     with plt.rc_context(STYLE):
@@ -164,7 +164,7 @@ def plot_transient(path: Path, transients: dict, title: str) -> None:
 
     Args:
       path: PNG file.
-      transients: {law: result of :func:`twin.experiment.transient_run`}.
+      transients: {law: result of :func:`twin.studies.experiment.transient_run`}.
       title: figure title.
     """
     with plt.rc_context(STYLE):
@@ -193,7 +193,7 @@ def plot_time_histories(path: Path, time, deck_displacement, stroke, title: str)
 
     Args:
       path: PNG file.
-      time: [s]; deck_displacement: x1 [m]; stroke: x_d [m] (e.g. from a :class:`twin.simulation.Record`).
+      time: [s]; deck_displacement: x1 [m]; stroke: x_d [m] (e.g. from a :class:`twin.engine.simulation.Record`).
       title: figure title (says what ran).
     """
     with plt.rc_context(STYLE):

@@ -28,13 +28,13 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from controllers import PassiveViscous
-from twin import modal
-from twin.dampers import IdealDamper
-from twin.jobs import FrfJob, available_workers, run_frf
-from twin.outputs import atomic_directory, check_output_folder, package_versions, write_csv, write_json
-from twin.parameters import (BRIDGE_PRESETS, ParameterError, ShakerParameters, SimulationSettings, TmdParameters,
+from twin.plant import modal
+from twin.plant.dampers import IdealDamper
+from twin.engine.jobs import FrfJob, available_workers, run_frf
+from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
+from twin.plant.parameters import (BRIDGE_PRESETS, ParameterError, ShakerParameters, SimulationSettings, TmdParameters,
                              check_workers, default_frequency_range, den_hartog_damping, require_finite)
-from twin.processes import worker_pool
+from twin.engine.processes import worker_pool
 
 __all__ = ["TARGETS", "energy_balance", "exact_peaks", "run_validation", "rotor_sensitivity_closed_forms",
            "SEMI_ACTIVE_CASES"]
@@ -80,7 +80,7 @@ def energy_balance(frequency_hz: float = 3.0, duration: float = 20.0, force_ampl
     damper + change of the kinetic and potential energy of span and MR-STMD (MuJoCo's own energy,
     less the shaker armature's kinetic energy).
     """
-    from twin.simulation import TwinPlant
+    from twin.engine.simulation import TwinPlant
 
     bridge = BRIDGE_PRESETS[bridge_name]
     plant = TwinPlant(bridge, tmd, ShakerParameters(), SimulationSettings(),
@@ -157,7 +157,7 @@ def _run_cases(jobs: dict, workers: int) -> dict:
     """Returns {key: (FrfResult, wall time [s])}: the MuJoCo twin's cases on the batch engine (one batch per
     SimulationSettings and rotor model; a case's own wall time is then NaN, the cases share the batch), the others
     (modal model) in ``workers`` processes, one after the other so that each has the cores."""
-    from twin.batch import run_batch, supports
+    from twin.engine.batch import run_batch, supports
 
     # Every point starts from its predicted steady state (FrfJob.start = 'predicted'), so every twin case runs
     # on the batch engine, all points at once.

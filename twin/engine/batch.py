@@ -2,13 +2,13 @@
 
 ``mujoco.batch.Batch`` steps ``nsim`` simulations of the twin's model on a C thread pool (technotes
 §1.5). Each simulation ("slot") runs one task at a time: with ``FrfJob.start = 'predicted'`` one grid
-point from its predicted steady state (twin.steady_start, as ``TwinPlant.start_in_steady_state``) or one
-point of a refinement round (:func:`twin.frf.refine_in_rounds`); with 'warm' a contiguous segment of one
-stepped-sine curve (from rest, warm-started from point to point as in :func:`twin.frf.stepped_sine`) or
+point from its predicted steady state (twin.plant.steady_start, as ``TwinPlant.start_in_steady_state``) or one
+point of a refinement round (:func:`twin.engine.stepped_sine.refine_in_rounds`); with 'warm' a contiguous segment of one
+stepped-sine curve (from rest, warm-started from point to point as in :func:`twin.engine.stepped_sine.stepped_sine`) or
 the bounded search of one peak; or one steady state (:class:`BatchTask`). Each slot leaves a frequency when *its own* steady-state criterion is
 met, so a slot's dwell and results do not depend on the other slots.
 
-What a slot computes is, operation by operation, what :class:`twin.simulation.TwinPlant` computes for
+What a slot computes is, operation by operation, what :class:`twin.engine.simulation.TwinPlant` computes for
 the same job (tests/test_batch.py checks the FRF points against TwinPlant's):
 
 * the control tick sees the current state: the batch is persistent and every ``step(stage=mjSTAGE_VEL)``
@@ -20,8 +20,8 @@ the same job (tests/test_batch.py checks the FRF points against TwinPlant's):
   accelerometer, an ``mj_rnePostConstraint``, every step for nothing);
 * the controllers are the scalar objects of :mod:`controllers`, run over all slots by
   :class:`controllers.vectorised.VectorisedController`; the ideal damper (7)-(8) and the shaker's
-  amplifier are the same formulas as ``twin.dampers.IdealDamper`` and ``TwinPlant.run``, over arrays;
-* blocks, dwell, the steady-state verdict and the evaluation window are those of :mod:`twin.frf`
+  amplifier are the same formulas as ``twin.plant.dampers.IdealDamper`` and ``TwinPlant.run``, over arrays;
+* blocks, dwell, the steady-state verdict and the evaluation window are those of :mod:`twin.engine.stepped_sine`
   (``block_duration``, ``block_verdict``, ``window_point``); peaks are refined with the same bounded
   scipy search, its objective answered by the slot that holds the peak's task.
 
@@ -45,13 +45,13 @@ from scipy.optimize import minimize_scalar
 from threadpoolctl import threadpool_limits
 
 from controllers.vectorised import VectorisedController
-from twin.frf import (REFINEMENT_POINTS, REFINEMENT_TOLERANCE_HZ, FrfPoint, FrfResult, _amplitude, block_duration,
+from twin.engine.stepped_sine import (REFINEMENT_POINTS, REFINEMENT_TOLERANCE_HZ, FrfPoint, FrfResult, _amplitude, block_duration,
                       block_verdict, refinement_frequencies, window_point)
-from twin.model import build_model, set_steady_state
-from twin.parameters import PASSIVE_CONTROLLERS, ParameterError
-from twin.processes import worker_pool
-from twin.simulation import SimulationError, check_travel, record_mujoco_warnings
-from twin.steady_start import predict_steady_state
+from twin.plant.model import build_model, set_steady_state
+from twin.plant.parameters import PASSIVE_CONTROLLERS, ParameterError
+from twin.engine.processes import worker_pool
+from twin.engine.simulation import SimulationError, check_travel, record_mujoco_warnings
+from twin.plant.steady_start import predict_steady_state
 
 __all__ = ["supports", "run_batch", "BatchTask", "DEFAULT_SLOTS", "WORTHWHILE_SLOTS", "default_segments"]
 
@@ -72,7 +72,7 @@ _PREDICTION_MARGIN = 0.05
 def supports(job) -> bool:
     """Whether the batch engine can run this FrfJob (MuJoCo twin, ideal damper, control at every step,
     a controller :class:`VectorisedController` runs)."""
-    from twin.jobs import make_controller
+    from twin.engine.jobs import make_controller
 
     return (job.plant == "twin" and job.damper == "ideal" and job.settings.substeps == 1
             and VectorisedController.supports(make_controller(job)))
@@ -140,7 +140,7 @@ def _point(curve: _Curve, index: int):
 
 
 class _Rounds:
-    """The refinement of one maximum in rounds (:func:`twin.frf.refine_in_rounds`, the same points and the same
+    """The refinement of one maximum in rounds (:func:`twin.engine.stepped_sine.refine_in_rounds`, the same points and the same
     choice), each round's predicted points queued as tasks of their own; the last of a round queues the next."""
 
     def __init__(self, curve: _Curve, index: int, tasks: deque):
@@ -176,7 +176,7 @@ class _Abort(Exception):
 
 
 def _refinement(curve: _Curve, index: int, tolerance: float = 2e-4):
-    """Task: the bounded scalar search of twin.frf._refine around grid point ``index``, every evaluation
+    """Task: the bounded scalar search of twin.engine.stepped_sine._refine around grid point ``index``, every evaluation
     from its predicted steady state (else from the state saved at that point). scipy's search runs in a helper thread; each objective call
     is answered by this task's slot."""
     requests, answers = queue.Queue(), queue.Queue()
@@ -205,7 +205,7 @@ def _refinement(curve: _Curve, index: int, tolerance: float = 2e-4):
     thread.start()
     try:
         while (f := requests.get()) is not done:
-            # as twin.frf._refine: from the predicted steady state where there is one, else from the snapshot
+            # as twin.engine.stepped_sine._refine: from the predicted steady state where there is one, else from the snapshot
             prediction = _prediction(curve.job, float(f))
             outcome = yield (_Dwell(float(f), _PREDICTED, prediction=prediction) if prediction is not None
                              else _Dwell(float(f), snapshot))
@@ -219,7 +219,7 @@ def _refinement(curve: _Curve, index: int, tolerance: float = 2e-4):
 def _prediction(job, frequency_hz: float):
     """Returns the predicted steady state of ``job`` at ``frequency_hz`` (as TwinPlant.start_in_steady_state),
     or None where there is none."""
-    from twin.jobs import make_controller
+    from twin.engine.jobs import make_controller
 
     return predict_steady_state(job.bridge_parameters, job.device, make_controller(job), frequency_hz=frequency_hz,
                                 force_amplitude=job.force_amplitude, residual_force=job.residual_force,
@@ -283,7 +283,7 @@ class _Engine:
 
     def run(self, tasks: deque) -> None:
         """Runs every task of the queue (tasks may append more) to completion."""
-        from twin.jobs import make_controller
+        from twin.engine.jobs import make_controller
 
         n = min(self.slots, len(tasks))
         first = tasks[0][0]
@@ -370,7 +370,7 @@ class _Engine:
             half_dphase[s] = 0.5 * (omega * h)
             residual[s] = job.residual_force
             torque_per_force[s] = -job.tmd.lever_arm
-            half_oil[s] = 0.5 * job.device.viscous_damping  # the classical TMD's explicit half (twin.model)
+            half_oil[s] = 0.5 * job.device.viscous_damping  # the classical TMD's explicit half (twin.plant.model)
             controller.set_known_frequency(s, omega)
             request[s] = dwell_request
             amplitudes[s] = []
@@ -557,7 +557,7 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
         ``slot_steps`` (simulation steps, refinement rounds included) and ``slots`` (the batch's
         simulations), for benchmarks/bench_twin.py.
 
-    Each curve's ``refined_peaks`` highest interior maxima are refined as in :func:`twin.jobs.run_frf`.
+    Each curve's ``refined_peaks`` highest interior maxima are refined as in :func:`twin.engine.jobs.run_frf`.
     """
     record_mujoco_warnings()  # a warning is recorded (mjData.warning counts it per simulation), not printed
     jobs, extra_tasks = list(jobs), list(extra_tasks)
@@ -582,7 +582,7 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
 
 
 def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistics):
-    from twin.jobs import interior_maxima
+    from twin.engine.jobs import interior_maxima
 
     curves = [_Curve(job, _label(job), job.frequencies) for job in jobs]
     predictions = iter(_grid_predictions([c for c in curves if c.job.start == "predicted"], nthread))
@@ -604,7 +604,7 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
                 curve.pending += 1
             continue
         parts = segments or default_segments(len(curve.frequencies), len(curves), slots)
-        # the segments of twin.jobs.run_frf with `parts` workers
+        # the segments of twin.engine.jobs.run_frf with `parts` workers
         bounds = np.cumsum([0] + [len(p) for p in np.array_split(np.arange(count), min(parts, count))])
         for start, stop in zip(bounds[:-1], bounds[1:]):
             tasks.append((curve.job, _with_completion(curve, _segment(curve, start, stop), tasks, interior_maxima)))

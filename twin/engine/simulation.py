@@ -22,8 +22,8 @@ import mujoco
 import numpy as np
 
 from controllers.measurements import Measurements
-from twin.model import BuiltModel, build_model, set_steady_state
-from twin.parameters import (BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters,
+from twin.plant.model import BuiltModel, build_model, set_steady_state
+from twin.plant.parameters import (BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters,
                              require_finite)
 
 __all__ = ["SimulationError", "Record", "TwinPlant", "DIVERGENCE_LIMIT", "check_travel", "record_mujoco_warnings",
@@ -129,7 +129,7 @@ class TwinPlant:
         rotor's before every step (MuJoCo recomputes the mass matrix from ``model.body_mass`` at each
         step). The velocity is kept across a change, so a sudden change does not conserve momentum;
         schedules meant here change slowly against a period.
-      sensors: optional sensor model (``twin.sensors.SensorSuite``) between the true state and the
+      sensors: optional sensor model (``twin.plant.sensors.SensorSuite``) between the true state and the
         controller; None (default): the controller sees the true x1, x_d, xdot_d and f_act.
     """
 
@@ -163,11 +163,11 @@ class TwinPlant:
         self.measurements.damper_force = 0.0
 
     def start_in_steady_state(self, frequency_hz: float, force_amplitude: float) -> bool:
-        """Resets into the steady state predicted for Fw sin(phase) at ``frequency_hz`` (twin.steady_start):
+        """Resets into the steady state predicted for Fw sin(phase) at ``frequency_hz`` (twin.plant.steady_start):
         deck, stroke, rotor and the running shaker at phase 0, the controller seeded (C1-C3). Returns False,
         leaving the twin at rest as after :meth:`reset`, where there is no prediction (a damper other than
         the ideal one, sensors, a modal-mass schedule, a controller without one)."""
-        from twin.steady_start import plant_steady_start
+        from twin.plant.steady_start import plant_steady_start
 
         self.reset()
         if self.sensors is not None or self.modal_mass_schedule is not None:
@@ -243,7 +243,7 @@ class TwinPlant:
         return self._advance(n, forward, position_term, velocity_term, omega)
 
     def run_excitation(self, excitation, duration: float) -> Record:
-        """Runs the twin under any excitation of :mod:`twin.excitation` and returns its record.
+        """Runs the twin under any excitation of :mod:`twin.plant.excitation` and returns its record.
 
         The excitation is a function of the absolute simulated time (``data.time``), so consecutive
         calls continue it seamlessly. The amplifier gets the excitation's desired deck force F(t) at
@@ -254,7 +254,7 @@ class TwinPlant:
 
         Args:
           excitation: object with ``force(t)``, ``armature_reference(t, shaking_mass)`` and
-            ``initial_deck_displacement`` (see :class:`twin.excitation.Excitation`).
+            ``initial_deck_displacement`` (see :class:`twin.plant.excitation.Excitation`).
           duration: [s]; rounded to whole physics steps.
         """
         require_finite("duration", duration, "s", minimum=0, strict_minimum=False)
@@ -305,7 +305,7 @@ class TwinPlant:
         meas.excitation_frequency = known_frequency
         torque_per_force = -self.tmd.lever_arm  # the torque -f L on the rotor
         # The oil damper of a classical TMD (tmd.viscous_damping, 0 for the MR-STMD): half of it is the stroke's
-        # joint damping (implicit), the other half is applied here at every step (twin.model.build_spec).
+        # joint damping (implicit), the other half is applied here at every step (twin.plant.model.build_spec).
         oil = self.tmd.viscous_damping
         half_oil = 0.5 * oil
         substeps = self.settings.substeps

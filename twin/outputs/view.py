@@ -4,13 +4,13 @@
 
 How the scene is made. Every body, geom and tendon of the compiled model of ``models/scene.xml``
 (the span, its MR-STMD, the shaker, ground and abutments; every number set from the parameters by
-:func:`twin.model.build_spec`) becomes a meshcat object, so a change of the model shows without
+:func:`twin.plant.model.build_spec`) becomes a meshcat object, so a change of the model shows without
 editing this file. Geoms keep their MJCF colour; a capsule is drawn as a cylinder of its full length
 (hemispherical ends left out: 8 mm on a 1.1 m cantilever); a geom type meshcat has no shape for is
 drawn as its bounding box. A spatial tendon is drawn as straight pieces between its sites.
 
 How it moves. The run is split into chunks of one animation frame (40 physics steps at 25 frames/s)
-with :meth:`twin.simulation.TwinPlant.run`; after each chunk the generalized coordinates ``qpos`` of
+with :meth:`twin.engine.simulation.TwinPlant.run`; after each chunk the generalized coordinates ``qpos`` of
 every joint are kept. The animation replays them through ``mj_kinematics`` on a separate ``MjData``
 of the scene model (joints matched by name), so the poses are MuJoCo's own kinematics of the
 recorded state: deck slide x1, stroke x_d, rotor angle, armature. The scene's rotor is always on its
@@ -46,9 +46,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from twin.outputs import atomic_write_text, check_output_file
-from twin.parameters import ParameterError, require_excitation_frequency, require_finite
-from twin.processes import termination_as_interrupt
+from twin.outputs.files import atomic_write_text, check_output_file
+from twin.plant.parameters import ParameterError, require_excitation_frequency, require_finite
+from twin.engine.processes import termination_as_interrupt
 
 __all__ = ["DEFAULT_MAGNIFICATION", "DEFAULT_FRAME_RATE", "ARROW_LENGTH_PER_NEWTON", "ViewScenario",
            "DEFAULT_SCENARIO", "Motion", "Shape", "TwinScene", "FramePoses", "scene_model", "compile_scene",
@@ -115,8 +115,8 @@ class ViewScenario:
 
     @property
     def job(self):
-        """Returns the plant's configuration as a :class:`twin.jobs.FrfJob` (validates every field)."""
-        from twin.jobs import FrfJob
+        """Returns the plant's configuration as a :class:`twin.engine.jobs.FrfJob` (validates every field)."""
+        from twin.engine.jobs import FrfJob
 
         return FrfJob(bridge=self.bridge, controller=self.controller, damping_gain=self.damping_gain,
                       residual_force=self.residual_force, damper=self.damper, force_amplitude=self.force_amplitude,
@@ -129,7 +129,7 @@ class ViewScenario:
 
     def make_plant(self):
         """Returns the TwinPlant at rest."""
-        from twin.jobs import make_plant
+        from twin.engine.jobs import make_plant
 
         return make_plant(self.job)
 
@@ -155,7 +155,7 @@ DEFAULT_SCENARIO = ViewScenario()
 
 
 def resolve_scenario(name: str | None):
-    """Returns the scenario to view: the built-in default, or a :class:`FileScenario` of ``twin.scenarios``
+    """Returns the scenario to view: the built-in default, or a :class:`FileScenario` of ``twin.plant.scenarios``
     (a built-in scenario name, see ``twin scenarios``, or a TOML file).
 
     Raises:
@@ -163,7 +163,7 @@ def resolve_scenario(name: str | None):
     """
     if name in (None, "default"):
         return DEFAULT_SCENARIO
-    from twin.scenarios import list_scenarios, load_scenario
+    from twin.plant.scenarios import list_scenarios, load_scenario
 
     if not Path(name).is_file() and name not in {n for n, _ in list_scenarios()}:
         raise ParameterError(f"scenario = {name!r} is neither a built-in nor a file; allowed: default, "
@@ -173,11 +173,11 @@ def resolve_scenario(name: str | None):
 
 @dataclass(frozen=True)
 class FileScenario:
-    """A scenario of ``twin.scenarios`` (a built-in name or a TOML file) to watch: any excitation, controller,
+    """A scenario of ``twin.plant.scenarios`` (a built-in name or a TOML file) to watch: any excitation, controller,
     damper and bridge drift the file describes, run on the MuJoCo twin from its start.
 
     Attributes:
-      scenario: the validated :class:`twin.scenarios.Scenario`.
+      scenario: the validated :class:`twin.plant.scenarios.Scenario`.
       duration: simulated time to show [s] (default: the scenario's own duration).
     """
 
@@ -188,7 +188,7 @@ class FileScenario:
         if self.duration is None:
             object.__setattr__(self, "duration", self.scenario.duration)
         require_finite("duration", self.duration, "s", minimum=0, maximum=600)
-        from twin.scenarios import check_steps
+        from twin.plant.scenarios import check_steps
 
         check_steps(self.duration, self.scenario.settings.timestep, "duration")
 
@@ -207,7 +207,7 @@ class FileScenario:
 
     def make_plant(self):
         """Returns the scenario's TwinPlant at rest, with its excitation."""
-        from twin.scenarios import build_plant, make_excitation
+        from twin.plant.scenarios import build_plant, make_excitation
 
         plant = build_plant(self.scenario)
         plant.view_excitation = make_excitation(self.scenario)
@@ -378,7 +378,7 @@ def scene_model(bridge, tmd, shaker, settings) -> mujoco.MjModel:
     """Returns the compiled ``models/scene.xml`` with the given parameters (as the plant's model), its rotor
     on its hinge (the prototype rotor's kinematics) whatever the plant's ``rotor_model``, so that the
     cantilever can be drawn turning."""
-    from twin.model import SCENE_XML, build_spec
+    from twin.plant.model import SCENE_XML, build_spec
 
     with _quiet_empty_prefix():
         return compile_scene(build_spec(bridge, replace(tmd, rotor_model="prototype"), shaker, settings,
@@ -533,7 +533,7 @@ class CommandLog:
 
 
 def _concatenate(records):
-    from twin.simulation import Record
+    from twin.engine.simulation import Record
 
     energy = None if records[0].energy is None else np.concatenate([r.energy for r in records])
     names = ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force", "disturbing_force",
@@ -546,7 +546,7 @@ def simulate_motion(scenario: ViewScenario, frame_rate: float = DEFAULT_FRAME_RA
 
     Returns:
       (motion, record, commands): the :class:`Motion` (qpos of every plant joint and f_act at each frame,
-      the first frame at rest), the whole :class:`twin.simulation.Record` at the physics rate, and the
+      the first frame at rest), the whole :class:`twin.engine.simulation.Record` at the physics rate, and the
       :class:`CommandLog` of the controller's commands at the control rate.
     """
     require_finite("frame_rate", frame_rate, "1/s", minimum=0, maximum=1000)

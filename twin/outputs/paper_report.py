@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from twin.parameters import bridge_preset
+from twin.plant.parameters import bridge_preset
 
 __all__ = ["summarize", "claims_markdown", "write_figures"]
 
@@ -199,7 +199,7 @@ def write_figures(folder, run, jobs, curves, loops, summary) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from twin.plots import STYLE
+    from twin.outputs.plots import STYLE
 
     fw = run.force_amplitude
     colours = {"passive": "k", "C1": "C0", "C2": "C3", "C3": "C2"}

@@ -10,18 +10,18 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from controllers import NoControl, PassiveViscous, c1, c2, c3
-from twin import modal
-from twin.dampers import DAMPER_MODELS
-from twin.frf import (CSV_COLUMNS, STARTS, FrfResult, SteadyStateCriterion, frequency_grid, predicted_point,
+from twin.plant import modal
+from twin.plant.dampers import DAMPER_MODELS
+from twin.engine.stepped_sine import (CSV_COLUMNS, STARTS, FrfResult, SteadyStateCriterion, frequency_grid, predicted_point,
                       refine_in_rounds, steady_state_point)
-from twin.frf import _refine as refine_peak
-from twin.outputs import atomic_directory, check_output_folder, package_versions, write_csv, write_json
-from twin.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, DEFAULT_FORCE_AMPLITUDE, is_classical_tmd,
+from twin.engine.stepped_sine import _refine as refine_peak
+from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
+from twin.plant.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, DEFAULT_FORCE_AMPLITUDE, is_classical_tmd,
                              require_no_residual_force, ParameterError, ShakerParameters, SimulationSettings,
                              TmdParameters, available_workers, bridge_preset, check_workers,
                              default_frequency_range, den_hartog_damping, require_excitation_frequency,
                              require_finite, require_residual_force)
-from twin.processes import worker_pool
+from twin.engine.processes import worker_pool
 
 __all__ = ["CONTROLLERS", "PLANTS", "FREQUENCY_SOURCES", "FrfJob", "MIN_FRF_POINTS", "require_frf_grid",
            "make_controller", "make_plant", "run_frf", "write_frf", "ENGINES", "available_workers", "MAX_GRID_POINTS"]
@@ -65,7 +65,7 @@ class FrfJob:
       workers: processes for the sweep (the grid is split into contiguous segments).
       refined_peaks: how many of the highest interior maxima of the grid curve are refined (the two
         Den Hartog peaks by default; 0 for none).
-      start: where each frequency starts (twin.frf): 'predicted' (its predicted steady state; the default
+      start: where each frequency starts (twin.engine.stepped_sine): 'predicted' (its predicted steady state; the default
         for the ideal damper) or 'warm' (a stepped sine from the previous frequency; the default, and
         the only choice, for the real MR damper, whose hysteresis and remanence the closed forms do not
         predict).
@@ -95,7 +95,7 @@ class FrfJob:
         if self.criterion is None:
             # C1-C3 can settle into a slowly modulated state instead of a fixed amplitude (e.g. C2 at
             # 2.9 Hz, gain 0.7, F0 = 2 N: +-1.5 % with a 5 s period, also at 4 kHz control, so not a sampling
-            # effect); the stationary verdict of twin.frf takes those, and the cap flags what is left.
+            # effect); the stationary verdict of twin.engine.stepped_sine takes those, and the cap flags what is left.
             semi_active = self.controller in _SEMI_ACTIVE
             criterion = (SteadyStateCriterion(max_dwell=60.0, stationary_blocks=5) if semi_active
                          else SteadyStateCriterion(max_dwell=300.0))
@@ -128,7 +128,7 @@ class FrfJob:
         object.__setattr__(self, "fmin", low if self.fmin is None else self.fmin)
         object.__setattr__(self, "fmax", high if self.fmax is None else self.fmax)
         frequency_grid(self.fmin, self.fmax, self.df)  # validates the grid
-        for name in ("fmin", "fmax"):  # the band the control tick resolves (twin.parameters)
+        for name in ("fmin", "fmax"):  # the band the control tick resolves (twin.plant.parameters)
             require_excitation_frequency(name, getattr(self, name), self.settings.control_period)
         _check_grid_points(self.fmin, self.fmax, self.df)
 
@@ -195,8 +195,8 @@ def make_plant(job: FrfJob):
     """Returns the plant (MuJoCo twin or modal model) with the job's controller and damper."""
     locked = job.controller == "none"
     controller = make_controller(job)
-    if job.damper == "mr":  # the experiments' chain: force tracking, sensors, MR damper (twin.experiment)
-        from twin.experiment import make_mr_plant
+    if job.damper == "mr":  # the experiments' chain: force tracking, sensors, MR damper (twin.studies.experiment)
+        from twin.studies.experiment import make_mr_plant
 
         if job.plant != "twin":
             raise ParameterError(f"plant = {job.plant!r} is out of range with damper = 'mr'; allowed: twin")
@@ -204,7 +204,7 @@ def make_plant(job: FrfJob):
     damper = DAMPER_MODELS[job.damper](residual_force=job.residual_force)
     if job.plant == "modal":
         return modal.ModalPlant(job.bridge_parameters, job.device, job.settings, controller, damper, locked=locked)
-    from twin.simulation import TwinPlant
+    from twin.engine.simulation import TwinPlant
 
     return TwinPlant(job.bridge_parameters, job.device, job.shaker, job.settings, controller, damper, locked=locked)
 
@@ -221,7 +221,7 @@ def _sweep_segment(job: FrfJob, frequencies: np.ndarray, progress: bool = False)
     for f in frequencies:
         point, records = point_at(plant, f, job.force_amplitude, job.criterion, stiffness)
         if job.damper == "mr":  # eq. (28) from the measured signals, as in the experiments
-            from twin.experiment import measured_point
+            from twin.studies.experiment import measured_point
 
             point = measured_point(point, records, stiffness, job.shaker.shaking_mass)
         points.append(point)
@@ -246,20 +246,19 @@ ENGINES = ("auto", "batch", "plant")
 def run_frf(job: FrfJob, engine: str = "auto", progress: bool = True) -> FrfResult:
     """Returns the stepped-sine FRF of the job, its interior maxima refined.
 
-    Engines: 'batch' (:mod:`twin.batch`: every point a task of its own ('predicted'), or the grid split into
+    Engines: 'batch' (:mod:`twin.engine.batch`: every point a task of its own ('predicted'), or the grid split into
     contiguous segments, each from rest ('warm'), all stepped together by mujoco.batch on ``workers``
     threads; MuJoCo twin with the ideal damper only),
     'plant' (TwinPlant or ModalPlant; with ``workers > 1`` the grid is split into contiguous segments
     swept in parallel processes, each warm-started along its own segment from rest, and the peaks are
     then refined from the state saved at the grid maximum, or in rounds of predicted points), 'auto'
-    (batch where it can run and the grid has at least ``twin.batch.WORTHWHILE_SLOTS`` points ('predicted'),
+    (batch where it can run and the grid has at least ``twin.engine.batch.WORTHWHILE_SLOTS`` points ('predicted'),
     or for C1-C3 where it gives that many segments of 8 points ('warm'); else plant).
     ``progress`` shows a bar per sweep on a terminal.
     """
     if engine not in ENGINES:
         raise ParameterError(f"engine = {engine!r} is unknown; allowed: {', '.join(ENGINES)}")
-    from twin import batch
-
+    from twin.engine import batch
     # 'warm' on the batch engine splits a curve into segments that each start from rest: measured on an idle
     # 2-core machine (2026-12-13, default 241-point sweeps) passive 25.0 s on two processes against 43.1 s
     # batched, C2 57.4 s against 56.9 s; so 'auto' batches 'warm' curves only for the semi-active laws.
@@ -271,7 +270,7 @@ def run_frf(job: FrfJob, engine: str = "auto", progress: bool = True) -> FrfResu
                       and batch.default_segments(len(job.frequencies), 1) >= batch.WORTHWHILE_SLOTS)
     if engine == "batch" or (engine == "auto" and worthwhile and batch.supports(job)):
         return batch.run_batch([job], nthread=job.workers, progress=progress)[0]
-    # one BLAS thread, as the batch engine (twin.batch): the plants' small matrix products gain nothing from
+    # one BLAS thread, as the batch engine (twin.engine.batch): the plants' small matrix products gain nothing from
     # OpenBLAS's threads, which compete with the other processes for the cores
     with threadpool_limits(limits=1, user_api="blas"):
         return _run_frf_on_plants(job, progress)
@@ -358,7 +357,7 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
 
 def write_frf(job: FrfJob, out: Path) -> dict:
     """Runs the FRF job and writes frf.csv, frf.png and summary.json into ``out`` (atomically)."""
-    from twin.plots import plot_frf
+    from twin.outputs.plots import plot_frf
 
     check_output_folder(out, "frf")  # before computing: a folder that holds a user's files is refused
     start = time.perf_counter()

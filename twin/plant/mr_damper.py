@@ -1,9 +1,9 @@
 """The real MR damper of the prototype: current driver, magnetic hysteresis, Dahl friction, viscous part.
 
-Same interface as :class:`twin.dampers.IdealDamper` (``reset()``, ``force(command, stroke,
+Same interface as :class:`twin.plant.dampers.IdealDamper` (``reset()``, ``force(command, stroke,
 stroke_velocity)``), but the command is a **current** [A] and the force follows from the damper's own
 physics instead of tracking the request exactly. Forces and strokes are at the MR-STMD mass (the
-rotational damper's torque divided by the lever arm L = 45/40 = 1.125 m, see ``twin.parameters``);
+rotational damper's torque divided by the lever arm L = 45/40 = 1.125 m, see ``twin.plant.parameters``);
 the force is positive against the relative motion (SPEC §8), so it dissipates where f xdot_d > 0.
 
 Chain, evaluated once per control tick of length h (1 ms):
@@ -55,7 +55,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from twin.parameters import ParameterError, require_finite
+from twin.plant.parameters import ParameterError, require_finite
 
 __all__ = ["MrDamperParameters", "MrDamper"]
 
@@ -146,7 +146,7 @@ class MrDamper:
 
     name = "mr"
     command_kind = "current"
-    #: The dataclass whose fields a scenario's [damper] table may set (``twin.scenarios``).
+    #: The dataclass whose fields a scenario's [damper] table may set (``twin.plant.scenarios``).
     parameters_class = MrDamperParameters
 
     def __init__(self, parameters: MrDamperParameters | None = None, *, sample_period: float = 1e-3,

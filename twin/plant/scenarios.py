@@ -1,7 +1,7 @@
 """Scenario files: one TOML file says which bridge, MR-STMD, damper, excitation and controller to run.
 
 A scenario is parsed with :mod:`tomllib` and validated on load: an unknown key, a wrong type or an
-out-of-range value raises :class:`twin.parameters.ParameterError` with one line naming the dotted key
+out-of-range value raises :class:`twin.plant.parameters.ParameterError` with one line naming the dotted key
 and the allowed values (the command line turns it into exit code 2). Sections (all optional but
 ``excitation``; the schema is :data:`SCHEMA`)::
 
@@ -13,8 +13,8 @@ and the allowed values (the command line turns it into exit code 2). Sections (a
                   (massless, the paper's 2-DOF; prototype, the assumed rotor on its hinge), ..., travel (the
                   stroke a run may reach; beyond it the run ends with an error), rated_force (bounds the
                   residual force F0 of [damper] and [controller])
-    [damper]      model (twin.dampers.DAMPER_MODELS) and that model's constructor arguments
-    [sensors]     ranges and noise levels of twin.sensors.SensorParameters; with this table, or with a
+    [damper]      model (twin.plant.dampers.DAMPER_MODELS) and that model's constructor arguments
+    [sensors]     ranges and noise levels of twin.plant.sensors.SensorParameters; with this table, or with a
                   current-driven damper (model = "mr"), the controller sees the sensors, not the true state
     [shaker]      preset (prototype, wolgograd), shaking_mass, centering_frequency, ...
     [excitation]  type (harmonic, stepped_sine, chirp, frequency_drift, free_decay, force_history)
@@ -46,8 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
-from twin import excitation as excitations
-from twin.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, is_classical_tmd, require_no_residual_force,
+from twin.plant import excitation as excitations
+from twin.plant.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, is_classical_tmd, require_no_residual_force,
                              BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, FULL_SCALE_BRIDGES, SHAKER_PRESETS,
                              ROTOR_MODELS, TMD_PRESETS, WOLGOGRAD_SETTINGS, BridgeParameters, ParameterError,
                              SimulationSettings,
@@ -113,7 +113,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "rated_force": _number("N", 0, 1e9),
     },
     "damper": {"model": Field("choice", choices=(), default="ideal")},  # + the model's constructor arguments
-    "sensors": {},  # the fields of twin.sensors.SensorParameters (added in _section_fields)
+    "sensors": {},  # the fields of twin.plant.sensors.SensorParameters (added in _section_fields)
     "shaker": {
         "preset": Field("choice", choices=tuple(SHAKER_PRESETS), default="prototype"),
         "shaking_mass": _number("kg", 0, 1e8),
@@ -123,11 +123,11 @@ SCHEMA: dict[str, dict[str, Field]] = {
     "excitation": {
         "type": Field("choice", choices=EXCITATION_TYPES),
         "amplitude_n": _number("N", 0, 1e9, strict=False, default=DEFAULT_FORCE_AMPLITUDE),
-        "frequency_hz": _number("Hz"),  # the range depends on the control tick: twin.excitation checks it
+        "frequency_hz": _number("Hz"),  # the range depends on the control tick: twin.plant.excitation checks it
         "frequencies_hz": Field("numbers", "Hz"),
         "dwell_s": _number("s", 0, 1e5),
-        "start_hz": _number("Hz"),  # the range depends on the control tick: twin.excitation checks it
-        "end_hz": _number("Hz"),  # the range depends on the control tick: twin.excitation checks it
+        "start_hz": _number("Hz"),  # the range depends on the control tick: twin.plant.excitation checks it
+        "end_hz": _number("Hz"),  # the range depends on the control tick: twin.plant.excitation checks it
         "sweep_duration_s": _number("s", 0, 1e5),
         "start_time_s": _number("s", 0, 1e5, strict=False, default=0.0),
         "times_s": Field("numbers", "s"),
@@ -179,7 +179,7 @@ def _scenario_dir():
 
 
 def _damper_models() -> dict:
-    from twin.dampers import DAMPER_MODELS
+    from twin.plant.dampers import DAMPER_MODELS
 
     return DAMPER_MODELS
 
@@ -242,10 +242,10 @@ def _damper_fields(model: str) -> dict[str, Field]:
 
 
 def _sensor_fields() -> dict[str, Field]:
-    """Returns the keys of [sensors]: the fields of :class:`twin.sensors.SensorParameters` (ranges, noise)."""
-    from twin.sensors import SensorParameters
+    """Returns the keys of [sensors]: the fields of :class:`twin.plant.sensors.SensorParameters` (ranges, noise)."""
+    from twin.plant.sensors import SensorParameters
 
-    from twin.sensors import VELOCITY_ESTIMATORS
+    from twin.plant.sensors import VELOCITY_ESTIMATORS
 
     return {f.name: (Field("choice", choices=VELOCITY_ESTIMATORS) if f.name == "velocity_estimator"
                      else _number("", 0, 1e12, strict=False)) for f in dataclasses.fields(SensorParameters)}
@@ -545,7 +545,7 @@ def load_scenario(name_or_path: str | Path, overrides: dict | None = None) -> Sc
 
 
 def make_excitation(scenario: Scenario):
-    """Returns the :mod:`twin.excitation` object of the scenario's [excitation] table."""
+    """Returns the :mod:`twin.plant.excitation` object of the scenario's [excitation] table."""
     e = scenario.excitation
     kind, amplitude = e["type"], e.get("amplitude_n", DEFAULT_FORCE_AMPLITUDE)
     tick = {"control_period": scenario.settings.control_period}  # the highest frequency it resolves
@@ -606,12 +606,12 @@ def make_damper(scenario: Scenario):
 
 
 def make_sensors(scenario: Scenario):
-    """Returns the sensor model (LVDT, load cell, laser, accelerometer with seeded noise, ``twin.sensors``)
+    """Returns the sensor model (LVDT, load cell, laser, accelerometer with seeded noise, ``twin.plant.sensors``)
     when the scenario has a [sensors] table or a current-driven damper (the experiments' chain), else None
     (the controller sees the true signals)."""
     if not scenario.sensors and getattr(_damper_models()[scenario.damper], "command_kind", "force") != "current":
         return None
-    from twin.sensors import SensorParameters, SensorSuite
+    from twin.plant.sensors import SensorParameters, SensorSuite
 
     return SensorSuite(SensorParameters(**scenario.sensors), sample_period=scenario.settings.control_period,
                        seed=scenario.seed)
@@ -649,14 +649,14 @@ def build_plant(scenario: Scenario, *, energy: bool = False, controller=None, da
     feed-forward, load-cell feedback, demagnetising pulse) and the sensors of :func:`make_sensors` sit
     between the twin and the controller, as in ``twin frf --damper mr``.
     """
-    from twin.simulation import TwinPlant
+    from twin.engine.simulation import TwinPlant
 
     damper = damper if damper is not None else make_damper(scenario)
     if controller is None:
         controller = make_controller(scenario)
         if getattr(damper, "command_kind", "force") == "current":
             from controllers.force_tracking import ForceTrackingController
-            from twin.experiment import TRACKING_RESIDUAL_FORCE, bingham_model
+            from twin.studies.experiment import TRACKING_RESIDUAL_FORCE, bingham_model
 
             controller = ForceTrackingController(controller, bingham_model(),
                                                  sample_period=scenario.settings.control_period,

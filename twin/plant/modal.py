@@ -27,8 +27,8 @@ import numpy as np
 from scipy.linalg import expm
 
 from controllers.measurements import Measurements
-from twin.parameters import BridgeParameters, SimulationSettings, TmdParameters, require_finite
-from twin.simulation import Record, SimulationError, check_travel
+from twin.plant.parameters import BridgeParameters, SimulationSettings, TmdParameters, require_finite
+from twin.engine.simulation import Record, SimulationError, check_travel
 
 __all__ = ["modal_matrices", "frequency_response", "amplitude_ratio", "sampled_amplitude_ratio",
            "zero_order_hold_transition", "sampled_steady_response", "ModalPlant"]
@@ -111,8 +111,8 @@ def sampled_steady_response(mass, damping, stiffness, omega: float, force_amplit
     so Z = (exp(i omega h) I - A)^-1 B (1, i).
 
     Args:
-      mass, damping, stiffness: of :func:`twin.modal.modal_matrices` (2 DOF, or 1 DOF locked).
-      transition: optional (Phi, gamma) of :func:`twin.modal.zero_order_hold_transition` for this omega
+      mass, damping, stiffness: of :func:`twin.plant.modal.modal_matrices` (2 DOF, or 1 DOF locked).
+      transition: optional (Phi, gamma) of :func:`twin.plant.modal.zero_order_hold_transition` for this omega
         and a unit force amplitude (to reuse it).
     """
     n = mass.shape[0]
@@ -149,7 +149,7 @@ class ModalPlant:
     """Time integration of the modal model under the same controller and damper objects as the twin.
 
     The interface (``reset``, ``run``, ``snapshot``, ``restore``) is that of
-    :class:`twin.simulation.TwinPlant`; the disturbing force is applied directly to the deck.
+    :class:`twin.engine.simulation.TwinPlant`; the disturbing force is applied directly to the deck.
     """
 
     def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, settings: SimulationSettings,
@@ -173,10 +173,10 @@ class ModalPlant:
         self.last_damper_force = 0.0
 
     def start_in_steady_state(self, frequency_hz: float, force_amplitude: float) -> bool:
-        """Resets into the steady state predicted at ``frequency_hz`` (twin.steady_start, exact here for the
+        """Resets into the steady state predicted at ``frequency_hz`` (twin.plant.steady_start, exact here for the
         locked and passive cases), the controller seeded (C1-C3); returns False, at rest, where there is no
         prediction (a damper other than the ideal one, a controller without one)."""
-        from twin.steady_start import plant_steady_start
+        from twin.plant.steady_start import plant_steady_start
 
         self.reset()
         start = plant_steady_start(self, frequency_hz, force_amplitude)
