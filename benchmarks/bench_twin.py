@@ -39,7 +39,8 @@ from mujoco import batch as mujoco_batch  # noqa: E402
 
 from twin.engine.batch import run_batch  # noqa: E402
 from twin.engine.stepped_sine import SteadyStateCriterion  # noqa: E402
-from twin.engine.jobs import FrfJob, available_workers, make_plant, run_frf  # noqa: E402
+from twin.engine.jobs import FrfJob, available_workers, run_frf
+from twin.engine.factory import make_plant
 from twin.plant.parameters import TmdParameters  # noqa: E402
 
 

@@ -26,7 +26,8 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 import numpy as np  # noqa: E402
 
 from twin.engine.stepped_sine import SteadyStateCriterion, block_duration, steady_state_point  # noqa: E402
-from twin.engine.jobs import FrfJob, make_plant  # noqa: E402
+from twin.engine.jobs import FrfJob
+from twin.engine.factory import make_plant
 
 
 def long_dwell(plant, frequency, force_amplitude, duration=300.0, tail=250.0):

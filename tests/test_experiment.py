@@ -8,9 +8,11 @@ import pytest
 from controllers import PassiveViscous
 from twin.plant import modal
 from twin.cli import main
-from twin.studies.experiment import eq28_ratio, make_mr_plant
+from twin.engine.measured import eq28_ratio, make_mr_plant
 from twin.engine.stepped_sine import SteadyStateCriterion
-from twin.engine.jobs import FrfJob, make_controller, write_frf
+from twin.engine.jobs import FrfJob
+from twin.engine.factory import make_controller
+from twin.studies.frf import write_frf
 from twin.plant.parameters import ShakerParameters, SimulationSettings, TmdParameters, bridge_preset, den_hartog_damping
 from twin.plant.sensors import SensorParameters
 
@@ -114,7 +116,7 @@ def test_experiment_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
 
 
 def test_mr_damper_only_on_the_mujoco_twin():
-    from twin.engine.jobs import make_plant
+    from twin.engine.factory import make_plant
     from twin.plant.parameters import ParameterError
 
     with pytest.raises(ParameterError, match="plant"):

@@ -11,6 +11,7 @@ from twin.plant import modal
 from twin.plant.dampers import IdealDamper
 from twin.engine.stepped_sine import SteadyStateCriterion, frequency_grid, stepped_sine
 from twin.plant.parameters import BRIDGE_PRESETS, SimulationSettings, TmdParameters, den_hartog_damping
+from twin.engine import modal_plant
 
 NOMINAL = BRIDGE_PRESETS["nominal"]
 TMD = TmdParameters()
@@ -68,7 +69,7 @@ def test_sampled_closed_form_tends_to_the_continuous_one_as_the_hold_shrinks():
 
 
 def test_modal_plant_reproduces_the_sampled_closed_form():
-    plant = modal.ModalPlant(NOMINAL, TMD, SimulationSettings(), PassiveViscous(C2), IdealDamper())
+    plant = modal_plant.ModalPlant(NOMINAL, TMD, SimulationSettings(), PassiveViscous(C2), IdealDamper())
     f = np.array([2.9, 3.0, 3.12, 3.25, 3.4])
     result = stepped_sine(plant, f, 100.0, NOMINAL.modal_stiffness, SteadyStateCriterion(tolerance=1e-5, min_dwell=30),
                           refine_peaks=False)
@@ -77,7 +78,7 @@ def test_modal_plant_reproduces_the_sampled_closed_form():
 
 
 def test_modal_plant_with_continuous_damping_is_exact():
-    plant = modal.ModalPlant(NOMINAL, TMD, SimulationSettings(), NoControl(), IdealDamper(), passive_damping=C2)
+    plant = modal_plant.ModalPlant(NOMINAL, TMD, SimulationSettings(), NoControl(), IdealDamper(), passive_damping=C2)
     f = np.array([3.0, 3.2])  # 5 s windows of whole periods at 1 kHz sampling
     result = stepped_sine(plant, f, 100.0, NOMINAL.modal_stiffness, SteadyStateCriterion(tolerance=1e-6, min_dwell=40),
                           refine_peaks=False)
@@ -86,7 +87,7 @@ def test_modal_plant_with_continuous_damping_is_exact():
 
 
 def test_locked_peak_is_found_by_the_refinement():
-    plant = modal.ModalPlant(NOMINAL, TMD, SimulationSettings(), NoControl(), IdealDamper(), locked=True)
+    plant = modal_plant.ModalPlant(NOMINAL, TMD, SimulationSettings(), NoControl(), IdealDamper(), locked=True)
     result = stepped_sine(plant, frequency_grid(3.06, 3.18, 0.02), 100.0, NOMINAL.modal_stiffness)
     m_locked = NOMINAL.modal_mass + TMD.block_mass
     zeta = NOMINAL.damping_ratio * math.sqrt(NOMINAL.modal_mass / m_locked)  # c1 is kept, the mass grows

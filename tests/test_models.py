@@ -157,7 +157,8 @@ def test_prototype_rotor_follows_the_cantilever_and_its_frf_is_the_coupled_modal
     from dataclasses import replace
 
     from twin.engine.stepped_sine import SteadyStateCriterion, predicted_point
-    from twin.engine.jobs import FrfJob, make_plant
+    from twin.engine.jobs import FrfJob
+    from twin.engine.factory import make_plant
     from twin.plant.parameters import den_hartog_damping
 
     tmd = TmdParameters(rotor_model="prototype")

@@ -11,6 +11,7 @@ import pytest
 
 from twin.cli import main
 from twin.plant.parameters import ParameterError, check_workers, max_workers
+from twin.plant import record
 
 ROOT = Path(__file__).resolve().parents[1]
 HARMONIC = '[excitation]\ntype = "harmonic"\nfrequency_hz = 3.0\n'
@@ -138,7 +139,7 @@ def test_the_twin_ends_at_the_first_warning_and_records_it():
 
     scenario = parse_scenario(tomllib.loads(WARNS))
     before = simulation._WARNING_COUNT[0]
-    with pytest.raises(simulation.SimulationError, match="MuJoCo warned at t = 0.020 s: mjWARN_BADQACC x1"):
+    with pytest.raises(record.SimulationError, match="MuJoCo warned at t = 0.020 s: mjWARN_BADQACC x1"):
         run_scenario(scenario)
     assert simulation._WARNING_COUNT[0] == before + 1  # one warning: the loop stopped at it
     assert "Nan, Inf or huge value in QACC" in simulation.mujoco_warnings()[-1]

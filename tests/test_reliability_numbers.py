@@ -79,8 +79,9 @@ def test_inside_the_travel_the_stroke_scales_linearly_and_beyond_it_the_run_ends
     """Within the travel the twin is linear (the stroke doubles with Fw); 4600 N on the nominal bridge (a
     740 mm stroke before) ends with one line naming the time and the stroke, in the MuJoCo twin and in the
     modal plant."""
-    from twin.engine.jobs import FrfJob, make_plant
-    from twin.engine.simulation import SimulationError
+    from twin.engine.jobs import FrfJob
+    from twin.engine.factory import make_plant
+    from twin.plant.record import SimulationError
 
     strokes = []
     for force in (230.0, 460.0):
@@ -100,7 +101,7 @@ def test_inside_the_travel_the_stroke_scales_linearly_and_beyond_it_the_run_ends
 
 def test_a_sweep_point_beyond_the_travel_is_nan_with_the_error_in_every_engine(tmp_path):
     from twin.engine.jobs import FrfJob, run_frf
-    from twin.engine.simulation import SimulationError
+    from twin.plant.record import SimulationError
     from twin.studies.sweep import frf_point
 
     job = FrfJob(force_amplitude=1500.0, fmin=2.9, fmax=3.1, df=0.1)
@@ -115,7 +116,7 @@ def test_the_travel_is_a_scenario_key_and_scaled_for_the_full_scale_preset():
     from twin.plant.parameters import PROTOTYPE_TRAVEL, WOLGOGRAD_LENGTH_SCALE, WOLGOGRAD_TMD, TmdParameters
     from twin.studies.run import run_scenario
     from twin.plant.scenarios import load_scenario
-    from twin.engine.simulation import SimulationError
+    from twin.plant.record import SimulationError
 
     assert TmdParameters().travel == PROTOTYPE_TRAVEL == 0.11
     assert WOLGOGRAD_TMD.travel == pytest.approx(0.11 * WOLGOGRAD_LENGTH_SCALE) and WOLGOGRAD_TMD.travel > 0.2

@@ -9,9 +9,10 @@ import pytest
 import twin.plant.parameters as parameters
 from twin.plant import dampers
 from twin.studies.run import run_scenario
-from twin.plant.scenarios import build_plant, list_scenarios, load_scenario, parse_scenario
+from twin.engine.factory import build_plant
+from twin.plant.scenarios import list_scenarios, load_scenario, parse_scenario
 from twin.plant.parameters import ParameterError, den_hartog_damping
-from twin.engine.simulation import SimulationError
+from twin.plant.record import SimulationError
 
 BUILT_INS = [name for name, _ in list_scenarios()]
 
@@ -212,7 +213,8 @@ def test_the_real_mr_damper_runs_through_force_tracking_and_sensors():
     the damper's force stays within its yield force plus its viscous part (it saturates, SPEC §1)."""
     from controllers.force_tracking import ForceTrackingController
     from twin.plant.mr_damper import MrDamper
-    from twin.plant.scenarios import build_plant, make_excitation
+    from twin.engine.factory import build_plant
+    from twin.plant.scenarios import make_excitation
 
     scenario = load_scenario("c2_mr_damper", {"duration_s": 3.0, "outputs.measure_from_s": 0.0})
     plant = build_plant(scenario)

@@ -5,7 +5,8 @@ import math
 import pytest
 
 from twin.engine.stepped_sine import steady_state_point
-from twin.engine.jobs import FrfJob, make_plant
+from twin.engine.jobs import FrfJob
+from twin.engine.factory import make_plant
 
 
 def steady(job, frequency):

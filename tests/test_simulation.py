@@ -6,7 +6,8 @@ import pytest
 from controllers import NoControl, PassiveViscous
 from twin.plant.dampers import IdealDamper
 from twin.plant.parameters import BRIDGE_PRESETS, BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters, den_hartog_damping
-from twin.engine.simulation import SimulationError, TwinPlant
+from twin.plant.record import SimulationError
+from twin.engine.simulation import TwinPlant
 
 
 class ConstantPlusViscous:

@@ -11,7 +11,8 @@ import pytest
 from controllers.closed_forms import desired_stiffness
 from twin.engine.stepped_sine import (REFINEMENT_TOLERANCE_HZ, FrfPoint, SteadyStateCriterion, _amplitude, block_duration,
                       refine_in_rounds, stepped_sine)
-from twin.engine.jobs import FrfJob, make_controller, make_plant
+from twin.engine.jobs import FrfJob
+from twin.engine.factory import make_controller, make_plant
 from twin.plant.modal import modal_matrices, sampled_steady_response
 from twin.plant.steady_start import predict_steady_state
 

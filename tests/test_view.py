@@ -66,7 +66,7 @@ def test_replayed_poses_equal_mujocos_own_kinematics_of_the_run(run, model):
     the plant's own MjData has it after the run; the rotor, which has no hinge in the plant (rotor_model
     'reflected'), is turned by x_d / L, the rigid cantilever's angle."""
     motion, record, _ = run
-    from twin.engine.jobs import make_plant
+    from twin.engine.factory import make_plant
 
     plant = make_plant(DEFAULT_SCENARIO.job)
     last = Motion(time=motion.time[-1:], qpos={k: v[-1:] for k, v in motion.qpos.items()},

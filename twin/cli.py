@@ -13,11 +13,17 @@ import sys
 from pathlib import Path
 
 from twin.studies.experiment import add_experiment_parser
-from twin.plant.parameters import BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError
+from twin.plant.parameters import BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError, TmdParameters
 from twin.engine.processes import terminating, termination_as_interrupt
 from twin.studies.run import add_run_parser, add_scenarios_parser
 from twin.studies.sweep import add_sweep_parser
 from twin.outputs.view import add_view_parser
+from twin.engine.jobs import FrfJob, available_workers, require_frf_grid
+from twin.studies.frf import write_frf
+from twin.studies.validation import run_validation
+from twin.studies.paper import PaperRun, run_paper
+from twin.plant.record import SimulationError
+from twin.engine.simulation import record_mujoco_warnings
 
 __all__ = ["OneLineParser", "main"]
 
@@ -72,9 +78,6 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _frf(args) -> int:
-    from twin.engine.jobs import FrfJob, available_workers, require_frf_grid, write_frf
-    from twin.plant.parameters import TmdParameters
-
     job = FrfJob(bridge=args.bridge, controller=args.controller, damping_gain=args.damping_gain,
                  tmd=TmdParameters(rotor_model=args.rotor_model),
                  force_amplitude=args.force_amplitude, residual_force=args.residual_force, damper=args.damper,
@@ -90,16 +93,11 @@ def _frf(args) -> int:
 
 
 def _validate(args) -> int:
-    from twin.studies.validation import run_validation
-
     ok = run_validation(Path(args.out), df=args.df, workers=args.workers)
     return 0 if ok else 1
 
 
 def _paper(args) -> int:
-    from twin.engine.jobs import available_workers
-    from twin.studies.paper import PaperRun, run_paper
-
     run = PaperRun(quick=args.quick, force_amplitude=args.force_amplitude, df=args.df,
                    frequency_source=args.frequency_source,
                    workers=args.workers if args.workers is not None else available_workers())
@@ -152,8 +150,6 @@ def main(argv=None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:  # named by the subcommand that got them (argparse names the top-level parser)
         parser.commands.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
-    from twin.engine.simulation import SimulationError, record_mujoco_warnings
-
     record_mujoco_warnings()  # MuJoCo's warnings end the run as a SimulationError; none printed or logged
     # SIGTERM and SIGHUP end every command as Ctrl-C does (same cleanup), with exit code 128 + signum.
     with termination_as_interrupt() as received:

@@ -5,7 +5,7 @@ in dm_control's conventions (``reset()`` / ``step(action)`` return a ``TimeStep`
 is a ``BoundedArray``; ``observation_spec()`` an ``OrderedDict`` of ``Array`` specs; the episode ends
 at a time limit with ``discount = 1``, a truncation, and the step after the last one starts a new
 episode). The plant is the MuJoCo twin (:class:`twin.engine.simulation.TwinPlant`, unchanged) or the modal
-simplification (:class:`twin.plant.modal.ModalPlant`) with the shaker's harmonic disturbing force
+simplification (:class:`twin.engine.modal_plant.ModalPlant`) with the shaker's harmonic disturbing force
 Fw sin(omega t) on the deck.
 
 **One environment step = ``control_decimation`` control ticks** (1 ms each by default,
@@ -82,11 +82,15 @@ import numpy as np
 from dm_env import specs
 
 from controllers.measurements import Measurements
-from twin.plant import modal
 from twin.plant.dampers import DAMPER_MODELS
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, ParameterError, ShakerParameters, SimulationSettings,
                              TmdParameters, bridge_preset, default_frequency_range,
                              require_excitation_frequency, require_finite, require_residual_force)
+from twin.engine import modal_plant
+from twin.plant.scenarios import make_excitation, load_scenario
+from twin.engine.factory import build_plant
+from twin.engine.simulation import TwinPlant
+import mujoco
 
 __all__ = ["HeldCommand", "MrStmdEnv", "make", "OBSERVATION_UNITS", "PLANTS"]
 
@@ -140,8 +144,6 @@ class MrStmdEnv(dm_env.Environment):
                                  "allowed: integer 1 to 10000")
         self.scenario, self.excitation = scenario, None
         if scenario is not None:
-            from twin.plant.scenarios import make_excitation
-
             if plant != "twin":
                 raise ParameterError(f"plant = {plant!r} is out of range with a scenario; allowed: twin")
             if scenario.locked:
@@ -199,15 +201,11 @@ class MrStmdEnv(dm_env.Environment):
         self.damper = damper_class(**parameters)
         self.controller = HeldCommand()
         if scenario is not None:
-            from twin.plant.scenarios import build_plant
-
             self.plant = build_plant(scenario, controller=self.controller, damper=self.damper)
         elif plant == "twin":
-            from twin.engine.simulation import TwinPlant
-
             self.plant = TwinPlant(self.bridge, tmd, shaker, settings, self.controller, self.damper)
         else:
-            self.plant = modal.ModalPlant(self.bridge, tmd, settings, self.controller, self.damper)
+            self.plant = modal_plant.ModalPlant(self.bridge, tmd, settings, self.controller, self.damper)
         self.plant_name = plant
         self._action_spec = specs.BoundedArray((1,), np.float64, np.full(1, float(bounds[0])), np.full(1, float(bounds[1])),
                                                name="damper_current" if self.action_unit == "A" else "damper_force")
@@ -284,8 +282,6 @@ class MrStmdEnv(dm_env.Environment):
         plant = self.plant
         omega = 2 * math.pi * self.episode_frequency_hz
         if self.plant_name == "twin":
-            import mujoco
-
             # mj_step1 computes positions, velocities and sensors from the current state without
             # advancing it; the plant's next mj_step1 recomputes the same values, so the trajectory is
             # unchanged. (The sensors read after mj_step2 would be one step stale.)
@@ -343,8 +339,6 @@ def make(*, bridge: str = "nominal", damper: str = "ideal", residual_force: floa
       overrides: dotted-key overrides of the scenario (``{"controller.damping_gain": 0.7}``, ...).
     """
     if scenario is not None and not hasattr(scenario, "excitation"):
-        from twin.plant.scenarios import load_scenario
-
         scenario = load_scenario(scenario, overrides)
     elif scenario is not None and overrides:
         scenario = scenario.override(overrides)

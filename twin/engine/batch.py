@@ -45,13 +45,17 @@ from scipy.optimize import minimize_scalar
 from threadpoolctl import threadpool_limits
 
 from controllers.vectorised import VectorisedController
-from twin.engine.stepped_sine import (REFINEMENT_POINTS, REFINEMENT_TOLERANCE_HZ, FrfPoint, FrfResult, _amplitude, block_duration,
-                      block_verdict, refinement_frequencies, window_point)
+from twin.engine.stepped_sine import (REFINEMENT_POINTS, REFINEMENT_TOLERANCE_HZ, FrfPoint, FrfResult, _amplitude,
+                                      block_duration, block_verdict, refinement_frequencies, window_point,
+                                      interior_maxima)
 from twin.plant.model import build_model, set_steady_state
 from twin.plant.parameters import PASSIVE_CONTROLLERS, ParameterError
 from twin.engine.processes import worker_pool
-from twin.engine.simulation import SimulationError, check_travel, record_mujoco_warnings
+from twin.plant.record import SimulationError, check_travel
+from twin.engine.simulation import record_mujoco_warnings
 from twin.plant.steady_start import predict_steady_state
+from twin.engine.factory import make_controller
+from tqdm import tqdm
 
 __all__ = ["supports", "run_batch", "BatchTask", "DEFAULT_SLOTS", "WORTHWHILE_SLOTS", "default_segments"]
 
@@ -72,8 +76,6 @@ _PREDICTION_MARGIN = 0.05
 def supports(job) -> bool:
     """Whether the batch engine can run this FrfJob (MuJoCo twin, ideal damper, control at every step,
     a controller :class:`VectorisedController` runs)."""
-    from twin.engine.jobs import make_controller
-
     return (job.plant == "twin" and job.damper == "ideal" and job.settings.substeps == 1
             and VectorisedController.supports(make_controller(job)))
 
@@ -219,8 +221,6 @@ def _refinement(curve: _Curve, index: int, tolerance: float = 2e-4):
 def _prediction(job, frequency_hz: float):
     """Returns the predicted steady state of ``job`` at ``frequency_hz`` (as TwinPlant.start_in_steady_state),
     or None where there is none."""
-    from twin.engine.jobs import make_controller
-
     return predict_steady_state(job.bridge_parameters, job.device, make_controller(job), frequency_hz=frequency_hz,
                                 force_amplitude=job.force_amplitude, residual_force=job.residual_force,
                                 control_period=job.settings.control_period, locked=job.controller == "none")
@@ -283,8 +283,6 @@ class _Engine:
 
     def run(self, tasks: deque) -> None:
         """Runs every task of the queue (tasks may append more) to completion."""
-        from twin.engine.jobs import make_controller
-
         n = min(self.slots, len(tasks))
         first = tasks[0][0]
         built = self.built(first)
@@ -582,8 +580,6 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
 
 
 def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistics):
-    from twin.engine.jobs import interior_maxima
-
     curves = [_Curve(job, _label(job), job.frequencies) for job in jobs]
     predictions = iter(_grid_predictions([c for c in curves if c.job.start == "predicted"], nthread))
     tasks = deque()
@@ -689,8 +685,6 @@ def _with_completion(curve: _Curve, generator, tasks: deque, interior_maxima):
 
 def _progress_bars(curves):
     """One tqdm bar per curve, on stderr; tqdm disables them when stderr is not a terminal."""
-    from tqdm import tqdm
-
     bars = []
     for position, curve in enumerate(curves):
         curve.bar = tqdm(total=len(curve.frequencies), desc=curve.label, position=position, leave=True,

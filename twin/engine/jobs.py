@@ -2,29 +2,30 @@
 
 from __future__ import annotations
 
-import time
-from dataclasses import asdict, dataclass, replace
-from pathlib import Path
+from dataclasses import dataclass, replace
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from controllers import NoControl, PassiveViscous, c1, c2, c3
+from controllers import c1, c2, c3
 from twin.plant import modal
 from twin.plant.dampers import DAMPER_MODELS
-from twin.engine.stepped_sine import (CSV_COLUMNS, STARTS, FrfResult, SteadyStateCriterion, frequency_grid, predicted_point,
+from twin.engine.stepped_sine import (STARTS, interior_maxima, FrfResult, SteadyStateCriterion, frequency_grid, predicted_point,
                       refine_in_rounds, steady_state_point)
 from twin.engine.stepped_sine import _refine as refine_peak
-from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
-from twin.plant.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, DEFAULT_FORCE_AMPLITUDE, is_classical_tmd,
+from twin.plant.parameters import (CONTROLLERS, DEFAULT_FORCE_AMPLITUDE, is_classical_tmd,
                              require_no_residual_force, ParameterError, ShakerParameters, SimulationSettings,
                              TmdParameters, available_workers, bridge_preset, check_workers,
                              default_frequency_range, den_hartog_damping, require_excitation_frequency,
                              require_finite, require_residual_force)
+from twin.engine.factory import make_plant
 from twin.engine.processes import worker_pool
+from twin.engine.measured import measured_point
+from tqdm import tqdm
+from twin.engine import batch
 
 __all__ = ["CONTROLLERS", "PLANTS", "FREQUENCY_SOURCES", "FrfJob", "MIN_FRF_POINTS", "require_frf_grid",
-           "make_controller", "make_plant", "run_frf", "write_frf", "ENGINES", "available_workers", "MAX_GRID_POINTS"]
+           "run_frf", "closed_form_references", "ENGINES", "available_workers", "MAX_GRID_POINTS"]
 
 PLANTS = ("twin", "modal")
 FREQUENCY_SOURCES = ("zero_crossings", "known")
@@ -175,40 +176,6 @@ def require_frf_grid(job: FrfJob) -> None:
                              f"{len(job.frequencies)})")
 
 
-def make_controller(job: FrfJob):
-    """Returns the job's controller. C1-C3 are designed for the nominal bridge (k1, mu = m2/m1, omega1)
-    and adapt to the actual frequency through their estimate of it; they assume the damper's F0."""
-    if job.controller == "none" or job.classical:  # the classical TMD: its oil damper is part of job.device
-        return NoControl()
-    if job.controller in PASSIVE_CONTROLLERS:
-        return PassiveViscous(job.passive_damping)
-    nominal = bridge_preset("nominal")
-    return _SEMI_ACTIVE[job.controller](
-        damping_gain=job.damping_gain, primary_stiffness=nominal.modal_stiffness,
-        nominal_mass_ratio=job.tmd.moving_mass / nominal.modal_mass,
-        bridge_angular_frequency=nominal.angular_frequency, tmd_mass=job.tmd.moving_mass,
-        spring_stiffness=job.tmd.spring_stiffness, residual_force=job.residual_force,
-        sample_period=job.settings.control_period, frequency_source=job.frequency_source)
-
-
-def make_plant(job: FrfJob):
-    """Returns the plant (MuJoCo twin or modal model) with the job's controller and damper."""
-    locked = job.controller == "none"
-    controller = make_controller(job)
-    if job.damper == "mr":  # the experiments' chain: force tracking, sensors, MR damper (twin.studies.experiment)
-        from twin.studies.experiment import make_mr_plant
-
-        if job.plant != "twin":
-            raise ParameterError(f"plant = {job.plant!r} is out of range with damper = 'mr'; allowed: twin")
-        return make_mr_plant(job.bridge_parameters, job.device, job.shaker, job.settings, controller, locked=locked)
-    damper = DAMPER_MODELS[job.damper](residual_force=job.residual_force)
-    if job.plant == "modal":
-        return modal.ModalPlant(job.bridge_parameters, job.device, job.settings, controller, damper, locked=locked)
-    from twin.engine.simulation import TwinPlant
-
-    return TwinPlant(job.bridge_parameters, job.device, job.shaker, job.settings, controller, damper, locked=locked)
-
-
 def _sweep_segment(job: FrfJob, frequencies: np.ndarray, progress: bool = False):
     """Runs a contiguous part of the grid ('warm': from rest, each point from the previous one; 'predicted':
     each point from its predicted steady state); returns its points and the plant state after each."""
@@ -221,8 +188,6 @@ def _sweep_segment(job: FrfJob, frequencies: np.ndarray, progress: bool = False)
     for f in frequencies:
         point, records = point_at(plant, f, job.force_amplitude, job.criterion, stiffness)
         if job.damper == "mr":  # eq. (28) from the measured signals, as in the experiments
-            from twin.studies.experiment import measured_point
-
             point = measured_point(point, records, stiffness, job.shaker.shaking_mass)
         points.append(point)
         snapshots.append(plant.snapshot())
@@ -235,8 +200,6 @@ def _sweep_segment(job: FrfJob, frequencies: np.ndarray, progress: bool = False)
 
 def _progress_bar(job: FrfJob, total: int):
     """A tqdm bar for one sweep on stderr; tqdm keeps it silent when stderr is not a terminal."""
-    from tqdm import tqdm
-
     return tqdm(total=total, desc=f"{job.controller} {job.bridge}", unit="pt", disable=None, dynamic_ncols=True)
 
 
@@ -258,7 +221,6 @@ def run_frf(job: FrfJob, engine: str = "auto", progress: bool = True) -> FrfResu
     """
     if engine not in ENGINES:
         raise ParameterError(f"engine = {engine!r} is unknown; allowed: {', '.join(ENGINES)}")
-    from twin.engine import batch
     # 'warm' on the batch engine splits a curve into segments that each start from rest: measured on an idle
     # 2-core machine (2026-12-13, default 241-point sweeps) passive 25.0 s on two processes against 43.1 s
     # batched, C2 57.4 s against 56.9 s; so 'auto' batches 'warm' curves only for the semi-active laws.
@@ -303,12 +265,6 @@ def _run_frf_on_plants(job: FrfJob, progress: bool) -> FrfResult:
     return result
 
 
-def interior_maxima(values: np.ndarray, count: int) -> list[int]:
-    """Returns the indices of the ``count`` highest interior local maxima of a grid curve."""
-    indices = [i for i in range(1, len(values) - 1) if values[i] > values[i - 1] and values[i] >= values[i + 1]]
-    return sorted(sorted(indices, key=lambda i: values[i], reverse=True)[:count])
-
-
 def closed_form_references(job: FrfJob, frequencies: np.ndarray):
     """Returns the thin reference curves of the FRF figure: bridge with locked MR-STMD and the exact
     passive TMD (1.0 c2, continuous damper force)."""
@@ -321,59 +277,3 @@ def closed_form_references(job: FrfJob, frequencies: np.ndarray):
          modal.amplitude_ratio(dense, bridge, tmd, passive_damping=den_hartog_damping(tmd)),
          {"color": "k", "ls": "--"}),
     ]
-
-
-def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
-    """Returns the JSON summary of an FRF run: every parameter, the maximum, timings and versions."""
-    maximum = result.maximum
-    bridge = job.bridge_parameters
-    rated_force = job.tmd.rated_force  # the device's (40 N for the prototype)
-    job_dict = asdict(job)
-    return {
-        "job": job_dict,
-        "bridge_parameters": asdict(bridge) | {"natural_frequency_hz": bridge.natural_frequency,
-                                               "modal_damping_n_s_per_m": bridge.modal_damping},
-        "passive_damping_n_s_per_m": job.passive_damping if job.controller in PASSIVE_CONTROLLERS else 0.0,
-        "passive_damper": ("viscous, continuous (classical TMD)" if job.classical else
-                           "emulated by the damper at each control tick" if job.controller in PASSIVE_CONTROLLERS
-                           else None),
-        "den_hartog_damping_c2_n_s_per_m": den_hartog_damping(job.tmd),
-        "force_amplitude_n": job.force_amplitude,
-        "max_amplitude_ratio": maximum.amplitude_ratio,
-        "frequency_at_max_hz": maximum.frequency_hz,
-        "max_amplitude_ratio_definition": "sqrt(2) rms of x1 over the 5 s window, times k1 / Fw (eq. 27); "
-                                          "refined by a bounded search around each interior grid maximum",
-        "peaks": [asdict(p) for p in result.peaks],
-        "grid_points": len(result.points),
-        "steady_points": int(sum(p.steady for p in result.points)),
-        "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
-        "damper_force_exceeds_rated_40_n": bool(result.column("damper_force_peak_n").max() > rated_force),
-        "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
-        "simulated_time_s": float(result.column("dwell_s").sum()),
-        "wall_time_s": wall_time,
-        "versions": package_versions(),
-    }
-
-
-def write_frf(job: FrfJob, out: Path) -> dict:
-    """Runs the FRF job and writes frf.csv, frf.png and summary.json into ``out`` (atomically)."""
-    from twin.outputs.plots import plot_frf
-
-    check_output_folder(out, "frf")  # before computing: a folder that holds a user's files is refused
-    start = time.perf_counter()
-    result = run_frf(job)
-    wall = time.perf_counter() - start
-    summary = summarize(job, result, wall)
-    with atomic_directory(out, "frf") as staging:
-        write_csv(staging / "frf.csv", result.rows(), CSV_COLUMNS)
-        passive = "classical" if job.classical else "emulated"
-        label = {"none": "MR-STMD locked", "passive": f"passive TMD {job.damping_gain:g} c2 ({passive})",
-                 "passive_emulated": f"passive TMD {job.damping_gain:g} c2 (emulated)"}.get(
-            job.controller, f"{job.controller}, damping gain {job.damping_gain:g}")
-        rotor = "" if job.tmd.rotor_model == "massless" else f", {job.tmd.rotor_model} rotor"
-        title = (f"{job.bridge} bridge, {label}, {job.damper} damper, F0 = {job.residual_force:g} N, "
-                 f"Fw = {job.force_amplitude:g} N ({job.plant}{rotor})")
-        plot_frf(staging / "frf.png", result, title, closed_form_references(job, job.frequencies))
-        write_json(staging / "summary.json", summary)
-    return summary
-

@@ -22,6 +22,8 @@ import sys
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import resource_tracker
+import ctypes
 
 __all__ = ["TERMINATION_SIGNALS", "Terminated", "termination_as_interrupt", "terminating", "worker_pool",
            "stop_pool", "die_with_parent"]
@@ -87,8 +89,6 @@ def _set_parent_death_signal() -> None:
     """Linux: asks the kernel to SIGKILL this process when its parent (the thread that forked it) ends."""
     if not sys.platform.startswith("linux"):
         return
-    import ctypes
-
     try:
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
@@ -147,8 +147,6 @@ def _start_resource_tracker() -> None:
     It ignores SIGINT and SIGTERM itself but not SIGHUP: a closed terminal (SIGHUP to the whole process
     group) would kill it, and the one relaunched in its place prints a traceback for every semaphore it
     is asked to forget. It still ends by itself once every process holding its pipe has ended."""
-    from multiprocessing import resource_tracker
-
     if not hasattr(signal, "SIGHUP") or threading.current_thread() is not threading.main_thread():
         return
     previous = signal.signal(signal.SIGHUP, signal.SIG_IGN)  # inherited through fork and exec

@@ -16,47 +16,19 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from controllers.measurements import Measurements
 from twin.plant.model import BuiltModel, build_model, set_steady_state
+from twin.plant.record import Record, SimulationError, check_divergence, check_travel, empty_record
 from twin.plant.parameters import (BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters,
                              require_finite)
+from twin.plant.steady_start import plant_steady_start
 
-__all__ = ["SimulationError", "Record", "TwinPlant", "DIVERGENCE_LIMIT", "check_travel", "record_mujoco_warnings",
+__all__ = ["TwinPlant", "record_mujoco_warnings",
            "mujoco_warnings"]
-
-# A stroke or deck displacement beyond this is no longer a vibration of the prototype (the LVDT reads
-# +-25 mm): the run is reported as diverged rather than continued. The default of
-# SimulationSettings.divergence_limit, which a full-scale bridge raises.
-DIVERGENCE_LIMIT = 1.0  # m
-
-
-class SimulationError(RuntimeError):
-    """The simulation became unstable or diverged, or left the range the model stands for."""
-
-
-def check_travel(time, stroke, travel: float, where: str = "") -> None:
-    """Raises SimulationError (one line naming the time and the stroke) at the first sample whose stroke
-    |x_d| leaves the MR-STMD's travel (``TmdParameters.travel``); NaN is left to the divergence check.
-
-    Args:
-      time: sample times [s] (an array like ``stroke``), or a callable index -> time.
-      stroke: x_d [m].
-      travel: [m].
-      where: context after 'the MR-STMD left its travel', e.g. ' at 3.1 Hz'.
-    """
-    outside = np.abs(stroke) > travel
-    if outside.any():
-        k = int(np.argmax(outside))
-        t = time(k) if callable(time) else time[k]
-        raise SimulationError(f"the MR-STMD left its travel{where} at t = {t:.3f} s: |stroke x_d| = "
-                              f"{abs(stroke[k]):.6g} m exceeds tmd.travel = {travel:.6g} m (the range of the "
-                              "linear springs; the device has no modelled end stop)")
-
 
 # MuJoCo's warnings in this process, recorded by _record_warning instead of printed: [count], and the
 # latest messages. The stepping loops end a run at the first warning of their own MjData (its counters,
@@ -84,35 +56,6 @@ def record_mujoco_warnings() -> None:
 def mujoco_warnings() -> list[str]:
     """Returns the latest MuJoCo warning messages recorded in this process (at most 10)."""
     return list(_WARNING_MESSAGES)
-
-
-@dataclass
-class Record:
-    """Signals of one run, sampled at every physics step (SI units).
-
-    Attributes:
-      time: [s] at the start of each step.
-      deck_displacement: x1 [m].
-      stroke: x_d [m].
-      stroke_velocity: xdot_d [m/s].
-      damper_force: f_act [N] held over the step, plus a classical TMD's oil damper force c xdot_d.
-      disturbing_force: force of the shaker on the deck [N] held over the step.
-      deck_velocity: x1dot [m/s].
-      energy: total mechanical energy of the twin (only when built with energy=True) [J], else None.
-    """
-
-    time: np.ndarray
-    deck_displacement: np.ndarray
-    stroke: np.ndarray
-    stroke_velocity: np.ndarray
-    damper_force: np.ndarray
-    disturbing_force: np.ndarray
-    deck_velocity: np.ndarray
-    energy: np.ndarray | None = None
-
-
-def _empty_record(n: int, energy: bool) -> Record:
-    return Record(*(np.empty(n) for _ in range(7)), energy=np.empty(n) if energy else None)
 
 
 class TwinPlant:
@@ -167,8 +110,6 @@ class TwinPlant:
         deck, stroke, rotor and the running shaker at phase 0, the controller seeded (C1-C3). Returns False,
         leaving the twin at rest as after :meth:`reset`, where there is no prediction (a damper other than
         the ideal one, sensors, a modal-mass schedule, a controller without one)."""
-        from twin.plant.steady_start import plant_steady_start
-
         self.reset()
         if self.sensors is not None or self.modal_mass_schedule is not None:
             return False
@@ -287,7 +228,7 @@ class TwinPlant:
         velocity; the deck receives minus the drive."""
         m, d, b = self.model, self.data, self.built
         h = m.opt.timestep
-        rec = _empty_record(n, self.energy)
+        rec = empty_record(n, self.energy)
         t_log, x1_log, xd_log, vd_log = rec.time, rec.deck_displacement, rec.stroke, rec.stroke_velocity
         f_log, fw_log, v1_log, e_log = rec.damper_force, rec.disturbing_force, rec.deck_velocity, rec.energy
 
@@ -382,12 +323,8 @@ class TwinPlant:
     def _check(self, rec: Record, warned_at: float | None = None) -> None:
         """Raises SimulationError if the run diverged or MuJoCo warned, naming the time and the cause
         (``warned_at``: the start of the step at which MuJoCo first warned, as in its message)."""
-        for name, signal in (("deck displacement x1", rec.deck_displacement), ("stroke x_d", rec.stroke)):
-            bad = ~np.isfinite(signal) | (np.abs(signal) > self.settings.divergence_limit)
-            if bad.any():
-                k = int(np.argmax(bad))
-                raise SimulationError(f"the run diverged at t = {rec.time[k]:.3f} s: |{name}| = {abs(signal[k]):.3g} m "
-                                      f"exceeds {self.settings.divergence_limit:g} m")
+        check_divergence(rec.time, {"deck displacement x1": rec.deck_displacement, "stroke x_d": rec.stroke},
+                         self.settings.divergence_limit)
         if not self.data.warning.number.any():  # the list below costs 1 ms: only when there is a warning
             return
         warnings = [(mujoco.mjtWarning(i).name, w.number) for i, w in enumerate(self.data.warning) if w.number > 0]

@@ -1,7 +1,7 @@
 """Stepped-sine frequency response functions (eq. 27), for any plant with the twin's interface.
 
 A plant has ``reset()``, ``run(frequency_hz, force_amplitude, duration) -> Record``, ``snapshot()`` and
-``restore(snapshot)``; :class:`twin.engine.simulation.TwinPlant` and :class:`twin.plant.modal.ModalPlant` both do.
+``restore(snapshot)``; :class:`twin.engine.simulation.TwinPlant` and :class:`twin.engine.modal_plant.ModalPlant` both do.
 
 Where each frequency starts (``start``):
 
@@ -395,3 +395,9 @@ def _refine(plant, snapshot, low, high, force_amplitude, stiffness, criterion, t
 
     minimize_scalar(negative_ratio, bounds=(low, high), method="bounded", options={"xatol": tolerance})
     return max(evaluated.values(), key=lambda p: p.amplitude_ratio)
+
+
+def interior_maxima(values: np.ndarray, count: int) -> list[int]:
+    """Returns the indices of the ``count`` highest interior local maxima of a grid curve."""
+    indices = [i for i in range(1, len(values) - 1) if values[i] > values[i - 1] and values[i] >= values[i + 1]]
+    return sorted(sorted(indices, key=lambda i: values[i], reverse=True)[:count])

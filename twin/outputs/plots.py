@@ -193,7 +193,7 @@ def plot_time_histories(path: Path, time, deck_displacement, stroke, title: str)
 
     Args:
       path: PNG file.
-      time: [s]; deck_displacement: x1 [m]; stroke: x_d [m] (e.g. from a :class:`twin.engine.simulation.Record`).
+      time: [s]; deck_displacement: x1 [m]; stroke: x_d [m] (e.g. from a :class:`twin.plant.record.Record`).
       title: figure title (says what ran).
     """
     with plt.rc_context(STYLE):

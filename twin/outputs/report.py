@@ -20,7 +20,11 @@ from dataclasses import fields, replace
 from pathlib import Path
 
 from twin.engine.stepped_sine import FrfPoint, FrfResult
+from twin.engine.jobs import FrfJob, closed_form_references
+from twin.outputs import view
 from twin.outputs.files import atomic_write_text
+from twin.plant.parameters import (ShakerParameters, SimulationSettings, TmdParameters, as_dict, bridge_preset,
+                                   den_hartog_damping)
 
 __all__ = ["write_report", "read_curve", "CAPTIONS"]
 
@@ -80,8 +84,7 @@ def _key(controller, beta, f0, fw) -> str:
 
 
 def _frf_references_figure(folder: Path, force_amplitude: float) -> bool:
-    from twin.engine.jobs import FrfJob, closed_form_references
-    from twin.outputs.plots import plot_frf
+    from twin.outputs.plots import plot_frf  # matplotlib: loaded only when a figure is drawn
 
     c2, passive = (folder / "curves" / curve_file(_key(*k, force_amplitude)) for k in (("C2", 0.7, 2.0),
                                                                                         ("passive", 1.0, 0.0)))
@@ -103,7 +106,6 @@ def _frf_references_figure(folder: Path, force_amplitude: float) -> bool:
 
 def _run_figures(folder: Path, force_amplitude: float, duration: float) -> str:
     """Runs the default view scenario; writes animation.html and its figures; returns its description."""
-    from twin.outputs.files import view
     from twin.outputs.plots import plot_force_displacement, plot_force_tracking, plot_time_histories
 
     scenario = view.DEFAULT_SCENARIO
@@ -139,9 +141,6 @@ def _number(value, digits: int = 4) -> str:
 
 
 def _parameters() -> list[list[str]]:
-    from twin.plant.parameters import (ShakerParameters, SimulationSettings, TmdParameters, as_dict, bridge_preset,
-                                 den_hartog_damping)
-
     bridge, tmd = bridge_preset("nominal"), TmdParameters()
     rows = []
     for group, values in as_dict(bridge, tmd, ShakerParameters(), SimulationSettings()).items():

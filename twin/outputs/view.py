@@ -49,6 +49,12 @@ import numpy as np
 from twin.outputs.files import atomic_write_text, check_output_file
 from twin.plant.parameters import ParameterError, require_excitation_frequency, require_finite
 from twin.engine.processes import termination_as_interrupt
+from twin.engine.jobs import FrfJob
+from twin.engine.factory import make_plant, build_plant
+from twin.plant.scenarios import list_scenarios, load_scenario, check_steps, make_excitation
+from twin.plant.model import SCENE_XML, build_spec
+from twin.plant.record import Record
+import base64
 
 __all__ = ["DEFAULT_MAGNIFICATION", "DEFAULT_FRAME_RATE", "ARROW_LENGTH_PER_NEWTON", "ViewScenario",
            "DEFAULT_SCENARIO", "Motion", "Shape", "TwinScene", "FramePoses", "scene_model", "compile_scene",
@@ -116,8 +122,6 @@ class ViewScenario:
     @property
     def job(self):
         """Returns the plant's configuration as a :class:`twin.engine.jobs.FrfJob` (validates every field)."""
-        from twin.engine.jobs import FrfJob
-
         return FrfJob(bridge=self.bridge, controller=self.controller, damping_gain=self.damping_gain,
                       residual_force=self.residual_force, damper=self.damper, force_amplitude=self.force_amplitude,
                       frequency_source=self.frequency_source, plant="twin", refined_peaks=0)
@@ -129,8 +133,6 @@ class ViewScenario:
 
     def make_plant(self):
         """Returns the TwinPlant at rest."""
-        from twin.engine.jobs import make_plant
-
         return make_plant(self.job)
 
     def start(self, plant) -> None:
@@ -163,8 +165,6 @@ def resolve_scenario(name: str | None):
     """
     if name in (None, "default"):
         return DEFAULT_SCENARIO
-    from twin.plant.scenarios import list_scenarios, load_scenario
-
     if not Path(name).is_file() and name not in {n for n, _ in list_scenarios()}:
         raise ParameterError(f"scenario = {name!r} is neither a built-in nor a file; allowed: default, "
                              f"{', '.join(n for n, _ in list_scenarios())}, or the path of a .toml file")
@@ -188,8 +188,6 @@ class FileScenario:
         if self.duration is None:
             object.__setattr__(self, "duration", self.scenario.duration)
         require_finite("duration", self.duration, "s", minimum=0, maximum=600)
-        from twin.plant.scenarios import check_steps
-
         check_steps(self.duration, self.scenario.settings.timestep, "duration")
 
     @property
@@ -207,8 +205,6 @@ class FileScenario:
 
     def make_plant(self):
         """Returns the scenario's TwinPlant at rest, with its excitation."""
-        from twin.plant.scenarios import build_plant, make_excitation
-
         plant = build_plant(self.scenario)
         plant.view_excitation = make_excitation(self.scenario)
         return plant
@@ -378,8 +374,6 @@ def scene_model(bridge, tmd, shaker, settings) -> mujoco.MjModel:
     """Returns the compiled ``models/scene.xml`` with the given parameters (as the plant's model), its rotor
     on its hinge (the prototype rotor's kinematics) whatever the plant's ``rotor_model``, so that the
     cantilever can be drawn turning."""
-    from twin.plant.model import SCENE_XML, build_spec
-
     with _quiet_empty_prefix():
         return compile_scene(build_spec(bridge, replace(tmd, rotor_model="prototype"), shaker, settings,
                                         path=SCENE_XML))
@@ -533,8 +527,6 @@ class CommandLog:
 
 
 def _concatenate(records):
-    from twin.engine.simulation import Record
-
     energy = None if records[0].energy is None else np.concatenate([r.energy for r in records])
     names = ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force", "disturbing_force",
              "deck_velocity")
@@ -546,7 +538,7 @@ def simulate_motion(scenario: ViewScenario, frame_rate: float = DEFAULT_FRAME_RA
 
     Returns:
       (motion, record, commands): the :class:`Motion` (qpos of every plant joint and f_act at each frame,
-      the first frame at rest), the whole :class:`twin.engine.simulation.Record` at the physics rate, and the
+      the first frame at rest), the whole :class:`twin.plant.record.Record` at the physics rate, and the
       :class:`CommandLog` of the controller's commands at the control rate.
     """
     require_finite("frame_rate", frame_rate, "1/s", minimum=0, maximum=1000)
@@ -741,8 +733,6 @@ def static_page(commands: list[bytes], title: str, caption_text: str) -> str:
     a track on a mesh's material then binds to a placeholder and fails. Here every command is
     decoded and handled synchronously, in the order it was sent.
     """
-    import base64
-
     import meshcat
 
     script = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text(encoding="utf-8")

@@ -11,7 +11,7 @@ where f is the damper force (+f on the deck, -f on the mass, SPEC §8). With the
 (m_b = m2, no J, no m_bar) these are exactly SPEC §8's equations. Two uses:
 
 * closed-form FRFs (bridge alone, MR-STMD locked, passive TMD): :func:`frequency_response`;
-* :class:`ModalPlant`, a time integration of the same equations that accepts the same controller
+* :class:`twin.engine.modal_plant.ModalPlant`, a time integration of the same equations that accepts the same controller
   and damper objects as the MuJoCo twin, for validating the twin. It is exact for a damper force held
   over each control tick (zero-order hold) and a continuous sinusoidal excitation: the state is
   augmented with the excitation's oscillator (sin, cos) and propagated by the matrix exponential
@@ -20,18 +20,13 @@ where f is the damper force (+f on the deck, -f on the mass, SPEC §8). With the
 
 from __future__ import annotations
 
-import copy
-import math
-
 import numpy as np
 from scipy.linalg import expm
 
-from controllers.measurements import Measurements
-from twin.plant.parameters import BridgeParameters, SimulationSettings, TmdParameters, require_finite
-from twin.engine.simulation import Record, SimulationError, check_travel
+from twin.plant.parameters import BridgeParameters, TmdParameters
 
 __all__ = ["modal_matrices", "frequency_response", "amplitude_ratio", "sampled_amplitude_ratio",
-           "zero_order_hold_transition", "sampled_steady_response", "ModalPlant"]
+           "zero_order_hold_transition", "sampled_steady_response"]
 
 
 def modal_matrices(bridge: BridgeParameters, tmd: TmdParameters | None, *, passive_damping: float = 0.0,
@@ -143,103 +138,3 @@ def sampled_amplitude_ratio(frequency_hz, bridge: BridgeParameters, tmd: TmdPara
                                           feedback_damping=passive_damping)[0]) * bridge.modal_stiffness
               for f in np.atleast_1d(np.asarray(frequency_hz, dtype=float))]
     return np.array(ratios) if np.ndim(frequency_hz) else ratios[0]
-
-
-class ModalPlant:
-    """Time integration of the modal model under the same controller and damper objects as the twin.
-
-    The interface (``reset``, ``run``, ``snapshot``, ``restore``) is that of
-    :class:`twin.engine.simulation.TwinPlant`; the disturbing force is applied directly to the deck.
-    """
-
-    def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, settings: SimulationSettings,
-                 controller, damper, *, locked: bool = False, passive_damping: float = 0.0):
-        self.bridge, self.tmd, self.settings = bridge, tmd, settings
-        self.controller, self.damper, self.locked = controller, damper, locked
-        self.mass, self.damping, self.stiffness = modal_matrices(
-            bridge, tmd, passive_damping=passive_damping, locked=locked)
-        self.ndof = self.mass.shape[0]
-        self.measurements = Measurements()
-        self._discrete = {}
-        self.reset()
-
-    def reset(self) -> None:
-        """Returns the model to rest with the excitation's phase at zero."""
-        self.state = np.zeros(2 * self.ndof + 2)
-        self.state[2 * self.ndof + 1] = 1.0  # (sin, cos) of the phase
-        self.time = 0.0
-        self.controller.reset()
-        self.damper.reset()
-        self.last_damper_force = 0.0
-
-    def start_in_steady_state(self, frequency_hz: float, force_amplitude: float) -> bool:
-        """Resets into the steady state predicted at ``frequency_hz`` (twin.plant.steady_start, exact here for the
-        locked and passive cases), the controller seeded (C1-C3); returns False, at rest, where there is no
-        prediction (a damper other than the ideal one, a controller without one)."""
-        from twin.plant.steady_start import plant_steady_start
-
-        self.reset()
-        start = plant_steady_start(self, frequency_hz, force_amplitude)
-        if start is None:
-            return False
-        if self.ndof == 2:
-            self.state[:4] = start.deck.imag, start.stroke.imag, start.deck_velocity.imag, start.stroke_velocity.imag
-        else:
-            self.state[:2] = start.deck.imag, start.deck_velocity.imag
-        return True
-
-    def snapshot(self):
-        """Returns a copy of the whole state (model, controller, damper) for :meth:`restore`."""
-        return copy.deepcopy((self.state, self.time, self.controller, self.damper, self.last_damper_force))
-
-    def restore(self, snapshot) -> None:
-        """Restores a state taken by :meth:`snapshot`."""
-        self.state, self.time, self.controller, self.damper, self.last_damper_force = copy.deepcopy(snapshot)
-
-    def _transition(self, omega: float, force_amplitude: float):
-        key = (omega, force_amplitude)
-        if key not in self._discrete:
-            self._discrete[key] = zero_order_hold_transition(self.mass, self.damping, self.stiffness, omega,
-                                                             force_amplitude, self.settings.control_period)
-        return self._discrete[key]
-
-    def run(self, frequency_hz: float, force_amplitude: float, duration: float) -> Record:
-        """Runs under Fw sin(phase) from the current state; returns the record at the control rate."""
-        require_finite("frequency", frequency_hz, "Hz", minimum=0)
-        require_finite("force_amplitude", force_amplitude, "N", minimum=0, strict_minimum=False)
-        omega = 2 * math.pi * frequency_hz
-        transition, force_input = self._transition(omega, force_amplitude)
-        h = self.settings.control_period
-        n_steps = int(round(duration / h))
-        z = self.state
-        n = self.ndof
-        rec = Record(*(np.empty(n_steps) for _ in range(7)))
-        meas, controller, damper_force = self.measurements, self.controller, self.damper.force
-        meas.excitation_frequency = omega
-        f_act = self.last_damper_force
-        t0 = self.time
-        # The state's values as Python floats (the same doubles): the controller's and the damper's scalar
-        # arithmetic is several times faster on them than on numpy scalars.
-        time_log, x1_log, xd_log, vd_log, v1_log, f_log, fw_log = (memoryview(a) for a in (
-            rec.time, rec.deck_displacement, rec.stroke, rec.stroke_velocity, rec.deck_velocity, rec.damper_force,
-            rec.disturbing_force))
-        for k in range(n_steps):
-            values = z.tolist()
-            x1, v1 = values[0], values[n]
-            xd, vd = (values[1], values[3]) if n == 2 else (0.0, 0.0)
-            meas.time = t0 + k * h
-            meas.deck_displacement, meas.stroke, meas.stroke_velocity, meas.damper_force = x1, xd, vd, f_act
-            f_act = damper_force(controller(meas), xd, vd) if n == 2 else 0.0
-            time_log[k] = meas.time
-            x1_log[k], xd_log[k], vd_log[k], v1_log[k] = x1, xd, vd, v1
-            f_log[k] = f_act
-            fw_log[k] = force_amplitude * values[2 * n]
-            z = transition @ z + force_input * f_act
-        self.state, self.time, self.last_damper_force = z, t0 + n_steps * h, f_act
-        limit = self.settings.divergence_limit
-        bad = ~np.isfinite(rec.deck_displacement) | (np.abs(rec.deck_displacement) > limit) | (np.abs(rec.stroke) > limit)
-        if bad.any():
-            k = int(np.argmax(bad))
-            raise SimulationError(f"the modal model diverged at t = {rec.time[k]:.3f} s")
-        check_travel(rec.time, rec.stroke, self.tmd.travel, f" at {frequency_hz:g} Hz (modal model)")
-        return rec

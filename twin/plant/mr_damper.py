@@ -56,6 +56,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from twin.plant.parameters import ParameterError, require_finite
+from controllers.force_tracking import BinghamModel
 
 __all__ = ["MrDamperParameters", "MrDamper"]
 
@@ -304,8 +305,6 @@ def identify_bingham(parameters: MrDamperParameters | None = None, *, currents=I
     At 0 A the ascending branch is kept (the pulses of the force tracking keep the damper demagnetised
     there), so F_c(0) is the damper's field-free residual force.
     """
-    from controllers.force_tracking import BinghamModel
-
     def forces_at_peak_velocity(f_hz):
         up = _peak_velocity_forces(currents, f_hz, False)
         down = _peak_velocity_forces(currents, f_hz, True)

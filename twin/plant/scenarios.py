@@ -52,10 +52,13 @@ from twin.plant.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, is_classica
                              ROTOR_MODELS, TMD_PRESETS, WOLGOGRAD_SETTINGS, BridgeParameters, ParameterError,
                              SimulationSettings,
                              den_hartog_damping, require_file_name, require_finite, require_residual_force)
+from twin.plant.dampers import DAMPER_MODELS
+from twin.plant.sensors import SensorParameters, VELOCITY_ESTIMATORS, SensorSuite
+from controllers import NoControl, PassiveViscous, c1, c2, c3
 
 __all__ = ["SCHEMA", "EXCITATION_KEYS", "CONTROLLERS", "Scenario", "load_scenario", "parse_scenario",
            "list_scenarios", "apply_overrides", "check_steps", "MAX_STEPS", "MAX_TEXT", "make_excitation",
-           "scenario_files", "make_controller", "make_damper", "build_plant"]
+           "scenario_files", "make_controller", "make_damper"]
 
 #: The most physics steps of one run (duration / timestep): every step is kept in memory (about 70 bytes).
 MAX_STEPS = 10_000_000
@@ -179,8 +182,6 @@ def _scenario_dir():
 
 
 def _damper_models() -> dict:
-    from twin.plant.dampers import DAMPER_MODELS
-
     return DAMPER_MODELS
 
 
@@ -243,10 +244,6 @@ def _damper_fields(model: str) -> dict[str, Field]:
 
 def _sensor_fields() -> dict[str, Field]:
     """Returns the keys of [sensors]: the fields of :class:`twin.plant.sensors.SensorParameters` (ranges, noise)."""
-    from twin.plant.sensors import SensorParameters
-
-    from twin.plant.sensors import VELOCITY_ESTIMATORS
-
     return {f.name: (Field("choice", choices=VELOCITY_ESTIMATORS) if f.name == "velocity_estimator"
                      else _number("", 0, 1e12, strict=False)) for f in dataclasses.fields(SensorParameters)}
 
@@ -611,8 +608,6 @@ def make_sensors(scenario: Scenario):
     (the controller sees the true signals)."""
     if not scenario.sensors and getattr(_damper_models()[scenario.damper], "command_kind", "force") != "current":
         return None
-    from twin.plant.sensors import SensorParameters, SensorSuite
-
     return SensorSuite(SensorParameters(**scenario.sensors), sample_period=scenario.settings.control_period,
                        seed=scenario.seed)
 
@@ -621,8 +616,6 @@ def make_controller(scenario: Scenario):
     """Returns the controller: 'none' (locked MR-STMD), 'passive' (damping_gain * Den Hartog's c2 for the
     design bridge) or C1-C3 designed for the design bridge (k1, mu = m2/m1, omega1), assuming the residual
     force ``controller.residual_force`` (default: the damper's)."""
-    from controllers import NoControl, PassiveViscous, c1, c2, c3
-
     options = scenario.controller_options
     name, design, tmd = scenario.controller, scenario.design_bridge, scenario.tmd
     if name == "none" or scenario.classical:  # the classical TMD's oil damper is part of scenario.device
@@ -638,30 +631,3 @@ def make_controller(scenario: Scenario):
                spring_stiffness=tmd.spring_stiffness, residual_force=residual,
                sample_period=scenario.settings.control_period,
                frequency_source=options["frequency_source"], **extra)
-
-
-def build_plant(scenario: Scenario, *, energy: bool = False, controller=None, damper=None):
-    """Returns the MuJoCo TwinPlant of the scenario (controller and damper from the scenario unless given),
-    with the modal mass schedule when the bridge has added mass.
-
-    With a current-driven damper (``[damper] model = "mr"``) the scenario's force law is wrapped in the
-    experiments' force tracking (:class:`controllers.force_tracking.ForceTrackingController`: inverse Bingham
-    feed-forward, load-cell feedback, demagnetising pulse) and the sensors of :func:`make_sensors` sit
-    between the twin and the controller, as in ``twin frf --damper mr``.
-    """
-    from twin.engine.simulation import TwinPlant
-
-    damper = damper if damper is not None else make_damper(scenario)
-    if controller is None:
-        controller = make_controller(scenario)
-        if getattr(damper, "command_kind", "force") == "current":
-            from controllers.force_tracking import ForceTrackingController
-            from twin.studies.experiment import TRACKING_RESIDUAL_FORCE, bingham_model
-
-            controller = ForceTrackingController(controller, bingham_model(),
-                                                 sample_period=scenario.settings.control_period,
-                                                 residual_force=TRACKING_RESIDUAL_FORCE)
-    schedule = scenario.modal_mass if scenario.added_mass is not None else None
-    return TwinPlant(scenario.bridge, scenario.device, scenario.shaker, scenario.settings, controller, damper,
-                     locked=scenario.locked, energy=energy, modal_mass_schedule=schedule,
-                     sensors=make_sensors(scenario))

@@ -31,13 +31,13 @@ import copy
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
 from controllers.closed_forms import first_harmonic_coefficients, ideal_damper_cycle
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController
 from twin.plant.modal import modal_matrices, sampled_steady_response, zero_order_hold_transition
 from twin.plant.parameters import BridgeParameters, TmdParameters
+from twin.plant.dampers import IdealDamper
 
 __all__ = ["SteadyStart", "predict_steady_state", "plant_steady_start"]
 
@@ -136,8 +136,6 @@ def plant_steady_start(plant, frequency_hz: float, force_amplitude: float) -> St
     ``settings``, ``locked``) that has just been reset, with its controller seeded (C1-C3,
     ``seed_steady_state``); None, and the controller left as reset, where there is none (a damper other
     than the ideal one, a controller without a prediction). The plant then writes the state itself."""
-    from twin.plant.dampers import IdealDamper
-
     if type(plant.damper) is not IdealDamper:
         return None
     start = predict_steady_state(plant.bridge, plant.tmd, plant.controller, frequency_hz=frequency_hz,

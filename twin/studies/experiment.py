@@ -15,173 +15,26 @@ with stepped frequency and amplitude, and the ideal damper (8) on the same cases
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
-from controllers.force_tracking import ForceTrackingController
-from twin.plant.mr_damper import MrDamper, identify_bingham
-from twin.plant.parameters import DEFAULT_FORCE_AMPLITUDE, check_workers
-from twin.plant.sensors import SensorSuite
-from twin.engine.simulation import Record, TwinPlant
+from controllers.closed_forms import loop_equivalent_damping, loop_equivalent_stiffness
+from controllers.force_tracking import tracking_errors
+from twin.engine.factory import make_plant
+from twin.engine.jobs import FrfJob, available_workers, run_frf
+from twin.engine.measured import TRACKING_RESIDUAL_FORCE, bingham_model
+from twin.engine.processes import worker_pool
+from twin.engine.stepped_sine import CSV_COLUMNS, SteadyStateCriterion
+from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
+from twin.plant.mr_damper import MrDamperParameters
+from twin.plant.parameters import DEFAULT_FORCE_AMPLITUDE, ParameterError, check_workers, require_finite
+from twin.plant.sensors import SensorParameters
 
-__all__ = ["MeasuredRecord", "MeasuredPlant", "make_mr_plant", "measured_point", "eq28_ratio", "TRACKING_RESIDUAL_FORCE",
-           "ExperimentRun", "curve_jobs", "tracking_case", "transient_run", "force_study", "run_experiment",
+__all__ = ["ExperimentRun", "curve_jobs", "tracking_case", "transient_run", "force_study", "run_experiment",
            "add_experiment_parser"]
-
-# F0 the force tracking assumes for its pulse condition: the prototype's 2 N without remanence (SPEC §1).
-TRACKING_RESIDUAL_FORCE = 2.0
-
-_BINGHAM = None
-
-
-def bingham_model():
-    """Returns the inverse model of the force tracking, identified once from the damper model's
-    constant-current loops (``twin.plant.mr_damper.identify_bingham``), as on a test rig before the tests."""
-    global _BINGHAM
-    if _BINGHAM is None:
-        _BINGHAM = identify_bingham()
-    return _BINGHAM
-
-
-@dataclass
-class MeasuredRecord(Record):
-    """A :class:`Record` with the sensors' readings and the force tracking's signals at every step.
-
-    Extra attributes (arrays, SI units): measured_deck_displacement (laser), measured_stroke (LVDT),
-    measured_damper_force (load cell), measured_shaker_acceleration (accelerometer), desired_force
-    f_des, clipped_force f_clip (7), current_command and coil_current [A].
-    """
-
-    measured_deck_displacement: np.ndarray | None = None
-    measured_stroke: np.ndarray | None = None
-    measured_damper_force: np.ndarray | None = None
-    measured_shaker_acceleration: np.ndarray | None = None
-    desired_force: np.ndarray | None = None
-    clipped_force: np.ndarray | None = None
-    current_command: np.ndarray | None = None
-    coil_current: np.ndarray | None = None
-
-
-class _Logged:
-    """Wraps the force tracking controller and the damper to keep, per tick, what the figures show."""
-
-    def __init__(self, controller, damper):
-        self.controller, self.damper = controller, damper
-        self.start()
-
-    def start(self):
-        self.desired, self.clipped, self.command, self.current = [], [], [], []
-
-    def reset(self):
-        self.controller.reset()
-
-    def __call__(self, measurements):
-        command = self.controller(measurements)
-        self.desired.append(self.controller.desired_force)
-        self.clipped.append(self.controller.clipped_force)
-        self.command.append(command)
-        return command
-
-    def force(self, command, stroke, stroke_velocity):
-        f = self.damper.force(command, stroke, stroke_velocity)
-        self.current.append(self.damper.current)
-        return f
-
-    def __getattr__(self, name):
-        if name.startswith("_") or name in ("controller", "damper"):
-            raise AttributeError(name)
-        return getattr(self.controller, name)
-
-
-class MeasuredPlant:
-    """A :class:`TwinPlant` with sensors, force tracking and the MR damper, whose ``run`` returns a
-    :class:`MeasuredRecord`; otherwise the plant interface of ``twin.engine.stepped_sine`` (reset, run, snapshot,
-    restore, controller)."""
-
-    def __init__(self, plant: TwinPlant):
-        self.plant = plant
-
-    @property
-    def controller(self) -> _Logged:
-        """The logged force tracking controller (its law's state is reachable through it)."""
-        return self.plant.controller
-
-    def reset(self):
-        self.plant.reset()
-
-    def snapshot(self):
-        return self.plant.snapshot()
-
-    def restore(self, snapshot):
-        # One deepcopy restores the controller and the damper view together, so they stay linked.
-        self.plant.restore(snapshot)
-
-    def run(self, frequency_hz, force_amplitude, duration) -> MeasuredRecord:
-        sensors, logged = self.plant.sensors, self.plant.controller
-        sensors.start_log()
-        logged.start()
-        rec = self.plant.run(frequency_hz, force_amplitude, duration)
-        log = sensors.take_log()
-        return MeasuredRecord(
-            **{name: getattr(rec, name) for name in Record.__dataclass_fields__},
-            measured_deck_displacement=log["measured_deck_displacement"],
-            measured_stroke=log["measured_stroke"],
-            measured_damper_force=log["measured_damper_force"],
-            measured_shaker_acceleration=log["measured_shaker_acceleration"],
-            desired_force=np.asarray(logged.desired), clipped_force=np.asarray(logged.clipped),
-            current_command=np.asarray(logged.command), coil_current=np.asarray(logged.current))
-
-
-def make_mr_plant(bridge, tmd, shaker, settings, force_law, *, locked: bool = False, seed: int = 0,
-                  sensor_parameters=None, damper_parameters=None, tracking: dict | None = None) -> MeasuredPlant:
-    """Returns the whole experimental chain around the MuJoCo twin (module docstring).
-
-    Args:
-      bridge, tmd, shaker, settings: parameter sets.
-      force_law: the law returning f_des [N] (PassiveViscous, C1-C3).
-      locked: lock the MR-STMD to the deck.
-      seed: the sensors' noise seed.
-      sensor_parameters, damper_parameters: ``SensorParameters`` / ``MrDamperParameters`` (defaults).
-      tracking: keyword arguments for :class:`ForceTrackingController` (defaults otherwise).
-    """
-    period = settings.control_period
-    controller = ForceTrackingController(force_law, bingham_model(), sample_period=period,
-                                         **({"residual_force": TRACKING_RESIDUAL_FORCE} | (tracking or {})))
-    damper = MrDamper(damper_parameters, sample_period=period)
-    logged = _Logged(controller, damper)
-    sensors = SensorSuite(sensor_parameters, sample_period=period, seed=seed)
-    plant = TwinPlant(bridge, tmd, shaker, settings, logged, _DamperView(logged), locked=locked, sensors=sensors)
-    return MeasuredPlant(plant)
-
-
-class _DamperView:
-    """The damper side of :class:`_Logged`, with the damper interface (reset, force)."""
-
-    def __init__(self, logged: _Logged):
-        self.logged = logged
-
-    def reset(self):
-        self.logged.damper.reset()
-
-    def force(self, command, stroke, stroke_velocity):
-        return self.logged.force(command, stroke, stroke_velocity)
-
-
-def eq28_ratio(records, primary_stiffness: float, shaking_mass: float) -> float:
-    """Returns X1/X1static of eq. (28), rms(x1) k1 / (rms(xw'') ms), over the records (measured signals)."""
-    x1 = np.concatenate([r.measured_deck_displacement for r in records])
-    acceleration = np.concatenate([r.measured_shaker_acceleration for r in records])
-    force_rms = math.sqrt(float(np.mean(acceleration**2))) * shaking_mass
-    return math.sqrt(float(np.mean(x1**2))) * primary_stiffness / force_rms if force_rms > 0 else math.nan
-
-
-def measured_point(point, records, primary_stiffness: float, shaking_mass: float):
-    """Returns the FRF point with its amplitude ratio from eq. (28) of the measured window (the
-    eq. (27) value of the true x1 is replaced, as in the experiments)."""
-    point.amplitude_ratio = eq28_ratio(records, primary_stiffness, shaking_mass)
-    return point
-
 
 # ------------------------------------------------------------------------------------------------
 # twin experiment: figures 14-19, the transient, ideal against real damper
@@ -239,8 +92,6 @@ class ExperimentRun:
     frequency_source: str | None = None
 
     def __post_init__(self):
-        from twin.plant.parameters import ParameterError, require_finite
-
         require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=2e3)
         if self.df is not None:
             require_finite("df", self.df, "Hz", minimum=0, maximum=0.5)
@@ -269,8 +120,6 @@ class ExperimentRun:
         """Returns the steady-state criterion of a curve. Quick: 5-10 s per point for C1/C2, and up to
         30 s for the passive TMD, whose sharp peak on a detuned bridge (lightly damped) is still growing
         after 10 s; full: up to 60 s (semi-active) and 300 s (passive), as ``twin frf``."""
-        from twin.engine.stepped_sine import SteadyStateCriterion
-
         if self.quick:
             return SteadyStateCriterion(min_dwell=5.0, max_dwell=30.0 if law == "passive" else 10.0)
         return SteadyStateCriterion(max_dwell=300.0 if law == "passive" else 60.0)
@@ -295,8 +144,6 @@ def curve_jobs(run: ExperimentRun) -> dict:
     compare the damper, not a continuous oil damper against a held force; C1/C2 assume (and the ideal
     damper has) F0 = 2 N.
     """
-    from twin.engine.jobs import FrfJob
-
     jobs = {}
     for bridge in BRIDGES:
         for damper in DAMPERS:
@@ -316,17 +163,11 @@ def _controller(law: str, damper: str) -> str:
 
 
 def _curve(job):
-    import time
-
-    from twin.engine.jobs import run_frf
-
     start = time.perf_counter()
     return run_frf(job), time.perf_counter() - start
 
 
 def _tracking_job(bridge: str, law: str, run: ExperimentRun, damper: str):
-    from twin.engine.jobs import FrfJob
-
     beta = 1.0 if law == "passive" else 0.7
     f0 = 0.0 if (law == "passive" and damper == "ideal") else LAW_RESIDUAL_FORCE
     return FrfJob(bridge=bridge, controller=_controller(law, damper), damping_gain=beta, force_amplitude=run.force_for(bridge),
@@ -341,10 +182,6 @@ def tracking_case(bridge: str, frequency: float, law: str, run: ExperimentRun) -
     (rms, FTE(a), FTE(b); against f_clip and against the ideal damper (8) with F0 = 2 N), the equivalent
     stiffness (17) of the actual and of the desired loop, and the same case with the ideal damper.
     """
-    from controllers.closed_forms import loop_equivalent_damping, loop_equivalent_stiffness
-    from controllers.force_tracking import tracking_errors
-    from twin.engine.jobs import make_plant
-
     out = {"bridge": bridge, "frequency_hz": frequency, "law": law}
     for damper in DAMPERS:
         job = _tracking_job(bridge, law, run, damper)
@@ -389,8 +226,6 @@ def transient_run(law: str, run: ExperimentRun) -> dict:
     """Nominal bridge, damping gain 0.7, real chain: the excitation steps in frequency and amplitude
     (TRANSIENT_STEPS, from rest). Returns the signals (decimated to 100 Hz) and, per step, the deck
     amplitude over the last and the second-to-last 2 s: a growing oscillation shows as a ratio > 1."""
-    from twin.engine.jobs import make_plant
-
     job = _tracking_job("nominal", law, run, "mr")
     plant = make_plant(job)
     plant.reset()
@@ -422,9 +257,6 @@ def _improvement(curve, reference) -> float:
 def summarize(run: ExperimentRun, jobs: dict, curves: dict, tracking: list, transients: dict, wall: float) -> dict:
     """Returns the summary: curve maxima, improvements (real and ideal damper) against the paper's
     measured ones, the claims, the force tracking numbers and the transient's stability."""
-    from twin.plant.mr_damper import MrDamperParameters
-    from twin.plant.sensors import SensorParameters
-
     table = {}
     for key, (result, seconds) in curves.items():
         ratio = result.column("amplitude_ratio")
@@ -568,13 +400,7 @@ def claims_markdown(summary: dict) -> str:
 
 def run_experiment(out, run: ExperimentRun, verbose: bool = True) -> dict:
     """Runs every curve, tracking case and transient, writes figures, CSVs, summary.json and claims.md."""
-    import time
-    from twin.engine.processes import worker_pool
-    from pathlib import Path
-
-    from twin.engine.stepped_sine import CSV_COLUMNS
-    from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
-    from twin.outputs.plots import plot_experiment_frfs, plot_force_tracking_cases, plot_transient
+    from twin.outputs.plots import plot_experiment_frfs, plot_force_tracking_cases, plot_transient  # matplotlib: loaded only when a figure is drawn
 
     check_output_folder(out, "experiment")  # before computing: a folder that holds a user's files is refused
     start = time.perf_counter()
@@ -623,10 +449,6 @@ def add_experiment_parser(commands) -> None:
     """Adds ``twin experiment`` to the command line."""
 
     def handler(args) -> int:
-        from pathlib import Path
-
-        from twin.engine.jobs import available_workers
-
         run = ExperimentRun(quick=args.quick, force_amplitude=args.force_amplitude, df=args.df, seed=args.seed,
                             uniform_force=args.uniform_force, frequency_source=args.frequency_source,
                             workers=args.workers if args.workers is not None else available_workers())
@@ -663,10 +485,6 @@ def force_study(bridge: str, scales, run: ExperimentRun, *, fmin: float, fmax: f
     Returns {scale: {"force_amplitude_n", "passive", "C1", "C2" (maxima), "improvement_C1",
     "improvement_C2", "max_force_C2_n"}}.
     """
-    from dataclasses import replace
-
-    from twin.engine.jobs import FrfJob, run_frf
-
     out = {}
     for scale in scales:
         base = FrfJob(bridge=bridge, force_amplitude=scale * run.force_amplitude, damper="mr",

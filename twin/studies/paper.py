@@ -16,11 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from twin.engine.stepped_sine import CSV_COLUMNS, predicted_point, steady_state_point
-from twin.engine.jobs import FrfJob, make_plant, run_frf
+from twin.engine.jobs import FrfJob, run_frf, FREQUENCY_SOURCES
+from twin.engine.factory import make_plant
+from twin.outputs import paper_report
 from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
 from twin.plant.parameters import DEFAULT_FORCE_AMPLITUDE, ParameterError, check_workers, require_finite
 from twin.engine.processes import worker_pool
 from twin.outputs.report import write_report
+from twin.engine.batch import BatchTask, run_batch, supports
 
 __all__ = ["PaperRun", "curve_jobs", "run_paper"]
 
@@ -56,8 +59,6 @@ class PaperRun:
     progress: bool = True
 
     def __post_init__(self):
-        from twin.engine.jobs import FREQUENCY_SOURCES
-
         require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=1e5)
         if self.frequency_source not in FREQUENCY_SOURCES:
             raise ParameterError(f"frequency_source = {self.frequency_source!r} is unknown; allowed: "
@@ -130,8 +131,6 @@ def _loop(job: FrfJob, frequency: float):
 def _batch_curves_and_loops(jobs: dict, loop_jobs: dict, run: PaperRun):
     """Every curve and loop in one mujoco.batch run (twin.engine.batch) on ``run.workers`` threads. A curve's
     wall time is not its own there (the curves share the batch): it is reported as NaN."""
-    from twin.engine.batch import BatchTask, run_batch
-
     tasks = {key: BatchTask(job, frequency) for key, (job, frequency) in loop_jobs.items()}
     results = run_batch(list(jobs.values()), list(tasks.values()), nthread=run.workers, progress=run.progress)
     curves = {key: (result, float("nan")) for key, result in zip(jobs, results)}
@@ -145,9 +144,6 @@ def _batch_curves_and_loops(jobs: dict, loop_jobs: dict, run: PaperRun):
 
 def run_paper(out: Path, run: PaperRun, verbose: bool = True) -> dict:
     """Runs every curve and loop, writes the figures, the tables and summary.json; returns the summary."""
-    from twin.outputs.files import paper_report
-    from twin.engine.batch import supports
-
     check_output_folder(out, "paper")  # before computing: a folder that holds a user's files is refused
     start = time.perf_counter()
     jobs = curve_jobs(run)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import textwrap
 import time
 import tomllib
 from dataclasses import asdict, dataclass
@@ -19,8 +20,9 @@ import numpy as np
 
 from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_json
 from twin.plant.parameters import ParameterError, den_hartog_damping
-from twin.plant.scenarios import Scenario, build_plant, check_steps, list_scenarios, load_scenario, make_excitation
-from twin.engine.simulation import Record
+from twin.plant.scenarios import Scenario, check_steps, list_scenarios, load_scenario, make_excitation
+from twin.engine.factory import build_plant
+from twin.plant.record import Record, SimulationError
 
 __all__ = ["ScenarioRun", "run_scenario", "measures", "write_run", "plot_time_histories", "add_run_parser",
            "add_scenarios_parser", "TIMESERIES_COLUMNS"]
@@ -59,7 +61,7 @@ def run_scenario(scenario: Scenario, duration: float | None = None) -> ScenarioR
       duration: [s] instead of the scenario's (e.g. a short check).
 
     Raises:
-      twin.engine.simulation.SimulationError: the run diverged (beyond simulation.divergence_limit) or MuJoCo warned.
+      twin.plant.record.SimulationError: the run diverged (beyond simulation.divergence_limit) or MuJoCo warned.
     """
     total = scenario.duration if duration is None else duration
     if duration is not None:
@@ -176,11 +178,9 @@ def write_run(scenario: Scenario, out: Path, duration: float | None = None) -> d
 def plot_time_histories(path: Path, run: ScenarioRun) -> None:
     """Saves the time histories: x1 and x_d; damper and disturbing forces; for a time-varying frequency
     (chirp, drift, stepped sine) the instantaneous amplitude of x1 (its peaks) and the frequencies."""
-    import textwrap
-
     from scipy.signal import find_peaks
 
-    from twin.outputs.plots import STYLE, plt
+    from twin.outputs.plots import STYLE, plt  # matplotlib and scipy.signal: loaded only when a figure is drawn
 
     rec, s = run.record, run.scenario
     varying = bool(np.any(np.isfinite(run.excitation_frequency))) and (
@@ -233,8 +233,6 @@ def _parse_override(text: str) -> tuple[str, object]:
 
 
 def _run(args) -> int:
-    from twin.engine.simulation import SimulationError
-
     overrides = dict(_parse_override(item) for item in args.set or [])
     scenario = load_scenario(args.scenario, overrides)
     if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= 1e5):

@@ -56,8 +56,15 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from twin.plant.parameters import ParameterError, check_workers
+from twin.plant.parameters import (ParameterError, check_workers, bridge_preset, default_frequency_range,
+                                   require_finite, BridgeParameters, DEFAULT_FORCE_AMPLITUDE)
 from twin.engine.processes import terminating, worker_pool
+from twin.engine.jobs import FrfJob, run_frf, available_workers
+from twin.plant.record import SimulationError
+from twin.plant.scenarios import load_scenario, scenario_files, list_scenarios
+from twin.studies.run import measures, run_scenario
+from twin.outputs.files import check_output_folder, atomic_write_text, package_versions, write_manifest, _plain as plain
+from tqdm import tqdm
 
 __all__ = ["SweepDefinition", "SweepError", "TASKS", "BUILTIN_DIR", "builtin_sweeps", "load_sweep",
            "parse_grid_option", "expand", "point_inputs", "point_key", "run_point", "run_sweep", "add_sweep_parser"]
@@ -140,8 +147,6 @@ def _frf_normalize(parameters: dict) -> dict:
 
 def _frf_job(parameters: dict):
     """Returns the (validated) FrfJob of an 'frf' point."""
-    from twin.plant.parameters import bridge_preset, default_frequency_range, require_finite
-
     p = dict(parameters)
     shift, mass = p.pop("frequency_shift", None), p.pop("modal_mass", None)
     min_dwell, max_dwell = p.pop("min_dwell", None), p.pop("max_dwell", None)
@@ -167,8 +172,6 @@ def _frf_job(parameters: dict):
 
 def _with_modal_mass(preset, mass: float | None):
     """Returns the bridge preset with another modal mass m1 [kg] (k1 and zeta1 kept); None: the preset."""
-    from twin.plant.parameters import BridgeParameters
-
     if mass is None:
         return preset
     return BridgeParameters(f"{preset.name}, m1 = {mass:.6g} kg", mass, preset.modal_stiffness, preset.damping_ratio)
@@ -180,9 +183,6 @@ def _modal_mass_job_class():
 
     Built on first use, so that ``import twin.studies.sweep`` (done by the CLI's parser) stays light.
     """
-    from twin.engine.jobs import FrfJob
-    from twin.plant.parameters import bridge_preset
-
     @dataclass(frozen=True)
     class ModalMassFrfJob(FrfJob):
         modal_mass: float | None = None
@@ -200,9 +200,6 @@ def frf_point(parameters: dict) -> dict:
     ``max_amplitude_ratio`` is the highest X1 k1 / Fw of eq. (27) over the band, the interior maxima
     refined; a point whose twin diverges returns NaN measures and the error's text.
     """
-    from twin.engine.jobs import run_frf
-    from twin.engine.simulation import SimulationError
-
     job = _frf_job(parameters)
     bridge = job.bridge_parameters
     try:
@@ -241,8 +238,6 @@ def _scenario_split(parameters: dict) -> tuple[str, dict]:
 def _scenario_validate(parameters: dict) -> dict:
     """Returns the point's parameters (the scenario's file as an absolute path); raises ParameterError
     for an unknown scenario or a bad dotted key, through :func:`twin.plant.scenarios.load_scenario`."""
-    from twin.plant.scenarios import load_scenario
-
     name, overrides = _scenario_split(parameters)
     load_scenario(name, overrides)
     if name.endswith(".toml") or Path(name).is_file():
@@ -254,8 +249,6 @@ def _scenario_inputs(parameters: dict) -> dict:
     """Returns what a scenario point's result depends on besides the code: the resolved scenario (the
     validated data after the point's overrides, defaults filled in) and the SHA-256 of every file it reads
     (a force history's CSV), so that editing the scenario file or its CSV changes the point's key."""
-    from twin.plant.scenarios import load_scenario, scenario_files
-
     name, overrides = _scenario_split(parameters)
     scenario = load_scenario(name, overrides)
     files = {key: hashlib.sha256(path.read_bytes()).hexdigest() for key, path in scenario_files(scenario).items()}
@@ -270,10 +263,6 @@ def scenario_point(parameters: dict) -> dict:
     """Runs one scenario (``twin.studies.run.run_scenario``) with the point's dotted-key overrides; returns
     ``twin.studies.run.measures`` and the bridge's natural frequency at the start; NaN and the error's text
     if the twin diverges."""
-    from twin.studies.run import measures, run_scenario
-    from twin.plant.scenarios import load_scenario
-    from twin.engine.simulation import SimulationError
-
     name, overrides = _scenario_split(parameters)
     scenario = load_scenario(name, overrides)
     frequency = float(scenario.natural_frequency(0.0))
@@ -370,8 +359,6 @@ def load_sweep(name_or_file: str, *, quick: bool = False, grid: list[str] | None
         data = _read_sweep_file(path)
     if data is None or not ({"kind", "grid"} & set(data)):
         # Not a sweep: a scenario (built-in or file), swept over the --grid axes by its dotted keys.
-        from twin.plant.scenarios import list_scenarios
-
         scenarios = [name for name, _ in list_scenarios()]
         if data is None and name_or_file not in scenarios:
             raise ParameterError(f"sweep {name_or_file!r} is unknown; allowed: {', '.join(builtins)}, a scenario "
@@ -600,8 +587,6 @@ def run_sweep(definition: SweepDefinition, out: Path, *, workers: int = 1, sched
     Raises:
       ParameterError: bad workers, a bad point, or a scheduler that does not answer (nothing written).
     """
-    from twin.outputs.files import check_output_folder
-
     start = time.perf_counter()
     if scheduler is None:
         check_workers(workers)
@@ -622,10 +607,6 @@ def run_sweep(definition: SweepDefinition, out: Path, *, workers: int = 1, sched
 def _run_points(definition, out, points, keys, inputs_of, workers, scheduler, client, progress, on_point,
                 start) -> SweepRun:
     """run_sweep once the points are known, the folder checked and the Dask client (or None) connected."""
-    from tqdm import tqdm
-
-    from twin.outputs.files import atomic_write_text, package_versions, write_manifest
-
     folder = out / "points"
     out.mkdir(parents=True, exist_ok=True)
     write_manifest(out, "sweep", ["points", "results.csv", "summary.json", *(
@@ -678,8 +659,6 @@ def _run_points(definition, out, points, keys, inputs_of, workers, scheduler, cl
 
 
 def _plain(value):
-    from twin.outputs.files import _plain as plain
-
     return plain(value)
 
 
@@ -696,7 +675,6 @@ def robustness_figure(out: Path, rows: list) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from twin.plant.parameters import DEFAULT_FORCE_AMPLITUDE
     from twin.outputs.plots import STYLE
 
     curves = {}
@@ -745,8 +723,6 @@ FIGURE_FILES = {"robustness": ("robustness.png",)}
 
 
 def _sweep_command(args) -> int:
-    from twin.engine.jobs import available_workers
-
     definition = load_sweep(args.sweep, quick=args.quick, grid=args.grid)
     workers = args.workers if args.workers is not None else available_workers()
     total = len(expand(definition))

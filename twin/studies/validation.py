@@ -35,6 +35,9 @@ from twin.outputs.files import atomic_directory, check_output_folder, package_ve
 from twin.plant.parameters import (BRIDGE_PRESETS, ParameterError, ShakerParameters, SimulationSettings, TmdParameters,
                              check_workers, default_frequency_range, den_hartog_damping, require_finite)
 from twin.engine.processes import worker_pool
+from twin.engine.simulation import TwinPlant
+from twin.engine.batch import run_batch, supports
+import mujoco
 
 __all__ = ["TARGETS", "energy_balance", "exact_peaks", "run_validation", "rotor_sensitivity_closed_forms",
            "SEMI_ACTIVE_CASES"]
@@ -80,8 +83,6 @@ def energy_balance(frequency_hz: float = 3.0, duration: float = 20.0, force_ampl
     damper + change of the kinetic and potential energy of span and MR-STMD (MuJoCo's own energy,
     less the shaker armature's kinetic energy).
     """
-    from twin.engine.simulation import TwinPlant
-
     bridge = BRIDGE_PRESETS[bridge_name]
     plant = TwinPlant(bridge, tmd, ShakerParameters(), SimulationSettings(),
                       PassiveViscous(den_hartog_damping(tmd)), IdealDamper(), energy=True)
@@ -97,8 +98,6 @@ def energy_balance(frequency_hz: float = 3.0, duration: float = 20.0, force_ampl
     work_disturbing = float(np.sum(rec.disturbing_force * v1_mean) * h)
     dissipated_deck = float(np.sum(bridge.modal_damping * v1[1:] * v1_mean) * h)
     dissipated_damper = float(np.sum(rec.damper_force * vd_mean) * h)
-    import mujoco
-
     mujoco.mj_forward(plant.model, d)
     shaker_mass = plant.shaker.shaking_mass
     armature_kinetic_final = 0.5 * shaker_mass * (d.qvel[b.deck_dof] + d.qvel[b.armature_dof]) ** 2
@@ -157,8 +156,6 @@ def _run_cases(jobs: dict, workers: int) -> dict:
     """Returns {key: (FrfResult, wall time [s])}: the MuJoCo twin's cases on the batch engine (one batch per
     SimulationSettings and rotor model; a case's own wall time is then NaN, the cases share the batch), the others
     (modal model) in ``workers`` processes, one after the other so that each has the cores."""
-    from twin.engine.batch import run_batch, supports
-
     # Every point starts from its predicted steady state (FrfJob.start = 'predicted'), so every twin case runs
     # on the batch engine, all points at once.
     batched = [k for k in jobs if supports(jobs[k])]

@@ -1,0 +1,70 @@
+"""``twin frf``: the FRF of one configuration (an :class:`~twin.engine.jobs.FrfJob`), its summary and its result
+folder (frf.csv, frf.png, summary.json)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from twin.engine.jobs import FrfJob, closed_form_references, run_frf
+from twin.engine.stepped_sine import CSV_COLUMNS, FrfResult
+from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
+from twin.plant.parameters import PASSIVE_CONTROLLERS, den_hartog_damping
+
+__all__ = ["summarize", "write_frf"]
+
+
+def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
+    """Returns the JSON summary of an FRF run: every parameter, the maximum, timings and versions."""
+    maximum = result.maximum
+    bridge = job.bridge_parameters
+    rated_force = job.tmd.rated_force  # the device's (40 N for the prototype)
+    job_dict = asdict(job)
+    return {
+        "job": job_dict,
+        "bridge_parameters": asdict(bridge) | {"natural_frequency_hz": bridge.natural_frequency,
+                                               "modal_damping_n_s_per_m": bridge.modal_damping},
+        "passive_damping_n_s_per_m": job.passive_damping if job.controller in PASSIVE_CONTROLLERS else 0.0,
+        "passive_damper": ("viscous, continuous (classical TMD)" if job.classical else
+                           "emulated by the damper at each control tick" if job.controller in PASSIVE_CONTROLLERS
+                           else None),
+        "den_hartog_damping_c2_n_s_per_m": den_hartog_damping(job.tmd),
+        "force_amplitude_n": job.force_amplitude,
+        "max_amplitude_ratio": maximum.amplitude_ratio,
+        "frequency_at_max_hz": maximum.frequency_hz,
+        "max_amplitude_ratio_definition": "sqrt(2) rms of x1 over the 5 s window, times k1 / Fw (eq. 27); "
+                                          "refined by a bounded search around each interior grid maximum",
+        "peaks": [asdict(p) for p in result.peaks],
+        "grid_points": len(result.points),
+        "steady_points": int(sum(p.steady for p in result.points)),
+        "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
+        "damper_force_exceeds_rated_40_n": bool(result.column("damper_force_peak_n").max() > rated_force),
+        "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
+        "simulated_time_s": float(result.column("dwell_s").sum()),
+        "wall_time_s": wall_time,
+        "versions": package_versions(),
+    }
+
+
+def write_frf(job: FrfJob, out: Path) -> dict:
+    """Runs the FRF job and writes frf.csv, frf.png and summary.json into ``out`` (atomically)."""
+    from twin.outputs.plots import plot_frf  # matplotlib: loaded only when a figure is drawn
+
+    check_output_folder(out, "frf")  # before computing: a folder that holds a user's files is refused
+    start = time.perf_counter()
+    result = run_frf(job)
+    wall = time.perf_counter() - start
+    summary = summarize(job, result, wall)
+    with atomic_directory(out, "frf") as staging:
+        write_csv(staging / "frf.csv", result.rows(), CSV_COLUMNS)
+        passive = "classical" if job.classical else "emulated"
+        label = {"none": "MR-STMD locked", "passive": f"passive TMD {job.damping_gain:g} c2 ({passive})",
+                 "passive_emulated": f"passive TMD {job.damping_gain:g} c2 (emulated)"}.get(
+            job.controller, f"{job.controller}, damping gain {job.damping_gain:g}")
+        rotor = "" if job.tmd.rotor_model == "massless" else f", {job.tmd.rotor_model} rotor"
+        title = (f"{job.bridge} bridge, {label}, {job.damper} damper, F0 = {job.residual_force:g} N, "
+                 f"Fw = {job.force_amplitude:g} N ({job.plant}{rotor})")
+        plot_frf(staging / "frf.png", result, title, closed_form_references(job, job.frequencies))
+        write_json(staging / "summary.json", summary)
+    return summary
