@@ -62,12 +62,12 @@ def test_console_entry_point_and_module_give_the_same_error_code(tmp_path):
 
 
 def test_a_failure_during_the_run_leaves_nothing_on_disk(tmp_path, monkeypatch, capsys):
-    import twin.engine.jobs
+    import twin.studies.frf
 
     def explode(job):
         raise RuntimeError("simulated crash")
 
-    monkeypatch.setattr(twin.engine.jobs, "run_frf", explode)
+    monkeypatch.setattr(twin.studies.frf, "run_frf", explode)
     monkeypatch.delenv("TWIN_DEBUG", raising=False)
     assert main(["frf", "--out", str(tmp_path / "o")]) == 1  # the last-resort handler: one line, exit 1
     assert capsys.readouterr().err.splitlines() == [
