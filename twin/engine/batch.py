@@ -32,8 +32,6 @@ else (the modal plant, other dampers, sub-stepped control) runs on TwinPlant (:f
 from __future__ import annotations
 
 import math
-import queue
-import threading
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -41,13 +39,11 @@ import mujoco
 from mujoco import batch as mujoco_batch
 import numpy as np
 from numba import njit
-from scipy.optimize import minimize_scalar
 from threadpoolctl import threadpool_limits
 
 from controllers.vectorised import VectorisedController
-from twin.engine.stepped_sine import (REFINEMENT_POINTS, REFINEMENT_TOLERANCE_HZ, FrfPoint, FrfResult, _amplitude,
-                                      block_duration, block_verdict, refinement_frequencies, window_point,
-                                      interior_maxima)
+from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
+                                      interior_maxima, rounds, window_point)
 from twin.plant.model import build_model, set_steady_state
 from twin.plant.parameters import PASSIVE_CONTROLLERS, ParameterError
 from twin.engine.processes import worker_pool
@@ -142,18 +138,17 @@ def _point(curve: _Curve, index: int):
 
 
 class _Rounds:
-    """The refinement of one maximum in rounds (:func:`twin.engine.stepped_sine.refine_in_rounds`, the same points and the same
-    choice), each round's predicted points queued as tasks of their own; the last of a round queues the next."""
+    """The refinement of one maximum in rounds (:func:`twin.engine.stepped_sine.rounds`, driven here): each
+    round's points are queued as tasks of their own; the last of a round sends the round, ascending in
+    frequency, and queues the next."""
 
     def __init__(self, curve: _Curve, index: int, tasks: deque):
         self.curve, self.tasks, self.index = curve, tasks, index
         curve.refining[index] = None
-        self.low, self.high = curve.frequencies[index - 1], curve.frequencies[index + 1]
-        self.best = curve.points[index]
-        self._queue_round()
+        self.refinement = rounds(curve.frequencies[index - 1], curve.frequencies[index + 1], curve.points[index])
+        self._queue_round(next(self.refinement))
 
-    def _queue_round(self):
-        frequencies = refinement_frequencies(self.low, self.high, REFINEMENT_POINTS)
+    def _queue_round(self, frequencies):
         self.pending, self.results = len(frequencies), []
         for f in frequencies[::-1]:  # appendleft: the round's points first, in ascending order
             self.tasks.appendleft((self.curve.job, self._evaluate(float(f))))
@@ -163,59 +158,31 @@ class _Rounds:
         self.results.append(outcome.point)
         self.pending -= 1
         if self.pending == 0:
-            spacing = (self.high - self.low) / (REFINEMENT_POINTS + 1)
-            ordered = sorted(self.results, key=lambda p: p.frequency_hz)
-            self.best = max([self.best, *ordered], key=lambda p: p.amplitude_ratio)
-            if spacing > REFINEMENT_TOLERANCE_HZ:
-                self.low, self.high = self.best.frequency_hz - spacing, self.best.frequency_hz + spacing
-                self._queue_round()
-            else:
-                self.curve.refining[self.index] = self.best
-
-
-class _Abort(Exception):
-    pass
+            try:
+                self._queue_round(self.refinement.send(sorted(self.results, key=lambda p: p.frequency_hz)))
+            except StopIteration as stop:
+                self.curve.refining[self.index] = stop.value
 
 
 def _refinement(curve: _Curve, index: int, tolerance: float = 2e-4):
-    """Task: the bounded scalar search of twin.engine.stepped_sine._refine around grid point ``index``, every evaluation
-    from its predicted steady state (else from the state saved at that point). scipy's search runs in a helper thread; each objective call
-    is answered by this task's slot."""
-    requests, answers = queue.Queue(), queue.Queue()
-    evaluated = {}
-    done = object()
+    """Task: the bounded search (:func:`twin.engine.stepped_sine.bounded_search`) around grid point ``index``,
+    every evaluation from its predicted steady state (else from the state saved at that point), each answered
+    by this task's slot."""
     snapshot = curve.snapshots[index]
-
-    def objective(f):
-        requests.put(f)
-        point = answers.get()
-        if point is None:
-            raise _Abort
-        evaluated[f] = point
-        return -point.amplitude_ratio
-
-    def search():
-        try:
-            minimize_scalar(objective, bounds=(curve.frequencies[index - 1], curve.frequencies[index + 1]),
-                            method="bounded", options={"xatol": tolerance})
-        except _Abort:
-            pass
-        finally:
-            requests.put(done)
-
-    thread = threading.Thread(target=search, daemon=True)
-    thread.start()
+    search = bounded_search(curve.frequencies[index - 1], curve.frequencies[index + 1], tolerance)
     try:
-        while (f := requests.get()) is not done:
-            # as twin.engine.stepped_sine._refine: from the predicted steady state where there is one, else from the snapshot
-            prediction = _prediction(curve.job, float(f))
-            outcome = yield (_Dwell(float(f), _PREDICTED, prediction=prediction) if prediction is not None
-                             else _Dwell(float(f), snapshot))
-            answers.put(outcome.point)
+        f = next(search)
+        while True:
+            # as twin.engine.stepped_sine.refine_maximum: from the predicted steady state where there is one,
+            # else from the snapshot
+            prediction = _prediction(curve.job, f)
+            outcome = yield (_Dwell(f, _PREDICTED, prediction=prediction) if prediction is not None
+                             else _Dwell(f, snapshot))
+            f = search.send(outcome.point)
+    except StopIteration as stop:
+        curve.peaks.append(stop.value)
     finally:
-        answers.put(None)
-        thread.join()
-    curve.peaks.append(max(evaluated.values(), key=lambda p: p.amplitude_ratio))
+        search.close()
 
 
 def _prediction(job, frequency_hz: float):

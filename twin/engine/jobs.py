@@ -11,8 +11,7 @@ from controllers import c1, c2, c3
 from twin.plant import modal
 from twin.plant.dampers import DAMPER_MODELS
 from twin.engine.stepped_sine import (STARTS, interior_maxima, FrfResult, SteadyStateCriterion, frequency_grid, predicted_point,
-                      refine_in_rounds, steady_state_point)
-from twin.engine.stepped_sine import _refine as refine_peak
+                      refine_maximum, steady_state_point)
 from twin.plant.parameters import (CONTROLLERS, DEFAULT_FORCE_AMPLITUDE, is_classical_tmd,
                              require_no_residual_force, ParameterError, ShakerParameters, SimulationSettings,
                              TmdParameters, available_workers, bridge_preset, check_workers,
@@ -255,13 +254,8 @@ def _run_frf_on_plants(job: FrfJob, progress: bool) -> FrfResult:
     stiffness = job.bridge_parameters.modal_stiffness
     for i in interior_maxima(result.column("amplitude_ratio"), job.refined_peaks if job.damper != "mr" else 0):
         plant = plant or make_plant(job)
-        if job.start == "predicted":
-            result.peaks.append(refine_in_rounds(
-                lambda fs: [predicted_point(plant, f, job.force_amplitude, job.criterion, stiffness)[0] for f in fs],
-                frequencies[i - 1], frequencies[i + 1], points[i]))
-        else:
-            result.peaks.append(refine_peak(plant, snapshots[i], frequencies[i - 1], frequencies[i + 1],
-                                            job.force_amplitude, stiffness, job.criterion, 2e-4))
+        result.peaks.append(refine_maximum(plant, job.start, frequencies[i - 1], frequencies[i + 1], points[i],
+                                           snapshots[i], job.force_amplitude, stiffness, job.criterion))
     return result
 
 

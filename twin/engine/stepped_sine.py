@@ -49,6 +49,8 @@ evaluation from the state at the grid maximum; 'predicted' in rounds of independ
 from __future__ import annotations
 
 import math
+import queue
+import threading
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -332,15 +334,10 @@ def stepped_sine(plant, frequencies, force_amplitude: float, stiffness: float,
     result = FrfResult(points=points, force_amplitude=force_amplitude)
     if refine_peaks and len(points) >= 3:
         ratio = result.column("amplitude_ratio")
-        for i in range(1, len(points) - 1):
-            if ratio[i] > ratio[i - 1] and ratio[i] >= ratio[i + 1]:
-                if start == "predicted":
-                    result.peaks.append(refine_in_rounds(
-                        lambda fs: [predicted_point(plant, f, force_amplitude, criterion, stiffness)[0] for f in fs],
-                        frequencies[i - 1], frequencies[i + 1], points[i]))
-                else:
-                    result.peaks.append(_refine(plant, snapshots[i], frequencies[i - 1], frequencies[i + 1],
-                                                force_amplitude, stiffness, criterion, peak_tolerance_hz))
+        for i in interior_maxima(ratio, len(points)):
+            result.peaks.append(refine_maximum(plant, start, frequencies[i - 1], frequencies[i + 1], points[i],
+                                               snapshots[i], force_amplitude, stiffness, criterion,
+                                               peak_tolerance_hz if start == "warm" else REFINEMENT_TOLERANCE_HZ))
     return result
 
 
@@ -361,40 +358,101 @@ def refinement_frequencies(low: float, high: float, points: int = REFINEMENT_POI
     return low + (high - low) * np.arange(1, points + 1) / (points + 1)
 
 
-def refine_in_rounds(evaluate, low: float, high: float, grid_point: FrfPoint, points: int = REFINEMENT_POINTS,
-                     tolerance_hz: float = REFINEMENT_TOLERANCE_HZ) -> FrfPoint:
-    """Returns the highest point found around a grid maximum (``grid_point``, between ``low`` and ``high``):
-    rounds of ``evaluate(frequencies) -> [FrfPoint]``, each inside the bracket the previous one left (the
-    best so far +- one spacing), until the spacing is at most ``tolerance_hz``. The result is a simulated
-    point, not an interpolation."""
+def rounds(low: float, high: float, grid_point: FrfPoint, points: int = REFINEMENT_POINTS,
+           tolerance_hz: float = REFINEMENT_TOLERANCE_HZ):
+    """The refinement of a grid maximum (``grid_point``, between the grid frequencies ``low`` and ``high``) in
+    rounds, as a generator that any engine drives: it yields a round's ``points`` frequencies (ascending,
+    equally spaced inside the bracket, all independent), is sent their FrfPoints in that order, and narrows
+    the bracket to the best so far +- one spacing, until the spacing is at most ``tolerance_hz``; it then
+    returns the highest point found (a simulated point, not an interpolation)."""
     best = grid_point
     while True:
         spacing = (high - low) / (points + 1)
-        best = max([best, *evaluate(refinement_frequencies(low, high, points))], key=lambda p: p.amplitude_ratio)
+        found = yield refinement_frequencies(low, high, points)
+        best = max([best, *found], key=lambda p: p.amplitude_ratio)
         if spacing <= tolerance_hz:
             return best
         low, high = best.frequency_hz - spacing, best.frequency_hz + spacing
 
 
-def _refine(plant, snapshot, low, high, force_amplitude, stiffness, criterion, tolerance) -> FrfPoint:
-    """The bounded search of a maximum between ``low`` and ``high``; each evaluation starts from the point's
-    predicted steady state where the plant has one, else from ``snapshot`` (the state at the grid maximum).
+class _Abort(Exception):
+    pass
+
+
+def bounded_search(low: float, high: float, tolerance_hz: float = REFINEMENT_TOLERANCE_HZ):
+    """scipy's bounded scalar search (Brent, ``minimize_scalar(method='bounded')``) of the largest amplitude
+    ratio between ``low`` and ``high`` [Hz], as a generator that any engine drives: it yields one frequency at
+    a time (each depends on the ones before), is sent its FrfPoint, and returns the highest point evaluated.
+    The search runs in a helper thread whose objective waits for each point."""
+    requests, answers = queue.Queue(), queue.Queue()
+    evaluated = {}
+    done = object()
+
+    def objective(f):
+        requests.put(f)
+        point = answers.get()
+        if point is None:
+            raise _Abort
+        evaluated[f] = point
+        return -point.amplitude_ratio
+
+    def search():
+        try:
+            minimize_scalar(objective, bounds=(low, high), method="bounded", options={"xatol": tolerance_hz})
+        except _Abort:
+            pass
+        finally:
+            requests.put(done)
+
+    thread = threading.Thread(target=search, daemon=True)
+    thread.start()
+    try:
+        while (f := requests.get()) is not done:
+            answers.put((yield float(f)))
+    finally:
+        answers.put(None)  # a generator closed early ends the search
+        thread.join()
+    return max(evaluated.values(), key=lambda p: p.amplitude_ratio)
+
+
+def drive(refinement, evaluate):
+    """Runs a refinement generator (:func:`rounds`, :func:`bounded_search`) to its end with
+    ``evaluate(request) -> answer`` (a list of FrfPoints for a round's frequencies, one FrfPoint for one
+    frequency); returns the refinement's result."""
+    try:
+        request = next(refinement)
+        while True:
+            request = refinement.send(evaluate(request))
+    except StopIteration as stop:
+        return stop.value
+
+
+def refine_in_rounds(evaluate, low: float, high: float, grid_point: FrfPoint, points: int = REFINEMENT_POINTS,
+                     tolerance_hz: float = REFINEMENT_TOLERANCE_HZ) -> FrfPoint:
+    """Returns the highest point :func:`rounds` finds with ``evaluate(frequencies) -> [FrfPoint]``."""
+    return drive(rounds(low, high, grid_point, points, tolerance_hz), evaluate)
+
+
+def refine_maximum(plant, start: str, low: float, high: float, grid_point: FrfPoint, snapshot, force_amplitude: float,
+                   stiffness: float, criterion: SteadyStateCriterion, tolerance_hz: float = REFINEMENT_TOLERANCE_HZ):
+    """Refines a grid maximum on one plant: 'predicted', in :func:`rounds` of points each from its predicted
+    steady state; 'warm', by :func:`bounded_search`, each evaluation from the point's predicted steady state
+    where the plant has one, else from ``snapshot`` (the state at the grid maximum).
 
     From the grid maximum's state a sharp, lightly damped peak is a trap: the response creeps towards the
     new steady state with the decay time 1/(zeta omega) (12.8 s for the locked nominal bridge), slowly
     enough for the block criterion to call it steady (measured: 125.62 at 3.1228 Hz, where the steady value
     is 124.05). The predicted state of a linear case is exact, so its evaluations are steady states."""
-    evaluated = {}
+    if start == "predicted":
+        return refine_in_rounds(lambda fs: [predicted_point(plant, f, force_amplitude, criterion, stiffness)[0]
+                                            for f in fs], low, high, grid_point, tolerance_hz=tolerance_hz)
 
-    def negative_ratio(f):
+    def evaluate(f):
         if not plant.start_in_steady_state(f, force_amplitude):
             plant.restore(snapshot)
-        point, _ = steady_state_point(plant, f, force_amplitude, criterion, stiffness)
-        evaluated[f] = point
-        return -point.amplitude_ratio
+        return steady_state_point(plant, f, force_amplitude, criterion, stiffness)[0]
 
-    minimize_scalar(negative_ratio, bounds=(low, high), method="bounded", options={"xatol": tolerance})
-    return max(evaluated.values(), key=lambda p: p.amplitude_ratio)
+    return drive(bounded_search(low, high, tolerance_hz), evaluate)
 
 
 def interior_maxima(values: np.ndarray, count: int) -> list[int]:
