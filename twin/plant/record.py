@@ -12,13 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SimulationError", "Record", "DIVERGENCE_LIMIT", "check_divergence", "check_travel", "empty_record"]
-
-# A stroke or deck displacement beyond this is no longer a vibration of the prototype (the LVDT reads
-# +-25 mm): the run is reported as diverged rather than continued. The default of
-# SimulationSettings.divergence_limit, which a full-scale bridge raises.
-DIVERGENCE_LIMIT = 1.0  # m
-
+__all__ = ["SimulationError", "Record", "check_divergence", "check_travel", "empty_record"]
 
 class SimulationError(RuntimeError):
     """The simulation became unstable or diverged, or left the range the model stands for."""
