@@ -16,7 +16,10 @@ ROOT = Path(__file__).resolve().parents[1]
 # Loaded inside the functions that use them: optional or heavy for a command that does not draw or serve
 # (matplotlib and the modules that wrap it, scipy.signal; meshcat and its msgpack; dask; dm_control; imageio).
 LAZY = ("matplotlib", "twin.outputs.plots", "scipy.signal", "meshcat", "umsgpack", "distributed", "dm_control",
-        "imageio")
+        "imageio", "imageio_ffmpeg", "PIL")
+# twin.env loads the engine (mujoco, scipy) and its dm_control modules on first use: `import twin.env` stays
+# under 1.5 s for a reinforcement-learning user who only asks for the specs (tests/test_env_control.py).
+LAZY_IN = {"twin/env/__init__.py": ("twin.env",), "twin/env/direct.py": ("twin.engine", "twin.plant", "mujoco")}
 
 
 def test_imports_point_down_the_layers_with_no_circle():
@@ -42,7 +45,8 @@ def test_imports_are_at_module_top_except_the_optional_heavy_ones():
     inside = [f"{path.relative_to(ROOT)}:{line}: {module}"
               for package in ("twin", "controllers") for path in sorted((ROOT / package).rglob("*.py"))
               for line, module in _function_imports(path)
-              if not any(module == lazy or module.startswith(lazy + ".") for lazy in LAZY)]
+              if not any(module == lazy or module.startswith(lazy + ".")
+                         for lazy in LAZY + LAZY_IN.get(str(path.relative_to(ROOT)), ()))]
     assert not inside, "imports inside functions:\n" + "\n".join(inside)
 
 

@@ -17,7 +17,7 @@ from twin.plant.parameters import BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, Param
 from twin.engine.processes import terminating, termination_as_interrupt
 from twin.studies.run import add_run_parser, add_scenarios_parser
 from twin.studies.sweep import add_sweep_parser
-from twin.outputs.view import add_view_parser
+from twin.studies.viewing import add_view_parser
 from twin.engine.jobs import FrfJob, available_workers, require_frf_grid
 from twin.studies.frf import write_frf
 from twin.studies.validation import run_validation
@@ -135,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     validate.set_defaults(handler=_validate)
     add_run_parser(commands)  # twin run (twin/studies/run.py)
     add_scenarios_parser(commands)  # twin scenarios (twin/studies/run.py)
-    add_view_parser(commands)  # twin view (twin/outputs/view.py)
+    add_view_parser(commands)  # twin view (twin/studies/viewing.py)
     add_sweep_parser(commands)  # twin sweep (twin/studies/sweep.py)
     add_experiment_parser(commands)  # twin experiment (twin/studies/experiment.py)
     return parser

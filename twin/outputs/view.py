@@ -1,6 +1,7 @@
 """See the twin move: a meshcat scene built from the compiled MuJoCo model, animated from a run.
 
-``twin view [SCENARIO] [--html FILE] [--magnification M] [--duration S]``
+``twin view [SCENARIO] [--html FILE] [--video FILE.mp4|.gif] [--magnification M] [--duration S]``
+(``--video``: :mod:`twin.outputs.video`)
 
 How the scene is made. Every body, geom and tendon of the compiled model of ``models/scene.xml``
 (the span, its MR-STMD, the shaker, ground and abutments; every number set from the parameters by
@@ -59,7 +60,7 @@ import base64
 __all__ = ["DEFAULT_MAGNIFICATION", "DEFAULT_FRAME_RATE", "ARROW_LENGTH_PER_NEWTON", "ViewScenario",
            "DEFAULT_SCENARIO", "Motion", "Shape", "TwinScene", "FramePoses", "scene_model", "compile_scene",
            "build_scene", "frame_poses", "force_colour", "CommandLog", "CommandRecorder", "static_page", "caption", "simulate_motion", "draw", "meshcat_server", "write_html", "serve",
-           "resolve_scenario", "FileScenario", "add_view_parser"]
+           "resolve_scenario", "FileScenario"]
 
 #: Marks a page written by ``twin view --html``: only such a page is replaced by a later run.
 PAGE_GENERATOR = "mr-stmd-twin view"
@@ -814,41 +815,3 @@ def serve(scenario: ViewScenario = DEFAULT_SCENARIO, magnification: float = DEFA
         while process.poll() is None:
             time.sleep(0.2)
         raise RuntimeError(f"the meshcat server stopped by itself (exit code {process.returncode})")
-
-
-# ------------------------------------------------------------------------------------------------
-# Command line
-# ------------------------------------------------------------------------------------------------
-
-
-def _view(args) -> int:
-    scenario = resolve_scenario(args.scenario)
-    if args.duration is not None:
-        scenario = replace(scenario, duration=args.duration)
-    require_finite("magnification", args.magnification, minimum=0, maximum=1e4)
-    if args.html:
-        start = time.perf_counter()
-        write_html(Path(args.html), scenario, args.magnification)
-        size = Path(args.html).stat().st_size / 1e6
-        print(f"twin view: {scenario.description}; x{args.magnification:g}; {size:.1f} MB in "
-              f"{time.perf_counter() - start:.1f} s -> {args.html}")
-        return 0
-    try:
-        serve(scenario, args.magnification)
-    except KeyboardInterrupt:
-        print("twin view: stopped (no meshcat server left running)", file=sys.stderr)
-    return 0
-
-
-def add_view_parser(commands) -> None:
-    """Adds ``twin view`` to the CLI's subcommands."""
-    view = commands.add_parser("view", help="watch a run in meshcat (live, or --html FILE for a self-contained page)")
-    view.add_argument("scenario", nargs="?", default=None,
-                      help="scenario name or file (default: the built-in 'default': nominal bridge, C2 at damping "
-                           "gain 0.7, F0 = 2 N, ideal damper, Fw = 230 N at 3.0 Hz, 10 s)")
-    view.add_argument("--html", default=None, metavar="FILE",
-                      help="write a self-contained HTML animation that plays offline and loops, instead of serving")
-    view.add_argument("--magnification", type=float, default=DEFAULT_MAGNIFICATION,
-                      help=f"factor on every displacement and rotation (default {DEFAULT_MAGNIFICATION:g})")
-    view.add_argument("--duration", type=float, default=None, help="simulated time [s] (default: the scenario's)")
-    view.set_defaults(handler=_view)

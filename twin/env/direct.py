@@ -86,11 +86,6 @@ from twin.plant.dampers import DAMPER_MODELS
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, ParameterError, ShakerParameters, SimulationSettings,
                              TmdParameters, bridge_preset, default_frequency_range,
                              require_excitation_frequency, require_finite, require_residual_force)
-from twin.engine import modal_plant
-from twin.plant.scenarios import make_excitation, load_scenario
-from twin.engine.factory import build_plant
-from twin.engine.simulation import TwinPlant
-import mujoco
 
 __all__ = ["HeldCommand", "MrStmdEnv", "make", "OBSERVATION_UNITS", "PLANTS"]
 
@@ -144,6 +139,8 @@ class MrStmdEnv(dm_env.Environment):
                                  "allowed: integer 1 to 10000")
         self.scenario, self.excitation = scenario, None
         if scenario is not None:
+            from twin.plant.scenarios import make_excitation
+
             if plant != "twin":
                 raise ParameterError(f"plant = {plant!r} is out of range with a scenario; allowed: twin")
             if scenario.locked:
@@ -201,10 +198,16 @@ class MrStmdEnv(dm_env.Environment):
         self.damper = damper_class(**parameters)
         self.controller = HeldCommand()
         if scenario is not None:
+            from twin.engine.factory import build_plant
+
             self.plant = build_plant(scenario, controller=self.controller, damper=self.damper)
         elif plant == "twin":
+            from twin.engine.simulation import TwinPlant
+
             self.plant = TwinPlant(self.bridge, tmd, shaker, settings, self.controller, self.damper)
         else:
+            from twin.engine import modal_plant  # scipy: only for the modal plant (twin.env stays quick to import)
+
             self.plant = modal_plant.ModalPlant(self.bridge, tmd, settings, self.controller, self.damper)
         self.plant_name = plant
         self._action_spec = specs.BoundedArray((1,), np.float64, np.full(1, float(bounds[0])), np.full(1, float(bounds[1])),
@@ -282,6 +285,8 @@ class MrStmdEnv(dm_env.Environment):
         plant = self.plant
         omega = 2 * math.pi * self.episode_frequency_hz
         if self.plant_name == "twin":
+            import mujoco
+
             # mj_step1 computes positions, velocities and sensors from the current state without
             # advancing it; the plant's next mj_step1 recomputes the same values, so the trajectory is
             # unchanged. (The sensors read after mj_step2 would be one step stale.)
@@ -339,6 +344,8 @@ def make(*, bridge: str = "nominal", damper: str = "ideal", residual_force: floa
       overrides: dotted-key overrides of the scenario (``{"controller.damping_gain": 0.7}``, ...).
     """
     if scenario is not None and not hasattr(scenario, "excitation"):
+        from twin.plant.scenarios import load_scenario
+
         scenario = load_scenario(scenario, overrides)
     elif scenario is not None and overrides:
         scenario = scenario.override(overrides)
