@@ -10,6 +10,11 @@
     <flag contact="disable"/>
   </option>
 
+  <!-- Rendering only (dm_control's physics.render, twin view --video): a brighter headlight. -->
+  <visual>
+    <headlight diffuse="0.7 0.7 0.7" ambient="0.35 0.35 0.35" specular="0 0 0"/>
+  </visual>
+
   <asset>
     <model name="mr_stmd" file="mr_stmd.xml"/>
     <model name="shaker" file="shaker.xml"/>
@@ -37,7 +42,12 @@
       <frame name="shaker_mount" pos="2.5 0 0.08">
         <attach model="shaker" body="base" prefix="shaker/"/>
       </frame>
+      <!-- Close-up of the MR-STMD from the side (-y), riding with the deck: it shows the stroke x_d, the
+           mass against its rack and the cantilever turning. Cameras only: no physical number. -->
+      <camera name="mr_stmd_closeup" pos="0.1 -1.5 0.55" xyaxes="1 0 0 0 0.12 1" fovy="45"/>
     </body>
+    <!-- The whole span from the side (-y), fixed to the ground: the deck's bending motion x1. -->
+    <camera name="span_side" pos="0 -17 3.2" xyaxes="1 0 0 0 0.1 1" fovy="45"/>
   </worldbody>
 
   <sensor>

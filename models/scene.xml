@@ -1,5 +1,6 @@
 <!-- Scene for MuJoCo's viewer: the Empa span with its MR-STMD and shaker (empa_span.xml), plus ground,
-     abutments, light and cameras.   python -m mujoco.viewer --mjcf models/scene.xml
+     abutments, light and the overview camera (the cameras span_side and mr_stmd_closeup come
+     with empa_span.xml).   python -m mujoco.viewer --mjcf models/scene.xml
      The span is attached, not included: MuJoCo 4.0.1 resolves the nested model files of an included
      file relative to the wrong folder when the path has a directory part. An attached model does not
      bring its <option>, so the physics options are repeated here; tests/test_models.py checks that
@@ -29,7 +30,6 @@
     <geom name="abutment_west" type="box" size="0.4 0.8 0.7" pos="-8.2 0 0.7" rgba="0.55 0.53 0.5 1" contype="0" conaffinity="0"/>
     <geom name="abutment_east" type="box" size="0.4 0.8 0.7" pos="8.2 0 0.7" rgba="0.55 0.53 0.5 1" contype="0" conaffinity="0"/>
     <camera name="overview" pos="4.5 -6.5 3.6" xyaxes="0.82 0.57 0 -0.22 0.32 0.92"/>
-    <camera name="mr_stmd_closeup" pos="1.6 -2.0 2.4" xyaxes="0.85 0.53 0 -0.2 0.33 0.92"/>
     <attach model="empa_span" body="deck" prefix=""/>
   </worldbody>
 </mujoco>

@@ -13,6 +13,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from twin import names
 from twin.parameters import (PROTOTYPE_SPRING_LENGTH, BridgeParameters, ShakerParameters, SimulationSettings,
                              TmdParameters)
 
@@ -29,7 +30,7 @@ _INTEGRATORS = {
     "RK4": mujoco.mjtIntegrator.mjINT_RK4,
     "Euler": mujoco.mjtIntegrator.mjINT_EULER,
 }
-_SPRINGS = ("mr_stmd/spring_1", "mr_stmd/spring_2", "mr_stmd/spring_3", "mr_stmd/spring_4")
+_SPRINGS = names.SPRINGS
 
 
 def build_spec(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
@@ -50,9 +51,9 @@ def build_spec(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParam
         spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
 
     # Deck: the modal mass m1 includes everything riding on it, the rotor of the MR damper too.
-    deck = spec.body("deck")
+    deck = spec.body(names.DECK_BODY)
     deck.mass = bridge.modal_mass - tmd.rotor_mass
-    deck_joint = spec.joint("deck_vertical")
+    deck_joint = spec.joint(names.DECK_JOINT)
     deck_joint.stiffness = [bridge.modal_stiffness, 0, 0]
     deck_joint.damping = [bridge.modal_damping, 0, 0]
 
@@ -60,8 +61,8 @@ def build_spec(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParam
     rotor = spec.body("mr_stmd/rotor")
     rotor.mass = tmd.rotor_mass
     rotor.ipos, rotor.inertia = _rotor_inertial(tmd)
-    spec.geom("mr_stmd/cantilever").fromto = [0, 0, 0, tmd.lever_arm, 0, 0]
-    mass_body = spec.body("mr_stmd/mass")
+    spec.geom(names.CANTILEVER_GEOM).fromto = [0, 0, 0, tmd.lever_arm, 0, 0]
+    mass_body = spec.body(names.MASS_BODY)
     mass_body.mass = tmd.block_mass
     mass_body.pos = [tmd.lever_arm, 0, mass_body.pos[2]]
     seat = spec.body("mr_stmd/spring_seat")
@@ -73,14 +74,14 @@ def build_spec(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParam
     # start velocity through the damper actuator (a lag of h/2; TwinPlant, twin.batch). Their mean is the
     # force at the step's own time: measured on the nominal bridge, within 6e-4 of the continuous closed
     # form at 1 ms, where either half alone is 0.6-0.9 % off near the peaks.
-    spec.joint("mr_stmd/stroke").damping = [0.5 * tmd.viscous_damping, 0, 0]
+    spec.joint(names.STROKE_JOINT).damping = [0.5 * tmd.viscous_damping, 0, 0]
     for name in _SPRINGS:
         spec.tendon(name).stiffness = [tmd.spring_stiffness / len(_SPRINGS), 0, 0]
-    coupling = spec.equality("mr_stmd/cantilever_coupling")
+    coupling = spec.equality(names.CANTILEVER_COUPLING)
     data = list(coupling.data)
     data[:5] = [0.0, 1.0 / tmd.lever_arm, 0.0, 0.0, 0.0]  # rotor_angle = stroke / L
     coupling.data = data
-    spec.equality("mr_stmd/stroke_lock").active = bool(locked)
+    spec.equality(names.STROKE_LOCK).active = bool(locked)
     if tmd.rotor_model == "massless":
         remove_rotor_hinge(spec, tmd)
 
@@ -112,11 +113,11 @@ def remove_rotor_hinge(spec: mujoco.MjSpec, tmd: TmdParameters) -> None:
     the torque in N m). The coupling equality and the rotor's angle sensor go with the hinge, so no
     constraint is solved at any step.
     """
-    spec.delete(spec.equality("mr_stmd/cantilever_coupling"))
-    spec.delete(spec.sensor("mr_stmd/rotor_angle"))
-    spec.delete(spec.joint("mr_stmd/rotor_angle"))
-    actuator = spec.actuator("mr_stmd/damper_torque")
-    actuator.target = "mr_stmd/stroke"
+    spec.delete(spec.equality(names.CANTILEVER_COUPLING))
+    spec.delete(spec.sensor(names.ROTOR_ANGLE_SENSOR))
+    spec.delete(spec.joint(names.ROTOR_JOINT))
+    actuator = spec.actuator(names.DAMPER_ACTUATOR)
+    actuator.target = names.STROKE_JOINT
     actuator.gear = [1.0 / tmd.lever_arm, 0, 0, 0, 0, 0]
 
 
@@ -150,23 +151,23 @@ def build_model(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerPara
         j = model.joint(name)
         return int(j.qposadr[0]), int(j.dofadr[0])
 
-    deck_qpos, deck_dof = joint("deck_vertical")
-    stroke_qpos, stroke_dof = joint("mr_stmd/stroke")
-    armature_qpos, armature_dof = joint("shaker/armature_stroke")
-    rotor_qpos, rotor_dof = joint("mr_stmd/rotor_angle") if tmd.rotor_model == "prototype" else (None, None)
+    deck_qpos, deck_dof = joint(names.DECK_JOINT)
+    stroke_qpos, stroke_dof = joint(names.STROKE_JOINT)
+    armature_qpos, armature_dof = joint(names.ARMATURE_JOINT)
+    rotor_qpos, rotor_dof = joint(names.ROTOR_JOINT) if tmd.rotor_model == "prototype" else (None, None)
     return BuiltModel(
         model=model,
         deck_qpos=deck_qpos, deck_dof=deck_dof,
         stroke_qpos=stroke_qpos, stroke_dof=stroke_dof,
         armature_qpos=armature_qpos, armature_dof=armature_dof,
         rotor_qpos=rotor_qpos, rotor_dof=rotor_dof,
-        damper_actuator=model.actuator("mr_stmd/damper_torque").id,
-        shaker_actuator=model.actuator("shaker/drive").id,
-        sensor_deck_displacement=int(model.sensor("deck_displacement").adr[0]),
-        sensor_stroke=int(model.sensor("mr_stmd/stroke").adr[0]),
-        sensor_stroke_velocity=int(model.sensor("mr_stmd/stroke_velocity").adr[0]),
+        damper_actuator=model.actuator(names.DAMPER_ACTUATOR).id,
+        shaker_actuator=model.actuator(names.SHAKER_ACTUATOR).id,
+        sensor_deck_displacement=int(model.sensor(names.DECK_DISPLACEMENT_SENSOR).adr[0]),
+        sensor_stroke=int(model.sensor(names.STROKE_SENSOR).adr[0]),
+        sensor_stroke_velocity=int(model.sensor(names.STROKE_VELOCITY_SENSOR).adr[0]),
         # The accelerometer's third component is vertical (the site frame is the world frame).
-        sensor_armature_acceleration=int(model.sensor("shaker/armature_acceleration").adr[0]) + 2,
+        sensor_armature_acceleration=int(model.sensor(names.ARMATURE_ACCELERATION_SENSOR).adr[0]) + 2,
     )
 
 

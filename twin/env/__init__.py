@@ -1,0 +1,50 @@
+"""Reinforcement-learning environments of the MR-STMD twin.
+
+Two entry points, one physics (the MuJoCo twin, :class:`twin.simulation.TwinPlant`):
+
+* ``twin.env.load(task_name, seed=..., **task_kwargs)``: a ``dm_control.rl.control.Environment`` in the
+  suite's shapes: a :class:`twin.env.physics.TwinPhysics` (a ``dm_control.mujoco.Physics`` with named
+  accessors ``deck_displacement()``, ``stroke()``, ... and ``render()``) and a ``base.Task`` per task name
+  in :data:`TASKS`. The tasks, their action and observation specs with units and the reward are in
+  :mod:`twin.env.tasks`; reference policies (passive TMD, the paper's C2, random) in :mod:`twin.env.policies`.
+* ``twin.env.make(...)``: the hand-written ``dm_env.Environment`` (:mod:`twin.env.direct`), which behaves as
+  the ``harmonic`` task and also runs the modal plant and the scenarios.
+
+Importing this package is cheap: dm_control (about 1-2 s to import) is imported only by :func:`load`,
+:mod:`twin.env.physics`, :mod:`twin.env.tasks` and :mod:`twin.env.policies`, never by the command line.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from twin.env.direct import OBSERVATION_UNITS, PLANTS, HeldCommand, MrStmdEnv, make
+
+__all__ = ["TASKS", "load", "make", "HeldCommand", "MrStmdEnv", "OBSERVATION_UNITS", "PLANTS", "policies", "tasks",
+           "physics"]
+
+#: The task names of :func:`load` (:mod:`twin.env.tasks`).
+TASKS = ("harmonic", "detuned", "drifting", "real_damper", "wolgograd")
+
+
+def load(task_name: str, *, seed=None, **task_kwargs):
+    """Returns the ``dm_control.rl.control.Environment`` of the task ``task_name`` (one of :data:`TASKS`).
+
+    Args:
+      task_name: 'harmonic', 'detuned', 'drifting', 'real_damper' or 'wolgograd' (:mod:`twin.env.tasks`).
+      seed: seed of the task's draws (int, or anything ``numpy.random.default_rng`` takes): the same seed
+        gives the identical sequence of episodes.
+      **task_kwargs: the task's options (:func:`twin.env.tasks.build`), e.g. ``control_decimation=10``.
+
+    Raises:
+      ParameterError: an unknown task name (the message lists the names) or option, or a value out of range.
+    """
+    from twin.env.tasks import build
+
+    return build(task_name, seed=seed, **task_kwargs)
+
+
+def __getattr__(name):
+    if name in ("policies", "tasks", "physics"):
+        return importlib.import_module(f"twin.env.{name}")
+    raise AttributeError(f"module 'twin.env' has no attribute {name!r}")

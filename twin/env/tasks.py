@@ -1,0 +1,430 @@
+"""The tasks of ``twin.env.load``: ``dm_control.suite.base.Task`` subclasses on the MuJoCo twin.
+
+``env = twin.env.load("harmonic", seed=0)`` returns a ``dm_control.rl.control.Environment`` whose physics
+is :class:`twin.env.physics.TwinPhysics` (the compiled model of ``models/empa_span.xml`` that
+:class:`twin.simulation.TwinPlant` steps) and whose task is one of:
+
+===============  ==========================================================================================
+task             each episode (30 s of simulated time by default, from rest, shaker phase 0)
+===============  ==========================================================================================
+``harmonic``     the nominal bridge (or ``bridge=`` 'lighter' / 'heavier'); a frequency drawn uniformly in
+                 the bridge's FRF band (2.6-3.8 Hz nominal); the ideal damper. What ``twin.env.make()`` is.
+``detuned``      as harmonic, and a modal mass m1 drawn uniformly within -15 % to +15 % of the bridge's
+                 (``mass_change``; k1 and c1 kept: local masses added or removed); the frequency is drawn
+                 in the detuned bridge's band (scaled with its f1). The MR-STMD stays tuned to the nominal.
+``drifting``     as harmonic, and the modal mass changes linearly during the episode from m1 (1 + a) to
+                 m1 (1 + b), a and b drawn uniformly within -15 % to +15 % (snow, a crowd; set each physics
+                 step, ``TwinPlant``'s ``modal_mass_schedule``).
+``real_damper``  as harmonic, but the action is the MR damper's coil current (``twin.mr_damper.MrDamper``:
+                 driver lag, remanence, saturating yield force, Dahl pre-yield, viscous part) and the
+                 observation comes from the noisy sensors (``twin.sensors.SensorSuite``: laser, LVDT, load
+                 cell with noise and ranges, the stroke velocity estimated from the LVDT), the noise stream
+                 drawn from the seed each episode.
+``wolgograd``    the full-scale Wolgograd bridge (``twin.parameters`` WOLGOGRAD_BRIDGE / _TMD / _SHAKER /
+                 _SETTINGS: 0.45 Hz, 62.4 t of MR-STMD), Fw = WOLGOGRAD_FORCE_AMPLITUDE, a frequency in its
+                 band (0.37-0.54 Hz), the ideal damper rated WOLGOGRAD_TMD.rated_force; 210 s episodes (30 s
+                 times the similitude's time scale).
+===============  ==========================================================================================
+
+**One environment step** = ``control_decimation`` control ticks (1 ms each by default; with the default
+settings one physics step per tick). The action is held over them: the plant's own loop
+(``TwinPlant.run``) runs with a held-command controller, so at every tick the damper model applies its
+physics to the action (the ideal damper's clipping (7) removes an active force, eq. (8) adds F0).
+
+Action (shape (1,), float64, ``BoundedArray``):
+
+===========  =============================================  ===================================  ======
+task         meaning                                        range (default)                      unit
+===========  =============================================  ===================================  ======
+all but      desired damper force f_des, +f on the deck,    -40 ... 40 (``max_force``; the       N
+real_damper  -f on the MR-STMD mass (SPEC §8); clipped by   prototype's rated force at the
+             eq. (7), F0 (``residual_force``) by eq. (8)    mass); wolgograd: +-17.6 kN
+real_damper  coil current command of the MR damper          -1 ... 2 (the driver's range,        A
+                                                            ``MrDamperParameters``)
+===========  =============================================  ===================================  ======
+
+A finite action outside the bounds is clipped to them; one that is not one finite real number raises
+ValueError naming the action spec, and the physics is not stepped.
+
+Observation (``OrderedDict`` of shape-() float64 arrays, read at the start of the next control tick, i.e.
+exactly what a controller reads there; ``observe_excitation=False`` drops the last two):
+
+=====================  =====================================================================  ========
+key                    meaning                                                                unit
+=====================  =====================================================================  ========
+time                   simulated time                                                         s
+deck_displacement      x1, deck anti-node displacement (laser; real_damper: with noise)       m
+stroke                 x_d, MR-STMD mass relative to the deck (LVDT; real_damper: with noise) m
+stroke_velocity        xdot_d (real_damper: estimated from the LVDT readings)                 m/s
+damper_force           f_act applied during the previous tick (load cell; real_damper: noise)  N
+excitation_frequency   omega of the disturbing force (known to the control computer)          rad/s
+excitation_phase       phase of Fw sin(phase), in [0, 2 pi)                                   rad
+=====================  =====================================================================  ========
+
+Reward (per step): ``-2 mean((x1 / x_ref)^2)`` of the true x1 over the physics steps of the env step,
+x_ref = Fw / k1 the static deflection of eq. (27): over whole periods of a steady harmonic response the
+mean reward is minus the squared amplitude ratio of eq. (27). The episode ends at its time limit with
+``discount = 1`` (a truncation). Seeding: ``load(task, seed=s)`` draws every episode's random numbers
+from ``numpy.random.default_rng(s)`` (the frequency first, as ``make(seed=s)`` does, so ``harmonic``
+reproduces ``make``'s episodes); the plant is deterministic.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import OrderedDict
+
+import numpy as np
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_env import specs
+
+from controllers.measurements import Measurements
+from twin.dampers import IdealDamper
+from twin.env import TASKS
+from twin.env.direct import OBSERVATION_UNITS, HeldCommand
+from twin.env.physics import TwinPhysics
+from twin.parameters import (DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, WOLGOGRAD_BRIDGE, WOLGOGRAD_FORCE_AMPLITUDE,
+                             WOLGOGRAD_SETTINGS, WOLGOGRAD_SHAKER, WOLGOGRAD_TIME_SCALE, WOLGOGRAD_TMD, BridgeParameters,
+                             ParameterError, ShakerParameters, SimulationSettings, TmdParameters, bridge_preset,
+                             default_frequency_range, require_excitation_frequency, require_finite,
+                             require_residual_force)
+
+__all__ = ["TwinTask", "HarmonicTask", "DetunedTask", "DriftingTask", "RealDamperTask", "build", "TASK_OPTIONS",
+           "OBSERVATION_UNITS"]
+
+#: Default episode length of the prototype's tasks [s].
+EPISODE_DURATION = 30.0
+#: Default range of the modal-mass change of 'detuned' and 'drifting' [-] (fractions of m1).
+MASS_CHANGE = (-0.15, 0.15)
+
+_COMMON_OPTIONS = ("force_amplitude", "frequency_hz", "frequency_band", "episode_duration", "control_decimation",
+                   "max_force", "residual_force", "reference_displacement", "observe_excitation", "tmd", "shaker",
+                   "settings")
+#: The keyword options of each task (:func:`build`).
+TASK_OPTIONS = {
+    "harmonic": ("bridge", *_COMMON_OPTIONS),
+    "detuned": ("bridge", *_COMMON_OPTIONS, "mass_change"),
+    "drifting": ("bridge", *_COMMON_OPTIONS, "mass_change"),
+    "real_damper": ("bridge", "force_amplitude", "frequency_hz", "frequency_band", "episode_duration",
+                    "control_decimation", "reference_displacement", "observe_excitation", "tmd", "shaker", "settings",
+                    "damper_parameters", "sensor_parameters"),
+    "wolgograd": tuple(k for k in _COMMON_OPTIONS if k not in ("tmd", "shaker", "settings")),
+}
+
+
+def _command(action, spec: specs.BoundedArray) -> float:
+    """Returns the action as the held command: a finite real scalar or shape-(1,) array, clipped to the spec's
+    bounds; anything else raises ValueError naming the spec (the dm_env convention)."""
+    value = np.asarray(action) if action is not None else None
+
+    def mismatch(reason):
+        return ValueError(f"action {action!r} does not match the action spec {spec!r}: {reason}")
+
+    if value is None or value.dtype.kind not in "iuf":
+        raise mismatch("allowed: a real number (a scalar or an array of shape (1,))")
+    if value.shape not in ((), spec.shape):
+        raise mismatch(f"shape {value.shape}; allowed: () or {spec.shape}")
+    command = float(value.reshape(-1)[0])
+    if not math.isfinite(command):
+        raise mismatch("not finite; allowed: a finite number (finite values outside the bounds are clipped)")
+    low, high = spec.minimum[0], spec.maximum[0]
+    return float(low if command < low else high if command > high else command)
+
+
+class _ObservedSensors:
+    """The sensor suite between the twin and the agent, read once per control tick.
+
+    The agent's observation is the reading at the start of the next tick, the one a controller in the
+    plant's loop would get there. :meth:`read` takes it (one draw of the noise, one update of the velocity
+    estimator) and keeps it; the loop's own reading at that tick (:meth:`measure`, called by
+    ``TwinPlant``) then returns the kept values instead of reading again, so the noise stream and the
+    estimator advance exactly once per tick, as without an agent. Wraps a ``twin.sensors.SensorSuite``
+    through its public ``reset`` / ``measure`` only.
+    """
+
+    _FIELDS = ("deck_displacement", "stroke", "stroke_velocity", "damper_force", "shaker_acceleration")
+
+    def __init__(self, parameters=None, *, sample_period: float):
+        from twin.sensors import SensorSuite
+
+        self._make = lambda seed: SensorSuite(parameters, sample_period=sample_period, seed=seed)
+        self.suite = self._make(0)
+        self._pending = None
+
+    def new_noise(self, seed: int) -> None:
+        """Replaces the suite by one whose noise stream starts from ``seed`` (at rest, nothing pending)."""
+        self.suite = self._make(seed)
+        self._pending = None
+
+    def reset(self) -> None:
+        self.suite.reset()
+        self._pending = None
+
+    def read(self, time: float, deck_displacement: float, stroke: float, stroke_velocity: float,
+             damper_force: float, shaker_acceleration: float) -> Measurements:
+        """Returns the readings at ``time`` (taken once; a second call at the same time returns the same)."""
+        pending = self._pending
+        if pending is not None and pending.time == time:
+            return pending
+        reading = Measurements(time=time)
+        self.suite.measure(reading, deck_displacement, stroke, stroke_velocity, damper_force, shaker_acceleration)
+        self._pending = reading
+        return reading
+
+    def measure(self, measurements, deck_displacement, stroke, stroke_velocity, damper_force, shaker_acceleration):
+        pending = self._pending
+        if pending is not None and pending.time == measurements.time:
+            self._pending = None
+            for name in self._FIELDS:
+                setattr(measurements, name, getattr(pending, name))
+            return
+        self._pending = None
+        self.suite.measure(measurements, deck_displacement, stroke, stroke_velocity, damper_force, shaker_acceleration)
+
+
+class TwinTask(base.Task):
+    """The common task: a harmonic disturbing force at a frequency drawn each episode, the reward of eq. (27).
+
+    Subclasses change the episode's bridge (:meth:`modal_mass_schedule`). Arguments are those of
+    :func:`build` after validation; ``seed`` feeds ``numpy.random.default_rng``.
+    """
+
+    def __init__(self, *, bridge: BridgeParameters, force_amplitude: float, frequency_hz: float | None,
+                 frequency_band: tuple[float, float] | None, action_bounds: tuple[float, float], action_unit: str,
+                 reference_displacement: float, observe_excitation: bool, seed=None, sensors=None):
+        super().__init__(random=seed if isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0 else None)
+        self.bridge = bridge
+        self.force_amplitude = force_amplitude
+        self.frequency_hz = frequency_hz
+        self.frequency_band_given = frequency_band
+        self.frequency_band = frequency_band if frequency_band is not None else default_frequency_range(bridge)
+        self.reference_displacement = reference_displacement
+        self.observe_excitation = observe_excitation
+        self.action_unit = action_unit
+        self.sensors = sensors
+        self._rng = np.random.default_rng(seed)
+        self._action_spec = specs.BoundedArray((1,), np.float64, np.full(1, float(action_bounds[0])),
+                                               np.full(1, float(action_bounds[1])),
+                                               name="damper_current" if action_unit == "A" else "damper_force")
+        keys = list(OBSERVATION_UNITS)[:None if observe_excitation else 5]
+        self._observation_spec = OrderedDict((key, specs.Array((), np.float64, name=key)) for key in keys)
+        self.episode_frequency_hz = math.nan
+
+    # -- episode ----------------------------------------------------------------------------------
+
+    def draw_frequency(self, band: tuple[float, float]) -> float:
+        """Returns this episode's excitation frequency [Hz]: the fixed one, or uniform in ``band``."""
+        return self.frequency_hz if self.frequency_hz is not None else float(self._rng.uniform(*band))
+
+    def modal_mass_schedule(self):
+        """Returns this episode's ``m1(t)`` [kg] (vectorised over t), or None for the bridge's constant m1."""
+        return None
+
+    def initialize_episode(self, physics: TwinPhysics) -> None:
+        """Draws the episode (frequency, then the task's own draws); the twin is at rest (physics.reset)."""
+        self.episode_frequency_hz = self.draw_frequency(self.frequency_band)
+        physics.frequency_hz = self.episode_frequency_hz
+        plant = physics.plant
+        plant.modal_mass_schedule = schedule = self.modal_mass_schedule()
+        if schedule is not None:  # the model's mass from t = 0 (the plant sets it again at every step)
+            physics.model.body_mass[plant.deck_body] = float(schedule(np.zeros(1))[0]) - plant.tmd.rotor_mass
+        super().initialize_episode(physics)
+
+    def before_step(self, action, physics: TwinPhysics) -> None:
+        """Holds the action (clipped to the spec) as the plant's command for the coming ticks."""
+        physics.plant.controller.command = _command(action, self._action_spec)
+
+    # -- specs, observation, reward ---------------------------------------------------------------
+
+    def action_spec(self, physics) -> specs.BoundedArray:
+        """Returns the action spec (module docstring)."""
+        return self._action_spec
+
+    def observation_spec(self, physics) -> OrderedDict:
+        """Returns the observation specs, an OrderedDict of shape-() float64 ``Array``."""
+        return self._observation_spec
+
+    def get_observation(self, physics: TwinPhysics) -> OrderedDict:
+        """Returns the readings a controller would see at the start of the next tick (module docstring)."""
+        plant = physics.plant
+        x1, xd, vd, force = physics.deck_displacement(), physics.stroke(), physics.stroke_velocity(), \
+            physics.damper_force()
+        if self.sensors is not None:
+            acc = physics.data.sensordata[plant.built.sensor_armature_acceleration]
+            reading = self.sensors.read(plant.time, x1, xd, vd, force, acc)
+            x1, xd, vd, force = reading.deck_displacement, reading.stroke, reading.stroke_velocity, reading.damper_force
+        values = (plant.time, x1, xd, vd, force, 2 * math.pi * self.episode_frequency_hz, physics.excitation_phase())
+        return OrderedDict((key, np.asarray(value, dtype=np.float64))
+                           for key, value in zip(self._observation_spec, values))
+
+    def get_reward(self, physics: TwinPhysics) -> float:
+        """Returns ``-2 mean((x1 / x_ref)^2)`` over the physics steps of the last env step."""
+        x1 = physics.step_deck_displacements() / self.reference_displacement
+        return -2.0 * float(np.mean(x1 * x1))
+
+
+class HarmonicTask(TwinTask):
+    """``harmonic``: the bridge as it is, a frequency in its band each episode."""
+
+
+class DetunedTask(TwinTask):
+    """``detuned``: a modal mass m1 (1 + delta) per episode, delta uniform in ``mass_change``; the frequency in the
+    detuned bridge's band. k1 and c1 stay (local masses: the damping coefficient does not change with them)."""
+
+    def __init__(self, *, mass_change: tuple[float, float], **kwargs):
+        super().__init__(**kwargs)
+        self.mass_change = mass_change
+        self.episode_modal_mass = math.nan
+
+    def initialize_episode(self, physics):
+        # The frequency's band depends on the drawn mass; the frequency is still drawn first (seed order).
+        u = self._rng.uniform() if self.frequency_hz is None else None
+        self.episode_modal_mass = self.bridge.modal_mass * (1 + float(self._rng.uniform(*self.mass_change)))
+        detuned = dataclasses.replace(self.bridge, modal_mass=self.episode_modal_mass)
+        low, high = self.frequency_band_given or default_frequency_range(detuned)
+        self.episode_frequency_hz = self.frequency_hz if u is None else low + (high - low) * u
+        physics.frequency_hz = self.episode_frequency_hz
+        plant = physics.plant
+        mass = self.episode_modal_mass
+        plant.modal_mass_schedule = lambda t: np.full(np.shape(t), mass)
+        physics.model.body_mass[plant.deck_body] = mass - plant.tmd.rotor_mass
+        base.Task.initialize_episode(self, physics)
+
+
+class DriftingTask(TwinTask):
+    """``drifting``: m1 changes linearly over the episode from m1 (1 + a) to m1 (1 + b), a, b uniform in
+    ``mass_change``; the frequency in the bridge's band."""
+
+    def __init__(self, *, mass_change: tuple[float, float], episode_duration: float, **kwargs):
+        super().__init__(**kwargs)
+        self.mass_change = mass_change
+        self.episode_duration = episode_duration
+        self.episode_mass_change = (math.nan, math.nan)
+
+    def modal_mass_schedule(self):
+        a, b = (float(v) for v in self._rng.uniform(*self.mass_change, size=2))
+        self.episode_mass_change = (a, b)
+        m1, duration = self.bridge.modal_mass, self.episode_duration
+        return lambda t: m1 * (1.0 + a + (b - a) * np.clip(np.asarray(t, dtype=float) / duration, 0.0, 1.0))
+
+
+class RealDamperTask(TwinTask):
+    """``real_damper``: the action is the MR damper's current; the observation the noisy sensors'. The
+    sensors' noise is drawn from a seed drawn each episode (after the frequency)."""
+
+    def initialize_episode(self, physics):
+        super().initialize_episode(physics)
+        self.sensors.new_noise(int(self._rng.integers(2**31)))
+
+
+_TASK_CLASSES = {"harmonic": HarmonicTask, "detuned": DetunedTask, "drifting": DriftingTask,
+                 "real_damper": RealDamperTask, "wolgograd": HarmonicTask}
+
+
+def _range(name: str, value, unit: str, low_limit: float, high_limit: float) -> tuple[float, float]:
+    try:
+        low, high = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} = {value!r} is out of range; allowed: (low, high) {unit}") from None
+    require_finite(f"{name} low", low, unit, minimum=low_limit, maximum=high_limit, strict_minimum=False)
+    require_finite(f"{name} high", high, unit, minimum=low, maximum=high_limit, strict_minimum=False)
+    return low, high
+
+
+def build(task_name: str, *, seed=None, **options) -> control.Environment:
+    """Returns the environment of ``task_name`` (``twin.env.load``; the tasks in the module docstring).
+
+    Options (all tasks unless noted; SI units):
+      bridge: bridge preset 'nominal' (default), 'lighter' or 'heavier' (not wolgograd).
+      force_amplitude: Fw [N] (default 230 N; wolgograd WOLGOGRAD_FORCE_AMPLITUDE).
+      frequency_hz: a fixed excitation frequency [Hz]; None (default): drawn each episode.
+      frequency_band: (low, high) [Hz] of that draw; None: the bridge's FRF band.
+      episode_duration: [s] (default 30 s; wolgograd 30 s x WOLGOGRAD_TIME_SCALE), rounded to whole env steps.
+      control_decimation: control ticks per env step (default 1), the action held over them.
+      max_force: bound of the force action [N] (default the device's rated force; not real_damper).
+      residual_force: F0 of the ideal damper [N] (eq. 8; default 0; not real_damper).
+      reference_displacement: x_ref of the reward [m]; None: Fw / k1.
+      observe_excitation: observe the excitation's frequency and phase (default True).
+      tmd, shaker, settings: parameter sets (defaults: the prototype, 1 kHz control; not wolgograd).
+      mass_change: (low, high) fractions of m1 (detuned, drifting; default (-0.15, 0.15)).
+      damper_parameters: ``twin.mr_damper.MrDamperParameters`` (real_damper).
+      sensor_parameters: ``twin.sensors.SensorParameters`` (real_damper).
+    """
+    if task_name not in TASKS:
+        raise ParameterError(f"task_name = {task_name!r} is unknown; allowed: {', '.join(TASKS)}")
+    allowed = TASK_OPTIONS[task_name]
+    unknown = [key for key in options if key not in allowed]
+    if unknown:
+        raise ParameterError(f"option {unknown[0]!r} is unknown for task {task_name!r}; allowed: {', '.join(allowed)}")
+    full_scale = task_name == "wolgograd"
+    if full_scale:
+        bridge, tmd, shaker, settings = WOLGOGRAD_BRIDGE, WOLGOGRAD_TMD, WOLGOGRAD_SHAKER, WOLGOGRAD_SETTINGS
+        default_amplitude, default_duration = WOLGOGRAD_FORCE_AMPLITUDE, round(EPISODE_DURATION * WOLGOGRAD_TIME_SCALE)
+    else:
+        bridge = bridge_preset(options.get("bridge", "nominal"))
+        tmd = options.get("tmd") or TmdParameters()
+        shaker = options.get("shaker") or ShakerParameters()
+        settings = options.get("settings") or SimulationSettings()
+        default_amplitude, default_duration = DEFAULT_FORCE_AMPLITUDE, EPISODE_DURATION
+    force_amplitude = require_finite("force_amplitude", options.get("force_amplitude", default_amplitude), "N",
+                                     minimum=0, maximum=1e12)
+    decimation = options.get("control_decimation", 1)
+    if isinstance(decimation, bool) or not isinstance(decimation, (int, np.integer)) or not 1 <= decimation <= 10_000:
+        raise ParameterError(f"control_decimation = {decimation!r} is out of range; allowed: integer 1 to 10000")
+    decimation = int(decimation)
+    tick = settings.control_period
+    step_duration = decimation * tick
+    duration = options.get("episode_duration")
+    duration = default_duration if duration is None else duration
+    require_finite("episode_duration", duration, "s", minimum=step_duration * (1 - 1e-9), strict_minimum=False,
+                   maximum=1e6)
+    steps_per_episode = int(round(duration / step_duration))
+    frequency_hz = options.get("frequency_hz")
+    if frequency_hz is not None:
+        frequency_hz = require_excitation_frequency("frequency_hz", frequency_hz, tick)
+    band = options.get("frequency_band")
+    if band is not None:
+        band = _range("frequency_band", band, "Hz", 0.0, math.inf)
+        require_excitation_frequency("frequency_band low", band[0], tick)
+        require_excitation_frequency("frequency_band high", band[1], tick)
+    reference = options.get("reference_displacement")
+    reference = (force_amplitude / bridge.modal_stiffness if reference is None else
+                 require_finite("reference_displacement", reference, "m", minimum=0))
+
+    controller = HeldCommand()
+    sensors = None
+    if task_name == "real_damper":
+        from twin.mr_damper import MrDamper
+
+        damper = MrDamper(options.get("damper_parameters"), sample_period=tick)
+        bounds, unit = (damper.parameters.minimum_current, damper.parameters.maximum_current), "A"
+        sensors = _ObservedSensors(options.get("sensor_parameters"), sample_period=tick)
+    else:
+        residual = require_residual_force("residual_force", options.get("residual_force", 0.0), tmd)
+        damper = IdealDamper(residual)
+        max_force = options.get("max_force", tmd.rated_force if full_scale else PROTOTYPE_RATED_FORCE)
+        require_finite("max_force", max_force, "N", minimum=0)
+        bounds, unit = (-float(max_force), float(max_force)), "N"
+
+    from twin.simulation import TwinPlant
+
+    plant = TwinPlant(bridge, tmd, shaker, settings, controller, damper, sensors=sensors)
+    physics = TwinPhysics.from_plant(plant, force_amplitude=force_amplitude)
+    kwargs = dict(bridge=bridge, force_amplitude=force_amplitude, frequency_hz=frequency_hz,
+                  frequency_band=band,
+                  action_bounds=bounds, action_unit=unit, reference_displacement=reference,
+                  observe_excitation=bool(options.get("observe_excitation", True)), seed=seed, sensors=sensors)
+    if task_name in ("detuned", "drifting"):
+        kwargs["mass_change"] = _range("mass_change", options.get("mass_change", MASS_CHANGE), "", -0.9, 10.0)
+    if task_name == "drifting":
+        kwargs["episode_duration"] = steps_per_episode * step_duration
+    task = _TASK_CLASSES[task_name](**kwargs)
+    task.name = task_name
+    task.control_decimation = decimation
+    task.steps_per_episode = steps_per_episode
+    substeps = settings.substeps
+    # The limit sits half a step before the last step's end, so float rounding cannot add or drop a step.
+    return control.Environment(physics, task, time_limit=(steps_per_episode - 0.5) * step_duration,
+                               n_sub_steps=decimation * substeps)
