@@ -16,11 +16,12 @@ Importing this package is cheap: dm_control (about 1-2 s to import) is imported 
 
 from __future__ import annotations
 
+import functools
 import importlib
 
 from twin.env.direct import OBSERVATION_UNITS, PLANTS, HeldCommand, MrStmdEnv, make
 
-__all__ = ["TASKS", "load", "make", "HeldCommand", "MrStmdEnv", "OBSERVATION_UNITS", "PLANTS", "policies", "tasks",
+__all__ = ["TASKS", "load", "loader", "make", "HeldCommand", "MrStmdEnv", "OBSERVATION_UNITS", "PLANTS", "policies", "tasks",
            "physics"]
 
 #: The task names of :func:`load` (:mod:`twin.env.tasks`).
@@ -42,6 +43,20 @@ def load(task_name: str, *, seed=None, **task_kwargs):
     from twin.env.tasks import build
 
     return build(task_name, seed=seed, **task_kwargs)
+
+
+def loader(task_name: str, *, seed=None, **task_kwargs):
+    """Returns a zero-argument callable that builds ``load(task_name, seed=seed, **task_kwargs)``: the
+    ``environment_loader`` of ``dm_control.viewer.launch``. The name and options are checked now.
+
+    On a machine with a display::
+
+        python -c "from dm_control import viewer; from twin import env; viewer.launch(env.loader('harmonic'), policy=env.policies.c2('harmonic'))"
+    """
+    from twin.env.tasks import check_options
+
+    check_options(task_name, task_kwargs)
+    return functools.partial(load, task_name, seed=seed, **task_kwargs)
 
 
 def __getattr__(name):

@@ -91,7 +91,7 @@ from twin.parameters import (DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, WOL
                              default_frequency_range, require_excitation_frequency, require_finite,
                              require_residual_force)
 
-__all__ = ["TwinTask", "HarmonicTask", "DetunedTask", "DriftingTask", "RealDamperTask", "build", "TASK_OPTIONS",
+__all__ = ["TwinTask", "HarmonicTask", "DetunedTask", "DriftingTask", "RealDamperTask", "build", "check_options", "TASK_OPTIONS",
            "OBSERVATION_UNITS"]
 
 #: Default episode length of the prototype's tasks [s].
@@ -333,6 +333,16 @@ def _range(name: str, value, unit: str, low_limit: float, high_limit: float) -> 
     return low, high
 
 
+def check_options(task_name: str, options) -> None:
+    """Raises ParameterError (one line) for an unknown task name or an option the task does not take."""
+    if task_name not in TASKS:
+        raise ParameterError(f"task_name = {task_name!r} is unknown; allowed: {', '.join(TASKS)}")
+    allowed = TASK_OPTIONS[task_name]
+    unknown = [key for key in options if key not in allowed]
+    if unknown:
+        raise ParameterError(f"option {unknown[0]!r} is unknown for task {task_name!r}; allowed: {', '.join(allowed)}")
+
+
 def build(task_name: str, *, seed=None, **options) -> control.Environment:
     """Returns the environment of ``task_name`` (``twin.env.load``; the tasks in the module docstring).
 
@@ -352,12 +362,7 @@ def build(task_name: str, *, seed=None, **options) -> control.Environment:
       damper_parameters: ``twin.mr_damper.MrDamperParameters`` (real_damper).
       sensor_parameters: ``twin.sensors.SensorParameters`` (real_damper).
     """
-    if task_name not in TASKS:
-        raise ParameterError(f"task_name = {task_name!r} is unknown; allowed: {', '.join(TASKS)}")
-    allowed = TASK_OPTIONS[task_name]
-    unknown = [key for key in options if key not in allowed]
-    if unknown:
-        raise ParameterError(f"option {unknown[0]!r} is unknown for task {task_name!r}; allowed: {', '.join(allowed)}")
+    check_options(task_name, options)
     full_scale = task_name == "wolgograd"
     if full_scale:
         bridge, tmd, shaker, settings = WOLGOGRAD_BRIDGE, WOLGOGRAD_TMD, WOLGOGRAD_SHAKER, WOLGOGRAD_SETTINGS
