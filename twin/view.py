@@ -1,6 +1,7 @@
 """See the twin move: a meshcat scene built from the compiled MuJoCo model, animated from a run.
 
-``twin view [SCENARIO] [--html FILE] [--magnification M] [--duration S]``
+``twin view [SCENARIO] [--html FILE] [--video FILE.mp4|.gif] [--magnification M] [--duration S]``
+(``--video``: :mod:`twin.video`)
 
 How the scene is made. Every body, geom and tendon of the compiled model of ``models/scene.xml``
 (the span, its MR-STMD, the shaker, ground and abutments; every number set from the parameters by
@@ -836,6 +837,16 @@ def _view(args) -> int:
     if args.duration is not None:
         scenario = replace(scenario, duration=args.duration)
     require_finite("magnification", args.magnification, minimum=0, maximum=1e4)
+    if getattr(args, "video", None):  # twin/video.py: a rendered clip (MuJoCo offscreen)
+        from twin.video import check_video_path, write_video
+
+        check_video_path(args.video)
+        start = time.perf_counter()
+        frames, seconds = write_video(args.video, scenario, args.magnification)
+        print(f"twin view: {scenario.description}; x{args.magnification:g}; {frames} frames ({seconds:.1f} s) in "
+              f"{time.perf_counter() - start:.1f} s -> {args.video}")
+        if not args.html:
+            return 0
     if args.html:
         start = time.perf_counter()
         write_html(Path(args.html), scenario, args.magnification)
@@ -858,6 +869,9 @@ def add_view_parser(commands) -> None:
                            "gain 0.7, F0 = 2 N, ideal damper, Fw = 230 N at 3.0 Hz, 10 s)")
     view.add_argument("--html", default=None, metavar="FILE",
                       help="write a self-contained HTML animation that plays offline and loops, instead of serving")
+    view.add_argument("--video", default=None, metavar="FILE",
+                      help="write a rendered clip, FILE.mp4 (needs imageio-ffmpeg) or FILE.gif, from the MR-STMD "
+                           "close-up camera (offscreen: run with MUJOCO_GL=egl on a machine without a display)")
     view.add_argument("--magnification", type=float, default=DEFAULT_MAGNIFICATION,
                       help=f"factor on every displacement and rotation (default {DEFAULT_MAGNIFICATION:g})")
     view.add_argument("--duration", type=float, default=None, help="simulated time [s] (default: the scenario's)")

@@ -1,0 +1,110 @@
+"""Rendering: dm_control's physics.render on the twin's model, the pixels wrapper and twin view --video.
+
+Offscreen OpenGL is chosen when MuJoCo is imported, and the suite imports it with MUJOCO_GL=disable
+(tests/conftest.py), so each check runs in a subprocess with MUJOCO_GL=egl (skipped where EGL is missing).
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV = dict(os.environ, PYTHONPATH=str(ROOT), MUJOCO_GL="egl", PYOPENGL_PLATFORM="egl")
+
+RENDER = r"""
+import json, numpy as np, mujoco
+from dm_control.suite.wrappers import pixels
+from twin import names
+from twin.env import load, policies
+
+env = load("harmonic", seed=0, frequency_hz=3.125, control_decimation=10, episode_duration=6.0)
+physics = env.physics
+policy = policies.passive(env)
+step = env.reset()
+for _ in range(300):  # 3 s: the MR-STMD swings at about a centimetre
+    step = env.step(policy(step))
+sign = np.sign(physics.stroke_velocity())
+while np.sign(physics.stroke_velocity()) == sign:  # on to a turning point of the stroke
+    step = env.step(policy(step))
+mass = physics.model.geom(names.MASS_GEOM).id
+
+def frame():
+    image = physics.render(480, 640, camera_id=names.MR_STMD_CAMERA)
+    ids = physics.render(480, 640, camera_id=names.MR_STMD_CAMERA, segmentation=True)
+    hit = (ids[..., 0] == mass) & (ids[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM))
+    rows = np.nonzero(hit)[0]
+    return image, int(hit.sum()), float(rows.mean()) if rows.size else float("nan"), physics.stroke()
+
+a, pixels_a, row_a, stroke_a = frame()
+for _ in range(16):  # half a period at 3.125 Hz
+    step = env.step(policy(step))
+b, pixels_b, row_b, stroke_b = frame()
+side = physics.render(240, 320, camera_id=names.SPAN_CAMERA, segmentation=True)
+deck = physics.model.geom("deck_slab").id
+wrapped = pixels.Wrapper(load("harmonic", seed=0, episode_duration=0.05),
+                         render_kwargs=dict(height=84, width=84, camera_id=names.MR_STMD_CAMERA))
+first = wrapped.reset()
+later = wrapped.step(np.zeros(1))
+print(json.dumps(dict(
+    shape=list(a.shape), dtype=str(a.dtype), mean_difference=float(np.abs(a.astype(float) - b).mean()),
+    pixels_a=pixels_a, pixels_b=pixels_b, row_a=row_a, row_b=row_b, stroke_a=stroke_a, stroke_b=stroke_b,
+    deck_pixels_side=int(((side[..., 0] == deck) & (side[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM))).sum()),
+    pixels_spec=list(wrapped.observation_spec()["pixels"].shape), pixels_shape=list(first.observation["pixels"].shape),
+    pixels_keys=list(later.observation), later_reward=later.reward)))
+"""
+
+
+def _run(code, *args, cwd=None):
+    result = subprocess.run([sys.executable, *args] if not code else [sys.executable, "-c", code], cwd=cwd,
+                            capture_output=True, text=True, env=ENV, timeout=600)
+    if result.returncode != 0 and ("EGL" in result.stderr or "GLContext" in result.stderr):
+        pytest.skip(f"no EGL offscreen rendering here: {result.stderr.strip().splitlines()[-1]}")
+    return result
+
+
+def test_render_shows_the_mr_stmd_move_and_the_pixels_wrapper_works():
+    """Two close-up frames half a period apart differ, and the MR-STMD's mass is in view in both (its
+    block's pixels in the segmentation); the block's image moves the way the stroke does (up when x_d
+    grows: image rows count down). The side camera sees the deck; the pixels wrapper adds its frames."""
+    result = _run(RENDER)
+    assert result.returncode == 0, result.stderr
+    out = json.loads(result.stdout.strip().splitlines()[-1])
+    assert out["shape"] == [480, 640, 3] and out["dtype"] == "uint8"
+    assert out["mean_difference"] > 0
+    assert out["pixels_a"] > 1000 and out["pixels_b"] > 1000
+    assert abs(out["stroke_b"] - out["stroke_a"]) > 5e-3  # about 2 X_d
+    assert np.sign(out["row_a"] - out["row_b"]) == np.sign(out["stroke_b"] - out["stroke_a"])
+    assert out["deck_pixels_side"] > 500
+    assert out["pixels_spec"] == out["pixels_shape"] == [84, 84, 3]
+    assert out["pixels_keys"] == ["pixels"] and out["later_reward"] <= 0
+
+
+def test_view_video_writes_a_gif_clip_and_keeps_other_files(tmp_path):
+    """twin view --video FILE.gif writes one frame per 40 ms of the run (plus the rest frame), replaces its
+    own earlier clip, refuses a user's file and another suffix (exit 2, nothing written)."""
+    from PIL import Image
+
+    clip = tmp_path / "run.gif"
+    args = ("-m", "twin", "view", "--video", str(clip), "--duration", "0.4")
+    result = _run(None, *args, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    with Image.open(clip) as image:
+        assert image.size == (640, 480) and image.n_frames == 11
+        frames = []
+        for k in (0, image.n_frames - 1):
+            image.seek(k)
+            frames.append(np.asarray(image.convert("RGB"), dtype=float))
+    assert np.abs(frames[0] - frames[1]).mean() > 0  # the twin moved
+    assert _run(None, *args, cwd=tmp_path).returncode == 0  # its own clip is replaced
+    user = tmp_path / "user.gif"
+    user.write_bytes(b"GIF89a not ours")
+    refused = _run(None, "-m", "twin", "view", "--video", str(user), "--duration", "0.1", cwd=tmp_path)
+    assert refused.returncode == 2 and "did not write" in refused.stderr and user.read_bytes() == b"GIF89a not ours"
+    wrong = _run(None, "-m", "twin", "view", "--video", str(tmp_path / "run.avi"), cwd=tmp_path)
+    assert wrong.returncode == 2 and "allowed: .mp4, .gif" in wrong.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.gif", "user.gif"]
