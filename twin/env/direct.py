@@ -82,7 +82,6 @@ import numpy as np
 from dm_env import specs
 
 from controllers.measurements import Measurements
-from twin import modal
 from twin.dampers import DAMPER_MODELS
 from twin.parameters import (DEFAULT_FORCE_AMPLITUDE, ParameterError, ShakerParameters, SimulationSettings,
                              TmdParameters, bridge_preset, default_frequency_range,
@@ -207,6 +206,8 @@ class MrStmdEnv(dm_env.Environment):
 
             self.plant = TwinPlant(self.bridge, tmd, shaker, settings, self.controller, self.damper)
         else:
+            from twin import modal  # scipy: imported only for the modal plant (twin.env stays quick to import)
+
             self.plant = modal.ModalPlant(self.bridge, tmd, settings, self.controller, self.damper)
         self.plant_name = plant
         self._action_spec = specs.BoundedArray((1,), np.float64, np.full(1, float(bounds[0])), np.full(1, float(bounds[1])),

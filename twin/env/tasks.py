@@ -210,6 +210,7 @@ class TwinTask(base.Task):
                                                name="damper_current" if action_unit == "A" else "damper_force")
         keys = list(OBSERVATION_UNITS)[:None if observe_excitation else 5]
         self._observation_spec = OrderedDict((key, specs.Array((), np.float64, name=key)) for key in keys)
+        self._observation_keys = tuple(keys)
         self.episode_frequency_hz = math.nan
 
     # -- episode ----------------------------------------------------------------------------------
@@ -250,19 +251,20 @@ class TwinTask(base.Task):
         """Returns the readings a controller would see at the start of the next tick (module docstring)."""
         plant = physics.plant
         x1, xd, vd, force = physics.deck_displacement(), physics.stroke(), physics.stroke_velocity(), \
-            physics.damper_force()
+            plant.last_damper_force
         if self.sensors is not None:
             acc = physics.data.sensordata[plant.built.sensor_armature_acceleration]
             reading = self.sensors.read(plant.time, x1, xd, vd, force, acc)
             x1, xd, vd, force = reading.deck_displacement, reading.stroke, reading.stroke_velocity, reading.damper_force
-        values = (plant.time, x1, xd, vd, force, 2 * math.pi * self.episode_frequency_hz, physics.excitation_phase())
-        return OrderedDict((key, np.asarray(value, dtype=np.float64))
-                           for key, value in zip(self._observation_spec, values))
+        array = np.array
+        values = (plant.data.time, x1, xd, vd, force, 2 * math.pi * self.episode_frequency_hz,
+                  plant.phase % (2 * math.pi))
+        return OrderedDict(zip(self._observation_keys, [array(value, dtype=np.float64) for value in values]))
 
     def get_reward(self, physics: TwinPhysics) -> float:
         """Returns ``-2 mean((x1 / x_ref)^2)`` over the physics steps of the last env step."""
         x1 = physics.step_deck_displacements() / self.reference_displacement
-        return -2.0 * float(np.mean(x1 * x1))
+        return -2.0 * float(np.mean(x1 * x1))  # make()'s own expression: the same rewards to the last bit
 
 
 class HarmonicTask(TwinTask):
