@@ -108,3 +108,47 @@ def test_view_video_writes_a_gif_clip_and_keeps_other_files(tmp_path):
     wrong = _run(None, "-m", "twin", "view", "--video", str(tmp_path / "run.avi"), cwd=tmp_path)
     assert wrong.returncode == 2 and "allowed: .mp4, .gif" in wrong.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.gif", "user.gif"]
+
+
+def test_the_cameras_change_no_simulated_number():
+    """The cameras and the headlight are drawing only: the twin with them removed from the compiled model
+    steps to the same numbers, bit for bit (a C2 run through the MR-STMD's travel of motion)."""
+    import mujoco
+
+    from controllers import c2
+    from twin import model as twin_model
+    from twin import names
+    from twin.dampers import IdealDamper
+    from twin.parameters import BRIDGE_PRESETS, ShakerParameters, SimulationSettings, TmdParameters
+    from twin.simulation import TwinPlant
+
+    bridge, tmd = BRIDGE_PRESETS["nominal"], TmdParameters()
+
+    def controller():
+        return c2(damping_gain=0.7, primary_stiffness=bridge.modal_stiffness,
+                  nominal_mass_ratio=tmd.moving_mass / bridge.modal_mass,
+                  bridge_angular_frequency=bridge.angular_frequency, tmd_mass=tmd.moving_mass,
+                  spring_stiffness=tmd.spring_stiffness, residual_force=2.0)
+
+    def record(without_cameras):
+        original = twin_model.build_spec
+
+        def build_spec(*args, **kwargs):
+            spec = original(*args, **kwargs)
+            if without_cameras:
+                for camera in names.CAMERAS:
+                    spec.delete(spec.camera(camera))
+            return spec
+
+        twin_model.build_spec = build_spec
+        try:
+            plant = TwinPlant(bridge, tmd, ShakerParameters(), SimulationSettings(), controller(), IdealDamper(2.0))
+        finally:
+            twin_model.build_spec = original
+        assert (plant.model.ncam == 0) == without_cameras
+        return plant.run(3.0, 230.0, 2.0)
+
+    with_cameras, without = record(False), record(True)
+    for name in ("deck_displacement", "stroke", "damper_force", "disturbing_force"):
+        assert np.array_equal(getattr(with_cameras, name), getattr(without, name))
+    assert np.abs(with_cameras.stroke).max() > 1e-3
