@@ -152,3 +152,19 @@ def test_the_cameras_change_no_simulated_number():
     for name in ("deck_displacement", "stroke", "damper_force", "disturbing_force"):
         assert np.array_equal(getattr(with_cameras, name), getattr(without, name))
     assert np.abs(with_cameras.stroke).max() > 1e-3
+
+
+def test_view_video_writes_an_mp4_with_imageio_ffmpeg(tmp_path):
+    """The .mp4 writer (the optional extra 'video'): an H.264 file of the clip, marked as this tool's."""
+    pytest.importorskip("imageio_ffmpeg", reason="the optional extra 'video' (imageio-ffmpeg) is not installed")
+    clip = tmp_path / "run.mp4"
+    result = _run(None, "-m", "twin", "view", "--video", str(clip), "--duration", "0.2", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    head = clip.read_bytes()[:4096]
+    assert head[4:8] == b"ftyp" and b"mr-stmd-twin view --video" in head
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(clip))
+    meta = next(reader)
+    assert tuple(meta["size"]) == (640, 480)
+    assert sum(1 for _ in reader) == 6  # the rest frame and one per 40 ms
