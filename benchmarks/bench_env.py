@@ -7,8 +7,9 @@
    (``twin.env.policies``), over N episodes (seeds 0 .. N-1; default 2), and the mean reward per step
    (minus the mean squared amplitude ratio of eq. (27) over the episode, start-up included).
 2. Speed, microseconds per physics step (best of 5 after a warm-up): the engine's own loop (one
-   ``TwinPlant.run`` of 6 s on the same model), ``load('harmonic')`` at ``control_decimation`` 1 and 10, and
-   the hand-written ``make()`` at the same decimations; the ratio to the engine's loop is the overhead.
+   ``TwinPlant.run`` of 6 s on the same model), ``load('harmonic')`` at ``control_decimation`` 1, 10 and 100,
+   and the hand-written ``make()`` at the same decimations; the ratio to the engine's loop is the overhead.
+   Then the cost of one short ``TwinPlant.run`` call and its fixed part (what every env step pays).
 
 Ratios within one run are what count: the machine may be shared (its load is printed).
 """
@@ -87,13 +88,23 @@ def speed() -> None:
     own = min(times[1:]) / 6000 * 1e6
     print(f"\nSpeed [us per physics step], load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"engine's own loop (TwinPlant.run, 6 s in one call):  {own:7.1f}   1.00x")
-    for decimation in (1, 10):
+    for decimation in (1, 10, 100):
         duration = 2.0 if decimation == 1 else 6.0
         cost = per_step(load("harmonic", frequency_hz=3.0, episode_duration=duration, control_decimation=decimation),
                         duration)
-        print(f"load('harmonic'), control_decimation = {decimation:2d}:        {cost:7.1f}   {cost / own:4.2f}x")
+        print(f"load('harmonic'), control_decimation = {decimation:3d}:       {cost:7.1f}   {cost / own:4.2f}x")
         cost = per_step(make(frequency_hz=3.0, episode_duration=duration, control_decimation=decimation), duration)
-        print(f"make(),           control_decimation = {decimation:2d}:        {cost:7.1f}   {cost / own:4.2f}x")
+        print(f"make(),           control_decimation = {decimation:3d}:       {cost:7.1f}   {cost / own:4.2f}x")
+    plant.reset()
+    for steps in (1, 10):
+        calls = []
+        for _ in range(5):
+            start = time.perf_counter()
+            for _ in range(200):
+                plant.run(3.0, 230.0, steps * 1e-3)
+            calls.append((time.perf_counter() - start) / 200 * 1e6)
+        print(f"one {steps:2d}-step TwinPlant.run call: {min(calls):7.1f} us, of which fixed (less {steps} x the "
+              f"own loop's step): {min(calls) - steps * own:7.1f} us")
 
 
 def main() -> None:
