@@ -6,10 +6,11 @@
    episode return of the passive TMD, the paper's C2 law (damping gain 0.7) and a uniformly random action
    (``twin.env.policies``), over N episodes (seeds 0 .. N-1; default 2), and the mean reward per step
    (minus the mean squared amplitude ratio of eq. (27) over the episode, start-up included).
-2. Speed, microseconds per physics step (best of 5 after a warm-up): the engine's own loop (one
-   ``TwinPlant.run`` of 6 s on the same model), ``load('harmonic')`` at ``control_decimation`` 1, 10 and 100,
-   and the hand-written ``make()`` at the same decimations; the ratio to the engine's loop is the overhead.
-   Then the cost of one short ``TwinPlant.run`` call and its fixed part (what every env step pays).
+2. Speed, microseconds per physics step (best of 15 interleaved rounds of 1 s of simulated time): the
+   engine's own loop (one ``TwinPlant.run`` call on the same model), ``load('harmonic')`` at
+   ``control_decimation`` 1, 10 and 100, the hand-written ``make()`` at the same decimations, and
+   ``TwinPlant.run`` called every 1 or 10 steps (its fixed cost per call, which every env step pays);
+   the ratio to the engine's loop is the overhead.
 
 Ratios within one run are what count: the machine may be shared (its load is printed).
 """
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from functools import partial
 
 os.environ.setdefault("MUJOCO_GL", "disable")
 
@@ -63,48 +65,56 @@ def returns(episodes: int) -> None:
               flush=True)
 
 
-def per_step(env, duration: float, repeats: int = 5) -> float:
-    """Returns the wall time per physics step [us] of an episode of ``duration`` seconds (best of repeats)."""
+def _episode_seconds(env) -> float:
     action = np.zeros(1)
-    best = float("inf")
-    for _ in range(repeats + 1):  # the first is a warm-up
-        step = env.reset()
-        start = time.perf_counter()
-        while not step.last():
-            step = env.step(action)
-        best = min(best, time.perf_counter() - start)
-    return best / round(duration / 1e-3) * 1e6
+    step = env.reset()
+    start = time.perf_counter()
+    while not step.last():
+        step = env.step(action)
+    return time.perf_counter() - start
 
 
-def speed() -> None:
+def speed(rounds: int = 15, duration: float = 1.0) -> None:
+    """Microseconds per physics step, each configuration timed once per round, interleaved (the machine is
+    shared: a burst of another process's load hits every configuration alike), the best round kept."""
     plant = TwinPlant(BRIDGE_PRESETS["nominal"], TmdParameters(), ShakerParameters(), SimulationSettings(),
                       NoControl(), IdealDamper())
-    times = []
-    for _ in range(6):
+    steps = round(duration / 1e-3)
+
+    def own():
         plant.reset()
         start = time.perf_counter()
-        plant.run(3.0, 230.0, 6.0)
-        times.append(time.perf_counter() - start)
-    own = min(times[1:]) / 6000 * 1e6
-    print(f"\nSpeed [us per physics step], load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    print(f"engine's own loop (TwinPlant.run, 6 s in one call):  {own:7.1f}   1.00x")
-    for decimation in (1, 10, 100):
-        duration = 2.0 if decimation == 1 else 6.0
-        cost = per_step(load("harmonic", frequency_hz=3.0, episode_duration=duration, control_decimation=decimation),
-                        duration)
-        print(f"load('harmonic'), control_decimation = {decimation:3d}:       {cost:7.1f}   {cost / own:4.2f}x")
-        cost = per_step(make(frequency_hz=3.0, episode_duration=duration, control_decimation=decimation), duration)
-        print(f"make(),           control_decimation = {decimation:3d}:       {cost:7.1f}   {cost / own:4.2f}x")
-    plant.reset()
-    for steps in (1, 10):
-        calls = []
-        for _ in range(5):
+        plant.run(3.0, 230.0, duration)
+        return time.perf_counter() - start
+
+    def calls(n):
+        def timed():
             start = time.perf_counter()
-            for _ in range(200):
-                plant.run(3.0, 230.0, steps * 1e-3)
-            calls.append((time.perf_counter() - start) / 200 * 1e6)
-        print(f"one {steps:2d}-step TwinPlant.run call: {min(calls):7.1f} us, of which fixed (less {steps} x the "
-              f"own loop's step): {min(calls) - steps * own:7.1f} us")
+            for _ in range(steps // n):
+                plant.run(3.0, 230.0, n * 1e-3)
+            return time.perf_counter() - start
+        return timed
+
+    configurations = {"engine's own loop (TwinPlant.run, one call)": own}
+    for decimation in (1, 10, 100):
+        for name, factory in (("load('harmonic')", partial(load, "harmonic")), ("make()", make)):
+            env = factory(frequency_hz=3.0, episode_duration=duration, control_decimation=decimation)
+            configurations[f"{name + ',':<17} control_decimation = {decimation:3d}"] = (
+                lambda env=env: _episode_seconds(env))
+    for n in (1, 10):
+        configurations[f"TwinPlant.run in calls of {n:2d} steps"] = calls(n)
+    best = {name: float("inf") for name in configurations}
+    for _ in range(rounds + 1):  # the first round is a warm-up
+        for name, run in configurations.items():
+            best[name] = min(best[name], run() / steps * 1e6)
+    reference = best["engine's own loop (TwinPlant.run, one call)"]
+    print(f"Speed [us per physics step], best of {rounds} interleaved rounds of {duration:g} s; load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    for name, cost in best.items():
+        print(f"{name:<46} {cost:7.1f}   {cost / reference:5.2f}x")
+    for n in (1, 10):
+        fixed = (best[f"TwinPlant.run in calls of {n:2d} steps"] - reference) * n
+        print(f"fixed cost of one TwinPlant.run call ({n:2d} steps): {fixed:6.1f} us")
 
 
 def main() -> None:

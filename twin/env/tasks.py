@@ -133,6 +133,9 @@ def _command(action, spec: specs.BoundedArray) -> float:
     return float(low if command < low else high if command > high else command)
 
 
+_sum = np.add.reduce
+
+
 class _ObservedSensors:
     """The sensor suite between the twin and the agent, read once per control tick.
 
@@ -264,7 +267,9 @@ class TwinTask(base.Task):
     def get_reward(self, physics: TwinPhysics) -> float:
         """Returns ``-2 mean((x1 / x_ref)^2)`` over the physics steps of the last env step."""
         x1 = physics.step_deck_displacements() / self.reference_displacement
-        return -2.0 * float(np.mean(x1 * x1))  # make()'s own expression: the same rewards to the last bit
+        # np.mean(x1 * x1) is np.add.reduce(x1 * x1) / len(x1): make()'s rewards to the last bit, without
+        # np.mean's Python-level overhead (about 10 us a step).
+        return -2.0 * float(_sum(x1 * x1) / len(x1))
 
 
 class HarmonicTask(TwinTask):
