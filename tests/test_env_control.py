@@ -195,6 +195,43 @@ def test_real_damper_takes_a_current_and_observes_noisy_sensors():
     assert not np.array_equal(first[1:, 2], second[1:, 2])
 
 
+def test_real_damper_observations_are_the_readings_a_controller_gets_in_the_loop():
+    """The agent reads the sensors once per tick, exactly as a controller inside TwinPlant's loop would: an
+    independent TwinPlant with the same MR damper, a SensorSuite of the episode's noise seed and a controller
+    holding the same current logs the same readings (the noise stream and the velocity estimator advance
+    once per tick, not twice: a second draw would move every reading by the noise, about 1e-5 m). To
+    rounding: the plant wraps the shaker's phase at the end of each run call, so after a few hundred
+    calls the disturbing force differs in its last bits."""
+    from twin.mr_damper import MrDamper
+    from twin.sensors import SensorSuite
+
+    class Held:
+        def reset(self):
+            pass
+
+        def __call__(self, measurements):
+            return 0.7
+
+    env = load("real_damper", seed=9, frequency_hz=3.0, episode_duration=0.5, control_decimation=5)
+    steps = run_episode(env, lambda s: np.array([0.7]))
+    seed = env.task.sensors.suite.seed
+    suite = SensorSuite(sample_period=1e-3, seed=seed)
+    plant = TwinPlant(BRIDGE_PRESETS["nominal"], TmdParameters(), ShakerParameters(), SimulationSettings(), Held(),
+                      MrDamper(sample_period=1e-3), sensors=suite)
+    suite.start_log()
+    plant.run(3.0, DEFAULT_FORCE_AMPLITUDE, 0.5)
+    log = suite.take_log()
+    observed = observations(steps[:-1])  # at 0, 5, 10, ... ms
+    ticks = np.arange(0, 500, 5)
+    for column, key in ((1, "measured_deck_displacement"), (2, "measured_stroke"), (3, "measured_stroke_velocity"),
+                        (4, "measured_damper_force")):
+        reference = log[key][ticks]
+        assert np.max(np.abs(observed[:, column] - reference)) <= 1e-9 * np.abs(reference).max()
+    assert np.array_equal(observed[:20, 1:5], np.column_stack([log[k][ticks[:20]] for k in (
+        "measured_deck_displacement", "measured_stroke", "measured_stroke_velocity", "measured_damper_force")]))
+    assert np.std(log["measured_stroke"] - log["stroke"]) > 1e-6  # noisy indeed
+
+
 def test_wolgograd_is_the_full_scale_preset():
     env = load("wolgograd", seed=0, episode_duration=20.0, control_decimation=10)
     assert env.physics.plant.bridge == WOLGOGRAD_BRIDGE and env.physics.plant.tmd == WOLGOGRAD_TMD
