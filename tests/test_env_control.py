@@ -9,6 +9,8 @@ from pathlib import Path
 import dm_env
 import numpy as np
 import pytest
+from absl.testing import absltest
+from dm_env import test_utils
 
 from controllers import PassiveViscous, c2
 from twin import env as twin_env
@@ -25,6 +27,21 @@ SHORT = {"wolgograd": 8.0}  # episode durations [s] in the invariant tests (othe
 
 def short(task, **kwargs):
     return load(task, episode_duration=SHORT.get(task, 0.4), control_decimation=10, **kwargs)
+
+
+class HarmonicContractTest(test_utils.EnvironmentTestMixin, absltest.TestCase):
+    """dm_env's reusable checks on load('harmonic'): FIRST on reset, no reward on FIRST, specs respected,
+    auto-reset after LAST."""
+
+    def make_object_under_test(self):
+        return load("harmonic", episode_duration=0.01, seed=0)  # 10 steps: the 20-action sequence reaches LAST
+
+
+class RealDamperContractTest(test_utils.EnvironmentTestMixin, absltest.TestCase):
+    """The same checks with the current action and the noisy sensors."""
+
+    def make_object_under_test(self):
+        return load("real_damper", episode_duration=0.01, seed=0)
 
 
 def run_episode(env, policy):
