@@ -9,14 +9,15 @@ from a scenario (:class:`twin.plant.scenarios.Scenario`).
 
 from __future__ import annotations
 
-from controllers import NoControl, PassiveViscous, c1, c2, c3
+from controllers import c1, c2, c3
 from controllers.force_tracking import ForceTrackingController
 from twin.engine.measured import TRACKING_RESIDUAL_FORCE, bingham_model, make_mr_plant
 from twin.engine.modal_plant import ModalPlant
 from twin.engine.simulation import TwinPlant
 from twin.plant import scenarios
 from twin.plant.dampers import DAMPER_MODELS
-from twin.plant.parameters import PASSIVE_CONTROLLERS, ParameterError, bridge_preset
+from twin.plant.laws import design_controller
+from twin.plant.parameters import ParameterError
 
 __all__ = ["make_controller", "make_plant", "build_plant"]
 
@@ -24,19 +25,12 @@ _SEMI_ACTIVE = {"C1": c1, "C2": c2, "C3": c3}
 
 
 def make_controller(job):
-    """Returns the job's controller. C1-C3 are designed for the nominal bridge (k1, mu = m2/m1, omega1)
-    and adapt to the actual frequency through their estimate of it; they assume the damper's F0."""
-    if job.controller == "none" or job.classical:  # the classical TMD: its oil damper is part of job.device
-        return NoControl()
-    if job.controller in PASSIVE_CONTROLLERS:
-        return PassiveViscous(job.passive_damping)
-    nominal = bridge_preset("nominal")
-    return _SEMI_ACTIVE[job.controller](
-        damping_gain=job.damping_gain, primary_stiffness=nominal.modal_stiffness,
-        nominal_mass_ratio=job.tmd.moving_mass / nominal.modal_mass,
-        bridge_angular_frequency=nominal.angular_frequency, tmd_mass=job.tmd.moving_mass,
-        spring_stiffness=job.tmd.spring_stiffness, residual_force=job.residual_force,
-        sample_period=job.settings.control_period, frequency_source=job.frequency_source)
+    """Returns the job's controller (:func:`twin.plant.laws.design_controller`), designed for the job's design
+    bridge (by default the bridge simulated), assuming the job's F0."""
+    return design_controller(job.controller, damping_gain=job.damping_gain, design_bridge=job.design_bridge_parameters,
+                             tmd=job.tmd, residual_force=job.residual_force,
+                             control_period=job.settings.control_period, frequency_source=job.frequency_source,
+                             classical=job.classical)
 
 
 def make_plant(job):

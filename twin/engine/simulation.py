@@ -35,6 +35,7 @@ __all__ = ["TwinPlant", "record_mujoco_warnings",
 # mjData.warning, are kept by MuJoCo whatever the handler) and raise SimulationError naming it.
 _WARNING_COUNT = [0]
 _WARNING_MESSAGES: list[str] = []
+_PASSED_ON = [None]  # the handler installed before the twin's, if any
 
 
 def _record_warning(message: str) -> None:
@@ -44,13 +45,23 @@ def _record_warning(message: str) -> None:
     _WARNING_COUNT[0] += 1
     _WARNING_MESSAGES.append(message)
     del _WARNING_MESSAGES[:-10]
+    previous = _PASSED_ON[0]
+    if previous is not None:
+        try:
+            previous(message)
+        except BaseException:  # noqa: BLE001 - nothing may propagate into MuJoCo's C code
+            pass
 
 
 def record_mujoco_warnings() -> None:
-    """Installs the twin's MuJoCo warning handler (records, prints nothing, writes no MUJOCO_LOG.TXT),
-    unless another handler is installed already (a caller's own is kept)."""
-    if mujoco.get_mju_user_warning() is None:
-        mujoco.set_mju_user_warning(_record_warning)
+    """Installs the twin's MuJoCo warning handler (records, prints nothing, writes no MUJOCO_LOG.TXT). A handler
+    installed before it (a caller's own, or dm_control's, which logs through absl) is kept and receives every
+    warning after the twin has recorded it, so the twin still knows when its run warned."""
+    current = mujoco.get_mju_user_warning()
+    if current is _record_warning:
+        return
+    _PASSED_ON[0] = current
+    mujoco.set_mju_user_warning(_record_warning)
 
 
 def mujoco_warnings() -> list[str]:

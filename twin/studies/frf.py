@@ -7,12 +7,20 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from twin.engine.jobs import FrfJob, closed_form_references, run_frf
+import numpy as np
+
+from twin.engine.jobs import FrfJob, bridges_label, closed_form_references, controller_label, run_frf
 from twin.engine.stepped_sine import CSV_COLUMNS, FrfResult
 from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
-from twin.plant.parameters import PASSIVE_CONTROLLERS, den_hartog_damping
+from twin.plant.parameters import PASSIVE_CONTROLLERS, BridgeParameters, den_hartog_damping
+from twin.outputs.plots import plot_frf
 
 __all__ = ["summarize", "write_frf"]
+
+
+def _bridge_summary(bridge: BridgeParameters) -> dict:
+    return asdict(bridge) | {"natural_frequency_hz": bridge.natural_frequency,
+                             "modal_damping_n_s_per_m": bridge.modal_damping}
 
 
 def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
@@ -21,15 +29,24 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
     bridge = job.bridge_parameters
     rated_force = job.tmd.rated_force  # the device's (40 N for the prototype)
     job_dict = asdict(job)
+    design = job.design_bridge_parameters
+    omega = 2 * np.pi * result.column("frequency_hz")
     return {
         "job": job_dict,
-        "bridge_parameters": asdict(bridge) | {"natural_frequency_hz": bridge.natural_frequency,
-                                               "modal_damping_n_s_per_m": bridge.modal_damping},
+        "bridge_parameters": _bridge_summary(bridge),
+        "design_bridge_parameters": _bridge_summary(design),
+        "designed_for_bridge_simulated": design.same_mode(bridge),
+        "bridges": bridges_label(job),
+        "controller_label": controller_label(job),
+        "mass_ratio": job.tmd.moving_mass / design.modal_mass,
         "passive_damping_n_s_per_m": job.passive_damping if job.controller in PASSIVE_CONTROLLERS else 0.0,
         "passive_damper": ("viscous, continuous (classical TMD)" if job.classical else
                            "emulated by the damper at each control tick" if job.controller in PASSIVE_CONTROLLERS
                            else None),
-        "den_hartog_damping_c2_n_s_per_m": den_hartog_damping(job.tmd),
+        "den_hartog_damping_c2_n_s_per_m": den_hartog_damping(job.tmd, design),
+        "rated_force_n": rated_force,
+        "max_deck_acceleration_amplitude_m_s2": float(np.max(omega**2 * result.column("deck_amplitude_m"))),
+        "max_stroke_amplitude_mm": float(1e3 * result.column("stroke_amplitude_m").max()),
         "force_amplitude_n": job.force_amplitude,
         "max_amplitude_ratio": maximum.amplitude_ratio,
         "frequency_at_max_hz": maximum.frequency_hz,
@@ -47,10 +64,13 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
     }
 
 
+def _force_text(force: float) -> str:
+    """Returns a force in N, or in kN from 10 kN on."""
+    return f"{force / 1e3:.4g} kN" if abs(force) >= 1e4 else f"{force:g} N"
+
+
 def write_frf(job: FrfJob, out: Path) -> dict:
     """Runs the FRF job and writes frf.csv, frf.png and summary.json into ``out`` (atomically)."""
-    from twin.outputs.plots import plot_frf  # matplotlib: loaded only when a figure is drawn
-
     check_output_folder(out, "frf")  # before computing: a folder that holds a user's files is refused
     start = time.perf_counter()
     result = run_frf(job)
@@ -58,13 +78,10 @@ def write_frf(job: FrfJob, out: Path) -> dict:
     summary = summarize(job, result, wall)
     with atomic_directory(out, "frf") as staging:
         write_csv(staging / "frf.csv", result.rows(), CSV_COLUMNS)
-        passive = "classical" if job.classical else "emulated"
-        label = {"none": "MR-STMD locked", "passive": f"passive TMD {job.damping_gain:g} c2 ({passive})",
-                 "passive_emulated": f"passive TMD {job.damping_gain:g} c2 (emulated)"}.get(
-            job.controller, f"{job.controller}, damping gain {job.damping_gain:g}")
+        label = controller_label(job)
         rotor = "" if job.tmd.rotor_model == "massless" else f", {job.tmd.rotor_model} rotor"
-        title = (f"{job.bridge} bridge, {label}, {job.damper} damper, F0 = {job.residual_force:g} N, "
-                 f"Fw = {job.force_amplitude:g} N ({job.plant}{rotor})")
+        title = (f"{bridges_label(job)}\n{label}, {job.damper} damper, F0 = {_force_text(job.residual_force)}, "
+                 f"Fw = {_force_text(job.force_amplitude)} ({job.plant}{rotor})")
         plot_frf(staging / "frf.png", result, title, closed_form_references(job, job.frequencies))
         write_json(staging / "summary.json", summary)
     return summary

@@ -53,11 +53,11 @@ import time
 import tomllib
 from concurrent.futures import as_completed
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, replace, asdict
 from pathlib import Path
 
 from twin.plant.parameters import (ParameterError, check_workers, bridge_preset, default_frequency_range,
-                                   require_finite, BridgeParameters, DEFAULT_FORCE_AMPLITUDE)
+                                   require_finite, BridgeParameters, DEFAULT_FORCE_AMPLITUDE, resolve_bridge)
 from twin.engine.processes import terminating, worker_pool
 from twin.engine.jobs import FrfJob, run_frf, available_workers
 from twin.plant.record import SimulationError
@@ -65,6 +65,8 @@ from twin.plant.scenarios import load_scenario, scenario_files, list_scenarios
 from twin.studies.run import measures, run_scenario
 from twin.outputs.files import check_output_folder, atomic_write_text, package_versions, write_manifest, _plain as plain
 from tqdm import tqdm
+from twin.plant.design_file import load_design
+from twin.outputs.plots import STYLE
 
 __all__ = ["SweepDefinition", "SweepError", "TASKS", "BUILTIN_DIR", "builtin_sweeps", "load_sweep",
            "parse_grid_option", "expand", "point_inputs", "point_key", "run_point", "run_sweep", "add_sweep_parser"]
@@ -115,6 +117,7 @@ _FRF_KEYS = {
     "bridge": str, "controller": str, "damping_gain": float, "force_amplitude": float, "residual_force": float,
     "damper": str, "frequency_source": str, "fmin": float, "fmax": float, "df": float, "plant": str,
     "refined_peaks": int, "frequency_shift": float, "modal_mass": float, "min_dwell": float, "max_dwell": float,
+    "design_bridge": str, "design": str,
 }
 FRF_RESULTS = ("bridge_frequency_hz", "max_amplitude_ratio", "frequency_at_max_hz", "max_damper_force_n",
                "max_stroke_amplitude_m", "steady_points", "grid_points", "simulated_time_s")
@@ -150,7 +153,14 @@ def _frf_job(parameters: dict):
     p = dict(parameters)
     shift, mass = p.pop("frequency_shift", None), p.pop("modal_mass", None)
     min_dwell, max_dwell = p.pop("min_dwell", None), p.pop("max_dwell", None)
-    preset = bridge_preset(p.get("bridge", "nominal"))
+    design = p.pop("design", None)
+    if design is not None:  # a design file of twin design: its TMD, checked against the point's bridge
+        designed_for, tmd = load_design(design, p.get("bridge"))
+        p["bridge"], p["tmd"] = p.get("bridge", designed_for), tmd
+    preset = resolve_bridge(p.get("bridge", "nominal"))
+    # The laws are designed for the point's bridge as named (a preset or a bridge file): frequency_shift and
+    # modal_mass detune the simulated bridge against that design (the robustness study), unless design_bridge.
+    p.setdefault("design_bridge", p.get("bridge", "nominal"))
     if shift is not None:
         require_finite("frequency_shift", shift, minimum=-0.5, maximum=1.0, strict_minimum=True)
         # The frequency changes through the modal mass, k1 kept (as the paper's lighter/heavier bridges).
@@ -189,7 +199,7 @@ def _modal_mass_job_class():
 
         @property
         def bridge_parameters(self):
-            return _with_modal_mass(bridge_preset(self.bridge), self.modal_mass)
+            return _with_modal_mass(resolve_bridge(self.bridge), self.modal_mass)
 
     return ModalMassFrfJob
 
@@ -222,8 +232,25 @@ def frf_point(parameters: dict) -> dict:
 
 def _frf_validate(parameters: dict) -> dict:
     parameters = _frf_normalize(parameters)
+    for key in ("bridge", "design_bridge", "design"):  # files by absolute path (their values: _frf_inputs)
+        if str(parameters.get(key, "")).endswith(".toml"):
+            parameters[key] = str(Path(parameters[key]).resolve())
     _frf_job(parameters)
     return parameters
+
+
+def _frf_inputs(parameters: dict) -> dict | None:
+    """Returns what an 'frf' point depends on besides its parameters: None for a point on the nominal Empa
+    bridge with the nominal design and no file (so such points keep their keys), else the resolved bridges and
+    TMD (a bridge or design file's values; the design bridge, which since the sixth session defaults to the
+    point's bridge instead of the nominal one)."""
+    uses_file = any(str(parameters.get(key, "")).endswith(".toml") for key in ("bridge", "design_bridge", "design"))
+    if not uses_file and parameters.get("bridge", "nominal") == "nominal" and \
+            parameters.get("design_bridge", "nominal") == "nominal":
+        return None
+    job = _frf_job(parameters)
+    return {"bridge": asdict(job.bridge_parameters), "design_bridge": asdict(job.design_bridge_parameters),
+            "tmd": asdict(job.tmd)}
 
 
 def _scenario_split(parameters: dict) -> tuple[str, dict]:
@@ -252,7 +279,13 @@ def _scenario_inputs(parameters: dict) -> dict:
     name, overrides = _scenario_split(parameters)
     scenario = load_scenario(name, overrides)
     files = {key: hashlib.sha256(path.read_bytes()).hexdigest() for key, path in scenario_files(scenario).items()}
-    return {"scenario": scenario.data, "files": files}
+    inputs = {"scenario": scenario.data, "files": files}
+    if "design_bridge" not in scenario.controller_options and \
+            scenario.bridge != bridge_preset(scenario.data["bridge"]["preset"]):
+        # Since the sixth session a bridge of explicit values is designed for as it is (before: for its preset):
+        # such points get new keys; a preset bridge designed for itself keeps its key.
+        inputs["design_bridge"] = asdict(scenario.design_bridge)
+    return inputs
 
 
 SCENARIO_RESULTS = ("natural_frequency_hz", "max_abs_x1_m", "rms_x1_m", "max_abs_stroke_m", "rms_stroke_m",
@@ -277,7 +310,7 @@ TASKS = {"frf": (_frf_validate, frf_point, FRF_RESULTS),
          "scenario": (_scenario_validate, scenario_point, SCENARIO_RESULTS)}
 #: kind -> inputs(parameters) -> what a point reads besides its parameters (None: nothing; an 'frf' point's
 #: parameters are complete).
-_INPUTS = {"scenario": _scenario_inputs}
+_INPUTS = {"scenario": _scenario_inputs, "frf": _frf_inputs}
 
 
 def point_inputs(kind: str, parameters: dict) -> dict | None:
@@ -667,6 +700,14 @@ def _plain(value):
 # ---------------------------------------------------------------------------------------------
 
 
+def _bridge_name(text: str) -> str:
+    """Returns the name of the bridge a preset name or a bridge (or design) file names."""
+    try:
+        return resolve_bridge(str(text)).name
+    except ParameterError:
+        return Path(str(text)).stem
+
+
 def robustness_figure(out: Path, rows: list) -> dict:
     """Draws ``out/robustness.png``: the FRF maximum against the bridge's frequency shift per law and
     damping gain; returns the worst case of each (for summary.json)."""
@@ -675,7 +716,6 @@ def robustness_figure(out: Path, rows: list) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from twin.outputs.plots import STYLE
 
     curves = {}
     for row in rows:
@@ -702,7 +742,10 @@ def robustness_figure(out: Path, rows: list) -> dict:
         forces = sorted({row["parameters"].get("force_amplitude", DEFAULT_FORCE_AMPLITUDE) for row in rows})
         residual = sorted({(row["parameters"].get("controller", "passive"), row["parameters"].get("residual_force", 0.0))
                            for row in rows})
-        ax.set_title("FRF maximum as the bridge detunes (MR-STMD designed for the nominal bridge)\n"
+        # the design each point's laws had (twin.studies.sweep._frf_job: the point's bridge as named, or design_bridge)
+        designs = sorted({_bridge_name(row["parameters"].get("design_bridge", row["parameters"].get(
+            "design", row["parameters"].get("bridge", "nominal")))) for row in rows})
+        ax.set_title(f"FRF maximum as the bridge detunes (MR-STMD designed for the {', '.join(designs)} bridge)\n"
                      f"Fw = {', '.join(f'{f:g}' for f in forces)} N; F0: "
                      + ", ".join(f"{c} {f0:g} N" for c, f0 in residual), fontsize=8)
         ax.legend(ncol=2)
