@@ -22,7 +22,7 @@ def test_classical_passive_tmd_is_the_exact_continuous_frf_within_0_3_percent(br
     """The classical TMD (controller 'passive', ideal damper: an oil damper 1.0 c2, continuous in time) on the
     default 1 ms step against the exact continuous 2-DOF closed form: within 0.3 % at every grid frequency and
     at the refined maxima (issue 12's target; measured 1.1e-3 at most)."""
-    job = FrfJob(bridge=bridge, controller="passive", df=0.05)
+    job = FrfJob(bridge=bridge, controller="passive", df=0.05, design_bridge="nominal")  # the paper's detuning
     twin = run_frf(job, progress=False)
     f = twin.column("frequency_hz")
     tmd, structure = TmdParameters(), BRIDGE_PRESETS[bridge]

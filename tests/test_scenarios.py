@@ -43,7 +43,15 @@ def _minimal(**sections):
 
 @pytest.mark.parametrize("data, key, allowed", [
     (_minimal(bridge={"modal_mas": 1700.0}), "bridge.modal_mas", "modal_mass"),
-    (_minimal(bridge={"damping_ratio": 2.0}), "bridge.damping_ratio", "<= 1"),
+    (_minimal(bridge={"damping_ratio": 2.0}), "bridge.damping_ratio", "<= 0.2"),
+    (_minimal(bridge={"damping_ratio": 0.0}), "bridge.damping_ratio", "> 0"),
+    (_minimal(bridge={"modal_mass": 0.0}), "bridge.modal_mass", "> 0"),
+    (_minimal(bridge={"natural_frequency": 0.0}), "bridge.natural_frequency", ">= 0.1"),
+    (_minimal(bridge={"natural_frequency": 2.0, "modal_stiffness": 1e6}), "bridge.natural_frequency", "one of them"),
+    (_minimal(controller={"name": "passive", "frequency_source": "known"}), "controller.frequency_source",
+     "name, design_bridge, damping_gain"),
+    (_minimal(controller={"name": "none", "damping_gain": 0.7}), "controller.damping_gain", "name, design_bridge"),
+    (_minimal(controller={"design_bridge": "wooden"}), "controller.design_bridge", "nominal, lighter"),
     (_minimal(bridge={"preset": "wooden"}), "bridge.preset", "nominal, lighter, heavier, wolgograd"),
     (_minimal(controller={"damping_gain": "high"}), "controller.damping_gain", "a number"),
     (_minimal(controller={"name": "C4"}), "controller.name", "none, passive, passive_emulated, C1, C2, C3"),
@@ -93,13 +101,50 @@ def test_bad_files_and_overrides_are_one_line_errors(tmp_path):
         assert "\n" not in str(error.value)
 
 
-def test_dotted_overrides_change_the_plant_but_not_the_design():
+def test_dotted_overrides_change_the_plant_and_its_design_unless_a_detuning_is_asked_for():
     base = load_scenario("passive_nominal")
     heavier = base.override({"bridge.modal_mass": 1900.0, "controller.damping_gain": 0.7, "seed": 7})
     assert heavier.bridge.modal_mass == 1900.0 and heavier.bridge.modal_stiffness == base.bridge.modal_stiffness
-    assert heavier.design_bridge == base.design_bridge  # the TMD stays designed for the nominal bridge
+    assert heavier.design_bridge == heavier.bridge and heavier.designed_for_bridge  # designed for what runs
+    c2 = den_hartog_damping(heavier.tmd, heavier.bridge)
+    assert heavier.device.viscous_damping == pytest.approx(0.7 * c2, rel=1e-12)
     assert heavier.controller_options["damping_gain"] == 0.7 and heavier.seed == 7
     assert base.bridge.modal_mass == parameters.BRIDGE_PRESETS["nominal"].modal_mass  # the original is unchanged
+    detuned = base.override({"bridge.modal_mass": 1900.0, "controller.design_bridge": "nominal"})
+    assert detuned.design_bridge == base.design_bridge and not detuned.designed_for_bridge  # asked for
+    assert "designed for nominal" in detuned.title
+
+
+def test_labels_follow_what_ran():
+    """--set controller.name=passive on a C2 scenario: titled and summarised as the passive TMD, not by the file's
+    C2 description; a key of the file that does not apply to the passive TMD is an error naming those that do."""
+    passive = load_scenario("c2_near_resonance", {"controller.name": "passive", "damper.residual_force": 0.0})
+    assert passive.controller_label.startswith("passive TMD") and "C2" not in passive.title.split("\n")[0]
+    assert "overridden: controller.name = 'passive'" in passive.title and passive.description not in passive.title
+    with pytest.raises(ParameterError, match="controller.hysteresis does not apply to controller.name = 'passive'; "
+                                             "allowed: name, design_bridge, damping_gain"):
+        load_scenario("wolgograd_c2", {"controller.name": "passive", "damper.residual_force": 0.0})
+
+
+def test_a_bridge_file_and_a_design_file_in_a_scenario(tmp_path):
+    from twin.design import design_tmd, design_toml
+
+    bridge = parameters.bridge_from_values("footbridge", 28000.0, 2.1, None, 0.005)
+    design = design_tmd(bridge, 0.02, damped_optimum=False)
+    (tmp_path / "design.toml").write_text(design_toml(design))
+    path = str(tmp_path / "design.toml")
+    by_values = load_scenario("passive_nominal", {"tmd.design": path, "bridge.modal_mass": 28000.0,
+                                                  "bridge.natural_frequency": 2.1, "bridge.damping_ratio": 0.005})
+    by_file = load_scenario("passive_nominal", {"tmd.design": path, "bridge.file": path})  # a design is a bridge file
+    for scenario in (by_values, by_file):
+        assert scenario.tmd.moving_mass == 560.0 and scenario.tmd.spring_stiffness == design.tmd.spring_stiffness
+        assert scenario.device.viscous_damping == pytest.approx(design.passive_damping, rel=1e-12)
+        assert scenario.designed_for_bridge
+    assert by_file.bridge.name == "footbridge"
+    with pytest.raises(ParameterError, match="tmd.design = .* is for the bridge 'footbridge'"):
+        load_scenario("passive_nominal", {"tmd.design": path})  # on the nominal bridge
+    with pytest.raises(ParameterError, match="bridge.modal_mass = 0 kg is out of range"):
+        load_scenario("passive_nominal", {"bridge.file": path, "bridge.modal_mass": 0.0})
 
 
 def test_a_registered_damper_model_is_accepted_with_its_own_arguments(monkeypatch):

@@ -1,4 +1,4 @@
-"""Command line of the MR-STMD twin: ``twin frf``, ``twin validate``.
+"""Command line of the MR-STMD twin: ``twin frf``, ``twin validate``, ``twin design`` (twin/design.py), ....
 
 Bad input gets one line naming the value and its allowed range on stderr and exit code 2, and no
 output folder is left behind. Ctrl-C exits 130; SIGTERM and SIGHUP are handled like it (the same
@@ -13,7 +13,9 @@ import sys
 from pathlib import Path
 
 from twin.experiment import add_experiment_parser
-from twin.parameters import BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError
+from twin.design import add_design_parser
+from twin.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, FULL_SCALE_BRIDGES, WOLGOGRAD_FORCE_AMPLITUDE,
+                             ParameterError)
 from twin.processes import terminating, termination_as_interrupt
 from twin.run import add_run_parser, add_scenarios_parser
 from twin.sweep import add_sweep_parser
@@ -42,7 +44,18 @@ class _OneLineSubparsers(argparse._SubParsersAction):
 
 
 def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--bridge", default="nominal", help=f"bridge preset: {', '.join(BRIDGE_PRESETS)} (default nominal)")
+    parser.add_argument("--bridge", default=None,
+                        help=f"the bridge simulated: a preset ({', '.join([*BRIDGE_PRESETS, *FULL_SCALE_BRIDGES])}) or a "
+                             "bridge file FILE.toml (README 'Your own bridge'); default nominal, or the bridge of "
+                             "--design")
+    parser.add_argument("--design", default=None,
+                        help="a design file of twin design (its MR-STMD; its bridge must be --bridge's)")
+    parser.add_argument("--mass-ratio", type=float, default=None,
+                        help="design the MR-STMD for the bridge here, as twin design does: mu = m2 / m1, 0.001 to 0.2 "
+                             "(instead of --design)")
+    parser.add_argument("--design-bridge", default=None,
+                        help="the bridge every law is designed for, a preset or a bridge file (default: the bridge "
+                             "simulated); another one is a detuning study")
     parser.add_argument("--controller", default="passive",
                         help="none (MR-STMD locked to the deck), passive (the passive TMD, damping_gain * c2: with the "
                              "ideal damper the classical TMD's continuous oil damper, with --damper mr emulated by the "
@@ -52,14 +65,16 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
                         help="C1-C3: zero_crossings (estimated from x_d, the paper's) or known (the excitation's)")
     parser.add_argument("--damping-gain", type=float, default=1.0,
                         help="beta: multiplies Den Hartog's c2 (passive) or the desired damping (C1-C3); default 1")
-    parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
-                        help=f"disturbing force amplitude Fw [N] (default {DEFAULT_FORCE_AMPLITUDE:g})")
+    parser.add_argument("--force-amplitude", type=float, default=None,
+                        help=f"disturbing force amplitude Fw [N] (default {DEFAULT_FORCE_AMPLITUDE:g}; wolgograd "
+                             f"{WOLGOGRAD_FORCE_AMPLITUDE:.6g})")
     parser.add_argument("--residual-force", type=float, default=0.0, help="residual damper force F0 at 0 A [N] (default 0)")
     parser.add_argument("--damper", default="ideal",
                         help="damper model: ideal (eq. 8) or mr (real MR damper, force tracking, sensors; FRF by eq. 28)")
     parser.add_argument("--fmin", type=float, default=None, help="lowest frequency [Hz] (default: 0.827 f1)")
     parser.add_argument("--fmax", type=float, default=None, help="highest frequency [Hz] (default: 1.208 f1)")
-    parser.add_argument("--df", type=float, default=0.005, help="frequency step [Hz] (default 0.005)")
+    parser.add_argument("--df", type=float, default=None,
+                        help="frequency step [Hz] (default 0.005 on the Empa span, else the band in 240 steps)")
     parser.add_argument("--plant", default="twin", help="twin (MuJoCo, default) or modal (the modal simplification)")
     parser.add_argument("--rotor-model", default="massless",
                         help="massless (the paper's 2-DOF, default) or prototype (the assumed rotor and cantilever on "
@@ -71,19 +86,50 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=None, help="parallel processes for the sweep (default: all cores)")
 
 
-def _frf(args) -> int:
-    from twin.jobs import FrfJob, available_workers, require_frf_grid, write_frf
-    from twin.parameters import TmdParameters
+def bridge_and_tmd(bridge: str | None, design: str | None, mass_ratio: float | None = None,
+                   force_amplitude: float | None = None):
+    """Returns (bridge, tmd or None) of the command line's --bridge, --design and --mass-ratio: the bridge a
+    preset or a file (default nominal, or the design's), the TMD the design's, designed here (--mass-ratio,
+    twin.design.design_tmd), or None (the bridge's own: the prototype, the wolgograd unit)."""
+    from twin.parameters import resolve_bridge
 
-    job = FrfJob(bridge=args.bridge, controller=args.controller, damping_gain=args.damping_gain,
-                 tmd=TmdParameters(rotor_model=args.rotor_model),
+    if design is not None and mass_ratio is not None:
+        raise ParameterError("--design and --mass-ratio are given together; allowed: one of them (a design file, "
+                             "or a mass ratio to design for here)")
+    if design is not None:
+        from twin.design import load_design
+
+        return load_design(design, bridge)
+    resolved = resolve_bridge("nominal" if bridge is None else bridge)
+    if mass_ratio is not None:
+        from twin.design import design_tmd
+        from twin.parameters import default_force_amplitude
+
+        fw = default_force_amplitude(resolved) if force_amplitude is None else force_amplitude
+        return resolved, design_tmd(resolved, mass_ratio, fw, damped_optimum=False).tmd
+    return resolved, None
+
+
+def _frf(args) -> int:
+    from dataclasses import replace
+
+    from twin.jobs import FrfJob, available_workers, require_frf_grid, write_frf
+    from twin.parameters import default_tmd
+
+    bridge, tmd = bridge_and_tmd(args.bridge, args.design, args.mass_ratio, args.force_amplitude)
+    tmd = tmd if tmd is not None else default_tmd(bridge)
+    named = args.bridge if args.design is None else None  # a preset stays a name (summary.json's job.bridge)
+    job = FrfJob(bridge=named if named is not None and not named.endswith(".toml") else
+                 ("nominal" if named is None and args.design is None else bridge), controller=args.controller, damping_gain=args.damping_gain,
+                 tmd=None if tmd is None else replace(tmd, rotor_model=args.rotor_model),
+                 design_bridge=args.design_bridge,
                  force_amplitude=args.force_amplitude, residual_force=args.residual_force, damper=args.damper,
                  frequency_source=args.frequency_source,
                  fmin=args.fmin, fmax=args.fmax, df=args.df, plant=args.plant, start=args.start,
                  workers=args.workers if args.workers is not None else available_workers())
     require_frf_grid(job)
     summary = write_frf(job, Path(args.out))
-    print(f"{job.bridge} bridge, controller {job.controller}, Fw = {job.force_amplitude:g} N: max X1 k1/Fw = "
+    print(f"{summary['bridges']}; controller {job.controller}, Fw = {job.force_amplitude:g} N: max X1 k1/Fw = "
           f"{summary['max_amplitude_ratio']:.4f} at {summary['frequency_at_max_hz']:.4f} Hz; "
           f"{summary['grid_points']} points in {summary['wall_time_s']:.1f} s -> {args.out}")
     return 0
@@ -140,6 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_view_parser(commands)  # twin view (twin/view.py)
     add_sweep_parser(commands)  # twin sweep (twin/sweep.py)
     add_experiment_parser(commands)  # twin experiment (twin/experiment.py)
+    add_design_parser(commands)  # twin design (twin/design.py)
     return parser
 
 

@@ -305,7 +305,7 @@ def curve_jobs(run: ExperimentRun) -> dict:
                 jobs[curve_key(bridge, damper, law, beta)] = FrfJob(
                     bridge=bridge, controller=_controller(law, damper), damping_gain=beta, force_amplitude=run.force_for(bridge),
                     residual_force=f0, damper=damper, frequency_source=run.curve_frequency_source, df=run.grid_step,
-                    workers=1, refined_peaks=0, criterion=run.criterion_for(law))
+                    workers=1, refined_peaks=0, criterion=run.criterion_for(law), design_bridge="nominal")
     return jobs
 
 
@@ -330,7 +330,8 @@ def _tracking_job(bridge: str, law: str, run: ExperimentRun, damper: str):
     beta = 1.0 if law == "passive" else 0.7
     f0 = 0.0 if (law == "passive" and damper == "ideal") else LAW_RESIDUAL_FORCE
     return FrfJob(bridge=bridge, controller=_controller(law, damper), damping_gain=beta, force_amplitude=run.force_for(bridge),
-                  residual_force=f0, damper=damper, frequency_source="zero_crossings", workers=1, refined_peaks=0)
+                  residual_force=f0, damper=damper, frequency_source="zero_crossings", workers=1, refined_peaks=0,
+                  design_bridge="nominal")
 
 
 def tracking_case(bridge: str, frequency: float, law: str, run: ExperimentRun) -> dict:
@@ -671,7 +672,7 @@ def force_study(bridge: str, scales, run: ExperimentRun, *, fmin: float, fmax: f
     for scale in scales:
         base = FrfJob(bridge=bridge, force_amplitude=scale * run.force_amplitude, damper="mr",
                       residual_force=LAW_RESIDUAL_FORCE, frequency_source=run.curve_frequency_source, fmin=fmin,
-                      fmax=fmax, df=df, workers=1, refined_peaks=0)
+                      fmax=fmax, df=df, workers=1, refined_peaks=0, design_bridge="nominal")
         results = {law: run_frf(replace(base, controller=law, damping_gain=beta, criterion=run.criterion_for(law)))
                    for law, beta in (("passive", 1.0), ("C1", 0.7), ("C2", 0.7))}
         maxima = {law: float(r.column("amplitude_ratio").max()) for law, r in results.items()}

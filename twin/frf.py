@@ -67,7 +67,11 @@ CSV_COLUMNS = ("frequency_hz", "amplitude_ratio", "deck_amplitude_m", "stroke_am
                "first_harmonic_stiffness_n_per_m", "first_harmonic_damping_n_s_per_m",
                "desired_stiffness_n_per_m", "applied_stiffness_n_per_m", "desired_damping_n_s_per_m",
                "applied_friction_n", "estimated_frequency_hz", "guard_active", "amplitude_modulation",
-               "evaluation_window_s")
+               "evaluation_window_s", "deck_acceleration_amplitude_m_s2", "stroke_amplitude_mm")
+#: Columns of frf.csv derived from a point's others (not FrfPoint fields): the deck's acceleration amplitude
+#: (2 pi f)^2 X1 [m/s^2] (X1 the sqrt(2)-rms amplitude, so the first harmonic's for a harmonic response) and
+#: the stroke amplitude in mm.
+DERIVED_COLUMNS = ("deck_acceleration_amplitude_m_s2", "stroke_amplitude_mm")
 
 # Controller properties recorded at the end of each point (NaN for controllers without them).
 _CONTROLLER_STATE = {"desired_stiffness_n_per_m": "desired_stiffness", "applied_stiffness_n_per_m": "applied_stiffness",
@@ -170,7 +174,8 @@ class FrfResult:
 
     def rows(self) -> list[dict]:
         """Returns the grid points as dicts in CSV column order."""
-        return [asdict(p) for p in self.points]
+        return [asdict(p) | {"deck_acceleration_amplitude_m_s2": (2 * math.pi * p.frequency_hz) ** 2 * p.deck_amplitude_m,
+                             "stroke_amplitude_mm": 1e3 * p.stroke_amplitude_m} for p in self.points]
 
 
 def frequency_grid(fmin: float, fmax: float, df: float) -> np.ndarray:

@@ -20,7 +20,9 @@ from twin.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, DEFAULT_FORCE_AMP
                              require_no_residual_force, ParameterError, ShakerParameters, SimulationSettings,
                              TmdParameters, available_workers, bridge_preset, check_workers,
                              default_frequency_range, den_hartog_damping, require_excitation_frequency,
-                             require_finite, require_residual_force)
+                             require_finite, require_residual_force, BRIDGE_PRESETS, BridgeParameters,
+                             default_force_amplitude, default_frequency_step, default_settings, default_shaker,
+                             default_tmd, is_empa_bridge, resolve_bridge)
 from twin.processes import worker_pool
 
 __all__ = ["CONTROLLERS", "PLANTS", "FREQUENCY_SOURCES", "FrfJob", "MIN_FRF_POINTS", "require_frf_grid",
@@ -46,7 +48,11 @@ class FrfJob:
     """One stepped-sine FRF: which bridge, MR-STMD control, damper, excitation and grid.
 
     Attributes:
-      bridge: preset name (nominal, lighter, heavier).
+      bridge: a preset name (nominal, lighter, heavier, wolgograd), the path of a bridge file (FILE.toml; README
+        'Your own bridge') or BridgeParameters: the bridge simulated.
+      design_bridge: the bridge every law is designed for (Den Hartog's c2 of the passive TMD; k1, mu = m2/m1
+        and omega1 of C1-C3): None (default) the bridge simulated; a preset name, a bridge file or
+        BridgeParameters for a detuning study (the paper's: the TMD designed once, for the nominal bridge).
       controller: 'none' (MR-STMD locked to the deck); 'passive': the passive TMD with damping_gain * c2, with
         the ideal damper the classical TMD of the paper's simulations (figures 8 and 11: a physical viscous
         damper, continuous in time, ``TmdParameters.viscous_damping``), with the real MR damper the
@@ -57,10 +63,11 @@ class FrfJob:
       damping_gain: beta [-], multiplies Den Hartog's c2 (passive) or the desired damping (5) (C1-C3).
       frequency_source: how C1-C3 know the bridge's frequency: 'zero_crossings' of x_d (the paper's
         estimator, low-pass filtered) or 'known' (the excitation frequency, for comparison).
-      force_amplitude: Fw [N].
+      force_amplitude: Fw [N]; None: 101 kN on wolgograd, else 230 N (twin.parameters.default_force_amplitude).
       residual_force: F0 of the damper [N].
       damper: damper model name ('ideal').
-      fmin, fmax, df: grid [Hz]; fmin/fmax None = the bridge's default band.
+      fmin, fmax, df: grid [Hz]; None = the bridge's default band (twin.parameters.default_frequency_range) and
+        step (0.005 Hz on the Empa span, else the band in 240 steps).
       plant: 'twin' (MuJoCo) or 'modal' (the modal simplification).
       workers: processes for the sweep (the grid is split into contiguous segments).
       refined_peaks: how many of the highest interior maxima of the grid curve are refined (the two
@@ -69,29 +76,56 @@ class FrfJob:
         for the ideal damper) or 'warm' (a stepped sine from the previous frequency; the default, and
         the only choice, for the real MR damper, whose hysteresis and remanence the closed forms do not
         predict).
-      tmd, shaker, settings, criterion: parameter sets (defaults: the prototype).
+      tmd, shaker, settings, criterion: parameter sets; None: the bridge's (twin.parameters.default_tmd,
+        default_shaker, default_settings: the prototype on the Empa span, the full-scale unit on wolgograd; a
+        bridge of one's own needs its tmd, from ``twin design``). The dwell limits of the criterion are the
+        Empa span's, in proportion to the bridge's period where it is slower (another bridge only).
     """
 
-    bridge: str = "nominal"
+    bridge: str | BridgeParameters = "nominal"
     controller: str = "passive"
     damping_gain: float = 1.0
-    force_amplitude: float = DEFAULT_FORCE_AMPLITUDE
+    force_amplitude: float | None = None
     residual_force: float = 0.0
     damper: str = "ideal"
     frequency_source: str = "zero_crossings"
     fmin: float | None = None
     fmax: float | None = None
-    df: float = 0.005
+    df: float | None = None
     plant: str = "twin"
     workers: int = 1
     refined_peaks: int = 2
     start: str | None = None
-    tmd: TmdParameters = TmdParameters()
-    shaker: ShakerParameters = ShakerParameters()
-    settings: SimulationSettings = SimulationSettings()
+    tmd: TmdParameters | None = None
+    shaker: ShakerParameters | None = None
+    settings: SimulationSettings | None = None
     criterion: SteadyStateCriterion | None = None
+    design_bridge: str | BridgeParameters | None = None
 
     def __post_init__(self):
+        simulated = resolve_bridge(self.bridge)  # the bridge named (a subclass may change its modal mass)
+        if not isinstance(self.bridge, BridgeParameters) and str(self.bridge).endswith(".toml"):
+            object.__setattr__(self, "bridge", simulated)  # read once: the job carries the values
+        if isinstance(self.design_bridge, str):
+            design = resolve_bridge(self.design_bridge)
+            if self.design_bridge.endswith(".toml"):
+                object.__setattr__(self, "design_bridge", design)
+        if self.tmd is None:
+            tmd = default_tmd(simulated)
+            if tmd is None:
+                raise ParameterError(f"tmd = None is out of range for the bridge {simulated.name!r} (m1 = "
+                                     f"{simulated.modal_mass:g} kg, f1 = {simulated.natural_frequency:g} Hz), which has "
+                                     "no MR-STMD of its own; allowed: a TmdParameters designed for it (twin design "
+                                     "--bridge ... --mass-ratio MU, then --design FILE)")
+            object.__setattr__(self, "tmd", tmd)
+        if self.shaker is None:
+            object.__setattr__(self, "shaker", default_shaker(simulated))
+        if self.settings is None:
+            object.__setattr__(self, "settings", default_settings(simulated, self.tmd))
+        if self.force_amplitude is None:
+            object.__setattr__(self, "force_amplitude", default_force_amplitude(simulated))
+        if self.df is None:
+            object.__setattr__(self, "df", default_frequency_step(simulated))
         if self.criterion is None:
             # C1-C3 can settle into a slowly modulated state instead of a fixed amplitude (e.g. C2 at
             # 2.9 Hz, gain 0.7, F0 = 2 N: +-1.5 % with a 5 s period, also at 4 kHz control, so not a sampling
@@ -99,6 +133,12 @@ class FrfJob:
             semi_active = self.controller in _SEMI_ACTIVE
             criterion = (SteadyStateCriterion(max_dwell=60.0, stationary_blocks=5) if semi_active
                          else SteadyStateCriterion(max_dwell=300.0))
+            # A slower bridge than the Empa span decays more slowly (1 / (zeta1 omega1)): its dwell limits grow
+            # with its period (the Empa presets keep theirs, as do faster bridges).
+            slower = BRIDGE_PRESETS["nominal"].natural_frequency / simulated.natural_frequency
+            if not is_empa_bridge(simulated) and slower > 1:
+                criterion = replace(criterion, min_dwell=criterion.min_dwell * slower,
+                                    max_dwell=criterion.max_dwell * slower)
             object.__setattr__(self, "criterion", criterion)
         if self.start is None:
             object.__setattr__(self, "start", "predicted" if self.damper == "ideal" else "warm")
@@ -106,7 +146,7 @@ class FrfJob:
             raise ParameterError(f"start = {self.start!r} is unknown; allowed: {', '.join(STARTS)}")
         if self.start == "predicted" and self.damper != "ideal":
             raise ParameterError(f"start = 'predicted' is out of range with damper = {self.damper!r}; allowed: warm")
-        bridge = bridge_preset(self.bridge)
+        bridge = self.bridge_parameters
         if self.controller not in CONTROLLERS:
             raise ParameterError(f"controller = {self.controller!r} is unknown; allowed: {', '.join(CONTROLLERS)}")
         if self.damper not in DAMPER_MODELS:
@@ -133,14 +173,24 @@ class FrfJob:
         _check_grid_points(self.fmin, self.fmax, self.df)
 
     @property
-    def bridge_parameters(self):
-        """Returns the bridge preset's parameters."""
-        return bridge_preset(self.bridge)
+    def bridge_parameters(self) -> BridgeParameters:
+        """Returns the simulated bridge's parameters."""
+        return resolve_bridge(self.bridge)
+
+    @property
+    def bridge_name(self) -> str:
+        """Returns the simulated bridge's name (for titles)."""
+        return self.bridge_parameters.name
+
+    @property
+    def design_bridge_parameters(self) -> BridgeParameters:
+        """Returns the bridge the laws are designed for: ``design_bridge``, or (None) the bridge simulated."""
+        return self.bridge_parameters if self.design_bridge is None else resolve_bridge(self.design_bridge)
 
     @property
     def passive_damping(self) -> float:
-        """Returns damping_gain * c2 [N s/m] (c2 of Den Hartog for the nominal bridge)."""
-        return self.damping_gain * den_hartog_damping(self.tmd)
+        """Returns damping_gain * c2 [N s/m] (c2 of Den Hartog for the design bridge)."""
+        return self.damping_gain * den_hartog_damping(self.tmd, self.design_bridge_parameters)
 
     @property
     def classical(self) -> bool:
@@ -176,17 +226,18 @@ def require_frf_grid(job: FrfJob) -> None:
 
 
 def make_controller(job: FrfJob):
-    """Returns the job's controller. C1-C3 are designed for the nominal bridge (k1, mu = m2/m1, omega1)
-    and adapt to the actual frequency through their estimate of it; they assume the damper's F0."""
+    """Returns the job's controller. C1-C3 are designed for the job's design bridge (k1, mu = m2/m1, omega1;
+    by default the bridge simulated) and adapt to the actual frequency through their estimate of it; they
+    assume the damper's F0."""
     if job.controller == "none" or job.classical:  # the classical TMD: its oil damper is part of job.device
         return NoControl()
     if job.controller in PASSIVE_CONTROLLERS:
         return PassiveViscous(job.passive_damping)
-    nominal = bridge_preset("nominal")
+    design = job.design_bridge_parameters
     return _SEMI_ACTIVE[job.controller](
-        damping_gain=job.damping_gain, primary_stiffness=nominal.modal_stiffness,
-        nominal_mass_ratio=job.tmd.moving_mass / nominal.modal_mass,
-        bridge_angular_frequency=nominal.angular_frequency, tmd_mass=job.tmd.moving_mass,
+        damping_gain=job.damping_gain, primary_stiffness=design.modal_stiffness,
+        nominal_mass_ratio=job.tmd.moving_mass / design.modal_mass,
+        bridge_angular_frequency=design.angular_frequency, tmd_mass=job.tmd.moving_mass,
         spring_stiffness=job.tmd.spring_stiffness, residual_force=job.residual_force,
         sample_period=job.settings.control_period, frequency_source=job.frequency_source)
 
@@ -237,7 +288,7 @@ def _progress_bar(job: FrfJob, total: int):
     """A tqdm bar for one sweep on stderr; tqdm keeps it silent when stderr is not a terminal."""
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=f"{job.controller} {job.bridge}", unit="pt", disable=None, dynamic_ncols=True)
+    return tqdm(total=total, desc=f"{job.controller} {job.bridge_name}", unit="pt", disable=None, dynamic_ncols=True)
 
 
 ENGINES = ("auto", "batch", "plant")
@@ -312,16 +363,39 @@ def interior_maxima(values: np.ndarray, count: int) -> list[int]:
 
 def closed_form_references(job: FrfJob, frequencies: np.ndarray):
     """Returns the thin reference curves of the FRF figure: bridge with locked MR-STMD and the exact
-    passive TMD (1.0 c2, continuous damper force)."""
+    passive TMD (1.0 c2 of the design bridge, continuous damper force)."""
     bridge, tmd = job.bridge_parameters, job.tmd
     dense = np.linspace(frequencies[0], frequencies[-1], 2000)
     return [
         ("MR-STMD locked (exact)", dense, modal.amplitude_ratio(dense, bridge, tmd, locked=True),
          {"color": "0.55"}),
         ("passive TMD 1.0 $c_2$ (exact)", dense,
-         modal.amplitude_ratio(dense, bridge, tmd, passive_damping=den_hartog_damping(tmd)),
+         modal.amplitude_ratio(dense, bridge, tmd, passive_damping=den_hartog_damping(tmd, job.design_bridge_parameters)),
          {"color": "k", "ls": "--"}),
     ]
+
+
+def _bridge_summary(bridge: BridgeParameters) -> dict:
+    return asdict(bridge) | {"natural_frequency_hz": bridge.natural_frequency,
+                             "modal_damping_n_s_per_m": bridge.modal_damping}
+
+
+def bridges_label(job: FrfJob) -> str:
+    """Returns 'BRIDGE bridge (f1 = ... Hz), designed for DESIGN (f1 = ... Hz)' (the design's part only
+    when it differs from the bridge simulated, then marked as a detuning)."""
+    bridge, design = job.bridge_parameters, job.design_bridge_parameters
+    text = f"{bridge.name} bridge (f1 = {bridge.natural_frequency:.4g} Hz)"
+    if design == bridge:
+        return text + ", designed for it"
+    return text + f", designed for {design.name} (f1 = {design.natural_frequency:.4g} Hz)"
+
+
+def controller_label(job: FrfJob) -> str:
+    """Returns the controller as the figure and the console name it."""
+    passive = "classical" if job.classical else "emulated"
+    return {"none": "MR-STMD locked", "passive": f"passive TMD {job.damping_gain:g} c2 ({passive})",
+            "passive_emulated": f"passive TMD {job.damping_gain:g} c2 (emulated)"}.get(
+        job.controller, f"{job.controller}, damping gain {job.damping_gain:g}")
 
 
 def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
@@ -330,15 +404,24 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
     bridge = job.bridge_parameters
     rated_force = job.tmd.rated_force  # the device's (40 N for the prototype)
     job_dict = asdict(job)
+    design = job.design_bridge_parameters
+    omega = 2 * np.pi * result.column("frequency_hz")
     return {
         "job": job_dict,
-        "bridge_parameters": asdict(bridge) | {"natural_frequency_hz": bridge.natural_frequency,
-                                               "modal_damping_n_s_per_m": bridge.modal_damping},
+        "bridge_parameters": _bridge_summary(bridge),
+        "design_bridge_parameters": _bridge_summary(design),
+        "designed_for_bridge_simulated": design == bridge,
+        "bridges": bridges_label(job),
+        "controller_label": controller_label(job),
+        "mass_ratio": job.tmd.moving_mass / design.modal_mass,
         "passive_damping_n_s_per_m": job.passive_damping if job.controller in PASSIVE_CONTROLLERS else 0.0,
         "passive_damper": ("viscous, continuous (classical TMD)" if job.classical else
                            "emulated by the damper at each control tick" if job.controller in PASSIVE_CONTROLLERS
                            else None),
-        "den_hartog_damping_c2_n_s_per_m": den_hartog_damping(job.tmd),
+        "den_hartog_damping_c2_n_s_per_m": den_hartog_damping(job.tmd, design),
+        "rated_force_n": rated_force,
+        "max_deck_acceleration_amplitude_m_s2": float(np.max(omega**2 * result.column("deck_amplitude_m"))),
+        "max_stroke_amplitude_mm": float(1e3 * result.column("stroke_amplitude_m").max()),
         "force_amplitude_n": job.force_amplitude,
         "max_amplitude_ratio": maximum.amplitude_ratio,
         "frequency_at_max_hz": maximum.frequency_hz,
@@ -356,6 +439,11 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
     }
 
 
+def _force_text(force: float) -> str:
+    """Returns a force in N, or in kN from 10 kN on."""
+    return f"{force / 1e3:.4g} kN" if abs(force) >= 1e4 else f"{force:g} N"
+
+
 def write_frf(job: FrfJob, out: Path) -> dict:
     """Runs the FRF job and writes frf.csv, frf.png and summary.json into ``out`` (atomically)."""
     from twin.plots import plot_frf
@@ -367,13 +455,10 @@ def write_frf(job: FrfJob, out: Path) -> dict:
     summary = summarize(job, result, wall)
     with atomic_directory(out, "frf") as staging:
         write_csv(staging / "frf.csv", result.rows(), CSV_COLUMNS)
-        passive = "classical" if job.classical else "emulated"
-        label = {"none": "MR-STMD locked", "passive": f"passive TMD {job.damping_gain:g} c2 ({passive})",
-                 "passive_emulated": f"passive TMD {job.damping_gain:g} c2 (emulated)"}.get(
-            job.controller, f"{job.controller}, damping gain {job.damping_gain:g}")
+        label = controller_label(job)
         rotor = "" if job.tmd.rotor_model == "massless" else f", {job.tmd.rotor_model} rotor"
-        title = (f"{job.bridge} bridge, {label}, {job.damper} damper, F0 = {job.residual_force:g} N, "
-                 f"Fw = {job.force_amplitude:g} N ({job.plant}{rotor})")
+        title = (f"{bridges_label(job)}\n{label}, {job.damper} damper, F0 = {_force_text(job.residual_force)}, "
+                 f"Fw = {_force_text(job.force_amplitude)} ({job.plant}{rotor})")
         plot_frf(staging / "frf.png", result, title, closed_form_references(job, job.frequencies))
         write_json(staging / "summary.json", summary)
     return summary

@@ -30,7 +30,7 @@ __all__ = ["MANIFEST", "OUTPUT_KINDS", "check_output_folder", "check_output_file
 #: The manifest of an output folder: which command wrote it and the entries it wrote.
 MANIFEST = ".twin-output.json"
 #: The kinds of output folder, by the command that writes them.
-OUTPUT_KINDS = ("frf", "paper", "experiment", "validate", "run", "sweep")
+OUTPUT_KINDS = ("frf", "paper", "experiment", "validate", "run", "sweep", "design")
 _TOOL = "mr-stmd-twin"
 
 

@@ -80,7 +80,9 @@ def curve_jobs(run: PaperRun) -> dict[str, FrfJob]:
     """Returns every FRF the figures need, keyed 'controller beta F0 Fw' (duplicates merged)."""
     # Quick runs do not refine maxima; full runs refine the highest one of each curve (a refinement of a
     # semi-active curve costs about ten dwells of up to 60 s).
-    base = FrfJob(bridge="nominal", df=run.grid_step, frequency_source=run.frequency_source, workers=1,
+    # The paper's TMD is designed once, for the nominal bridge (asked for explicitly: the default is the bridge
+    # simulated, the same here).
+    base = FrfJob(bridge="nominal", design_bridge="nominal", df=run.grid_step, frequency_source=run.frequency_source, workers=1,
                   plant=run.plant, refined_peaks=0 if run.quick else 1)
     jobs = {}
 

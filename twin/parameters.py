@@ -13,7 +13,7 @@ import math
 import numbers
 import os
 import re
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 __all__ = [
     "ParameterError",
@@ -24,6 +24,11 @@ __all__ = [
     "ROTOR_MODELS",
     "BRIDGE_PRESETS",
     "bridge_preset",
+    "bridge_from_values",
+    "read_bridge_file",
+    "resolve_bridge",
+    "is_empa_bridge",
+    "BRIDGE_FILE_KEYS",
     "den_hartog_damping",
     "default_frequency_range",
     "excitation_frequency_range",
@@ -161,11 +166,137 @@ BRIDGE_PRESETS: dict[str, BridgeParameters] = {
 
 
 def bridge_preset(name: str) -> BridgeParameters:
-    """Returns the named bridge preset, or raises ParameterError listing the allowed names."""
+    """Returns the named bridge preset (the Empa span's nominal, lighter, heavier, or the full-scale
+    wolgograd), or raises ParameterError listing the allowed names."""
+    presets = {**BRIDGE_PRESETS, **FULL_SCALE_BRIDGES}
     try:
-        return BRIDGE_PRESETS[name]
-    except KeyError:
-        raise ParameterError(f"bridge = {name!r} is unknown; allowed: {', '.join(BRIDGE_PRESETS)}") from None
+        return presets[name]
+    except (KeyError, TypeError):
+        raise ParameterError(f"bridge = {name!r} is unknown; allowed: {', '.join(presets)}, or a bridge file "
+                             "(FILE.toml, see README 'Your own bridge')") from None
+
+
+def is_empa_bridge(bridge: BridgeParameters) -> bool:
+    """True for the Empa span's presets (nominal, lighter, heavier) as they are: the bridges whose defaults
+    (prototype TMD and shaker, grid step 0.005 Hz, dwell limits) are the paper's."""
+    return BRIDGE_PRESETS.get(bridge.name) == bridge
+
+
+#: Allowed ranges of a bridge description (a preset's values lie inside): modal mass [kg], natural frequency
+#: [Hz] (the excitation band of a 1 kHz control tick, :func:`excitation_frequency_range`), damping ratio [-]
+#: (a structure with no damping has no finite resonance; above 20 % a TMD is of no use).
+BRIDGE_MASS_RANGE = (0.0, 1e10)
+BRIDGE_FREQUENCY_RANGE = (0.1, 50.0)
+BRIDGE_DAMPING_RANGE = (0.0, 0.2)
+#: The keys of a bridge file's [bridge] table, with their units.
+BRIDGE_FILE_KEYS = {"name": "", "preset": "", "modal_mass": "kg", "natural_frequency": "Hz",
+                    "modal_stiffness": "N/m", "damping_ratio": "-"}
+
+
+def bridge_from_values(name: str = "custom", modal_mass: float | None = None, natural_frequency: float | None = None,
+                       modal_stiffness: float | None = None, damping_ratio: float | None = None,
+                       base: BridgeParameters | None = None, prefix: str = "") -> BridgeParameters:
+    """Returns the bridge of modal values: modal mass m1 [kg], natural frequency f1 [Hz] or modal stiffness
+    k1 [N/m] (one of the two), damping ratio zeta1 [-]; values not given are ``base``'s (a preset).
+
+    Raises ParameterError (one line naming the key and its allowed range) for a zero, negative, non-finite or
+    out-of-range value, both frequency and stiffness, or a value missing without a base. ``prefix`` goes in
+    front of the key names in the messages (e.g. 'bridge.')."""
+    if natural_frequency is not None and modal_stiffness is not None:
+        raise ParameterError(f"{prefix}natural_frequency and {prefix}modal_stiffness are given together; allowed: "
+                             "one of them (k1 = m1 (2 pi f1)^2)")
+    if base is None:
+        for key, value in (("modal_mass", modal_mass), ("damping_ratio", damping_ratio)):
+            if value is None:
+                raise ParameterError(f"{prefix}{key} is missing; allowed: a number (or {prefix}preset)")
+        if natural_frequency is None and modal_stiffness is None:
+            raise ParameterError(f"{prefix}natural_frequency is missing; allowed: a number [Hz] "
+                                 f"(or {prefix}modal_stiffness [N/m])")
+    mass = base.modal_mass if modal_mass is None else require_finite(
+        f"{prefix}modal_mass", modal_mass, "kg", minimum=BRIDGE_MASS_RANGE[0], maximum=BRIDGE_MASS_RANGE[1])
+    zeta = base.damping_ratio if damping_ratio is None else require_finite(
+        f"{prefix}damping_ratio", damping_ratio, minimum=BRIDGE_DAMPING_RANGE[0], maximum=BRIDGE_DAMPING_RANGE[1])
+    if natural_frequency is not None:
+        frequency = require_finite(f"{prefix}natural_frequency", natural_frequency, "Hz",
+                                   minimum=BRIDGE_FREQUENCY_RANGE[0], maximum=BRIDGE_FREQUENCY_RANGE[1],
+                                   strict_minimum=False)
+        stiffness = mass * (2 * math.pi * frequency) ** 2
+    elif modal_stiffness is not None:
+        stiffness = require_finite(f"{prefix}modal_stiffness", modal_stiffness, "N/m", minimum=0, maximum=1e14)
+    else:  # the base's k1 (as a scenario's bridge.modal_mass and the lighter/heavier presets: k1 kept)
+        stiffness = base.modal_stiffness
+    frequency = math.sqrt(stiffness / mass) / (2 * math.pi)
+    low, high = BRIDGE_FREQUENCY_RANGE
+    if not low <= frequency <= high:
+        raise ParameterError(f"{prefix}modal_stiffness = {stiffness:g} N/m gives f1 = {frequency:g} Hz with "
+                             f"m1 = {mass:g} kg; allowed: f1 from {low:g} to {high:g} Hz")
+    return BridgeParameters(require_file_name(f"{prefix}name", name), mass, stiffness, zeta)
+
+
+def _read_toml_file(path, what: str) -> dict:
+    import tomllib
+
+    try:
+        return tomllib.loads(open(path, encoding="utf-8").read())
+    except tomllib.TOMLDecodeError as error:
+        raise ParameterError(f"{path}: not valid TOML ({' '.join(str(error).split())}); allowed: a TOML {what}") \
+            from None
+    except UnicodeDecodeError as error:
+        raise ParameterError(f"{path}: not UTF-8 text (byte {error.start}); allowed: a UTF-8 TOML {what}") from None
+    except OSError as error:
+        raise ParameterError(f"{path}: cannot be read ({error.strerror or error}); allowed: a readable {what}") \
+            from None
+
+
+def bridge_from_table(table, prefix: str = "bridge.", default_name: str = "custom") -> BridgeParameters:
+    """Returns the bridge of a [bridge] table (the keys of :data:`BRIDGE_FILE_KEYS`); raises ParameterError."""
+    if not isinstance(table, dict):
+        raise ParameterError(f"{prefix.rstrip('.')} = {table!r} has the wrong type; allowed: a table "
+                             f"[{prefix.rstrip('.')}]")
+    for key, value in table.items():
+        if key not in BRIDGE_FILE_KEYS:
+            raise ParameterError(f"{prefix}{key} is an unknown key; allowed: {', '.join(BRIDGE_FILE_KEYS)}")
+        if key in ("name", "preset"):
+            if not isinstance(value, str):
+                raise ParameterError(f"{prefix}{key} = {value!r} has the wrong type; allowed: a string")
+        elif isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"{prefix}{key} = {value!r} has the wrong type; allowed: a number "
+                                 f"[{BRIDGE_FILE_KEYS[key]}]")
+    base = None
+    if "preset" in table:
+        try:
+            base = bridge_preset(table["preset"])
+        except ParameterError:
+            raise ParameterError(f"{prefix}preset = {table['preset']!r} is unknown; allowed: "
+                                 f"{', '.join([*BRIDGE_PRESETS, *FULL_SCALE_BRIDGES])}") from None
+    values = {key: table.get(key) for key in ("modal_mass", "natural_frequency", "modal_stiffness", "damping_ratio")}
+    if base is not None and not any(v is not None for v in values.values()):
+        return base if "name" not in table else replace(base, name=require_file_name(f"{prefix}name", table["name"]))
+    name = table.get("name", default_name if base is None else f"{base.name}-modified")
+    return bridge_from_values(name, **values, base=base, prefix=prefix)
+
+
+def read_bridge_file(path) -> tuple[BridgeParameters, dict]:
+    """Returns (bridge, the whole file as a dict) of a bridge file: a TOML file with a [bridge] table (see
+    README 'Your own bridge'; a design file of ``twin design`` is one, with [tmd] and [design] tables)."""
+    from pathlib import Path
+
+    data = _read_toml_file(path, "bridge file")
+    if "bridge" not in data:
+        raise ParameterError(f"{path}: [bridge] is missing; allowed: a TOML file with a [bridge] table "
+                             f"({', '.join(BRIDGE_FILE_KEYS)})")
+    stem = re.sub(r"[^A-Za-z0-9._-]", "_", Path(path).stem).lstrip(".")[:FILE_NAME_MAX_LENGTH] or "custom"
+    return bridge_from_table(data["bridge"], default_name=stem), data
+
+
+def resolve_bridge(value) -> BridgeParameters:
+    """Returns the bridge named by a preset name, the path of a bridge file (ending in .toml), or given as
+    BridgeParameters; raises ParameterError (one line)."""
+    if isinstance(value, BridgeParameters):
+        return value
+    if isinstance(value, str) and value.endswith(".toml"):
+        return read_bridge_file(value)[0]
+    return bridge_preset(value)
 
 
 # The prototype's cantilever and rotor are not dimensioned in the paper. Assumed geometry (see
@@ -533,3 +664,56 @@ WOLGOGRAD_FORCE_AMPLITUDE = WOLGOGRAD_AMPLITUDE / locked_resonant_amplitude(WOLG
 FULL_SCALE_BRIDGES: dict[str, BridgeParameters] = {"wolgograd": WOLGOGRAD_BRIDGE}
 TMD_PRESETS: dict[str, TmdParameters] = {"prototype": _PROTOTYPE_TMD, "wolgograd": WOLGOGRAD_TMD}
 SHAKER_PRESETS: dict[str, ShakerParameters] = {"prototype": ShakerParameters(), "wolgograd": WOLGOGRAD_SHAKER}
+
+
+def default_tmd(bridge: BridgeParameters) -> TmdParameters | None:
+    """Returns the MR-STMD that comes with a preset bridge: the prototype on the Empa span (nominal, lighter,
+    heavier), the full-scale equivalent unit on wolgograd; None for any other bridge (its TMD is designed
+    for it: ``twin design``, :func:`twin.design.design_tmd`)."""
+    if is_empa_bridge(bridge):
+        return _PROTOTYPE_TMD
+    if FULL_SCALE_BRIDGES.get(bridge.name) == bridge:
+        return TMD_PRESETS[bridge.name]
+    return None
+
+
+def default_shaker(bridge: BridgeParameters) -> ShakerParameters:
+    """Returns the exciter of a bridge: the prototype's on the Empa span, the scaled one on wolgograd, and for
+    any other bridge the prototype's similar image: shaking mass in proportion to the modal mass, centring
+    loop in proportion to f1 (so it stays far below the deck's frequency, 0.16 f1 as on the Empa span)."""
+    if FULL_SCALE_BRIDGES.get(bridge.name) == bridge:
+        return SHAKER_PRESETS[bridge.name]
+    if is_empa_bridge(bridge):
+        return ShakerParameters()
+    prototype = ShakerParameters()
+    return ShakerParameters(shaking_mass=prototype.shaking_mass * bridge.modal_mass / _NOMINAL_MASS,
+                            centering_frequency=prototype.centering_frequency * bridge.natural_frequency
+                            / _NOMINAL_FREQUENCY)
+
+
+def default_settings(bridge: BridgeParameters, tmd: TmdParameters | None = None) -> SimulationSettings:
+    """Returns the numerical settings of a bridge: the wolgograd preset's (divergence limit 9.1 m), else the
+    defaults, with the divergence limit raised to 10 x the TMD's travel where that is larger than 1 m."""
+    if FULL_SCALE_BRIDGES.get(bridge.name) == bridge:
+        return WOLGOGRAD_SETTINGS
+    settings = SimulationSettings()
+    if tmd is not None and 10 * tmd.travel > settings.divergence_limit and not is_empa_bridge(bridge):
+        return SimulationSettings(divergence_limit=min(round(10 * tmd.travel, 1), 1e3))
+    return settings
+
+
+def default_force_amplitude(bridge: BridgeParameters) -> float:
+    """Returns the default disturbing force amplitude Fw [N]: 101 kN on wolgograd (its locked deck to 40 cm),
+    else :data:`DEFAULT_FORCE_AMPLITUDE` (230 N)."""
+    if FULL_SCALE_BRIDGES.get(bridge.name) == bridge:
+        return WOLGOGRAD_FORCE_AMPLITUDE
+    return DEFAULT_FORCE_AMPLITUDE
+
+
+def default_frequency_step(bridge: BridgeParameters) -> float:
+    """Returns the default FRF grid step [Hz]: 0.005 Hz on the Empa span (241 points over 2.6-3.8 Hz); on any
+    other bridge the band of :func:`default_frequency_range` in 240 steps (the same 241 points)."""
+    if is_empa_bridge(bridge):
+        return 0.005
+    low, high = default_frequency_range(bridge)
+    return (high - low) / 240

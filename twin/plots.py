@@ -17,7 +17,8 @@ STYLE = {"figure.dpi": 120, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9
 
 
 def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndarray, np.ndarray, dict]]) -> None:
-    """Saves the FRF (amplitude ratio, stroke and damper force) with thin reference curves.
+    """Saves the FRF (amplitude ratio; stroke and damper force; the deck's acceleration amplitude
+    (2 pi f)^2 X1) with thin reference curves.
 
     Args:
       path: PNG file.
@@ -26,8 +27,8 @@ def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndar
       references: (label, frequency_hz, amplitude_ratio, matplotlib kwargs) drawn as thin lines.
     """
     with plt.rc_context(STYLE):
-        fig, (ax, ax_stroke) = plt.subplots(2, 1, figsize=(7.0, 6.2), sharex=True,
-                                            gridspec_kw={"height_ratios": [2.2, 1]})
+        fig, (ax, ax_stroke, ax_acc) = plt.subplots(3, 1, figsize=(7.0, 7.8), sharex=True,
+                                                    gridspec_kw={"height_ratios": [2.2, 1, 1]})
         for label, f, ratio, style in references:
             ax.plot(f, ratio, lw=0.9, label=label, zorder=3, **style)  # on top: the twin hides nothing
         f = result.column("frequency_hz")
@@ -50,9 +51,13 @@ def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndar
         ax_stroke.plot(f, 1e3 * result.column("stroke_amplitude_m"), "-", color="C0", label="stroke amplitude $X_d$")
         ax_stroke.set_ylabel("$X_d$ [mm]", color="C0")
         ax_force = ax_stroke.twinx()
-        ax_force.plot(f, result.column("damper_force_peak_n"), "--", color="C2", label="peak damper force")
-        ax_force.set_ylabel("peak damper force [N]", color="C2")
-        ax_stroke.set_xlabel("excitation frequency [Hz]")
+        force = result.column("damper_force_peak_n")
+        kilo = np.nanmax(np.abs(force), initial=0.0) >= 1e4  # forces in kN where they are large
+        ax_force.plot(f, force / 1e3 if kilo else force, "--", color="C2", label="peak damper force")
+        ax_force.set_ylabel(f"peak damper force [{'kN' if kilo else 'N'}]", color="C2")
+        ax_acc.plot(f, (2 * np.pi * f) ** 2 * result.column("deck_amplitude_m"), "-", color="C4")
+        ax_acc.set_ylabel("deck acceleration\namplitude [m/s$^2$]", color="C4")
+        ax_acc.set_xlabel("excitation frequency [Hz]")
         fig.tight_layout()
         fig.savefig(path)
         plt.close(fig)

@@ -125,6 +125,8 @@ def _parameters(s: Scenario) -> dict:
         "scenario": s.data,
         "bridge": asdict(s.bridge), "design_bridge": asdict(s.design_bridge),
         "bridge_natural_frequency_hz": s.bridge.natural_frequency,
+        "design_bridge_natural_frequency_hz": s.design_bridge.natural_frequency,
+        "designed_for_bridge_simulated": s.designed_for_bridge,
         "tmd": asdict(s.device), "tmd_natural_frequency_hz": s.tmd.natural_frequency,
         "mass_ratio": s.tmd.moving_mass / s.design_bridge.modal_mass,
         "den_hartog_damping_n_s_m": den_hartog_damping(s.tmd, s.design_bridge),
@@ -163,6 +165,9 @@ def write_run(scenario: Scenario, out: Path, duration: float | None = None) -> d
         summary = {
             "name": scenario.name, "description": scenario.description, "seed": scenario.seed,
             "controller": scenario.controller, "excitation": scenario.excitation["type"],
+            "title": scenario.title, "controller_label": scenario.controller_label,
+            "bridges": scenario.bridges_label, "overrides": scenario.overrides,
+            "sample_every": scenario.outputs["sample_every"],
             "parameters": _parameters(scenario), "versions": package_versions(),
             "timings": {"simulated_s": simulated, "simulation_wall_s": run.wall_time,
                         "real_time_factor": simulated / run.wall_time if run.wall_time > 0 else math.inf,
@@ -194,7 +199,7 @@ def plot_time_histories(path: Path, run: ScenarioRun) -> None:
         ax.plot(t, 1e3 * rec.deck_displacement, lw=0.6, color="C0", label="deck $x_1$")
         ax.set_ylabel("displacement [mm]")
         ax.legend(loc="upper right")
-        ax.set_title("\n".join(textwrap.wrap(f"{s.name}: {s.description}", 100)), fontsize=8)
+        ax.set_title("\n".join(line for part in s.title.split("\n") for line in textwrap.wrap(part, 100)), fontsize=8)
         ax = axes[1]
         ax.plot(t, rec.disturbing_force, lw=0.5, color="0.5", label="disturbing force $F$")
         ax.plot(t, rec.damper_force, lw=0.6, color="C2", label="damper force $f$")
@@ -232,10 +237,49 @@ def _parse_override(text: str) -> tuple[str, object]:
         return key, value
 
 
+def bridge_overrides(bridge: str | None, design: str | None, design_bridge: str | None) -> dict:
+    """Returns the scenario overrides of the command line's --bridge (a preset or a bridge file), --design (a
+    design file of twin design, whose bridge is then the scenario's unless --bridge is given: checked to be
+    the same) and --design-bridge (a detuning study). Files by absolute path."""
+    overrides = {}
+
+    def absolute(text):
+        return str(Path(text).resolve())
+
+    if bridge is not None:
+        if bridge.endswith(".toml"):
+            overrides["bridge.file"] = absolute(bridge)
+        else:
+            overrides["bridge.preset"] = bridge
+    if design is not None:
+        overrides["tmd.design"] = absolute(design)
+        if bridge is None:
+            overrides["bridge.file"] = absolute(design)
+    if design_bridge is not None:
+        overrides["controller.design_bridge"] = absolute(design_bridge) if design_bridge.endswith(".toml") \
+            else design_bridge
+    return overrides
+
+
+def add_bridge_arguments(parser) -> None:
+    """Adds --bridge, --design and --design-bridge (scenario overrides, :func:`bridge_overrides`)."""
+    parser.add_argument("--bridge", default=None,
+                        help="the bridge simulated: a preset (nominal, lighter, heavier, wolgograd) or a bridge file "
+                             "FILE.toml (README 'Your own bridge'); default: the scenario's")
+    parser.add_argument("--design", default=None,
+                        help="a design file of twin design: its MR-STMD (and its bridge, unless --bridge: then they "
+                             "must be the same)")
+    parser.add_argument("--design-bridge", default=None,
+                        help="the bridge the laws are designed for (default: the bridge simulated): a detuning study")
+
+
 def _run(args) -> int:
     from twin.simulation import SimulationError
 
-    overrides = dict(_parse_override(item) for item in args.set or [])
+    overrides = bridge_overrides(args.bridge, args.design, args.design_bridge)
+    if args.sample_every is not None:
+        overrides["outputs.sample_every"] = args.sample_every
+    overrides |= dict(_parse_override(item) for item in args.set or [])
     scenario = load_scenario(args.scenario, overrides)
     if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= 1e5):
         raise ParameterError(f"--duration = {args.duration!r} s is out of range; allowed: > 0 and <= 100000 s")
@@ -274,6 +318,10 @@ def add_run_parser(commands) -> None:
     parser.add_argument("--set", action="append", metavar="KEY=VALUE",
                         help="override a scenario value by dotted key, e.g. --set controller.damping_gain=0.7 "
                              "(repeatable)")
+    parser.add_argument("--sample-every", type=int, default=None, metavar="N",
+                        help="write every N-th physics step to timeseries.csv (outputs.sample_every; at the 1 ms "
+                             "step N = 10 is a 100 Hz output rate, a tenth of the file); default: the scenario's")
+    add_bridge_arguments(parser)
     parser.set_defaults(handler=_run)
 
 

@@ -6,8 +6,9 @@ and the allowed values (the command line turns it into exit code 2). Sections (a
 ``excitation``; the schema is :data:`SCHEMA`)::
 
     name, description, duration_s, seed          top level
-    [bridge]      preset (nominal, lighter, heavier, wolgograd), modal_mass, modal_stiffness,
-                  damping_ratio (explicit values override the preset's), added_mass_times_s and
+    [bridge]      preset (nominal, lighter, heavier, wolgograd) or file (a bridge file), modal_mass,
+                  natural_frequency or modal_stiffness, damping_ratio (explicit values override the
+                  preset's or file's), added_mass_times_s and
                   added_mass_kg (a modal mass changing during the run, linear between the points)
     [tmd]         preset (prototype, wolgograd), moving_mass, spring_stiffness, lever_arm, rotor_model
                   (massless, the paper's 2-DOF; prototype, the assumed rotor on its hinge), ..., travel (the
@@ -28,9 +29,12 @@ Any value can be overridden by its dotted key, ``load_scenario("c2_near_resonanc
 {"controller.damping_gain": 1.0, "bridge.modal_mass": 1800.0})``, or ``scenario.override({...})``;
 overrides are validated as the file is.
 
-The controller (its nominal k1, mu, omega1, and the passive c2 of Den Hartog) is designed for the
-bridge *preset* named by ``controller.design_bridge`` (default: ``bridge.preset``), not for explicit
-bridge values or added mass: overriding ``bridge.modal_mass`` detunes the bridge against a fixed design.
+The controller (its nominal k1, mu, omega1, and the passive c2 of Den Hartog) is designed for the bridge
+simulated, as described at the start of the run (preset or ``bridge.file``, explicit values included, added
+mass not), unless ``controller.design_bridge`` names another (a preset or a bridge file): a detuning study
+asks for it, e.g. ``{"bridge.modal_mass": 1900.0, "controller.design_bridge": "nominal"}``. ``tmd.design``
+takes the MR-STMD of a design file of ``twin design`` (for the same bridge only). A [controller] key that
+does not apply to ``controller.name`` is an error naming the keys that do (:data:`CONTROLLER_KEYS`).
 """
 
 from __future__ import annotations
@@ -50,8 +54,9 @@ from twin import excitation as excitations
 from twin.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, is_classical_tmd, require_no_residual_force,
                              BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, FULL_SCALE_BRIDGES, SHAKER_PRESETS,
                              ROTOR_MODELS, TMD_PRESETS, WOLGOGRAD_SETTINGS, BridgeParameters, ParameterError,
-                             SimulationSettings,
+                             SimulationSettings, bridge_from_values, read_bridge_file,
                              den_hartog_damping, require_file_name, require_finite, require_residual_force)
+from twin.parameters import default_settings as default_settings_of
 
 __all__ = ["SCHEMA", "EXCITATION_KEYS", "CONTROLLERS", "Scenario", "load_scenario", "parse_scenario",
            "list_scenarios", "apply_overrides", "check_steps", "MAX_STEPS", "MAX_TEXT", "make_excitation",
@@ -93,14 +98,17 @@ SCHEMA: dict[str, dict[str, Field]] = {
     },
     "bridge": {
         "preset": Field("choice", choices=tuple(_BRIDGES), default="nominal"),
+        "file": Field("string"),  # a bridge file (twin.parameters.read_bridge_file), relative to the scenario
         "modal_mass": _number("kg", 0, 1e10),
+        "natural_frequency": _number("Hz", 0.1, 50, strict=False),
         "modal_stiffness": _number("N/m", 0, 1e12),
-        "damping_ratio": _number("", 0, 1, strict=False),
+        "damping_ratio": _number("", 0, 0.2),
         "added_mass_times_s": Field("numbers", "s"),
         "added_mass_kg": Field("numbers", "kg"),
     },
     "tmd": {
         "preset": Field("choice", choices=tuple(TMD_PRESETS), default="prototype"),
+        "design": Field("string"),  # a design file of twin design (twin.design.read_design), relative to the scenario
         "moving_mass": _number("kg", 0, 1e8),
         "spring_stiffness": _number("N/m", 0, 1e12),
         "lever_arm": _number("m", 0, 1e3),
@@ -138,7 +146,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
     },
     "controller": {
         "name": Field("choice", choices=CONTROLLERS, default="passive"),
-        "design_bridge": Field("choice", choices=tuple(_BRIDGES)),
+        "design_bridge": Field("string"),  # a preset name or a bridge file; default: the bridge simulated
         "damping_gain": _number("", 0, 100, strict=False, default=1.0),
         "frequency_source": Field("choice", choices=("zero_crossings", "known"), default="zero_crossings"),
         "residual_force": _number("N", 0, 1e8, strict=False),
@@ -172,6 +180,11 @@ EXCITATION_KEYS = {
 
 _FULL_SCALE_SETTINGS = {"wolgograd": WOLGOGRAD_SETTINGS}
 _CONTROLLER_OPTIONS = ("filter_time_constant", "hysteresis", "minimum_amplitude", "initial_amplitude")
+#: The [controller] keys each controller uses (any other given is an error naming these).
+CONTROLLER_KEYS = {"none": ("name", "design_bridge"),
+                   **dict.fromkeys(PASSIVE_CONTROLLERS, ("name", "design_bridge", "damping_gain")),
+                   **dict.fromkeys(("C1", "C2", "C3"), ("name", "design_bridge", "damping_gain", "frequency_source",
+                                                        "residual_force", *_CONTROLLER_OPTIONS))}
 
 
 def _scenario_dir():
@@ -378,6 +391,42 @@ class Scenario:
     outputs: dict
     data: dict = field(repr=False)
     base_dir: Path = field(repr=False, default=Path("."))
+    overrides: dict = field(repr=False, default_factory=dict)
+
+    @property
+    def designed_for_bridge(self) -> bool:
+        """True when the laws are designed for the bridge simulated (at the start of the run)."""
+        return self.design_bridge == self.bridge
+
+    @property
+    def bridges_label(self) -> str:
+        """Returns 'BRIDGE bridge (f1 = ... Hz), designed for it' or '..., designed for DESIGN (f1 = ... Hz)'."""
+        b, d = self.bridge, self.design_bridge
+        text = f"{b.name} bridge (f1 = {b.natural_frequency:.4g} Hz"
+        text += ", added mass)" if self.added_mass is not None else ")"
+        if self.designed_for_bridge:
+            return text + ", designed for it"
+        return text + f", designed for {d.name} (f1 = {d.natural_frequency:.4g} Hz)"
+
+    @property
+    def controller_label(self) -> str:
+        """Returns what ran: 'MR-STMD locked', 'passive TMD 1 c2 (classical)', 'C2, damping gain 0.7', ..."""
+        gain = self.controller_options.get("damping_gain", 1.0)
+        if self.controller == "none":
+            return "MR-STMD locked"
+        if self.controller in PASSIVE_CONTROLLERS:
+            return f"passive TMD {gain:g} c2 ({'classical' if self.classical else 'emulated'})"
+        return f"{self.controller}, damping gain {gain:g}"
+
+    @property
+    def title(self) -> str:
+        """Returns the run's title: what ran (controller, both bridges), then the file's description unless an
+        override changed what it describes (the controller, the bridge, the TMD): then the overrides instead."""
+        head = f"{self.name}: {self.controller_label}, {self.damper} damper; {self.bridges_label}"
+        changed = {k: v for k, v in self.overrides.items() if str(k).split(".")[0] in ("controller", "bridge", "tmd")}
+        if changed:
+            return head + "\noverridden: " + ", ".join(f"{k} = {v!r}" for k, v in changed.items())
+        return head + (f"\n{self.description}" if self.description else "")
 
     @property
     def locked(self) -> bool:
@@ -400,7 +449,8 @@ class Scenario:
 
     def override(self, overrides: dict) -> "Scenario":
         """Returns the scenario with values replaced by dotted key, validated."""
-        return parse_scenario(apply_overrides(self.data, overrides), base_dir=self.base_dir)
+        return parse_scenario(apply_overrides(self.data, overrides), base_dir=self.base_dir,
+                              overrides=self.overrides | dict(overrides))
 
     def modal_mass(self, t) -> np.ndarray:
         """Returns the modal mass m1(t) [kg] over an array of times."""
@@ -415,16 +465,57 @@ class Scenario:
         return np.sqrt(self.bridge.modal_stiffness / self.modal_mass(t)) / (2 * math.pi)
 
 
-def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = ".") -> Scenario:
+def _scenario_path(base_dir, text: str) -> Path:
+    path = Path(text)
+    return path if path.is_absolute() else Path(base_dir) / path
+
+
+def _bridge_of(b: dict, given: dict, base_dir) -> BridgeParameters:
+    """Returns the scenario's bridge: bridge.file (it replaces bridge.preset) or bridge.preset as the base,
+    explicit values on top."""
+    if "file" in b:
+        base = _in_section("bridge", lambda: read_bridge_file(_scenario_path(base_dir, b["file"]))[0])
+    else:
+        base = _BRIDGES[b["preset"]]
+    values = {key: b.get(key) for key in ("modal_mass", "natural_frequency", "modal_stiffness", "damping_ratio")}
+    if not any(v is not None for v in values.values()):
+        return base
+    name = "explicit" if "file" not in b else f"{base.name}-modified"
+    return bridge_from_values(name, **values, base=base, prefix="bridge.")
+
+
+def _design_bridge_of(text: str | None, bridge: BridgeParameters, base_dir) -> BridgeParameters:
+    """Returns the bridge the laws are designed for: controller.design_bridge (a preset or a bridge file), or
+    the bridge simulated."""
+    if text is None:
+        return bridge
+    if text.endswith(".toml"):
+        return _in_section("controller", lambda: read_bridge_file(_scenario_path(base_dir, text))[0])
+    if text not in _BRIDGES:
+        raise ParameterError(f"controller.design_bridge = {text!r} is unknown; allowed: {', '.join(_BRIDGES)}, or a "
+                             "bridge file (FILE.toml)")
+    return _BRIDGES[text]
+
+
+def _check_controller_keys(given: dict, name: str) -> None:
+    """Raises ParameterError when a [controller] key given does not apply to the controller (one line naming
+    the keys that do)."""
+    allowed = CONTROLLER_KEYS[name]
+    for key, value in given.items():  # a default's value (filled in by an earlier parse) is not a choice
+        spec = SCHEMA["controller"].get(key)
+        if key not in allowed and not (spec is not None and spec.default is not None and value == spec.default):
+            raise ParameterError(f"controller.{key} does not apply to controller.name = {name!r}; allowed: "
+                                 f"{', '.join(allowed)}")
+
+
+def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = ".",
+                   overrides: dict | None = None) -> Scenario:
     """Returns the Scenario of a raw dict (as tomllib gives it), validated; raises ParameterError."""
+    given = {section: dict(data[section]) if isinstance(data.get(section), dict) else {}
+             for section in ("bridge", "controller", "tmd")}
     data = _validate(data)
     b = data["bridge"]
-    preset = _BRIDGES[b["preset"]]
-    bridge = BridgeParameters(
-        name=b["preset"] if not ({"modal_mass", "modal_stiffness", "damping_ratio"} & set(b)) else "explicit",
-        modal_mass=b.get("modal_mass", preset.modal_mass),
-        modal_stiffness=b.get("modal_stiffness", preset.modal_stiffness),
-        damping_ratio=b.get("damping_ratio", preset.damping_ratio))
+    bridge = _bridge_of(b, given["bridge"], base_dir)
     added = None
     if "added_mass_times_s" in b or "added_mass_kg" in b:
         times, masses = np.array(b.get("added_mass_times_s", [])), np.array(b.get("added_mass_kg", []))
@@ -436,10 +527,28 @@ def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = "
                                  f"> -modal_mass = {-bridge.modal_mass:g} kg")
         added = (times, masses)
     tmd_table = dict(data["tmd"])
-    tmd = _in_section("tmd", lambda: replace(TMD_PRESETS[tmd_table.pop("preset")], **tmd_table))
+    design_file = tmd_table.pop("design", None)
+    tmd_base = TMD_PRESETS[tmd_table.pop("preset")]
+    if design_file is not None:  # a design of twin design: for this bridge only
+        from twin.design import load_design, same_bridge
+
+        path = _scenario_path(base_dir, design_file)
+        designed_for, designed = _in_section("tmd", lambda: load_design(path))
+        if not same_bridge(designed_for, bridge):
+            raise ParameterError(
+                f"tmd.design = {design_file!r} is for the bridge {designed_for.name!r} (m1 = "
+                f"{designed_for.modal_mass:g} kg, f1 = {designed_for.natural_frequency:g} Hz, zeta1 = "
+                f"{designed_for.damping_ratio:g}), not for the scenario's (m1 = {bridge.modal_mass:g} kg, f1 = "
+                f"{bridge.natural_frequency:g} Hz, zeta1 = {bridge.damping_ratio:g}); allowed: a design of the same "
+                "bridge (bridge.file = the design file)")
+        tmd_base = replace(tmd_base, **{key: getattr(designed, key) for key in (
+            "moving_mass", "spring_stiffness", "lever_arm", "rotor_inertia", "rotor_mass", "cantilever_mass",
+            "spring_length", "travel", "rated_force")})
+    tmd = _in_section("tmd", lambda: replace(tmd_base, **tmd_table))
     shaker_table = dict(data["shaker"])
     shaker = _in_section("shaker", lambda: replace(SHAKER_PRESETS[shaker_table.pop("preset")], **shaker_table))
-    default_settings = _FULL_SCALE_SETTINGS.get(b["preset"], SimulationSettings())
+    default_settings = _FULL_SCALE_SETTINGS.get(b["preset"], SimulationSettings()) if "file" not in b else \
+        default_settings_of(bridge, tmd)
     settings = _in_section("simulation", lambda: replace(default_settings, **data["simulation"]))
     check_steps(data["duration_s"], settings.timestep)
     # The measures' window [measure_from_s, end] must hold a sample (the last at duration - timestep).
@@ -449,7 +558,8 @@ def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = "
                              f"allowed: 0 to {max(last_sample, 0.0):g} s (the last sample of duration_s = "
                              f"{data['duration_s']:g} s; the measures are taken from it to the end)")
     controller_table = data["controller"]
-    design = _BRIDGES[controller_table.get("design_bridge", b["preset"])]
+    _check_controller_keys(given["controller"], controller_table["name"])
+    design = _design_bridge_of(controller_table.get("design_bridge"), bridge, base_dir)
     damper_table = dict(data["damper"])
     damper = damper_table.pop("model")
     for key, table in (("damper.residual_force", damper_table), ("controller.residual_force", controller_table)):
@@ -464,7 +574,7 @@ def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = "
         seed=data["seed"], bridge=bridge, design_bridge=design, added_mass=added, tmd=tmd, shaker=shaker,
         settings=settings, damper=damper, damper_options=damper_table, sensors=data.get("sensors", {}),
         excitation=data["excitation"], controller=controller_table["name"], controller_options=controller_table,
-        outputs=data["outputs"], data=data, base_dir=Path(base_dir))
+        outputs=data["outputs"], data=data, base_dir=Path(base_dir), overrides=dict(overrides or {}))
     make_excitation(scenario)  # validates the excitation's values (and reads a force history)
     _in_section("damper", lambda: make_damper(scenario))
     if scenario.classical:
@@ -535,7 +645,7 @@ def load_scenario(name_or_path: str | Path, overrides: dict | None = None) -> Sc
         base_dir, stem = path.resolve().parent, path.stem
     data = apply_overrides(_read_toml(path), overrides)
     data.setdefault("name", stem)
-    return parse_scenario(data, stem, base_dir)
+    return parse_scenario(data, stem, base_dir, overrides)
 
 
 # --------------------------------------------------------------------------------------------
@@ -580,13 +690,19 @@ def make_excitation(scenario: Scenario):
 
 
 def scenario_files(scenario: Scenario) -> dict[str, Path]:
-    """Returns the files the scenario reads, by dotted key (``excitation.file`` of a force history, relative
+    """Returns the files the scenario reads, by dotted key (``excitation.file`` of a force history, a bridge
+    file ``bridge.file``, a design file ``tmd.design``, a bridge file as ``controller.design_bridge``; relative
     paths taken from the scenario's folder): with :attr:`Scenario.data` everything a run depends on."""
     e = scenario.excitation
-    if e["type"] != "force_history":
-        return {}
-    path = Path(e["file"])
-    return {"excitation.file": path if path.is_absolute() else scenario.base_dir / path}
+    files = {}
+    if e["type"] == "force_history":
+        files["excitation.file"] = _scenario_path(scenario.base_dir, e["file"])
+    for key, table in (("bridge.file", scenario.data["bridge"]), ("tmd.design", scenario.data["tmd"]),
+                       ("controller.design_bridge", scenario.controller_options)):
+        text = table.get(key.split(".")[1])
+        if isinstance(text, str) and text.endswith(".toml"):
+            files[key] = _scenario_path(scenario.base_dir, text)
+    return files
 
 
 def make_damper(scenario: Scenario):

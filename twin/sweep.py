@@ -108,6 +108,7 @@ _FRF_KEYS = {
     "bridge": str, "controller": str, "damping_gain": float, "force_amplitude": float, "residual_force": float,
     "damper": str, "frequency_source": str, "fmin": float, "fmax": float, "df": float, "plant": str,
     "refined_peaks": int, "frequency_shift": float, "modal_mass": float, "min_dwell": float, "max_dwell": float,
+    "design_bridge": str, "design": str,
 }
 FRF_RESULTS = ("bridge_frequency_hz", "max_amplitude_ratio", "frequency_at_max_hz", "max_damper_force_n",
                "max_stroke_amplitude_m", "steady_points", "grid_points", "simulated_time_s")
@@ -140,12 +141,23 @@ def _frf_normalize(parameters: dict) -> dict:
 
 def _frf_job(parameters: dict):
     """Returns the (validated) FrfJob of an 'frf' point."""
-    from twin.parameters import bridge_preset, default_frequency_range, require_finite
+    from twin.parameters import default_frequency_range, require_finite
+
+    from twin.parameters import resolve_bridge
 
     p = dict(parameters)
     shift, mass = p.pop("frequency_shift", None), p.pop("modal_mass", None)
     min_dwell, max_dwell = p.pop("min_dwell", None), p.pop("max_dwell", None)
-    preset = bridge_preset(p.get("bridge", "nominal"))
+    design = p.pop("design", None)
+    if design is not None:  # a design file of twin design: its TMD, checked against the point's bridge
+        from twin.design import load_design
+
+        designed_for, tmd = load_design(design, p.get("bridge"))
+        p["bridge"], p["tmd"] = p.get("bridge", designed_for), tmd
+    preset = resolve_bridge(p.get("bridge", "nominal"))
+    # The laws are designed for the point's bridge as named (a preset or a bridge file): frequency_shift and
+    # modal_mass detune the simulated bridge against that design (the robustness study), unless design_bridge.
+    p.setdefault("design_bridge", p.get("bridge", "nominal"))
     if shift is not None:
         require_finite("frequency_shift", shift, minimum=-0.5, maximum=1.0, strict_minimum=True)
         # The frequency changes through the modal mass, k1 kept (as the paper's lighter/heavier bridges).
@@ -181,7 +193,7 @@ def _modal_mass_job_class():
     Built on first use, so that ``import twin.sweep`` (done by the CLI's parser) stays light.
     """
     from twin.jobs import FrfJob
-    from twin.parameters import bridge_preset
+    from twin.parameters import resolve_bridge
 
     @dataclass(frozen=True)
     class ModalMassFrfJob(FrfJob):
@@ -189,7 +201,7 @@ def _modal_mass_job_class():
 
         @property
         def bridge_parameters(self):
-            return _with_modal_mass(bridge_preset(self.bridge), self.modal_mass)
+            return _with_modal_mass(resolve_bridge(self.bridge), self.modal_mass)
 
     return ModalMassFrfJob
 
@@ -225,8 +237,27 @@ def frf_point(parameters: dict) -> dict:
 
 def _frf_validate(parameters: dict) -> dict:
     parameters = _frf_normalize(parameters)
+    for key in ("bridge", "design_bridge", "design"):  # files by absolute path (their values: _frf_inputs)
+        if str(parameters.get(key, "")).endswith(".toml"):
+            parameters[key] = str(Path(parameters[key]).resolve())
     _frf_job(parameters)
     return parameters
+
+
+def _frf_inputs(parameters: dict) -> dict | None:
+    """Returns what an 'frf' point depends on besides its parameters: None for a point on the nominal Empa
+    bridge with the nominal design and no file (so such points keep their keys), else the resolved bridges and
+    TMD (a bridge or design file's values; the design bridge, which since the sixth session defaults to the
+    point's bridge instead of the nominal one)."""
+    uses_file = any(str(parameters.get(key, "")).endswith(".toml") for key in ("bridge", "design_bridge", "design"))
+    if not uses_file and parameters.get("bridge", "nominal") == "nominal" and \
+            parameters.get("design_bridge", "nominal") == "nominal":
+        return None
+    from dataclasses import asdict
+
+    job = _frf_job(parameters)
+    return {"bridge": asdict(job.bridge_parameters), "design_bridge": asdict(job.design_bridge_parameters),
+            "tmd": asdict(job.tmd)}
 
 
 def _scenario_split(parameters: dict) -> tuple[str, dict]:
@@ -259,7 +290,17 @@ def _scenario_inputs(parameters: dict) -> dict:
     name, overrides = _scenario_split(parameters)
     scenario = load_scenario(name, overrides)
     files = {key: hashlib.sha256(path.read_bytes()).hexdigest() for key, path in scenario_files(scenario).items()}
-    return {"scenario": scenario.data, "files": files}
+    inputs = {"scenario": scenario.data, "files": files}
+    from twin.parameters import bridge_preset
+
+    if "design_bridge" not in scenario.controller_options and \
+            scenario.bridge != bridge_preset(scenario.data["bridge"]["preset"]):
+        # Since the sixth session a bridge of explicit values is designed for as it is (before: for its preset):
+        # such points get new keys; a preset bridge designed for itself keeps its key.
+        from dataclasses import asdict
+
+        inputs["design_bridge"] = asdict(scenario.design_bridge)
+    return inputs
 
 
 SCENARIO_RESULTS = ("natural_frequency_hz", "max_abs_x1_m", "rms_x1_m", "max_abs_stroke_m", "rms_stroke_m",
@@ -288,7 +329,7 @@ TASKS = {"frf": (_frf_validate, frf_point, FRF_RESULTS),
          "scenario": (_scenario_validate, scenario_point, SCENARIO_RESULTS)}
 #: kind -> inputs(parameters) -> what a point reads besides its parameters (None: nothing; an 'frf' point's
 #: parameters are complete).
-_INPUTS = {"scenario": _scenario_inputs}
+_INPUTS = {"scenario": _scenario_inputs, "frf": _frf_inputs}
 
 
 def point_inputs(kind: str, parameters: dict) -> dict | None:

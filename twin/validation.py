@@ -194,7 +194,8 @@ def run_validation(out: Path, df: float = 0.02, workers: int | None = None, brid
             raise ParameterError(f"bridge = {name!r} is unknown; allowed: {', '.join(BRIDGE_PRESETS)}")
     check_output_folder(out, "validate")  # before computing: a folder that holds a user's files is refused
     start = time.perf_counter()
-    jobs = {(b, c, p): FrfJob(bridge=b, controller=c, plant=p, df=df)
+    # The TMD designed for the nominal bridge on every bridge (the detuning the paper studies), asked for explicitly
+    jobs = {(b, c, p): FrfJob(bridge=b, controller=c, plant=p, df=df, design_bridge="nominal")
             for b in bridges for c in ("none", "passive") for p in ("twin", "modal")}
     # The semi-active laws (F0 = 2 N, frequency from zero crossings) on a coarser grid: the twin and SPEC's
     # 2-DOF with the same 1 kHz hold (scipy modal model) with the same controller and damper objects.

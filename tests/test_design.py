@@ -1,0 +1,222 @@
+"""Your own bridge: bridge descriptions, the designed MR-STMD (Den Hartog) and every law designed for the bridge
+simulated, checked against the exact 2-DOF closed form (twin.design) and the independent one of twin.modal."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from twin import modal
+from twin.cli import main
+from twin.design import (MASS_RATIO_RANGE, design_tmd, design_toml, load_design, passive_maximum, passive_response,
+                         read_design)
+from twin.jobs import FrfJob, make_controller, run_frf
+from twin.parameters import (BRIDGE_PRESETS, FULL_SCALE_BRIDGES, BridgeParameters, ParameterError, TmdParameters,
+                             bridge_from_values, den_hartog_damping, read_bridge_file)
+
+FOOTBRIDGE = dict(modal_mass=28000.0, natural_frequency=2.1, damping_ratio=0.005)
+
+
+def _footbridge():
+    return bridge_from_values("footbridge", **FOOTBRIDGE)
+
+
+def _write_bridge(path, **values):
+    lines = ["[bridge]"] + [f"{key} = {value!r}" if not isinstance(value, str) else f'{key} = "{value}"'
+                            for key, value in values.items()]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_closed_form_agrees_with_the_modal_models_and_den_hartogs_fixed_points():
+    """passive_response (twin.design) against twin.modal's independent closed form, and Den Hartog's limit:
+    on an undamped structure every damping passes through two fixed points of height sqrt(1 + 2/mu), so the
+    maximum of his design lies at or just above that height."""
+    bridge = _footbridge()
+    design = design_tmd(bridge, 0.02, damped_optimum=False)
+    f = np.linspace(1.5, 2.7, 301)
+    deck, _ = passive_response(f, bridge, design.tmd.moving_mass, design.tmd.spring_stiffness, design.passive_damping)
+    exact = modal.amplitude_ratio(f, bridge, design.tmd, passive_damping=design.passive_damping)
+    np.testing.assert_allclose(np.abs(deck) * bridge.modal_stiffness, exact, rtol=1e-9)
+    for mu in (0.005, 0.02, 0.1):
+        undamped = BridgeParameters("undamped", 1e5, 1e5 * (2 * math.pi * 1.5) ** 2, 0.0)
+        d = design_tmd(undamped, mu, damped_optimum=False)
+        peak = passive_maximum(undamped, d.tmd.moving_mass, d.tmd.spring_stiffness, d.passive_damping)[1]
+        height = math.sqrt(1 + 2 / mu)
+        assert height * (1 - 1e-9) <= peak < 1.01 * height
+    # the structure's damping lowers the peak: the issue's footbridge, 9.34 against 10.05 undamped
+    assert design.values["expected_max_amplitude_ratio"] == pytest.approx(9.34, abs=0.01)
+    assert design.passive_damping == pytest.approx(den_hartog_damping(design.tmd, bridge), rel=1e-12)
+    assert design.passive_damping == pytest.approx(1242, abs=0.5)
+
+
+def test_the_design_for_the_empa_span_is_the_prototype():
+    """At the prototype's mass ratio the design of the nominal bridge is the prototype (k2 of Den Hartog,
+    9964.9 N/m against the paper's rounded 9966; the rest is the prototype's image at scale 1)."""
+    nominal, prototype = BRIDGE_PRESETS["nominal"], TmdParameters()
+    design = design_tmd(nominal, prototype.moving_mass / nominal.modal_mass)
+    for key in ("moving_mass", "spring_stiffness", "lever_arm", "travel", "rated_force", "rotor_inertia"):
+        assert getattr(design.tmd, key) == pytest.approx(getattr(prototype, key), rel=2e-3), key
+    assert design.values["mass_scale"] == pytest.approx(1.0)
+    # the damped structure's numerical minimax optimum lies below Den Hartog's peak, close to his tuning
+    assert design.values["damped_structure_optimum_max_amplitude_ratio"] < design.values["expected_max_amplitude_ratio"]
+    assert design.values["damped_structure_optimum_frequency_ratio"] == pytest.approx(
+        design.values["frequency_ratio"], rel=0.01)
+
+
+def test_design_file_round_trip_and_the_bridge_file(tmp_path):
+    bridge = _footbridge()
+    design = design_tmd(bridge, 0.02)
+    path = tmp_path / "design.toml"
+    path.write_text(design_toml(design))
+    read_bridge, tmd = read_design(path)
+    assert (read_bridge.modal_mass, read_bridge.modal_stiffness, read_bridge.damping_ratio) == (
+        bridge.modal_mass, bridge.modal_stiffness, bridge.damping_ratio)
+    assert tmd == design.tmd
+    # a bridge file by frequency or by stiffness gives the same bridge
+    by_frequency = read_bridge_file(_write_bridge(tmp_path / "f.toml", **FOOTBRIDGE))[0]
+    by_stiffness = read_bridge_file(_write_bridge(tmp_path / "k.toml", modal_mass=28000.0,
+                                                  modal_stiffness=bridge.modal_stiffness, damping_ratio=0.005))[0]
+    assert by_frequency.natural_frequency == pytest.approx(2.1, rel=1e-12)
+    assert by_stiffness.natural_frequency == pytest.approx(2.1, rel=1e-12)
+    assert load_design(path, str(tmp_path / "f.toml"))[1] == design.tmd
+    with pytest.raises(ParameterError, match="is for the bridge 'footbridge'.*not for 'nominal'"):
+        load_design(path, "nominal")
+    # a preset as the base, values of one's own on top (k1 kept, as the lighter and heavier presets)
+    heavier = read_bridge_file(_write_bridge(tmp_path / "h.toml", preset="nominal", modal_mass=2000.0))[0]
+    assert heavier.modal_stiffness == BRIDGE_PRESETS["nominal"].modal_stiffness and heavier.modal_mass == 2000.0
+
+
+@pytest.mark.parametrize("values, message", [
+    (dict(modal_mass=0.0, natural_frequency=2.1, damping_ratio=0.005), "modal_mass = 0 kg is out of range"),
+    (dict(modal_mass=-5.0, natural_frequency=2.1, damping_ratio=0.005), "modal_mass = -5 kg is out of range"),
+    (dict(modal_mass=28000.0, natural_frequency=0.0, damping_ratio=0.005), "natural_frequency = 0 Hz is out of range"),
+    (dict(modal_mass=28000.0, natural_frequency=-2.0, damping_ratio=0.005), "natural_frequency = -2 Hz"),
+    (dict(modal_mass=28000.0, natural_frequency=float("inf"), damping_ratio=0.005), "natural_frequency = inf"),
+    (dict(modal_mass=28000.0, natural_frequency=2.1, damping_ratio=0.0), "damping_ratio = 0 is out of range"),
+    (dict(modal_mass=28000.0, natural_frequency=2.1, damping_ratio=float("nan")), "damping_ratio = nan"),
+    (dict(modal_mass=28000.0, natural_frequency=2.1), "damping_ratio is missing"),
+    (dict(modal_mass=28000.0, natural_frequency=2.1, modal_stiffness=1e6, damping_ratio=0.01), "one of them"),
+])
+def test_bad_bridges_exit_2_naming_the_value_and_its_range_with_nothing_written(tmp_path, capsys, values, message):
+    bridge = tmp_path / "bad.toml"
+    bridge.write_text("[bridge]\n" + "\n".join(f"{k} = {'nan' if v != v else ('inf' if v == math.inf else repr(v))}"
+                                               for k, v in values.items()) + "\n")
+    for command in (["design", "--bridge", str(bridge), "--mass-ratio", "0.02"],
+                    ["frf", "--bridge", str(bridge), "--mass-ratio", "0.02"]):
+        out = tmp_path / "out"
+        assert main([*command, "--out", str(out)]) == 2
+        error = capsys.readouterr().err
+        assert message in error and error.count("\n") == 1 and "allowed" in error
+        assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+@pytest.mark.parametrize("mass_ratio", ["0", "-0.01", "0.0009", "0.25", "nan"])
+def test_a_mass_ratio_outside_its_range_exits_2(tmp_path, capsys, mass_ratio):
+    out = tmp_path / "design"
+    assert main(["design", "--bridge", "nominal", "--mass-ratio", mass_ratio, "--out", str(out)]) == 2
+    error = capsys.readouterr().err
+    assert f"mass_ratio = {float(mass_ratio):g}" in error and f"{MASS_RATIO_RANGE[1]:g}" in error
+    assert not out.exists()
+
+
+def test_twin_design_writes_a_design_that_frf_takes_and_refuses_it_for_another_bridge(tmp_path, capsys):
+    bridge = _write_bridge(tmp_path / "foot.toml", name="footbridge", **FOOTBRIDGE)
+    out = tmp_path / "design"
+    assert main(["design", "--bridge", str(bridge), "--mass-ratio", "0.02", "--out", str(out)]) == 0
+    summary = json.loads((out / "design.json").read_text())
+    assert summary["design"]["spring_stiffness_n_per_m"] == pytest.approx(
+        560 * (2 * math.pi * 2.1 / 1.02) ** 2, rel=1e-12)
+    assert summary["design"]["stroke_per_newton_m_per_n"] * 230 * 1e3 == pytest.approx(
+        summary["design"]["max_stroke_amplitude_mm"], rel=1e-12)
+    assert summary["design"]["rated_force_n"] > summary["design"]["passive_damper_force_amplitude_n"]
+    capsys.readouterr()
+    frf = tmp_path / "frf"
+    assert main(["frf", "--bridge", "nominal", "--design", str(out / "design.toml"), "--out", str(frf)]) == 2
+    assert "is for the bridge 'footbridge'" in capsys.readouterr().err and not frf.exists()
+    assert main(["frf", "--design", str(out / "design.toml"), "--mass-ratio", "0.02", "--out", str(frf)]) == 2
+    assert not frf.exists()
+
+
+def test_every_law_is_designed_for_the_bridge_simulated_unless_asked_otherwise():
+    lighter, nominal = BRIDGE_PRESETS["lighter"], BRIDGE_PRESETS["nominal"]
+    tmd = TmdParameters()
+    assert FrfJob(bridge="lighter").passive_damping == den_hartog_damping(tmd, lighter)
+    assert FrfJob(bridge="lighter", design_bridge="nominal").passive_damping == den_hartog_damping(tmd, nominal)
+    c2 = make_controller(FrfJob(bridge="lighter", controller="C2", residual_force=2.0))
+    detuned = make_controller(FrfJob(bridge="lighter", controller="C2", residual_force=2.0, design_bridge="nominal"))
+    assert c2.primary_stiffness == lighter.modal_stiffness
+    assert c2.nominal_mass_ratio == pytest.approx(tmd.moving_mass / lighter.modal_mass, rel=1e-12)
+    assert detuned.nominal_mass_ratio == pytest.approx(tmd.moving_mass / nominal.modal_mass, rel=1e-12)
+    # the paper's studies ask for the nominal design explicitly
+    from twin.paper import PaperRun, curve_jobs
+
+    assert {job.design_bridge for job in curve_jobs(PaperRun(quick=True)).values()} == {"nominal"}
+    # a bridge of one's own has no MR-STMD until one is designed for it
+    with pytest.raises(ParameterError, match="tmd = None is out of range for the bridge 'footbridge'"):
+        FrfJob(bridge=_footbridge())
+    wolgograd = FrfJob(bridge="wolgograd")
+    assert wolgograd.tmd.moving_mass == 62400.0 and wolgograd.force_amplitude > 1e5
+    assert wolgograd.fmin < FULL_SCALE_BRIDGES["wolgograd"].natural_frequency < wolgograd.fmax
+
+
+def _frf_against_closed_form(bridge, mass_ratio, points=13):
+    design = design_tmd(bridge, mass_ratio, damped_optimum=False)
+    job = FrfJob(bridge=bridge, tmd=design.tmd, controller="passive", workers=1)
+    job = FrfJob(bridge=bridge, tmd=design.tmd, controller="passive", workers=1, df=(job.fmax - job.fmin) / (points - 1))
+    result = run_frf(job, progress=False)
+    f = result.column("frequency_hz")
+    deck, stroke = passive_response(f, bridge, design.tmd.moving_mass, design.tmd.spring_stiffness,
+                                    design.passive_damping)
+    np.testing.assert_allclose(result.column("amplitude_ratio"), np.abs(deck) * bridge.modal_stiffness, rtol=5e-3)
+    np.testing.assert_allclose(result.column("stroke_amplitude_m"), np.abs(stroke) * job.force_amplitude, rtol=5e-3)
+    assert result.maximum.amplitude_ratio == pytest.approx(design.values["expected_max_amplitude_ratio"], rel=5e-3)
+    return result, design
+
+
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mass=st.floats(1e3, 1e7), frequency=st.floats(1.0, 8.0), damping=st.floats(0.002, 0.03),
+       mass_ratio=st.floats(0.01, 0.1))
+def test_the_designed_passive_tmd_of_any_bridge_is_the_exact_closed_form(mass, frequency, damping, mass_ratio):
+    """For a random bridge and mass ratio the twin's FRF of the designed passive TMD (the classical TMD, oil
+    damper c2 for the bridge simulated) is the exact 2-DOF closed form within 0.5 % at every grid point, and
+    its refined maximum is the one twin design predicts."""
+    _frf_against_closed_form(bridge_from_values("random", mass, frequency, None, damping), mass_ratio)
+
+
+@pytest.mark.slow
+def test_wolgograd_at_full_scale_is_the_closed_form(tmp_path):
+    """twin frf --bridge wolgograd --controller passive (the full-scale unit, 101 kN) against the closed form."""
+    out = tmp_path / "wolgograd"
+    assert main(["frf", "--bridge", "wolgograd", "--controller", "passive", "--df", "0.0425", "--workers", "1",
+                 "--out", str(out)]) == 0
+    import csv
+
+    rows = list(csv.DictReader(open(out / "frf.csv")))
+    bridge, job = FULL_SCALE_BRIDGES["wolgograd"], FrfJob(bridge="wolgograd")
+    f = np.array([float(r["frequency_hz"]) for r in rows])
+    deck, _ = passive_response(f, bridge, job.tmd.moving_mass, job.tmd.spring_stiffness, job.passive_damping)
+    np.testing.assert_allclose([float(r["amplitude_ratio"]) for r in rows], np.abs(deck) * bridge.modal_stiffness,
+                               rtol=5e-3)
+    # the appended columns: the deck's acceleration (2 pi f)^2 X1 and the stroke in mm
+    np.testing.assert_allclose([float(r["deck_acceleration_amplitude_m_s2"]) for r in rows],
+                               (2 * np.pi * f) ** 2 * np.array([float(r["deck_amplitude_m"]) for r in rows]), rtol=1e-9)
+    np.testing.assert_allclose([float(r["stroke_amplitude_mm"]) for r in rows],
+                               [1e3 * float(r["stroke_amplitude_m"]) for r in rows], rtol=1e-9)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["designed_for_bridge_simulated"] and "wolgograd" in summary["bridges"]
+
+
+@pytest.mark.slow
+def test_c2_on_the_footbridge_lies_below_the_designed_passive_tmd():
+    """The issue's footbridge (2.1 Hz, 28 t, zeta 0.5 %, mu = 2 %): C2 at gain 0.7 (F0 the prototype's 5 % of the
+    rated force) lies below the designed passive TMD at its maximum, both designed for the footbridge."""
+    bridge = _footbridge()
+    passive, design = _frf_against_closed_form(bridge, 0.02)
+    c2 = run_frf(FrfJob(bridge=bridge, tmd=design.tmd, controller="C2", damping_gain=0.7, fmin=1.8, fmax=2.4,
+                        df=0.05, residual_force=0.05 * design.tmd.rated_force, frequency_source="known", workers=1),
+                 progress=False)
+    assert c2.maximum.amplitude_ratio < passive.maximum.amplitude_ratio
