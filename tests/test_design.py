@@ -220,3 +220,48 @@ def test_c2_on_the_footbridge_lies_below_the_designed_passive_tmd():
                         df=0.05, residual_force=0.05 * design.tmd.rated_force, frequency_source="known", workers=1),
                  progress=False)
     assert c2.maximum.amplitude_ratio < passive.maximum.amplitude_ratio
+
+
+def test_twin_run_takes_the_design_and_writes_a_sampled_time_series(tmp_path, capsys):
+    design = tmp_path / "design"
+    bridge = _write_bridge(tmp_path / "foot.toml", name="footbridge", **FOOTBRIDGE)
+    assert main(["design", "--bridge", str(bridge), "--mass-ratio", "0.02", "--out", str(design)]) == 0
+    common = ["--set", "excitation.frequency_hz=2.0", "--set", "outputs.measure_from_s=0", "--duration", "1"]
+    every, full = tmp_path / "every10", tmp_path / "full"
+    assert main(["run", "passive_nominal", "--design", str(design / "design.toml"), *common, "--sample-every", "10",
+                 "--out", str(every)]) == 0
+    assert main(["run", "passive_nominal", "--design", str(design / "design.toml"), *common, "--out", str(full)]) == 0
+    rows = np.loadtxt(every / "timeseries.csv", delimiter=",", skiprows=1)
+    all_rows = np.loadtxt(full / "timeseries.csv", delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(rows, all_rows[::10])  # every 10th step of the same run
+    summary = json.loads((every / "summary.json").read_text())
+    assert summary["parameters"]["den_hartog_damping_n_s_m"] == pytest.approx(1242.36, abs=0.01)
+    assert summary["parameters"]["designed_for_bridge_simulated"] and "footbridge" in summary["title"]
+    capsys.readouterr()
+    wrong = tmp_path / "wrong"
+    assert main(["run", "passive_nominal", "--bridge", "nominal", "--design", str(design / "design.toml"),
+                 "--out", str(wrong)]) == 2
+    error = capsys.readouterr().err
+    assert "is for the bridge 'footbridge'" in error and error.count("\n") == 1 and not wrong.exists()
+
+
+@pytest.mark.slow
+def test_a_detuning_study_of_a_design_is_one_frf_sweep(tmp_path):
+    """-10 % .. +10 % of the footbridge's frequency (its modal mass, k1 kept) against the design for the footbridge
+    (the design bridge stays the design file's): at 0 the design's predicted maximum, detuned ones higher."""
+    from twin.sweep import load_sweep, run_sweep
+
+    bridge = _footbridge()
+    design = design_tmd(bridge, 0.02, damped_optimum=False)
+    (tmp_path / "design.toml").write_text(design_toml(design))
+    sweep = tmp_path / "detuning.toml"
+    sweep.write_text(f'description = "detuning"\nkind = "frf"\n[base]\ndesign = "{tmp_path / "design.toml"}"\n'
+                     'controller = "passive"\ndf = 0.05\n[grid]\nfrequency_shift = [-0.1, 0.0, 0.1]\n')
+    run_sweep(load_sweep(str(sweep)), tmp_path / "out", workers=1)
+    import csv
+
+    rows = list(csv.DictReader(open(tmp_path / "out" / "results.csv")))
+    maxima = {float(r["frequency_shift"]): float(r["max_amplitude_ratio"]) for r in rows}
+    assert maxima[0.0] == pytest.approx(design.values["expected_max_amplitude_ratio"], rel=5e-3)
+    assert maxima[-0.1] > 1.2 * maxima[0.0] and maxima[0.1] > 1.2 * maxima[0.0]
+    assert float(rows[0]["bridge_frequency_hz"]) == pytest.approx(0.9 * 2.1, rel=1e-9)
