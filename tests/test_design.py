@@ -265,3 +265,33 @@ def test_a_detuning_study_of_a_design_is_one_frf_sweep(tmp_path):
     assert maxima[0.0] == pytest.approx(design.values["expected_max_amplitude_ratio"], rel=5e-3)
     assert maxima[-0.1] > 1.2 * maxima[0.0] and maxima[0.1] > 1.2 * maxima[0.0]
     assert float(rows[0]["bridge_frequency_hz"]) == pytest.approx(0.9 * 2.1, rel=1e-9)
+
+
+def test_the_view_scales_its_force_colour_and_arrow_to_the_device():
+    """twin view of the full-scale Wolgograd scenario: the cantilever's colour scale and the arrow follow its
+    17.6 kN damper, not the prototype's 40 N: the largest damper force of the run is as red, and its arrow
+    as long relative to the rated force, as on the prototype."""
+    from twin.scenarios import load_scenario
+    from twin.view import ARROW_LENGTH_PER_NEWTON, FileScenario, _prepare, force_colour
+
+    scenario = FileScenario(load_scenario("wolgograd_c2"), duration=2.0)
+    scene, motion = _prepare(scenario, 25.0)[:2]
+    rated = scenario.scenario.tmd.rated_force
+    assert scene.rated_force == rated and rated > 1e4
+    base = np.array([0.5, 0.5, 0.5])
+    np.testing.assert_allclose(force_colour(rated, scene.rated_force, base), force_colour(40.0, 40.0, base))
+    import meshcat
+    import umsgpack
+
+    from twin.view import CommandRecorder, draw
+
+    recorder = CommandRecorder()
+    draw(meshcat.Visualizer(window=recorder), scene, motion)
+    animation = [umsgpack.unpackb(c) for c in recorder.commands][-1]
+    track = next(t for a in animation["animations"] if a["path"].endswith("damper_force_on_mass")
+                 for t in a["clip"]["tracks"] if t["name"] == ".scale")
+    lengths = np.array([key["value"][1] for key in track["keys"]])
+    # the rated force draws as long as the prototype's 40 N: ARROW_LENGTH_PER_NEWTON * 40 N = 0.4 m
+    expected = -motion.damper_force * ARROW_LENGTH_PER_NEWTON * 40.0 / rated
+    big = np.abs(expected) > 1e-3
+    np.testing.assert_allclose(lengths[big], expected[big], rtol=1e-6)

@@ -600,8 +600,12 @@ def _hex(rgb) -> int:
 
 
 def draw(vis, scene: TwinScene, motion: Motion, magnification: float = DEFAULT_MAGNIFICATION,
-         arrow_length_per_newton: float = ARROW_LENGTH_PER_NEWTON) -> None:
-    """Sends the scene and its looping animation to a meshcat visualizer."""
+         arrow_length_per_newton: float | None = None) -> None:
+    """Sends the scene and its looping animation to a meshcat visualizer. The arrow's length per newton
+    defaults to :data:`ARROW_LENGTH_PER_NEWTON` scaled so that the scene's rated force draws as long as the
+    prototype's 40 N (0.4 m)."""
+    if arrow_length_per_newton is None:
+        arrow_length_per_newton = ARROW_LENGTH_PER_NEWTON * _FALLBACK_RATED_FORCE / scene.rated_force
     import meshcat.geometry as g
     from meshcat.animation import Animation
 
@@ -783,7 +787,10 @@ def check_html_path(path) -> Path:
 
 def _prepare(scenario: ViewScenario, frame_rate: float):
     motion, record, commands = simulate_motion(scenario, frame_rate)
-    scene = build_scene(scene_model(*scenario.model_parameters()))
+    parameters = scenario.model_parameters()
+    # colour scale and arrow follow the device's rated force (a designed or full-scale MR-STMD), not the 40 N of
+    # the prototype's model file
+    scene = replace(build_scene(scene_model(*parameters)), rated_force=parameters[1].rated_force)
     return scene, motion, record, commands
 
 
