@@ -295,3 +295,17 @@ def test_the_view_scales_its_force_colour_and_arrow_to_the_device():
     expected = -motion.damper_force * ARROW_LENGTH_PER_NEWTON * 40.0 / rated
     big = np.abs(expected) > 1e-3
     np.testing.assert_allclose(lengths[big], expected[big], rtol=1e-6)
+
+
+def test_the_real_mr_damper_is_refused_for_a_device_it_does_not_model(tmp_path, capsys):
+    """The MR damper model (Bingham, force tracking, sensors) is the prototype's 40 N one: a full-scale or
+    designed device of another rated force gets one line and exit 2 instead of a damper saturating at 40 N."""
+    from twin.scenarios import load_scenario
+
+    out = tmp_path / "frf"
+    assert main(["frf", "--bridge", "wolgograd", "--damper", "mr", "--out", str(out)]) == 2
+    assert "damper = 'mr' is out of range for a device rated 17590.4 N" in capsys.readouterr().err
+    assert not out.exists()
+    with pytest.raises(ParameterError, match="damper.model = 'mr' is out of range for a device rated"):
+        load_scenario("wolgograd_c2", {"damper.model": "mr", "damper.residual_force": 0.0})
+    assert FrfJob(damper="mr", controller="passive").damper == "mr"  # the prototype keeps it

@@ -22,7 +22,7 @@ from twin.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, DEFAULT_FORCE_AMP
                              default_frequency_range, den_hartog_damping, require_excitation_frequency,
                              require_finite, require_residual_force, BRIDGE_PRESETS, BridgeParameters,
                              default_force_amplitude, default_frequency_step, default_settings, default_shaker,
-                             default_tmd, is_empa_bridge, resolve_bridge)
+                             default_tmd, is_empa_bridge, require_prototype_damper, resolve_bridge)
 from twin.processes import worker_pool
 
 __all__ = ["CONTROLLERS", "PLANTS", "FREQUENCY_SOURCES", "FrfJob", "MIN_FRF_POINTS", "require_frf_grid",
@@ -159,6 +159,7 @@ class FrfJob:
         require_finite("damping_gain", self.damping_gain, minimum=0, maximum=100, strict_minimum=False)
         require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=1e6)
         require_residual_force("residual_force", self.residual_force, self.tmd)
+        require_prototype_damper("damper", self.damper, self.tmd)
         if self.classical:
             require_no_residual_force("residual_force", self.residual_force, "controller")
         if int(self.refined_peaks) != self.refined_peaks or not 0 <= self.refined_peaks <= 10:

@@ -314,6 +314,16 @@ PASSIVE_CONTROLLERS = ("passive", "passive_emulated")
 CONTROLLERS = ("none", *PASSIVE_CONTROLLERS, "C1", "C2", "C3")
 
 
+def require_prototype_damper(damper_key: str, damper: str, tmd: "TmdParameters") -> None:
+    """Raises ParameterError when the real MR damper ('mr': its Bingham model, force tracking and sensors, all the
+    prototype's, 40 N at 2 A) is asked for on a device of another rated force (a full-scale or designed
+    MR-STMD): its forces would saturate at the prototype's 40 N (a 0.1 % margin for rounding)."""
+    if damper == "mr" and abs(tmd.rated_force / PROTOTYPE_RATED_FORCE - 1) > 1e-3:
+        raise ParameterError(f"{damper_key} = 'mr' is out of range for a device rated {tmd.rated_force:g} N; allowed: "
+                             f"ideal (the MR damper model, its force tracking and sensors are the prototype's, "
+                             f"rated {PROTOTYPE_RATED_FORCE:g} N)")
+
+
 def is_classical_tmd(controller: str, damper: str) -> bool:
     """True for the classical passive TMD: controller 'passive' with the ideal damper, an oil damper
     (``TmdParameters.viscous_damping``, continuous in time) in place of the MR damper."""

@@ -201,9 +201,11 @@ def plot_time_histories(path: Path, run: ScenarioRun) -> None:
         ax.legend(loc="upper right")
         ax.set_title("\n".join(line for part in s.title.split("\n") for line in textwrap.wrap(part, 100)), fontsize=8)
         ax = axes[1]
-        ax.plot(t, rec.disturbing_force, lw=0.5, color="0.5", label="disturbing force $F$")
-        ax.plot(t, rec.damper_force, lw=0.6, color="C2", label="damper force $f$")
-        ax.set_ylabel("force [N]")
+        largest = max(np.max(np.abs(rec.disturbing_force), initial=0.0), np.max(np.abs(rec.damper_force), initial=0.0))
+        scale, unit = (1e-3, "kN") if largest >= 1e4 else (1.0, "N")  # forces in kN where they are large
+        ax.plot(t, scale * rec.disturbing_force, lw=0.5, color="0.5", label="disturbing force $F$")
+        ax.plot(t, scale * rec.damper_force, lw=0.6, color="C2", label="damper force $f$")
+        ax.set_ylabel(f"force [{unit}]")
         ax.legend(loc="upper right")
         if varying:
             ax = axes[2]

@@ -54,7 +54,7 @@ from twin import excitation as excitations
 from twin.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, is_classical_tmd, require_no_residual_force,
                              BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, FULL_SCALE_BRIDGES, SHAKER_PRESETS,
                              ROTOR_MODELS, TMD_PRESETS, WOLGOGRAD_SETTINGS, BridgeParameters, ParameterError,
-                             SimulationSettings, bridge_from_values, read_bridge_file,
+                             SimulationSettings, bridge_from_values, read_bridge_file, require_prototype_damper,
                              den_hartog_damping, require_file_name, require_finite, require_residual_force)
 from twin.parameters import default_settings as default_settings_of
 
@@ -562,6 +562,7 @@ def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = "
     design = _design_bridge_of(controller_table.get("design_bridge"), bridge, base_dir)
     damper_table = dict(data["damper"])
     damper = damper_table.pop("model")
+    require_prototype_damper("damper.model", damper, tmd)
     for key, table in (("damper.residual_force", damper_table), ("controller.residual_force", controller_table)):
         if "residual_force" in table:
             require_residual_force(key, table["residual_force"], tmd)
