@@ -309,3 +309,31 @@ def test_the_real_mr_damper_is_refused_for_a_device_it_does_not_model(tmp_path, 
     with pytest.raises(ParameterError, match="damper.model = 'mr' is out of range for a device rated"):
         load_scenario("wolgograd_c2", {"damper.model": "mr", "damper.residual_force": 0.0})
     assert FrfJob(damper="mr", controller="passive").damper == "mr"  # the prototype keeps it
+
+
+def test_the_environment_takes_a_design_file(tmp_path):
+    """twin.env.make(design=FILE): the design's bridge and MR-STMD, its exciter and the action bounded by its
+    rated force; the same episode as the bridge and TMD given by value."""
+    from twin.env import make
+
+    bridge = _footbridge()
+    design = design_tmd(bridge, 0.02, damped_optimum=False)
+    path = tmp_path / "design.toml"
+    path.write_text(design_toml(design))
+    options = dict(frequency_hz=design.values["frequency_at_max_hz"], episode_duration=2.0, plant="modal")
+    env = make(design=str(path), **options)
+    assert env.bridge.modal_mass == bridge.modal_mass and env.action_spec().maximum[0] == design.tmd.rated_force
+    by_value = make(bridge=bridge, tmd=design.tmd, **options)
+
+    def episode(environment):
+        step, out = environment.reset(), []
+        while not step.last():
+            step = environment.step(np.array([-design.passive_damping * step.observation["stroke_velocity"]]))
+            out.append(float(step.observation["deck_displacement"]))
+        return np.array(out)
+
+    np.testing.assert_array_equal(episode(env), episode(by_value))
+    with pytest.raises(ParameterError, match="is for the bridge 'footbridge'"):
+        make(bridge="nominal", design=str(path))
+    with pytest.raises(ParameterError, match="tmd = None is out of range for the bridge 'footbridge'"):
+        make(bridge=bridge)

@@ -85,7 +85,7 @@ from controllers.measurements import Measurements
 from twin import modal
 from twin.dampers import DAMPER_MODELS
 from twin.parameters import (DEFAULT_FORCE_AMPLITUDE, ParameterError, ShakerParameters, SimulationSettings,
-                             TmdParameters, bridge_preset, default_frequency_range,
+                             TmdParameters, bridge_preset, default_frequency_range, resolve_bridge,
                              require_excitation_frequency, require_finite, require_residual_force)
 
 __all__ = ["HeldCommand", "MrStmdEnv", "make", "OBSERVATION_UNITS", "PLANTS"]
@@ -160,7 +160,7 @@ class MrStmdEnv(dm_env.Environment):
                 reference_displacement = initial
             observe_excitation = observe_excitation and hasattr(self.excitation, "phase")
             episode_duration = scenario.duration if episode_duration is None else episode_duration
-        self.bridge = scenario.bridge if scenario is not None else bridge_preset(bridge)
+        self.bridge = scenario.bridge if scenario is not None else resolve_bridge(bridge)
         episode_duration = 30.0 if episode_duration is None else episode_duration
         self.force_amplitude = require_finite("force_amplitude", force_amplitude, "N", minimum=0, maximum=1e9,
                                               strict_minimum=scenario is None)
@@ -307,33 +307,37 @@ class MrStmdEnv(dm_env.Environment):
         return OrderedDict((key, np.asarray(values[key], dtype=np.float64)) for key in self._observation_spec)
 
 
-def make(*, bridge: str = "nominal", damper: str = "ideal", residual_force: float = 0.0,
-         damper_parameters: dict | None = None, force_amplitude: float = DEFAULT_FORCE_AMPLITUDE,
+def make(*, bridge=None, damper: str = "ideal", residual_force: float = 0.0,
+         damper_parameters: dict | None = None, force_amplitude: float | None = None,
          frequency_hz: float | None = None, frequency_band: tuple[float, float] | None = None,
-         episode_duration: float | None = None, control_decimation: int = 1, max_force: float = _RATED_FORCE,
+         episode_duration: float | None = None, control_decimation: int = 1, max_force: float | None = None,
          reference_displacement: float | None = None, observe_excitation: bool = True, plant: str = "twin",
          seed=None, tmd: TmdParameters | None = None, shaker: ShakerParameters | None = None,
-         settings: SimulationSettings | None = None, scenario=None, overrides: dict | None = None) -> MrStmdEnv:
+         settings: SimulationSettings | None = None, scenario=None, overrides: dict | None = None,
+         design=None) -> MrStmdEnv:
     """Returns the MR-STMD environment (specs, reward and seeding in the module docstring).
 
     Args:
-      bridge: bridge preset (nominal, lighter, heavier).
+      bridge: bridge preset (nominal, lighter, heavier, wolgograd), a bridge file (FILE.toml) or BridgeParameters;
+        None: nominal, or the design's.
       damper: damper model name in ``twin.dampers.DAMPER_MODELS``: 'ideal' (action = desired force) or
         a current-driven one such as 'mr' (action = current).
       residual_force: F0 of the ideal damper [N] (eq. 8); 0 as in the paper's passive reference.
       damper_parameters: extra keyword arguments for the damper's constructor.
-      force_amplitude: Fw of the shaker [N].
+      force_amplitude: Fw of the shaker [N]; None: 230 N (wolgograd 101 kN).
       frequency_hz: fixed excitation frequency [Hz]; None: drawn at each reset from ``frequency_band``.
       frequency_band: (low, high) [Hz] of that draw; None: the bridge's FRF band.
       episode_duration: [s] of simulated time per episode (rounded to whole env steps); None: 30 s, or the
         scenario's duration.
       control_decimation: control ticks per env step (the action is held over them).
-      max_force: bound of the force action [N] (ideal damper); default the rated 40 N.
+      max_force: bound of the force action [N] (ideal damper); None: the device's rated force (40 N).
       reference_displacement: x_ref of the reward [m]; None: Fw / k1.
       observe_excitation: include the excitation's frequency and phase in the observation.
       plant: 'twin' (MuJoCo) or 'modal' (the exact modal simplification; faster, same interface).
       seed: seed of the excitation-frequency draw (int, or anything numpy.random.default_rng takes).
-      tmd, shaker, settings: parameter sets (defaults: the prototype, 1 kHz control).
+      tmd, shaker, settings: parameter sets (defaults: the bridge's, twin.parameters.default_tmd, ...: the
+        prototype on the Empa span, 1 kHz control; a bridge of one's own needs ``design`` or ``tmd``).
+      design: a design file of ``twin design``: its MR-STMD, and its bridge (``bridge``, if given, must be it).
       scenario: a scenario (built-in name, .toml file or ``twin.scenarios.Scenario``) whose bridge
         (a drifting modal mass too), MR-STMD, damper, settings and excitation (any type) replace the
         arguments above; the agent replaces its controller. Then nothing is random (the scenario fixes
@@ -348,9 +352,24 @@ def make(*, bridge: str = "nominal", damper: str = "ideal", residual_force: floa
         scenario = load_scenario(scenario, overrides)
     elif scenario is not None and overrides:
         scenario = scenario.override(overrides)
+    from twin.parameters import default_force_amplitude, default_settings, default_shaker, default_tmd
+
+    if design is not None:
+        from twin.design import load_design
+
+        bridge, designed = load_design(design, bridge)
+        tmd = tmd or designed
+    resolved = resolve_bridge("nominal" if bridge is None else bridge)
+    bridge = resolved if bridge is None or isinstance(bridge, str) and bridge.endswith(".toml") else bridge
+    tmd = tmd or default_tmd(resolved)
+    if tmd is None:
+        raise ParameterError(f"tmd = None is out of range for the bridge {resolved.name!r}, which has no MR-STMD of its "
+                             "own; allowed: design = a design file of twin design, or tmd = TmdParameters")
+    force_amplitude = default_force_amplitude(resolved) if force_amplitude is None else force_amplitude
+    max_force = (scenario.tmd if scenario is not None else tmd).rated_force if max_force is None else max_force
+    shaker, settings = shaker or default_shaker(resolved), settings or default_settings(resolved, tmd)
     return MrStmdEnv(bridge=bridge, damper=damper, residual_force=residual_force, damper_parameters=damper_parameters,
                      force_amplitude=force_amplitude, frequency_hz=frequency_hz, frequency_band=frequency_band,
                      episode_duration=episode_duration, control_decimation=control_decimation, max_force=max_force,
                      reference_displacement=reference_displacement, observe_excitation=observe_excitation,
-                     plant=plant, seed=seed, tmd=tmd or TmdParameters(), shaker=shaker or ShakerParameters(),
-                     settings=settings or SimulationSettings(), scenario=scenario)
+                     plant=plant, seed=seed, tmd=tmd, shaker=shaker, settings=settings, scenario=scenario)
