@@ -118,9 +118,14 @@ def _frf(args) -> int:
 
     bridge, tmd = bridge_and_tmd(args.bridge, args.design, args.mass_ratio, args.force_amplitude)
     tmd = tmd if tmd is not None else default_tmd(bridge)
-    named = args.bridge if args.design is None else None  # a preset stays a name (summary.json's job.bridge)
-    job = FrfJob(bridge=named if named is not None and not named.endswith(".toml") else
-                 ("nominal" if named is None and args.design is None else bridge), controller=args.controller, damping_gain=args.damping_gain,
+    if args.controller not in ("C1", "C2", "C3") and args.frequency_source != "zero_crossings":
+        raise ParameterError(f"--frequency-source = {args.frequency_source!r} does not apply to --controller = "
+                             f"{args.controller!r}; allowed: the semi-active laws C1, C2, C3")
+    if args.design is None and (args.bridge is None or not args.bridge.endswith(".toml")):
+        job_bridge = args.bridge or "nominal"  # a preset stays a name (summary.json's job.bridge)
+    else:
+        job_bridge = bridge  # the values of the bridge file or the design
+    job = FrfJob(bridge=job_bridge, controller=args.controller, damping_gain=args.damping_gain,
                  tmd=None if tmd is None else replace(tmd, rotor_model=args.rotor_model),
                  design_bridge=args.design_bridge,
                  force_amplitude=args.force_amplitude, residual_force=args.residual_force, damper=args.damper,

@@ -261,8 +261,7 @@ def design_toml(design: Design) -> str:
 
 def same_bridge(a: BridgeParameters, b: BridgeParameters) -> bool:
     """True when two bridges have the same modal values (relative 1e-9; the names may differ)."""
-    return all(math.isclose(getattr(a, key), getattr(b, key), rel_tol=1e-9, abs_tol=0.0)
-               for key in ("modal_mass", "modal_stiffness", "damping_ratio"))
+    return a.same_mode(b)
 
 
 def read_design(path) -> tuple[BridgeParameters, TmdParameters]:

@@ -386,7 +386,7 @@ def bridges_label(job: FrfJob) -> str:
     when it differs from the bridge simulated, then marked as a detuning)."""
     bridge, design = job.bridge_parameters, job.design_bridge_parameters
     text = f"{bridge.name} bridge (f1 = {bridge.natural_frequency:.4g} Hz)"
-    if design == bridge:
+    if design.same_mode(bridge):
         return text + ", designed for it"
     return text + f", designed for {design.name} (f1 = {design.natural_frequency:.4g} Hz)"
 
@@ -411,7 +411,7 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
         "job": job_dict,
         "bridge_parameters": _bridge_summary(bridge),
         "design_bridge_parameters": _bridge_summary(design),
-        "designed_for_bridge_simulated": design == bridge,
+        "designed_for_bridge_simulated": design.same_mode(bridge),
         "bridges": bridges_label(job),
         "controller_label": controller_label(job),
         "mass_ratio": job.tmd.moving_mass / design.modal_mass,

@@ -145,6 +145,12 @@ class BridgeParameters:
         """Returns c1 = 2 zeta1 m1 omega1 [N s/m]."""
         return 2 * self.damping_ratio * self.modal_mass * self.angular_frequency
 
+    def same_mode(self, other: "BridgeParameters") -> bool:
+        """True when ``other`` has the same modal mass, stiffness and damping ratio (relative 1e-9; the names
+        may differ): the same bridge for the laws designed for it."""
+        return all(math.isclose(getattr(self, key), getattr(other, key), rel_tol=1e-9, abs_tol=0.0)
+                   for key in ("modal_mass", "modal_stiffness", "damping_ratio"))
+
 
 def _bridge_from_frequency(name: str, stiffness: float, frequency: float, damping_ratio: float) -> BridgeParameters:
     return BridgeParameters(name, stiffness / (2 * math.pi * frequency) ** 2, stiffness, damping_ratio)

@@ -396,7 +396,7 @@ class Scenario:
     @property
     def designed_for_bridge(self) -> bool:
         """True when the laws are designed for the bridge simulated (at the start of the run)."""
-        return self.design_bridge == self.bridge
+        return self.design_bridge.same_mode(self.bridge)
 
     @property
     def bridges_label(self) -> str:
