@@ -729,6 +729,16 @@ def _plain(value):
 # ---------------------------------------------------------------------------------------------
 
 
+def _bridge_name(text: str) -> str:
+    """Returns the name of the bridge a preset name or a bridge (or design) file names."""
+    from twin.parameters import resolve_bridge
+
+    try:
+        return resolve_bridge(str(text)).name
+    except ParameterError:
+        return Path(str(text)).stem
+
+
 def robustness_figure(out: Path, rows: list) -> dict:
     """Draws ``out/robustness.png``: the FRF maximum against the bridge's frequency shift per law and
     damping gain; returns the worst case of each (for summary.json)."""
@@ -765,7 +775,10 @@ def robustness_figure(out: Path, rows: list) -> dict:
         forces = sorted({row["parameters"].get("force_amplitude", DEFAULT_FORCE_AMPLITUDE) for row in rows})
         residual = sorted({(row["parameters"].get("controller", "passive"), row["parameters"].get("residual_force", 0.0))
                            for row in rows})
-        ax.set_title("FRF maximum as the bridge detunes (MR-STMD designed for the nominal bridge)\n"
+        # the design each point's laws had (twin.sweep._frf_job: the point's bridge as named, or design_bridge)
+        designs = sorted({_bridge_name(row["parameters"].get("design_bridge", row["parameters"].get(
+            "design", row["parameters"].get("bridge", "nominal")))) for row in rows})
+        ax.set_title(f"FRF maximum as the bridge detunes (MR-STMD designed for the {', '.join(designs)} bridge)\n"
                      f"Fw = {', '.join(f'{f:g}' for f in forces)} N; F0: "
                      + ", ".join(f"{c} {f0:g} N" for c, f0 in residual), fontsize=8)
         ax.legend(ncol=2)
