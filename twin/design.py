@@ -326,8 +326,10 @@ def write_design(design: Design, out: Path) -> dict:
 
 
 def _design(args) -> int:
+    from twin.outputs import check_output_folder
     from twin.parameters import resolve_bridge
 
+    check_output_folder(Path(args.out), "design")  # before computing: a folder that holds a user's files is refused
     bridge = resolve_bridge(args.bridge)
     design = design_tmd(bridge, args.mass_ratio, args.force_amplitude)
     write_design(design, Path(args.out))
