@@ -337,3 +337,14 @@ def test_the_environment_takes_a_design_file(tmp_path):
         make(bridge="nominal", design=str(path))
     with pytest.raises(ParameterError, match="tmd = None is out of range for the bridge 'footbridge'"):
         make(bridge=bridge)
+
+
+def test_a_tmd_made_for_another_bridge_is_refused(tmp_path, capsys):
+    """The prototype's 26 kg on the 3985 t wolgograd deck (mu = 6.6e-6): one line naming the mass ratio and its
+    range, exit 2, nothing written; a design file is the way to a TMD for one's own bridge."""
+    out = tmp_path / "run"
+    assert main(["run", "passive_nominal", "--bridge", "wolgograd", "--out", str(out)]) == 2
+    error = capsys.readouterr().err
+    assert "mass ratio of 6.61e-06, out of range; allowed: 0.001 to 0.2" in error and not out.exists()
+    with pytest.raises(ParameterError, match="mass ratio of .* out of range"):
+        FrfJob(bridge="wolgograd", tmd=TmdParameters())

@@ -41,9 +41,7 @@ __all__ = ["MASS_RATIO_RANGE", "Design", "passive_response", "passive_maximum", 
            "optimum_for_damped_structure", "write_design", "read_design", "load_design", "same_bridge",
            "design_toml", "add_design_parser"]
 
-#: Allowed mass ratios mu = m2 / m1 [-]: 0.1 % to 20 % (bridge TMDs are 1-5 %; outside, Den Hartog's
-#: rules for a light absorber lose their meaning or the device its).
-MASS_RATIO_RANGE = (0.001, 0.2)
+from twin.parameters import MASS_RATIO_RANGE  # 0.1 % to 20 % (twin.parameters)
 _PROTOTYPE = TmdParameters()
 
 

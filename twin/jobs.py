@@ -22,7 +22,8 @@ from twin.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, DEFAULT_FORCE_AMP
                              default_frequency_range, den_hartog_damping, require_excitation_frequency,
                              require_finite, require_residual_force, BRIDGE_PRESETS, BridgeParameters,
                              default_force_amplitude, default_frequency_step, default_settings, default_shaker,
-                             default_tmd, is_empa_bridge, require_prototype_damper, resolve_bridge)
+                             default_tmd, is_empa_bridge, require_mass_ratio, require_prototype_damper,
+                             resolve_bridge)
 from twin.processes import worker_pool
 
 __all__ = ["CONTROLLERS", "PLANTS", "FREQUENCY_SOURCES", "FrfJob", "MIN_FRF_POINTS", "require_frf_grid",
@@ -160,6 +161,7 @@ class FrfJob:
         require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=1e6)
         require_residual_force("residual_force", self.residual_force, self.tmd)
         require_prototype_damper("damper", self.damper, self.tmd)
+        require_mass_ratio(self.tmd, bridge, "tmd.moving_mass")
         if self.classical:
             require_no_residual_force("residual_force", self.residual_force, "controller")
         if int(self.refined_peaks) != self.refined_peaks or not 0 <= self.refined_peaks <= 10:

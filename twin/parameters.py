@@ -201,13 +201,15 @@ BRIDGE_FILE_KEYS = {"name": "", "preset": "", "modal_mass": "kg", "natural_frequ
 
 def bridge_from_values(name: str = "custom", modal_mass: float | None = None, natural_frequency: float | None = None,
                        modal_stiffness: float | None = None, damping_ratio: float | None = None,
-                       base: BridgeParameters | None = None, prefix: str = "") -> BridgeParameters:
+                       base: BridgeParameters | None = None, prefix: str = "",
+                       check_frequency: bool = True) -> BridgeParameters:
     """Returns the bridge of modal values: modal mass m1 [kg], natural frequency f1 [Hz] or modal stiffness
     k1 [N/m] (one of the two), damping ratio zeta1 [-]; values not given are ``base``'s (a preset).
 
     Raises ParameterError (one line naming the key and its allowed range) for a zero, negative, non-finite or
     out-of-range value, both frequency and stiffness, or a value missing without a base. ``prefix`` goes in
-    front of the key names in the messages (e.g. 'bridge.')."""
+    front of the key names in the messages (e.g. 'bridge.'). ``check_frequency`` False leaves f1 of a stiffness
+    unchecked (a scenario checks its excitation's frequencies against the control tick instead)."""
     if natural_frequency is not None and modal_stiffness is not None:
         raise ParameterError(f"{prefix}natural_frequency and {prefix}modal_stiffness are given together; allowed: "
                              "one of them (k1 = m1 (2 pi f1)^2)")
@@ -233,7 +235,7 @@ def bridge_from_values(name: str = "custom", modal_mass: float | None = None, na
         stiffness = base.modal_stiffness
     frequency = math.sqrt(stiffness / mass) / (2 * math.pi)
     low, high = BRIDGE_FREQUENCY_RANGE
-    if not low <= frequency <= high:
+    if check_frequency and not low <= frequency <= high:
         raise ParameterError(f"{prefix}modal_stiffness = {stiffness:g} N/m gives f1 = {frequency:g} Hz with "
                              f"m1 = {mass:g} kg; allowed: f1 from {low:g} to {high:g} Hz")
     return BridgeParameters(require_file_name(f"{prefix}name", name), mass, stiffness, zeta)
@@ -328,6 +330,23 @@ def require_prototype_damper(damper_key: str, damper: str, tmd: "TmdParameters")
         raise ParameterError(f"{damper_key} = 'mr' is out of range for a device rated {tmd.rated_force:g} N; allowed: "
                              f"ideal (the MR damper model, its force tracking and sensors are the prototype's, "
                              f"rated {PROTOTYPE_RATED_FORCE:g} N)")
+
+
+#: Allowed mass ratios mu = m2 / m1 [-] of a TMD on its bridge: 0.1 % to 20 % (bridge TMDs are 1-5 %; the
+#: prototype's is 1.57 %). Outside, the device was made for another bridge (e.g. the prototype's 26 kg on the
+#: 3985 t wolgograd deck) or Den Hartog's rules for a light absorber lose their meaning.
+MASS_RATIO_RANGE = (0.001, 0.2)
+
+
+def require_mass_ratio(tmd: "TmdParameters", bridge: BridgeParameters, key: str = "tmd.moving_mass") -> float:
+    """Returns mu = m2 / m1, or raises ParameterError (one line) outside :data:`MASS_RATIO_RANGE`."""
+    mu = tmd.moving_mass / bridge.modal_mass
+    low, high = MASS_RATIO_RANGE
+    if not low <= mu <= high:
+        raise ParameterError(f"{key} = {tmd.moving_mass:g} kg on the bridge {bridge.name!r} (m1 = {bridge.modal_mass:g} "
+                             f"kg) is a mass ratio of {mu:.3g}, out of range; allowed: {low:g} to {high:g} (a TMD for "
+                             "this bridge: twin design --bridge ... --mass-ratio MU)")
+    return mu
 
 
 def is_classical_tmd(controller: str, damper: str) -> bool:

@@ -54,7 +54,8 @@ from twin import excitation as excitations
 from twin.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, is_classical_tmd, require_no_residual_force,
                              BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, FULL_SCALE_BRIDGES, SHAKER_PRESETS,
                              ROTOR_MODELS, TMD_PRESETS, WOLGOGRAD_SETTINGS, BridgeParameters, ParameterError,
-                             SimulationSettings, bridge_from_values, read_bridge_file, require_prototype_damper,
+                             SimulationSettings, bridge_from_values, read_bridge_file, require_mass_ratio,
+                             require_prototype_damper,
                              den_hartog_damping, require_file_name, require_finite, require_residual_force)
 from twin.parameters import default_settings as default_settings_of
 
@@ -481,7 +482,7 @@ def _bridge_of(b: dict, given: dict, base_dir) -> BridgeParameters:
     if not any(v is not None for v in values.values()):
         return base
     name = "explicit" if "file" not in b else f"{base.name}-modified"
-    return bridge_from_values(name, **values, base=base, prefix="bridge.")
+    return bridge_from_values(name, **values, base=base, prefix="bridge.", check_frequency=False)
 
 
 def _design_bridge_of(text: str | None, bridge: BridgeParameters, base_dir) -> BridgeParameters:
@@ -563,6 +564,7 @@ def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = "
     damper_table = dict(data["damper"])
     damper = damper_table.pop("model")
     require_prototype_damper("damper.model", damper, tmd)
+    require_mass_ratio(tmd, bridge)
     for key, table in (("damper.residual_force", damper_table), ("controller.residual_force", controller_table)):
         if "residual_force" in table:
             require_residual_force(key, table["residual_force"], tmd)
