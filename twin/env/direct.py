@@ -102,6 +102,26 @@ _RATED_FORCE = 40.0
 _CURRENT_RANGE = (-2.0, 2.0)
 
 
+def action_command(action, spec) -> float:
+    """Returns the action as the held command: a finite real scalar or shape-(1,) array, clipped to the spec's
+    bounds; anything else raises ValueError naming the spec (the dm_env convention), as acting on it would run
+    a NaN, a missing or a wrong-shaped action as some other number."""
+    value = np.asarray(action) if action is not None else None
+
+    def mismatch(reason):
+        return ValueError(f"action {action!r} does not match the action spec {spec!r}: {reason}")
+
+    if value is None or value.dtype.kind not in "iuf":
+        raise mismatch("allowed: a real number (a scalar or an array of shape (1,))")
+    if value.shape not in ((), spec.shape):
+        raise mismatch(f"shape {value.shape}; allowed: () or {spec.shape}")
+    command = float(value.reshape(-1)[0])
+    if not math.isfinite(command):
+        raise mismatch("not finite; allowed: a finite number (finite values outside the bounds are clipped)")
+    low, high = spec.minimum[0], spec.maximum[0]
+    return float(low if command < low else high if command > high else command)
+
+
 class HeldCommand:
     """A controller that returns the command last set by the environment (a zero-order hold).
 
@@ -261,23 +281,8 @@ class MrStmdEnv(dm_env.Environment):
         return dm_env.transition(reward, observation)
 
     def _command(self, action) -> float:
-        """Returns the action as the held command: a real scalar or shape-(1,) array, finite, clipped to the
-        spec's bounds; anything else raises ValueError naming the spec (dm_env convention), as acting on it
-        would run a NaN, a missing or a wrong-shaped action as some other number."""
-        spec = self._action_spec
-        value = np.asarray(action) if action is not None else None
-
-        def mismatch(reason):
-            return ValueError(f"action {action!r} does not match the action spec {spec!r}: {reason}")
-
-        if value is None or value.dtype.kind not in "iuf":
-            raise mismatch("allowed: a real number (a scalar or an array of shape (1,))")
-        if value.shape not in ((), spec.shape):
-            raise mismatch(f"shape {value.shape}; allowed: () or {spec.shape}")
-        command = float(value.reshape(-1)[0])
-        if not math.isfinite(command):
-            raise mismatch("not finite; allowed: a finite number (finite values outside the bounds are clipped)")
-        return float(np.clip(command, spec.minimum[0], spec.maximum[0]))
+        """Returns the action as the held command (:func:`action_command`)."""
+        return action_command(action, self._action_spec)
 
     # -- the sensor readings -------------------------------------------------------------------
 

@@ -83,7 +83,7 @@ from dm_env import specs
 from controllers.measurements import Measurements
 from twin.plant.dampers import IdealDamper
 from twin.env import TASKS
-from twin.env.direct import OBSERVATION_UNITS, HeldCommand
+from twin.env.direct import OBSERVATION_UNITS, HeldCommand, action_command
 from twin.env.physics import TwinPhysics
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, WOLGOGRAD_BRIDGE, WOLGOGRAD_FORCE_AMPLITUDE,
                              WOLGOGRAD_SETTINGS, WOLGOGRAD_SHAKER, WOLGOGRAD_TIME_SCALE, WOLGOGRAD_TMD, BridgeParameters,
@@ -115,25 +115,6 @@ TASK_OPTIONS = {
                     "damper_parameters", "sensor_parameters"),
     "wolgograd": tuple(k for k in _COMMON_OPTIONS if k not in ("tmd", "shaker", "settings")),
 }
-
-
-def _command(action, spec: specs.BoundedArray) -> float:
-    """Returns the action as the held command: a finite real scalar or shape-(1,) array, clipped to the spec's
-    bounds; anything else raises ValueError naming the spec (the dm_env convention)."""
-    value = np.asarray(action) if action is not None else None
-
-    def mismatch(reason):
-        return ValueError(f"action {action!r} does not match the action spec {spec!r}: {reason}")
-
-    if value is None or value.dtype.kind not in "iuf":
-        raise mismatch("allowed: a real number (a scalar or an array of shape (1,))")
-    if value.shape not in ((), spec.shape):
-        raise mismatch(f"shape {value.shape}; allowed: () or {spec.shape}")
-    command = float(value.reshape(-1)[0])
-    if not math.isfinite(command):
-        raise mismatch("not finite; allowed: a finite number (finite values outside the bounds are clipped)")
-    low, high = spec.minimum[0], spec.maximum[0]
-    return float(low if command < low else high if command > high else command)
 
 
 _sum = np.add.reduce
@@ -239,7 +220,7 @@ class TwinTask(base.Task):
 
     def before_step(self, action, physics: TwinPhysics) -> None:
         """Holds the action (clipped to the spec) as the plant's command for the coming ticks."""
-        physics.plant.controller.command = _command(action, self._action_spec)
+        physics.plant.controller.command = action_command(action, self._action_spec)
 
     # -- specs, observation, reward ---------------------------------------------------------------
 
