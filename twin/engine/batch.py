@@ -20,17 +20,24 @@ the same job (tests/test_batch.py checks the FRF points against TwinPlant's):
   accelerometer, an ``mj_rnePostConstraint``, every step for nothing);
 * the controllers are the scalar objects of :mod:`controllers`, run over all slots by
   :class:`controllers.vectorised.VectorisedController`; the ideal damper (7)-(8) and the shaker's
-  amplifier are the same formulas as ``twin.plant.dampers.IdealDamper`` and ``TwinPlant.run``, over arrays;
+  amplifier are the compiled functions ``twin.plant.dampers.ideal_damper_force`` and :mod:`twin.plant.shaker` that
+  ``IdealDamper`` and ``TwinPlant.run`` call;
 * blocks, dwell, the steady-state verdict and the evaluation window are those of :mod:`twin.engine.stepped_sine`
   (``block_duration``, ``block_verdict``, ``window_point``); peaks are refined with the same bounded
   scipy search, its objective answered by the slot that holds the peak's task.
 
-Only the ideal damper and a control period equal to the physics step are supported here; everything
-else (the modal plant, other dampers, sub-stepped control) runs on TwinPlant (:func:`supports`).
+The ideal damper and the real MR damper with its experimental chain (twin.studies.experiment: sensors with the
+seed's noise, the force law on the measured x_d and xdot_d, force tracking, the MR damper; eq. (28) from the
+measured laser and accelerometer) are supported, each slot running the devices' compiled per-slot kernels
+(twin.plant.sensors.sensors_tick, controllers.force_tracking.tracking_tick, twin.plant.mr_damper.mr_damper_tick) that the
+scalar devices on TwinPlant call, so a real-damper point is TwinPlant's to the bit (tests/test_batch_mr.py);
+a control period equal to the physics step is required; everything else (the modal plant, other dampers,
+sub-stepped control) runs on TwinPlant (:func:`supports`).
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -41,19 +48,28 @@ import numpy as np
 from numba import njit
 from threadpoolctl import threadpool_limits
 
+from controllers.force_tracking import tracking_tick
 from controllers.vectorised import VectorisedController
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
                                       interior_maxima, rounds, window_point)
+from twin.plant.dampers import ideal_damper_force
 from twin.plant.model import build_model, set_steady_state
-from twin.plant.parameters import PASSIVE_CONTROLLERS, ParameterError
+from twin.plant.mr_damper import STATE_COLUMNS as _DAMPER_STATE
+from twin.plant.mr_damper import mr_damper_tick
+from twin.plant.parameters import PASSIVE_CONTROLLERS, ParameterError, SimulationSettings
 from twin.engine.processes import worker_pool
+from twin.plant.sensors import noise_block, sensors_tick
+from twin.plant.shaker import amplifier_drive, harmonic_terms
 from twin.plant.record import SimulationError, check_travel
 from twin.engine.simulation import record_mujoco_warnings
 from twin.plant.steady_start import predict_steady_state
 from twin.engine.factory import make_controller
 from tqdm import tqdm
+from controllers import NoControl
+from types import SimpleNamespace
+from twin.engine.measured import measured_point, mr_devices
 
-__all__ = ["supports", "run_batch", "BatchTask", "DEFAULT_SLOTS", "WORTHWHILE_SLOTS", "default_segments"]
+__all__ = ["supports", "run_batch", "BatchTask", "RecordTask", "DEFAULT_SLOTS", "WORTHWHILE_SLOTS", "default_segments"]
 
 # Simulations stepped together. The per-sim-step cost with two threads falls from 4.6 us at 16 to 4.0 us
 # at 64 and stays there (technotes §1.5 and benchmarks/bench_twin.py).
@@ -61,6 +77,8 @@ DEFAULT_SLOTS = 64
 _VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 _NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 _TWO_PI = 2 * math.pi
+_LAST_FORCE = _DAMPER_STATE.index("last_force")
+_COIL_CURRENT = _DAMPER_STATE.index("current")
 _RESET = object()
 _PREDICTED = object()
 # The predicted steady states are within 1-4 % of the twin's for C1-C3 (exact for the locked and passive
@@ -69,10 +87,15 @@ _PREDICTED = object()
 _PREDICTION_MARGIN = 0.05
 
 
+#: The dampers a slot can run: the ideal damper (7)-(8) and the real MR damper with its experimental chain
+#: (sensors -> force tracking -> MR damper, twin.studies.experiment).
+DAMPERS = ("ideal", "mr")
+
+
 def supports(job) -> bool:
-    """Whether the batch engine can run this FrfJob (MuJoCo twin, ideal damper, control at every step,
-    a controller :class:`VectorisedController` runs)."""
-    return (job.plant == "twin" and job.damper == "ideal" and job.settings.substeps == 1
+    """Whether the batch engine can run this FrfJob (MuJoCo twin, the ideal or the real MR damper, control
+    at every step, a force law :class:`VectorisedController` runs)."""
+    return (job.plant == "twin" and job.damper in DAMPERS and job.settings.substeps == 1
             and VectorisedController.supports(make_controller(job)))
 
 
@@ -85,6 +108,8 @@ class _Dwell:
     start: object = None
     keep_window: bool = False
     prediction: object = None  # with start _PREDICTED: the SteadyStart (None: there is none, start from rest)
+    force_amplitude: float | None = None  # Fw [N] of this dwell (None: the job's)
+    fixed_steps: int | None = None  # a run of this many steps instead of a dwell until steady (RecordTask)
 
 
 @dataclass
@@ -102,6 +127,29 @@ class BatchTask:
     job: object
     frequency_hz: float
     outcome: _Outcome | None = None
+
+
+@dataclass
+class RecordTask:
+    """Runs of fixed durations of a job, the first from rest, each continuing from the previous one with its
+    own excitation frequency and amplitude (the shaker's phase goes on), as consecutive ``TwinPlant.run``
+    calls: ``runs`` is a list of (frequency [Hz], Fw [N], duration [s], keep). ``outcome`` receives, per run
+    with keep true, a dict of its record (time, deck_displacement, stroke, stroke_velocity, damper_force,
+    disturbing_force; with the real damper also desired_force, clipped_force, current_command, coil_current,
+    measured_damper_force) and ``law``, a copy of the force law at the run's end; None for the others."""
+
+    job: object
+    runs: list
+    outcome: list | None = None
+
+
+def _record(task: RecordTask, timestep: float):
+    outcomes = []
+    for k, (frequency, amplitude, duration, keep) in enumerate(task.runs):
+        outcome = yield _Dwell(float(frequency), _RESET if k == 0 else None, keep_window=bool(keep),
+                               force_amplitude=float(amplitude), fixed_steps=int(round(duration / timestep)))
+        outcomes.append(outcome.window)
+    task.outcome = outcomes
 
 
 @dataclass
@@ -236,15 +284,18 @@ class _Engine:
         self.nthread = nthread
         self._built = {}
         self.batch = None
+        self.record_steps = 0  # the longest record of a RecordTask (the ring holds it)
         self.ticks = 0  # batch steps taken by the last run (each steps every busy slot once)
         self.slot_steps = 0  # simulation steps taken by the last run (the busy slots summed over its batch steps)
 
     def built(self, job):
-        key = (job.bridge_parameters, job.device, job.shaker, job.controller == "none")
+        key = (job.bridge_parameters, job.device, job.shaker, job.controller == "none", job.damper == "mr")
         if key not in self._built:
             built = build_model(job.bridge_parameters, job.device, job.shaker, job.settings,
                                 locked=job.controller == "none")
-            built.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)  # x_d, xdot_d from the state
+            # x_d, xdot_d from the state; the real damper's accelerometer from qacc (accelerometer_from_qacc)
+            if job.damper != "mr" or accelerometer_from_qacc(built):
+                built.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
             self._built[key] = built
         return self._built[key]
 
@@ -265,6 +316,7 @@ class _Engine:
         deck_v, arm_v = qvel[:, built.deck_dof], qvel[:, built.armature_dof]
         a_damper, a_shaker = built.damper_actuator, built.shaker_actuator
         controller = VectorisedController(n)
+        chain = _RealChain(n, any(job.damper == "mr" for job, _ in tasks), b, built)
         # per-slot shaker amplifier (TwinPlant.run) and damper constants
         phase, dphase, half_dphase = np.zeros(n), np.zeros(n), np.zeros(n)
         feed_forward, target_position, target_velocity = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -302,29 +354,33 @@ class _Engine:
                     b.reset(ids=[s], stage=_NONE)
                     controller.assign(s, slot_controller, steady_state=(predicted.angular_frequency,
                                                                         predicted.stroke_amplitude))
+                    chain.assign(s, job)
                     phase[s] = 0.0
                     set_steady_state(self.built(job), qpos[s], qvel[s], predicted, job.force_amplitude,
                                      job.shaker.shaking_mass, job.tmd.lever_arm)
                     b.forward(ids=[s], stage=_VEL)
+            fw = job.force_amplitude if dwell_request.force_amplitude is None else dwell_request.force_amplitude
             if dwell_request.start is _RESET:
                 b.reset(ids=[s], stage=_NONE)
                 controller.assign(s, make_controller(job))
+                chain.assign(s, job)
                 phase[s] = 0.0
                 ms = job.shaker.shaking_mass
                 omega = _TWO_PI * f
                 # TwinPlant._start_shaker: the armature on its steady trajectory, deck at rest
-                qvel[s, built.armature_dof] = job.force_amplitude / (ms * omega) * math.cos(0.0)
-                qpos[s, built.armature_qpos] = job.force_amplitude / (ms * omega**2) * math.sin(0.0)
+                qvel[s, built.armature_dof] = fw / (ms * omega) * math.cos(0.0)
+                qpos[s, built.armature_qpos] = fw / (ms * omega**2) * math.sin(0.0)
                 b.forward(ids=[s], stage=_VEL)
             elif dwell_request.start is not None and predicted is None:
-                state, slot_phase, control_state = dwell_request.start
+                state, slot_phase, control_state, chain_state = dwell_request.start
                 b.state[s] = state
                 phase[s] = slot_phase
                 controller.restore(s, control_state)
+                chain.restore(s, chain_state)
                 b.forward(ids=[s], stage=_VEL)
             ms = job.shaker.shaking_mass
             omega = _TWO_PI * f
-            stroke_amplitude = job.force_amplitude / (ms * omega**2)
+            stroke_amplitude = fw / (ms * omega**2)
             wc = _TWO_PI * job.shaker.centering_frequency
             feed_forward[s] = -ms * stroke_amplitude * omega * omega
             position_gain[s] = pg = ms * wc * wc
@@ -340,15 +396,20 @@ class _Engine:
             request[s] = dwell_request
             amplitudes[s] = []
             dwell[s] = 0.0
+            remaining[s] = dwell_request.fixed_steps or 0
+            run_start[s] = float(sim_time[s])
             start_block(s)
 
         def start_block(s):
             f = request[s].frequency_hz
             steps = int(round(block_duration(f, slot_job[s].criterion) / h))
+            if request[s].fixed_steps is not None:  # a run of fixed length, in blocks the ring holds
+                steps = min(int(remaining[s]), length - 1)
             block_steps[s] = steps
             block_end[s] = step + steps
             block_starts[s].append(float(sim_time[s]))
             del block_starts[s][:-slot_job[s].criterion.longest_window]
+            chain.reserve(s, steps)
 
         def next_task(s):
             """Gives slot s the next task (or leaves it idle); returns whether it got one."""
@@ -364,16 +425,15 @@ class _Engine:
                 return True
             slot_task[s] = slot_job[s] = None
             active[s] = False
+            chain.real[s] = False  # an idle slot reads no sensors
             block_end[s] = np.iinfo(np.int64).max
             return False
 
         def rows(s, count):
             return (step - count + np.arange(count)) % length
 
-        def end_block(s):
-            steps = int(block_steps[s])
-            block = block_duration(request[s].frequency_hz, slot_job[s].criterion)
-            phase[s] = math.fmod(phase[s], _TWO_PI)
+        def check_block(s, steps):
+            """The divergence and travel checks of the slot's last ``steps`` steps; returns their x1."""
             index = rows(s, steps)
             x1, stroke = logs[0][index, s], logs[1][index, s]
             for name, signal in (("deck displacement x1", x1), ("stroke x_d", stroke)):
@@ -384,6 +444,55 @@ class _Engine:
             block_start = block_starts[s][-1]
             check_travel(lambda k: block_start + k * h, stroke, slot_job[s].tmd.travel,
                          f" at {request[s].frequency_hz:g} Hz")
+            return x1
+
+        def check_warnings(s):
+            b.get_data(s, scratch)
+            warned = [(mujoco.mjtWarning(i).name, w.number) for i, w in enumerate(scratch.warning) if w.number]
+            if warned:
+                raise SimulationError(f"MuJoCo warned in {slot_job[s]!r} at {request[s].frequency_hz:g} Hz: {warned}; "
+                                      "the simulation is unstable")
+
+        def deliver(s, outcome):
+            """Gives the slot's task the outcome of its request; starts its next request or task."""
+            try:
+                dwell_request = slot_task[s].send(outcome)
+            except StopIteration:
+                next_task(s)
+                return
+            start_dwell(s, dwell_request)
+
+        def end_run_block(s):
+            """A block of a fixed run (RecordTask): the phase is reduced only at the run's end, as TwinPlant.run."""
+            steps = int(block_steps[s])
+            check_block(s, steps)
+            remaining[s] -= steps
+            if remaining[s] > 0:
+                start_block(s)
+                return
+            phase[s] = math.fmod(phase[s], _TWO_PI)
+            check_warnings(s)
+            window = None
+            if request[s].keep_window:
+                count = int(request[s].fixed_steps)
+                index = rows(s, count)
+                window = {"time": run_start[s] + np.arange(count) * h, "deck_displacement": logs[0][index, s],
+                          "stroke": logs[1][index, s], "damper_force": logs[2][index, s],
+                          "disturbing_force": logs[3][index, s], "stroke_velocity": log_velocity[index, s],
+                          "law": copy.deepcopy(controller.slot_controller(s))}
+                if chain.real[s]:
+                    window.update(chain.record(s, index))
+            block_starts[s].clear()
+            deliver(s, _Outcome(None, None, window))
+
+        def end_block(s):
+            if request[s].fixed_steps is not None:
+                end_run_block(s)
+                return
+            steps = int(block_steps[s])
+            block = block_duration(request[s].frequency_hz, slot_job[s].criterion)
+            phase[s] = math.fmod(phase[s], _TWO_PI)
+            x1 = check_block(s, steps)
             dwell[s] += block
             amplitudes[s].append(_amplitude(x1))
             criterion = slot_job[s].criterion
@@ -391,11 +500,7 @@ class _Engine:
             if not done:
                 start_block(s)
                 return
-            b.get_data(s, scratch)
-            warned = [(mujoco.mjtWarning(i).name, w.number) for i, w in enumerate(scratch.warning) if w.number]
-            if warned:
-                raise SimulationError(f"MuJoCo warned in {slot_job[s]!r} at {request[s].frequency_hz:g} Hz: {warned}; "
-                                      "the simulation is unstable")
+            check_warnings(s)
             index = rows(s, steps * blocks)
             start_times = block_starts[s][-blocks:]
             window = {"time": np.concatenate([t0 + np.arange(steps) * h for t0 in start_times]),
@@ -405,15 +510,11 @@ class _Engine:
             point = window_point(request[s].frequency_hz, job.force_amplitude, job.bridge_parameters.modal_stiffness,
                                  dwell[s], steady, controller=controller.slot_controller(s),
                                  block_amplitudes=amplitudes[s][-blocks:], **window)
-            snapshot = (b.state[s].copy(), float(phase[s]), controller.snapshot(s))
+            if chain.real[s]:  # eq. (28) from the measured signals, as in the experiments (twin.studies.experiment)
+                point = chain.measured_point(s, point, index, job)
+            snapshot = (b.state[s].copy(), float(phase[s]), controller.snapshot(s), chain.snapshot(s))
             block_starts[s].clear()
-            outcome = _Outcome(point, snapshot, window if request[s].keep_window else None)
-            try:
-                dwell_request = slot_task[s].send(outcome)
-            except StopIteration:
-                next_task(s)
-                return
-            start_dwell(s, dwell_request)
+            deliver(s, _Outcome(point, snapshot, window if request[s].keep_window else None))
 
         # the ring must hold the longest evaluation window of any task (refinements stay inside the grid)
         length = 0
@@ -422,9 +523,15 @@ class _Engine:
             longest = max(int(round(block_duration(f, job.criterion) / h)) for f in grid)
             slowest = int(math.ceil(1.0 / (grid[0] * h)))  # one period more covers frequencies between grid points
             length = max(length, job.criterion.longest_window * (longest + slowest) + 1)
+        length = max(length, self.record_steps + 1)  # and the longest record of a RecordTask
+        chain.length = length
+        remaining = np.zeros(n, dtype=np.int64)
+        run_start = np.zeros(n)
         for s in range(n):
             next_task(s)
         logs = [np.zeros((length, n)) for _ in range(4)]
+        log_velocity = np.zeros((length, n))
+        chain.allocate_logs(length)
         log_x1, log_xd, log_force, log_disturbing = logs
         ids = None  # all slots; else the int32 ids of the active ones
         step_batch = b._b.step  # the C call behind Batch.step, given ids validated once per change
@@ -432,12 +539,21 @@ class _Engine:
         damper_column, shaker_column = ctrl[:, a_damper], ctrl[:, a_shaker]
         # the busy slots change only at block ends: counted there, and the simulation steps summed per stretch
         busy, slot_steps, counted_to = int(np.count_nonzero(active)), 0, 0
+        c = chain
+        control_x, control_v = (c.control_stroke, c.control_velocity) if c.on else (xd, vd)
         while busy:
-            controller.estimate(xd)
-            _actuate(xd, vd, controller.viscous, controller.stiffness, controller.friction, residual, half_oil,
-                     torque_per_force, damper_column, phase, half_dphase, feed_forward, target_position, target_velocity, position_gain,
-                     velocity_gain, deck_q, arm_q, deck_v, arm_v, shaker_column, log_x1, log_xd, log_force,
-                     log_disturbing, step % length)
+            row = step % length
+            if c.on:  # the real damper's slots: their sensors; the others' x_d, xdot_d copied
+                _sense(c.real, xd, vd, deck_q, c.acceleration, c.acceleration_part, c.fresh, c.sensor_rows, c.sensor_states, c.noise,
+                       c.noise_row, c.damper_states, control_x, control_v, c.measured_force, c.log_x1, c.log_acceleration,
+                       c.log_measured_force, row)
+            controller.estimate(control_x)
+            _actuate(xd, vd, control_x, control_v, controller.viscous, controller.stiffness, controller.friction,
+                     residual, half_oil, torque_per_force, damper_column, phase, half_dphase, feed_forward,
+                     target_position, target_velocity, position_gain, velocity_gain, deck_q, arm_q, deck_v, arm_v,
+                     shaker_column, log_x1, log_xd, log_force, log_disturbing, log_velocity, row, c.real,
+                     c.tracking_rows, c.tracking_states, c.currents, c.coulomb_forces, c.measured_force, c.damper_rows,
+                     c.damper_states, c.log_desired, c.log_clipped, c.log_command, c.log_current)
             failed = step_batch(ids, 1, _VEL)
             if failed:
                 b._check(ids, failed)
@@ -459,41 +575,213 @@ class _Engine:
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _actuate(xd, vd, viscous, stiffness, friction, residual, half_oil, torque_per_force, damper_column, phase, half_dphase,
-             feed_forward, target_position, target_velocity, position_gain, velocity_gain, deck_q, arm_q, deck_v, arm_v,
-             shaker_column, log_x1, log_xd, log_force, log_disturbing, row):  # pragma: no cover - compiled
+def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residual, half_oil, torque_per_force,
+             damper_column, phase, half_dphase, feed_forward, target_position, target_velocity, position_gain,
+             velocity_gain, deck_q, arm_q, deck_v, arm_v, shaker_column, log_x1, log_xd, log_force, log_disturbing,
+             log_velocity, row, real, tracking_rows, tracking_states, currents, coulomb_forces, measured_force,
+             damper_rows, damper_states, log_desired, log_clipped, log_command, log_current):  # pragma: no cover - compiled
     """One control tick of every slot, compiled (numba, no fast-math), each value with the operations of the
     scalar code in the same order:
 
-    * the force law (1), f_des = (c xdot_d + k x_d) + Fc sgn(xdot_d) (VectorisedController.__call__);
-    * the ideal damper (7)-(8), as IdealDamper.force: max(f_des, F0) moving up, min(f_des, -F0) down, 0 at rest;
-      the torque -f L on the rotor, with the explicit half of a classical TMD's oil damper added (as TwinPlant);
-    * the shaker's amplifier, as TwinPlant.run: feed-forward at mid-step plus the centring loop on the
-      armature's absolute position and velocity;
-    * the logs of row ``row``: x1, x_d, f_act and the force the deck receives.
+    * the force law (1) of the controller's x_d, xdot_d (``control_x``, ``control_v``: the true ones, or the
+      real damper's sensors), f_des = (c xdot_d + k x_d) + Fc sgn(xdot_d) (VectorisedController.__call__);
+    * the ideal damper (7)-(8), twin.plant.dampers.ideal_damper_force (IdealDamper.force);
+      or, where ``real``, the force tracking (controllers.force_tracking.tracking_tick, with the load cell's
+      ``measured_force``) and the MR damper (twin.plant.mr_damper.mr_damper_tick) at the true x_d, xdot_d; the torque
+      -f L on the rotor, with the explicit half of a classical TMD's oil damper added (as TwinPlant);
+    * the shaker's amplifier, twin.plant.shaker (as TwinPlant.run): feed-forward at mid-step plus the centring loop
+      on the armature's absolute position and velocity;
+    * the logs of row ``row``: x1, x_d, f_act, the force the deck receives and xdot_d; with the real damper
+      f_des, f_clip, the current command and the coil current.
     """
     for i in range(xd.shape[0]):
         v = vd[i]
         x = xd[i]
-        sign = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
-        command = (viscous[i] * v + stiffness[i] * x) + friction[i] * sign
-        force = 0.0
-        if v > 0.0:
-            force = residual[i] if residual[i] > command else command
-        elif v < 0.0:
-            force = -residual[i] if -residual[i] < command else command
+        cv = control_v[i]
+        sign = 1.0 if cv > 0.0 else (-1.0 if cv < 0.0 else 0.0)
+        command = (viscous[i] * cv + stiffness[i] * control_x[i]) + friction[i] * sign
+        if real[i]:
+            current, clipped, _, _ = tracking_tick(tracking_rows[i], tracking_states[i], currents, coulomb_forces,
+                                                   command, cv, measured_force[i])
+            force = mr_damper_tick(damper_rows[i], damper_states[i], current, x, v)
+            log_desired[row, i] = command
+            log_clipped[row, i] = clipped
+            log_command[row, i] = current
+            log_current[row, i] = damper_states[i, _COIL_CURRENT]
+        else:
+            force = ideal_damper_force(command, v, residual[i])
         damper_column[i] = torque_per_force[i] * (force + half_oil[i] * v)
-        p = phase[i]
-        drive = feed_forward[i] * math.sin(p + half_dphase[i])
-        drive += target_position[i] * math.sin(p)
-        drive -= position_gain[i] * (deck_q[i] + arm_q[i])
-        drive += target_velocity[i] * math.cos(p)
-        drive -= velocity_gain[i] * (deck_v[i] + arm_v[i])
+        forward, position_term, velocity_term = harmonic_terms(feed_forward[i], target_position[i], target_velocity[i],
+                                                               phase[i], half_dphase[i])
+        drive = amplifier_drive(forward, position_term, velocity_term, position_gain[i], velocity_gain[i], deck_q[i],
+                                arm_q[i], deck_v[i], arm_v[i])
         shaker_column[i] = drive
         log_x1[row, i] = deck_q[i]
         log_xd[row, i] = x
         log_force[row, i] = force + (half_oil[i] + half_oil[i]) * v
         log_disturbing[row, i] = -drive
+        log_velocity[row, i] = v
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def _sense(real, xd, vd, deck_q, acceleration, acceleration_part, fresh, sensor_rows, sensor_states, noise, noise_row, damper_states,
+           control_x, control_v, measured_force, log_x1, log_acceleration, log_measured_force,
+           row):  # pragma: no cover - compiled
+    """The sensors of the real damper's slots at one tick (twin.plant.sensors.sensors_tick, as TwinPlant with a
+    SensorSuite): the laser, LVDT, load cell (the damper's force of the previous tick) and accelerometer
+    (the shaker's acceleration of the previous step, ``acceleration`` + ``acceleration_part``: qacc of the deck
+    and of the armature, or MuJoCo's sensor and 0; 0 at the first tick after a reset, as MuJoCo's reset
+    sensordata), the controller's x_d and xdot_d estimate into ``control_x``, ``control_v``, the load cell
+    into ``measured_force``, the laser and the accelerometer into the logs (eq. 28). The other slots'
+    controllers see the true x_d, xdot_d (copied)."""
+    for i in range(xd.shape[0]):
+        if real[i]:
+            a = 0.0 if fresh[i] else acceleration[i] + acceleration_part[i]
+            fresh[i] = False
+            x1, xm, vm, fm, am = sensors_tick(sensor_rows[i], sensor_states[i], noise, noise_row[i], deck_q[i], xd[i],
+                                              vd[i], damper_states[i, _LAST_FORCE], a)
+            noise_row[i] += 1
+            control_x[i] = xm
+            control_v[i] = vm
+            measured_force[i] = fm
+            log_x1[row, i] = x1
+            log_acceleration[row, i] = am
+            log_measured_force[row, i] = fm
+        else:
+            control_x[i] = xd[i]
+            control_v[i] = vd[i]
+
+
+def accelerometer_from_qacc(built) -> bool:
+    """Whether the shaker's accelerometer (its vertical component, which the sensors read) is qacc[deck] +
+    qacc[armature] bit for bit, so the batch's models can skip MuJoCo's sensor stage (an mj_rnePostConstraint
+    every step): no gravity, and the armature on a vertical slide on a body that moves only with the deck's
+    vertical slide. MuJoCo's recursion then adds the two accelerations, the other terms of the accelerometer
+    being exact zeros (tests/test_batch_mr.py checks the identity on the stepped model)."""
+    m = built.model
+    slide = int(mujoco.mjtJoint.mjJNT_SLIDE)
+    if np.any(m.opt.gravity != 0.0):
+        return False
+    deck_joint, arm_joint = int(m.dof_jntid[built.deck_dof]), int(m.dof_jntid[built.armature_dof])
+    for j in (deck_joint, arm_joint):
+        if m.jnt_type[j] != slide or not np.array_equal(m.jnt_axis[j], [0.0, 0.0, 1.0]):
+            return False
+    body = int(m.jnt_bodyid[arm_joint])
+    chain = []
+    while body != 0:
+        chain.append(body)
+        body = int(m.body_parentid[body])
+    joints = [j for b in chain for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])]
+    if sorted(joints) != sorted([deck_joint, arm_joint]):
+        return False
+    site = m.sensor_objid[m.sensor("shaker/armature_acceleration").id]
+    return (int(m.site_bodyid[site]) == int(m.jnt_bodyid[arm_joint]) and np.array_equal(m.site_quat[site], [1, 0, 0, 0])
+            and all(np.array_equal(m.body_quat[b], [1, 0, 0, 0]) for b in chain))
+
+
+class _RealChain:
+    """The real damper's devices of every slot (twin.engine.measured.mr_devices: sensors, force tracking, MR
+    damper) as rows of arrays for :func:`_sense` and :func:`_actuate`, the sensors' noise as one table of the
+    seed's stream (twin.plant.sensors.noise_block; every slot restarts it at a reset, as SensorSuite.reset), and
+    the logs of the measured x1 and shaker acceleration for eq. (28)."""
+
+    def __init__(self, n: int, on: bool, batch, built):
+        self.on, self.n = on, n
+        self.real = np.zeros(n, dtype=np.bool_)
+        probe_tracking, probe_damper, probe_sensors = self._devices(None) if on else (None, None, None)
+        self.tracking_rows = np.zeros((n, probe_tracking.row.size if on else 1))
+        self.tracking_states = np.zeros((n, probe_tracking.state.size if on else 1))
+        self.damper_rows = np.zeros((n, probe_damper.row.size if on else 1))
+        self.damper_states = np.zeros((n, probe_damper.state.size if on else _LAST_FORCE + 1))
+        self.sensor_rows = np.zeros((n, probe_sensors.row.size if on else 1))
+        self.sensor_states = np.zeros((n, probe_sensors.state.size if on else 1))
+        self.currents, self.coulomb_forces = probe_tracking.bingham.tables if on else (np.zeros(2), np.ones(2))
+        self.measured_force = np.zeros(n)
+        self.control_stroke, self.control_velocity = np.zeros(n), np.zeros(n)
+        self.fresh = np.zeros(n, dtype=np.bool_)
+        self.noise_row = np.zeros(n, dtype=np.int64)
+        self.seed = probe_sensors.seed if on else 0
+        self._rng = np.random.default_rng(self.seed)
+        self.noise = noise_block(self._rng) if on else np.zeros((1, 4))
+        # the accelerometer: qacc[deck] + qacc[armature] (exactly MuJoCo's sensor here), else MuJoCo's sensor
+        if on and accelerometer_from_qacc(built):
+            qacc = batch.bind("qacc")
+            self.acceleration, self.acceleration_part = qacc[:, built.deck_dof], qacc[:, built.armature_dof]
+        else:
+            self.acceleration = (batch.bind("sensordata")[:, built.sensor_armature_acceleration] if on
+                                 else np.zeros(n))
+            self.acceleration_part = np.zeros(n)
+        self.allocate_logs(1)
+        self.length = 1
+
+    @staticmethod
+    def _devices(job):
+        if job is None:
+            return mr_devices(SimulationSettings(), NoControl())
+        return mr_devices(job.settings, make_controller(job))
+
+    _LOGS = ("log_x1", "log_acceleration", "log_measured_force", "log_desired", "log_clipped", "log_command",
+             "log_current")
+
+    def allocate_logs(self, length: int) -> None:
+        for name in self._LOGS:
+            setattr(self, name, np.zeros((length if self.on else 1, self.n)))
+
+    def record(self, s: int, index) -> dict:
+        """The real damper's signals of slot s at the ring rows ``index`` (a RecordTask's record)."""
+        return {"desired_force": self.log_desired[index, s], "clipped_force": self.log_clipped[index, s],
+                "current_command": self.log_command[index, s], "coil_current": self.log_current[index, s],
+                "measured_damper_force": self.log_measured_force[index, s],
+                "measured_deck_displacement": self.log_x1[index, s],
+                "measured_shaker_acceleration": self.log_acceleration[index, s]}
+
+    def assign(self, s: int, job) -> None:
+        """Slot s starts the job from rest (its devices reset), or runs the ideal damper."""
+        real = job.damper == "mr"
+        self.real[s] = real
+        if not real:
+            return
+        tracking, damper, sensors = self._devices(job)
+        if sensors.seed != self.seed:
+            raise ParameterError(f"the batch engine runs one noise seed; got {sensors.seed} and {self.seed}")
+        self.tracking_rows[s], self.tracking_states[s] = tracking.row, tracking.state
+        self.damper_rows[s], self.damper_states[s] = damper.row, damper.state
+        self.sensor_rows[s], self.sensor_states[s] = sensors.row, sensors.state
+        self.noise_row[s] = 0
+        self.fresh[s] = True
+        self.measured_force[s] = 0.0
+
+    def reserve(self, s: int, steps: int) -> None:
+        """Makes the noise table long enough for slot s's next ``steps`` ticks."""
+        if self.real[s]:
+            needed = int(self.noise_row[s]) + steps
+            if needed > len(self.noise):
+                blocks = [self.noise]
+                total = len(self.noise)
+                while total < max(needed, 2 * len(self.noise)):
+                    blocks.append(noise_block(self._rng))
+                    total += len(blocks[-1])
+                self.noise = np.concatenate(blocks)
+
+    def snapshot(self, s: int):
+        if not self.real[s]:
+            return None
+        return tuple(getattr(self, name)[s].copy() for name in self._STATE)
+
+    def restore(self, s: int, snapshot) -> None:
+        self.real[s] = snapshot is not None
+        if snapshot is not None:
+            for name, value in zip(self._STATE, snapshot):
+                getattr(self, name)[s] = value
+
+    _STATE = ("tracking_rows", "tracking_states", "damper_rows", "damper_states", "sensor_rows", "sensor_states",
+              "noise_row", "fresh", "measured_force")
+
+    def measured_point(self, s: int, point, index, job):
+        """The FRF point with its ratio from eq. (28) of the measured window (twin.engine.measured.measured_point)."""
+        window = SimpleNamespace(measured_deck_displacement=self.log_x1[index, s],
+                                 measured_shaker_acceleration=self.log_acceleration[index, s])
+        return measured_point(point, [window], job.bridge_parameters.modal_stiffness, job.shaker.shaking_mass)
 
 
 def _label(job) -> str:
@@ -508,11 +796,12 @@ def _label(job) -> str:
 def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int = 2, segments: int | None = None,
               progress: bool = True, statistics: dict | None = None) -> list[FrfResult]:
     """Runs the stepped-sine FRFs of ``jobs`` (FrfJob, all with the same SimulationSettings and rotor model) and the
-    single steady states ``extra_tasks`` (BatchTask) in one batch; returns the FrfResults in job order.
+    single steady states and fixed runs ``extra_tasks`` (BatchTask, RecordTask) in one batch; returns the
+    FrfResults in job order.
 
     Args:
       jobs: FrfJobs the engine supports (:func:`supports`).
-      extra_tasks: BatchTasks, filled in place (``task.outcome``).
+      extra_tasks: BatchTasks and RecordTasks, filled in place (``task.outcome``).
       slots: simulations stepped together (at most; fewer when there are fewer tasks).
       nthread: threads of the batch (the machine's cores).
       segments: contiguous segments each curve is split into (each starts from rest); default: enough
@@ -531,7 +820,7 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
         return []
     for job in every:
         if not supports(job):
-            raise ParameterError(f"the batch engine cannot run {job!r}; allowed: plant twin, damper ideal, "
+            raise ParameterError(f"the batch engine cannot run {job!r}; allowed: plant twin, damper ideal or mr, "
                                  "control_period = timestep")
     if len({job.settings for job in every}) != 1:
         raise ParameterError("the batch engine needs one SimulationSettings for all jobs of a call")
@@ -551,6 +840,7 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
     predictions = iter(_grid_predictions([c for c in curves if c.job.start == "predicted"], nthread))
     tasks = deque()
     priority = {}  # id(task generator) -> the point's predicted deck amplitude / the curve's largest one
+    longest = {}  # id(task generator) -> a real-damper segment's longest dwell [s]
     for curve in curves:
         count = len(curve.frequencies)
         curve.points, curve.snapshots = [None] * count, [None] * count
@@ -567,26 +857,43 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
                 curve.pending += 1
             continue
         parts = segments or default_segments(len(curve.frequencies), len(curves), slots)
+        if segments is None and curve.job.damper == "mr":  # the real damper's long dwells: short chains
+            parts = max(parts, math.ceil(count / REAL_SEGMENT_POINTS))
         # the segments of twin.engine.jobs.run_frf with `parts` workers
         bounds = np.cumsum([0] + [len(p) for p in np.array_split(np.arange(count), min(parts, count))])
         for start, stop in zip(bounds[:-1], bounds[1:]):
-            tasks.append((curve.job, _with_completion(curve, _segment(curve, start, stop), tasks, interior_maxima)))
+            generator = _with_completion(curve, _segment(curve, start, stop), tasks, interior_maxima)
+            tasks.append((curve.job, generator))
+            if curve.job.damper == "mr":
+                longest[id(generator)] = (stop - start) * curve.job.criterion.max_dwell
             curve.pending += 1
+    record_steps = 0
     for task in extra_tasks:
-        tasks.append((task.job, _single(task)))
+        if isinstance(task, RecordTask):  # runs of fixed durations, long: with the longest chains
+            timestep = task.job.settings.timestep
+            generator = _record(task, timestep)
+            longest[id(generator)] = sum(duration for _, _, duration, _ in task.runs)
+            record_steps = max([record_steps] + [int(round(d / timestep)) for _, _, d, keep in task.runs if keep])
+        else:
+            generator = _single(task)
+        tasks.append((task.job, generator))
     # The slowest first: semi-active curves dwell longest. Within each kind, a curve's points from its highest
     # predicted amplitude down: the refinement rounds of the maxima wait for the points around them and are
     # sequential (each as long as its slowest point), so those points go first and the rounds then run beside
     # the rest of the grid (_with_completion). Every point is independent, so the order changes no result.
+    # The real damper's segments go before all of them, the longest first: each is a chain of warm-started
+    # points (up to 30-300 s each), so the longest chain decides when the batch ends.
     # (The generators keep this deque for later tasks.)
     order = {id(generator): rank for rank, (_, generator) in enumerate(tasks)}
-    ordered = sorted(tasks, key=lambda t: (t[0].controller in ("none", *PASSIVE_CONTROLLERS), -priority.get(id(t[1]), 0.0),
+    ordered = sorted(tasks, key=lambda t: (id(t[1]) not in longest, -longest.get(id(t[1]), 0.0),
+                                           t[0].controller in ("none", *PASSIVE_CONTROLLERS), -priority.get(id(t[1]), 0.0),
                                            order[id(t[1])]))
     tasks.clear()
     tasks.extend(ordered)
     bars = _progress_bars(curves) if progress else []
     try:
         engine = _Engine(every[0].settings, slots, nthread)
+        engine.record_steps = record_steps
         engine.run(tasks)
         if statistics is not None:
             statistics.update(ticks=engine.ticks, slot_steps=engine.slot_steps,
@@ -610,13 +917,16 @@ def default_segments(points: int, curves: int, slots: int = DEFAULT_SLOTS) -> in
 # Fewer simulations than this in a batch and the per-step work in Python (about 0.1 ms for the whole
 # batch) costs more than TwinPlant's loop; run_frf's 'auto' then keeps TwinPlant.
 WORTHWHILE_SLOTS = 8
+#: Most grid points of a real-damper curve's segment (each starts from rest) unless ``segments`` is given.
+REAL_SEGMENT_POINTS = 5
 
 
 def _with_completion(curve: _Curve, generator, tasks: deque, interior_maxima):
     """Runs a segment task; when the curve's last segment ends, queues the refinement of its peaks."""
     result = yield from generator
     curve.pending -= 1
-    count = curve.job.refined_peaks
+    # the real damper's points are discrete measurements by eq. (28), not refined (as twin.engine.jobs.run_frf's plants)
+    count = curve.job.refined_peaks if curve.job.damper != "mr" else 0
     if curve.pending == 0:
         ratio = np.array([p.amplitude_ratio for p in curve.points])
         maxima = interior_maxima(ratio, count)
