@@ -33,13 +33,15 @@ simulator; measurements in, current out (``Measurements.damper_force`` is the lo
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass
 
+import numpy as np
+from numba import njit
+
 from controllers.measurements import Measurements
 
-__all__ = ["BinghamModel", "ForceTrackingController", "tracking_errors"]
+__all__ = ["BinghamModel", "ForceTrackingController", "tracking_errors", "tracking_tick", "tracking_ticks", "tracking_row"]
 
 
 def _finite(name: str, value, unit: str, *, minimum: float | None = None, maximum: float | None = None) -> float:
@@ -80,28 +82,95 @@ class BinghamModel:
         _finite("currents[0]", self.currents[0], "A", minimum=0.0)
         _finite("viscous_damping", self.viscous_damping, "N s/m", minimum=0.0)
 
+    @property
+    def tables(self) -> tuple:
+        """Returns (currents, coulomb_forces) as float arrays, for the compiled force tracking."""
+        tables = self.__dict__.get("_tables")
+        if tables is None:
+            tables = (np.array(self.currents, dtype=float), np.array(self.coulomb_forces, dtype=float))
+            object.__setattr__(self, "_tables", tables)
+        return tables
+
     def force(self, current: float, velocity: float) -> float:
         """Returns the model's force [N] at a constant current [A] and velocity [m/s] (forward model)."""
-        fc = _interpolate(self.currents, self.coulomb_forces, current)
+        currents, forces = self.tables
+        fc = _interpolate(currents, forces, float(current))
         sign = 1.0 if velocity > 0 else -1.0 if velocity < 0 else 0.0
         return fc * sign + self.viscous_damping * velocity
 
     def current_for(self, force: float, velocity: float) -> float:
         """Returns the current [A] for which the model gives the force magnitude ``force`` [N] at the
         speed |velocity| [m/s] (inverse model; clamped to the identified current range)."""
-        coulomb = force - self.viscous_damping * abs(velocity)
-        return _interpolate(self.coulomb_forces, self.currents, coulomb)
+        currents, forces = self.tables
+        return _inverse_bingham(currents, forces, float(self.viscous_damping), float(force), float(velocity))
 
 
-def _interpolate(xs, ys, x: float) -> float:
-    """Piecewise-linear y(x) through ascending xs, held constant outside (scalar, no numpy)."""
+@njit(cache=True, nogil=True)
+def _interpolate(xs, ys, x):  # pragma: no cover - compiled
+    """Piecewise-linear y(x) through ascending xs, held constant outside."""
     if x <= xs[0]:
-        return float(ys[0])
+        return ys[0]
     if x >= xs[-1]:
-        return float(ys[-1])
-    j = bisect.bisect_right(xs, x)
+        return ys[-1]
+    j = np.searchsorted(xs, x, side="right")  # as bisect.bisect_right
     x0, x1, y0, y1 = xs[j - 1], xs[j], ys[j - 1], ys[j]
     return y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+
+
+@njit(cache=True, nogil=True)
+def _inverse_bingham(currents, coulomb_forces, viscous_damping, force, velocity):  # pragma: no cover - compiled
+    """The inverse Bingham model (step 2): the current whose Coulomb force plus c_0 |xdot_d| is ``force``."""
+    coulomb = force - viscous_damping * abs(velocity)
+    return _interpolate(coulomb_forces, currents, coulomb)
+
+
+# The force tracking's numbers as one row of floats per simulation, for the compiled tick (:func:`tracking_tick`).
+PARAMETER_COLUMNS = ("direction_band", "pulse_ticks", "threshold", "feedback_gain", "demagnetising_current",
+                     "demagnetising_limit", "maximum_current", "viscous_damping")
+STATE_COLUMNS = ("direction", "pulse_left")
+(_BAND, _PULSE_TICKS, _THRESHOLD, _GAIN, _DEMAG, _DEMAG_LIMIT, _MAX, _C0) = range(len(PARAMETER_COLUMNS))
+(_DIRECTION, _PULSE_LEFT) = range(len(STATE_COLUMNS))
+
+
+@njit(cache=True, nogil=True)
+def tracking_tick(parameters, state, currents, coulomb_forces, desired, stroke_velocity,
+                  damper_force):  # pragma: no cover - compiled
+    """One tick of one force tracking (module docstring, steps 1-4): from the desired force [N], the
+    estimated stroke velocity [m/s] and the load cell's force [N], returns (current command [A], f_clip
+    [N], feed-forward current [A], demagnetising pulse on) and advances the half-cycle ``state``."""
+    p, s = parameters, state
+    v = stroke_velocity
+    band = p[_BAND]
+    direction = 1.0 if v > band else -1.0 if v < -band else 0.0
+    if direction != 0.0 and direction != s[_DIRECTION]:
+        s[_DIRECTION] = direction
+        s[_PULSE_LEFT] = p[_PULSE_TICKS]  # a new half cycle: a new pulse allowance
+    clipped = desired if desired * v > 0.0 else 0.0  # (7)
+    target = abs(clipped)
+    delivered = s[_DIRECTION] * damper_force
+    if delivered < 0.0:  # pre-yield force still of the previous half cycle: no current corrects its sign
+        delivered = 0.0
+    error = target - delivered
+    if target >= p[_THRESHOLD]:
+        feed_forward = _inverse_bingham(currents, coulomb_forces, p[_C0], target, v)
+        current = feed_forward + p[_GAIN] * error
+    else:
+        feed_forward = 0.0
+        current = p[_DEMAG] + p[_GAIN] * error
+        if current > 0.0:
+            current = 0.0
+    demagnetising = False
+    if current < 0.0:
+        if s[_PULSE_LEFT] > 0.0:  # negative current: limited in time (per half cycle) and magnitude
+            s[_PULSE_LEFT] -= 1.0
+            demagnetising = True
+            if current < p[_DEMAG_LIMIT]:
+                current = p[_DEMAG_LIMIT]
+        else:
+            current = 0.0
+    elif current > p[_MAX]:
+        current = p[_MAX]
+    return current, clipped, feed_forward, demagnetising
 
 
 class ForceTrackingController:
@@ -164,13 +233,14 @@ class ForceTrackingController:
         self.sample_period = _finite("sample_period", sample_period, "s", minimum=1e-6)
         self._pulse_ticks = int(round(self.demagnetising_duration / self.sample_period))
         self._threshold = self.far_below_ratio * self.residual_force
+        self.row = tracking_row(self)
+        self.state = np.zeros(len(STATE_COLUMNS))
         self.reset()
 
     def reset(self) -> None:
         """Resets the force law and the half-cycle bookkeeping."""
         self.force_law.reset()
-        self._direction = 0.0
-        self._pulse_left = 0
+        self.state[:] = 0.0
         self.desired_force = 0.0
         self.clipped_force = 0.0
         self.feed_forward_current = 0.0
@@ -178,40 +248,15 @@ class ForceTrackingController:
         self.demagnetising = False
 
     def __call__(self, measurements: Measurements) -> float:
-        """Returns the current command [A] for the wrapped law's desired force (steps 1-4)."""
+        """Returns the current command [A] for the wrapped law's desired force (steps 1-4): the n = 1 case
+        of the compiled :func:`tracking_tick`, which the batch engine runs over many simulations."""
         desired = self.force_law(measurements)
-        v = measurements.stroke_velocity
-        band = self.direction_band
-        direction = 1.0 if v > band else -1.0 if v < -band else 0.0
-        if direction != 0.0 and direction != self._direction:
-            self._direction = direction
-            self._pulse_left = self._pulse_ticks  # a new half cycle: a new pulse allowance
-        clipped = desired if desired * v > 0.0 else 0.0  # (7)
-        target = abs(clipped)
-        delivered = self._direction * measurements.damper_force
-        if delivered < 0.0:  # pre-yield force still of the previous half cycle: no current corrects its sign
-            delivered = 0.0
-        error = target - delivered
+        currents, forces = self.bingham.tables
+        current, clipped, feed_forward, demagnetising = tracking_tick(
+            self.row, self.state, currents, forces, float(desired), float(measurements.stroke_velocity),
+            float(measurements.damper_force))
         self.desired_force, self.clipped_force = desired, clipped
-        if target >= self._threshold:
-            feed_forward = self.bingham.current_for(target, v)
-            current = feed_forward + self.feedback_gain * error
-        else:
-            feed_forward = 0.0
-            current = self.demagnetising_current + self.feedback_gain * error
-            if current > 0.0:
-                current = 0.0
-        self.demagnetising = False
-        if current < 0.0:
-            if self._pulse_left > 0:  # negative current: limited in time (per half cycle) and magnitude
-                self._pulse_left -= 1
-                self.demagnetising = True
-                if current < self.demagnetising_limit:
-                    current = self.demagnetising_limit
-            else:
-                current = 0.0
-        elif current > self.maximum_current:
-            current = self.maximum_current
+        self.demagnetising = demagnetising
         self.feed_forward_current = feed_forward
         self.command_current = current
         return current
@@ -221,6 +266,23 @@ class ForceTrackingController:
         if name.startswith("_") or name == "force_law":
             raise AttributeError(name)
         return getattr(self.force_law, name)
+
+
+@njit(cache=True, nogil=True)
+def tracking_ticks(parameters, states, currents, coulomb_forces, desired, stroke_velocity, damper_force,
+                   command, clipped):  # pragma: no cover - compiled
+    """One tick of n force trackings (row i of ``parameters`` and ``states``, one Bingham model): writes the
+    current commands [A] and f_clip [N] into ``command`` and ``clipped`` (shape (n,))."""
+    for i in range(command.shape[0]):
+        command[i], clipped[i], _, _ = tracking_tick(parameters[i], states[i], currents, coulomb_forces, desired[i],
+                                                     stroke_velocity[i], damper_force[i])
+
+
+def tracking_row(controller: ForceTrackingController) -> np.ndarray:
+    """Returns the force tracking's parameters as the row :func:`tracking_tick` reads."""
+    c = controller
+    return np.array([c.direction_band, c._pulse_ticks, c._threshold, c.feedback_gain, c.demagnetising_current,
+                     c.demagnetising_limit, c.maximum_current, c.bingham.viscous_damping], dtype=float)
 
 
 def tracking_errors(desired, actual, velocity, residual_force: float = 0.0) -> dict:

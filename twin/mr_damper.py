@@ -55,9 +55,12 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+import numpy as np
+from numba import njit
+
 from twin.parameters import ParameterError, require_finite
 
-__all__ = ["MrDamperParameters", "MrDamper"]
+__all__ = ["MrDamperParameters", "MrDamper", "mr_damper_tick", "mr_damper_ticks", "parameter_row", "reset_state"]
 
 
 @dataclass(frozen=True)
@@ -130,8 +133,100 @@ class MrDamperParameters:
         return asdict(self) | {"remanence_widths": list(self.remanence_widths)}
 
 
+# The damper's numbers as one row of floats per simulation, for the compiled tick (:func:`mr_damper_tick`):
+# the parameters (``PARAMETER_COLUMNS`` then the play widths) and the state (``STATE_COLUMNS`` then the plays).
+PARAMETER_COLUMNS = ("maximum_current", "minimum_current", "lag", "maximum_step", "field_free_yield_force",
+                     "yield_scale", "saturation_current", "preyield_stiffness", "viscous_damping", "weight", "plays")
+STATE_COLUMNS = ("current", "magnetisation", "yield_force", "hysteretic_force", "previous_stroke", "has_previous",
+                 "last_force")
+(_MAX, _MIN, _LAG, _STEP, _FY0, _SCALE, _MSAT, _KPRE, _VISC, _WEIGHT, _COUNT) = range(len(PARAMETER_COLUMNS))
+(_CURRENT, _MAGNETISATION, _YIELD, _HYSTERETIC, _PREVIOUS, _HAS_PREVIOUS, _LAST) = range(len(STATE_COLUMNS))
+_WIDTHS, _PLAYS = len(PARAMETER_COLUMNS), len(STATE_COLUMNS)
+
+
+def parameter_row(parameters: MrDamperParameters, sample_period: float) -> np.ndarray:
+    """Returns the damper's parameters as the row :func:`mr_damper_tick` reads (derived constants included)."""
+    p = parameters
+    widths = tuple(float(w) for w in p.remanence_widths)
+    weight = 1.0 / len(widths)
+    mean_width = sum(widths) * weight
+    yield_scale = (p.maximum_yield_force - p.field_free_yield_force) / math.tanh(
+        (p.maximum_current - mean_width) / p.saturation_current)
+    lag = 1.0 - math.exp(-sample_period / p.driver_time_constant) if p.driver_time_constant > 0 else 1.0
+    return np.array([p.maximum_current, p.minimum_current, lag, p.driver_slew_rate * sample_period,
+                     p.field_free_yield_force, yield_scale, p.saturation_current, p.preyield_stiffness,
+                     p.viscous_damping, weight, len(widths), *widths])
+
+
+def reset_state(parameters: np.ndarray, state: np.ndarray) -> None:
+    """Writes the state of a demagnetised damper without current and pre-yield deformation into ``state``."""
+    state[:] = 0.0
+    state[_YIELD] = parameters[_FY0]
+
+
+@njit(cache=True, nogil=True)
+def yield_force(parameters, magnetisation):  # pragma: no cover - compiled
+    """F_y(m) [N] of step 3 for one damper's parameter row."""
+    return parameters[_FY0] + parameters[_SCALE] * math.tanh(abs(magnetisation) / parameters[_MSAT])
+
+
+@njit(cache=True, nogil=True)
+def mr_damper_tick(parameters, state, command, stroke, stroke_velocity):  # pragma: no cover - compiled
+    """One tick of one damper (module docstring, steps 1-5): advances ``state`` in place and returns the
+    force [N] for the current command [A] held over the tick and the true stroke [m] and its velocity [m/s]."""
+    p, s = parameters, state
+    # 1. current driver: clipped command, first-order lag, slew limit
+    target = command if command < p[_MAX] else p[_MAX]
+    if target < p[_MIN]:
+        target = p[_MIN]
+    step = (target - s[_CURRENT]) * p[_LAG]
+    if step > p[_STEP]:
+        step = p[_STEP]
+    elif step < -p[_STEP]:
+        step = -p[_STEP]
+    i = s[_CURRENT] + step
+    s[_CURRENT] = i
+    # 2. remanence: the play operators
+    total = 0.0
+    for j in range(int(p[_COUNT])):
+        w = p[_WIDTHS + j]
+        m = s[_PLAYS + j]
+        if i - w > m:
+            m = i - w
+        elif i + w < m:
+            m = i + w
+        s[_PLAYS + j] = m
+        total += m
+    magnetisation = total * p[_WEIGHT]
+    s[_MAGNETISATION] = magnetisation
+    # 3. yield force; 4. Dahl's pre-yield force, exact over the stroke increment
+    fy = yield_force(p, magnetisation)
+    s[_YIELD] = fy
+    fh = s[_HYSTERETIC]
+    if fh > fy:
+        fh = fy
+    elif fh < -fy:
+        fh = -fy
+    if s[_HAS_PREVIOUS] != 0.0:
+        dx = stroke - s[_PREVIOUS]
+        if dx > 0.0:
+            fh = fy + (fh - fy) * math.exp(-p[_KPRE] * dx / fy)
+        elif dx < 0.0:
+            fh = -fy + (fh + fy) * math.exp(p[_KPRE] * dx / fy)
+    s[_PREVIOUS] = stroke
+    s[_HAS_PREVIOUS] = 1.0
+    s[_HYSTERETIC] = fh
+    # 5. viscous part
+    f = fh + p[_VISC] * stroke_velocity
+    s[_LAST] = f
+    return f
+
+
 class MrDamper:
     """The prototype's MR damper driven by a current command (module docstring: the model chain).
+
+    One damper: the n = 1 case of the compiled tick :func:`mr_damper_tick`, which the batch engine runs
+    over the rows of many dampers (twin.batch).
 
     Args:
       parameters: :class:`MrDamperParameters` (defaults: the prototype, with stated assumptions).
@@ -155,54 +250,23 @@ class MrDamper:
         self.sample_period = require_finite("sample_period", sample_period, "s", minimum=0, maximum=0.1)
         if residual_force is not None:
             require_finite("residual_force", residual_force, "N", minimum=0, strict_minimum=False)
-        p = self.parameters
-        self._widths = tuple(float(w) for w in p.remanence_widths)
-        self._weight = 1.0 / len(self._widths)
-        mean_width = sum(self._widths) * self._weight
-        self._yield_scale = (p.maximum_yield_force - p.field_free_yield_force) / math.tanh(
-            (p.maximum_current - mean_width) / p.saturation_current)
-        self._lag = 1.0 - math.exp(-self.sample_period / p.driver_time_constant) if p.driver_time_constant > 0 else 1.0
-        self._max_step = p.driver_slew_rate * self.sample_period
+        self.row = parameter_row(self.parameters, self.sample_period)
+        self.state = np.zeros(_PLAYS + len(self.parameters.remanence_widths))
         self.reset()
 
     def reset(self) -> None:
         """Demagnetised, no current, no pre-yield deformation."""
-        self.current = 0.0
-        self._plays = [0.0] * len(self._widths)
-        self.magnetisation = 0.0
-        self.yield_force = self.parameters.field_free_yield_force
-        self.hysteretic_force = 0.0
-        self.last_force = 0.0
-        self._stroke = None
+        reset_state(self.row, self.state)
+
+    current = property(lambda self: float(self.state[_CURRENT]), doc="coil current [A]")
+    magnetisation = property(lambda self: float(self.state[_MAGNETISATION]), doc="m [A]")
+    yield_force = property(lambda self: float(self.state[_YIELD]), doc="F_y [N]")
+    hysteretic_force = property(lambda self: float(self.state[_HYSTERETIC]), doc="F_h [N]")
+    last_force = property(lambda self: float(self.state[_LAST]), doc="the last returned force [N]")
 
     def yield_force_of(self, magnetisation: float) -> float:
         """Returns F_y(m) [N], the saturating yield force of the magnetisation m [A] (step 3)."""
-        p = self.parameters
-        return p.field_free_yield_force + self._yield_scale * math.tanh(abs(magnetisation) / p.saturation_current)
-
-    def _drive(self, command: float) -> None:
-        """Steps 1 and 2: the coil current and the magnetisation after one tick of ``command`` [A]."""
-        p = self.parameters
-        target = command if command < p.maximum_current else p.maximum_current
-        if target < p.minimum_current:
-            target = p.minimum_current
-        step = (target - self.current) * self._lag
-        if step > self._max_step:
-            step = self._max_step
-        elif step < -self._max_step:
-            step = -self._max_step
-        i = self.current + step
-        self.current = i
-        plays, total = self._plays, 0.0
-        for j, w in enumerate(self._widths):
-            m = plays[j]
-            if i - w > m:
-                m = i - w
-            elif i + w < m:
-                m = i + w
-            plays[j] = m
-            total += m
-        self.magnetisation = total * self._weight
+        return yield_force(self.row, float(magnetisation))
 
     def force(self, command: float, stroke: float, stroke_velocity: float) -> float:
         """Returns the damper force [N] for the current command [A] and the measured relative motion.
@@ -213,26 +277,7 @@ class MrDamper:
         if not (math.isfinite(command) and math.isfinite(stroke) and math.isfinite(stroke_velocity)):
             raise ParameterError(f"MR damper input is not finite: command = {command!r} A, stroke = {stroke!r} m, "
                                  f"stroke_velocity = {stroke_velocity!r} m/s")
-        self._drive(command)
-        fy = self.yield_force_of(self.magnetisation)
-        self.yield_force = fy
-        fh = self.hysteretic_force
-        if fh > fy:
-            fh = fy
-        elif fh < -fy:
-            fh = -fy
-        previous = self._stroke
-        if previous is not None:
-            dx = stroke - previous
-            if dx > 0.0:
-                fh = fy + (fh - fy) * math.exp(-self.parameters.preyield_stiffness * dx / fy)
-            elif dx < 0.0:
-                fh = -fy + (fh + fy) * math.exp(self.parameters.preyield_stiffness * dx / fy)
-        self._stroke = stroke
-        self.hysteretic_force = fh
-        f = fh + self.parameters.viscous_damping * stroke_velocity
-        self.last_force = f
-        return f
+        return mr_damper_tick(self.row, self.state, float(command), float(stroke), float(stroke_velocity))
 
 
 def constant_current_loops(currents, *, frequency_hz: float = 3.1, amplitude: float = 0.010, cycles: int = 3,
@@ -326,3 +371,11 @@ def identify_bingham(parameters: MrDamperParameters | None = None, *, currents=I
     c0 = sum(viscous) / len(viscous)
     coulomb = tuple(ff - c0 * vf for ff, vf in fast)
     return BinghamModel(tuple(float(i) for i in currents), coulomb, float(c0))
+
+
+@njit(cache=True, nogil=True)
+def mr_damper_ticks(parameters, states, command, stroke, stroke_velocity, force):  # pragma: no cover - compiled
+    """One tick of n dampers: row i of ``parameters`` and ``states`` (shape (n, columns)) with the i-th
+    command [A], stroke [m] and stroke velocity [m/s]; writes the forces [N] into ``force`` (shape (n,))."""
+    for i in range(force.shape[0]):
+        force[i] = mr_damper_tick(parameters[i], states[i], command[i], stroke[i], stroke_velocity[i])

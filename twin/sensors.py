@@ -41,10 +41,11 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numba import njit
 
 from twin.parameters import ParameterError, require_finite
 
-__all__ = ["SensorParameters", "SensorSuite"]
+__all__ = ["SensorParameters", "SensorSuite", "sensors_tick", "sensors_ticks", "parameter_row", "noise_block"]
 
 _BLOCK = 4096
 #: The stroke velocity estimators (module docstring).
@@ -94,8 +95,71 @@ class SensorParameters:
         return asdict(self)
 
 
+# The sensors' numbers as one row of floats per simulation, for the compiled tick (:func:`sensors_tick`).
+PARAMETER_COLUMNS = ("deck_range", "stroke_range", "force_range", "acceleration_range", "deck_noise", "stroke_noise",
+                     "force_noise", "acceleration_noise", "observer", "alpha", "position_gain", "velocity_gain",
+                     "acceleration_gain", "sample_period")
+STATE_COLUMNS = ("previous_stroke", "has_previous", "velocity", "acceleration", "position")
+(_DECK_RANGE, _STROKE_RANGE, _FORCE_RANGE, _ACC_RANGE, _DECK_NOISE, _STROKE_NOISE, _FORCE_NOISE, _ACC_NOISE, _OBSERVER,
+ _ALPHA, _G, _GV, _GA, _H) = range(len(PARAMETER_COLUMNS))
+(_PREVIOUS, _HAS_PREVIOUS, _VELOCITY, _ACCELERATION, _POSITION) = range(len(STATE_COLUMNS))
+
+
+def parameter_row(parameters: SensorParameters, sample_period: float) -> np.ndarray:
+    """Returns the sensors' parameters as the row :func:`sensors_tick` reads (the estimators' gains included)."""
+    p, h = parameters, sample_period
+    alpha = 1.0 - math.exp(-2 * math.pi * p.velocity_filter_hz * h)
+    theta = math.exp(-2 * math.pi * p.velocity_observer_hz * h)
+    # Critically damped g-h-k gains (module docstring): the error dynamics' triple pole at theta.
+    gains = (1.0 - theta**3, 1.5 * (1.0 - theta) ** 2 * (1.0 + theta) / h, (1.0 - theta) ** 3 / h**2)
+    return np.array([p.deck_range, p.stroke_range, p.force_range, p.acceleration_range, p.deck_noise, p.stroke_noise,
+                     p.force_noise, p.acceleration_noise, 1.0 if p.velocity_estimator == "observer" else 0.0, alpha,
+                     *gains, h])
+
+
+def noise_block(rng) -> np.ndarray:
+    """Returns the next block of standard normal draws (``_BLOCK`` ticks x 4 sensors: laser, LVDT, load
+    cell, accelerometer) of a generator; the sensors scale them by their noise levels."""
+    return rng.standard_normal((_BLOCK, 4))
+
+
+@njit(cache=True, nogil=True)
+def _saturate(value, limit):  # pragma: no cover - compiled
+    return limit if value > limit else -limit if value < -limit else value
+
+
+@njit(cache=True, nogil=True)
+def sensors_tick(parameters, state, noise, row, deck_displacement, stroke, stroke_velocity, damper_force,
+                 shaker_acceleration):  # pragma: no cover - compiled
+    """One reading of one sensor suite: returns (x1, x_d, xdot_d estimate, f_act, shaker acceleration) as
+    measured, from the true values (SI) and the standard normal draws ``noise[row]`` (laser, LVDT, load
+    cell, accelerometer), and advances the velocity estimator's ``state`` (module docstring)."""
+    p, s = parameters, state
+    x1 = _saturate(deck_displacement + noise[row, 0] * p[_DECK_NOISE], p[_DECK_RANGE])
+    xd = _saturate(stroke + noise[row, 1] * p[_STROKE_NOISE], p[_STROKE_RANGE])
+    force = _saturate(damper_force + noise[row, 2] * p[_FORCE_NOISE], p[_FORCE_RANGE])
+    acc = _saturate(shaker_acceleration + noise[row, 3] * p[_ACC_NOISE], p[_ACC_RANGE])
+    if s[_HAS_PREVIOUS] == 0.0:  # the first reading: the estimators start from rest at it
+        s[_POSITION] = xd
+    elif p[_OBSERVER] != 0.0:
+        h, a = p[_H], s[_ACCELERATION]
+        predicted = s[_POSITION] + h * (s[_VELOCITY] + 0.5 * h * a)
+        residual = xd - predicted
+        s[_POSITION] = predicted + p[_G] * residual
+        s[_VELOCITY] += h * a + p[_GV] * residual
+        s[_ACCELERATION] = a + p[_GA] * residual
+    else:
+        s[_VELOCITY] += p[_ALPHA] * ((xd - s[_PREVIOUS]) / p[_H] - s[_VELOCITY])
+    s[_PREVIOUS] = xd
+    s[_HAS_PREVIOUS] = 1.0
+    return x1, xd, s[_VELOCITY], force, acc
+
+
 class SensorSuite:
     """LVDT, load cell, laser and accelerometer, sampled once per control tick.
+
+    One suite: the n = 1 case of the compiled tick :func:`sensors_tick`, which the batch engine runs over
+    the rows of many suites (twin.batch).
 
     Args:
       parameters: :class:`SensorParameters`.
@@ -113,14 +177,9 @@ class SensorSuite:
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ParameterError(f"seed = {seed!r} is out of range; allowed: an integer >= 0")
         self.seed = seed
-        p = self.parameters
-        self._alpha = 1.0 - math.exp(-2 * math.pi * p.velocity_filter_hz * self.sample_period)
-        self._observer = p.velocity_estimator == "observer"
-        theta = math.exp(-2 * math.pi * p.velocity_observer_hz * self.sample_period)
-        h = self.sample_period
-        # Critically damped g-h-k gains (module docstring): the error dynamics' triple pole at theta.
-        self._gains = (1.0 - theta**3, 1.5 * (1.0 - theta) ** 2 * (1.0 + theta) / h, (1.0 - theta) ** 3 / h**2)
-        self._scales = np.array([p.deck_noise, p.stroke_noise, p.force_noise, p.acceleration_noise])
+        self.row = parameter_row(self.parameters, self.sample_period)
+        self._gains = tuple(float(g) for g in self.row[_G:_GA + 1])
+        self.state = np.zeros(len(STATE_COLUMNS))
         self.log = None
         self.reset()
 
@@ -128,14 +187,10 @@ class SensorSuite:
         """Restarts the noise stream from the seed and the velocity filter from rest."""
         self._rng = np.random.default_rng(self.seed)
         self._next_block()
-        self._previous_stroke = None
-        self._velocity = 0.0
-        self._acceleration = 0.0
-        self._position = 0.0
+        self.state[:] = 0.0
 
     def _next_block(self) -> None:
-        noise = self._rng.standard_normal((_BLOCK, 4)) * self._scales
-        self._noise = noise.tolist()
+        self._noise = noise_block(self._rng)
         self._index = 0
 
     _LOG_NAMES = ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force", "shaker_acceleration",
@@ -149,29 +204,12 @@ class SensorSuite:
     def measure(self, measurements, deck_displacement: float, stroke: float, stroke_velocity: float,
                 damper_force: float, shaker_acceleration: float) -> None:
         """Fills ``measurements`` (in place) with the sensors' readings of the true values given (SI)."""
-        p = self.parameters
         if self._index == _BLOCK:
             self._next_block()
-        n_deck, n_stroke, n_force, n_acc = self._noise[self._index]
+        x1, xd, velocity, force, acc = sensors_tick(self.row, self.state, self._noise, self._index,
+                                                    float(deck_displacement), float(stroke), float(stroke_velocity),
+                                                    float(damper_force), float(shaker_acceleration))
         self._index += 1
-        x1 = _saturate(deck_displacement + n_deck, p.deck_range)
-        xd = _saturate(stroke + n_stroke, p.stroke_range)
-        force = _saturate(damper_force + n_force, p.force_range)
-        acc = _saturate(shaker_acceleration + n_acc, p.acceleration_range)
-        if self._previous_stroke is None:  # the first reading: the estimators start from rest at it
-            self._position = xd
-        elif self._observer:
-            h, a = self.sample_period, self._acceleration
-            predicted = self._position + h * (self._velocity + 0.5 * h * a)
-            residual = xd - predicted
-            g, gv, ga = self._gains
-            self._position = predicted + g * residual
-            self._velocity += h * a + gv * residual
-            self._acceleration = a + ga * residual
-        else:
-            self._velocity += self._alpha * ((xd - self._previous_stroke) / self.sample_period - self._velocity)
-        self._previous_stroke = xd
-        velocity = self._velocity
         measurements.deck_displacement = x1
         measurements.stroke = xd
         measurements.stroke_velocity = velocity
@@ -190,5 +228,14 @@ class SensorSuite:
         return {name: rows[:, j].copy() for j, name in enumerate(self._LOG_NAMES)}
 
 
-def _saturate(value: float, limit: float) -> float:
-    return limit if value > limit else -limit if value < -limit else value
+@njit(cache=True, nogil=True)
+def sensors_ticks(parameters, states, noise, rows, deck_displacement, stroke, stroke_velocity, damper_force,
+                  shaker_acceleration, measured):  # pragma: no cover - compiled
+    """One reading of n sensor suites (row i of ``parameters`` and ``states``), suite i drawing
+    ``noise[rows[i]]`` (each ``rows[i]`` then advances by one); writes x1, x_d, xdot_d, f_act and the shaker
+    acceleration as measured into ``measured`` (shape (n, 5))."""
+    for i in range(rows.shape[0]):
+        x1, xd, v, f, a = sensors_tick(parameters[i], states[i], noise, rows[i], deck_displacement[i], stroke[i],
+                                       stroke_velocity[i], damper_force[i], shaker_acceleration[i])
+        rows[i] += 1
+        measured[i, 0], measured[i, 1], measured[i, 2], measured[i, 3], measured[i, 4] = x1, xd, v, f, a
