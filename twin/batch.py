@@ -44,12 +44,16 @@ from numba import njit
 from scipy.optimize import minimize_scalar
 from threadpoolctl import threadpool_limits
 
+from controllers.force_tracking import tracking_tick
 from controllers.vectorised import VectorisedController
 from twin.frf import (REFINEMENT_POINTS, REFINEMENT_TOLERANCE_HZ, FrfPoint, FrfResult, _amplitude, block_duration,
                       block_verdict, refinement_frequencies, window_point)
 from twin.model import build_model, set_steady_state
+from twin.mr_damper import STATE_COLUMNS as _DAMPER_STATE
+from twin.mr_damper import mr_damper_tick
 from twin.parameters import PASSIVE_CONTROLLERS, ParameterError
 from twin.processes import worker_pool
+from twin.sensors import noise_block, sensors_tick
 from twin.simulation import SimulationError, check_travel, record_mujoco_warnings
 from twin.steady_start import predict_steady_state
 
@@ -61,6 +65,7 @@ DEFAULT_SLOTS = 64
 _VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 _NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 _TWO_PI = 2 * math.pi
+_LAST_FORCE = _DAMPER_STATE.index("last_force")
 _RESET = object()
 _PREDICTED = object()
 # The predicted steady states are within 1-4 % of the twin's for C1-C3 (exact for the locked and passive
@@ -69,12 +74,17 @@ _PREDICTED = object()
 _PREDICTION_MARGIN = 0.05
 
 
+#: The dampers a slot can run: the ideal damper (7)-(8) and the real MR damper with its experimental chain
+#: (sensors -> force tracking -> MR damper, twin.experiment).
+DAMPERS = ("ideal", "mr")
+
+
 def supports(job) -> bool:
-    """Whether the batch engine can run this FrfJob (MuJoCo twin, ideal damper, control at every step,
-    a controller :class:`VectorisedController` runs)."""
+    """Whether the batch engine can run this FrfJob (MuJoCo twin, the ideal or the real MR damper, control
+    at every step, a force law :class:`VectorisedController` runs)."""
     from twin.jobs import make_controller
 
-    return (job.plant == "twin" and job.damper == "ideal" and job.settings.substeps == 1
+    return (job.plant == "twin" and job.damper in DAMPERS and job.settings.substeps == 1
             and VectorisedController.supports(make_controller(job)))
 
 
@@ -273,11 +283,13 @@ class _Engine:
         self.slot_steps = 0  # simulation steps taken by the last run (the busy slots summed over its batch steps)
 
     def built(self, job):
-        key = (job.bridge_parameters, job.device, job.shaker, job.controller == "none")
+        real = job.damper == "mr"
+        key = (job.bridge_parameters, job.device, job.shaker, job.controller == "none", real)
         if key not in self._built:
             built = build_model(job.bridge_parameters, job.device, job.shaker, job.settings,
                                 locked=job.controller == "none")
-            built.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)  # x_d, xdot_d from the state
+            if not real:  # the real damper's sensors read the shaker's accelerometer (sensordata)
+                built.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)  # x_d, xdot_d from the state
             self._built[key] = built
         return self._built[key]
 
@@ -300,6 +312,7 @@ class _Engine:
         deck_v, arm_v = qvel[:, built.deck_dof], qvel[:, built.armature_dof]
         a_damper, a_shaker = built.damper_actuator, built.shaker_actuator
         controller = VectorisedController(n)
+        chain = _RealChain(n, any(job.damper == "mr" for job, _ in tasks), b, built)
         # per-slot shaker amplifier (TwinPlant.run) and damper constants
         phase, dphase, half_dphase = np.zeros(n), np.zeros(n), np.zeros(n)
         feed_forward, target_position, target_velocity = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -337,6 +350,7 @@ class _Engine:
                     b.reset(ids=[s], stage=_NONE)
                     controller.assign(s, slot_controller, steady_state=(predicted.angular_frequency,
                                                                         predicted.stroke_amplitude))
+                    chain.assign(s, job)
                     phase[s] = 0.0
                     set_steady_state(self.built(job), qpos[s], qvel[s], predicted, job.force_amplitude,
                                      job.shaker.shaking_mass, job.tmd.lever_arm)
@@ -344,6 +358,7 @@ class _Engine:
             if dwell_request.start is _RESET:
                 b.reset(ids=[s], stage=_NONE)
                 controller.assign(s, make_controller(job))
+                chain.assign(s, job)
                 phase[s] = 0.0
                 ms = job.shaker.shaking_mass
                 omega = _TWO_PI * f
@@ -352,10 +367,11 @@ class _Engine:
                 qpos[s, built.armature_qpos] = job.force_amplitude / (ms * omega**2) * math.sin(0.0)
                 b.forward(ids=[s], stage=_VEL)
             elif dwell_request.start is not None and predicted is None:
-                state, slot_phase, control_state = dwell_request.start
+                state, slot_phase, control_state, chain_state = dwell_request.start
                 b.state[s] = state
                 phase[s] = slot_phase
                 controller.restore(s, control_state)
+                chain.restore(s, chain_state)
                 b.forward(ids=[s], stage=_VEL)
             ms = job.shaker.shaking_mass
             omega = _TWO_PI * f
@@ -384,6 +400,7 @@ class _Engine:
             block_end[s] = step + steps
             block_starts[s].append(float(sim_time[s]))
             del block_starts[s][:-slot_job[s].criterion.longest_window]
+            chain.reserve(s, steps)
 
         def next_task(s):
             """Gives slot s the next task (or leaves it idle); returns whether it got one."""
@@ -399,6 +416,7 @@ class _Engine:
                 return True
             slot_task[s] = slot_job[s] = None
             active[s] = False
+            chain.real[s] = False  # an idle slot reads no sensors
             block_end[s] = np.iinfo(np.int64).max
             return False
 
@@ -440,7 +458,9 @@ class _Engine:
             point = window_point(request[s].frequency_hz, job.force_amplitude, job.bridge_parameters.modal_stiffness,
                                  dwell[s], steady, controller=controller.slot_controller(s),
                                  block_amplitudes=amplitudes[s][-blocks:], **window)
-            snapshot = (b.state[s].copy(), float(phase[s]), controller.snapshot(s))
+            if chain.real[s]:  # eq. (28) from the measured signals, as in the experiments (twin.experiment)
+                point = chain.measured_point(s, point, index, job)
+            snapshot = (b.state[s].copy(), float(phase[s]), controller.snapshot(s), chain.snapshot(s))
             block_starts[s].clear()
             outcome = _Outcome(point, snapshot, window if request[s].keep_window else None)
             try:
@@ -457,9 +477,11 @@ class _Engine:
             longest = max(int(round(block_duration(f, job.criterion) / h)) for f in grid)
             slowest = int(math.ceil(1.0 / (grid[0] * h)))  # one period more covers frequencies between grid points
             length = max(length, job.criterion.longest_window * (longest + slowest) + 1)
+        chain.length = length
         for s in range(n):
             next_task(s)
         logs = [np.zeros((length, n)) for _ in range(4)]
+        chain.allocate_logs(length)
         log_x1, log_xd, log_force, log_disturbing = logs
         ids = None  # all slots; else the int32 ids of the active ones
         step_batch = b._b.step  # the C call behind Batch.step, given ids validated once per change
@@ -467,12 +489,20 @@ class _Engine:
         damper_column, shaker_column = ctrl[:, a_damper], ctrl[:, a_shaker]
         # the busy slots change only at block ends: counted there, and the simulation steps summed per stretch
         busy, slot_steps, counted_to = int(np.count_nonzero(active)), 0, 0
+        c = chain
+        control_x, control_v = (c.control_stroke, c.control_velocity) if c.on else (xd, vd)
         while busy:
-            controller.estimate(xd)
-            _actuate(xd, vd, controller.viscous, controller.stiffness, controller.friction, residual, half_oil,
-                     torque_per_force, damper_column, phase, half_dphase, feed_forward, target_position, target_velocity, position_gain,
-                     velocity_gain, deck_q, arm_q, deck_v, arm_v, shaker_column, log_x1, log_xd, log_force,
-                     log_disturbing, step % length)
+            row = step % length
+            if c.on:  # the real damper's slots: their sensors; the others' x_d, xdot_d copied
+                _sense(c.real, xd, vd, deck_q, c.acceleration, c.fresh, c.sensor_rows, c.sensor_states, c.noise,
+                       c.noise_row, c.damper_states, control_x, control_v, c.measured_force, c.log_x1, c.log_acceleration,
+                       row)
+            controller.estimate(control_x)
+            _actuate(xd, vd, control_x, control_v, controller.viscous, controller.stiffness, controller.friction,
+                     residual, half_oil, torque_per_force, damper_column, phase, half_dphase, feed_forward,
+                     target_position, target_velocity, position_gain, velocity_gain, deck_q, arm_q, deck_v, arm_v,
+                     shaker_column, log_x1, log_xd, log_force, log_disturbing, row, c.real, c.tracking_rows,
+                     c.tracking_states, c.currents, c.coulomb_forces, c.measured_force, c.damper_rows, c.damper_states)
             failed = step_batch(ids, 1, _VEL)
             if failed:
                 b._check(ids, failed)
@@ -494,15 +524,20 @@ class _Engine:
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _actuate(xd, vd, viscous, stiffness, friction, residual, half_oil, torque_per_force, damper_column, phase, half_dphase,
-             feed_forward, target_position, target_velocity, position_gain, velocity_gain, deck_q, arm_q, deck_v, arm_v,
-             shaker_column, log_x1, log_xd, log_force, log_disturbing, row):  # pragma: no cover - compiled
+def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residual, half_oil, torque_per_force,
+             damper_column, phase, half_dphase, feed_forward, target_position, target_velocity, position_gain,
+             velocity_gain, deck_q, arm_q, deck_v, arm_v, shaker_column, log_x1, log_xd, log_force, log_disturbing, row,
+             real, tracking_rows, tracking_states, currents, coulomb_forces, measured_force, damper_rows,
+             damper_states):  # pragma: no cover - compiled
     """One control tick of every slot, compiled (numba, no fast-math), each value with the operations of the
     scalar code in the same order:
 
-    * the force law (1), f_des = (c xdot_d + k x_d) + Fc sgn(xdot_d) (VectorisedController.__call__);
+    * the force law (1) of the controller's x_d, xdot_d (``control_x``, ``control_v``: the true ones, or the
+      real damper's sensors), f_des = (c xdot_d + k x_d) + Fc sgn(xdot_d) (VectorisedController.__call__);
     * the ideal damper (7)-(8), as IdealDamper.force: max(f_des, F0) moving up, min(f_des, -F0) down, 0 at rest;
-      the torque -f L on the rotor, with the explicit half of a classical TMD's oil damper added (as TwinPlant);
+      or, where ``real``, the force tracking (controllers.force_tracking.tracking_tick, with the load cell's
+      ``measured_force``) and the MR damper (twin.mr_damper.mr_damper_tick) at the true x_d, xdot_d; the torque
+      -f L on the rotor, with the explicit half of a classical TMD's oil damper added (as TwinPlant);
     * the shaker's amplifier, as TwinPlant.run: feed-forward at mid-step plus the centring loop on the
       armature's absolute position and velocity;
     * the logs of row ``row``: x1, x_d, f_act and the force the deck receives.
@@ -510,10 +545,15 @@ def _actuate(xd, vd, viscous, stiffness, friction, residual, half_oil, torque_pe
     for i in range(xd.shape[0]):
         v = vd[i]
         x = xd[i]
-        sign = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
-        command = (viscous[i] * v + stiffness[i] * x) + friction[i] * sign
+        cv = control_v[i]
+        sign = 1.0 if cv > 0.0 else (-1.0 if cv < 0.0 else 0.0)
+        command = (viscous[i] * cv + stiffness[i] * control_x[i]) + friction[i] * sign
         force = 0.0
-        if v > 0.0:
+        if real[i]:
+            current = tracking_tick(tracking_rows[i], tracking_states[i], currents, coulomb_forces, command, cv,
+                                    measured_force[i])[0]
+            force = mr_damper_tick(damper_rows[i], damper_states[i], current, x, v)
+        elif v > 0.0:
             force = residual[i] if residual[i] > command else command
         elif v < 0.0:
             force = -residual[i] if -residual[i] < command else command
@@ -529,6 +569,129 @@ def _actuate(xd, vd, viscous, stiffness, friction, residual, half_oil, torque_pe
         log_xd[row, i] = x
         log_force[row, i] = force + (half_oil[i] + half_oil[i]) * v
         log_disturbing[row, i] = -drive
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def _sense(real, xd, vd, deck_q, acceleration, fresh, sensor_rows, sensor_states, noise, noise_row, damper_states,
+           control_x, control_v, measured_force, log_x1, log_acceleration, row):  # pragma: no cover - compiled
+    """The sensors of the real damper's slots at one tick (twin.sensors.sensors_tick, as TwinPlant with a
+    SensorSuite): the laser, LVDT, load cell (the damper's force of the previous tick) and accelerometer
+    (the shaker's acceleration of the previous step; 0 at the first tick after a reset, as MuJoCo's reset
+    sensordata), the controller's x_d and xdot_d estimate into ``control_x``, ``control_v``, the load cell
+    into ``measured_force``, the laser and the accelerometer into the logs (eq. 28). The other slots'
+    controllers see the true x_d, xdot_d (copied)."""
+    for i in range(xd.shape[0]):
+        if real[i]:
+            a = 0.0 if fresh[i] else acceleration[i]
+            fresh[i] = False
+            x1, xm, vm, fm, am = sensors_tick(sensor_rows[i], sensor_states[i], noise, noise_row[i], deck_q[i], xd[i],
+                                              vd[i], damper_states[i, _LAST_FORCE], a)
+            noise_row[i] += 1
+            control_x[i] = xm
+            control_v[i] = vm
+            measured_force[i] = fm
+            log_x1[row, i] = x1
+            log_acceleration[row, i] = am
+        else:
+            control_x[i] = xd[i]
+            control_v[i] = vd[i]
+
+
+class _RealChain:
+    """The real damper's devices of every slot (twin.experiment.mr_devices: sensors, force tracking, MR
+    damper) as rows of arrays for :func:`_sense` and :func:`_actuate`, the sensors' noise as one table of the
+    seed's stream (twin.sensors.noise_block; every slot restarts it at a reset, as SensorSuite.reset), and
+    the logs of the measured x1 and shaker acceleration for eq. (28)."""
+
+    def __init__(self, n: int, on: bool, batch, built):
+        self.on, self.n = on, n
+        self.real = np.zeros(n, dtype=np.bool_)
+        probe_tracking, probe_damper, probe_sensors = self._devices(None) if on else (None, None, None)
+        self.tracking_rows = np.zeros((n, probe_tracking.row.size if on else 1))
+        self.tracking_states = np.zeros((n, probe_tracking.state.size if on else 1))
+        self.damper_rows = np.zeros((n, probe_damper.row.size if on else 1))
+        self.damper_states = np.zeros((n, probe_damper.state.size if on else _LAST_FORCE + 1))
+        self.sensor_rows = np.zeros((n, probe_sensors.row.size if on else 1))
+        self.sensor_states = np.zeros((n, probe_sensors.state.size if on else 1))
+        self.currents, self.coulomb_forces = probe_tracking.bingham.tables if on else (np.zeros(2), np.ones(2))
+        self.measured_force = np.zeros(n)
+        self.control_stroke, self.control_velocity = np.zeros(n), np.zeros(n)
+        self.fresh = np.zeros(n, dtype=np.bool_)
+        self.noise_row = np.zeros(n, dtype=np.int64)
+        self.seed = probe_sensors.seed if on else 0
+        self._rng = np.random.default_rng(self.seed)
+        self.noise = noise_block(self._rng) if on else np.zeros((1, 4))
+        self.acceleration = (batch.bind("sensordata")[:, built.sensor_armature_acceleration] if on
+                             else np.zeros(n))
+        self.log_x1 = self.log_acceleration = np.zeros((1, n))
+        self.length = 1
+
+    @staticmethod
+    def _devices(job):
+        from controllers import NoControl
+        from twin.experiment import mr_devices
+        from twin.jobs import make_controller
+        from twin.parameters import SimulationSettings
+
+        if job is None:
+            return mr_devices(SimulationSettings(), NoControl())
+        return mr_devices(job.settings, make_controller(job))
+
+    def allocate_logs(self, length: int) -> None:
+        if self.on:
+            self.log_x1, self.log_acceleration = np.zeros((length, self.n)), np.zeros((length, self.n))
+
+    def assign(self, s: int, job) -> None:
+        """Slot s starts the job from rest (its devices reset), or runs the ideal damper."""
+        real = job.damper == "mr"
+        self.real[s] = real
+        if not real:
+            return
+        tracking, damper, sensors = self._devices(job)
+        if sensors.seed != self.seed:
+            raise ParameterError(f"the batch engine runs one noise seed; got {sensors.seed} and {self.seed}")
+        self.tracking_rows[s], self.tracking_states[s] = tracking.row, tracking.state
+        self.damper_rows[s], self.damper_states[s] = damper.row, damper.state
+        self.sensor_rows[s], self.sensor_states[s] = sensors.row, sensors.state
+        self.noise_row[s] = 0
+        self.fresh[s] = True
+        self.measured_force[s] = 0.0
+
+    def reserve(self, s: int, steps: int) -> None:
+        """Makes the noise table long enough for slot s's next ``steps`` ticks."""
+        if self.real[s]:
+            needed = int(self.noise_row[s]) + steps
+            if needed > len(self.noise):
+                blocks = [self.noise]
+                total = len(self.noise)
+                while total < max(needed, 2 * len(self.noise)):
+                    blocks.append(noise_block(self._rng))
+                    total += len(blocks[-1])
+                self.noise = np.concatenate(blocks)
+
+    def snapshot(self, s: int):
+        if not self.real[s]:
+            return None
+        return tuple(getattr(self, name)[s].copy() for name in self._STATE)
+
+    def restore(self, s: int, snapshot) -> None:
+        self.real[s] = snapshot is not None
+        if snapshot is not None:
+            for name, value in zip(self._STATE, snapshot):
+                getattr(self, name)[s] = value
+
+    _STATE = ("tracking_rows", "tracking_states", "damper_rows", "damper_states", "sensor_rows", "sensor_states",
+              "noise_row", "fresh", "measured_force")
+
+    def measured_point(self, s: int, point, index, job):
+        """The FRF point with its ratio from eq. (28) of the measured window (twin.experiment.measured_point)."""
+        from types import SimpleNamespace
+
+        from twin.experiment import measured_point
+
+        window = SimpleNamespace(measured_deck_displacement=self.log_x1[index, s],
+                                 measured_shaker_acceleration=self.log_acceleration[index, s])
+        return measured_point(point, [window], job.bridge_parameters.modal_stiffness, job.shaker.shaking_mass)
 
 
 def _label(job) -> str:
@@ -566,7 +729,7 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
         return []
     for job in every:
         if not supports(job):
-            raise ParameterError(f"the batch engine cannot run {job!r}; allowed: plant twin, damper ideal, "
+            raise ParameterError(f"the batch engine cannot run {job!r}; allowed: plant twin, damper ideal or mr, "
                                  "control_period = timestep")
     if len({job.settings for job in every}) != 1:
         raise ParameterError("the batch engine needs one SimulationSettings for all jobs of a call")
@@ -653,7 +816,8 @@ def _with_completion(curve: _Curve, generator, tasks: deque, interior_maxima):
     """Runs a segment task; when the curve's last segment ends, queues the refinement of its peaks."""
     result = yield from generator
     curve.pending -= 1
-    count = curve.job.refined_peaks
+    # the real damper's points are discrete measurements by eq. (28), not refined (as twin.jobs.run_frf's plants)
+    count = curve.job.refined_peaks if curve.job.damper != "mr" else 0
     if curve.pending == 0:
         ratio = np.array([p.amplitude_ratio for p in curve.points])
         maxima = interior_maxima(ratio, count)

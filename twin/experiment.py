@@ -25,7 +25,7 @@ from twin.parameters import DEFAULT_FORCE_AMPLITUDE, check_workers
 from twin.sensors import SensorSuite
 from twin.simulation import Record, TwinPlant
 
-__all__ = ["MeasuredRecord", "MeasuredPlant", "make_mr_plant", "measured_point", "eq28_ratio", "TRACKING_RESIDUAL_FORCE",
+__all__ = ["MeasuredRecord", "MeasuredPlant", "mr_devices", "make_mr_plant", "measured_point", "eq28_ratio", "TRACKING_RESIDUAL_FORCE",
            "ExperimentRun", "curve_jobs", "tracking_case", "transient_run", "force_study", "run_experiment",
            "add_experiment_parser"]
 
@@ -133,6 +133,21 @@ class MeasuredPlant:
             current_command=np.asarray(logged.command), coil_current=np.asarray(logged.current))
 
 
+def mr_devices(settings, force_law, *, seed: int = 0, sensor_parameters=None, damper_parameters=None,
+               tracking: dict | None = None) -> tuple:
+    """Returns the experimental chain's devices for one run at the settings' control period: the force
+    tracking around ``force_law`` (ForceTrackingController with the identified Bingham model and F0 =
+    TRACKING_RESIDUAL_FORCE unless ``tracking`` says otherwise), the MR damper and the sensors (noise seed
+    ``seed``). :func:`make_mr_plant` puts them around a TwinPlant; the batch engine copies their parameter
+    rows into its slots (twin.batch)."""
+    period = settings.control_period
+    controller = ForceTrackingController(force_law, bingham_model(), sample_period=period,
+                                         **({"residual_force": TRACKING_RESIDUAL_FORCE} | (tracking or {})))
+    damper = MrDamper(damper_parameters, sample_period=period)
+    sensors = SensorSuite(sensor_parameters, sample_period=period, seed=seed)
+    return controller, damper, sensors
+
+
 def make_mr_plant(bridge, tmd, shaker, settings, force_law, *, locked: bool = False, seed: int = 0,
                   sensor_parameters=None, damper_parameters=None, tracking: dict | None = None) -> MeasuredPlant:
     """Returns the whole experimental chain around the MuJoCo twin (module docstring).
@@ -145,12 +160,9 @@ def make_mr_plant(bridge, tmd, shaker, settings, force_law, *, locked: bool = Fa
       sensor_parameters, damper_parameters: ``SensorParameters`` / ``MrDamperParameters`` (defaults).
       tracking: keyword arguments for :class:`ForceTrackingController` (defaults otherwise).
     """
-    period = settings.control_period
-    controller = ForceTrackingController(force_law, bingham_model(), sample_period=period,
-                                         **({"residual_force": TRACKING_RESIDUAL_FORCE} | (tracking or {})))
-    damper = MrDamper(damper_parameters, sample_period=period)
+    controller, damper, sensors = mr_devices(settings, force_law, seed=seed, sensor_parameters=sensor_parameters,
+                                             damper_parameters=damper_parameters, tracking=tracking)
     logged = _Logged(controller, damper)
-    sensors = SensorSuite(sensor_parameters, sample_period=period, seed=seed)
     plant = TwinPlant(bridge, tmd, shaker, settings, logged, _DamperView(logged), locked=locked, sensors=sensors)
     return MeasuredPlant(plant)
 

@@ -248,12 +248,12 @@ def run_frf(job: FrfJob, engine: str = "auto", progress: bool = True) -> FrfResu
 
     Engines: 'batch' (:mod:`twin.batch`: every point a task of its own ('predicted'), or the grid split into
     contiguous segments, each from rest ('warm'), all stepped together by mujoco.batch on ``workers``
-    threads; MuJoCo twin with the ideal damper only),
+    threads; MuJoCo twin with the ideal or the real MR damper),
     'plant' (TwinPlant or ModalPlant; with ``workers > 1`` the grid is split into contiguous segments
     swept in parallel processes, each warm-started along its own segment from rest, and the peaks are
     then refined from the state saved at the grid maximum, or in rounds of predicted points), 'auto'
     (batch where it can run and the grid has at least ``twin.batch.WORTHWHILE_SLOTS`` points ('predicted'),
-    or for C1-C3 where it gives that many segments of 8 points ('warm'); else plant).
+    or for C1-C3 where it gives that many segments of 8 points ('warm'), or with the real MR damper; else plant).
     ``progress`` shows a bar per sweep on a terminal.
     """
     if engine not in ENGINES:
@@ -264,8 +264,12 @@ def run_frf(job: FrfJob, engine: str = "auto", progress: bool = True) -> FrfResu
     # 2-core machine (2026-12-13, default 241-point sweeps) passive 25.0 s on two processes against 43.1 s
     # batched, C2 57.4 s against 56.9 s; so 'auto' batches 'warm' curves only for the semi-active laws.
     # 'predicted' points are independent: every point is a task of its own.
+    # The real MR damper's chain (sensors, force tracking, MR damper) costs about 40 us per step on TwinPlant's
+    # Python loop against a few us in a batch slot: 'auto' batches every real-damper curve.
     if job.start == "predicted":
         worthwhile = len(job.frequencies) >= batch.WORTHWHILE_SLOTS
+    elif job.damper == "mr":
+        worthwhile = True
     else:
         worthwhile = (job.controller in ("C1", "C2", "C3")
                       and batch.default_segments(len(job.frequencies), 1) >= batch.WORTHWHILE_SLOTS)

@@ -1,0 +1,63 @@
+"""The real MR damper's chain (sensors -> force tracking -> MR damper) on the batch engine (twin.batch).
+
+A slot runs the compiled per-slot kernels that MrDamper, ForceTrackingController and SensorSuite call on
+TwinPlant (tests/test_device_kernels.py), on the same MuJoCo arithmetic (mujoco.batch is bit-identical to a
+loop over MjData), with the sensors' noise of the same seed from the same reset: so an FRF point is the same
+float on both engines, the tolerance is zero, not a choice."""
+
+from dataclasses import asdict, replace
+
+import numpy as np
+import pytest
+
+from twin import batch
+from twin.batch import run_batch
+from twin.frf import SteadyStateCriterion
+from twin.jobs import FrfJob, _run_frf_on_plants, run_frf
+
+SHORT = SteadyStateCriterion(min_dwell=3.0, max_dwell=6.0)
+
+
+def _same(a, b):
+    """Every field of the points equal (NaN where both are NaN)."""
+    for p, q in zip(a.points, b.points, strict=True):
+        for key, value in asdict(p).items():
+            other = asdict(q)[key]
+            assert value == other or (value != value and other != other), (p.frequency_hz, key, value, other)
+
+
+def _job(**kw):
+    return FrfJob(**{"damper": "mr", "residual_force": 2.0, "fmin": 2.9, "fmax": 3.1, "df": 0.1, "criterion": SHORT,
+                     **kw})
+
+
+@pytest.mark.parametrize("controller, gain, source", [("C2", 0.7, "zero_crossings"), ("passive", 1.0, "zero_crossings"),
+                                                      ("C1", 0.7, "known")])
+def test_real_damper_points_on_the_batch_are_twinplants(controller, gain, source):
+    job = _job(controller=controller, damping_gain=gain, frequency_source=source)
+    assert batch.supports(job)
+    plant = _run_frf_on_plants(job, False)
+    batched, = run_batch([job], segments=1, progress=False)
+    _same(plant, batched)
+    ratio = np.array([p.amplitude_ratio for p in batched.points])
+    eq27 = np.array([p.deck_amplitude_m for p in batched.points]) * job.bridge_parameters.modal_stiffness \
+        / job.force_amplitude
+    # eq. (28) from the laser and the accelerometer against eq. (27) from the true x1 and Fw: the sensors' noise
+    # (5 um on x1 of a few mm, 0.01 m/s^2) and the shaker's centring loop differ by well under 1 %
+    np.testing.assert_allclose(ratio, eq27, rtol=1e-2)
+    assert not batched.peaks  # the real damper's points are not refined (as on the plants)
+
+
+def test_real_and_ideal_curves_in_one_batch_are_each_their_own():
+    real = _job(controller="C2", damping_gain=0.7, fmax=3.0)
+    ideal = replace(real, damper="ideal", start="warm")
+    together = run_batch([real, ideal], segments=1, progress=False)
+    _same(together[0], run_batch([real], segments=1, progress=False)[0])
+    _same(together[1], run_batch([ideal], segments=1, progress=False)[0])
+
+
+def test_run_frf_runs_real_damper_jobs_on_the_batch(monkeypatch):
+    calls = []
+    monkeypatch.setattr(batch, "run_batch", lambda jobs, **kw: calls.append(jobs) or [None])
+    run_frf(_job(controller="passive"), progress=False)
+    assert calls and calls[0][0].damper == "mr"
