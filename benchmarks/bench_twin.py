@@ -19,7 +19,13 @@ Prints, per simulated step (1 ms):
 their ratios to the bare ``mj_step``; then the wall time of one full C2 sweep (2.6-3.8 Hz at 0.005 Hz,
 damping gain 0.7, F0 = 2 N, the zero-crossing estimator, ``twin frf`` defaults; with its batch steps and the
 mean number of busy slots), of the passive sweep and
-of ``twin paper --quick`` (and of the full ``twin paper``), and the bare ``mj_step`` again. The load average of the machine is printed at the start and the end: the CPU may be shared.
+of ``twin paper --quick`` (and of the full ``twin paper``), and the bare ``mj_step`` again.
+
+With the real MR damper (its chain: sensors, force tracking, MR damper): the TwinPlant step and the batch
+engine's step with one slot and with 64 (n = 1 against the bare ``mj_step``); with ``--real-damper`` also the
+wall time of ``twin frf --damper mr --controller C2 --damping-gain 0.7`` (default grid) and of
+``twin experiment --quick``; with ``--full-experiment`` also the full ``twin experiment`` (every point's
+steadiness reported). The load average of the machine is printed at the start and the end: the CPU may be shared.
 """
 
 from __future__ import annotations
@@ -73,11 +79,39 @@ def batch_closed_loop(job: FrfJob, slots: int = 64, dwell: float = 20.0) -> floa
     return wall / steps * 1e6
 
 
+def real_damper_timings(full: bool) -> None:
+    """Times twin frf --damper mr (C2, 0.7, default grid), twin experiment --quick and, with ``full``, the
+    full twin experiment, as the command line runs them."""
+    from twin.experiment import ExperimentRun, run_experiment
+    from twin.jobs import write_frf
+
+    workers = available_workers()
+    with tempfile.TemporaryDirectory() as folder:
+        job = FrfJob(controller="C2", damping_gain=0.7, damper="mr", workers=workers)
+        start = time.perf_counter()
+        summary = write_frf(job, Path(folder) / "frf")
+        print(f"twin frf --damper mr --controller C2 --damping-gain 0.7: {time.perf_counter() - start:.1f} s wall, "
+              f"{summary['grid_points']} points, {summary['steady_points']} steady, {summary['simulated_time_s']:.0f} s "
+              f"simulated")
+        for quick in (True, False) if full else (True,):
+            start, cpu = time.perf_counter(), time.process_time()
+            summary = run_experiment(Path(folder) / f"experiment{quick}", ExperimentRun(quick=quick, workers=workers),
+                                     verbose=False)
+            curves = summary["curves"].values()
+            print(f"twin experiment{' --quick' if quick else ''}: {time.perf_counter() - start:.1f} s wall, "
+                  f"{time.process_time() - cpu:.1f} s CPU of the main process; "
+                  f"{sum(c['steady_points'] for c in curves)} of {sum(c['points'] for c in curves)} curve points "
+                  f"steady; {sum(c['holds'] for c in summary['claims'])} of {len(summary['claims'])} claims hold")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="step costs only (no sweep, no twin paper)")
     parser.add_argument("--steps", type=int, default=20_000, help="steps per timing (default 20000)")
     parser.add_argument("--full-paper", action="store_true", help="also time the full twin paper (several minutes)")
+    parser.add_argument("--real-damper", action="store_true",
+                        help="also time twin frf --damper mr (C2, 0.7) and twin experiment --quick")
+    parser.add_argument("--full-experiment", action="store_true", help="also time the full twin experiment")
     args = parser.parse_args()
     print(load())
     n = args.steps
@@ -118,19 +152,31 @@ def main() -> None:
     batch_steps = max(1, n // 16)
     bare_batch = best_of(lambda: [b.step(stage=mujoco.mjtStage.mjSTAGE_VEL) for _ in range(batch_steps)]) \
         / (batch_steps * sims) * 1e6
+    mr_job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, damper="mr")
+    real = make_plant(mr_job)
+    real.run(3.0, 230.0, 1.0)
+    mr_step = best_of(lambda: real.run(3.0, 230.0, n * h)) / n * 1e6
     print("(CPU time of the process counts both threads; wall = CPU / 2 only on two otherwise idle cores)")
     batch_passive = batch_closed_loop(passive_job)
     batch_c2 = batch_closed_loop(c2_job)
+    batch_mr = batch_closed_loop(mr_job)
+    batch_closed_loop(mr_job, slots=1, dwell=2.0)  # compiled and warm
+    batch_mr_single = batch_closed_loop(mr_job, slots=1)
     rows = [("bare mj_step", bare), ("bare mj_step, prototype rotor on its hinge", hinge),
             ("bare mj_step1 + mj_step2", split),
             ("TwinPlant closed-loop step, passive", twin), ("TwinPlant closed-loop step, C2", c2_step),
+            ("TwinPlant closed-loop step, real damper C2 (sensors, tracking)", mr_step),
             ("bare mujoco.batch step, 64 sims, 2 threads, per sim", bare_batch),
             ("batch engine closed loop, passive, 64 slots, per sim", batch_passive),
-            ("batch engine closed loop, C2, 64 slots, per sim", batch_c2)]
+            ("batch engine closed loop, C2, 64 slots, per sim", batch_c2),
+            ("batch engine closed loop, real damper C2, 64 slots, per sim", batch_mr),
+            ("batch engine closed loop, real damper C2, 1 slot (n = 1)", batch_mr_single)]
     for name, value in rows:
         print(f"{name:55s} {value:7.2f} us  {value / bare:5.2f} x bare mj_step")
     print(f"batch engine overhead over the bare batch step: passive {batch_passive / bare_batch:.2f} x, "
-          f"C2 {batch_c2 / bare_batch:.2f} x")
+          f"C2 {batch_c2 / bare_batch:.2f} x, real damper C2 {batch_mr / bare_batch:.2f} x")
+    if args.real_damper or args.full_experiment:
+        real_damper_timings(args.full_experiment)
     if not args.quick:
         job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, workers=available_workers())
         statistics = {}

@@ -61,3 +61,27 @@ def test_run_frf_runs_real_damper_jobs_on_the_batch(monkeypatch):
     monkeypatch.setattr(batch, "run_batch", lambda jobs, **kw: calls.append(jobs) or [None])
     run_frf(_job(controller="passive"), progress=False)
     assert calls and calls[0][0].damper == "mr"
+
+
+@pytest.mark.parametrize("rotor_model", ["massless", "prototype"])
+def test_the_accelerometer_is_the_sum_of_the_deck_and_armature_accelerations(rotor_model):
+    """The batch reads the shaker's accelerometer as qacc[deck] + qacc[armature] (no sensor stage): on the
+    twin's model (no gravity, vertical slides) that is MuJoCo's sensor exactly, step after step."""
+    import mujoco
+
+    from twin.batch import accelerometer_from_qacc
+    from twin.model import build_model
+    from twin.parameters import TmdParameters
+
+    job = _job(controller="C2", tmd=TmdParameters(rotor_model=rotor_model))
+    built = build_model(job.bridge_parameters, job.device, job.shaker, job.settings)
+    assert accelerometer_from_qacc(built)
+    m, d = built.model, mujoco.MjData(built.model)
+    rng = np.random.default_rng(1)
+    read = np.zeros((3000, 2))
+    for k in range(len(read)):
+        mujoco.mj_step1(m, d)
+        d.ctrl[:] = 50.0 * rng.standard_normal(m.nu)
+        mujoco.mj_step2(m, d)
+        read[k] = d.sensordata[built.sensor_armature_acceleration], d.qacc[built.deck_dof] + d.qacc[built.armature_dof]
+    assert np.all(read[:, 0] == read[:, 1]) and np.ptp(read[:, 0]) > 1.0

@@ -25,8 +25,13 @@ the same job (tests/test_batch.py checks the FRF points against TwinPlant's):
   (``block_duration``, ``block_verdict``, ``window_point``); peaks are refined with the same bounded
   scipy search, its objective answered by the slot that holds the peak's task.
 
-Only the ideal damper and a control period equal to the physics step are supported here; everything
-else (the modal plant, other dampers, sub-stepped control) runs on TwinPlant (:func:`supports`).
+The ideal damper and the real MR damper with its experimental chain (twin.experiment: sensors with the
+seed's noise, the force law on the measured x_d and xdot_d, force tracking, the MR damper; eq. (28) from the
+measured laser and accelerometer) are supported, each slot running the devices' compiled per-slot kernels
+(twin.sensors.sensors_tick, controllers.force_tracking.tracking_tick, twin.mr_damper.mr_damper_tick) that the
+scalar devices on TwinPlant call, so a real-damper point is TwinPlant's to the bit (tests/test_batch_mr.py);
+a control period equal to the physics step is required; everything else (the modal plant, other dampers,
+sub-stepped control) runs on TwinPlant (:func:`supports`).
 """
 
 from __future__ import annotations
@@ -283,13 +288,13 @@ class _Engine:
         self.slot_steps = 0  # simulation steps taken by the last run (the busy slots summed over its batch steps)
 
     def built(self, job):
-        real = job.damper == "mr"
-        key = (job.bridge_parameters, job.device, job.shaker, job.controller == "none", real)
+        key = (job.bridge_parameters, job.device, job.shaker, job.controller == "none", job.damper == "mr")
         if key not in self._built:
             built = build_model(job.bridge_parameters, job.device, job.shaker, job.settings,
                                 locked=job.controller == "none")
-            if not real:  # the real damper's sensors read the shaker's accelerometer (sensordata)
-                built.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)  # x_d, xdot_d from the state
+            # x_d, xdot_d from the state; the real damper's accelerometer from qacc (accelerometer_from_qacc)
+            if job.damper != "mr" or accelerometer_from_qacc(built):
+                built.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
             self._built[key] = built
         return self._built[key]
 
@@ -494,7 +499,7 @@ class _Engine:
         while busy:
             row = step % length
             if c.on:  # the real damper's slots: their sensors; the others' x_d, xdot_d copied
-                _sense(c.real, xd, vd, deck_q, c.acceleration, c.fresh, c.sensor_rows, c.sensor_states, c.noise,
+                _sense(c.real, xd, vd, deck_q, c.acceleration, c.acceleration_part, c.fresh, c.sensor_rows, c.sensor_states, c.noise,
                        c.noise_row, c.damper_states, control_x, control_v, c.measured_force, c.log_x1, c.log_acceleration,
                        row)
             controller.estimate(control_x)
@@ -572,17 +577,18 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _sense(real, xd, vd, deck_q, acceleration, fresh, sensor_rows, sensor_states, noise, noise_row, damper_states,
+def _sense(real, xd, vd, deck_q, acceleration, acceleration_part, fresh, sensor_rows, sensor_states, noise, noise_row, damper_states,
            control_x, control_v, measured_force, log_x1, log_acceleration, row):  # pragma: no cover - compiled
     """The sensors of the real damper's slots at one tick (twin.sensors.sensors_tick, as TwinPlant with a
     SensorSuite): the laser, LVDT, load cell (the damper's force of the previous tick) and accelerometer
-    (the shaker's acceleration of the previous step; 0 at the first tick after a reset, as MuJoCo's reset
+    (the shaker's acceleration of the previous step, ``acceleration`` + ``acceleration_part``: qacc of the deck
+    and of the armature, or MuJoCo's sensor and 0; 0 at the first tick after a reset, as MuJoCo's reset
     sensordata), the controller's x_d and xdot_d estimate into ``control_x``, ``control_v``, the load cell
     into ``measured_force``, the laser and the accelerometer into the logs (eq. 28). The other slots'
     controllers see the true x_d, xdot_d (copied)."""
     for i in range(xd.shape[0]):
         if real[i]:
-            a = 0.0 if fresh[i] else acceleration[i]
+            a = 0.0 if fresh[i] else acceleration[i] + acceleration_part[i]
             fresh[i] = False
             x1, xm, vm, fm, am = sensors_tick(sensor_rows[i], sensor_states[i], noise, noise_row[i], deck_q[i], xd[i],
                                               vd[i], damper_states[i, _LAST_FORCE], a)
@@ -595,6 +601,33 @@ def _sense(real, xd, vd, deck_q, acceleration, fresh, sensor_rows, sensor_states
         else:
             control_x[i] = xd[i]
             control_v[i] = vd[i]
+
+
+def accelerometer_from_qacc(built) -> bool:
+    """Whether the shaker's accelerometer (its vertical component, which the sensors read) is qacc[deck] +
+    qacc[armature] bit for bit, so the batch's models can skip MuJoCo's sensor stage (an mj_rnePostConstraint
+    every step): no gravity, and the armature on a vertical slide on a body that moves only with the deck's
+    vertical slide. MuJoCo's recursion then adds the two accelerations, the other terms of the accelerometer
+    being exact zeros (tests/test_batch_mr.py checks the identity on the stepped model)."""
+    m = built.model
+    slide = int(mujoco.mjtJoint.mjJNT_SLIDE)
+    if np.any(m.opt.gravity != 0.0):
+        return False
+    deck_joint, arm_joint = int(m.dof_jntid[built.deck_dof]), int(m.dof_jntid[built.armature_dof])
+    for j in (deck_joint, arm_joint):
+        if m.jnt_type[j] != slide or not np.array_equal(m.jnt_axis[j], [0.0, 0.0, 1.0]):
+            return False
+    body = int(m.jnt_bodyid[arm_joint])
+    chain = []
+    while body != 0:
+        chain.append(body)
+        body = int(m.body_parentid[body])
+    joints = [j for b in chain for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])]
+    if sorted(joints) != sorted([deck_joint, arm_joint]):
+        return False
+    site = m.sensor_objid[m.sensor("shaker/armature_acceleration").id]
+    return (int(m.site_bodyid[site]) == int(m.jnt_bodyid[arm_joint]) and np.array_equal(m.site_quat[site], [1, 0, 0, 0])
+            and all(np.array_equal(m.body_quat[b], [1, 0, 0, 0]) for b in chain))
 
 
 class _RealChain:
@@ -621,8 +654,14 @@ class _RealChain:
         self.seed = probe_sensors.seed if on else 0
         self._rng = np.random.default_rng(self.seed)
         self.noise = noise_block(self._rng) if on else np.zeros((1, 4))
-        self.acceleration = (batch.bind("sensordata")[:, built.sensor_armature_acceleration] if on
-                             else np.zeros(n))
+        # the accelerometer: qacc[deck] + qacc[armature] (exactly MuJoCo's sensor here), else MuJoCo's sensor
+        if on and accelerometer_from_qacc(built):
+            qacc = batch.bind("qacc")
+            self.acceleration, self.acceleration_part = qacc[:, built.deck_dof], qacc[:, built.armature_dof]
+        else:
+            self.acceleration = (batch.bind("sensordata")[:, built.sensor_armature_acceleration] if on
+                                 else np.zeros(n))
+            self.acceleration_part = np.zeros(n)
         self.log_x1 = self.log_acceleration = np.zeros((1, n))
         self.length = 1
 
@@ -751,6 +790,7 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
     predictions = iter(_grid_predictions([c for c in curves if c.job.start == "predicted"], nthread))
     tasks = deque()
     priority = {}  # id(task generator) -> the point's predicted deck amplitude / the curve's largest one
+    longest = {}  # id(task generator) -> a real-damper segment's longest dwell [s]
     for curve in curves:
         count = len(curve.frequencies)
         curve.points, curve.snapshots = [None] * count, [None] * count
@@ -767,10 +807,15 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
                 curve.pending += 1
             continue
         parts = segments or default_segments(len(curve.frequencies), len(curves), slots)
+        if segments is None and curve.job.damper == "mr":  # the real damper's long dwells: short chains
+            parts = max(parts, math.ceil(count / REAL_SEGMENT_POINTS))
         # the segments of twin.jobs.run_frf with `parts` workers
         bounds = np.cumsum([0] + [len(p) for p in np.array_split(np.arange(count), min(parts, count))])
         for start, stop in zip(bounds[:-1], bounds[1:]):
-            tasks.append((curve.job, _with_completion(curve, _segment(curve, start, stop), tasks, interior_maxima)))
+            generator = _with_completion(curve, _segment(curve, start, stop), tasks, interior_maxima)
+            tasks.append((curve.job, generator))
+            if curve.job.damper == "mr":
+                longest[id(generator)] = (stop - start) * curve.job.criterion.max_dwell
             curve.pending += 1
     for task in extra_tasks:
         tasks.append((task.job, _single(task)))
@@ -778,9 +823,12 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
     # predicted amplitude down: the refinement rounds of the maxima wait for the points around them and are
     # sequential (each as long as its slowest point), so those points go first and the rounds then run beside
     # the rest of the grid (_with_completion). Every point is independent, so the order changes no result.
+    # The real damper's segments go before all of them, the longest first: each is a chain of warm-started
+    # points (up to 30-300 s each), so the longest chain decides when the batch ends.
     # (The generators keep this deque for later tasks.)
     order = {id(generator): rank for rank, (_, generator) in enumerate(tasks)}
-    ordered = sorted(tasks, key=lambda t: (t[0].controller in ("none", *PASSIVE_CONTROLLERS), -priority.get(id(t[1]), 0.0),
+    ordered = sorted(tasks, key=lambda t: (id(t[1]) not in longest, -longest.get(id(t[1]), 0.0),
+                                           t[0].controller in ("none", *PASSIVE_CONTROLLERS), -priority.get(id(t[1]), 0.0),
                                            order[id(t[1])]))
     tasks.clear()
     tasks.extend(ordered)
@@ -810,6 +858,8 @@ def default_segments(points: int, curves: int, slots: int = DEFAULT_SLOTS) -> in
 # Fewer simulations than this in a batch and the per-step work in Python (about 0.1 ms for the whole
 # batch) costs more than TwinPlant's loop; run_frf's 'auto' then keeps TwinPlant.
 WORTHWHILE_SLOTS = 8
+#: Most grid points of a real-damper curve's segment (each starts from rest) unless ``segments`` is given.
+REAL_SEGMENT_POINTS = 5
 
 
 def _with_completion(curve: _Curve, generator, tasks: deque, interior_maxima):

@@ -336,6 +336,22 @@ def _curve(job):
     return run_frf(job), time.perf_counter() - start
 
 
+def _batch_curves(jobs: dict, study_jobs: dict, run: ExperimentRun):
+    """Every FRF curve (``jobs``) and the Fw study's curves ({bridge: {(scale, law): job}}) in one run of the
+    batch engine (twin.batch) on ``run.workers`` threads. Returns ({key: (FrfResult, wall)}, {bridge:
+    {(scale, law): FrfResult}}); a curve's wall time is not its own there (the curves share the batch): NaN."""
+    from twin.batch import run_batch
+
+    study_list = [(bridge, key, job) for bridge, group in study_jobs.items() for key, job in group.items()]
+    every = list(jobs.values()) + [job for _, _, job in study_list]
+    results = run_batch(every, nthread=run.workers, progress=False)
+    curves = {key: (result, math.nan) for key, result in zip(jobs, results)}
+    studies = {}
+    for (bridge, key, _), result in zip(study_list, results[len(jobs):]):
+        studies.setdefault(bridge, {})[key] = result
+    return curves, studies
+
+
 def _tracking_job(bridge: str, law: str, run: ExperimentRun, damper: str):
     from twin.jobs import FrfJob
 
@@ -591,16 +607,17 @@ def run_experiment(out, run: ExperimentRun, verbose: bool = True) -> dict:
     check_output_folder(out, "experiment")  # before computing: a folder that holds a user's files is refused
     start = time.perf_counter()
     jobs = curve_jobs(run)
+    study_jobs = {} if run.quick else {bridge: force_study_jobs(bridge, scales, run, fmin=low, fmax=high)
+                                       for bridge, (low, high, scales) in FORCE_STUDY.items()}
     with worker_pool(run.workers) as pool:
+        # the force tracking cases and the transients (records of fixed durations) run on TwinPlant in the
+        # pool, beside the batch engine, which runs every FRF curve and the Fw study together
         transient_futures = {law: pool.submit(transient_run, law, run) for law in ("C1", "C2")}
         tracking_futures = [(figure, pool.submit(tracking_case, bridge, f, law, run))
                             for figure, bridge, f, laws in TRACKING_CASES for law in laws]
-        curve_futures = {key: pool.submit(_curve, job) for key, job in jobs.items()}
-        study_futures = {} if run.quick else {
-            (bridge, scale): pool.submit(force_study, bridge, [scale], run, fmin=low, fmax=high)
-            for bridge, (low, high, scales) in FORCE_STUDY.items() for scale in scales}
-        curves = {key: future.result() for key, future in curve_futures.items()}
-        study = {f"{bridge} {scale:g}": future.result()[scale] for (bridge, scale), future in study_futures.items()}
+        curves, studies = _batch_curves(jobs, study_jobs, run)
+        study = {f"{bridge} {scale:g}": force_study_summary(study_jobs[bridge], studies[bridge], run)[scale]
+                 for bridge, (_, _, scales) in FORCE_STUDY.items() if bridge in studies for scale in scales}
         tracking = [{"figure": figure} | future.result() for figure, future in tracking_futures]
         transients = {law: future.result() for law, future in transient_futures.items()}
     wall = time.perf_counter() - start
@@ -675,21 +692,40 @@ def force_study(bridge: str, scales, run: ExperimentRun, *, fmin: float, fmax: f
     Returns {scale: {"force_amplitude_n", "passive", "C1", "C2" (maxima), "improvement_C1",
     "improvement_C2", "max_force_C2_n"}}.
     """
+    from twin.jobs import run_frf
+
+    jobs = force_study_jobs(bridge, scales, run, fmin=fmin, fmax=fmax, df=df)
+    return force_study_summary(jobs, {key: run_frf(job) for key, job in jobs.items()}, run)
+
+
+_STUDY_LAWS = (("passive", 1.0), ("C1", 0.7), ("C2", 0.7))
+
+
+def force_study_jobs(bridge: str, scales, run: ExperimentRun, *, fmin: float, fmax: float, df: float = 0.05) -> dict:
+    """Returns the FrfJobs of :func:`force_study`: {(scale, law): job}."""
     from dataclasses import replace
 
-    from twin.jobs import FrfJob, run_frf
+    from twin.jobs import FrfJob
 
-    out = {}
+    jobs = {}
     for scale in scales:
         base = FrfJob(bridge=bridge, force_amplitude=scale * run.force_amplitude, damper="mr",
                       residual_force=LAW_RESIDUAL_FORCE, frequency_source=run.curve_frequency_source, fmin=fmin,
                       fmax=fmax, df=df, workers=1, refined_peaks=0)
-        results = {law: run_frf(replace(base, controller=law, damping_gain=beta, criterion=run.criterion_for(law)))
-                   for law, beta in (("passive", 1.0), ("C1", 0.7), ("C2", 0.7))}
-        maxima = {law: float(r.column("amplitude_ratio").max()) for law, r in results.items()}
+        for law, beta in _STUDY_LAWS:
+            jobs[(scale, law)] = replace(base, controller=law, damping_gain=beta, criterion=run.criterion_for(law))
+    return jobs
+
+
+def force_study_summary(jobs: dict, results: dict, run: ExperimentRun) -> dict:
+    """Returns :func:`force_study`'s dict from the FrfResults of :func:`force_study_jobs` (same keys)."""
+    out = {}
+    for scale in dict.fromkeys(scale for scale, _ in jobs):
+        curves = {law: results[(scale, law)] for law, _ in _STUDY_LAWS}
+        maxima = {law: float(r.column("amplitude_ratio").max()) for law, r in curves.items()}
         out[scale] = {"force_amplitude_n": scale * run.force_amplitude, **maxima,
                       "improvement_C1": 1 - maxima["C1"] / maxima["passive"],
                       "improvement_C2": 1 - maxima["C2"] / maxima["passive"],
-                      "max_force_C2_n": float(results["C2"].column("damper_force_peak_n").max()),
-                      "max_stroke_C2_m": float(results["C2"].column("stroke_amplitude_m").max())}
+                      "max_force_C2_n": float(curves["C2"].column("damper_force_peak_n").max()),
+                      "max_stroke_C2_m": float(curves["C2"].column("stroke_amplitude_m").max())}
     return out
