@@ -69,7 +69,8 @@ def batch_closed_loop(job: FrfJob, slots: int = 64, dwell: float = 20.0) -> floa
     each held for the same `dwell` (a criterion that is never met), so all slots stay busy to the end."""
     frequencies = 2.9 + 0.005 * np.arange(slots)
     fixed = SteadyStateCriterion(tolerance=1e-300, min_dwell=dwell, max_dwell=dwell + 0.5, stationary_blocks=0)
-    segment = FrfJob(**{**job.__dict__, "fmin": frequencies[0], "fmax": frequencies[-1], "df": 0.005,
+    top = frequencies[-1] if slots > 1 else frequencies[0] + 0.001  # one slot: a grid of one point
+    segment = FrfJob(**{**job.__dict__, "fmin": frequencies[0], "fmax": top, "df": 0.005,
                         "refined_peaks": 0, "criterion": fixed})
     start, cpu = time.perf_counter(), time.process_time()
     result, = run_batch([segment], slots=slots, segments=slots, nthread=2, progress=False)

@@ -20,7 +20,8 @@ the same job (tests/test_batch.py checks the FRF points against TwinPlant's):
   accelerometer, an ``mj_rnePostConstraint``, every step for nothing);
 * the controllers are the scalar objects of :mod:`controllers`, run over all slots by
   :class:`controllers.vectorised.VectorisedController`; the ideal damper (7)-(8) and the shaker's
-  amplifier are the same formulas as ``twin.dampers.IdealDamper`` and ``TwinPlant.run``, over arrays;
+  amplifier are the compiled functions ``twin.dampers.ideal_damper_force`` and :mod:`twin.shaker` that
+  ``IdealDamper`` and ``TwinPlant.run`` call;
 * blocks, dwell, the steady-state verdict and the evaluation window are those of :mod:`twin.frf`
   (``block_duration``, ``block_verdict``, ``window_point``); peaks are refined with the same bounded
   scipy search, its objective answered by the slot that holds the peak's task.
@@ -53,12 +54,14 @@ from controllers.force_tracking import tracking_tick
 from controllers.vectorised import VectorisedController
 from twin.frf import (REFINEMENT_POINTS, REFINEMENT_TOLERANCE_HZ, FrfPoint, FrfResult, _amplitude, block_duration,
                       block_verdict, refinement_frequencies, window_point)
+from twin.dampers import ideal_damper_force
 from twin.model import build_model, set_steady_state
 from twin.mr_damper import STATE_COLUMNS as _DAMPER_STATE
 from twin.mr_damper import mr_damper_tick
 from twin.parameters import PASSIVE_CONTROLLERS, ParameterError
 from twin.processes import worker_pool
 from twin.sensors import noise_block, sensors_tick
+from twin.shaker import amplifier_drive, harmonic_terms
 from twin.simulation import SimulationError, check_travel, record_mujoco_warnings
 from twin.steady_start import predict_steady_state
 
@@ -539,12 +542,12 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
 
     * the force law (1) of the controller's x_d, xdot_d (``control_x``, ``control_v``: the true ones, or the
       real damper's sensors), f_des = (c xdot_d + k x_d) + Fc sgn(xdot_d) (VectorisedController.__call__);
-    * the ideal damper (7)-(8), as IdealDamper.force: max(f_des, F0) moving up, min(f_des, -F0) down, 0 at rest;
+    * the ideal damper (7)-(8), twin.dampers.ideal_damper_force (IdealDamper.force);
       or, where ``real``, the force tracking (controllers.force_tracking.tracking_tick, with the load cell's
       ``measured_force``) and the MR damper (twin.mr_damper.mr_damper_tick) at the true x_d, xdot_d; the torque
       -f L on the rotor, with the explicit half of a classical TMD's oil damper added (as TwinPlant);
-    * the shaker's amplifier, as TwinPlant.run: feed-forward at mid-step plus the centring loop on the
-      armature's absolute position and velocity;
+    * the shaker's amplifier, twin.shaker (as TwinPlant.run): feed-forward at mid-step plus the centring loop
+      on the armature's absolute position and velocity;
     * the logs of row ``row``: x1, x_d, f_act and the force the deck receives.
     """
     for i in range(xd.shape[0]):
@@ -553,22 +556,17 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
         cv = control_v[i]
         sign = 1.0 if cv > 0.0 else (-1.0 if cv < 0.0 else 0.0)
         command = (viscous[i] * cv + stiffness[i] * control_x[i]) + friction[i] * sign
-        force = 0.0
         if real[i]:
             current = tracking_tick(tracking_rows[i], tracking_states[i], currents, coulomb_forces, command, cv,
                                     measured_force[i])[0]
             force = mr_damper_tick(damper_rows[i], damper_states[i], current, x, v)
-        elif v > 0.0:
-            force = residual[i] if residual[i] > command else command
-        elif v < 0.0:
-            force = -residual[i] if -residual[i] < command else command
+        else:
+            force = ideal_damper_force(command, v, residual[i])
         damper_column[i] = torque_per_force[i] * (force + half_oil[i] * v)
-        p = phase[i]
-        drive = feed_forward[i] * math.sin(p + half_dphase[i])
-        drive += target_position[i] * math.sin(p)
-        drive -= position_gain[i] * (deck_q[i] + arm_q[i])
-        drive += target_velocity[i] * math.cos(p)
-        drive -= velocity_gain[i] * (deck_v[i] + arm_v[i])
+        forward, position_term, velocity_term = harmonic_terms(feed_forward[i], target_position[i], target_velocity[i],
+                                                               phase[i], half_dphase[i])
+        drive = amplifier_drive(forward, position_term, velocity_term, position_gain[i], velocity_gain[i], deck_q[i],
+                                arm_q[i], deck_v[i], arm_v[i])
         shaker_column[i] = drive
         log_x1[row, i] = deck_q[i]
         log_xd[row, i] = x

@@ -12,10 +12,12 @@ The force is positive against the relative motion convention of SPEC §8: +f act
 
 from __future__ import annotations
 
+from numba import njit
+
 from twin.mr_damper import MrDamper
 from twin.parameters import require_finite
 
-__all__ = ["IdealDamper", "DAMPER_MODELS"]
+__all__ = ["IdealDamper", "DAMPER_MODELS", "ideal_damper_force"]
 
 
 class IdealDamper:
@@ -41,15 +43,23 @@ class IdealDamper:
         """The ideal damper has no internal state."""
 
     def force(self, command: float, stroke: float, stroke_velocity: float) -> float:
-        """Returns f_act [N] for the desired force ``command`` (eqs. 7-8, scalar fast path)."""
-        f0 = self.residual_force
-        if stroke_velocity > 0.0:
-            clipped = command if command > 0.0 else 0.0
-            return clipped if clipped > f0 else f0
-        if stroke_velocity < 0.0:
-            clipped = command if command < 0.0 else 0.0
-            return clipped if clipped < -f0 else -f0
-        return 0.0
+        """Returns f_act [N] for the desired force ``command`` (eqs. 7-8; :func:`ideal_damper_force`, which the
+        batch engine runs too)."""
+        return ideal_damper_force(float(command), float(stroke_velocity), self.residual_force)
+
+
+@njit(cache=True, nogil=True)
+def ideal_damper_force(command, stroke_velocity, residual_force):  # pragma: no cover - compiled
+    """f_act [N] of the ideal damper for the desired force ``command`` [N] (eqs. 7-8): the clipped force (7),
+    at least the residual force F0 (8) while moving, none at rest."""
+    f0 = residual_force
+    if stroke_velocity > 0.0:
+        clipped = command if command > 0.0 else 0.0
+        return clipped if clipped > f0 else f0
+    if stroke_velocity < 0.0:
+        clipped = command if command < 0.0 else 0.0
+        return clipped if clipped < -f0 else -f0
+    return 0.0
 
 
 DAMPER_MODELS = {"ideal": IdealDamper, "mr": MrDamper}

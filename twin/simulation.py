@@ -25,6 +25,7 @@ from controllers.measurements import Measurements
 from twin.model import BuiltModel, build_model, set_steady_state
 from twin.parameters import (BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters,
                              require_finite)
+from twin.shaker import amplifier_drive, harmonic_drive_terms
 
 __all__ = ["SimulationError", "Record", "TwinPlant", "DIVERGENCE_LIMIT", "check_travel", "record_mujoco_warnings",
            "mujoco_warnings"]
@@ -220,7 +221,7 @@ class TwinPlant:
         if self.frequency is None:
             self._start_shaker(force_amplitude, omega)
         self.frequency = frequency_hz
-        # Shaker amplifier: moves the armature (mass ms) along y* = Y sin(phase), Y = Fw / (ms omega^2), so
+        # Shaker amplifier (twin.shaker): moves the armature (mass ms) along y* = Y sin(phase), Y = Fw / (ms omega^2), so
         # that the deck receives -ms y*'' = Fw sin(phase); a centring loop removes any deviation. The
         # feed-forward is sampled at mid-step, the centre of the interval over which it is held, so the
         # held force has the phase of the continuous one (to O(h^2)); sampled at the step's start it would
@@ -230,17 +231,13 @@ class TwinPlant:
         position_gain, velocity_gain = self._centering_gains()
         feed_forward = -ms * stroke_amplitude * omega * omega
         target_position, target_velocity = position_gain * stroke_amplitude, velocity_gain * stroke_amplitude * omega
-        phase, dphase = self.phase, omega * h
+        dphase = omega * h
         half_dphase = 0.5 * dphase
-        sin, cos = math.sin, math.cos
-        forward, position_term, velocity_term = [0.0] * n, [0.0] * n, [0.0] * n
-        for k in range(n):
-            forward[k] = feed_forward * sin(phase + half_dphase)
-            position_term[k] = target_position * sin(phase)
-            velocity_term[k] = target_velocity * cos(phase)
-            phase += dphase
+        forward, position_term, velocity_term = np.empty(n), np.empty(n), np.empty(n)
+        phase = harmonic_drive_terms(feed_forward, target_position, target_velocity, self.phase, dphase, half_dphase,
+                                     forward, position_term, velocity_term)
         self.phase = math.fmod(phase, 2 * math.pi)
-        return self._advance(n, forward, position_term, velocity_term, omega)
+        return self._advance(n, forward.tolist(), position_term.tolist(), velocity_term.tolist(), omega)
 
     def run_excitation(self, excitation, duration: float) -> Record:
         """Runs the twin under any excitation of :mod:`twin.excitation` and returns its record.
@@ -340,9 +337,8 @@ class TwinPlant:
                 f_act = damper_force(controller(meas), xd, vd)
             countdown -= 1
             ctrl[a_damper] = torque_per_force * (f_act + half_oil * vd)
-            drive = (forward[k]
-                     + position_term[k] - position_gain * (qpos[q_deck] + qpos[q_arm])
-                     + velocity_term[k] - velocity_gain * (qvel[v_deck] + qvel[v_arm]))
+            drive = amplifier_drive(forward[k], position_term[k], velocity_term[k], position_gain, velocity_gain,
+                                    qpos[q_deck], qpos[q_arm], qvel[v_deck], qvel[v_arm])
             ctrl[a_shaker] = drive
             t_log[k] = t
             x1_log[k] = qpos[q_deck]
