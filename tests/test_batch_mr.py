@@ -85,3 +85,28 @@ def test_the_accelerometer_is_the_sum_of_the_deck_and_armature_accelerations(rot
         mujoco.mj_step2(m, d)
         read[k] = d.sensordata[built.sensor_armature_acceleration], d.qacc[built.deck_dof] + d.qacc[built.armature_dof]
     assert np.all(read[:, 0] == read[:, 1]) and np.ptp(read[:, 0]) > 1.0
+
+
+def test_record_tasks_are_consecutive_twinplant_runs():
+    """A RecordTask (runs of fixed durations, frequency and Fw changing between them, as the experiment's
+    force tracking cases and transient) records what consecutive TwinPlant.run calls record, to the bit."""
+    from twin.batch import RecordTask
+    from twin.jobs import make_plant
+
+    runs = [(2.92, 230.0, 1.5, False), (2.92, 230.0, 1.0, True), (3.1, 150.0, 1.0, True)]
+    jobs = [_job(controller="C2", damping_gain=0.7), replace(_job(controller="C1", damping_gain=0.7), damper="ideal",
+                                                             start="warm")]
+    tasks = [RecordTask(job, runs) for job in jobs]
+    run_batch([], tasks, progress=False)
+    for job, task in zip(jobs, tasks):
+        plant = make_plant(job)
+        plant.reset()
+        for (frequency, fw, duration, keep), window in zip(runs, task.outcome):
+            rec = plant.run(frequency, fw, duration)
+            assert (window is None) == (not keep)
+            if keep:
+                names = [k for k in window if k != "law"]
+                assert len(names) == (13 if job.damper == "mr" else 6)
+                for name in names:
+                    np.testing.assert_array_equal(window[name], getattr(rec, name), err_msg=name)
+                assert window["law"].estimated_frequency == plant.controller.estimated_frequency

@@ -37,6 +37,7 @@ sub-stepped control) runs on TwinPlant (:func:`supports`).
 
 from __future__ import annotations
 
+import copy
 import math
 import queue
 import threading
@@ -65,7 +66,7 @@ from twin.shaker import amplifier_drive, harmonic_terms
 from twin.simulation import SimulationError, check_travel, record_mujoco_warnings
 from twin.steady_start import predict_steady_state
 
-__all__ = ["supports", "run_batch", "BatchTask", "DEFAULT_SLOTS", "WORTHWHILE_SLOTS", "default_segments"]
+__all__ = ["supports", "run_batch", "BatchTask", "RecordTask", "DEFAULT_SLOTS", "WORTHWHILE_SLOTS", "default_segments"]
 
 # Simulations stepped together. The per-sim-step cost with two threads falls from 4.6 us at 16 to 4.0 us
 # at 64 and stays there (technotes §1.5 and benchmarks/bench_twin.py).
@@ -74,6 +75,7 @@ _VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 _NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 _TWO_PI = 2 * math.pi
 _LAST_FORCE = _DAMPER_STATE.index("last_force")
+_COIL_CURRENT = _DAMPER_STATE.index("current")
 _RESET = object()
 _PREDICTED = object()
 # The predicted steady states are within 1-4 % of the twin's for C1-C3 (exact for the locked and passive
@@ -105,6 +107,8 @@ class _Dwell:
     start: object = None
     keep_window: bool = False
     prediction: object = None  # with start _PREDICTED: the SteadyStart (None: there is none, start from rest)
+    force_amplitude: float | None = None  # Fw [N] of this dwell (None: the job's)
+    fixed_steps: int | None = None  # a run of this many steps instead of a dwell until steady (RecordTask)
 
 
 @dataclass
@@ -122,6 +126,29 @@ class BatchTask:
     job: object
     frequency_hz: float
     outcome: _Outcome | None = None
+
+
+@dataclass
+class RecordTask:
+    """Runs of fixed durations of a job, the first from rest, each continuing from the previous one with its
+    own excitation frequency and amplitude (the shaker's phase goes on), as consecutive ``TwinPlant.run``
+    calls: ``runs`` is a list of (frequency [Hz], Fw [N], duration [s], keep). ``outcome`` receives, per run
+    with keep true, a dict of its record (time, deck_displacement, stroke, stroke_velocity, damper_force,
+    disturbing_force; with the real damper also desired_force, clipped_force, current_command, coil_current,
+    measured_damper_force) and ``law``, a copy of the force law at the run's end; None for the others."""
+
+    job: object
+    runs: list
+    outcome: list | None = None
+
+
+def _record(task: RecordTask, timestep: float):
+    outcomes = []
+    for k, (frequency, amplitude, duration, keep) in enumerate(task.runs):
+        outcome = yield _Dwell(float(frequency), _RESET if k == 0 else None, keep_window=bool(keep),
+                               force_amplitude=float(amplitude), fixed_steps=int(round(duration / timestep)))
+        outcomes.append(outcome.window)
+    task.outcome = outcomes
 
 
 @dataclass
@@ -287,6 +314,7 @@ class _Engine:
         self.nthread = nthread
         self._built = {}
         self.batch = None
+        self.record_steps = 0  # the longest record of a RecordTask (the ring holds it)
         self.ticks = 0  # batch steps taken by the last run (each steps every busy slot once)
         self.slot_steps = 0  # simulation steps taken by the last run (the busy slots summed over its batch steps)
 
@@ -363,6 +391,7 @@ class _Engine:
                     set_steady_state(self.built(job), qpos[s], qvel[s], predicted, job.force_amplitude,
                                      job.shaker.shaking_mass, job.tmd.lever_arm)
                     b.forward(ids=[s], stage=_VEL)
+            fw = job.force_amplitude if dwell_request.force_amplitude is None else dwell_request.force_amplitude
             if dwell_request.start is _RESET:
                 b.reset(ids=[s], stage=_NONE)
                 controller.assign(s, make_controller(job))
@@ -371,8 +400,8 @@ class _Engine:
                 ms = job.shaker.shaking_mass
                 omega = _TWO_PI * f
                 # TwinPlant._start_shaker: the armature on its steady trajectory, deck at rest
-                qvel[s, built.armature_dof] = job.force_amplitude / (ms * omega) * math.cos(0.0)
-                qpos[s, built.armature_qpos] = job.force_amplitude / (ms * omega**2) * math.sin(0.0)
+                qvel[s, built.armature_dof] = fw / (ms * omega) * math.cos(0.0)
+                qpos[s, built.armature_qpos] = fw / (ms * omega**2) * math.sin(0.0)
                 b.forward(ids=[s], stage=_VEL)
             elif dwell_request.start is not None and predicted is None:
                 state, slot_phase, control_state, chain_state = dwell_request.start
@@ -383,7 +412,7 @@ class _Engine:
                 b.forward(ids=[s], stage=_VEL)
             ms = job.shaker.shaking_mass
             omega = _TWO_PI * f
-            stroke_amplitude = job.force_amplitude / (ms * omega**2)
+            stroke_amplitude = fw / (ms * omega**2)
             wc = _TWO_PI * job.shaker.centering_frequency
             feed_forward[s] = -ms * stroke_amplitude * omega * omega
             position_gain[s] = pg = ms * wc * wc
@@ -399,11 +428,15 @@ class _Engine:
             request[s] = dwell_request
             amplitudes[s] = []
             dwell[s] = 0.0
+            remaining[s] = dwell_request.fixed_steps or 0
+            run_start[s] = float(sim_time[s])
             start_block(s)
 
         def start_block(s):
             f = request[s].frequency_hz
             steps = int(round(block_duration(f, slot_job[s].criterion) / h))
+            if request[s].fixed_steps is not None:  # a run of fixed length, in blocks the ring holds
+                steps = min(int(remaining[s]), length - 1)
             block_steps[s] = steps
             block_end[s] = step + steps
             block_starts[s].append(float(sim_time[s]))
@@ -431,10 +464,8 @@ class _Engine:
         def rows(s, count):
             return (step - count + np.arange(count)) % length
 
-        def end_block(s):
-            steps = int(block_steps[s])
-            block = block_duration(request[s].frequency_hz, slot_job[s].criterion)
-            phase[s] = math.fmod(phase[s], _TWO_PI)
+        def check_block(s, steps):
+            """The divergence and travel checks of the slot's last ``steps`` steps; returns their x1."""
             index = rows(s, steps)
             x1, stroke = logs[0][index, s], logs[1][index, s]
             for name, signal in (("deck displacement x1", x1), ("stroke x_d", stroke)):
@@ -445,6 +476,55 @@ class _Engine:
             block_start = block_starts[s][-1]
             check_travel(lambda k: block_start + k * h, stroke, slot_job[s].tmd.travel,
                          f" at {request[s].frequency_hz:g} Hz")
+            return x1
+
+        def check_warnings(s):
+            b.get_data(s, scratch)
+            warned = [(mujoco.mjtWarning(i).name, w.number) for i, w in enumerate(scratch.warning) if w.number]
+            if warned:
+                raise SimulationError(f"MuJoCo warned in {slot_job[s]!r} at {request[s].frequency_hz:g} Hz: {warned}; "
+                                      "the simulation is unstable")
+
+        def deliver(s, outcome):
+            """Gives the slot's task the outcome of its request; starts its next request or task."""
+            try:
+                dwell_request = slot_task[s].send(outcome)
+            except StopIteration:
+                next_task(s)
+                return
+            start_dwell(s, dwell_request)
+
+        def end_run_block(s):
+            """A block of a fixed run (RecordTask): the phase is reduced only at the run's end, as TwinPlant.run."""
+            steps = int(block_steps[s])
+            check_block(s, steps)
+            remaining[s] -= steps
+            if remaining[s] > 0:
+                start_block(s)
+                return
+            phase[s] = math.fmod(phase[s], _TWO_PI)
+            check_warnings(s)
+            window = None
+            if request[s].keep_window:
+                count = int(request[s].fixed_steps)
+                index = rows(s, count)
+                window = {"time": run_start[s] + np.arange(count) * h, "deck_displacement": logs[0][index, s],
+                          "stroke": logs[1][index, s], "damper_force": logs[2][index, s],
+                          "disturbing_force": logs[3][index, s], "stroke_velocity": log_velocity[index, s],
+                          "law": copy.deepcopy(controller.slot_controller(s))}
+                if chain.real[s]:
+                    window.update(chain.record(s, index))
+            block_starts[s].clear()
+            deliver(s, _Outcome(None, None, window))
+
+        def end_block(s):
+            if request[s].fixed_steps is not None:
+                end_run_block(s)
+                return
+            steps = int(block_steps[s])
+            block = block_duration(request[s].frequency_hz, slot_job[s].criterion)
+            phase[s] = math.fmod(phase[s], _TWO_PI)
+            x1 = check_block(s, steps)
             dwell[s] += block
             amplitudes[s].append(_amplitude(x1))
             criterion = slot_job[s].criterion
@@ -452,11 +532,7 @@ class _Engine:
             if not done:
                 start_block(s)
                 return
-            b.get_data(s, scratch)
-            warned = [(mujoco.mjtWarning(i).name, w.number) for i, w in enumerate(scratch.warning) if w.number]
-            if warned:
-                raise SimulationError(f"MuJoCo warned in {slot_job[s]!r} at {request[s].frequency_hz:g} Hz: {warned}; "
-                                      "the simulation is unstable")
+            check_warnings(s)
             index = rows(s, steps * blocks)
             start_times = block_starts[s][-blocks:]
             window = {"time": np.concatenate([t0 + np.arange(steps) * h for t0 in start_times]),
@@ -470,13 +546,7 @@ class _Engine:
                 point = chain.measured_point(s, point, index, job)
             snapshot = (b.state[s].copy(), float(phase[s]), controller.snapshot(s), chain.snapshot(s))
             block_starts[s].clear()
-            outcome = _Outcome(point, snapshot, window if request[s].keep_window else None)
-            try:
-                dwell_request = slot_task[s].send(outcome)
-            except StopIteration:
-                next_task(s)
-                return
-            start_dwell(s, dwell_request)
+            deliver(s, _Outcome(point, snapshot, window if request[s].keep_window else None))
 
         # the ring must hold the longest evaluation window of any task (refinements stay inside the grid)
         length = 0
@@ -485,10 +555,14 @@ class _Engine:
             longest = max(int(round(block_duration(f, job.criterion) / h)) for f in grid)
             slowest = int(math.ceil(1.0 / (grid[0] * h)))  # one period more covers frequencies between grid points
             length = max(length, job.criterion.longest_window * (longest + slowest) + 1)
+        length = max(length, self.record_steps + 1)  # and the longest record of a RecordTask
         chain.length = length
+        remaining = np.zeros(n, dtype=np.int64)
+        run_start = np.zeros(n)
         for s in range(n):
             next_task(s)
         logs = [np.zeros((length, n)) for _ in range(4)]
+        log_velocity = np.zeros((length, n))
         chain.allocate_logs(length)
         log_x1, log_xd, log_force, log_disturbing = logs
         ids = None  # all slots; else the int32 ids of the active ones
@@ -504,13 +578,14 @@ class _Engine:
             if c.on:  # the real damper's slots: their sensors; the others' x_d, xdot_d copied
                 _sense(c.real, xd, vd, deck_q, c.acceleration, c.acceleration_part, c.fresh, c.sensor_rows, c.sensor_states, c.noise,
                        c.noise_row, c.damper_states, control_x, control_v, c.measured_force, c.log_x1, c.log_acceleration,
-                       row)
+                       c.log_measured_force, row)
             controller.estimate(control_x)
             _actuate(xd, vd, control_x, control_v, controller.viscous, controller.stiffness, controller.friction,
                      residual, half_oil, torque_per_force, damper_column, phase, half_dphase, feed_forward,
                      target_position, target_velocity, position_gain, velocity_gain, deck_q, arm_q, deck_v, arm_v,
-                     shaker_column, log_x1, log_xd, log_force, log_disturbing, row, c.real, c.tracking_rows,
-                     c.tracking_states, c.currents, c.coulomb_forces, c.measured_force, c.damper_rows, c.damper_states)
+                     shaker_column, log_x1, log_xd, log_force, log_disturbing, log_velocity, row, c.real,
+                     c.tracking_rows, c.tracking_states, c.currents, c.coulomb_forces, c.measured_force, c.damper_rows,
+                     c.damper_states, c.log_desired, c.log_clipped, c.log_command, c.log_current)
             failed = step_batch(ids, 1, _VEL)
             if failed:
                 b._check(ids, failed)
@@ -534,9 +609,9 @@ class _Engine:
 @njit(cache=True, error_model="numpy", nogil=True)
 def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residual, half_oil, torque_per_force,
              damper_column, phase, half_dphase, feed_forward, target_position, target_velocity, position_gain,
-             velocity_gain, deck_q, arm_q, deck_v, arm_v, shaker_column, log_x1, log_xd, log_force, log_disturbing, row,
-             real, tracking_rows, tracking_states, currents, coulomb_forces, measured_force, damper_rows,
-             damper_states):  # pragma: no cover - compiled
+             velocity_gain, deck_q, arm_q, deck_v, arm_v, shaker_column, log_x1, log_xd, log_force, log_disturbing,
+             log_velocity, row, real, tracking_rows, tracking_states, currents, coulomb_forces, measured_force,
+             damper_rows, damper_states, log_desired, log_clipped, log_command, log_current):  # pragma: no cover - compiled
     """One control tick of every slot, compiled (numba, no fast-math), each value with the operations of the
     scalar code in the same order:
 
@@ -548,7 +623,8 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
       -f L on the rotor, with the explicit half of a classical TMD's oil damper added (as TwinPlant);
     * the shaker's amplifier, twin.shaker (as TwinPlant.run): feed-forward at mid-step plus the centring loop
       on the armature's absolute position and velocity;
-    * the logs of row ``row``: x1, x_d, f_act and the force the deck receives.
+    * the logs of row ``row``: x1, x_d, f_act, the force the deck receives and xdot_d; with the real damper
+      f_des, f_clip, the current command and the coil current.
     """
     for i in range(xd.shape[0]):
         v = vd[i]
@@ -557,9 +633,13 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
         sign = 1.0 if cv > 0.0 else (-1.0 if cv < 0.0 else 0.0)
         command = (viscous[i] * cv + stiffness[i] * control_x[i]) + friction[i] * sign
         if real[i]:
-            current = tracking_tick(tracking_rows[i], tracking_states[i], currents, coulomb_forces, command, cv,
-                                    measured_force[i])[0]
+            current, clipped, _, _ = tracking_tick(tracking_rows[i], tracking_states[i], currents, coulomb_forces,
+                                                   command, cv, measured_force[i])
             force = mr_damper_tick(damper_rows[i], damper_states[i], current, x, v)
+            log_desired[row, i] = command
+            log_clipped[row, i] = clipped
+            log_command[row, i] = current
+            log_current[row, i] = damper_states[i, _COIL_CURRENT]
         else:
             force = ideal_damper_force(command, v, residual[i])
         damper_column[i] = torque_per_force[i] * (force + half_oil[i] * v)
@@ -572,11 +652,13 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
         log_xd[row, i] = x
         log_force[row, i] = force + (half_oil[i] + half_oil[i]) * v
         log_disturbing[row, i] = -drive
+        log_velocity[row, i] = v
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def _sense(real, xd, vd, deck_q, acceleration, acceleration_part, fresh, sensor_rows, sensor_states, noise, noise_row, damper_states,
-           control_x, control_v, measured_force, log_x1, log_acceleration, row):  # pragma: no cover - compiled
+           control_x, control_v, measured_force, log_x1, log_acceleration, log_measured_force,
+           row):  # pragma: no cover - compiled
     """The sensors of the real damper's slots at one tick (twin.sensors.sensors_tick, as TwinPlant with a
     SensorSuite): the laser, LVDT, load cell (the damper's force of the previous tick) and accelerometer
     (the shaker's acceleration of the previous step, ``acceleration`` + ``acceleration_part``: qacc of the deck
@@ -596,6 +678,7 @@ def _sense(real, xd, vd, deck_q, acceleration, acceleration_part, fresh, sensor_
             measured_force[i] = fm
             log_x1[row, i] = x1
             log_acceleration[row, i] = am
+            log_measured_force[row, i] = fm
         else:
             control_x[i] = xd[i]
             control_v[i] = vd[i]
@@ -660,7 +743,7 @@ class _RealChain:
             self.acceleration = (batch.bind("sensordata")[:, built.sensor_armature_acceleration] if on
                                  else np.zeros(n))
             self.acceleration_part = np.zeros(n)
-        self.log_x1 = self.log_acceleration = np.zeros((1, n))
+        self.allocate_logs(1)
         self.length = 1
 
     @staticmethod
@@ -674,9 +757,20 @@ class _RealChain:
             return mr_devices(SimulationSettings(), NoControl())
         return mr_devices(job.settings, make_controller(job))
 
+    _LOGS = ("log_x1", "log_acceleration", "log_measured_force", "log_desired", "log_clipped", "log_command",
+             "log_current")
+
     def allocate_logs(self, length: int) -> None:
-        if self.on:
-            self.log_x1, self.log_acceleration = np.zeros((length, self.n)), np.zeros((length, self.n))
+        for name in self._LOGS:
+            setattr(self, name, np.zeros((length if self.on else 1, self.n)))
+
+    def record(self, s: int, index) -> dict:
+        """The real damper's signals of slot s at the ring rows ``index`` (a RecordTask's record)."""
+        return {"desired_force": self.log_desired[index, s], "clipped_force": self.log_clipped[index, s],
+                "current_command": self.log_command[index, s], "coil_current": self.log_current[index, s],
+                "measured_damper_force": self.log_measured_force[index, s],
+                "measured_deck_displacement": self.log_x1[index, s],
+                "measured_shaker_acceleration": self.log_acceleration[index, s]}
 
     def assign(self, s: int, job) -> None:
         """Slot s starts the job from rest (its devices reset), or runs the ideal damper."""
@@ -743,11 +837,12 @@ def _label(job) -> str:
 def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int = 2, segments: int | None = None,
               progress: bool = True, statistics: dict | None = None) -> list[FrfResult]:
     """Runs the stepped-sine FRFs of ``jobs`` (FrfJob, all with the same SimulationSettings and rotor model) and the
-    single steady states ``extra_tasks`` (BatchTask) in one batch; returns the FrfResults in job order.
+    single steady states and fixed runs ``extra_tasks`` (BatchTask, RecordTask) in one batch; returns the
+    FrfResults in job order.
 
     Args:
       jobs: FrfJobs the engine supports (:func:`supports`).
-      extra_tasks: BatchTasks, filled in place (``task.outcome``).
+      extra_tasks: BatchTasks and RecordTasks, filled in place (``task.outcome``).
       slots: simulations stepped together (at most; fewer when there are fewer tasks).
       nthread: threads of the batch (the machine's cores).
       segments: contiguous segments each curve is split into (each starts from rest); default: enough
@@ -815,8 +910,16 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
             if curve.job.damper == "mr":
                 longest[id(generator)] = (stop - start) * curve.job.criterion.max_dwell
             curve.pending += 1
+    record_steps = 0
     for task in extra_tasks:
-        tasks.append((task.job, _single(task)))
+        if isinstance(task, RecordTask):  # runs of fixed durations, long: with the longest chains
+            timestep = task.job.settings.timestep
+            generator = _record(task, timestep)
+            longest[id(generator)] = sum(duration for _, _, duration, _ in task.runs)
+            record_steps = max([record_steps] + [int(round(d / timestep)) for _, _, d, keep in task.runs if keep])
+        else:
+            generator = _single(task)
+        tasks.append((task.job, generator))
     # The slowest first: semi-active curves dwell longest. Within each kind, a curve's points from its highest
     # predicted amplitude down: the refinement rounds of the maxima wait for the points around them and are
     # sequential (each as long as its slowest point), so those points go first and the rounds then run beside
@@ -833,6 +936,7 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
     bars = _progress_bars(curves) if progress else []
     try:
         engine = _Engine(every[0].settings, slots, nthread)
+        engine.record_steps = record_steps
         engine.run(tasks)
         if statistics is not None:
             statistics.update(ticks=engine.ticks, slot_steps=engine.slot_steps,

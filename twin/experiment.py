@@ -336,20 +336,49 @@ def _curve(job):
     return run_frf(job), time.perf_counter() - start
 
 
-def _batch_curves(jobs: dict, study_jobs: dict, run: ExperimentRun):
-    """Every FRF curve (``jobs``) and the Fw study's curves ({bridge: {(scale, law): job}}) in one run of the
-    batch engine (twin.batch) on ``run.workers`` threads. Returns ({key: (FrfResult, wall)}, {bridge:
-    {(scale, law): FrfResult}}); a curve's wall time is not its own there (the curves share the batch): NaN."""
-    from twin.batch import run_batch
+def _batch_experiment(jobs: dict, study_jobs: dict, run: ExperimentRun):
+    """Every FRF curve (``jobs``), the Fw study's curves ({bridge: {(scale, law): job}}), the force tracking
+    cases and the transients in one run of the batch engine (twin.batch) on ``run.workers`` threads, the
+    tracking cases and transients as RecordTasks (the same records as :func:`tracking_case` and
+    :func:`transient_run` on TwinPlant). Returns ({key: (FrfResult, wall)}, {bridge: {(scale, law):
+    FrfResult}}, the tracking cases, the transients); a curve's wall time is not its own there (the curves
+    share the batch): NaN."""
+    from types import SimpleNamespace
+
+    from twin.batch import RecordTask, run_batch
 
     study_list = [(bridge, key, job) for bridge, group in study_jobs.items() for key, job in group.items()]
     every = list(jobs.values()) + [job for _, _, job in study_list]
-    results = run_batch(every, nthread=run.workers, progress=False)
+    cases = []
+    for figure, bridge, frequency, laws in TRACKING_CASES:
+        for law in laws:
+            tasks = {}
+            for damper in DAMPERS:
+                job = _tracking_job(bridge, law, run, damper)
+                tasks[damper] = RecordTask(job, tracking_runs(job, frequency, run))
+            cases.append((figure, bridge, frequency, law, tasks))
+    transient_tasks = {}
+    for law in ("C1", "C2"):
+        job = _tracking_job("nominal", law, run, "mr")
+        transient_tasks[law] = RecordTask(job, transient_runs(job))
+    records = [task for *_, tasks in cases for task in tasks.values()] + list(transient_tasks.values())
+    results = run_batch(every, records, nthread=run.workers, progress=False)
     curves = {key: (result, math.nan) for key, result in zip(jobs, results)}
     studies = {}
     for (bridge, key, _), result in zip(study_list, results[len(jobs):]):
         studies.setdefault(bridge, {})[key] = result
-    return curves, studies
+    tracking = []
+    for figure, bridge, frequency, law, tasks in cases:
+        out = {"figure": figure, "bridge": bridge, "frequency_hz": frequency, "law": law}
+        for damper, task in tasks.items():
+            window = task.outcome[-1]
+            _tracking_numbers(out, damper, frequency, SimpleNamespace(**window), window["law"])
+        tracking.append(out)
+    transients = {}
+    for law, task in transient_tasks.items():
+        transients[law] = _transient_summary(law, task.job, [(SimpleNamespace(**w), getattr(w["law"], "estimated_frequency", math.nan))
+                                                             for w in task.outcome])
+    return curves, studies, tracking, transients
 
 
 def _tracking_job(bridge: str, law: str, run: ExperimentRun, damper: str):
@@ -369,8 +398,6 @@ def tracking_case(bridge: str, frequency: float, law: str, run: ExperimentRun) -
     (rms, FTE(a), FTE(b); against f_clip and against the ideal damper (8) with F0 = 2 N), the equivalent
     stiffness (17) of the actual and of the desired loop, and the same case with the ideal damper.
     """
-    from controllers.closed_forms import loop_equivalent_damping, loop_equivalent_stiffness
-    from controllers.force_tracking import tracking_errors
     from twin.jobs import make_plant
 
     out = {"bridge": bridge, "frequency_hz": frequency, "law": law}
@@ -378,33 +405,47 @@ def tracking_case(bridge: str, frequency: float, law: str, run: ExperimentRun) -
         job = _tracking_job(bridge, law, run, damper)
         plant = make_plant(job)
         plant.reset()
-        plant.run(frequency, job.force_amplitude, run.settle_time)
-        cycles = max(2, round(2.0 * frequency))
-        rec = plant.run(frequency, job.force_amplitude, cycles / frequency)
-        omega = 2 * math.pi * frequency
-        stroke, force = rec.stroke, rec.damper_force
-        law_state = plant.controller
-        numbers = {
-            "stroke_amplitude_m": float(np.max(np.abs(stroke))),
-            "deck_amplitude_m": float(math.sqrt(2 * np.mean(rec.deck_displacement**2))),
-            "peak_force_n": float(np.max(np.abs(force))),
-            "desired_stiffness_n_per_m": float(getattr(law_state, "desired_stiffness", math.nan)),
-            "applied_stiffness_n_per_m": float(getattr(law_state, "applied_stiffness", math.nan)),
-            "equivalent_stiffness_n_per_m": loop_equivalent_stiffness(stroke, force),
-            "equivalent_damping_n_s_per_m": loop_equivalent_damping(stroke, force, omega),
-        }
-        if damper == "mr":
-            numbers["desired_loop_equivalent_stiffness_n_per_m"] = loop_equivalent_stiffness(stroke, rec.clipped_force)
-            numbers["errors_vs_clipped"] = tracking_errors(rec.clipped_force, force, rec.stroke_velocity)
-            numbers["errors_vs_ideal_damper"] = tracking_errors(rec.clipped_force, force, rec.stroke_velocity,
-                                                               TRACKING_RESIDUAL_FORCE)
-            numbers["current_range_a"] = [float(rec.coil_current.min()), float(rec.coil_current.max())]
-            out["record"] = {"time": rec.time - rec.time[0], "stroke": stroke, "desired_force": rec.desired_force,
-                             "clipped_force": rec.clipped_force, "damper_force": force,
-                             "measured_damper_force": rec.measured_damper_force,
-                             "current_command": rec.current_command, "coil_current": rec.coil_current}
-        out[damper] = numbers
+        rec = [plant.run(f, fw, duration) for f, fw, duration, _ in tracking_runs(job, frequency, run)][-1]
+        _tracking_numbers(out, damper, frequency, rec, plant.controller)
     return out
+
+
+def tracking_runs(job, frequency: float, run: ExperimentRun) -> list:
+    """The runs of a force tracking case, (frequency [Hz], Fw [N], duration [s], recorded): ``settle_time``
+    from rest, then the recorded whole cycles (about 2 s)."""
+    cycles = max(2, round(2.0 * frequency))
+    return [(frequency, job.force_amplitude, run.settle_time, False), (frequency, job.force_amplitude, cycles / frequency, True)]
+
+
+def _tracking_numbers(out: dict, damper: str, frequency: float, rec, law_state) -> None:
+    """Puts a force tracking case's numbers for ``damper`` (and, for the real one, its record) into ``out``;
+    ``rec`` has the record's signals as attributes (a MeasuredRecord, or a batch record), ``law_state`` the
+    force law's state at its end."""
+    from controllers.closed_forms import loop_equivalent_damping, loop_equivalent_stiffness
+    from controllers.force_tracking import tracking_errors
+
+    omega = 2 * math.pi * frequency
+    stroke, force = rec.stroke, rec.damper_force
+    numbers = {
+        "stroke_amplitude_m": float(np.max(np.abs(stroke))),
+        "deck_amplitude_m": float(math.sqrt(2 * np.mean(rec.deck_displacement**2))),
+        "peak_force_n": float(np.max(np.abs(force))),
+        "desired_stiffness_n_per_m": float(getattr(law_state, "desired_stiffness", math.nan)),
+        "applied_stiffness_n_per_m": float(getattr(law_state, "applied_stiffness", math.nan)),
+        "equivalent_stiffness_n_per_m": loop_equivalent_stiffness(stroke, force),
+        "equivalent_damping_n_s_per_m": loop_equivalent_damping(stroke, force, omega),
+    }
+    if damper == "mr":
+        numbers["desired_loop_equivalent_stiffness_n_per_m"] = loop_equivalent_stiffness(stroke, rec.clipped_force)
+        numbers["errors_vs_clipped"] = tracking_errors(rec.clipped_force, force, rec.stroke_velocity)
+        numbers["errors_vs_ideal_damper"] = tracking_errors(rec.clipped_force, force, rec.stroke_velocity,
+                                                           TRACKING_RESIDUAL_FORCE)
+        numbers["current_range_a"] = [float(rec.coil_current.min()), float(rec.coil_current.max())]
+        out["record"] = {"time": rec.time - rec.time[0], "stroke": stroke, "desired_force": rec.desired_force,
+                         "clipped_force": rec.clipped_force, "damper_force": force,
+                         "measured_damper_force": rec.measured_damper_force,
+                         "current_command": rec.current_command, "coil_current": rec.coil_current}
+    out[damper] = numbers
 
 
 #: The transient: (frequency [Hz], Fw scale, duration [s]) steps, as when the stepped-sine tests move on.
@@ -422,17 +463,34 @@ def transient_run(law: str, run: ExperimentRun) -> dict:
     job = _tracking_job("nominal", law, run, "mr")
     plant = make_plant(job)
     plant.reset()
+    records = []
+    for frequency, fw, duration, _ in transient_runs(job):
+        records.append((plant.run(frequency, fw, duration),
+                        getattr(plant.controller, "estimated_frequency", math.nan)))
+    return _transient_summary(law, job, records)
+
+
+def transient_runs(job) -> list:
+    """The transient's runs, (frequency [Hz], Fw [N], 2 s, recorded), TRANSIENT_STEPS cut into 2 s records."""
+    return [(frequency, scale * job.force_amplitude, 2.0, True) for frequency, scale, duration in TRANSIENT_STEPS
+            for _ in range(int(duration / 2.0))]
+
+
+def _transient_summary(law: str, job, records) -> dict:
+    """:func:`transient_run`'s result from the records of :func:`transient_runs`, each with the force law's
+    estimated omega [rad/s] at its end."""
     signals = {k: [] for k in ("time", "deck_displacement", "stroke", "excitation_hz", "estimated_hz", "coil_current")}
     steps = []
+    runs = iter(records)
     for frequency, scale, duration in TRANSIENT_STEPS:
         amplitudes = []
         for _ in range(int(duration / 2.0)):
-            rec = plant.run(frequency, scale * job.force_amplitude, 2.0)
+            rec, omega = next(runs)
             amplitudes.append(float(math.sqrt(2 * np.mean(rec.deck_displacement**2))))
             for name, values in (("time", rec.time), ("deck_displacement", rec.deck_displacement),
                                  ("stroke", rec.stroke), ("coil_current", rec.coil_current)):
                 signals[name].extend(values[::10].tolist())
-            estimated = getattr(plant.controller, "estimated_frequency", math.nan) / (2 * math.pi)
+            estimated = omega / (2 * math.pi)
             signals["excitation_hz"].extend([frequency] * len(rec.time[::10]))
             signals["estimated_hz"].extend([estimated] * len(rec.time[::10]))
         steps.append({"frequency_hz": frequency, "force_amplitude_n": scale * job.force_amplitude,
@@ -597,7 +655,6 @@ def claims_markdown(summary: dict) -> str:
 def run_experiment(out, run: ExperimentRun, verbose: bool = True) -> dict:
     """Runs every curve, tracking case and transient, writes figures, CSVs, summary.json and claims.md."""
     import time
-    from twin.processes import worker_pool
     from pathlib import Path
 
     from twin.frf import CSV_COLUMNS
@@ -609,17 +666,10 @@ def run_experiment(out, run: ExperimentRun, verbose: bool = True) -> dict:
     jobs = curve_jobs(run)
     study_jobs = {} if run.quick else {bridge: force_study_jobs(bridge, scales, run, fmin=low, fmax=high)
                                        for bridge, (low, high, scales) in FORCE_STUDY.items()}
-    with worker_pool(run.workers) as pool:
-        # the force tracking cases and the transients (records of fixed durations) run on TwinPlant in the
-        # pool, beside the batch engine, which runs every FRF curve and the Fw study together
-        transient_futures = {law: pool.submit(transient_run, law, run) for law in ("C1", "C2")}
-        tracking_futures = [(figure, pool.submit(tracking_case, bridge, f, law, run))
-                            for figure, bridge, f, laws in TRACKING_CASES for law in laws]
-        curves, studies = _batch_curves(jobs, study_jobs, run)
-        study = {f"{bridge} {scale:g}": force_study_summary(study_jobs[bridge], studies[bridge], run)[scale]
-                 for bridge, (_, _, scales) in FORCE_STUDY.items() if bridge in studies for scale in scales}
-        tracking = [{"figure": figure} | future.result() for figure, future in tracking_futures]
-        transients = {law: future.result() for law, future in transient_futures.items()}
+    # one run of the batch engine: every FRF curve, the Fw study, the force tracking cases and the transients
+    curves, studies, tracking, transients = _batch_experiment(jobs, study_jobs, run)
+    study = {f"{bridge} {scale:g}": force_study_summary(study_jobs[bridge], studies[bridge], run)[scale]
+             for bridge, (_, _, scales) in FORCE_STUDY.items() if bridge in studies for scale in scales}
     wall = time.perf_counter() - start
     summary = summarize(run, jobs, curves, tracking, transients, wall)
     summary["force_study"] = study
