@@ -280,12 +280,15 @@ class ExperimentRun:
     def criterion_for(self, law: str):
         """Returns the steady-state criterion of a curve. Quick: 5-10 s per point for C1/C2, and up to
         30 s for the passive TMD, whose sharp peak on a detuned bridge (lightly damped) is still growing
-        after 10 s; full: up to 60 s (semi-active) and 300 s (passive), as ``twin frf``."""
+        after 10 s; full: up to 60 s (semi-active, which also take a stationary modulated amplitude as
+        steady, twin.frf.block_verdict) and 300 s (passive), as ``twin frf``'s defaults (twin.jobs.FrfJob)."""
         from twin.frf import SteadyStateCriterion
 
         if self.quick:
             return SteadyStateCriterion(min_dwell=5.0, max_dwell=30.0 if law == "passive" else 10.0)
-        return SteadyStateCriterion(max_dwell=300.0 if law == "passive" else 60.0)
+        if law == "passive":
+            return SteadyStateCriterion(max_dwell=300.0)
+        return SteadyStateCriterion(max_dwell=60.0, stationary_blocks=5)
 
     @property
     def settle_time(self) -> float:
