@@ -19,13 +19,11 @@ from __future__ import annotations
 import functools
 import importlib
 
-from twin.env.direct import OBSERVATION_UNITS, PLANTS, HeldCommand, MrStmdEnv, make
+from twin.env.direct import OBSERVATION_UNITS, PLANTS, TASKS, HeldCommand, MrStmdEnv, make
 
 __all__ = ["TASKS", "load", "loader", "make", "HeldCommand", "MrStmdEnv", "OBSERVATION_UNITS", "PLANTS", "policies", "tasks",
            "physics"]
 
-#: The task names of :func:`load` (:mod:`twin.env.tasks`).
-TASKS = ("harmonic", "detuned", "drifting", "real_damper", "wolgograd")
 
 
 def load(task_name: str, *, seed=None, **task_kwargs):

@@ -88,7 +88,10 @@ from twin.plant.parameters import (ParameterError, ShakerParameters, SimulationS
                                    require_excitation_frequency, require_finite, require_residual_force,
                                    default_force_amplitude, default_settings, default_shaker, default_tmd)
 
-__all__ = ["HeldCommand", "MrStmdEnv", "make", "OBSERVATION_UNITS", "PLANTS"]
+__all__ = ["HeldCommand", "MrStmdEnv", "make", "OBSERVATION_UNITS", "PLANTS", "TASKS", "action_command"]
+
+#: The task names of :func:`twin.env.load` (:mod:`twin.env.tasks`), here so that naming them loads no dm_control.
+TASKS = ("harmonic", "detuned", "drifting", "real_damper", "wolgograd")
 
 PLANTS = ("twin", "modal")
 

@@ -82,8 +82,7 @@ from dm_env import specs
 
 from controllers.measurements import Measurements
 from twin.plant.dampers import IdealDamper
-from twin.env import TASKS
-from twin.env.direct import OBSERVATION_UNITS, HeldCommand, action_command
+from twin.env.direct import OBSERVATION_UNITS, TASKS, HeldCommand, action_command
 from twin.env.physics import TwinPhysics
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, WOLGOGRAD_BRIDGE, WOLGOGRAD_FORCE_AMPLITUDE,
                              WOLGOGRAD_SETTINGS, WOLGOGRAD_SHAKER, WOLGOGRAD_TIME_SCALE, WOLGOGRAD_TMD, BridgeParameters,
