@@ -32,7 +32,7 @@ until the response is steady, in one of two senses (:func:`block_verdict`):
   depth) x (period) / (pi x window); two adjacent windows agreeing within the tolerance bound what is
   left of it. The rms also converges faster than the envelope: a decaying transient of relative size
   a adds only about a^2 / 4 to it. benchmarks/steady_state_study.py compares the amplitudes this
-  reports with the rms over the last 250 s of 300-s dwells (docs/readme/speed.md: within about 1e-3).
+  reports with the rms over the last 250 s of 300-s dwells (docs/speed.md: within about 1e-3).
   Only the semi-active laws use this verdict (``stationary_blocks`` > 0, set by twin.engine.jobs).
 
 A point that is neither by ``max_dwell`` is flagged ``steady = False`` and evaluated over its last 5 s.

@@ -67,7 +67,7 @@ seed gives the identical sequence of episodes.
 
 Speed: ``TwinPlant.run`` has a fixed cost per call (record allocation, index look-ups, checks) on top
 of the few microseconds per physics step, so one tick per env step is several times slower than the
-plant's own loop; see ``benchmarks/bench_env.py`` and docs/readme/env_sweep.md for the measured numbers. Use
+plant's own loop; see ``benchmarks/bench_env.py`` and docs/env_and_sweeps.md for the measured numbers. Use
 ``control_decimation`` (e.g. 10: the agent acts at 100 Hz, about 30 actions per period at 3 Hz) to
 amortise it.
 """

@@ -628,7 +628,7 @@ def as_dict(*parameter_sets) -> dict:
 # Published (research/literature.md §1): the deck vibrated at 0.45 Hz with amplitudes up to 40 cm (May
 # 2010, before the retrofit); 12 MR-STMDs of 5.2 t each were installed in 2011 on the three over-water spans.
 # Not published: the modal mass and damping of the mode, the distribution of the units, their springs,
-# dampers, strokes and geometry. ASSUMPTIONS, stated here and in docs/readme/scenarios.md:
+# dampers, strokes and geometry. ASSUMPTIONS, stated here and in docs/scenarios.md:
 #  * the 12 units act as ONE equivalent MR-STMD at the anti-node: identical units tuned to one mode and
 #    driven by the same law move in phase, so their modal masses, stiffnesses, damper forces add; an
 #    equivalent mass of 12 x 5.2 t = 62.4 t assumes every unit sits near an anti-node (mode shape 1).
