@@ -94,3 +94,18 @@ def test_peaks_first_and_early_refinement_change_no_number():
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=0, equal_nan=True)
     assert 3.15 < result.peaks[0].frequency_hz < 3.2 and result.peaks[0].amplitude_ratio >= result.maximum.amplitude_ratio
     assert statistics["ticks"] > 0 and statistics["slots"] == 2
+
+
+def test_the_batch_engine_reads_the_divergence_limit_of_the_settings():
+    """A point whose predicted steady state (Fw = 1 MN on the prototype: x1 about 14 m) exceeds the settings'
+    divergence limit ends the batch with the one divergence check of every plant (twin.plant.record); with the
+    limit raised it is the MR-STMD's travel that ends it instead."""
+    from twin.plant.record import SimulationError
+
+    job = FrfJob(force_amplitude=1e6, fmin=3.0, fmax=3.4, df=0.05, refined_peaks=0)
+    with pytest.raises(SimulationError, match=r"^the run diverged at 3 Hz at t = \d+\.\d{3} s: \|deck displacement x1\| "
+                                              r"= .* m exceeds 1 m$"):
+        run_batch([job], progress=False)
+    raised = replace(job, settings=replace(job.settings, divergence_limit=100.0))
+    with pytest.raises(SimulationError, match="left its travel"):
+        run_batch([raised], progress=False)

@@ -60,7 +60,7 @@ from twin.plant.parameters import PASSIVE_CONTROLLERS, ParameterError, Simulatio
 from twin.engine.processes import worker_pool
 from twin.plant.sensors import noise_block, sensors_tick
 from twin.plant.shaker import amplifier_drive, harmonic_terms
-from twin.plant.record import SimulationError, check_travel
+from twin.plant.record import SimulationError, check_divergence, check_travel
 from twin.engine.simulation import record_mujoco_warnings
 from twin.plant.steady_start import predict_steady_state
 from twin.engine.factory import make_controller
@@ -436,12 +436,9 @@ class _Engine:
             """The divergence and travel checks of the slot's last ``steps`` steps; returns their x1."""
             index = rows(s, steps)
             x1, stroke = logs[0][index, s], logs[1][index, s]
-            for name, signal in (("deck displacement x1", x1), ("stroke x_d", stroke)):
-                limit = slot_job[s].settings.divergence_limit
-                if not np.all(np.abs(signal) <= limit):
-                    raise SimulationError(f"{slot_job[s]!r} diverged at {request[s].frequency_hz:g} Hz: |{name}| "
-                                          f"exceeds {limit:g} m")
             block_start = block_starts[s][-1]
+            check_divergence(lambda k: block_start + k * h, {"deck displacement x1": x1, "stroke x_d": stroke},
+                             slot_job[s].settings.divergence_limit, f" at {request[s].frequency_hz:g} Hz")
             check_travel(lambda k: block_start + k * h, stroke, slot_job[s].tmd.travel,
                          f" at {request[s].frequency_hz:g} Hz")
             return x1
