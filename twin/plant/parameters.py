@@ -31,7 +31,7 @@ __all__ = [
     "resolve_bridge",
     "is_empa_bridge",
     "BRIDGE_FILE_KEYS",
-    "den_hartog_damping",
+    "den_hartog_damping", "den_hartog_tuning",
     "default_frequency_range",
     "excitation_frequency_range",
     "require_excitation_frequency",
@@ -499,9 +499,15 @@ def den_hartog_damping(tmd: TmdParameters, design_bridge: BridgeParameters | Non
     heavier bridges (it is not retuned; that is what the semi-active control adds).
     """
     bridge = design_bridge or BRIDGE_PRESETS["nominal"]
-    mass_ratio = tmd.moving_mass / bridge.modal_mass
-    zeta2 = math.sqrt(3 * mass_ratio / (8 * (1 + mass_ratio) ** 3))
+    _, zeta2 = den_hartog_tuning(tmd.moving_mass / bridge.modal_mass)
     return 2 * zeta2 * tmd.moving_mass * bridge.angular_frequency
+
+
+def den_hartog_tuning(mass_ratio: float) -> tuple[float, float]:
+    """Returns Den Hartog's optimum for an undamped structure under a harmonic force (*Mechanical Vibrations*,
+    1956; SPEC §1): the frequency ratio f2 / f1 = 1 / (1 + mu) and the damping ratio
+    zeta2 = sqrt(3 mu / (8 (1 + mu)^3)), zeta2 = c2 / (2 m2 omega1), for the mass ratio mu = m2 / m1."""
+    return 1.0 / (1.0 + mass_ratio), math.sqrt(3 * mass_ratio / (8 * (1 + mass_ratio) ** 3))
 
 
 @dataclass(frozen=True)
@@ -726,12 +732,23 @@ def default_shaker(bridge: BridgeParameters) -> ShakerParameters:
 
 def default_settings(bridge: BridgeParameters, tmd: TmdParameters | None = None) -> SimulationSettings:
     """Returns the numerical settings of a bridge: the wolgograd preset's (divergence limit 9.1 m), else the
-    defaults, with the divergence limit raised to 10 x the TMD's travel where that is larger than 1 m."""
+    defaults, with the divergence limit raised to 10 x the TMD's travel where that is larger than 1 m.
+
+    A bridge of one's own faster than the nominal span gets a physics step and control period shorter in the
+    ratio of the frequencies, so that it is resolved with the nominal span's 318 steps per period: at 1 ms an
+    8 Hz bridge has 125, and the twin's passive FRF then deviates from the exact closed form by up to 0.53 %
+    (found by tests/test_design.py) instead of the nominal span's 0.3 % (twin validate)."""
     if FULL_SCALE_BRIDGES.get(bridge.name) == bridge:
         return WOLGOGRAD_SETTINGS
     settings = SimulationSettings()
-    if tmd is not None and 10 * tmd.travel > settings.divergence_limit and not is_empa_bridge(bridge):
-        return SimulationSettings(divergence_limit=min(round(10 * tmd.travel, 1), 1e3))
+    if is_empa_bridge(bridge):
+        return settings
+    nominal_frequency = BRIDGE_PRESETS["nominal"].natural_frequency
+    if bridge.natural_frequency > nominal_frequency:
+        step = settings.timestep * nominal_frequency / bridge.natural_frequency
+        settings = replace(settings, timestep=step, control_period=step)
+    if tmd is not None and 10 * tmd.travel > settings.divergence_limit:
+        settings = replace(settings, divergence_limit=min(round(10 * tmd.travel, 1), 1e3))
     return settings
 
 

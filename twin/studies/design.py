@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from twin.plant.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, BridgeParameters,
-                                   ParameterError, TmdParameters, require_finite, resolve_bridge,
+                                   ParameterError, TmdParameters, den_hartog_tuning, require_finite, resolve_bridge,
                                    den_hartog_damping)
 
 from twin.plant.design_file import design_toml
@@ -95,12 +95,6 @@ def passive_maximum(bridge: BridgeParameters, moving_mass: float, spring_stiffne
                 "acceleration": lambda: omega**2 * np.abs(deck)}[quantity]()
 
     return _maximum(value, *_band(bridge))
-
-
-def den_hartog_tuning(mass_ratio: float) -> tuple[float, float]:
-    """Returns Den Hartog's (frequency ratio f2 / f1 = 1 / (1 + mu), damping ratio zeta2 =
-    sqrt(3 mu / (8 (1 + mu)^3))), zeta2 = c2 / (2 m2 omega1)."""
-    return 1.0 / (1.0 + mass_ratio), math.sqrt(3 * mass_ratio / (8 * (1 + mass_ratio) ** 3))
 
 
 def optimum_for_damped_structure(bridge: BridgeParameters, mass_ratio: float) -> dict:
