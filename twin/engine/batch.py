@@ -53,6 +53,7 @@ from controllers.vectorised import VectorisedController
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
                                       interior_maxima, rounds, window_point)
 from twin.plant.dampers import ideal_damper_force
+from twin.plant.laws import law_label
 from twin.plant.model import build_model, set_steady_state
 from twin.plant.mr_damper import STATE_COLUMNS as _DAMPER_STATE
 from twin.plant.mr_damper import mr_damper_tick
@@ -782,12 +783,9 @@ class _RealChain:
 
 
 def _label(job) -> str:
-    if job.controller in ("none", *PASSIVE_CONTROLLERS):
-        name = {"none": "locked", "passive": f"passive {job.damping_gain:g} c2",
-                "passive_emulated": f"emulated passive {job.damping_gain:g} c2"}[job.controller]
-    else:
-        name = f"{job.controller} beta={job.damping_gain:g} F0={job.residual_force:g}"
-    return f"{name} Fw={job.force_amplitude:g}"
+    """The curve's name in the progress bars: the law as figures name it, with F0 and Fw (a batch mixes them)."""
+    return f"{law_label(job.controller, job.damping_gain, job.classical)}, F0 {job.residual_force:g} N, " \
+           f"Fw {job.force_amplitude:g} N"
 
 
 def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int = 2, segments: int | None = None,

@@ -8,7 +8,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from controllers import c1, c2, c3
-from twin.plant import modal
+from twin.plant import laws, modal
 from twin.plant.dampers import DAMPER_MODELS
 from twin.engine.stepped_sine import (STARTS, interior_maxima, FrfResult, SteadyStateCriterion, frequency_grid, predicted_point,
                       refine_maximum, steady_state_point)
@@ -332,17 +332,10 @@ def closed_form_references(job: FrfJob, frequencies: np.ndarray):
 
 def bridges_label(job: FrfJob) -> str:
     """Returns 'BRIDGE bridge (f1 = ... Hz), designed for DESIGN (f1 = ... Hz)' (the design's part only
-    when it differs from the bridge simulated, then marked as a detuning)."""
-    bridge, design = job.bridge_parameters, job.design_bridge_parameters
-    text = f"{bridge.name} bridge (f1 = {bridge.natural_frequency:.4g} Hz)"
-    if design.same_mode(bridge):
-        return text + ", designed for it"
-    return text + f", designed for {design.name} (f1 = {design.natural_frequency:.4g} Hz)"
+    when it differs from the bridge simulated, then marked as a detuning; :func:`twin.plant.laws.bridges_label`)."""
+    return laws.bridges_label(job.bridge_parameters, job.design_bridge_parameters)
 
 
 def controller_label(job: FrfJob) -> str:
-    """Returns the controller as the figure and the console name it."""
-    passive = "classical" if job.classical else "emulated"
-    return {"none": "MR-STMD locked", "passive": f"passive TMD {job.damping_gain:g} c2 ({passive})",
-            "passive_emulated": f"passive TMD {job.damping_gain:g} c2 (emulated)"}.get(
-        job.controller, f"{job.controller}, damping gain {job.damping_gain:g}")
+    """Returns the controller as the figure and the console name it (:func:`twin.plant.laws.law_label`)."""
+    return laws.law_label(job.controller, job.damping_gain, job.classical)

@@ -12,7 +12,7 @@ from __future__ import annotations
 from controllers import NoControl, PassiveViscous, c1, c2, c3
 from twin.plant.parameters import PASSIVE_CONTROLLERS, BridgeParameters, TmdParameters, den_hartog_damping
 
-__all__ = ["SEMI_ACTIVE_LAWS", "design_controller"]
+__all__ = ["SEMI_ACTIVE_LAWS", "design_controller", "law_label", "bridges_label"]
 
 #: The semi-active laws of the paper by name.
 SEMI_ACTIVE_LAWS = {"C1": c1, "C2": c2, "C3": c3}
@@ -44,3 +44,23 @@ def design_controller(name: str, *, damping_gain: float, design_bridge: BridgePa
         bridge_angular_frequency=design_bridge.angular_frequency, tmd_mass=tmd.moving_mass,
         spring_stiffness=tmd.spring_stiffness, residual_force=residual_force, sample_period=control_period,
         frequency_source=frequency_source, **options)
+
+
+def law_label(name: str, damping_gain: float, classical: bool) -> str:
+    """Returns what a run's controller is, as figures, reports and the console name it: 'MR-STMD locked',
+    'passive TMD 1 c2 (classical)', 'passive TMD 0.7 c2 (emulated)', 'C2, damping gain 0.7', ..."""
+    if name == "none":
+        return "MR-STMD locked"
+    if name in PASSIVE_CONTROLLERS:
+        kind = "classical" if classical and name == "passive" else "emulated"
+        return f"passive TMD {damping_gain:g} c2 ({kind})"
+    return f"{name}, damping gain {damping_gain:g}"
+
+
+def bridges_label(bridge: BridgeParameters, design_bridge: BridgeParameters, added_mass: bool = False) -> str:
+    """Returns 'BRIDGE bridge (f1 = ... Hz), designed for it' or '..., designed for DESIGN (f1 = ... Hz)' (a
+    detuning), with ', added mass' inside the bracket for a bridge with a mass schedule."""
+    text = f"{bridge.name} bridge (f1 = {bridge.natural_frequency:.4g} Hz{', added mass' if added_mass else ''})"
+    if design_bridge.same_mode(bridge):
+        return text + ", designed for it"
+    return text + f", designed for {design_bridge.name} (f1 = {design_bridge.natural_frequency:.4g} Hz)"

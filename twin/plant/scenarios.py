@@ -57,7 +57,7 @@ from twin.plant.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, is_classica
                              SimulationSettings, bridge_from_values, read_bridge_file, require_mass_ratio,
                              require_prototype_damper,
                              den_hartog_damping, require_file_name, require_finite, require_residual_force)
-from twin.plant.laws import design_controller
+from twin.plant.laws import bridges_label, design_controller, law_label
 from twin.plant.dampers import DAMPER_MODELS
 from twin.plant.sensors import SensorParameters, VELOCITY_ESTIMATORS, SensorSuite
 from twin.plant.parameters import default_settings as default_settings_of
@@ -400,22 +400,12 @@ class Scenario:
     @property
     def bridges_label(self) -> str:
         """Returns 'BRIDGE bridge (f1 = ... Hz), designed for it' or '..., designed for DESIGN (f1 = ... Hz)'."""
-        b, d = self.bridge, self.design_bridge
-        text = f"{b.name} bridge (f1 = {b.natural_frequency:.4g} Hz"
-        text += ", added mass)" if self.added_mass is not None else ")"
-        if self.designed_for_bridge:
-            return text + ", designed for it"
-        return text + f", designed for {d.name} (f1 = {d.natural_frequency:.4g} Hz)"
+        return bridges_label(self.bridge, self.design_bridge, added_mass=self.added_mass is not None)
 
     @property
     def controller_label(self) -> str:
         """Returns what ran: 'MR-STMD locked', 'passive TMD 1 c2 (classical)', 'C2, damping gain 0.7', ..."""
-        gain = self.controller_options.get("damping_gain", 1.0)
-        if self.controller == "none":
-            return "MR-STMD locked"
-        if self.controller in PASSIVE_CONTROLLERS:
-            return f"passive TMD {gain:g} c2 ({'classical' if self.classical else 'emulated'})"
-        return f"{self.controller}, damping gain {gain:g}"
+        return law_label(self.controller, self.controller_options.get("damping_gain", 1.0), self.classical)
 
     @property
     def title(self) -> str:
