@@ -1,8 +1,10 @@
 """Online estimators of the stroke frequency omega_w and the stroke amplitude X_d (SPEC §2).
 
 The controller runs at a fixed sample rate (1 kHz in the paper) and calls ``update(stroke)`` once
-per sample. Everything here works on plain Python floats: no numpy array is allocated per call,
-which keeps a call at about a microsecond inside the simulation loop.
+per sample. The per-sample arithmetic is written once, as two compiled kernels over a row of state
+(:func:`frequency_sample`, :func:`amplitude_sample`): an estimator object is the n = 1 case, holding its
+row, and :class:`controllers.vectorised.VectorisedController` runs the same kernels over the rows of n
+simulations, the objects' rows being views of its arrays. No array is allocated per call.
 
 * :class:`ZeroCrossingFrequencyEstimator`: omega_w from the times of the zero crossings of x_d,
   low-pass filtered (the paper's filter has about 5 s of delay).
@@ -22,11 +24,43 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+
 __all__ = [
     "ZeroCrossingFrequencyEstimator",
     "HalfCycleAmplitudeEstimator",
     "KnownFrequency",
+    "frequency_sample",
+    "amplitude_sample",
+    "FREQUENCY_STATE",
+    "AMPLITUDE_STATE",
 ]
+
+#: The state row of a frequency estimator (floats; NaN: not known yet): samples seen, the previous sample,
+#: the side of the band last left (+1, -1, 0 unknown), the interpolated time of the latest sign change [s],
+#: the last two confirmed crossing times [s], confirmed crossings, the raw and filtered omega_w [rad/s], and
+#: whether a raw estimate was formed (for ``seed_with_first_estimate``).
+FREQUENCY_STATE = ("samples", "previous", "side", "candidate", "last_crossing", "crossing_before", "crossings", "raw",
+                   "filtered", "seeded")
+#: Its parameter row: sample period [s], the filter's gain per sample, the band's half-width [m], and
+#: ``seed_with_first_estimate`` (1 or 0).
+FREQUENCY_PARAMETERS = ("sample_period", "gain", "hysteresis", "seed_with_first_estimate")
+#: The state row of an amplitude estimator: the previous sample (NaN before the first), the side of the band
+#: last left, the running peak |x_d| [m], the integrals of |x_d| and x_d^2 since the half cycle's start (in
+#: samples), whether it began at a known crossing, the two integrals up to the latest sign change, the
+#: estimate X_d [m] and the completed half cycles.
+AMPLITUDE_STATE = ("previous", "side", "peak", "area", "square", "started", "candidate_area", "candidate_square",
+                   "amplitude", "half_cycles")
+#: Its parameter row: the floor of X_d [m], the band's half-width [m], and the method (1 peak, 0 integral).
+AMPLITUDE_PARAMETERS = ("minimum_amplitude", "hysteresis", "peak_method")
+
+(_SAMPLES, _F_PREVIOUS, _F_SIDE, _CANDIDATE, _LAST_CROSSING, _CROSSING_BEFORE, _CROSSINGS, _RAW, _FILTERED,
+ _SEEDED) = range(len(FREQUENCY_STATE))
+_SAMPLE_PERIOD, _GAIN, _F_HYSTERESIS, _SEED_FIRST = range(len(FREQUENCY_PARAMETERS))
+(_A_PREVIOUS, _A_SIDE, _PEAK, _AREA, _SQUARE, _STARTED, _CANDIDATE_AREA, _CANDIDATE_SQUARE, _AMPLITUDE,
+ _HALF_CYCLES) = range(len(AMPLITUDE_STATE))
+_MINIMUM_AMPLITUDE, _A_HYSTERESIS, _PEAK_METHOD = range(len(AMPLITUDE_PARAMETERS))
 
 
 def _require(name: str, value, *, positive: bool = False) -> float:
@@ -68,6 +102,14 @@ class ZeroCrossingFrequencyEstimator:
         ``initial_frequency`` (faster start-up, but trusts the first, possibly transient,
         period). Default False.
 
+    Attributes
+    ----------
+    state : ndarray
+        The estimator's state row (:data:`FREQUENCY_STATE`), changed in place by every sample; a view
+        of a :class:`~controllers.vectorised.VectorisedController`'s arrays while it runs the estimator.
+    parameters : ndarray
+        Its parameter row (:data:`FREQUENCY_PARAMETERS`).
+
     Notes
     -----
     Never divides by zero: a raw estimate is only formed from two crossing times that differ,
@@ -75,8 +117,7 @@ class ZeroCrossingFrequencyEstimator:
     """
 
     __slots__ = ("sample_period", "initial_frequency", "filter_time_constant", "hysteresis",
-                 "seed_with_first_estimate", "_gain", "_count", "_previous", "_side", "_candidate",
-                 "_last_crossing", "_crossing_before", "_crossings", "_raw", "_filtered", "_seeded")
+                 "seed_with_first_estimate", "state", "parameters")
 
     def __init__(self, sample_period: float, initial_frequency: float, filter_time_constant: float = 5.0,
                  hysteresis: float = 1e-4, seed_with_first_estimate: bool = False):
@@ -87,76 +128,82 @@ class ZeroCrossingFrequencyEstimator:
         self.seed_with_first_estimate = bool(seed_with_first_estimate)
         # Exact discretisation of dy/dt = (u - y)/tau for u held over one sample.
         if self.filter_time_constant == 0.0:
-            self._gain = 1.0
+            gain = 1.0
         else:
-            self._gain = -math.expm1(-self.sample_period / self.filter_time_constant)
+            gain = -math.expm1(-self.sample_period / self.filter_time_constant)
+        self.parameters = np.array([self.sample_period, gain, self.hysteresis, float(self.seed_with_first_estimate)])
+        self.state = np.empty(len(FREQUENCY_STATE))
         self.reset()
 
     def reset(self) -> None:
         """Forgets all crossings and returns the estimate to ``initial_frequency``."""
-        self._count = 0                 # samples seen; time of sample n is n * sample_period
-        self._previous = None           # previous stroke sample
-        self._side = 0                  # +1 / -1: side of the band last left; 0: not yet known
-        self._candidate = 0.0           # interpolated time of the latest sign change [s]
-        self._last_crossing = None      # time of the last confirmed crossing [s]
-        self._crossing_before = None    # time of the confirmed crossing before it [s]
-        self._crossings = 0
-        self._raw = self.initial_frequency
-        self._filtered = self.initial_frequency
-        self._seeded = False
+        omega = self.initial_frequency
+        self.state[:] = (0.0, math.nan, 0.0, 0.0, math.nan, math.nan, 0.0, omega, omega, 0.0)
 
     def seed(self, angular_frequency: float) -> None:
         """Resets and sets the raw and filtered estimates to ``angular_frequency`` [rad/s]: the state after a
         long periodic x_d of that frequency (the crossing times are still unknown, so the raw value is held
         until two new crossings give a full period)."""
         self.reset()
-        self._raw = self._filtered = _require("angular_frequency", angular_frequency, positive=True)
+        self.state[_RAW] = self.state[_FILTERED] = _require("angular_frequency", angular_frequency, positive=True)
 
     @property
     def angular_frequency(self) -> float:
         """The filtered estimate omega_w [rad/s]."""
-        return self._filtered
+        return float(self.state[_FILTERED])
 
     @property
     def raw_angular_frequency(self) -> float:
         """The unfiltered estimate from the last full period [rad/s] (initial value until known)."""
-        return self._raw
+        return float(self.state[_RAW])
 
     @property
     def crossings(self) -> int:
         """Number of confirmed zero crossings since the last reset."""
-        return self._crossings
+        return int(self.state[_CROSSINGS])
 
     def update(self, stroke: float) -> float:
-        """Takes one stroke sample x_d [m] and returns the filtered angular frequency [rad/s]."""
-        n = self._count
-        self._count = n + 1
-        previous = self._previous
-        self._previous = stroke
-        if previous is not None and (previous < 0.0) != (stroke < 0.0):
-            # Sign change between samples n-1 and n: interpolate the zero linearly.
-            self._candidate = (n - 1 + previous / (previous - stroke)) * self.sample_period
-        side = 1 if stroke > self.hysteresis else (-1 if stroke < -self.hysteresis else 0)
-        if side and side != self._side:
-            if self._side:  # left the band on the other side: one confirmed crossing
-                self._crossing(self._candidate)
-            self._side = side
-        self._filtered += self._gain * (self._raw - self._filtered)
-        return self._filtered
+        """Takes one stroke sample x_d [m] and returns the filtered angular frequency [rad/s]
+        (:func:`frequency_sample`)."""
+        return frequency_sample(self.state, self.parameters, stroke)
 
-    def _crossing(self, time: float) -> None:
-        """Records a confirmed crossing and updates the raw estimate from the last full period."""
-        self._crossings += 1
-        before = self._last_crossing
-        if self._crossing_before is not None:
-            period = time - self._crossing_before
+
+@njit(cache=True, nogil=True)
+def frequency_sample(state, parameters, stroke):  # pragma: no cover - compiled
+    """One sample x_d [m] into a frequency estimator's ``state`` row (:data:`FREQUENCY_STATE`, changed in
+    place) with its ``parameters`` row; returns the filtered omega_w [rad/s].
+
+    A sign change between two samples interpolates the zero's time linearly; the crossing is confirmed once
+    x_d leaves the band on the side other than the last one left, and then the last full period gives the
+    raw estimate; the first-order filter (exact for a held input) takes one step.
+    """
+    n = state[_SAMPLES]
+    state[_SAMPLES] = n + 1.0
+    previous = state[_F_PREVIOUS]
+    state[_F_PREVIOUS] = stroke
+    if previous == previous and (previous < 0.0) != (stroke < 0.0):  # previous is NaN before the first sample
+        # Sign change between samples n-1 and n: interpolate the zero linearly.
+        state[_CANDIDATE] = (n - 1.0 + previous / (previous - stroke)) * parameters[_SAMPLE_PERIOD]
+    h = parameters[_F_HYSTERESIS]
+    side = 1.0 if stroke > h else (-1.0 if stroke < -h else 0.0)
+    if side != 0.0 and side != state[_F_SIDE]:
+        if state[_F_SIDE] != 0.0:  # left the band on the other side: one confirmed crossing
+            time = state[_CANDIDATE]
+            state[_CROSSINGS] += 1.0
+            before = state[_LAST_CROSSING]
+            period = time - state[_CROSSING_BEFORE]  # NaN until two crossings are known
             if period > 0.0:
-                self._raw = 2.0 * math.pi / period
-                if self.seed_with_first_estimate and not self._seeded:
-                    self._filtered = self._raw
-                self._seeded = True
-        self._crossing_before = before
-        self._last_crossing = time
+                state[_RAW] = 2.0 * math.pi / period
+                if parameters[_SEED_FIRST] != 0.0 and state[_SEEDED] == 0.0:
+                    state[_FILTERED] = state[_RAW]
+                state[_SEEDED] = 1.0
+            state[_CROSSING_BEFORE] = before
+            state[_LAST_CROSSING] = time
+        state[_F_SIDE] = side
+    filtered = state[_FILTERED]
+    filtered += parameters[_GAIN] * (state[_RAW] - filtered)
+    state[_FILTERED] = filtered
+    return filtered
 
 
 class HalfCycleAmplitudeEstimator:
@@ -186,6 +233,13 @@ class HalfCycleAmplitudeEstimator:
         duration of the half cycle cancels, it is insensitive to noise on the crossing times.
         It assumes single-harmonic motion, as the closed forms do.
 
+    Attributes
+    ----------
+    state, parameters : ndarray
+        The state row (:data:`AMPLITUDE_STATE`, changed in place by every sample; a view of a
+        :class:`~controllers.vectorised.VectorisedController`'s arrays while it runs the estimator) and
+        the parameter row (:data:`AMPLITUDE_PARAMETERS`).
+
     Notes
     -----
     The first half cycle after start-up or reset is counted from the first time x_d leaves the
@@ -194,9 +248,7 @@ class HalfCycleAmplitudeEstimator:
     formed in units of samples (exactly, for x linear between samples).
     """
 
-    __slots__ = ("initial_amplitude", "minimum_amplitude", "hysteresis", "method", "_peak_method",
-                 "_previous", "_side", "_peak", "_area", "_square", "_started", "_candidate_area",
-                 "_candidate_square", "_amplitude", "_half_cycles")
+    __slots__ = ("initial_amplitude", "minimum_amplitude", "hysteresis", "method", "state", "parameters")
 
     def __init__(self, initial_amplitude: float = 1e-3, minimum_amplitude: float = 1e-4,
                  hysteresis: float = 1e-4, method: str = "peak"):
@@ -206,78 +258,84 @@ class HalfCycleAmplitudeEstimator:
         if method not in ("peak", "integral"):
             raise ValueError(f"method = {method!r}; allowed: 'peak', 'integral'")
         self.method = method
-        self._peak_method = method == "peak"
+        self.parameters = np.array([self.minimum_amplitude, self.hysteresis, float(method == "peak")])
+        self.state = np.empty(len(AMPLITUDE_STATE))
         self.reset()
 
     def reset(self) -> None:
         """Forgets the motion and returns the estimate to ``initial_amplitude`` (floored)."""
-        self._previous = None         # previous stroke sample
-        self._side = 0                # +1 / -1: side of the band last left; 0: not yet known
-        self._peak = 0.0              # peak |x| since the last confirmed crossing
-        self._area = 0.0              # integral of |x| since the current half cycle's start
-        self._square = 0.0            # integral of x^2 since the current half cycle's start
-        self._started = False         # whether the current half cycle began at a known crossing
-        self._candidate_area = 0.0    # the two integrals from the start up to the latest
-        self._candidate_square = 0.0  # sign change (where the half cycle will end)
-        self._amplitude = max(self.initial_amplitude, self.minimum_amplitude)
-        self._half_cycles = 0
+        self.state[:] = (math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                         max(self.initial_amplitude, self.minimum_amplitude), 0.0)
 
     def seed(self, amplitude: float, half_cycles: int) -> None:
         """Resets, then takes ``amplitude`` [m] (floored) as the last half cycle's and counts ``half_cycles``
         completed: the state after a long harmonic x_d of that amplitude."""
         self.reset()
-        self._amplitude = max(_require("amplitude", amplitude), self.minimum_amplitude)
-        self._half_cycles = int(half_cycles)
+        self.state[_AMPLITUDE] = max(_require("amplitude", amplitude), self.minimum_amplitude)
+        self.state[_HALF_CYCLES] = int(half_cycles)
 
     @property
     def amplitude(self) -> float:
         """The current estimate X_d [m] (>= minimum_amplitude)."""
-        return self._amplitude
+        return float(self.state[_AMPLITUDE])
 
     @property
     def half_cycles(self) -> int:
         """Number of completed half cycles since the last reset."""
-        return self._half_cycles
+        return int(self.state[_HALF_CYCLES])
 
     def update(self, stroke: float) -> float:
-        """Takes one stroke sample x_d [m] and returns the amplitude of the last half cycle [m]."""
-        magnitude = abs(stroke)
-        previous = self._previous
-        self._previous = stroke
-        if previous is not None:
-            # Exact integrals of |x| and x^2 for x linear between samples (unit sample spacing).
-            if (previous < 0.0) != (stroke < 0.0):
-                # Split the segment at the interpolated zero, where the half cycle will end.
-                fraction = previous / (previous - stroke)
-                rest = 1.0 - fraction
-                self._candidate_area = self._area + 0.5 * abs(previous) * fraction
-                self._candidate_square = self._square + previous * previous * fraction / 3.0
-                self._area += 0.5 * (abs(previous) * fraction + magnitude * rest)
-                self._square += (previous * previous * fraction + stroke * stroke * rest) / 3.0
-            else:
-                self._area += 0.5 * (abs(previous) + magnitude)
-                self._square += (previous * previous + previous * stroke + stroke * stroke) / 3.0
-        side = 1 if stroke > self.hysteresis else (-1 if stroke < -self.hysteresis else 0)
-        if side and side != self._side:
-            if self._side:  # the half cycle on the other side has ended
-                self._finish_half_cycle()
-            self._side = side
-            self._peak = 0.0
-        if magnitude > self._peak:
-            self._peak = magnitude
-        return self._amplitude
+        """Takes one stroke sample x_d [m] and returns the amplitude of the last half cycle [m]
+        (:func:`amplitude_sample`)."""
+        amplitude_sample(self.state, self.parameters, stroke)
+        return float(self.state[_AMPLITUDE])
 
-    def _finish_half_cycle(self) -> None:
-        """Takes the amplitude of the half cycle that ended at the latest sign change."""
-        value = self._peak
-        if not self._peak_method and self._started and self._candidate_area > 0.0:
-            value = 4.0 / math.pi * self._candidate_square / self._candidate_area
-        self._amplitude = max(value, self.minimum_amplitude)
-        self._half_cycles += 1
-        # The next half cycle starts at that sign change; keep what was integrated since.
-        self._started = True
-        self._area -= self._candidate_area
-        self._square -= self._candidate_square
+
+@njit(cache=True, nogil=True)
+def amplitude_sample(state, parameters, stroke):  # pragma: no cover - compiled
+    """One sample x_d [m] into an amplitude estimator's ``state`` row (:data:`AMPLITUDE_STATE`, changed in
+    place) with its ``parameters`` row; returns True when the sample ended a half cycle (a new X_d).
+
+    The exact integrals of |x| and x^2 for x linear between samples (split at an interpolated zero, where
+    the half cycle will end); at a confirmed crossing the ended half cycle's peak (or, with the integral
+    method, (4/pi) integral x^2 / integral |x|), floored, becomes X_d; the running peak of |x_d|.
+    """
+    magnitude = abs(stroke)
+    previous = state[_A_PREVIOUS]
+    state[_A_PREVIOUS] = stroke
+    if previous == previous:  # previous is NaN before the first sample
+        if (previous < 0.0) != (stroke < 0.0):
+            # Split the segment at the interpolated zero, where the half cycle will end.
+            fraction = previous / (previous - stroke)
+            rest = 1.0 - fraction
+            state[_CANDIDATE_AREA] = state[_AREA] + 0.5 * abs(previous) * fraction
+            state[_CANDIDATE_SQUARE] = state[_SQUARE] + previous * previous * fraction / 3.0
+            state[_AREA] += 0.5 * (abs(previous) * fraction + magnitude * rest)
+            state[_SQUARE] += (previous * previous * fraction + stroke * stroke * rest) / 3.0
+        else:
+            state[_AREA] += 0.5 * (abs(previous) + magnitude)
+            state[_SQUARE] += (previous * previous + previous * stroke + stroke * stroke) / 3.0
+    h = parameters[_A_HYSTERESIS]
+    side = 1.0 if stroke > h else (-1.0 if stroke < -h else 0.0)
+    ended = False
+    if side != 0.0 and side != state[_A_SIDE]:
+        if state[_A_SIDE] != 0.0:  # the half cycle on the other side has ended (at the latest sign change)
+            value = state[_PEAK]
+            if parameters[_PEAK_METHOD] == 0.0 and state[_STARTED] != 0.0 and state[_CANDIDATE_AREA] > 0.0:
+                value = 4.0 / math.pi * state[_CANDIDATE_SQUARE] / state[_CANDIDATE_AREA]
+            floor = parameters[_MINIMUM_AMPLITUDE]
+            state[_AMPLITUDE] = floor if floor > value else value
+            state[_HALF_CYCLES] += 1.0
+            # The next half cycle starts at that sign change; keep what was integrated since.
+            state[_STARTED] = 1.0
+            state[_AREA] -= state[_CANDIDATE_AREA]
+            state[_SQUARE] -= state[_CANDIDATE_SQUARE]
+            ended = True
+        state[_A_SIDE] = side
+        state[_PEAK] = 0.0
+    if magnitude > state[_PEAK]:
+        state[_PEAK] = magnitude
+    return ended
 
 
 class KnownFrequency:

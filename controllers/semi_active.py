@@ -33,7 +33,8 @@ from __future__ import annotations
 
 import math
 
-from controllers.estimators import HalfCycleAmplitudeEstimator, ZeroCrossingFrequencyEstimator
+from controllers.estimators import (HalfCycleAmplitudeEstimator, ZeroCrossingFrequencyEstimator, amplitude_sample,
+                                   frequency_sample)
 from controllers.measurements import Measurements
 
 __all__ = [
@@ -244,7 +245,6 @@ class SemiActiveController:
         "amplitude_estimator",
         # derived constants
         "_known", "_correct_stiffness", "_correct_friction", "_lowest_stiffness", "_highest_stiffness",
-        "_frequency_update", "_amplitude_update",
         # state
         "_half_cycles", "_corrections_on", "_omega", "_amplitude", "_k_des", "_c_des", "_fc_des",
         "_k_star", "_k", "_fc",
@@ -299,14 +299,11 @@ class SemiActiveController:
         self._known = self.frequency_source == "known"
         if self._known:
             self.frequency_estimator = None
-            self._frequency_update = None
         else:
             self.frequency_estimator = ZeroCrossingFrequencyEstimator(
                 self.sample_period, self.initial_frequency, self.filter_time_constant, self.hysteresis)
-            self._frequency_update = self.frequency_estimator.update
         self.amplitude_estimator = HalfCycleAmplitudeEstimator(
             self.initial_amplitude, self.minimum_amplitude, self.hysteresis, self.amplitude_method)
-        self._amplitude_update = self.amplitude_estimator.update
         self.reset()
 
     # -- the control loop ------------------------------------------------------------------------
@@ -348,9 +345,10 @@ class SemiActiveController:
             if omega != self._omega:
                 self._set_known_frequency(omega)
         else:
-            self._frequency_update(x)
-        self._amplitude_update(x)
-        if self.amplitude_estimator.half_cycles != self._half_cycles:
+            estimator = self.frequency_estimator
+            frequency_sample(estimator.state, estimator.parameters, x)
+        estimator = self.amplitude_estimator
+        if amplitude_sample(estimator.state, estimator.parameters, x):  # a half cycle ended: new X_d (and omega_w)
             self._new_half_cycle()
         v = measurements.stroke_velocity
         if v > 0.0:

@@ -9,8 +9,9 @@ scalar controller (tests/test_batch_controllers.py checks this sample by sample)
 
 * the per-sample work of the estimators of SPEC §2 (the Schmitt trigger of the zero crossings, the
   interpolated crossing time, the first-order filter of omega_w, the running peak of |x_d|) is one
-  compiled loop over all slots (numba, without fast-math), with the arithmetic of
-  :mod:`controllers.estimators` written the same way;
+  compiled loop over all slots calling the estimators' own kernels
+  (:func:`controllers.estimators.frequency_sample`, :func:`~controllers.estimators.amplitude_sample`) on
+  each slot's state row; a slot controller's estimators hold views of those rows, so they are current;
 * the rare events (a confirmed crossing, about six per second and slot) are handled per slot: the new
   omega_w and X_d go to the slot's scalar controller through
   :meth:`~controllers.semi_active.SemiActiveController.apply_estimates`, which recomputes its law
@@ -21,18 +22,18 @@ scalar controller (tests/test_batch_controllers.py checks this sample by sample)
 
 The scalar controllers keep their public state (estimated frequency, desired and applied stiffness,
 friction, guard), so whatever reads it from a scalar controller reads it here from ``slot_controller(i)``.
-Only the 'peak' amplitude method is vectorised; :meth:`VectorisedController.supports` says whether a
-controller can be run here.
+:meth:`VectorisedController.supports` says whether a controller can be run here.
 """
 
 from __future__ import annotations
 
 import copy
-import math
 
 import numpy as np
 from numba import njit
 
+from controllers.estimators import (AMPLITUDE_PARAMETERS, AMPLITUDE_STATE, FREQUENCY_PARAMETERS, FREQUENCY_STATE,
+                                   amplitude_sample, frequency_sample)
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController
 
@@ -62,39 +63,21 @@ class VectorisedController:
         # which slots run the estimators (semi-active) and which estimate omega from zero crossings
         self._semi_active = np.zeros(n, dtype=bool)
         self._estimating = np.zeros(n, dtype=bool)
-        # estimator parameters
-        self._sample_period = np.ones(n)
-        self._hysteresis = np.full(n, math.inf)  # slots without estimators never leave the band: no events
-        self._gain = np.ones(n)
-        self._minimum_amplitude = np.full(n, 1e-4)
-        # estimator state (ZeroCrossingFrequencyEstimator and HalfCycleAmplitudeEstimator: both see the
-        # same samples through the same band, so they share the side of the band and the sample count)
-        self._tick = 0                               # calls so far; a slot's sample count is tick - origin
-        self._origin = np.zeros(n, dtype=np.int64)
-        self._previous = np.full(n, math.nan)        # NaN: no sample yet (never a sign change, see __call__)
-        self._previous_negative = np.zeros(n, dtype=bool)
-        self._side = np.zeros(n, dtype=np.int8)
-        self._upper = np.full(n, math.inf)           # the band's edges the slot's next event lies beyond
-        self._lower = np.full(n, -math.inf)
-        self._candidate = np.zeros(n)
-        self._last_crossing = np.full(n, math.nan)
-        self._crossing_before = np.full(n, math.nan)
-        self._raw = np.ones(n)
-        self._filtered = np.ones(n)
-        self._peak = np.zeros(n)
-        self._half_cycles = np.zeros(n, dtype=np.int64)
-        self._amplitude = np.zeros(n)
+        # the estimators' state and parameter rows (controllers.estimators); a slot controller's estimators
+        # hold views of its rows
+        self._frequency_state = np.zeros((n, len(FREQUENCY_STATE)))
+        self._frequency_parameters = np.zeros((n, len(FREQUENCY_PARAMETERS)))
+        self._amplitude_state = np.zeros((n, len(AMPLITUDE_STATE)))
+        self._amplitude_parameters = np.zeros((n, len(AMPLITUDE_PARAMETERS)))
         self._events = np.zeros(n, dtype=np.int64)  # slots with an event in the current sample
 
     @staticmethod
     def supports(controller) -> bool:
-        """Whether ``controller`` can run in a slot (NoControl, PassiveViscous, C1-C3 with 'peak' X_d)."""
-        if isinstance(controller, (NoControl, PassiveViscous)):
-            return True
-        return isinstance(controller, SemiActiveController) and controller.amplitude_method == "peak"
+        """Whether ``controller`` can run in a slot (NoControl, PassiveViscous, C1-C3)."""
+        return isinstance(controller, (NoControl, PassiveViscous, SemiActiveController))
 
     def slot_controller(self, slot: int):
-        """Returns the scalar controller of ``slot`` (its law state is current)."""
+        """Returns the scalar controller of ``slot`` (its law and estimator state are current)."""
         return self._controllers[slot]
 
     def assign(self, slot: int, controller, steady_state=None) -> None:
@@ -103,37 +86,30 @@ class VectorisedController:
         :meth:`~controllers.semi_active.SemiActiveController.seed_steady_state` does."""
         if not self.supports(controller):
             raise ValueError(f"controller {controller!r} cannot be vectorised; allowed: NoControl, PassiveViscous, "
-                             "SemiActiveController with amplitude_method='peak'")
+                             "SemiActiveController")
         self._controllers[slot] = controller
         if steady_state is not None and isinstance(controller, SemiActiveController):
             controller.seed_steady_state(*steady_state)
         else:
             controller.reset()
+        self._bind(slot)
+        self.viscous[slot] = controller.damping if isinstance(controller, PassiveViscous) else 0.0
+        self._copy_law(slot)
+
+    def _bind(self, slot: int) -> None:
+        """Takes the slot controller's estimator rows into the arrays and gives its estimators views of them."""
+        controller = self._controllers[slot]
         semi = isinstance(controller, SemiActiveController)
         self._semi_active[slot] = semi
         self._estimating[slot] = semi and controller.frequency_estimator is not None
-        self.viscous[slot] = controller.damping if isinstance(controller, PassiveViscous) else 0.0
-        self._hysteresis[slot] = math.inf
-        if semi:
-            amplitude = controller.amplitude_estimator
-            self._hysteresis[slot] = controller.hysteresis
-            self._minimum_amplitude[slot] = amplitude.minimum_amplitude
-            self._amplitude[slot] = amplitude.amplitude
-            estimator = controller.frequency_estimator
+        for estimator, state, parameters in ((controller.frequency_estimator if semi else None,
+                                              self._frequency_state, self._frequency_parameters),
+                                             (controller.amplitude_estimator if semi else None,
+                                              self._amplitude_state, self._amplitude_parameters)):
             if estimator is not None:
-                self._sample_period[slot] = estimator.sample_period
-                self._gain[slot] = estimator._gain
-                self._raw[slot], self._filtered[slot] = estimator.raw_angular_frequency, estimator.angular_frequency
-        self._origin[slot] = self._tick
-        self._previous[slot] = math.nan
-        self._previous_negative[slot] = False
-        self._side[slot] = 0
-        self._set_band(slot)
-        self._candidate[slot] = 0.0
-        self._last_crossing[slot] = self._crossing_before[slot] = math.nan
-        self._peak[slot] = 0.0
-        self._half_cycles[slot] = controller.amplitude_estimator.half_cycles if semi else 0
-        self._copy_law(slot)
+                state[slot] = estimator.state
+                parameters[slot] = estimator.parameters
+                estimator.state = state[slot]
 
     def set_known_frequency(self, slot: int, angular_frequency: float) -> None:
         """Tells the slot's controller the excitation's omega [rad/s] (frequency_source='known' uses it)."""
@@ -151,12 +127,6 @@ class VectorisedController:
         else:
             self.stiffness[slot] = self.friction[slot] = 0.0
 
-    def _set_band(self, slot: int) -> None:
-        """Where x_d must go for the slot's next event: out of the band on the side not yet left."""
-        h, side = self._hysteresis[slot], self._side[slot]
-        self._upper[slot] = math.inf if side == 1 else h
-        self._lower[slot] = -math.inf if side == -1 else -h
-
     def __call__(self, stroke: np.ndarray, stroke_velocity: np.ndarray) -> np.ndarray:
         """Takes one sample of x_d [m] and xdot_d [m/s] per slot; returns f_des of (1) per slot [N]."""
         self.estimate(stroke)
@@ -166,79 +136,42 @@ class VectorisedController:
         """Takes one sample of x_d [m] per slot into the estimators and, at a slot's confirmed crossing, gives
         its scalar controller the new omega_w and X_d (the law arrays ``stiffness`` and ``friction`` are then
         current for this sample). The per-sample arithmetic runs compiled (:func:`_estimate`)."""
-        events = _estimate(stroke, self._tick, self._origin, self._previous, self._previous_negative, self._side,
-                           self._upper, self._lower, self._hysteresis, self._candidate, self._last_crossing,
-                           self._crossing_before, self._raw, self._filtered, self._gain, self._peak, self._half_cycles,
-                           self._amplitude, self._minimum_amplitude, self._sample_period, self._events)
+        events = _estimate(stroke, self._semi_active, self._estimating, self._frequency_state,
+                           self._frequency_parameters, self._amplitude_state, self._amplitude_parameters, self._events)
         for slot in self._events[:events]:
-            if self._semi_active[slot] and self._half_cycles[slot] != self._controllers[slot]._half_cycles:
-                controller = self._controllers[slot]
-                omega = self._filtered[slot] if self._estimating[slot] else controller.estimated_frequency
-                controller.apply_estimates(float(omega), float(self._amplitude[slot]), int(self._half_cycles[slot]))
-                self._copy_law(slot)
-        self._tick += 1
+            controller = self._controllers[slot]
+            omega = controller.frequency_estimator.angular_frequency if self._estimating[slot] \
+                else controller.estimated_frequency
+            estimator = controller.amplitude_estimator
+            controller.apply_estimates(omega, estimator.amplitude, estimator.half_cycles)
+            self._copy_law(slot)
 
     def snapshot(self, slot: int):
         """Returns the slot's whole controller state, for :meth:`restore`."""
-        arrays = {name: getattr(self, name)[slot].copy() for name in self._STATE}
-        return copy.deepcopy(self._controllers[slot]), arrays, int(self._tick - self._origin[slot])
+        return copy.deepcopy(self._controllers[slot]), self.viscous[slot]
 
     def restore(self, slot: int, snapshot) -> None:
         """Restores a state taken by :meth:`snapshot` into ``slot``."""
-        controller, arrays, count = snapshot
+        controller, viscous = snapshot
         self._controllers[slot] = copy.deepcopy(controller)
-        for name, value in arrays.items():
-            getattr(self, name)[slot] = value
-        self._origin[slot] = self._tick - count
-
-    _STATE = ("viscous", "stiffness", "friction", "_semi_active", "_estimating", "_sample_period", "_hysteresis",
-              "_gain", "_minimum_amplitude", "_previous", "_previous_negative", "_side", "_upper", "_lower",
-              "_candidate", "_last_crossing", "_crossing_before", "_raw", "_filtered", "_peak", "_half_cycles",
-              "_amplitude")
+        self._bind(slot)
+        self.viscous[slot] = viscous
+        self._copy_law(slot)
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
-def _estimate(x, tick, origin, previous, previous_negative, side, upper, lower, hysteresis, candidate, last_crossing,
-              crossing_before, raw, filtered, gain, peak, half_cycles, amplitude, minimum_amplitude, sample_period,
-              events):  # pragma: no cover - compiled
-    """One sample of every slot's estimators, the arithmetic of ZeroCrossingFrequencyEstimator.update and
-    HalfCycleAmplitudeEstimator.update in the same order (no fast-math: the floats are the scalar ones).
-
-    The interpolated time of a sign change between samples (before the first sample ``previous`` is NaN, so
-    the first sample may be flagged with a NaN candidate; a confirmed crossing needs a later sign change,
-    which overwrites it first); a confirmed crossing where x_d leaves the hysteresis band on a side other
-    than the last one left (the raw period and the half cycle's amplitude); the first-order filter of
-    omega_w; the running peak of |x_d|. Writes the slots with an event into ``events``; returns their count.
-    """
+@njit(cache=True, nogil=True)
+def _estimate(x, semi_active, estimating, frequency_state, frequency_parameters, amplitude_state,
+              amplitude_parameters, events):  # pragma: no cover - compiled
+    """One sample of every semi-active slot's estimators (the kernels of controllers.estimators on the slot's
+    rows): omega_w from the zero crossings where the slot estimates it, X_d everywhere. Writes the slots whose
+    sample ended a half cycle into ``events``; returns their count."""
     count_events = 0
     for i in range(x.shape[0]):
-        xi = x[i]
-        negative = xi < 0.0
-        if negative != previous_negative[i]:
-            p = previous[i]
-            candidate[i] = (tick - origin[i] - 1 + p / (p - xi)) * sample_period[i]
-        if xi > upper[i] or xi < lower[i]:
-            if side[i] != 0:  # a confirmed crossing
-                time = candidate[i]
-                before = last_crossing[i]
-                period = time - crossing_before[i]  # NaN until two crossings are known
-                if period > 0.0:
-                    raw[i] = 2.0 * math.pi / period
-                crossing_before[i] = before
-                last_crossing[i] = time
-                amplitude[i] = minimum_amplitude[i] if minimum_amplitude[i] > peak[i] else peak[i]
-                half_cycles[i] += 1
-            side[i] = 1 if xi > 0.0 else -1
-            peak[i] = 0.0
-            h = hysteresis[i]
-            upper[i] = math.inf if side[i] == 1 else h
-            lower[i] = -math.inf if side[i] == -1 else -h
+        if not semi_active[i]:
+            continue
+        if estimating[i]:
+            frequency_sample(frequency_state[i], frequency_parameters[i], x[i])
+        if amplitude_sample(amplitude_state[i], amplitude_parameters[i], x[i]):
             events[count_events] = i
             count_events += 1
-        filtered[i] += (raw[i] - filtered[i]) * gain[i]
-        magnitude = abs(xi)
-        if magnitude > peak[i]:
-            peak[i] = magnitude
-        previous[i] = xi
-        previous_negative[i] = negative
     return count_events

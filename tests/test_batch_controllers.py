@@ -21,6 +21,7 @@ def _controllers():
         c3(damping_gain=1.0, residual_force=4.0, **NOMINAL),
         c2(damping_gain=0.5, residual_force=0.0, frequency_source="known", **NOMINAL),
         c3(damping_gain=0.7, residual_force=2.0, frequency_source="known", **NOMINAL),
+        c1(damping_gain=1.0, residual_force=2.0, amplitude_method="integral", **NOMINAL),
         PassiveViscous(300.0),
         NoControl(),
     ]
@@ -61,10 +62,14 @@ def test_vectorised_law_equals_each_scalar_controller_sample_by_sample(seed):
             assert forces[slot] == controller(measurements), (k, slot)
         corrected += scalar[1].applied_stiffness != scalar[1].desired_stiffness
         stiffnesses.add(scalar[0].applied_stiffness)
-    for slot, controller in enumerate(scalar[:5]):
+    for slot, controller in enumerate(scalar[:6]):
         mirror = vectorised.slot_controller(slot)
         assert mirror.state == controller.state
-        assert mirror.amplitude_estimator.half_cycles == 0  # its own estimators were not used
+        # its estimators are views of the vectorised rows: the same state as the scalar controller's own
+        np.testing.assert_array_equal(mirror.amplitude_estimator.state, controller.amplitude_estimator.state)
+        if controller.frequency_estimator is not None:
+            np.testing.assert_array_equal(mirror.frequency_estimator.state, controller.frequency_estimator.state)
+        assert mirror.amplitude_estimator.half_cycles == controller.amplitude_estimator.half_cycles > 30
     # the laws did change: C2 corrected its stiffness while F0 = 2 N constrained the small strokes, and
     # C1's stiffness followed its zero-crossing estimate of the frequency
     assert corrected > 100 and len(stiffnesses) > 10
@@ -88,10 +93,17 @@ def test_snapshot_and_restore_continue_exactly_and_slots_stay_independent():
 
 
 def test_only_supported_controllers_are_accepted():
+    class OwnLaw:  # a user's own Python controller runs on the plant's loop, not in a vectorised slot
+        def reset(self):
+            pass
+
+        def __call__(self, measurements):
+            return 0.0
+
     vectorised = VectorisedController(1)
-    integral = c1(damping_gain=1.0, amplitude_method="integral", **NOMINAL)
-    assert not VectorisedController.supports(integral)
+    assert VectorisedController.supports(c1(damping_gain=1.0, amplitude_method="integral", **NOMINAL))
+    assert not VectorisedController.supports(OwnLaw())
     with pytest.raises(ValueError, match="cannot be vectorised"):
-        vectorised.assign(0, integral)
+        vectorised.assign(0, OwnLaw())
     with pytest.raises(ValueError, match="slots"):
         VectorisedController(0)
