@@ -9,17 +9,28 @@ from a scenario (:class:`twin.plant.scenarios.Scenario`).
 
 from __future__ import annotations
 
+import math
+
 from controllers import c1, c2, c3
 from controllers.force_tracking import ForceTrackingController
+from controllers.supervisor import FailSafeSupervisor, friction_force_for_damping
 from twin.engine.measured import TRACKING_RESIDUAL_FORCE, bingham_model, make_mr_plant
 from twin.engine.modal_plant import ModalPlant
 from twin.engine.simulation import TwinPlant
 from twin.plant import scenarios
 from twin.plant.dampers import DAMPER_MODELS
+from twin.plant.faults import FaultSet
 from twin.plant.laws import design_controller
-from twin.plant.parameters import ParameterError
+from twin.plant.parameters import ParameterError, den_hartog_damping
+from twin.plant.sensors import SensorParameters
 
-__all__ = ["make_controller", "make_plant", "build_plant"]
+__all__ = ["make_controller", "make_plant", "build_plant", "make_supervisor", "fallback_current",
+           "DESIGN_STROKE"]
+
+#: The stroke amplitude [m] at which the supervisor's passive fallback (a constant current) gives Den Hartog's c2
+#: as the equivalent damping of its friction: 20 mm, the stroke of the built-in real-damper scenario
+#: c2_mr_damper (22.7 mm peak at Fw = 230 N, 2.92 Hz); ``supervisor.design_stroke_m`` changes it.
+DESIGN_STROKE = 0.020
 
 _SEMI_ACTIVE = {"C1": c1, "C2": c2, "C3": c3}
 
@@ -57,13 +68,49 @@ def build_plant(scenario, *, energy: bool = False, controller=None, damper=None)
     between the twin and the controller, as in ``twin frf --damper mr``.
     """
     damper = damper if damper is not None else scenarios.make_damper(scenario)
+    faults = FaultSet(scenario.faults, seed=scenario.seed,
+                      stroke_range=SensorParameters(**scenario.sensors).stroke_range) if scenario.faults else None
+    own_chain = controller is None
     if controller is None:
         controller = scenarios.make_controller(scenario)
         if getattr(damper, "command_kind", "force") == "current":
             controller = ForceTrackingController(controller, bingham_model(),
                                                  sample_period=scenario.settings.control_period,
                                                  residual_force=TRACKING_RESIDUAL_FORCE)
+    if faults is not None:
+        controller = faults.crash(controller)  # a controller crash holds the command (inside the supervisor)
+    if own_chain and scenario.supervised:
+        controller = make_supervisor(scenario, controller)
+    sensors = scenarios.make_sensors(scenario)
+    if sensors is not None and faults is not None and faults.has_sensor_faults:
+        sensors.faults = faults
     schedule = scenario.modal_mass if scenario.added_mass is not None else None
     return TwinPlant(scenario.bridge, scenario.device, scenario.shaker, scenario.settings, controller, damper,
-                     locked=scenario.locked, energy=energy, modal_mass_schedule=schedule,
-                     sensors=scenarios.make_sensors(scenario))
+                     locked=scenario.locked, energy=energy, modal_mass_schedule=schedule, sensors=sensors,
+                     faults=faults)
+
+
+def fallback_current(scenario) -> float:
+    """Returns the supervisor's passive setting [A]: the constant current whose Coulomb force F_c (the inverse
+    Bingham model's table, twin.engine.measured.bingham_model) gives, with the damper's own viscous part c_0,
+    Den Hartog's c2 (for the design bridge) as equivalent viscous damping at the TMD's natural frequency and
+    the design stroke (``supervisor.design_stroke_m``, default :data:`DESIGN_STROKE`):
+    c2 = c_0 + 4 F_c / (pi omega2 X) (controllers.supervisor)."""
+    bingham = bingham_model()
+    c2 = den_hartog_damping(scenario.tmd, scenario.design_bridge)
+    omega2 = 2 * math.pi * scenario.tmd.natural_frequency
+    coulomb = friction_force_for_damping(max(c2 - bingham.viscous_damping, 0.0), omega2,
+                                         scenario.supervisor.get("design_stroke_m", DESIGN_STROKE))
+    return bingham.current_for(coulomb, 0.0)
+
+
+def make_supervisor(scenario, controller) -> FailSafeSupervisor:
+    """Returns the fail-safe supervisor (controllers.supervisor) around the scenario's current-commanding
+    controller, with the scenario's sensors' ranges and noise levels, the TMD's period and the passive
+    fallback of :func:`fallback_current`."""
+    sensors = SensorParameters(**scenario.sensors)
+    return FailSafeSupervisor(controller, fallback_current=fallback_current(scenario),
+                              tmd_period=1.0 / scenario.tmd.natural_frequency,
+                              sample_period=scenario.settings.control_period, stroke_range=sensors.stroke_range,
+                              force_range=sensors.force_range, deck_range=sensors.deck_range,
+                              stroke_noise=sensors.stroke_noise, force_noise=sensors.force_noise)

@@ -86,12 +86,16 @@ class TwinPlant:
         schedules meant here change slowly against a period.
       sensors: optional sensor model (``twin.plant.sensors.SensorSuite``) between the true state and the
         controller; None (default): the controller sees the true x1, x_d, xdot_d and f_act.
+      faults: optional ``twin.plant.faults.FaultSet`` whose driver faults (a stuck driver, a power loss) act on
+        the command before the damper at every control tick (its sensor faults act in the sensors, a crash
+        wraps the controller: ``twin.engine.factory.build_plant``); None (default): no fault.
     """
 
     def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
                  settings: SimulationSettings, controller, damper, *, locked: bool = False,
-                 energy: bool = False, modal_mass_schedule=None, sensors=None):
+                 energy: bool = False, modal_mass_schedule=None, sensors=None, faults=None):
         self.sensors = sensors
+        self.faults = faults
         self.bridge, self.tmd, self.shaker, self.settings = bridge, tmd, shaker, settings
         self.controller, self.damper, self.locked = controller, damper, locked
         self.modal_mass_schedule = modal_mass_schedule
@@ -251,6 +255,7 @@ class TwinPlant:
         a_damper, a_shaker = b.damper_actuator, b.shaker_actuator
         controller, damper_force, meas = self.controller, self.damper.force, self.measurements
         sensors, i_acc = self.sensors, b.sensor_armature_acceleration
+        faulty_driver = self.faults.command if self.faults is not None and self.faults.has_driver_faults else None
         meas.excitation_frequency = known_frequency
         torque_per_force = -self.tmd.lever_arm  # the torque -f L on the rotor
         # The oil damper of a classical TMD (tmd.viscous_damping, 0 for the MR-STMD): half of it is the stroke's
@@ -286,7 +291,10 @@ class TwinPlant:
                     meas.stroke, meas.stroke_velocity, meas.damper_force = xd, vd, f_act
                 else:  # the accelerometer holds the acceleration of the previous step (mj_step2)
                     sensors.measure(meas, sensordata[i_x1], xd, vd, f_act, sensordata[i_acc])
-                f_act = damper_force(controller(meas), xd, vd)
+                if faulty_driver is None:
+                    f_act = damper_force(controller(meas), xd, vd)
+                else:  # a stuck driver or a power loss (twin.plant.faults)
+                    f_act = damper_force(faulty_driver(t, controller(meas)), xd, vd)
             countdown -= 1
             ctrl[a_damper] = torque_per_force * (f_act + half_oil * vd)
             drive = amplifier_drive(forward[k], position_term[k], velocity_term[k], position_gain, velocity_gain,

@@ -24,6 +24,9 @@ and the allowed values (the command line turns it into exit code 2). Sections (a
     [simulation]  timestep, control_period, integrator, divergence_limit
     [outputs]     figures, sample_every (write every n-th step), measure_from_s (start of the window
                   the summary's measures are taken over)
+    [[faults]]    kind, start_s, end_s, ... (twin.plant.faults: sensor, controller and driver faults of the
+                  real-damper chain; damper.model = "mr" only)
+    [supervisor]  enabled (default true in the real-damper chain), design_stroke_m (controllers.supervisor)
 
 Any value can be overridden by its dotted key, ``load_scenario("c2_near_resonance",
 {"controller.damping_gain": 1.0, "bridge.modal_mass": 1800.0})``, or ``scenario.override({...})``;
@@ -62,6 +65,7 @@ from twin.plant.dampers import DAMPER_MODELS
 from twin.plant.sensors import SensorParameters, VELOCITY_ESTIMATORS, SensorSuite
 from twin.plant.parameters import default_settings as default_settings_of
 from twin.plant.design_file import load_design, same_bridge
+from twin.plant.faults import parse_faults
 
 __all__ = ["SCHEMA", "EXCITATION_KEYS", "CONTROLLERS", "Scenario", "load_scenario", "parse_scenario",
            "list_scenarios", "apply_overrides", "check_steps", "MAX_STEPS", "MAX_TEXT", "make_excitation",
@@ -170,6 +174,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "figures": Field("bool", default=True),
         "sample_every": Field("integer", minimum=1, maximum=10**6, strict_minimum=False, default=1),
         "measure_from_s": _number("s", 0, 1e5, strict=False, default=0.0),
+    },
+    "supervisor": {  # the fail-safe supervisor of the real-damper chain (controllers.supervisor); no defaults
+        "enabled": Field("bool"),  # not filled in, so the data of a scenario without the table is unchanged
+        "design_stroke_m": _number("m", 0, 1),
     },
 }
 
@@ -300,14 +308,18 @@ def _validate(data: dict) -> dict:
                     raise ParameterError(f"{key}.{name} is an unknown key; allowed: {', '.join(fields)}")
                 table[name] = _check_value(f"{key}.{name}", fields[name], item)
             out[key] = table
+        elif key == "faults":  # [[faults]]: checked against duration_s in parse_scenario (twin.plant.faults)
+            out[key] = value
         else:
             raise ParameterError(f"{key} is an unknown key; allowed: {', '.join(list(SCHEMA[''])) + ', '}"
-                                 f"[{'], ['.join(sections)}]")
+                                 f"[{'], ['.join(sections)}], [[faults]]")
     if "excitation" not in out or "type" not in out["excitation"]:
         raise ParameterError(f"excitation.type is missing; allowed: {', '.join(EXCITATION_TYPES)}")
     _validate_excitation(out["excitation"])
     for section, fields in SCHEMA.items():
         target = out if section == "" else out.setdefault(section, {})
+        if section == "supervisor":  # no defaults: a scenario without the table keeps its data
+            continue
         if section in ("sensors", "excitation"):  # passed through; the excitation's defaults depend on its type
             continue
         for name, spec in fields.items():
@@ -391,6 +403,15 @@ class Scenario:
     data: dict = field(repr=False)
     base_dir: Path = field(repr=False, default=Path("."))
     overrides: dict = field(repr=False, default_factory=dict)
+    faults: tuple = ()
+    supervisor: dict = field(default_factory=dict)
+
+    @property
+    def supervised(self) -> bool:
+        """True when the fail-safe supervisor wraps the law: the real-damper chain (a current-driven damper,
+        the MR-STMD not locked) unless ``supervisor.enabled = false``."""
+        current = getattr(_damper_models()[self.damper], "command_kind", "force") == "current"
+        return current and not self.locked and self.supervisor.get("enabled", True)
 
     @property
     def designed_for_bridge(self) -> bool:
@@ -564,6 +585,10 @@ def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = "
     for key, table in (("damper.residual_force", damper_table), ("controller.residual_force", controller_table)):
         if "residual_force" in table:
             require_residual_force(key, table["residual_force"], tmd)
+    faults = parse_faults(data.get("faults", []), data["duration_s"])
+    if faults and damper != "mr":
+        raise ParameterError(f"faults[0].kind = {faults[0].kind!r} needs the real-damper chain; allowed: faults with "
+                             f"damper.model = 'mr' (the scenario's is {damper!r})")
     if controller_table["frequency_source"] == "known" and data["excitation"]["type"] != "harmonic":
         raise ParameterError(f"controller.frequency_source = 'known' is not available with excitation.type = "
                              f"{data['excitation']['type']!r}; allowed: zero_crossings (or a harmonic excitation)")
@@ -573,7 +598,8 @@ def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = "
         seed=data["seed"], bridge=bridge, design_bridge=design, added_mass=added, tmd=tmd, shaker=shaker,
         settings=settings, damper=damper, damper_options=damper_table, sensors=data.get("sensors", {}),
         excitation=data["excitation"], controller=controller_table["name"], controller_options=controller_table,
-        outputs=data["outputs"], data=data, base_dir=Path(base_dir), overrides=dict(overrides or {}))
+        outputs=data["outputs"], data=data, base_dir=Path(base_dir), overrides=dict(overrides or {}),
+        faults=faults, supervisor=data.get("supervisor", {}))
     make_excitation(scenario)  # validates the excitation's values (and reads a force history)
     _in_section("damper", lambda: make_damper(scenario))
     if scenario.classical:

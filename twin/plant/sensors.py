@@ -45,7 +45,7 @@ from numba import njit
 
 from twin.plant.parameters import ParameterError, require_finite
 
-__all__ = ["SensorParameters", "SensorSuite", "sensors_tick", "sensors_ticks", "parameter_row", "noise_block"]
+__all__ = ["SensorParameters", "SensorSuite", "sensors_tick", "sensor_readings", "estimate_velocity", "sensors_ticks", "parameter_row", "noise_block"]
 
 _BLOCK = 4096
 #: The stroke velocity estimators (module docstring).
@@ -129,16 +129,24 @@ def _saturate(value, limit):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def sensors_tick(parameters, state, noise, row, deck_displacement, stroke, stroke_velocity, damper_force,
-                 shaker_acceleration):  # pragma: no cover - compiled
-    """One reading of one sensor suite: returns (x1, x_d, xdot_d estimate, f_act, shaker acceleration) as
-    measured, from the true values (SI) and the standard normal draws ``noise[row]`` (laser, LVDT, load
-    cell, accelerometer), and advances the velocity estimator's ``state`` (module docstring)."""
-    p, s = parameters, state
+def sensor_readings(parameters, noise, row, deck_displacement, stroke, damper_force,
+                    shaker_acceleration):  # pragma: no cover - compiled
+    """The readings (x1, x_d, f_act, shaker acceleration) of one sensor suite: the true values (SI) with the
+    standard normal draws ``noise[row]`` (laser, LVDT, load cell, accelerometer) scaled by the noise levels,
+    saturated at the ranges."""
+    p = parameters
     x1 = _saturate(deck_displacement + noise[row, 0] * p[_DECK_NOISE], p[_DECK_RANGE])
     xd = _saturate(stroke + noise[row, 1] * p[_STROKE_NOISE], p[_STROKE_RANGE])
     force = _saturate(damper_force + noise[row, 2] * p[_FORCE_NOISE], p[_FORCE_RANGE])
     acc = _saturate(shaker_acceleration + noise[row, 3] * p[_ACC_NOISE], p[_ACC_RANGE])
+    return x1, xd, force, acc
+
+
+@njit(cache=True, nogil=True)
+def estimate_velocity(parameters, state, xd):  # pragma: no cover - compiled
+    """Advances the stroke velocity estimator's ``state`` by the LVDT reading ``xd`` [m] and returns the
+    estimated xdot_d [m/s] (module docstring)."""
+    p, s = parameters, state
     if s[_HAS_PREVIOUS] == 0.0:  # the first reading: the estimators start from rest at it
         s[_POSITION] = xd
     elif p[_OBSERVER] != 0.0:
@@ -152,7 +160,19 @@ def sensors_tick(parameters, state, noise, row, deck_displacement, stroke, strok
         s[_VELOCITY] += p[_ALPHA] * ((xd - s[_PREVIOUS]) / p[_H] - s[_VELOCITY])
     s[_PREVIOUS] = xd
     s[_HAS_PREVIOUS] = 1.0
-    return x1, xd, s[_VELOCITY], force, acc
+    return s[_VELOCITY]
+
+
+@njit(cache=True, nogil=True)
+def sensors_tick(parameters, state, noise, row, deck_displacement, stroke, stroke_velocity, damper_force,
+                 shaker_acceleration):  # pragma: no cover - compiled
+    """One reading of one sensor suite: returns (x1, x_d, xdot_d estimate, f_act, shaker acceleration) as
+    measured, from the true values (SI) and the standard normal draws ``noise[row]`` (laser, LVDT, load
+    cell, accelerometer), and advances the velocity estimator's ``state`` (module docstring)."""
+    x1, xd, force, acc = sensor_readings(parameters, noise, row, deck_displacement, stroke, damper_force,
+                                         shaker_acceleration)
+    velocity = estimate_velocity(parameters, state, xd)
+    return x1, xd, velocity, force, acc
 
 
 class SensorSuite:
@@ -165,13 +185,16 @@ class SensorSuite:
       parameters: :class:`SensorParameters`.
       sample_period: control tick [s].
       seed: seed of the noise generator (an int).
+      faults: optional ``twin.plant.faults.FaultSet`` acting on the readings (None: none).
 
     Attributes:
       log: when not None (see :meth:`start_log`), the true and measured signals of every tick since
         :meth:`start_log`, read with :meth:`take_log`.
     """
 
-    def __init__(self, parameters: SensorParameters | None = None, *, sample_period: float = 1e-3, seed: int = 0):
+    def __init__(self, parameters: SensorParameters | None = None, *, sample_period: float = 1e-3, seed: int = 0,
+                 faults=None):
+        self.faults = faults
         self.parameters = parameters or SensorParameters()
         self.sample_period = require_finite("sample_period", sample_period, "s", minimum=0, maximum=0.1)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -188,6 +211,8 @@ class SensorSuite:
         self._rng = np.random.default_rng(self.seed)
         self._next_block()
         self.state[:] = 0.0
+        if self.faults is not None:
+            self.faults.reset()
 
     def _next_block(self) -> None:
         self._noise = noise_block(self._rng)
@@ -206,9 +231,16 @@ class SensorSuite:
         """Fills ``measurements`` (in place) with the sensors' readings of the true values given (SI)."""
         if self._index == _BLOCK:
             self._next_block()
-        x1, xd, velocity, force, acc = sensors_tick(self.row, self.state, self._noise, self._index,
-                                                    float(deck_displacement), float(stroke), float(stroke_velocity),
-                                                    float(damper_force), float(shaker_acceleration))
+        if self.faults is None:
+            x1, xd, velocity, force, acc = sensors_tick(self.row, self.state, self._noise, self._index,
+                                                        float(deck_displacement), float(stroke),
+                                                        float(stroke_velocity), float(damper_force),
+                                                        float(shaker_acceleration))
+        else:  # the faults act on the readings, before the velocity estimator (twin.plant.faults)
+            x1, xd, force, acc = self.faults.readings(measurements.time, *sensor_readings(
+                self.row, self._noise, self._index, float(deck_displacement), float(stroke), float(damper_force),
+                float(shaker_acceleration)))
+            velocity = estimate_velocity(self.row, self.state, xd)
         self._index += 1
         measurements.deck_displacement = x1
         measurements.stroke = xd
