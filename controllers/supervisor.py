@@ -37,7 +37,11 @@ Coulomb and viscous friction", Trans. ASME 53, APM-53-9, 107-115; Den Hartog 195
 4th ed., McGraw-Hill, section 8.4). The factory (``twin.engine.factory``) sets F_c so that c_eq is Den
 Hartog's optimum c2 at a design stroke amplitude; it works without any sensor. The supervisor returns to
 the law after every check has been quiet for ``recovery_ticks`` consecutive ticks (hysteresis: a signal
-that flickers does not toggle the damper at the tick rate).
+that flickers does not toggle the damper at the tick rate). When the sensor checks (1-4) go quiet after one
+fired, the wrapped controller is restarted (``reset()``): its estimates (C1-C3's frequency and amplitude) were
+computed from the faulty signals (after a 0.5 mm noise burst C2's zero-crossing frequency estimate is 80 Hz
+and its command sits at 2 A, locking the TMD, long after the burst), and the fallback keeps the damper until the
+restarted law has been quiet for ``recovery_ticks``.
 
 Stated detection time: a stuck or dropped-out LVDT, a stuck load cell and a crash are detected within
 ``stuck_ticks`` (resp. ``frozen_ticks``) ticks of the fault (a quarter of the TMD's period by default: within
@@ -71,11 +75,12 @@ STATE_COLUMNS = ("stroke_ref", "stroke_count", "stroke_deck_min", "stroke_deck_m
                  "force_ref", "force_count", "force_deck_min", "force_deck_max",
                  "command_ref", "command_count", "command_deck_min", "command_deck_max",
                  "previous_stroke", "previous_stroke_2", "seen", "noise_mean_square", "saturated",
-                 "fallback", "quiet", "cause", "trips")
+                 "fallback", "quiet", "cause", "trips", "sensors_bad")
 (_STUCK_TICKS, _STROKE_TOL, _FORCE_TOL, _MOTION, _STROKE_LIMIT, _FORCE_LIMIT, _DECK_LIMIT, _NOISE_WEIGHT,
  _NOISE_THRESHOLD, _FROZEN_TICKS, _RECOVERY_TICKS, _FALLBACK, _FROZEN_MOTION) = range(len(PARAMETER_COLUMNS))
 (_S_REF, _S_COUNT, _S_MIN, _S_MAX, _F_REF, _F_COUNT, _F_MIN, _F_MAX, _C_REF, _C_COUNT, _C_MIN, _C_MAX,
- _PREV, _PREV2, _SEEN, _NOISE_MS, _SATURATED, _FALLBACK_ON, _QUIET, _CAUSE, _TRIPS) = range(len(STATE_COLUMNS))
+ _PREV, _PREV2, _SEEN, _NOISE_MS, _SATURATED, _FALLBACK_ON, _QUIET, _CAUSE, _TRIPS, _SENSORS_BAD) = range(
+    len(STATE_COLUMNS))
 
 
 def friction_force_for_damping(damping: float, angular_frequency: float, amplitude: float) -> float:
@@ -105,7 +110,8 @@ def _still(s, ref, count, low, high, value, other, tolerance, ticks, motion):  #
 @njit(cache=True, nogil=True)
 def supervisor_tick(parameters, state, deck_displacement, stroke, damper_force, command):  # pragma: no cover
     """One tick of one supervisor (module docstring): from the readings x1, x_d [m], f_act [N] and the wrapped
-    controller's command [A], returns (fallback on, cause code of this tick) and advances ``state``."""
+    controller's command [A], returns (fallback on, cause code of this tick, restart the wrapped controller) and
+    advances ``state``. The restart flag is set at the tick the sensor checks (1-4) go quiet after one fired."""
     p, s = parameters, state
     cause = 0
     if _still(s, _S_REF, _S_COUNT, _S_MIN, _S_MAX, stroke, deck_displacement, p[_STROKE_TOL], p[_STUCK_TICKS],
@@ -132,6 +138,9 @@ def supervisor_tick(parameters, state, deck_displacement, stroke, damper_force, 
         s[_SEEN] += 1.0
     s[_PREV2] = s[_PREV]
     s[_PREV] = stroke
+    sensors_bad = cause != 0
+    restart = s[_SENSORS_BAD] != 0.0 and not sensors_bad
+    s[_SENSORS_BAD] = 1.0 if sensors_bad else 0.0
     if _still(s, _C_REF, _C_COUNT, _C_MIN, _C_MAX, command, stroke, 0.0, p[_FROZEN_TICKS], p[_FROZEN_MOTION]):
         cause |= 16
     if cause != 0:
@@ -145,7 +154,7 @@ def supervisor_tick(parameters, state, deck_displacement, stroke, damper_force, 
         if s[_QUIET] >= p[_RECOVERY_TICKS]:
             s[_FALLBACK_ON] = 0.0
             s[_QUIET] = 0.0
-    return s[_FALLBACK_ON] != 0.0, cause
+    return s[_FALLBACK_ON] != 0.0, cause, restart
 
 
 class FailSafeSupervisor:
@@ -221,13 +230,17 @@ class FailSafeSupervisor:
         self.state[:] = 0.0
         self.events = []  # (time [s], 'fallback' or 'law', causes) at each switch
         self.fallback = False
+        self.restarts = 0
 
     def __call__(self, measurements: Measurements) -> float:
         """Returns the wrapped controller's command, or the fallback current while a check fires."""
         command = self.controller(measurements)
-        fallback, cause = supervisor_tick(self.row, self.state, float(measurements.deck_displacement),
-                                          float(measurements.stroke), float(measurements.damper_force),
-                                          float(command))
+        fallback, cause, restart = supervisor_tick(self.row, self.state, float(measurements.deck_displacement),
+                                                   float(measurements.stroke), float(measurements.damper_force),
+                                                   float(command))
+        if restart:  # the sensors are quiet again: the law restarts from its initial estimates
+            self.controller.reset()
+            self.restarts += 1
         if fallback != self.fallback:
             self.fallback = fallback
             self.events.append((float(measurements.time), "fallback" if fallback else "law",

@@ -46,6 +46,8 @@ class ScenarioRun:
       excitation_frequency: instantaneous excitation frequency at each step [Hz] (NaN where none).
       modal_mass: m1(t) at each step [kg].
       wall_time: [s] of the simulation.
+      supervisor: for a supervised run (the real-damper chain, controllers.supervisor) its fallback current [A],
+        trips, causes and switching events (time [s], 'fallback' or 'law', causes); None otherwise.
     """
 
     scenario: Scenario
@@ -53,6 +55,7 @@ class ScenarioRun:
     excitation_frequency: np.ndarray
     modal_mass: np.ndarray
     wall_time: float
+    supervisor: dict | None = None
 
 
 def run_scenario(scenario: Scenario, duration: float | None = None) -> ScenarioRun:
@@ -82,7 +85,12 @@ def run_scenario(scenario: Scenario, duration: float | None = None) -> ScenarioR
     wall = time.perf_counter() - start
     fields = [f for f in Record.__dataclass_fields__ if f != "energy"]
     record = Record(**{f: np.concatenate([getattr(p, f) for p in pieces]) if pieces else np.empty(0) for f in fields})
-    return ScenarioRun(scenario, record, excitation.frequency_hz(record.time), scenario.modal_mass(record.time), wall)
+    events = getattr(plant.controller, "events", None) if scenario.supervised else None
+    supervisor = None if events is None else {
+        "fallback_current_a": plant.controller.fallback_current, "trips": plant.controller.trips,
+        "causes": list(plant.controller.causes), "events": [list(event) for event in events]}
+    return ScenarioRun(scenario, record, excitation.frequency_hz(record.time), scenario.modal_mass(record.time), wall,
+                       supervisor)
 
 
 def measures(run: ScenarioRun) -> dict:
@@ -178,6 +186,11 @@ def write_run(scenario: Scenario, out: Path, duration: float | None = None) -> d
                         "total_wall_s": time.perf_counter() - started},
             "measures": measures(run), "files": ["timeseries.csv", "summary.json"] + figures,
         }
+        if scenario.faults:
+            summary["faults"] = [vars(fault) | {"end": None if math.isinf(fault.end) else fault.end}
+                                 for fault in scenario.faults]
+        if run.supervisor is not None:
+            summary["supervisor"] = run.supervisor
         write_json(staging / "summary.json", summary)
     return summary
 
@@ -296,6 +309,11 @@ def _run(args) -> int:
           f"{m['max_abs_damper_force_n']:.4g} N (from t = {m['window_start_s']:g} s); "
           f"{summary['timings']['simulated_s']:g} s simulated in {summary['timings']['simulation_wall_s']:.1f} s "
           f"-> {out}")
+    if summary.get("supervisor", {}).get("trips"):
+        s = summary["supervisor"]
+        print(f"{scenario.name}: the fail-safe supervisor fell back to {s['fallback_current_a']:.3f} A {s['trips']} "
+              f"time(s) ({', '.join(s['causes'])}); switches at " + ", ".join(f"t = {t:.3f} s -> {what}"
+                                                                           for t, what, _ in s["events"]))
     return 0
 
 
