@@ -1,9 +1,11 @@
 """A fail-safe supervisor: it watches the sensors and the law's command and falls back to a passive friction
 damper when they are implausible, and back to the law when they recover.
 
-:class:`FailSafeSupervisor` wraps a current-commanding controller (the force tracking around a law, or any
-``controller(measurements) -> current``). It sees only :class:`controllers.measurements.Measurements` and the
-wrapped controller's command. At every control tick it checks:
+:class:`FailSafeSupervisor` sits between a current-commanding controller (the force tracking around a law, or
+any ``controller(measurements) -> current``) and the current driver: the plant calls it at every control tick
+with the measurements and the controller's command, ``supervisor(measurements, command) -> current``
+(``twin.engine.simulation.TwinPlant``, argument ``supervisor``). It sees only
+:class:`controllers.measurements.Measurements` and that command. At every control tick it checks:
 
 1. **stuck LVDT**: the stroke reading has not moved by more than ``stroke_tolerance`` for ``stuck_ticks``
    ticks while the deck's laser moved by at least ``motion_threshold`` over the same ticks (a TMD whose deck
@@ -20,7 +22,7 @@ wrapped controller's command. At every control tick it checks:
    amplitude X at omega has a second difference of X (omega h)^2 (16 um for 25 mm at 4 Hz and 1 ms); white
    noise of rms sigma gives sqrt(6) sigma. The threshold is set well above both, so a healthy run never
    trips; a jump (a dropout) trips it at once.
-5. **frozen command** (a controller that hangs, its output held): the wrapped controller's command exactly
+5. **frozen command** (a controller that hangs, its output held): the controller's command exactly
    unchanged for ``frozen_ticks`` ticks while the stroke moves by at least ``frozen_motion`` (max - min). The
    force tracking's command varies at every tick with the load cell's noise except where it is 0 A: where
    (7) clips the force (at most a half cycle: the longest stretch in the built-in scenarios run with the MR
@@ -38,7 +40,7 @@ Coulomb and viscous friction", Trans. ASME 53, APM-53-9, 107-115; Den Hartog 195
 Hartog's optimum c2 at a design stroke amplitude; it works without any sensor. The supervisor returns to
 the law after every check has been quiet for ``recovery_ticks`` consecutive ticks (hysteresis: a signal
 that flickers does not toggle the damper at the tick rate). When the sensor checks (1-4) go quiet after one
-fired, the wrapped controller is restarted (``reset()``): its estimates (C1-C3's frequency and amplitude) were
+fired, the controller is restarted (the ``restart`` callable, its ``reset``): its estimates (C1-C3's frequency and amplitude) were
 computed from the faulty signals (after a 0.5 mm noise burst C2's zero-crossing frequency estimate is 80 Hz
 and its command sits at 2 A, locking the TMD, long after the burst), and the fallback keeps the damper until the
 restarted law has been quiet for ``recovery_ticks``.
@@ -51,8 +53,8 @@ dropout's jump within a few ticks.
 
 The checks are one compiled tick (:func:`supervisor_tick`) over a parameter row and a state row, as the other
 devices (``controllers.force_tracking``), so a batch engine can run it over many simulations. With every
-check quiet the wrapped controller's command is returned unchanged (the same float): a healthy run is
-bit-identical with and without the supervisor.
+check quiet the controller's command is returned unchanged (the same float): a healthy run is bit-identical
+with and without the supervisor.
 """
 
 from __future__ import annotations
@@ -110,7 +112,7 @@ def _still(s, ref, count, low, high, value, other, tolerance, ticks, motion):  #
 @njit(cache=True, nogil=True)
 def supervisor_tick(parameters, state, deck_displacement, stroke, damper_force, command):  # pragma: no cover
     """One tick of one supervisor (module docstring): from the readings x1, x_d [m], f_act [N] and the wrapped
-    controller's command [A], returns (fallback on, cause code of this tick, restart the wrapped controller) and
+    controller's command [A], returns (fallback on, cause code of this tick, restart the controller) and
     advances ``state``. The restart flag is set at the tick the sensor checks (1-4) go quiet after one fired."""
     p, s = parameters, state
     cause = 0
@@ -158,10 +160,11 @@ def supervisor_tick(parameters, state, deck_displacement, stroke, damper_force, 
 
 
 class FailSafeSupervisor:
-    """The fail-safe supervisor around a current-commanding controller (module docstring).
+    """The fail-safe supervisor of a current-commanding controller (module docstring).
 
     Args:
-      controller: callable ``controller(measurements) -> current [A]`` with ``reset()`` (the force tracking).
+      restart: callable without arguments that restarts the controller (its ``reset``) when the sensors
+        recover; None: no restart.
       fallback_current: the passive setting [A], >= 0 (the factory: friction of c_eq = Den Hartog's c2).
       tmd_period: the TMD's natural period T2 [s]; the windows below default to fractions of it.
       sample_period: the control tick h [s].
@@ -182,9 +185,7 @@ class FailSafeSupervisor:
       stroke_noise, force_noise: the sensors' noise levels [m, N] the defaults above are based on.
     """
 
-    command_kind = "current"
-
-    def __init__(self, controller, *, fallback_current: float, tmd_period: float, sample_period: float = 1e-3,
+    def __init__(self, *, fallback_current: float, restart=None, tmd_period: float, sample_period: float = 1e-3,
                  stroke_range: float = 0.025, force_range: float = 500.0, deck_range: float = 0.025,
                  stroke_noise: float = 10e-6, force_noise: float = 0.25, stroke_tolerance: float | None = None,
                  force_tolerance: float | None = None, motion_threshold: float = 2e-4, frozen_motion: float = 4e-3,
@@ -199,8 +200,7 @@ class FailSafeSupervisor:
             if not (math.isfinite(value) and value >= 0) or (name in ("tmd_period", "sample_period") and value == 0):
                 raise ValueError(f"{name} = {value!r} is out of range; allowed: finite and >= 0"
                                  + (" (> 0)" if name in ("tmd_period", "sample_period") else ""))
-        self.controller = controller
-        self.name = f"{getattr(controller, 'name', 'controller')}+supervisor"
+        self.restart = restart
         h = float(sample_period)
         self.sample_period = h
         self.tmd_period = float(tmd_period)
@@ -225,21 +225,20 @@ class FailSafeSupervisor:
         self.reset()
 
     def reset(self) -> None:
-        """Resets the wrapped controller and the checks (the law in charge)."""
-        self.controller.reset()
+        """Resets the checks (the law in charge)."""
         self.state[:] = 0.0
         self.events = []  # (time [s], 'fallback' or 'law', causes) at each switch
         self.fallback = False
         self.restarts = 0
 
-    def __call__(self, measurements: Measurements) -> float:
-        """Returns the wrapped controller's command, or the fallback current while a check fires."""
-        command = self.controller(measurements)
+    def __call__(self, measurements: Measurements, command: float) -> float:
+        """Returns the controller's ``command`` [A] for these measurements, or the fallback current while a check
+        fires."""
         fallback, cause, restart = supervisor_tick(self.row, self.state, float(measurements.deck_displacement),
                                                    float(measurements.stroke), float(measurements.damper_force),
                                                    float(command))
-        if restart:  # the sensors are quiet again: the law restarts from its initial estimates
-            self.controller.reset()
+        if restart and self.restart is not None:  # the sensors are quiet again: the law restarts afresh
+            self.restart()
             self.restarts += 1
         if fallback != self.fallback:
             self.fallback = fallback
@@ -257,9 +256,3 @@ class FailSafeSupervisor:
         """Every cause that fired since :meth:`reset` (names of :data:`CAUSES`)."""
         code = int(self.state[_CAUSE])
         return tuple(c for bit, c in enumerate(CAUSES) if code >> bit & 1)
-
-    def __getattr__(self, name):
-        # The wrapped controller's state (desired force, the law's estimates) for logs and FRF columns.
-        if name.startswith("_") or name == "controller":
-            raise AttributeError(name)
-        return getattr(self.controller, name)

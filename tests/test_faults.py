@@ -62,7 +62,7 @@ def test_every_kind_has_a_built_in_scenario():
 def test_a_healthy_run_is_bit_identical_with_and_without_the_supervisor_which_never_trips(duration):
     # 40 s: the whole built-in real-damper scenario.
     plant, on, _ = _run("c2_mr_damper", duration)
-    assert plant.controller.trips == 0 and plant.controller.events == []
+    assert plant.supervisor.trips == 0 and plant.supervisor.events == []
     _, off, _ = _run("c2_mr_damper", duration, {"supervisor.enabled": False})
     _same(on, off)
 
@@ -70,8 +70,8 @@ def test_a_healthy_run_is_bit_identical_with_and_without_the_supervisor_which_ne
 @pytest.mark.parametrize("name", ["passive_nominal", "chirp_passive", "bridge_drift_c2", "stepped_sine_passive"])
 def test_the_supervisor_never_trips_on_the_built_ins_run_with_the_real_damper(name):
     plant, _, _ = _run(name, 10.0, {"damper.model": "mr"})
-    assert isinstance(plant.controller, FailSafeSupervisor)
-    assert plant.controller.trips == 0
+    assert isinstance(plant.supervisor, FailSafeSupervisor)
+    assert plant.supervisor.trips == 0
 
 
 def test_the_faults_machinery_before_the_faults_start_leaves_the_run_bit_identical():
@@ -117,7 +117,7 @@ def test_every_fault_scenario_stays_bounded_with_the_supervisor(name):
 
 def test_a_stuck_lvdt_is_detected_within_the_stated_time_and_the_fallback_held():
     plant, record, commands = _run("fault_lvdt_stuck", 7.0, log_commands=True, start=EARLY)
-    supervisor = plant.controller
+    supervisor = plant.supervisor
     h = supervisor.sample_period
     (time, what, causes), = supervisor.events
     assert what == "fallback" and causes == ("stroke stuck",)
@@ -132,7 +132,7 @@ def test_a_stuck_lvdt_is_detected_within_the_stated_time_and_the_fallback_held()
 def test_the_supervisor_returns_to_the_law_after_a_noise_burst_with_hysteresis():
     end = EARLY + 10.0
     plant, record, _ = _run("fault_noise_burst", end + 3.0, start=EARLY)
-    supervisor = plant.controller
+    supervisor = plant.supervisor
     assert [what for _, what, _ in supervisor.events] == ["fallback", "law"]  # no toggling at the tick rate
     fell, back = supervisor.events[0][0], supervisor.events[1][0]
     assert EARLY <= fell < EARLY + 0.01
@@ -150,7 +150,8 @@ def test_the_stuck_detection_counts_ticks_exactly_on_synthetic_signals():
         def __call__(self, m):
             return 0.3 + 0.01 * math.sin(m.time)
 
-    supervisor = FailSafeSupervisor(Law(), fallback_current=0.5, tmd_period=0.32)
+    law = Law()
+    supervisor = FailSafeSupervisor(restart=law.reset, fallback_current=0.5, tmd_period=0.32)
     rng = np.random.default_rng(3)
     m = Measurements()
     switched = []
@@ -160,7 +161,7 @@ def test_the_stuck_detection_counts_ticks_exactly_on_synthetic_signals():
         m.deck_displacement = 3e-3 * math.sin(w) + 5e-6 * rng.standard_normal()
         m.stroke = 15e-3 * math.sin(w - 1.2) + 10e-6 * rng.standard_normal() if k < 1000 else m.stroke
         m.damper_force = 10 * math.cos(w) + 0.25 * rng.standard_normal()
-        if supervisor(m) == 0.5:
+        if supervisor(m, law(m)) == 0.5:
             switched.append(k)
     assert switched[0] == 999 + supervisor.stuck_ticks - 1  # the reading of tick 999 held stuck_ticks ticks
     assert switched == list(range(switched[0], 3000))
@@ -262,8 +263,8 @@ def test_a_controller_crash_holds_the_last_command():
     assert np.all(held == commands[ticks < EARLY][-1]) and np.std(commands[(ticks > EARLY - 1) & (ticks < EARLY)]) > 0
     # With the supervisor: the frozen command is detected within a TMD period, then the fallback current.
     plant, _, commands = _run("fault_controller_crash", EARLY + 1.0, log_commands=True, start=EARLY)
-    (time, what, causes), = plant.controller.events
-    assert causes == ("command frozen",) and EARLY < time <= EARLY + plant.controller.tmd_period + 1e-9
+    (time, what, causes), = plant.supervisor.events
+    assert causes == ("command frozen",) and EARLY < time <= EARLY + plant.supervisor.tmd_period + 1e-9
 
 
 def test_a_power_loss_gives_0_a_and_every_reading_zero():

@@ -65,7 +65,10 @@ def build_plant(scenario, *, energy: bool = False, controller=None, damper=None)
     With a current-driven damper (``[damper] model = "mr"``) the scenario's force law is wrapped in the
     experiments' force tracking (:class:`controllers.force_tracking.ForceTrackingController`: inverse Bingham
     feed-forward, load-cell feedback, demagnetising pulse) and the sensors of :func:`make_sensors` sit
-    between the twin and the controller, as in ``twin frf --damper mr``.
+    between the twin and the controller, as in ``twin frf --damper mr``; the fail-safe supervisor
+    (:func:`make_supervisor`) sits between the force tracking and the damper unless ``supervisor.enabled =
+    false``. The scenario's ``[[faults]]`` (twin.plant.faults) act in the sensors, on the controller (a crash)
+    and on the driver's command.
     """
     damper = damper if damper is not None else scenarios.make_damper(scenario)
     faults = FaultSet(scenario.faults, seed=scenario.seed,
@@ -79,15 +82,14 @@ def build_plant(scenario, *, energy: bool = False, controller=None, damper=None)
                                                  residual_force=TRACKING_RESIDUAL_FORCE)
     if faults is not None:
         controller = faults.crash(controller)  # a controller crash holds the command (inside the supervisor)
-    if own_chain and scenario.supervised:
-        controller = make_supervisor(scenario, controller)
+    supervisor = make_supervisor(scenario, controller) if own_chain and scenario.supervised else None
     sensors = scenarios.make_sensors(scenario)
     if sensors is not None and faults is not None and faults.has_sensor_faults:
         sensors.faults = faults
     schedule = scenario.modal_mass if scenario.added_mass is not None else None
     return TwinPlant(scenario.bridge, scenario.device, scenario.shaker, scenario.settings, controller, damper,
                      locked=scenario.locked, energy=energy, modal_mass_schedule=schedule, sensors=sensors,
-                     faults=faults)
+                     supervisor=supervisor, faults=faults)
 
 
 def fallback_current(scenario) -> float:
@@ -105,11 +107,11 @@ def fallback_current(scenario) -> float:
 
 
 def make_supervisor(scenario, controller) -> FailSafeSupervisor:
-    """Returns the fail-safe supervisor (controllers.supervisor) around the scenario's current-commanding
-    controller, with the scenario's sensors' ranges and noise levels, the TMD's period and the passive
-    fallback of :func:`fallback_current`."""
+    """Returns the fail-safe supervisor (controllers.supervisor) of the scenario's current-commanding
+    controller (restarted by its ``reset`` when the sensors recover), with the scenario's sensors' ranges and
+    noise levels, the TMD's period and the passive fallback of :func:`fallback_current`."""
     sensors = SensorParameters(**scenario.sensors)
-    return FailSafeSupervisor(controller, fallback_current=fallback_current(scenario),
+    return FailSafeSupervisor(restart=controller.reset, fallback_current=fallback_current(scenario),
                               tmd_period=1.0 / scenario.tmd.natural_frequency,
                               sample_period=scenario.settings.control_period, stroke_range=sensors.stroke_range,
                               force_range=sensors.force_range, deck_range=sensors.deck_range,

@@ -86,6 +86,9 @@ class TwinPlant:
         schedules meant here change slowly against a period.
       sensors: optional sensor model (``twin.plant.sensors.SensorSuite``) between the true state and the
         controller; None (default): the controller sees the true x1, x_d, xdot_d and f_act.
+      supervisor: optional fail-safe supervisor (``controllers.supervisor.FailSafeSupervisor``):
+        ``supervisor(measurements, command) -> command`` between the controller and the damper at every control
+        tick; None (default): the controller's command goes to the damper.
       faults: optional ``twin.plant.faults.FaultSet`` whose driver faults (a stuck driver, a power loss) act on
         the command before the damper at every control tick (its sensor faults act in the sensors, a crash
         wraps the controller: ``twin.engine.factory.build_plant``); None (default): no fault.
@@ -93,9 +96,9 @@ class TwinPlant:
 
     def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
                  settings: SimulationSettings, controller, damper, *, locked: bool = False,
-                 energy: bool = False, modal_mass_schedule=None, sensors=None, faults=None):
+                 energy: bool = False, modal_mass_schedule=None, sensors=None, supervisor=None, faults=None):
         self.sensors = sensors
-        self.faults = faults
+        self.supervisor, self.faults = supervisor, faults
         self.bridge, self.tmd, self.shaker, self.settings = bridge, tmd, shaker, settings
         self.controller, self.damper, self.locked = controller, damper, locked
         self.modal_mass_schedule = modal_mass_schedule
@@ -116,6 +119,8 @@ class TwinPlant:
         self.damper.reset()
         if self.sensors is not None:
             self.sensors.reset()
+        if self.supervisor is not None:
+            self.supervisor.reset()
         self.phase = 0.0
         self.frequency = None
         self.last_damper_force = 0.0
@@ -142,13 +147,15 @@ class TwinPlant:
         spec = mujoco.mjtState.mjSTATE_INTEGRATION
         state = np.empty(mujoco.mj_stateSize(self.model, spec))
         mujoco.mj_getState(self.model, self.data, state, spec)
-        return state, copy.deepcopy((self.phase, self.frequency, self.last_damper_force, self.controller, self.damper))
+        return state, copy.deepcopy((self.phase, self.frequency, self.last_damper_force, self.controller, self.damper,
+                                     self.supervisor))
 
     def restore(self, snapshot) -> None:
         """Restores a state taken by :meth:`snapshot`."""
         state, rest = snapshot
         mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
-        self.phase, self.frequency, self.last_damper_force, self.controller, self.damper = copy.deepcopy(rest)
+        (self.phase, self.frequency, self.last_damper_force, self.controller, self.damper,
+         self.supervisor) = copy.deepcopy(rest)
 
     @property
     def time(self) -> float:
@@ -255,7 +262,9 @@ class TwinPlant:
         a_damper, a_shaker = b.damper_actuator, b.shaker_actuator
         controller, damper_force, meas = self.controller, self.damper.force, self.measurements
         sensors, i_acc = self.sensors, b.sensor_armature_acceleration
+        supervisor = self.supervisor
         faulty_driver = self.faults.command if self.faults is not None and self.faults.has_driver_faults else None
+        supervised = supervisor is not None or faulty_driver is not None
         meas.excitation_frequency = known_frequency
         torque_per_force = -self.tmd.lever_arm  # the torque -f L on the rotor
         # The oil damper of a classical TMD (tmd.viscous_damping, 0 for the MR-STMD): half of it is the stroke's
@@ -291,10 +300,15 @@ class TwinPlant:
                     meas.stroke, meas.stroke_velocity, meas.damper_force = xd, vd, f_act
                 else:  # the accelerometer holds the acceleration of the previous step (mj_step2)
                     sensors.measure(meas, sensordata[i_x1], xd, vd, f_act, sensordata[i_acc])
-                if faulty_driver is None:
+                if not supervised:
                     f_act = damper_force(controller(meas), xd, vd)
-                else:  # a stuck driver or a power loss (twin.plant.faults)
-                    f_act = damper_force(faulty_driver(t, controller(meas)), xd, vd)
+                else:
+                    command = controller(meas)
+                    if supervisor is not None:  # the fail-safe supervisor (controllers.supervisor)
+                        command = supervisor(meas, command)
+                    if faulty_driver is not None:  # a stuck driver or a power loss (twin.plant.faults)
+                        command = faulty_driver(t, command)
+                    f_act = damper_force(command, xd, vd)
             countdown -= 1
             ctrl[a_damper] = torque_per_force * (f_act + half_oil * vd)
             drive = amplifier_drive(forward[k], position_term[k], velocity_term[k], position_gain, velocity_gain,

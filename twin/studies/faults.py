@@ -62,13 +62,14 @@ def fault_row(name: str, supervisor: bool, duration: float | None = None) -> dic
         last = t >= scenario.duration - WINDOW - 1e-9
         row["deck_rms_end_mm"] = 1e3 * float(np.sqrt(np.mean(x1[last] ** 2)))
         row["max_stroke_mm"] = 1e3 * float(np.max(np.abs(xd[t >= fault.start - 1e-9])))
-    events = getattr(plant.controller, "events", None)
-    if supervisor and events is not None:
+    watch = plant.supervisor
+    if watch is not None:
+        events = watch.events
         falls = [e for e in events if e[1] == "fallback"]
         backs = [e for e in events if e[1] == "law"]
         row["fallback_at_s"] = falls[0][0] if falls else math.nan
         row["back_to_law_at_s"] = backs[-1][0] if backs and backs[-1][0] > (falls[0][0] if falls else 0) else math.nan
-        row["causes"] = "; ".join(plant.controller.causes)
+        row["causes"] = "; ".join(watch.causes)
     return row
 
 

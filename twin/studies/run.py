@@ -85,10 +85,10 @@ def run_scenario(scenario: Scenario, duration: float | None = None) -> ScenarioR
     wall = time.perf_counter() - start
     fields = [f for f in Record.__dataclass_fields__ if f != "energy"]
     record = Record(**{f: np.concatenate([getattr(p, f) for p in pieces]) if pieces else np.empty(0) for f in fields})
-    events = getattr(plant.controller, "events", None) if scenario.supervised else None
-    supervisor = None if events is None else {
-        "fallback_current_a": plant.controller.fallback_current, "trips": plant.controller.trips,
-        "causes": list(plant.controller.causes), "events": [list(event) for event in events]}
+    watch = plant.supervisor
+    supervisor = None if watch is None else {
+        "fallback_current_a": watch.fallback_current, "trips": watch.trips, "causes": list(watch.causes),
+        "events": [list(event) for event in watch.events]}
     return ScenarioRun(scenario, record, excitation.frequency_hz(record.time), scenario.modal_mass(record.time), wall,
                        supervisor)
 
