@@ -24,7 +24,8 @@ from twin.engine.factory import build_plant, fallback_current
 from twin.plant.record import SimulationError
 from twin.plant.scenarios import list_scenarios, load_scenario, make_excitation
 
-__all__ = ["FAULT_SCENARIOS", "fault_row", "fault_table", "COLUMNS", "WINDOW"]
+__all__ = ["FAULT_SCENARIOS", "fault_row", "fault_table", "COLUMNS", "WINDOW", "design_stroke_scan",
+           "SCAN_FREQUENCIES", "SCAN_STROKES"]
 
 #: The built-in fault scenarios, one per fault kind.
 FAULT_SCENARIOS = tuple(name for name, _ in list_scenarios() if name.startswith("fault_"))
@@ -73,6 +74,39 @@ def fault_row(name: str, supervisor: bool, duration: float | None = None) -> dic
     return row
 
 
+#: The excitation frequencies [Hz] and the supervisor's design strokes [m] of :func:`design_stroke_scan`.
+SCAN_FREQUENCIES = (2.92, 3.12, 3.3)
+SCAN_STROKES = (0.005, 0.010, 0.020, 0.040)
+
+
+def design_stroke_scan() -> list[dict]:
+    """Returns, for the stuck LVDT (fault_lvdt_stuck) at each of :data:`SCAN_FREQUENCIES`, the deck's and the
+    stroke's rms over the 5 s before the fault and the last 5 s of the run with the supervisor's passive setting
+    designed for each of :data:`SCAN_STROKES` (``supervisor.design_stroke_m``), and without the supervisor
+    (design stroke None): how the default design stroke was chosen."""
+    rows = []
+    for frequency in SCAN_FREQUENCIES:
+        for stroke in (*SCAN_STROKES, None):
+            overrides = {"excitation.frequency_hz": frequency}
+            overrides |= {"supervisor.enabled": False} if stroke is None else {"supervisor.design_stroke_m": stroke}
+            scenario = load_scenario("fault_lvdt_stuck", overrides)
+            row = {"frequency_hz": frequency, "design_stroke_mm": None if stroke is None else 1e3 * stroke,
+                   "fallback_current_a": None if stroke is None else fallback_current(scenario)}
+            try:
+                record = build_plant(scenario).run_excitation(make_excitation(scenario), scenario.duration)
+            except SimulationError:
+                rows.append(row | {"bounded": "no"})
+                continue
+            t = record.time
+            before = (t >= 10.0 - 1e-9) & (t < 15.0 - 1e-9)
+            last = t >= scenario.duration - WINDOW - 1e-9
+            for name, signal in (("deck", record.deck_displacement), ("stroke", record.stroke)):
+                row[f"{name}_rms_before_mm"] = 1e3 * float(np.sqrt(np.mean(signal[before] ** 2)))
+                row[f"{name}_rms_end_mm"] = 1e3 * float(np.sqrt(np.mean(signal[last] ** 2)))
+            rows.append(row | {"bounded": "yes"})
+    return rows
+
+
 def fault_table(duration: float | None = None) -> list[dict]:
     """Returns the rows of every fault scenario, supervisor on and off."""
     return [fault_row(name, supervisor, duration) for name in FAULT_SCENARIOS for supervisor in (True, False)]
@@ -86,8 +120,8 @@ def _cell(value, digits=3):
     return str(value)
 
 
-def write(out: Path, rows: list[dict], wall: float) -> None:
-    """Writes out/faults.csv and out/faults.md."""
+def write(out: Path, rows: list[dict], wall: float, scan: list[dict] | None = None, scan_wall: float = 0.0) -> None:
+    """Writes out/faults.csv and out/faults.md (and out/faults_design_stroke.csv with the scan)."""
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "faults.csv", "w", newline="", encoding="utf-8") as handle:
         writer = csv.DictWriter(handle, fieldnames=COLUMNS)
@@ -126,6 +160,29 @@ def write(out: Path, rows: list[dict], wall: float) -> None:
     if notes:
         lines += ["", "Runs that ended early:", ""] + [f"- {r['kind']}, supervisor {r['supervisor']}: {r['note']}"
                                                       for r in notes]
+    if scan:
+        columns = list(dict.fromkeys(key for row in scan for key in row))
+        with open(out / "faults_design_stroke.csv", "w", newline="", encoding="utf-8") as handle:
+            writer = csv.DictWriter(handle, fieldnames=columns)
+            writer.writeheader()
+            for row in scan:
+                writer.writerow({key: row.get(key, "") for key in columns})
+        lines += [
+            "", "## The passive setting's design stroke", "",
+            "The stuck LVDT (fault_lvdt_stuck) at three excitation frequencies (2.92 Hz: the lower natural frequency "
+            "of the undamped coupled system, 2.93 Hz; 3.12 Hz: the bridge with the TMD locked; 3.3 Hz: near the "
+            "upper one, 3.32 Hz), with the supervisor's friction designed for c_eq = c2 at a stroke of 5 to 40 mm "
+            "(`supervisor.design_stroke_m`), and without the supervisor (-). Deck and stroke rms over 10-15 s "
+            "(the law, before the fault) and over 30-35 s (the fallback). "
+            f"Computed in {scan_wall:.0f} s ({len(scan)} runs of 35 s; faults_design_stroke.csv).", "",
+            "| f [Hz] | design stroke [mm] | fallback [A] | x1 rms before [mm] | x1 rms end [mm] | stroke rms before "
+            "[mm] | stroke rms end [mm] | bounded |",
+            "|---|---|---|---|---|---|---|---|"]
+        for r in scan:
+            lines.append("| " + " | ".join([_cell(r["frequency_hz"]), _cell(r["design_stroke_mm"]),
+                                            _cell(r["fallback_current_a"]), _cell(r.get("deck_rms_before_mm")),
+                                            _cell(r.get("deck_rms_end_mm")), _cell(r.get("stroke_rms_before_mm")),
+                                            _cell(r.get("stroke_rms_end_mm")), r["bounded"]]) + " |")
     (out / "faults.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
@@ -133,11 +190,13 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m twin.studies.faults", description=__doc__.split("\n")[0])
     parser.add_argument("--out", default="docs", help="folder of faults.md and faults.csv (default docs)")
     parser.add_argument("--duration", type=float, default=None, help="simulated time per run [s] (default: 35 s)")
+    parser.add_argument("--no-scan", action="store_true", help="without the design stroke scan")
     args = parser.parse_args(argv)
     start = time.perf_counter()
     rows = fault_table(args.duration)
     wall = time.perf_counter() - start
-    write(Path(args.out), rows, wall)
+    scan = None if args.no_scan else design_stroke_scan()
+    write(Path(args.out), rows, wall, scan, time.perf_counter() - start - wall)
     for r in rows:
         print({k: _cell(v) for k, v in r.items() if k != "note"})
     print(f"{len(rows)} runs in {wall:.1f} s -> {args.out}/faults.md")
