@@ -66,7 +66,7 @@ from numba import njit
 
 from controllers.measurements import Measurements
 
-__all__ = ["FailSafeSupervisor", "supervisor_tick", "supervisor_row", "CAUSES", "friction_force_for_damping"]
+__all__ = ["FailSafeSupervisor", "supervisor_tick", "CAUSES", "friction_force_for_damping"]
 
 #: What tripped the supervisor, by bit of its cause code.
 CAUSES = ("stroke stuck", "force stuck", "out of range", "stroke noise", "command frozen")

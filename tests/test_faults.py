@@ -107,7 +107,7 @@ def test_every_fault_scenario_stays_bounded_with_the_supervisor(name):
             outcomes.append(str(error.value))
         assert outcomes[0] == outcomes[1] and "left its travel" in outcomes[0]
         return
-    plant, record, _ = _run(name, scenario.duration)  # raises SimulationError beyond the travel or diverging
+    _, record, _ = _run(name, scenario.duration)  # raises SimulationError beyond the travel or diverging
     assert np.all(np.isfinite(record.stroke)) and np.max(np.abs(record.stroke)) < scenario.tmd.travel
     after = record.time >= START
     before = (record.time >= START - 5) & ~after
@@ -116,7 +116,7 @@ def test_every_fault_scenario_stays_bounded_with_the_supervisor(name):
 
 
 def test_a_stuck_lvdt_is_detected_within_the_stated_time_and_the_fallback_held():
-    plant, record, commands = _run("fault_lvdt_stuck", 7.0, log_commands=True, start=EARLY)
+    plant, _, commands = _run("fault_lvdt_stuck", 7.0, log_commands=True, start=EARLY)
     supervisor = plant.supervisor
     h = supervisor.sample_period
     (time, what, causes), = supervisor.events
@@ -131,7 +131,7 @@ def test_a_stuck_lvdt_is_detected_within_the_stated_time_and_the_fallback_held()
 
 def test_the_supervisor_returns_to_the_law_after_a_noise_burst_with_hysteresis():
     end = EARLY + 10.0
-    plant, record, _ = _run("fault_noise_burst", end + 3.0, start=EARLY)
+    plant, _, _ = _run("fault_noise_burst", end + 3.0, start=EARLY)
     supervisor = plant.supervisor
     assert [what for _, what, _ in supervisor.events] == ["fallback", "law"]  # no toggling at the tick rate
     fell, back = supervisor.events[0][0], supervisor.events[1][0]
@@ -264,7 +264,7 @@ def test_a_controller_crash_holds_the_last_command():
     # With the supervisor: the frozen command is detected within a TMD period, then the fallback current.
     plant, _, commands = _run("fault_controller_crash", EARLY + 1.0, log_commands=True, start=EARLY)
     (time, what, causes), = plant.supervisor.events
-    assert causes == ("command frozen",) and EARLY < time <= EARLY + plant.supervisor.tmd_period + 1e-9
+    assert what == "fallback" and causes == ("command frozen",) and EARLY < time <= EARLY + plant.supervisor.tmd_period + 1e-9
 
 
 def test_a_power_loss_gives_0_a_and_every_reading_zero():
