@@ -79,6 +79,10 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--residual-force", type=float, default=0.0, help="residual damper force F0 at 0 A [N] (default 0)")
     parser.add_argument("--damper", default="ideal",
                         help="damper model: ideal (eq. 8) or mr (real MR damper, force tracking, sensors; FRF by eq. 28)")
+    parser.add_argument("--force-limit", type=_force_limit, default=None, metavar="N|rated|none",
+                        help="the ideal damper's rated force: |f_act| <= N [N] (> 0, >= F0), rated (the device's, 40 N "
+                             "for the prototype) or none (default: the paper's idealised damper; refused with --damper "
+                             "mr, whose limit is its own)")
     parser.add_argument("--fmin", type=float, default=None, help="lowest frequency [Hz] (default: 0.827 f1)")
     parser.add_argument("--fmax", type=float, default=None, help="highest frequency [Hz] (default: 1.208 f1)")
     parser.add_argument("--df", type=float, default=None,
@@ -92,6 +96,14 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
                              "ideal damper) or warm (a stepped sine from the previous frequency; default, and the "
                              "only choice, with --damper mr)")
     parser.add_argument("--workers", type=int, default=None, help="parallel processes for the sweep (default: all cores)")
+
+
+def _force_limit(text: str):
+    """--force-limit's value: a number [N] or a word (rated, none); FrfJob checks the range."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 def bridge_and_tmd(bridge: str | None, design: str | None, mass_ratio: float | None = None,
@@ -127,12 +139,16 @@ def _frf(args) -> int:
                  force_amplitude=args.force_amplitude, residual_force=args.residual_force, damper=args.damper,
                  frequency_source=args.frequency_source,
                  fmin=args.fmin, fmax=args.fmax, df=args.df, plant=args.plant, start=args.start,
-                 workers=args.workers if args.workers is not None else available_workers())
+                 workers=args.workers if args.workers is not None else available_workers(),
+                 force_limit=args.force_limit)
     require_frf_grid(job)
     summary = write_frf(job, Path(args.out))
     print(f"{summary['bridges']}; controller {job.controller}, Fw = {job.force_amplitude:g} N: max X1 k1/Fw = "
           f"{summary['max_amplitude_ratio']:.4f} at {summary['frequency_at_max_hz']:.4f} Hz; "
           f"{summary['grid_points']} points in {summary['wall_time_s']:.1f} s -> {args.out}")
+    if job.force_limit is not None:
+        print(f"damper force limited to {job.force_limit:g} N: largest force {summary['max_damper_force_n']:.4g} N, "
+              f"{summary['force_limited_points']} of {summary['grid_points']} grid points at the limit")
     return 0
 
 

@@ -52,7 +52,7 @@ from controllers.force_tracking import tracking_tick
 from controllers.vectorised import VectorisedController
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
                                       interior_maxima, rounds, window_point)
-from twin.plant.dampers import ideal_damper_force
+from twin.plant.dampers import ideal_damper_force, kernel_force_limit
 from twin.plant.model import build_model, set_steady_state
 from twin.plant.mr_damper import STATE_COLUMNS as _DAMPER_STATE
 from twin.plant.mr_damper import mr_damper_tick
@@ -238,7 +238,8 @@ def _prediction(job, frequency_hz: float):
     or None where there is none."""
     return predict_steady_state(job.bridge_parameters, job.device, make_controller(job), frequency_hz=frequency_hz,
                                 force_amplitude=job.force_amplitude, residual_force=job.residual_force,
-                                control_period=job.settings.control_period, locked=job.controller == "none")
+                                control_period=job.settings.control_period, locked=job.controller == "none",
+                                force_limit=job.force_limit)
 
 
 # From this many predicted grid points on, they are computed in ``nthread`` processes before the batch starts
@@ -322,6 +323,7 @@ class _Engine:
         feed_forward, target_position, target_velocity = np.zeros(n), np.zeros(n), np.zeros(n)
         position_gain, velocity_gain = np.zeros(n), np.zeros(n)
         residual, torque_per_force, half_oil = np.zeros(n), np.zeros(n), np.zeros(n)
+        force_limit = np.full(n, np.inf)  # the ideal damper's rated force (+inf: none)
         # logs: a ring of the last `length` steps of every slot (long enough for any evaluation window)
         length = 8
         slot_task = [None] * n
@@ -390,6 +392,7 @@ class _Engine:
             dphase[s] = omega * h
             half_dphase[s] = 0.5 * (omega * h)
             residual[s] = job.residual_force
+            force_limit[s] = kernel_force_limit(job.force_limit)
             torque_per_force[s] = -job.tmd.lever_arm
             half_oil[s] = 0.5 * job.device.viscous_damping  # the classical TMD's explicit half (twin.plant.model)
             controller.set_known_frequency(s, omega)
@@ -546,7 +549,7 @@ class _Engine:
                        c.log_measured_force, row)
             controller.estimate(control_x)
             _actuate(xd, vd, control_x, control_v, controller.viscous, controller.stiffness, controller.friction,
-                     residual, half_oil, torque_per_force, damper_column, phase, half_dphase, feed_forward,
+                     residual, force_limit, half_oil, torque_per_force, damper_column, phase, half_dphase, feed_forward,
                      target_position, target_velocity, position_gain, velocity_gain, deck_q, arm_q, deck_v, arm_v,
                      shaker_column, log_x1, log_xd, log_force, log_disturbing, log_velocity, row, c.real,
                      c.tracking_rows, c.tracking_states, c.currents, c.coulomb_forces, c.measured_force, c.damper_rows,
@@ -572,7 +575,7 @@ class _Engine:
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residual, half_oil, torque_per_force,
+def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residual, force_limit, half_oil, torque_per_force,
              damper_column, phase, half_dphase, feed_forward, target_position, target_velocity, position_gain,
              velocity_gain, deck_q, arm_q, deck_v, arm_v, shaker_column, log_x1, log_xd, log_force, log_disturbing,
              log_velocity, row, real, tracking_rows, tracking_states, currents, coulomb_forces, measured_force,
@@ -582,7 +585,8 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
 
     * the force law (1) of the controller's x_d, xdot_d (``control_x``, ``control_v``: the true ones, or the
       real damper's sensors), f_des = (c xdot_d + k x_d) + Fc sgn(xdot_d) (VectorisedController.__call__);
-    * the ideal damper (7)-(8), twin.plant.dampers.ideal_damper_force (IdealDamper.force);
+    * the ideal damper (7)-(8) with its rated force ``force_limit`` (+inf: none), twin.plant.dampers.ideal_damper_force
+      (IdealDamper.force);
       or, where ``real``, the force tracking (controllers.force_tracking.tracking_tick, with the load cell's
       ``measured_force``) and the MR damper (twin.plant.mr_damper.mr_damper_tick) at the true x_d, xdot_d; the torque
       -f L on the rotor, with the explicit half of a classical TMD's oil damper added (as TwinPlant);
@@ -606,7 +610,7 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
             log_command[row, i] = current
             log_current[row, i] = damper_states[i, _COIL_CURRENT]
         else:
-            force = ideal_damper_force(command, v, residual[i])
+            force = ideal_damper_force(command, v, residual[i], force_limit[i])
         damper_column[i] = torque_per_force[i] * (force + half_oil[i] * v)
         forward, position_term, velocity_term = harmonic_terms(feed_forward[i], target_position[i], target_velocity[i],
                                                                phase[i], half_dphase[i])
@@ -787,7 +791,8 @@ def _label(job) -> str:
                 "passive_emulated": f"emulated passive {job.damping_gain:g} c2"}[job.controller]
     else:
         name = f"{job.controller} beta={job.damping_gain:g} F0={job.residual_force:g}"
-    return f"{name} Fw={job.force_amplitude:g}"
+    limit = "" if job.force_limit is None else f" limit={job.force_limit:g}"
+    return f"{name}{limit} Fw={job.force_amplitude:g}"
 
 
 def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int = 2, segments: int | None = None,

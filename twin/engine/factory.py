@@ -41,7 +41,7 @@ def make_plant(job):
         if job.plant != "twin":
             raise ParameterError(f"plant = {job.plant!r} is out of range with damper = 'mr'; allowed: twin")
         return make_mr_plant(job.bridge_parameters, job.device, job.shaker, job.settings, controller, locked=locked)
-    damper = DAMPER_MODELS[job.damper](residual_force=job.residual_force)
+    damper = DAMPER_MODELS[job.damper](residual_force=job.residual_force, force_limit=job.force_limit)
     if job.plant == "modal":
         return ModalPlant(job.bridge_parameters, job.device, job.settings, controller, damper, locked=locked)
     return TwinPlant(job.bridge_parameters, job.device, job.shaker, job.settings, controller, damper, locked=locked)

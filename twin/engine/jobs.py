@@ -9,7 +9,7 @@ from threadpoolctl import threadpool_limits
 
 from controllers import c1, c2, c3
 from twin.plant import modal
-from twin.plant.dampers import DAMPER_MODELS
+from twin.plant.dampers import DAMPER_MODELS, FORCE_LIMIT_WORDS, require_force_limit
 from twin.engine.stepped_sine import (STARTS, interior_maxima, FrfResult, SteadyStateCriterion, frequency_grid, predicted_point,
                       refine_maximum, steady_state_point)
 from twin.plant.parameters import (CONTROLLERS, is_classical_tmd,
@@ -67,6 +67,11 @@ class FrfJob:
       force_amplitude: Fw [N]; None: 101 kN on wolgograd, else 230 N (twin.plant.parameters.default_force_amplitude).
       residual_force: F0 of the damper [N].
       damper: damper model name ('ideal').
+      force_limit: the ideal damper's rated force [N], |f_act| <= it (twin.plant.dampers.ideal_damper_force):
+        None (default, the paper's idealised simulations: no limit; +inf and 'none' the same), a force > 0 and
+        >= F0, or 'rated': the device's ``tmd.rated_force`` (40 N for the prototype, SPEC §1), resolved here. Not
+        for the real MR damper (its limit is its own yield force at 2 A) nor the classical passive TMD (an oil
+        damper, continuous in time).
       fmin, fmax, df: grid [Hz]; None = the bridge's default band (twin.plant.parameters.default_frequency_range) and
         step (0.005 Hz on the Empa span, else the band in 240 steps).
       plant: 'twin' (MuJoCo) or 'modal' (the modal simplification).
@@ -102,6 +107,7 @@ class FrfJob:
     settings: SimulationSettings | None = None
     criterion: SteadyStateCriterion | None = None
     design_bridge: str | BridgeParameters | None = None
+    force_limit: float | str | None = None
 
     def __post_init__(self):
         simulated = resolve_bridge(self.bridge)  # the bridge named (a subclass may change its modal mass)
@@ -164,6 +170,7 @@ class FrfJob:
         require_mass_ratio(self.tmd, bridge, "tmd.moving_mass")
         if self.classical:
             require_no_residual_force("residual_force", self.residual_force, "controller")
+        self._resolve_force_limit()
         if int(self.refined_peaks) != self.refined_peaks or not 0 <= self.refined_peaks <= 10:
             raise ParameterError(f"refined_peaks = {self.refined_peaks!r} is out of range; allowed: integer 0 to 10")
         check_workers(self.workers)
@@ -174,6 +181,25 @@ class FrfJob:
         for name in ("fmin", "fmax"):  # the band the control tick resolves (twin.plant.parameters)
             require_excitation_frequency(name, getattr(self, name), self.settings.control_period)
         _check_grid_points(self.fmin, self.fmax, self.df)
+
+    def _resolve_force_limit(self) -> None:
+        """Resolves ``force_limit`` ('rated', 'none', +inf) to a number or None, checks it (one line)."""
+        limit = self.force_limit
+        if isinstance(limit, str):
+            if limit not in FORCE_LIMIT_WORDS:
+                raise ParameterError(f"force_limit = {limit!r} is unknown; allowed: a force > 0 N, "
+                                     f"{', '.join(FORCE_LIMIT_WORDS)}")
+            limit = self.tmd.rated_force if limit == "rated" else None
+        limit = require_force_limit("force_limit", limit, self.residual_force)
+        if limit is not None and self.damper != "ideal":
+            raise ParameterError(f"force_limit = {limit:g} N is out of range with damper = {self.damper!r}; allowed: "
+                                 "none (the MR damper's limit is its own: its yield force at the maximum current, "
+                                 f"{self.tmd.rated_force:g} N)")
+        if limit is not None and self.classical:
+            raise ParameterError(f"force_limit = {limit:g} N is out of range with the classical passive TMD (controller "
+                                 "'passive' with the ideal damper: an oil damper, continuous in time); allowed: none, "
+                                 "or controller 'passive_emulated' (the passive law on the limited damper)")
+        object.__setattr__(self, "force_limit", limit)
 
     @property
     def bridge_parameters(self) -> BridgeParameters:

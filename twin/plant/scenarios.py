@@ -58,7 +58,7 @@ from twin.plant.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, is_classica
                              require_prototype_damper,
                              den_hartog_damping, require_file_name, require_finite, require_residual_force)
 from twin.plant.laws import design_controller
-from twin.plant.dampers import DAMPER_MODELS
+from twin.plant.dampers import DAMPER_MODELS, FORCE_LIMIT_WORDS
 from twin.plant.sensors import SensorParameters, VELOCITY_ESTIMATORS, SensorSuite
 from twin.plant.parameters import default_settings as default_settings_of
 from twin.plant.design_file import load_design, same_bridge
@@ -227,6 +227,13 @@ def _check_value(key: str, spec: Field, value):
         if spec.maximum is not None and len(value) > spec.maximum:
             raise ParameterError(f"{key} is {len(value)} characters long; allowed: at most {spec.maximum:g}")
         return value
+    if kind == "force_limit":  # [damper] force_limit: a force [N] or 'rated' / 'none' (the damper checks the range)
+        if isinstance(value, str) and value in FORCE_LIMIT_WORDS:
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            what = "is unknown" if isinstance(value, str) else f"has the wrong type ({type(value).__name__})"
+            raise ParameterError(f"{key} = {value!r} {what}; allowed: a force [N] > 0, {', '.join(FORCE_LIMIT_WORDS)}")
+        return value
     if kind == "choice":
         choices = spec.choices or tuple(_damper_models())
         if not isinstance(value, str) or value not in choices:
@@ -249,6 +256,8 @@ def _damper_fields(model: str) -> dict[str, Field]:
     names = [name for name, p in signature.parameters.items()
              if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and name not in ("parameters", "sample_period")]
     fields = {name: _number("", -1e12, 1e12, strict=False) for name in names}
+    if "force_limit" in fields:  # the ideal damper's rated force: a force, 'rated' (tmd.rated_force) or 'none'
+        fields["force_limit"] = Field("force_limit", "N")
     parameters_class = getattr(cls, "parameters_class", None)
     if parameters_class is not None:
         for f in dataclasses.fields(parameters_class):  # a tuple (remanence_widths): a list of numbers
@@ -578,6 +587,10 @@ def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = "
     _in_section("damper", lambda: make_damper(scenario))
     if scenario.classical:
         require_no_residual_force("damper.residual_force", damper_table.get("residual_force", 0.0), "controller.name")
+        if getattr(make_damper(scenario), "force_limit", None) is not None:
+            raise ParameterError(f"damper.force_limit = {damper_table['force_limit']!r} is out of range with "
+                                 "controller.name = 'passive' and the ideal damper (the classical TMD has an oil "
+                                 "damper, no MR damper); allowed: none, or controller.name = 'passive_emulated'")
     return scenario
 
 
@@ -717,6 +730,8 @@ def make_damper(scenario: Scenario):
                                                    for k, v in ((k, options.pop(k)) for k in list(options) if k in names)})
     if "sample_period" in inspect.signature(cls).parameters:
         kwargs["sample_period"] = scenario.settings.control_period
+    if isinstance(options.get("force_limit"), str):  # 'rated': the device's rated force; 'none': no limit
+        options["force_limit"] = scenario.tmd.rated_force if options["force_limit"] == "rated" else None
     return cls(**kwargs, **options)
 
 

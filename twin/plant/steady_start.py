@@ -31,6 +31,8 @@ import copy
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 
 from controllers.closed_forms import first_harmonic_coefficients, ideal_damper_cycle
 from controllers.passive import NoControl, PassiveViscous
@@ -81,7 +83,7 @@ class SteadyStart:
 
 def predict_steady_state(bridge: BridgeParameters, tmd: TmdParameters, controller, *, frequency_hz: float,
                          force_amplitude: float, residual_force: float, control_period: float,
-                         locked: bool = False) -> SteadyStart | None:
+                         locked: bool = False, force_limit: float | None = None) -> SteadyStart | None:
     """Returns the predicted steady state at phase 0 (see the module docstring), or None for a controller
     without a prediction.
 
@@ -91,6 +93,8 @@ def predict_steady_state(bridge: BridgeParameters, tmd: TmdParameters, controlle
       frequency_hz: excitation [Hz]; force_amplitude: Fw [N]; residual_force: the ideal damper's F0 [N].
       control_period: the tick [s] at which the damper force is sampled and held.
       locked: the MR-STMD locked to the deck.
+      force_limit: the ideal damper's rated force [N] (None: none): the cycle's force is clipped to it, and
+        an emulated passive TMD whose force reaches it is predicted by the same describing function.
     """
     omega = 2 * math.pi * frequency_hz
     if locked:
@@ -108,6 +112,10 @@ def predict_steady_state(bridge: BridgeParameters, tmd: TmdParameters, controlle
 
     if isinstance(controller, (NoControl, PassiveViscous)):
         z = response(0.0, getattr(controller, "damping", 0.0))
+        if force_limit is not None and isinstance(controller, PassiveViscous):
+            z = _limited_viscous(controller.damping, z, response, force_limit, omega)
+            if z is None:
+                return None
     elif isinstance(controller, SemiActiveController):
         law = copy.deepcopy(controller)
         # first guess: the stroke of a viscous TMD with the law's desired damping c_des (5)
@@ -117,6 +125,8 @@ def predict_steady_state(bridge: BridgeParameters, tmd: TmdParameters, controlle
             law.apply_estimates(omega, max(amplitude, law.minimum_amplitude), law.startup_half_cycles)
             theta, _, _, force = ideal_damper_cycle(law.applied_stiffness, law.applied_friction, amplitude,
                                                     residual_force, omega, samples=_CYCLE_SAMPLES)
+            if force_limit is not None:  # the rated force (>= F0) bounds the clipped force, sign kept
+                force = np.clip(force, -force_limit, force_limit)
             k, c = first_harmonic_coefficients(theta, force, amplitude, omega)
             z = response(k, c)
             new = abs(z[1])
@@ -131,6 +141,28 @@ def predict_steady_state(bridge: BridgeParameters, tmd: TmdParameters, controlle
     return SteadyStart(complex(z[0]), complex(z[1]), complex(z[2]), complex(z[3]), omega)
 
 
+def _limited_viscous(damping, z, response, force_limit, omega):
+    """Returns the steady state of a viscous law c xdot_d whose force the rated force clips (the describing
+    function of the saturated force, iterated as for C1-C3); ``z`` unchanged when the force stays below it;
+    None if the iteration does not converge."""
+    amplitude = abs(z[1])
+    if damping * amplitude * omega <= force_limit:
+        return z
+    theta = (np.arange(_CYCLE_SAMPLES) + 0.5) * (2.0 * np.pi / _CYCLE_SAMPLES)
+    for _ in range(_ITERATIONS):
+        force = np.clip(damping * amplitude * omega * np.cos(theta), -force_limit, force_limit)
+        k, c = first_harmonic_coefficients(theta, force, amplitude, omega)
+        z = response(k, c)
+        new = abs(z[1])
+        if not math.isfinite(new) or new <= 0.0:
+            return None
+        converged = abs(new / amplitude - 1.0) < _TOLERANCE
+        amplitude = (1.0 - _RELAXATION) * amplitude + _RELAXATION * new
+        if converged:
+            return z
+    return None
+
+
 def plant_steady_start(plant, frequency_hz: float, force_amplitude: float) -> SteadyStart | None:
     """The prediction for a plant (TwinPlant or ModalPlant: ``bridge``, ``tmd``, ``controller``, ``damper``,
     ``settings``, ``locked``) that has just been reset, with its controller seeded (C1-C3,
@@ -140,7 +172,8 @@ def plant_steady_start(plant, frequency_hz: float, force_amplitude: float) -> St
         return None
     start = predict_steady_state(plant.bridge, plant.tmd, plant.controller, frequency_hz=frequency_hz,
                                  force_amplitude=force_amplitude, residual_force=plant.damper.residual_force,
-                                 control_period=plant.settings.control_period, locked=plant.locked)
+                                 control_period=plant.settings.control_period, locked=plant.locked,
+                                 force_limit=plant.damper.force_limit)
     seed = getattr(plant.controller, "seed_steady_state", None)
     if start is not None and seed is not None:
         seed(start.angular_frequency, start.stroke_amplitude)

@@ -14,6 +14,7 @@ from twin.engine.stepped_sine import CSV_COLUMNS, FrfResult
 from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
 from twin.plant.parameters import PASSIVE_CONTROLLERS, BridgeParameters, den_hartog_damping
 from twin.outputs.plots import plot_frf
+from twin.engine.force_limit import force_limit_summary
 
 __all__ = ["summarize", "write_frf"]
 
@@ -57,6 +58,7 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
         "steady_points": int(sum(p.steady for p in result.points)),
         "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
         "damper_force_exceeds_rated_40_n": bool(result.column("damper_force_peak_n").max() > rated_force),
+        **force_limit_summary(job, result),
         "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
         "simulated_time_s": float(result.column("dwell_s").sum()),
         "wall_time_s": wall_time,
@@ -80,7 +82,8 @@ def write_frf(job: FrfJob, out: Path) -> dict:
         write_csv(staging / "frf.csv", result.rows(), CSV_COLUMNS)
         label = controller_label(job)
         rotor = "" if job.tmd.rotor_model == "massless" else f", {job.tmd.rotor_model} rotor"
-        title = (f"{bridges_label(job)}\n{label}, {job.damper} damper, F0 = {_force_text(job.residual_force)}, "
+        limit = "" if job.force_limit is None else f" limited to {_force_text(job.force_limit)}"
+        title = (f"{bridges_label(job)}\n{label}, {job.damper} damper{limit}, F0 = {_force_text(job.residual_force)}, "
                  f"Fw = {_force_text(job.force_amplitude)} ({job.plant}{rotor})")
         plot_frf(staging / "frf.png", result, title, closed_form_references(job, job.frequencies))
         write_json(staging / "summary.json", summary)

@@ -60,6 +60,7 @@ from twin.plant.parameters import (ParameterError, check_workers, bridge_preset,
                                    require_finite, BridgeParameters, DEFAULT_FORCE_AMPLITUDE, resolve_bridge)
 from twin.engine.processes import terminating, worker_pool
 from twin.engine.jobs import FrfJob, run_frf, available_workers
+from twin.engine.force_limit import limited_points
 from twin.plant.record import SimulationError
 from twin.plant.scenarios import load_scenario, scenario_files, list_scenarios
 from twin.studies.run import measures, run_scenario
@@ -117,13 +118,15 @@ _FRF_KEYS = {
     "bridge": str, "controller": str, "damping_gain": float, "force_amplitude": float, "residual_force": float,
     "damper": str, "frequency_source": str, "fmin": float, "fmax": float, "df": float, "plant": str,
     "refined_peaks": int, "frequency_shift": float, "modal_mass": float, "min_dwell": float, "max_dwell": float,
-    "design_bridge": str, "design": str,
+    "design_bridge": str, "design": str, "force_limit": "force_limit",
 }
 FRF_RESULTS = ("bridge_frequency_hz", "max_amplitude_ratio", "frequency_at_max_hz", "max_damper_force_n",
                "max_stroke_amplitude_m", "steady_points", "grid_points", "simulated_time_s")
 
 
 def _typed(key: str, value, kind: type):
+    if kind == "force_limit":  # a force [N] or a word of FrfJob.force_limit ('rated', 'none'); FrfJob checks it
+        return value if isinstance(value, str) else _typed(key, value, float)
     if kind is str:
         if not isinstance(value, str):
             raise ParameterError(f"{key} = {value!r} is not a string")
@@ -218,7 +221,9 @@ def frf_point(parameters: dict) -> dict:
         return dict.fromkeys(FRF_RESULTS, math.nan) | {"bridge_frequency_hz": bridge.natural_frequency,
                                                         "error": str(error)}
     maximum = result.maximum
-    return {
+    limited = {} if job.force_limit is None else {  # only with a limit: the unlimited sweeps' columns unchanged
+        "force_limit_n": job.force_limit, "force_limited_points": limited_points(result, job.force_limit)}
+    return limited | {
         "bridge_frequency_hz": bridge.natural_frequency,
         "max_amplitude_ratio": maximum.amplitude_ratio,
         "frequency_at_max_hz": maximum.frequency_hz,
