@@ -725,23 +725,28 @@ def robustness_figure(out: Path, rows: list) -> dict:
     curves = {}
     for row in rows:
         p, r = row["parameters"], row["results"]
-        curves.setdefault((p.get("controller", "passive"), p.get("damping_gain", 1.0)), []).append(
+        limit = r.get("force_limit_n")  # only limited points have it (the ideal damper's rated force)
+        limit = None if limit is None or (isinstance(limit, float) and math.isnan(limit)) else limit
+        curves.setdefault((p.get("controller", "passive"), p.get("damping_gain", 1.0), limit), []).append(
             (100 * p.get("frequency_shift", 0.0), r["max_amplitude_ratio"], r["bridge_frequency_hz"]))
     worst = []
     colors = {"passive": "k", "C1": "C0", "C2": "C3", "C3": "C2", "none": "0.5"}
     with plt.rc_context(STYLE):
         fig, ax = plt.subplots(figsize=(7.0, 4.2))
-        for (controller, gain), points in sorted(curves.items(), key=lambda item: (item[0][0], -item[0][1])):
+        for (controller, gain, limit), points in sorted(curves.items(), key=lambda item: (
+                item[0][0], -item[0][1], -1.0 if item[0][2] is None else item[0][2])):
             points.sort()
             shift, ratio, _ = zip(*points)
             label = f"passive TMD {gain:g} $c_2$" if controller == "passive" else f"{controller}, gain {gain:g}"
+            label += "" if limit is None else f", |f| <= {limit:g} N"
             ax.plot(shift, ratio, "o-" if gain == 1.0 else "s--", ms=3.5, lw=1.3, color=colors.get(controller),
                     label=label)
             finite = [pt for pt in points if math.isfinite(pt[1])]
             if finite:
                 top = max(finite, key=lambda pt: pt[1])
                 worst.append({"controller": controller, "damping_gain": gain, "worst_amplitude_ratio": top[1],
-                              "at_frequency_shift_percent": top[0], "at_bridge_frequency_hz": top[2]})
+                              "at_frequency_shift_percent": top[0], "at_bridge_frequency_hz": top[2]}
+                             | ({} if limit is None else {"force_limit_n": limit}))
         ax.set_xlabel("bridge frequency shift by modal mass change, $k_1$ kept [%]")
         ax.set_ylabel(r"max over frequency of $X_1 k_1 / F_w$ (eq. 27) [-]")
         forces = sorted({row["parameters"].get("force_amplitude", DEFAULT_FORCE_AMPLITUDE) for row in rows})
@@ -790,7 +795,8 @@ def _sweep_command(args) -> int:
     print(f"sweep {definition.name}: {total} points ({run.computed} computed, {run.reused} reused) in "
           f"{run.wall_time_s:.1f} s -> {args.out}/results.csv")
     for worst in run.summary.get("worst_case", []):
-        print(f"  {worst['controller']:>7} gain {worst['damping_gain']:g}: worst max X1 k1/Fw = "
+        limit = f" (|f| <= {worst['force_limit_n']:g} N)" if "force_limit_n" in worst else ""
+        print(f"  {worst['controller']:>7} gain {worst['damping_gain']:g}{limit}: worst max X1 k1/Fw = "
               f"{worst['worst_amplitude_ratio']:.2f} at a frequency shift of {worst['at_frequency_shift_percent']:+.1f} %")
     return 0
 
