@@ -62,7 +62,7 @@ def label(controller: str, gain: float, limit) -> str:
 def main() -> None:
     data = curves()
     with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(7.5, 4.6))
+        fig, ax = plt.subplots(figsize=(7.5, 5.6))
         for (sweep, controller, gain, limit), points in sorted(data.items(), key=lambda item: (
                 item[0][1], -item[0][2], item[0][0])):
             shift, ratio = [p[0] for p in points], [p[1] for p in points]
@@ -78,7 +78,7 @@ def main() -> None:
                      "ideal damper limited to the device's 40 N (solid) and without a limit (dotted); F0 = 2 N "
                      "(C1, C2, emulated passive)", fontsize=8)
         ax.set_yscale("log")
-        ax.legend(ncol=2, fontsize=6.5)
+        ax.legend(ncol=3, fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.13))
         fig.tight_layout()
         fig.savefig(HERE.parent / "robustness_limited.png")
         plt.close(fig)
@@ -93,7 +93,9 @@ def main() -> None:
         damper = ("oil damper, continuous" if controller == "passive" else
                   "ideal, no limit" if limit is None else f"ideal, <= {limit:g} N")
         at_limit = "-" if limit is None else f"{sum(p[3] for p in points)} of {sum(p[4] for p in points)}"
-        print(f"| {label(controller, gain, None).split(',')[0] if controller not in ('C1', 'C2') else controller} "
+        name = {"passive": "passive TMD (classical)", "passive_emulated": "passive TMD, emulated"}.get(controller,
+                                                                                                     controller)
+        print(f"| {name} "
               f"| {gain:g} | {damper} | {worst[1]:.2f} | {worst[0]:+.1f} % | {nominal[1]:.2f} "
               f"| {max(p[2] for p in points):.1f} | {at_limit} |")
 
