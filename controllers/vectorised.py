@@ -19,6 +19,11 @@ scalar controller (tests/test_batch_controllers.py checks this sample by sample)
   coefficient of a passive slot (k = Fc = 0) and c = 0 for a semi-active slot, which gives bit for bit
   c xdot_d and k x_d +- Fc (adding a zero changes no float).
 
+* a switching law of :mod:`controllers.groundhook` (OpenFAST's ground-hook and phase-difference laws): the
+  slot's ``law`` code and gains ``high``, ``low``; its force is the compiled
+  :func:`controllers.groundhook.switching_force` of the deck's and the stroke's signals, the function the scalar
+  :class:`~controllers.groundhook.SwitchingController` calls (``law`` 0: the force law (1) above).
+
 The scalar controllers keep their public state (estimated frequency, desired and applied stiffness,
 friction, guard), so whatever reads it from a scalar controller reads it here from ``slot_controller(i)``.
 Only the 'peak' amplitude method is vectorised; :meth:`VectorisedController.supports` says whether a
@@ -33,6 +38,7 @@ import math
 import numpy as np
 from numba import njit
 
+from controllers.groundhook import SwitchingController, switching_forces
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController
 
@@ -59,6 +65,10 @@ class VectorisedController:
         self.viscous = np.zeros(n)
         self.stiffness = np.zeros(n)
         self.friction = np.zeros(n)
+        # the switching laws (controllers.groundhook): code (0: none, the force law (1)) and C_HIGH, C_LOW
+        self.law = np.zeros(n, dtype=np.int64)
+        self.high = np.zeros(n)
+        self.low = np.zeros(n)
         # which slots run the estimators (semi-active) and which estimate omega from zero crossings
         self._semi_active = np.zeros(n, dtype=bool)
         self._estimating = np.zeros(n, dtype=bool)
@@ -88,8 +98,9 @@ class VectorisedController:
 
     @staticmethod
     def supports(controller) -> bool:
-        """Whether ``controller`` can run in a slot (NoControl, PassiveViscous, C1-C3 with 'peak' X_d)."""
-        if isinstance(controller, (NoControl, PassiveViscous)):
+        """Whether ``controller`` can run in a slot (NoControl, PassiveViscous, a SwitchingController, C1-C3 with
+        'peak' X_d)."""
+        if isinstance(controller, (NoControl, PassiveViscous, SwitchingController)):
             return True
         return isinstance(controller, SemiActiveController) and controller.amplitude_method == "peak"
 
@@ -103,7 +114,7 @@ class VectorisedController:
         :meth:`~controllers.semi_active.SemiActiveController.seed_steady_state` does."""
         if not self.supports(controller):
             raise ValueError(f"controller {controller!r} cannot be vectorised; allowed: NoControl, PassiveViscous, "
-                             "SemiActiveController with amplitude_method='peak'")
+                             "SwitchingController, SemiActiveController with amplitude_method='peak'")
         self._controllers[slot] = controller
         if steady_state is not None and isinstance(controller, SemiActiveController):
             controller.seed_steady_state(*steady_state)
@@ -113,6 +124,10 @@ class VectorisedController:
         self._semi_active[slot] = semi
         self._estimating[slot] = semi and controller.frequency_estimator is not None
         self.viscous[slot] = controller.damping if isinstance(controller, PassiveViscous) else 0.0
+        switching = isinstance(controller, SwitchingController)
+        self.law[slot] = controller.code if switching else 0
+        self.high[slot] = controller.high if switching else 0.0
+        self.low[slot] = controller.low if switching else 0.0
         self._hysteresis[slot] = math.inf
         if semi:
             amplitude = controller.amplitude_estimator
@@ -157,10 +172,23 @@ class VectorisedController:
         self._upper[slot] = math.inf if side == 1 else h
         self._lower[slot] = -math.inf if side == -1 else -h
 
-    def __call__(self, stroke: np.ndarray, stroke_velocity: np.ndarray) -> np.ndarray:
-        """Takes one sample of x_d [m] and xdot_d [m/s] per slot; returns f_des of (1) per slot [N]."""
+    def __call__(self, stroke: np.ndarray, stroke_velocity: np.ndarray, deck_displacement: np.ndarray | None = None,
+                 deck_velocity: np.ndarray | None = None) -> np.ndarray:
+        """Takes one sample of x_d [m] and xdot_d [m/s] per slot (and of the deck's x1 [m] and xdot_1 [m/s], which
+        the switching laws need); returns f_des per slot [N]."""
         self.estimate(stroke)
-        return (self.viscous * stroke_velocity + self.stiffness * stroke) + self.friction * np.sign(stroke_velocity)
+        force = (self.viscous * stroke_velocity + self.stiffness * stroke) + self.friction * np.sign(stroke_velocity)
+        switching = self.law != 0
+        if switching.any():
+            if deck_displacement is None or deck_velocity is None:
+                raise ValueError("deck_displacement = None is out of range with a switching law; allowed: the deck's "
+                                 "x1 [m] and xdot_1 [m/s] per slot")
+            x1, v1 = np.asarray(deck_displacement, dtype=float), np.asarray(deck_velocity, dtype=float)
+            laws = np.empty(self.slots)
+            switching_forces(self.law, self.high, self.low, x1, v1, np.asarray(stroke, dtype=float),
+                             np.asarray(stroke_velocity, dtype=float), laws)
+            force = np.where(switching, laws, force)
+        return force
 
     def estimate(self, stroke: np.ndarray) -> None:
         """Takes one sample of x_d [m] per slot into the estimators and, at a slot's confirmed crossing, gives
@@ -191,7 +219,7 @@ class VectorisedController:
             getattr(self, name)[slot] = value
         self._origin[slot] = self._tick - count
 
-    _STATE = ("viscous", "stiffness", "friction", "_semi_active", "_estimating", "_sample_period", "_hysteresis",
+    _STATE = ("viscous", "stiffness", "friction", "law", "high", "low", "_semi_active", "_estimating", "_sample_period", "_hysteresis",
               "_gain", "_minimum_amplitude", "_previous", "_previous_negative", "_side", "_upper", "_lower",
               "_candidate", "_last_crossing", "_crossing_before", "_raw", "_filtered", "_peak", "_half_cycles",
               "_amplitude")

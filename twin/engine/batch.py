@@ -49,6 +49,7 @@ from numba import njit
 from threadpoolctl import threadpool_limits
 
 from controllers.force_tracking import tracking_tick
+from controllers.groundhook import switching_force
 from controllers.vectorised import VectorisedController
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
                                       interior_maxima, rounds, window_point)
@@ -538,19 +539,21 @@ class _Engine:
         busy, slot_steps, counted_to = int(np.count_nonzero(active)), 0, 0
         c = chain
         control_x, control_v = (c.control_stroke, c.control_velocity) if c.on else (xd, vd)
+        control_x1, control_v1 = (c.control_deck, c.control_deck_velocity) if c.on else (deck_q, deck_v)
         while busy:
             row = step % length
             if c.on:  # the real damper's slots: their sensors; the others' x_d, xdot_d copied
                 _sense(c.real, xd, vd, deck_q, c.acceleration, c.acceleration_part, c.fresh, c.sensor_rows, c.sensor_states, c.noise,
                        c.noise_row, c.damper_states, control_x, control_v, c.measured_force, c.log_x1, c.log_acceleration,
-                       c.log_measured_force, row)
+                       c.log_measured_force, row, deck_v, control_x1, control_v1)
             controller.estimate(control_x)
             _actuate(xd, vd, control_x, control_v, controller.viscous, controller.stiffness, controller.friction,
                      residual, half_oil, torque_per_force, damper_column, phase, half_dphase, feed_forward,
                      target_position, target_velocity, position_gain, velocity_gain, deck_q, arm_q, deck_v, arm_v,
                      shaker_column, log_x1, log_xd, log_force, log_disturbing, log_velocity, row, c.real,
                      c.tracking_rows, c.tracking_states, c.currents, c.coulomb_forces, c.measured_force, c.damper_rows,
-                     c.damper_states, c.log_desired, c.log_clipped, c.log_command, c.log_current)
+                     c.damper_states, c.log_desired, c.log_clipped, c.log_command, c.log_current, controller.law,
+                     controller.high, controller.low, control_x1, control_v1)
             failed = step_batch(ids, 1, _VEL)
             if failed:
                 b._check(ids, failed)
@@ -576,12 +579,15 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
              damper_column, phase, half_dphase, feed_forward, target_position, target_velocity, position_gain,
              velocity_gain, deck_q, arm_q, deck_v, arm_v, shaker_column, log_x1, log_xd, log_force, log_disturbing,
              log_velocity, row, real, tracking_rows, tracking_states, currents, coulomb_forces, measured_force,
-             damper_rows, damper_states, log_desired, log_clipped, log_command, log_current):  # pragma: no cover - compiled
+             damper_rows, damper_states, log_desired, log_clipped, log_command, log_current, law, high, low, control_x1,
+             control_v1):  # pragma: no cover - compiled
     """One control tick of every slot, compiled (numba, no fast-math), each value with the operations of the
     scalar code in the same order:
 
     * the force law (1) of the controller's x_d, xdot_d (``control_x``, ``control_v``: the true ones, or the
-      real damper's sensors), f_des = (c xdot_d + k x_d) + Fc sgn(xdot_d) (VectorisedController.__call__);
+      real damper's sensors), f_des = (c xdot_d + k x_d) + Fc sgn(xdot_d) (VectorisedController.__call__), or
+      where ``law`` is not 0 the switching law controllers.groundhook.switching_force of the controller's x1,
+      xdot_1 (``control_x1``, ``control_v1``: true, or the laser and its estimated derivative) and x_d, xdot_d;
     * the ideal damper (7)-(8), twin.plant.dampers.ideal_damper_force (IdealDamper.force);
       or, where ``real``, the force tracking (controllers.force_tracking.tracking_tick, with the load cell's
       ``measured_force``) and the MR damper (twin.plant.mr_damper.mr_damper_tick) at the true x_d, xdot_d; the torque
@@ -596,7 +602,10 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
         x = xd[i]
         cv = control_v[i]
         sign = 1.0 if cv > 0.0 else (-1.0 if cv < 0.0 else 0.0)
-        command = (viscous[i] * cv + stiffness[i] * control_x[i]) + friction[i] * sign
+        if law[i] != 0:
+            command = switching_force(law[i], high[i], low[i], control_x1[i], control_v1[i], control_x[i], cv)
+        else:
+            command = (viscous[i] * cv + stiffness[i] * control_x[i]) + friction[i] * sign
         if real[i]:
             current, clipped, _, _ = tracking_tick(tracking_rows[i], tracking_states[i], currents, coulomb_forces,
                                                    command, cv, measured_force[i])
@@ -623,23 +632,26 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
 @njit(cache=True, error_model="numpy", nogil=True)
 def _sense(real, xd, vd, deck_q, acceleration, acceleration_part, fresh, sensor_rows, sensor_states, noise, noise_row, damper_states,
            control_x, control_v, measured_force, log_x1, log_acceleration, log_measured_force,
-           row):  # pragma: no cover - compiled
+           row, deck_v, control_x1, control_v1):  # pragma: no cover - compiled
     """The sensors of the real damper's slots at one tick (twin.plant.sensors.sensors_tick, as TwinPlant with a
     SensorSuite): the laser, LVDT, load cell (the damper's force of the previous tick) and accelerometer
     (the shaker's acceleration of the previous step, ``acceleration`` + ``acceleration_part``: qacc of the deck
     and of the armature, or MuJoCo's sensor and 0; 0 at the first tick after a reset, as MuJoCo's reset
     sensordata), the controller's x_d and xdot_d estimate into ``control_x``, ``control_v``, the load cell
-    into ``measured_force``, the laser and the accelerometer into the logs (eq. 28). The other slots'
-    controllers see the true x_d, xdot_d (copied)."""
+    into ``measured_force``, the laser and the accelerometer into the logs (eq. 28), the laser's x1 and its
+    estimated xdot_1 into ``control_x1``, ``control_v1``. The other slots' controllers see the true x_d,
+    xdot_d, x1, xdot_1 (copied)."""
     for i in range(xd.shape[0]):
         if real[i]:
             a = 0.0 if fresh[i] else acceleration[i] + acceleration_part[i]
             fresh[i] = False
-            x1, xm, vm, fm, am = sensors_tick(sensor_rows[i], sensor_states[i], noise, noise_row[i], deck_q[i], xd[i],
-                                              vd[i], damper_states[i, _LAST_FORCE], a)
+            x1, xm, vm, fm, am, v1m = sensors_tick(sensor_rows[i], sensor_states[i], noise, noise_row[i], deck_q[i],
+                                                   xd[i], vd[i], damper_states[i, _LAST_FORCE], a)
             noise_row[i] += 1
             control_x[i] = xm
             control_v[i] = vm
+            control_x1[i] = x1
+            control_v1[i] = v1m
             measured_force[i] = fm
             log_x1[row, i] = x1
             log_acceleration[row, i] = am
@@ -647,6 +659,8 @@ def _sense(real, xd, vd, deck_q, acceleration, acceleration_part, fresh, sensor_
         else:
             control_x[i] = xd[i]
             control_v[i] = vd[i]
+            control_x1[i] = deck_q[i]
+            control_v1[i] = deck_v[i]
 
 
 def accelerometer_from_qacc(built) -> bool:
@@ -695,6 +709,7 @@ class _RealChain:
         self.currents, self.coulomb_forces = probe_tracking.bingham.tables if on else (np.zeros(2), np.ones(2))
         self.measured_force = np.zeros(n)
         self.control_stroke, self.control_velocity = np.zeros(n), np.zeros(n)
+        self.control_deck, self.control_deck_velocity = np.zeros(n), np.zeros(n)
         self.fresh = np.zeros(n, dtype=np.bool_)
         self.noise_row = np.zeros(n, dtype=np.int64)
         self.seed = probe_sensors.seed if on else 0

@@ -30,7 +30,7 @@ def make_controller(job):
     return design_controller(job.controller, damping_gain=job.damping_gain, design_bridge=job.design_bridge_parameters,
                              tmd=job.tmd, residual_force=job.residual_force,
                              control_period=job.settings.control_period, frequency_source=job.frequency_source,
-                             classical=job.classical)
+                             classical=job.classical, c_high=job.c_high, c_low=job.c_low)
 
 
 def make_plant(job):

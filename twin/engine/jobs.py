@@ -12,7 +12,8 @@ from twin.plant import modal
 from twin.plant.dampers import DAMPER_MODELS
 from twin.engine.stepped_sine import (STARTS, interior_maxima, FrfResult, SteadyStateCriterion, frequency_grid, predicted_point,
                       refine_maximum, steady_state_point)
-from twin.plant.parameters import (CONTROLLERS, is_classical_tmd,
+from twin.plant.laws import switching_gains
+from twin.plant.parameters import (CONTROLLERS, SWITCHING_CONTROLLERS, is_classical_tmd,
                              require_no_residual_force, ParameterError, ShakerParameters, SimulationSettings,
                              TmdParameters, available_workers, check_workers,
                              default_frequency_range, den_hartog_damping, require_excitation_frequency,
@@ -60,7 +61,9 @@ class FrfJob:
         experiments' passive TMD, emulated by the MR damper (section 5.3.1); 'passive_emulated': that
         emulation with any damper (the damper asked for damping_gain * c2 * xdot_d at every control tick,
         sampled and held); or the paper's semi-active laws 'C1' (uncorrected), 'C2' (precise stiffness,
-        eq. 22), 'C3' (precise damping, eq. 26).
+        eq. 22), 'C3' (precise damping, eq. 26); or OpenFAST's switching laws (controllers.groundhook):
+        'groundhook_velocity', 'groundhook_inverse_velocity', 'groundhook_displacement', 'phase_friction',
+        'phase_damping'.
       damping_gain: beta [-], multiplies Den Hartog's c2 (passive) or the desired damping (5) (C1-C3).
       frequency_source: how C1-C3 know the bridge's frequency: 'zero_crossings' of x_d (the paper's
         estimator, low-pass filtered) or 'known' (the excitation frequency, for comparison).
@@ -81,6 +84,9 @@ class FrfJob:
         default_shaker, default_settings: the prototype on the Empa span, the full-scale unit on wolgograd; a
         bridge of one's own needs its tmd, from ``twin design``). The dwell limits of the criterion are the
         Empa span's, in proportion to the bridge's period where it is slower (another bridge only).
+      c_high, c_low: a switching law's C_HIGH and C_LOW [N s/m; N for 'phase_friction'], >= 0; None: the
+        defaults of twin.plant.laws.switching_gains (C_HIGH a multiple of c2 of the design bridge, or of the
+        rated force; C_LOW 0). Only for the switching laws.
     """
 
     bridge: str | BridgeParameters = "nominal"
@@ -102,6 +108,8 @@ class FrfJob:
     settings: SimulationSettings | None = None
     criterion: SteadyStateCriterion | None = None
     design_bridge: str | BridgeParameters | None = None
+    c_high: float | None = None
+    c_low: float | None = None
 
     def __post_init__(self):
         simulated = resolve_bridge(self.bridge)  # the bridge named (a subclass may change its modal mass)
@@ -131,7 +139,7 @@ class FrfJob:
             # C1-C3 can settle into a slowly modulated state instead of a fixed amplitude (e.g. C2 at
             # 2.9 Hz, gain 0.7, F0 = 2 N: +-1.5 % with a 5 s period, also at 4 kHz control, so not a sampling
             # effect); the stationary verdict of twin.engine.stepped_sine takes those, and the cap flags what is left.
-            semi_active = self.controller in _SEMI_ACTIVE
+            semi_active = self.controller in _SEMI_ACTIVE or self.controller in SWITCHING_CONTROLLERS
             criterion = (SteadyStateCriterion(max_dwell=60.0, stationary_blocks=5) if semi_active
                          else SteadyStateCriterion(max_dwell=300.0))
             # A slower bridge than the Empa span decays more slowly (1 / (zeta1 omega1)): its dwell limits grow
@@ -158,6 +166,11 @@ class FrfJob:
         if self.plant not in PLANTS:
             raise ParameterError(f"plant = {self.plant!r} is unknown; allowed: {', '.join(PLANTS)}")
         require_finite("damping_gain", self.damping_gain, minimum=0, maximum=100, strict_minimum=False)
+        if self.controller in SWITCHING_CONTROLLERS:
+            switching_gains(self.controller, self.tmd, self.design_bridge_parameters, self.c_high, self.c_low)
+        elif self.c_high is not None or self.c_low is not None:
+            raise ParameterError(f"c_high, c_low do not apply to controller = {self.controller!r}; allowed: the "
+                                 f"switching laws {', '.join(SWITCHING_CONTROLLERS)}")
         require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=1e6)
         require_residual_force("residual_force", self.residual_force, self.tmd)
         require_prototype_damper("damper", self.damper, self.tmd)
@@ -343,6 +356,10 @@ def bridges_label(job: FrfJob) -> str:
 def controller_label(job: FrfJob) -> str:
     """Returns the controller as the figure and the console name it."""
     passive = "classical" if job.classical else "emulated"
+    if job.controller in SWITCHING_CONTROLLERS:
+        high, low = switching_gains(job.controller, job.tmd, job.design_bridge_parameters, job.c_high, job.c_low)
+        unit = "N" if job.controller == "phase_friction" else "N s/m"
+        return f"{job.controller}, C_HIGH {high:.4g} {unit}, C_LOW {low:.4g} {unit}"
     return {"none": "MR-STMD locked", "passive": f"passive TMD {job.damping_gain:g} c2 ({passive})",
             "passive_emulated": f"passive TMD {job.damping_gain:g} c2 (emulated)"}.get(
         job.controller, f"{job.controller}, damping gain {job.damping_gain:g}")

@@ -100,6 +100,7 @@ class ModalPlant:
             xd, vd = (values[1], values[3]) if n == 2 else (0.0, 0.0)
             meas.time = t0 + k * h
             meas.deck_displacement, meas.stroke, meas.stroke_velocity, meas.damper_force = x1, xd, vd, f_act
+            meas.deck_velocity = v1
             f_act = damper_force(controller(meas), xd, vd) if n == 2 else 0.0
             time_log[k] = meas.time
             x1_log[k], xd_log[k], vd_log[k], v1_log[k] = x1, xd, vd, v1

@@ -130,7 +130,7 @@ class _ObservedSensors:
     through its public ``reset`` / ``measure`` only.
     """
 
-    _FIELDS = ("deck_displacement", "stroke", "stroke_velocity", "damper_force", "shaker_acceleration")
+    _FIELDS = ("deck_displacement", "stroke", "stroke_velocity", "damper_force", "shaker_acceleration", "deck_velocity")
 
     def __init__(self, parameters=None, *, sample_period: float):
         self._make = lambda seed: SensorSuite(parameters, sample_period=sample_period, seed=seed)

@@ -4,27 +4,53 @@ Used for FRF jobs (:func:`twin.engine.factory.make_controller`) and scenarios
 (:func:`twin.plant.scenarios.make_controller`), so that both design a law the same way: 'none' (the locked
 reference, and the classical TMD whose oil damper is part of the device), 'passive'/'passive_emulated'
 (damping_gain times Den Hartog's c2 for the design bridge), C1-C3 designed for the design bridge (its k1,
-mu = m2/m1 and omega1; SPEC §2) and adapting to the actual frequency through their estimate of it.
+mu = m2/m1 and omega1; SPEC §2) and adapting to the actual frequency through their estimate of it, and OpenFAST's
+switching laws (:mod:`controllers.groundhook`) with C_HIGH and C_LOW (:func:`switching_gains`).
 """
 
 from __future__ import annotations
 
 from controllers import NoControl, PassiveViscous, c1, c2, c3
-from twin.plant.parameters import PASSIVE_CONTROLLERS, BridgeParameters, TmdParameters, den_hartog_damping
+from controllers.groundhook import FRICTION_LAWS, SwitchingController
+from twin.plant.parameters import (PASSIVE_CONTROLLERS, SWITCHING_CONTROLLERS, BridgeParameters, ParameterError,
+                                   TmdParameters, den_hartog_damping, require_finite)
 
-__all__ = ["SEMI_ACTIVE_LAWS", "design_controller"]
+__all__ = ["SEMI_ACTIVE_LAWS", "DEFAULT_HIGH", "design_controller", "switching_gains"]
 
 #: The semi-active laws of the paper by name.
 SEMI_ACTIVE_LAWS = {"C1": c1, "C2": c2, "C3": c3}
 
+#: The default C_HIGH of each switching law: for the damping laws a multiple of Den Hartog's c2 of the design
+#: bridge (so it carries to any bridge), for 'phase_friction' a fraction of the device's rated force
+#: (TmdParameters.rated_force, 40 N for the prototype). C_LOW defaults to 0 (the damper off, its residual force
+#: F0 only). Chosen on the nominal bridge with the twin: the value of a scan that minimises the FRF maximum
+#: X1 k1 / Fw, ideal damper, F0 = 2 N, Fw = 230 N (docs/compare/tuning.csv, README "Other semi-active laws").
+DEFAULT_HIGH = {"groundhook_velocity": 2.0, "groundhook_inverse_velocity": 1.0, "groundhook_displacement": 1.0,
+                "phase_friction": 0.25, "phase_damping": 2.0}
+
+
+def switching_gains(name: str, tmd: TmdParameters, design_bridge: BridgeParameters, c_high: float | None = None,
+                    c_low: float | None = None) -> tuple[float, float]:
+    """Returns (C_HIGH, C_LOW) of the switching law ``name`` [N s/m; N for 'phase_friction']: the given ones,
+    checked (finite and >= 0; one line naming the value), or the defaults (:data:`DEFAULT_HIGH`, C_LOW = 0)."""
+    friction = name in FRICTION_LAWS
+    unit = "N" if friction else "N s/m"
+    if c_high is None:
+        scale = tmd.rated_force if friction else den_hartog_damping(tmd, design_bridge)
+        c_high = DEFAULT_HIGH[name] * scale
+    high = require_finite("c_high", c_high, unit, minimum=0, strict_minimum=False)
+    low = require_finite("c_low", 0.0 if c_low is None else c_low, unit, minimum=0, strict_minimum=False)
+    return high, low
+
 
 def design_controller(name: str, *, damping_gain: float, design_bridge: BridgeParameters, tmd: TmdParameters,
                       residual_force: float, control_period: float, frequency_source: str, classical: bool = False,
-                      **options):
+                      c_high: float | None = None, c_low: float | None = None, **options):
     """Returns the controller ``name`` designed for ``design_bridge``.
 
     Args:
-      name: 'none', 'passive', 'passive_emulated', 'C1', 'C2' or 'C3'.
+      name: 'none', 'passive', 'passive_emulated', 'C1', 'C2', 'C3' or a switching law
+        (twin.plant.parameters.SWITCHING_CONTROLLERS).
       damping_gain: beta [-] on Den Hartog's c2 (passive) or on the desired damping (5) (C1-C3).
       design_bridge: the bridge the law is designed for.
       tmd: the MR-STMD (moving mass m2, spring stiffness k2).
@@ -32,12 +58,18 @@ def design_controller(name: str, *, damping_gain: float, design_bridge: BridgePa
       control_period: the controller's sample period [s].
       frequency_source: 'zero_crossings' or 'known' (C1-C3).
       classical: the classical TMD (its viscous damper is part of the device): no control.
+      c_high, c_low: a switching law's C_HIGH and C_LOW (None: :func:`switching_gains`'s defaults).
       **options: further C1-C3 options (filter_time_constant, hysteresis, minimum_amplitude, initial_amplitude).
     """
     if name == "none" or classical:
         return NoControl()
     if name in PASSIVE_CONTROLLERS:
         return PassiveViscous(damping_gain * den_hartog_damping(tmd, design_bridge))
+    if name in SWITCHING_CONTROLLERS:
+        return SwitchingController(name, *switching_gains(name, tmd, design_bridge, c_high, c_low))
+    if name not in SEMI_ACTIVE_LAWS:
+        raise ParameterError(f"controller = {name!r} is unknown; allowed: none, {', '.join(PASSIVE_CONTROLLERS)}, "
+                             f"{', '.join(SEMI_ACTIVE_LAWS)}, {', '.join(SWITCHING_CONTROLLERS)}")
     return SEMI_ACTIVE_LAWS[name](
         damping_gain=damping_gain, primary_stiffness=design_bridge.modal_stiffness,
         nominal_mass_ratio=tmd.moving_mass / design_bridge.modal_mass,

@@ -316,8 +316,12 @@ _ROTOR_INERTIA = _BEAM_MASS * _LEVER_ARM**2 / 3 + 0.5 * _DISC_MASS * 0.060**2  #
 #: The passive TMD's controllers: 'passive' (with the ideal damper the classical TMD's oil damper, with the
 #: real MR damper its emulation) and 'passive_emulated' (the damper asked for c xdot_d at every tick).
 PASSIVE_CONTROLLERS = ("passive", "passive_emulated")
-#: Every controller of an FRF job and a scenario: the locked MR-STMD, the passive TMDs, the paper's laws.
-CONTROLLERS = ("none", *PASSIVE_CONTROLLERS, "C1", "C2", "C3")
+#: OpenFAST's semi-active switching laws (controllers.groundhook; twin.plant.laws designs them).
+SWITCHING_CONTROLLERS = ("groundhook_velocity", "groundhook_inverse_velocity", "groundhook_displacement",
+                         "phase_friction", "phase_damping")
+#: Every controller of an FRF job and a scenario: the locked MR-STMD, the passive TMDs, the paper's laws, the
+#: switching laws.
+CONTROLLERS = ("none", *PASSIVE_CONTROLLERS, "C1", "C2", "C3", *SWITCHING_CONTROLLERS)
 
 
 def require_prototype_damper(damper_key: str, damper: str, tmd: "TmdParameters") -> None:

@@ -99,10 +99,13 @@ class SensorParameters:
 PARAMETER_COLUMNS = ("deck_range", "stroke_range", "force_range", "acceleration_range", "deck_noise", "stroke_noise",
                      "force_noise", "acceleration_noise", "observer", "alpha", "position_gain", "velocity_gain",
                      "acceleration_gain", "sample_period")
-STATE_COLUMNS = ("previous_stroke", "has_previous", "velocity", "acceleration", "position")
+# The estimator's state of the stroke (LVDT) and, after it, of the deck (laser: xdot_1 for the ground-hook laws).
+STATE_COLUMNS = ("previous_stroke", "has_previous", "velocity", "acceleration", "position", "previous_deck",
+                 "deck_velocity", "deck_acceleration", "deck_position")
 (_DECK_RANGE, _STROKE_RANGE, _FORCE_RANGE, _ACC_RANGE, _DECK_NOISE, _STROKE_NOISE, _FORCE_NOISE, _ACC_NOISE, _OBSERVER,
  _ALPHA, _G, _GV, _GA, _H) = range(len(PARAMETER_COLUMNS))
-(_PREVIOUS, _HAS_PREVIOUS, _VELOCITY, _ACCELERATION, _POSITION) = range(len(STATE_COLUMNS))
+(_PREVIOUS, _HAS_PREVIOUS, _VELOCITY, _ACCELERATION, _POSITION, _DECK_PREVIOUS, _DECK_VELOCITY, _DECK_ACCELERATION,
+ _DECK_POSITION) = range(len(STATE_COLUMNS))
 
 
 def parameter_row(parameters: SensorParameters, sample_period: float) -> np.ndarray:
@@ -129,30 +132,41 @@ def _saturate(value, limit):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def _track(p, s, measured, first, previous, velocity, acceleration, position):  # pragma: no cover - compiled
+    """One tick of the velocity estimator (module docstring) of the reading ``measured``, its state in the
+    columns ``previous``, ``velocity``, ``acceleration``, ``position`` of ``s``; returns the velocity."""
+    if first:  # the first reading: the estimator starts from rest at it
+        s[position] = measured
+    elif p[_OBSERVER] != 0.0:
+        h, a = p[_H], s[acceleration]
+        predicted = s[position] + h * (s[velocity] + 0.5 * h * a)
+        residual = measured - predicted
+        s[position] = predicted + p[_G] * residual
+        s[velocity] += h * a + p[_GV] * residual
+        s[acceleration] = a + p[_GA] * residual
+    else:
+        s[velocity] += p[_ALPHA] * ((measured - s[previous]) / p[_H] - s[velocity])
+    s[previous] = measured
+    return s[velocity]
+
+
+@njit(cache=True, nogil=True)
 def sensors_tick(parameters, state, noise, row, deck_displacement, stroke, stroke_velocity, damper_force,
                  shaker_acceleration):  # pragma: no cover - compiled
-    """One reading of one sensor suite: returns (x1, x_d, xdot_d estimate, f_act, shaker acceleration) as
-    measured, from the true values (SI) and the standard normal draws ``noise[row]`` (laser, LVDT, load
-    cell, accelerometer), and advances the velocity estimator's ``state`` (module docstring)."""
+    """One reading of one sensor suite: returns (x1, x_d, xdot_d estimate, f_act, shaker acceleration,
+    xdot_1 estimate) as measured, from the true values (SI) and the standard normal draws ``noise[row]``
+    (laser, LVDT, load cell, accelerometer), and advances the velocity estimators' ``state`` (module
+    docstring): the LVDT's x_d gives xdot_d, the laser's x1 the deck's xdot_1, by the same estimator."""
     p, s = parameters, state
     x1 = _saturate(deck_displacement + noise[row, 0] * p[_DECK_NOISE], p[_DECK_RANGE])
     xd = _saturate(stroke + noise[row, 1] * p[_STROKE_NOISE], p[_STROKE_RANGE])
     force = _saturate(damper_force + noise[row, 2] * p[_FORCE_NOISE], p[_FORCE_RANGE])
     acc = _saturate(shaker_acceleration + noise[row, 3] * p[_ACC_NOISE], p[_ACC_RANGE])
-    if s[_HAS_PREVIOUS] == 0.0:  # the first reading: the estimators start from rest at it
-        s[_POSITION] = xd
-    elif p[_OBSERVER] != 0.0:
-        h, a = p[_H], s[_ACCELERATION]
-        predicted = s[_POSITION] + h * (s[_VELOCITY] + 0.5 * h * a)
-        residual = xd - predicted
-        s[_POSITION] = predicted + p[_G] * residual
-        s[_VELOCITY] += h * a + p[_GV] * residual
-        s[_ACCELERATION] = a + p[_GA] * residual
-    else:
-        s[_VELOCITY] += p[_ALPHA] * ((xd - s[_PREVIOUS]) / p[_H] - s[_VELOCITY])
-    s[_PREVIOUS] = xd
+    first = s[_HAS_PREVIOUS] == 0.0
+    velocity = _track(p, s, xd, first, _PREVIOUS, _VELOCITY, _ACCELERATION, _POSITION)
+    deck_velocity = _track(p, s, x1, first, _DECK_PREVIOUS, _DECK_VELOCITY, _DECK_ACCELERATION, _DECK_POSITION)
     s[_HAS_PREVIOUS] = 1.0
-    return x1, xd, s[_VELOCITY], force, acc
+    return x1, xd, velocity, force, acc, deck_velocity
 
 
 class SensorSuite:
@@ -206,11 +220,12 @@ class SensorSuite:
         """Fills ``measurements`` (in place) with the sensors' readings of the true values given (SI)."""
         if self._index == _BLOCK:
             self._next_block()
-        x1, xd, velocity, force, acc = sensors_tick(self.row, self.state, self._noise, self._index,
-                                                    float(deck_displacement), float(stroke), float(stroke_velocity),
-                                                    float(damper_force), float(shaker_acceleration))
+        x1, xd, velocity, force, acc, deck_velocity = sensors_tick(
+            self.row, self.state, self._noise, self._index, float(deck_displacement), float(stroke),
+            float(stroke_velocity), float(damper_force), float(shaker_acceleration))
         self._index += 1
         measurements.deck_displacement = x1
+        measurements.deck_velocity = deck_velocity
         measurements.stroke = xd
         measurements.stroke_velocity = velocity
         measurements.damper_force = force
@@ -233,9 +248,12 @@ def sensors_ticks(parameters, states, noise, rows, deck_displacement, stroke, st
                   shaker_acceleration, measured):  # pragma: no cover - compiled
     """One reading of n sensor suites (row i of ``parameters`` and ``states``), suite i drawing
     ``noise[rows[i]]`` (each ``rows[i]`` then advances by one); writes x1, x_d, xdot_d, f_act and the shaker
-    acceleration as measured into ``measured`` (shape (n, 5))."""
+    acceleration as measured into ``measured`` (shape (n, 5); the deck's xdot_1 estimate into a sixth column
+    where it has one)."""
     for i in range(rows.shape[0]):
-        x1, xd, v, f, a = sensors_tick(parameters[i], states[i], noise, rows[i], deck_displacement[i], stroke[i],
+        x1, xd, v, f, a, v1 = sensors_tick(parameters[i], states[i], noise, rows[i], deck_displacement[i], stroke[i],
                                        stroke_velocity[i], damper_force[i], shaker_acceleration[i])
         rows[i] += 1
         measured[i, 0], measured[i, 1], measured[i, 2], measured[i, 3], measured[i, 4] = x1, xd, v, f, a
+        if measured.shape[1] > 5:
+            measured[i, 5] = v1
