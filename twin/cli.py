@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from twin.studies.experiment import add_experiment_parser
+from twin.studies.compare import add_compare_parser
 from twin.plant.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError, resolve_bridge, default_force_amplitude, default_tmd)
 from twin.plant.design_file import load_design
 from twin.studies.design import add_design_parser, design_tmd
@@ -68,7 +69,15 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
                         help="none (MR-STMD locked to the deck), passive (the passive TMD, damping_gain * c2: with the "
                              "ideal damper the classical TMD's continuous oil damper, with --damper mr emulated by the "
                              "MR damper), passive_emulated (the damper asked for damping_gain * c2 * xdot_d every "
-                             "control tick), C1, C2 or C3 (the paper's semi-active laws); default passive")
+                             "control tick), C1, C2 or C3 (the paper's semi-active laws), or OpenFAST's switching laws "
+                             "groundhook_velocity, groundhook_inverse_velocity, groundhook_displacement, "
+                             "phase_friction, phase_damping (C_HIGH/C_LOW: --c-high, --c-low); default passive")
+    parser.add_argument("--c-high", type=float, default=None,
+                        help="switching laws: C_HIGH [N s/m; N for phase_friction], >= 0 (default: "
+                             "groundhook_velocity and phase_damping 2 c2, the others 1 c2 of the design bridge, "
+                             "phase_friction 0.25 x the rated force)")
+    parser.add_argument("--c-low", type=float, default=None,
+                        help="switching laws: C_LOW [N s/m; N for phase_friction], >= 0 (default 0)")
     parser.add_argument("--frequency-source", default="zero_crossings",
                         help="C1-C3: zero_crossings (estimated from x_d, the paper's) or known (the excitation's)")
     parser.add_argument("--damping-gain", type=float, default=1.0,
@@ -127,6 +136,7 @@ def _frf(args) -> int:
                  force_amplitude=args.force_amplitude, residual_force=args.residual_force, damper=args.damper,
                  frequency_source=args.frequency_source,
                  fmin=args.fmin, fmax=args.fmax, df=args.df, plant=args.plant, start=args.start,
+                 c_high=args.c_high, c_low=args.c_low,
                  workers=args.workers if args.workers is not None else available_workers())
     require_frf_grid(job)
     summary = write_frf(job, Path(args.out))
@@ -183,6 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_sweep_parser(commands)  # twin sweep (twin/studies/sweep.py)
     add_experiment_parser(commands)  # twin experiment (twin/studies/experiment.py)
     add_design_parser(commands)  # twin design (twin/studies/design.py)
+    add_compare_parser(commands)  # twin compare (twin/studies/compare.py)
     return parser
 
 

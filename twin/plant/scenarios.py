@@ -20,7 +20,9 @@ and the allowed values (the command line turns it into exit code 2). Sections (a
     [shaker]      preset (prototype, wolgograd), shaking_mass, centering_frequency, ...
     [excitation]  type (harmonic, stepped_sine, chirp, frequency_drift, free_decay, force_history)
                   and its keys (see EXCITATION_KEYS)
-    [controller]  name (none, passive, C1, C2, C3), damping_gain, frequency_source, ...
+    [controller]  name (none, passive, C1, C2, C3, or a switching law: groundhook_velocity,
+                  groundhook_inverse_velocity, groundhook_displacement, phase_friction, phase_damping),
+                  damping_gain, frequency_source, ...; c_high, c_low (the switching laws' C_HIGH, C_LOW)
     [simulation]  timestep, control_period, integrator, divergence_limit
     [outputs]     figures, sample_every (write every n-th step), measure_from_s (start of the window
                   the summary's measures are taken over)
@@ -51,7 +53,7 @@ from pathlib import Path
 import numpy as np
 
 from twin.plant import excitation as excitations
-from twin.plant.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, is_classical_tmd, require_no_residual_force,
+from twin.plant.parameters import (CONTROLLERS, PASSIVE_CONTROLLERS, SWITCHING_CONTROLLERS, is_classical_tmd, require_no_residual_force,
                              BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, FULL_SCALE_BRIDGES, SHAKER_PRESETS,
                              ROTOR_MODELS, TMD_PRESETS, WOLGOGRAD_SETTINGS, BridgeParameters, ParameterError,
                              SimulationSettings, bridge_from_values, read_bridge_file, require_mass_ratio,
@@ -159,6 +161,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "hysteresis": _number("m", 0, 10, strict=False),
         "minimum_amplitude": _number("m", 0, 10),
         "initial_amplitude": _number("m", 0, 10, strict=False),
+        "c_high": _number("N s/m (N for phase_friction)", 0, 1e9, strict=False),
+        "c_low": _number("N s/m (N for phase_friction)", 0, 1e9, strict=False),
     },
     "simulation": {
         "timestep": _number("s", 0, 0.01),
@@ -189,7 +193,8 @@ _CONTROLLER_OPTIONS = ("filter_time_constant", "hysteresis", "minimum_amplitude"
 CONTROLLER_KEYS = {"none": ("name", "design_bridge"),
                    **dict.fromkeys(PASSIVE_CONTROLLERS, ("name", "design_bridge", "damping_gain")),
                    **dict.fromkeys(("C1", "C2", "C3"), ("name", "design_bridge", "damping_gain", "frequency_source",
-                                                        "residual_force", *_CONTROLLER_OPTIONS))}
+                                                        "residual_force", *_CONTROLLER_OPTIONS)),
+                   **dict.fromkeys(SWITCHING_CONTROLLERS, ("name", "design_bridge", "c_high", "c_low"))}
 
 
 def _scenario_dir():
@@ -415,6 +420,9 @@ class Scenario:
             return "MR-STMD locked"
         if self.controller in PASSIVE_CONTROLLERS:
             return f"passive TMD {gain:g} c2 ({'classical' if self.classical else 'emulated'})"
+        if self.controller in SWITCHING_CONTROLLERS:
+            law = make_controller(self)
+            return f"{self.controller}, C_HIGH {law.high:.4g} {law.unit}, C_LOW {law.low:.4g} {law.unit}"
         return f"{self.controller}, damping gain {gain:g}"
 
     @property
@@ -740,4 +748,5 @@ def make_controller(scenario: Scenario):
                              design_bridge=scenario.design_bridge, tmd=scenario.tmd, residual_force=residual,
                              control_period=scenario.settings.control_period,
                              frequency_source=options.get("frequency_source", "zero_crossings"),
-                             classical=scenario.classical, **extra)
+                             classical=scenario.classical, c_high=options.get("c_high"), c_low=options.get("c_low"),
+                             **extra)

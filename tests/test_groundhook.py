@@ -1,0 +1,218 @@
+"""OpenFAST's switching laws (controllers.groundhook): dissipation, the passive limit, the switching signs, the
+batch engine against TwinPlant, the laser's deck velocity, and bad input."""
+
+import math
+import numpy as np
+import pytest
+
+from controllers import Measurements, PassiveViscous
+from controllers.groundhook import SWITCHING_LAWS, SwitchingController, switching_forces
+from twin.cli import main
+from twin.engine.batch import RecordTask, run_batch, supports
+from twin.engine.factory import make_plant
+from twin.engine.jobs import FrfJob, run_frf
+from twin.engine.modal_plant import ModalPlant
+from twin.engine.simulation import TwinPlant
+from twin.engine.stepped_sine import SteadyStateCriterion
+from twin.plant.dampers import IdealDamper
+from twin.plant.laws import DEFAULT_HIGH, design_controller
+from twin.plant.parameters import (BRIDGE_PRESETS, ParameterError, SimulationSettings, default_shaker, default_tmd,
+                                   den_hartog_damping)
+from twin.plant.scenarios import load_scenario
+from twin.plant.sensors import SensorParameters, SensorSuite
+
+LAWS = tuple(SWITCHING_LAWS)
+DAMPING_LAWS = tuple(law for law in LAWS if law != "phase_friction")
+NOMINAL = BRIDGE_PRESETS["nominal"]
+TMD = default_tmd(NOMINAL)
+C2 = den_hartog_damping(TMD, NOMINAL)
+
+
+class Logged:
+    """Wraps a controller: keeps every f_des and the stroke velocity it was computed from."""
+
+    def __init__(self, law):
+        self.law, self.forces, self.velocities = law, [], []
+
+    def reset(self):
+        self.law.reset()
+
+    def __call__(self, m):
+        force = self.law(m)
+        self.forces.append(force)
+        self.velocities.append(m.stroke_velocity)
+        return force
+
+
+def _twin(controller, residual_force=2.0, sensors=None):
+    return TwinPlant(NOMINAL, TMD, default_shaker(NOMINAL), SimulationSettings(), controller,
+                     IdealDamper(residual_force=residual_force), sensors=sensors)
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_every_law_dissipates_at_every_tick(law):
+    """f_des xdot_d >= 0 for every command, and the damper's f_act xdot_d >= 0 at every tick of a run that
+    crosses the two Den Hartog peaks' region (2.9 then 3.3 Hz, 3 s each, from rest)."""
+    high = 10.0 if law == "phase_friction" else 1.5 * C2
+    logged = Logged(SwitchingController(law, high, 0.2 * high))
+    plant = _twin(logged)
+    records = [plant.run(f, 230.0, 3.0) for f in (2.9, 3.3)]
+    forces, velocities = np.array(logged.forces), np.array(logged.velocities)
+    assert np.all(forces * velocities >= 0.0)
+    assert np.count_nonzero(forces * velocities > 0.0) > 0.9 * forces.size  # the laws act
+    for rec in records:
+        assert np.all(rec.damper_force * rec.stroke_velocity >= 0.0)
+        assert np.max(np.abs(rec.stroke)) > 1e-3
+
+
+@pytest.mark.parametrize("law", DAMPING_LAWS)
+@pytest.mark.parametrize("plant_kind", ["twin", "modal"])
+def test_equal_gains_are_the_passive_viscous_damper_to_the_bit(law, plant_kind):
+    c = 0.8 * C2
+
+    def plant_with(controller):
+        damper = IdealDamper(residual_force=2.0)
+        if plant_kind == "modal":
+            return ModalPlant(NOMINAL, TMD, SimulationSettings(), controller, damper)
+        return TwinPlant(NOMINAL, TMD, default_shaker(NOMINAL), SimulationSettings(), controller, damper)
+
+    switching, passive = plant_with(SwitchingController(law, c, c)), plant_with(PassiveViscous(c))
+    for f in (3.0, 3.2):
+        a, b = switching.run(f, 230.0, 2.0), passive.run(f, 230.0, 2.0)
+        assert np.max(np.abs(a.stroke)) > 1e-3
+        for name in ("deck_displacement", "stroke", "stroke_velocity", "damper_force"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+# Hand-computed: (x1, xdot_1, x_d, xdot_d) and for each law whether it asks for C_HIGH (OpenFAST's conditions,
+# controllers/groundhook.py docstring): velocity product xdot_d xdot_1, displacement product xdot_d x1, and
+# the four phase cases a) x1 > 0, xdot_1 < 0, x_d > 0, xdot_d < 0; b) all signs flipped; c) x1 < 0, xdot_1 < 0,
+# x_d > 0, xdot_d > 0; d) all flipped.
+SIGN_CASES = [
+    # x1,  v1,  xd,  vd   GH_vel GH_inv GH_disp phase
+    ((1.0, -1.0, 1.0, -1.0), (False, True, True, True)),     # a): v vd = +1, x1 vd = -1
+    ((-1.0, 1.0, -1.0, 1.0), (False, True, True, True)),     # b)
+    ((-1.0, -1.0, 1.0, 1.0), (True, False, True, True)),     # c): v vd = -1, x1 vd = -1
+    ((1.0, 1.0, -1.0, -1.0), (True, False, True, True)),     # d)
+    ((1.0, 1.0, 1.0, 1.0), (False, True, False, False)),     # all in phase
+    ((1.0, -1.0, -1.0, 1.0), (True, False, False, False)),   # v vd = -1, x1 vd = +1, not a phase case
+    ((-1.0, 1.0, 1.0, -1.0), (True, False, False, False)),
+    ((0.5, 0.0, 0.2, 0.3), (True, True, False, False)),      # xdot_1 = 0: both velocity laws high (<=, >=)
+]
+
+
+@pytest.mark.parametrize("signals, expected", SIGN_CASES)
+def test_the_switching_condition_matches_hand_computed_signs(signals, expected):
+    x1, v1, xd, vd = signals
+    m = Measurements(deck_displacement=x1, deck_velocity=v1, stroke=xd, stroke_velocity=vd)
+    high, low = 3.0, 0.5
+    laws = ("groundhook_velocity", "groundhook_inverse_velocity", "groundhook_displacement", "phase_damping")
+    for law, is_high in zip(laws, expected):
+        assert SwitchingController(law, high, low)(m) == (high if is_high else low) * vd, law
+    friction = SwitchingController("phase_friction", high, low)(m)
+    assert friction == (high if expected[3] else low) * math.copysign(1.0, vd)
+    # the array kernel (the batch engine's) gives the same
+    codes = np.array([SWITCHING_LAWS[law] for law in (*laws, "phase_friction")])
+    out = switching_forces(codes, np.full(5, high), np.full(5, low), np.full(5, x1), np.full(5, v1), np.full(5, xd),
+                           np.full(5, vd), np.empty(5))
+    assert out.tolist() == [SwitchingController(law, high, low)(m) for law in (*laws, "phase_friction")]
+
+
+def test_the_defaults_scale_with_the_design_bridge_and_the_rated_force():
+    lighter = BRIDGE_PRESETS["lighter"]
+    for law in LAWS:
+        for design in (NOMINAL, lighter):
+            controller = design_controller(law, damping_gain=1.0, design_bridge=design, tmd=TMD, residual_force=0.0,
+                                           control_period=1e-3, frequency_source="zero_crossings")
+            scale = TMD.rated_force if law == "phase_friction" else den_hartog_damping(TMD, design)
+            assert controller.high == pytest.approx(DEFAULT_HIGH[law] * scale, rel=1e-15)
+            assert controller.low == 0.0
+
+
+def _short_job(law, **kw):
+    return FrfJob(controller=law, residual_force=2.0, fmin=3.0, fmax=3.2, df=0.1, refined_peaks=1, workers=1,
+                  criterion=SteadyStateCriterion(min_dwell=6.0, max_dwell=12.0), **kw)
+
+
+@pytest.mark.parametrize("law", ["groundhook_velocity", "phase_friction"])
+def test_batch_points_are_twinplants(law):
+    job = _short_job(law)
+    assert supports(job)
+    batch, plant = run_frf(job, engine="batch", progress=False), run_frf(job, engine="plant", progress=False)
+    for a, b in zip([*batch.points, *batch.peaks], [*plant.points, *plant.peaks]):
+        assert a.frequency_hz == b.frequency_hz
+        assert a.amplitude_ratio == b.amplitude_ratio
+        assert a.damper_force_peak_n == b.damper_force_peak_n
+    assert len(batch.peaks) == len(plant.peaks)
+    assert len(batch.points) == 3
+
+
+@pytest.mark.slow
+def test_real_damper_chain_batch_record_is_twinplants():
+    """The real chain (sensors: the laser's x1 and its estimated xdot_1; force tracking; MR damper): 2 s of the
+    phase-difference law from rest on the batch engine and on TwinPlant, the same to the bit."""
+    job = FrfJob(controller="phase_damping", residual_force=2.0, damper="mr", workers=1)
+    task = RecordTask(job, [(3.0, 230.0, 2.0, True)])
+    run_batch([], [task], nthread=1, progress=False)
+    plant = make_plant(job)
+    plant.reset()
+    rec = plant.run(3.0, 230.0, 2.0)
+    window = task.outcome[0]
+    assert np.max(np.abs(rec.stroke)) > 1e-3
+    for name in ("stroke", "damper_force", "deck_displacement"):
+        assert np.array_equal(window[name], getattr(rec, name)), name
+
+
+def test_the_laser_gives_the_deck_velocity_as_the_lvdt_gives_the_stroke_velocity():
+    """Noise-free sensors on a harmonic x1: the estimated xdot_1 follows the true one (the observer's lag and gain
+    error at 3 Hz against its 50 Hz pole are below 0.2 degree and 1 %, twin.plant.sensors), and the stroke's
+    estimate is unchanged by the deck's."""
+    quiet = SensorParameters(stroke_noise=0.0, force_noise=0.0, deck_noise=0.0, acceleration_noise=0.0)
+    suite, reference = SensorSuite(quiet), SensorSuite(quiet)
+    omega, h = 2 * math.pi * 3.0, 1e-3
+    m, r = Measurements(), Measurements()
+    errors = []
+    for k in range(3000):
+        t = k * h
+        x1, v1 = 0.01 * math.sin(omega * t), 0.01 * omega * math.cos(omega * t)
+        xd, vd = 0.02 * math.sin(omega * t + 1.0), 0.02 * omega * math.cos(omega * t + 1.0)
+        suite.measure(m, x1, xd, vd, 0.0, 0.0)
+        reference.measure(r, 0.0, xd, vd, 0.0, 0.0)  # another deck: the stroke's estimate must not see it
+        assert m.stroke_velocity == r.stroke_velocity
+        if t > 1.0:
+            errors.append(m.deck_velocity - v1)
+    assert np.max(np.abs(errors)) < 0.02 * 0.01 * omega
+
+
+def test_bad_gains_and_names_are_one_line_errors(tmp_path, capsys):
+    with pytest.raises(ParameterError, match=r"c_high = -1 N s/m is out of range; allowed: >= 0"):
+        FrfJob(controller="groundhook_velocity", c_high=-1.0)
+    with pytest.raises(ParameterError, match=r"c_low = .*not finite"):
+        FrfJob(controller="phase_friction", c_low=math.inf)
+    with pytest.raises(ParameterError, match="do not apply to controller = 'C2'"):
+        FrfJob(controller="C2", c_high=10.0)
+    with pytest.raises(ParameterError, match="controller = 'groundhook' is unknown"):
+        FrfJob(controller="groundhook")
+    with pytest.raises(ParameterError, match="controller.c_high"):
+        load_scenario("c2_near_resonance", {"controller.c_high": 10.0})
+    with pytest.raises(ParameterError, match="c_high"):
+        load_scenario("passive_nominal", {"controller.name": "phase_damping", "controller.c_high": -3.0})
+    for arguments in (["frf", "--controller", "groundhook_velocity", "--c-high", "-5"],
+                      ["frf", "--controller", "groundhook"], ["frf", "--controller", "C1", "--c-low", "1"],
+                      ["compare", "--df", "-1"], ["compare", "--workers", "0"]):
+        out = tmp_path / "out"
+        assert main([*arguments, "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1, err
+        assert not out.exists()
+
+
+def test_a_scenario_runs_a_switching_law_with_its_keys():
+    scenario = load_scenario("passive_nominal", {"controller.name": "groundhook_velocity",
+                                                 "controller.c_high": 2.0 * C2, "controller.c_low": 0.1 * C2})
+    from twin.plant.scenarios import make_controller
+
+    law = make_controller(scenario)
+    assert isinstance(law, SwitchingController)
+    assert (law.high, law.low) == (2.0 * C2, 0.1 * C2)
+    assert "C_HIGH" in scenario.controller_label

@@ -1,0 +1,326 @@
+"""``twin compare``: the paper's laws beside the semi-active laws other tools ship (OpenFAST's switching laws).
+
+For the nominal, lighter and heavier bridges, with the MR-STMD designed once for the nominal bridge (the
+paper's detuning study, as ``twin experiment``), the FRF maximum X1 k1 / Fw and the largest damper force of:
+
+* the passive TMD at 1.0 c2 (with the ideal damper the paper's classical TMD, F0 = 0; with the real MR damper
+  its emulation through force tracking, as in the experiments);
+* C1, C2, C3 at damping gain 0.7 (the paper's recommended gain, section 4 and figures 11, 14-19);
+* the five switching laws of :mod:`controllers.groundhook` at their default gains
+  (:data:`twin.plant.laws.DEFAULT_HIGH`, C_LOW = 0);
+
+each with the ideal damper (7)-(8) with F0 = 2 N (the residual force the paper's simulations of C1-C3 use,
+which C1-C3 also assume) and with the real MR damper chain (``damper='mr'``: sensors, force tracking, the MR
+damper; the FRF by eq. (28) as in the experiments). Fw is ``force_amplitude`` on the nominal bridge and scaled
+on the detuned ones as in ``twin experiment`` (twin.studies.experiment.FORCE_SCALES: strokes inside the LVDT's
+range). All curves run in one batch of the batch engine (twin.engine.batch).
+
+Outputs (atomic, the refuse/replace rules of every command): compare.csv (one row per bridge x damper x law),
+compare.png (grouped bars), report.md (the table, the settings, the compute time), summary.json.
+
+:func:`tuning_jobs` is the scan behind the switching laws' default C_HIGH (``twin compare --tune``:
+tuning.csv, tuning.png): nominal bridge, ideal damper, F0 = 2 N, Fw = ``force_amplitude``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from twin.engine.batch import run_batch
+from twin.engine.jobs import FrfJob, available_workers
+from twin.engine.stepped_sine import SteadyStateCriterion
+from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
+from twin.plant.laws import DEFAULT_HIGH, switching_gains
+from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, SWITCHING_CONTROLLERS, check_workers, den_hartog_damping,
+                                   require_finite)
+from twin.plant.record import SimulationError
+from twin.studies.experiment import FORCE_SCALES, LAW_RESIDUAL_FORCE
+
+__all__ = ["CompareRun", "LAWS", "BRIDGES", "DAMPERS", "compare_jobs", "tuning_jobs", "run_compare",
+           "add_compare_parser", "TUNING_RATIOS"]
+
+BRIDGES = ("nominal", "lighter", "heavier")
+DAMPERS = ("ideal", "mr")
+#: (label, controller, damping gain) of every law compared.
+LAWS = (("passive 1.0 c2", "passive", 1.0), ("C1 0.7", "C1", 0.7), ("C2 0.7", "C2", 0.7), ("C3 0.7", "C3", 0.7),
+        *((name, name, 1.0) for name in SWITCHING_CONTROLLERS))
+#: The C_HIGH values of the tuning scan: multiples of c2 (damping laws) or of the rated force (friction law).
+TUNING_RATIOS = {"damping": (0.5, 1.0, 1.5, 2.0, 3.0, 4.0), "friction": (0.1, 0.25, 0.5, 0.75, 1.0)}
+COLUMNS = ("bridge", "damper", "law", "controller", "damping_gain", "c_high", "c_low", "gain_unit", "force_amplitude_n",
+           "residual_force_n", "max_amplitude_ratio", "frequency_at_max_hz", "change_vs_passive",
+           "max_damper_force_n", "exceeds_rated_force", "steady_points", "grid_points")
+TUNING_COLUMNS = ("controller", "ratio", "c_high", "gain_unit", "max_amplitude_ratio", "frequency_at_max_hz",
+                  "max_damper_force_n", "steady_points", "grid_points")
+
+
+@dataclass(frozen=True)
+class CompareRun:
+    """Settings of ``twin compare``.
+
+    Attributes:
+      quick: coarse grid (0.05 Hz), the laws told the excitation frequency ('known'), dwells of 5-10 s per point
+        (passive up to 30 s), as ``twin experiment --quick``; full: 0.02 Hz, the zero-crossing estimator, the
+        default dwells of ``twin frf`` (up to 60 s; passive 300 s), the ideal damper's maxima refined.
+      df: grid step [Hz] (default 0.05 quick, 0.02 full).
+      force_amplitude: Fw [N] on the nominal bridge (scaled on the detuned ones, module docstring).
+      workers: threads of the batch engine.
+      progress: progress bars on a terminal.
+    """
+
+    quick: bool = False
+    df: float | None = None
+    force_amplitude: float = DEFAULT_FORCE_AMPLITUDE
+    workers: int = 1
+    progress: bool = True
+
+    def __post_init__(self):
+        require_finite("force_amplitude", self.force_amplitude, "N", minimum=0, maximum=2e3)
+        if self.df is not None:
+            require_finite("df", self.df, "Hz", minimum=0, maximum=0.5)
+        check_workers(self.workers)
+
+    @property
+    def grid_step(self) -> float:
+        """Returns the grid step [Hz]."""
+        return self.df if self.df is not None else (0.05 if self.quick else 0.02)
+
+    def criterion_for(self, controller: str):
+        """Returns the curve's steady-state criterion (None: FrfJob's default for the controller)."""
+        if not self.quick:
+            return None
+        return SteadyStateCriterion(min_dwell=5.0, max_dwell=30.0 if controller == "passive" else 10.0)
+
+
+def _job(run: CompareRun, bridge: str, damper: str, controller: str, gain: float, **extra) -> FrfJob:
+    classical = controller == "passive" and damper == "ideal"
+    return FrfJob(bridge=bridge, design_bridge="nominal", controller=controller, damping_gain=gain,
+                  force_amplitude=run.force_amplitude * FORCE_SCALES[bridge],
+                  residual_force=0.0 if classical else LAW_RESIDUAL_FORCE, damper=damper,
+                  frequency_source="known" if run.quick else "zero_crossings", df=run.grid_step, workers=run.workers,
+                  refined_peaks=0 if (run.quick or damper == "mr") else 1, criterion=run.criterion_for(controller),
+                  **extra)
+
+
+def compare_jobs(run: CompareRun) -> dict:
+    """Returns every FRF job, keyed (bridge, damper, law label)."""
+    return {(bridge, damper, label): _job(run, bridge, damper, controller, gain)
+            for bridge in BRIDGES for damper in DAMPERS for label, controller, gain in LAWS}
+
+
+def tuning_jobs(run: CompareRun) -> dict:
+    """Returns the scan of C_HIGH behind the defaults, keyed (controller, ratio): nominal bridge, ideal damper,
+    F0 = 2 N, C_LOW = 0, C_HIGH = ratio x c2 (damping laws) or ratio x the rated force (friction law)."""
+    jobs = {}
+    for controller in SWITCHING_CONTROLLERS:
+        friction = controller == "phase_friction"
+        for ratio in TUNING_RATIOS["friction" if friction else "damping"]:
+            probe = _job(run, "nominal", "ideal", controller, 1.0)
+            scale = probe.tmd.rated_force if friction else den_hartog_damping(probe.tmd, probe.design_bridge_parameters)
+            jobs[(controller, ratio)] = _job(run, "nominal", "ideal", controller, 1.0, c_high=ratio * scale, c_low=0.0)
+    return jobs
+
+
+def run_groups(groups: dict, nthread: int, progress: bool = False) -> dict:
+    """Runs the jobs of every group ({group: {key: job}}) in one batch per group (twin.engine.batch); a group in
+    which a run fails (the MR-STMD leaves its travel, or diverges: a SimulationError, which ends a batch) is run
+    again curve by curve, and a curve that fails alone gets None and its error. Returns {key: (FrfResult or
+    None, error text or None)}."""
+    out = {}
+    for jobs in groups.values():
+        try:
+            results = run_batch(list(jobs.values()), nthread=nthread, progress=progress)
+            out.update({key: (result, None) for key, result in zip(jobs, results)})
+            continue
+        except SimulationError:
+            pass
+        for key, job in jobs.items():
+            try:
+                out[key] = (run_batch([job], nthread=nthread, progress=progress)[0], None)
+            except SimulationError as error:
+                out[key] = (None, " ".join(str(error).split()))
+    return out
+
+
+def _gains(job: FrfJob):
+    if job.controller not in SWITCHING_CONTROLLERS:
+        return math.nan, math.nan, ""
+    high, low = switching_gains(job.controller, job.tmd, job.design_bridge_parameters, job.c_high, job.c_low)
+    return high, low, "N" if job.controller == "phase_friction" else "N s/m"
+
+
+def _maximum(result):
+    ratio = np.array([p.amplitude_ratio for p in [*result.points, *result.peaks]])
+    frequency = np.array([p.frequency_hz for p in [*result.points, *result.peaks]])
+    i = int(np.argmax(ratio))
+    return float(ratio[i]), float(frequency[i])
+
+
+def _rows(jobs: dict, results: dict) -> list[dict]:
+    rows = []
+    for (bridge, damper, label), job in jobs.items():
+        result = results[(bridge, damper, label)]
+        maximum, at = _maximum(result)
+        passive, _ = _maximum(results[(bridge, damper, LAWS[0][0])])
+        high, low, unit = _gains(job)
+        force = float(result.column("damper_force_peak_n").max())
+        rows.append({"bridge": bridge, "damper": damper, "law": label, "controller": job.controller,
+                     "damping_gain": job.damping_gain, "c_high": high, "c_low": low, "gain_unit": unit,
+                     "force_amplitude_n": job.force_amplitude, "residual_force_n": job.residual_force,
+                     "max_amplitude_ratio": maximum, "frequency_at_max_hz": at,
+                     "change_vs_passive": maximum / passive - 1.0, "max_damper_force_n": force,
+                     "exceeds_rated_force": bool(force > job.tmd.rated_force),
+                     "steady_points": int(sum(p.steady for p in result.points)), "grid_points": len(result.points)})
+    return rows
+
+
+def _table(rows: list[dict]) -> str:
+    """The markdown table: one line per law, X1 k1/Fw (change against passive) and the largest force per case."""
+    cases = [(b, d) for d in DAMPERS for b in BRIDGES]
+    head = "| law | " + " | ".join(f"{b}, {d}" for b, d in cases) + " |"
+    lines = [head, "|---" * (len(cases) + 1) + "|"]
+    index = {(r["bridge"], r["damper"], r["law"]): r for r in rows}
+    for label, _, _ in LAWS:
+        cells = []
+        for b, d in cases:
+            r = index[(b, d, label)]
+            change = "" if label == LAWS[0][0] else f" ({100 * r['change_vs_passive']:+.0f} %)"
+            cells.append(f"{r['max_amplitude_ratio']:.2f}{change}, {r['max_damper_force_n']:.0f} N")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _plot(path: Path, rows: list[dict], title: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    index = {(r["bridge"], r["damper"], r["law"]): r for r in rows}
+    labels = [label for label, _, _ in LAWS]
+    x = np.arange(len(labels))
+    width = 0.27
+    fig, axes = plt.subplots(2, 2, figsize=(13, 8), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    for column, damper in enumerate(DAMPERS):
+        for k, bridge in enumerate(BRIDGES):
+            values = [index[(bridge, damper, label)]["max_amplitude_ratio"] for label in labels]
+            forces = [index[(bridge, damper, label)]["max_damper_force_n"] for label in labels]
+            axes[0, column].bar(x + (k - 1) * width, values, width, label=f"{bridge} bridge")
+            axes[1, column].bar(x + (k - 1) * width, forces, width, label=f"{bridge} bridge")
+        axes[0, column].set_title(f"{'ideal damper (F0 = 2 N)' if damper == 'ideal' else 'real MR damper (eq. 28)'}")
+        axes[0, column].set_ylabel("FRF maximum X1 k1 / Fw")
+        axes[1, column].set_ylabel("largest damper force [N]")
+        axes[1, column].axhline(40.0, color="k", lw=0.8, ls="--")
+        axes[1, column].set_xticks(x, labels, rotation=40, ha="right", fontsize=8)
+        axes[0, column].grid(axis="y", alpha=0.3)
+        axes[1, column].grid(axis="y", alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _plot_tuning(path: Path, rows: list[dict]) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for controller in SWITCHING_CONTROLLERS:
+        mine = [r for r in rows if r["controller"] == controller]
+        ax = axes[1 if controller == "phase_friction" else 0]
+        ax.plot([r["ratio"] for r in mine], [r["max_amplitude_ratio"] for r in mine], "o-", label=controller)
+    axes[0].set_xlabel("C_HIGH / c2 (Den Hartog, nominal bridge)")
+    axes[1].set_xlabel("C_HIGH / rated force (40 N)")
+    for ax in axes:
+        ax.set_ylabel("FRF maximum X1 k1 / Fw")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("tuning of C_HIGH (C_LOW = 0): nominal bridge, ideal damper, F0 = 2 N", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _settings_text(run: CompareRun) -> str:
+    grid = f"{run.grid_step:g} Hz grid"
+    if run.quick:
+        return (f"quick: {grid}, dwells of 5-10 s per point (passive up to 30 s), C1-C3 told the excitation "
+                "frequency, no refinement of the maxima")
+    return f"full: {grid}, dwells up to 60 s (passive 300 s), C1-C3 with the zero-crossing estimator, ideal maxima refined"
+
+
+def run_compare(out: Path, run: CompareRun, tune: bool = False, verbose: bool = True) -> dict:
+    """Runs every curve (and with ``tune`` the C_HIGH scan) in one batch; writes compare.csv, compare.png,
+    report.md and summary.json (and tuning.csv, tuning.png) into ``out`` atomically; returns the summary."""
+    check_output_folder(out, "compare")  # before computing: a folder that holds a user's files is refused
+    start = time.perf_counter()
+    jobs = compare_jobs(run)
+    tuning = tuning_jobs(run) if tune else {}
+    every = list(jobs.values()) + list(tuning.values())
+    results = run_batch(every, nthread=run.workers, progress=run.progress)
+    wall = time.perf_counter() - start
+    by_key = dict(zip(jobs, results[:len(jobs)]))
+    rows = _rows(jobs, by_key)
+    tuning_rows = []
+    for (controller, ratio), job, result in zip(tuning, tuning.values(), results[len(jobs):]):
+        maximum, at = _maximum(result)
+        high, _, unit = _gains(job)
+        tuning_rows.append({"controller": controller, "ratio": ratio, "c_high": high, "gain_unit": unit,
+                            "max_amplitude_ratio": maximum, "frequency_at_max_hz": at,
+                            "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
+                            "steady_points": int(sum(p.steady for p in result.points)),
+                            "grid_points": len(result.points)})
+    settings = _settings_text(run)
+    summary = {"settings": settings, "quick": run.quick, "df_hz": run.grid_step,
+               "force_amplitude_nominal_n": run.force_amplitude, "force_scales": FORCE_SCALES,
+               "residual_force_n": LAW_RESIDUAL_FORCE, "default_c_high": DEFAULT_HIGH, "rows": rows,
+               "tuning": tuning_rows, "curves": len(every), "workers": run.workers, "wall_time_s": wall,
+               "versions": package_versions()}
+    table = _table(rows)
+    report = (f"# twin compare: the paper's laws beside OpenFAST's switching laws\n\n"
+              f"{settings}; Fw = {run.force_amplitude:g} N on the nominal bridge, x {FORCE_SCALES['lighter']:g} "
+              f"(lighter) and x {FORCE_SCALES['heavier']:g} (heavier); TMD designed for the nominal bridge; ideal "
+              f"damper with F0 = {LAW_RESIDUAL_FORCE:g} N (the classical passive TMD: F0 = 0). {len(every)} FRFs "
+              f"in one batch on {run.workers} thread(s): {wall:.0f} s wall time.\n\n"
+              "Each cell: FRF maximum X1 k1 / Fw (change against the passive TMD of the same column), largest "
+              "damper force.\n\n" + table)
+    with atomic_directory(out, "compare") as staging:
+        write_csv(staging / "compare.csv", rows, COLUMNS)
+        _plot(staging / "compare.png", rows, f"twin compare ({settings}), {wall:.0f} s")
+        if tuning_rows:
+            write_csv(staging / "tuning.csv", tuning_rows, TUNING_COLUMNS)
+            _plot_tuning(staging / "tuning.png", tuning_rows)
+        (staging / "report.md").write_text(report)
+        write_json(staging / "summary.json", summary)
+    if verbose:
+        print(table, end="")
+    return summary
+
+
+def _compare(args) -> int:
+    run = CompareRun(quick=args.quick, df=args.df, force_amplitude=args.force_amplitude,
+                     workers=args.workers if args.workers is not None else available_workers())
+    summary = run_compare(Path(args.out), run, tune=args.tune)
+    print(f"{summary['curves']} FRFs in {summary['wall_time_s']:.0f} s -> {args.out}")
+    return 0
+
+
+def add_compare_parser(commands) -> None:
+    """Adds ``twin compare`` to the command line's subparsers."""
+    parser = commands.add_parser("compare", help="passive, C1-C3 and OpenFAST's switching laws on three bridges, "
+                                                 "ideal and real damper: compare.csv, compare.png, report.md")
+    parser.add_argument("--out", default="out/compare", help="output folder (default out/compare)")
+    parser.add_argument("--quick", action="store_true", help="coarse grid (0.05 Hz), short dwells, for a first look")
+    parser.add_argument("--df", type=float, default=None, help="grid step [Hz] (default 0.02, with --quick 0.05)")
+    parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
+                        help=f"Fw [N] on the nominal bridge (default {DEFAULT_FORCE_AMPLITUDE:g}; scaled on the "
+                             "detuned bridges as in twin experiment)")
+    parser.add_argument("--tune", action="store_true",
+                        help="also the scan of C_HIGH behind the switching laws' defaults (tuning.csv, tuning.png)")
+    parser.add_argument("--workers", type=int, default=None, help="threads of the batch engine (default: all cores)")
+    parser.set_defaults(handler=_compare)
