@@ -98,6 +98,9 @@ SIGN_CASES = [
     ((1.0, -1.0, -1.0, 1.0), (True, False, False, False)),   # v vd = -1, x1 vd = +1, not a phase case
     ((-1.0, 1.0, 1.0, -1.0), (True, False, False, False)),
     ((0.5, 0.0, 0.2, 0.3), (True, True, False, False)),      # xdot_1 = 0: both velocity laws high (<=, >=)
+    ((1.0, 1.0, 1.0, -1.0), (True, False, True, False)),     # x1 vd < 0 without a phase case: disp high only
+    ((-1.0, -1.0, -1.0, 1.0), (True, False, True, False)),
+    ((0.0, -1.0, 1.0, -1.0), (False, True, True, False)),     # x1 = 0: disp high (<=), phase low (strict)
 ]
 
 

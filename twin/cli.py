@@ -74,8 +74,8 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
                              "phase_friction, phase_damping (C_HIGH/C_LOW: --c-high, --c-low); default passive")
     parser.add_argument("--c-high", type=float, default=None,
                         help="switching laws: C_HIGH [N s/m; N for phase_friction], >= 0 (default: "
-                             "groundhook_velocity and phase_damping 2 c2, the others 1 c2 of the design bridge, "
-                             "phase_friction 0.25 x the rated force)")
+                             "groundhook_displacement and phase_damping 8 c2, the velocity ground hooks 1 c2 of the "
+                             "design bridge, phase_friction the rated force; README 'Other semi-active laws')")
     parser.add_argument("--c-low", type=float, default=None,
                         help="switching laws: C_LOW [N s/m; N for phase_friction], >= 0 (default 0)")
     parser.add_argument("--frequency-source", default="zero_crossings",

@@ -23,10 +23,17 @@ SEMI_ACTIVE_LAWS = {"C1": c1, "C2": c2, "C3": c3}
 #: The default C_HIGH of each switching law: for the damping laws a multiple of Den Hartog's c2 of the design
 #: bridge (so it carries to any bridge), for 'phase_friction' a fraction of the device's rated force
 #: (TmdParameters.rated_force, 40 N for the prototype). C_LOW defaults to 0 (the damper off, its residual force
-#: F0 only). Chosen on the nominal bridge with the twin: the value of a scan that minimises the FRF maximum
-#: X1 k1 / Fw, ideal damper, F0 = 2 N, Fw = 230 N (docs/compare/tuning.csv, README "Other semi-active laws").
-DEFAULT_HIGH = {"groundhook_velocity": 2.0, "groundhook_inverse_velocity": 1.0, "groundhook_displacement": 1.0,
-                "phase_friction": 0.25, "phase_damping": 2.0}
+#: F0 only). Chosen on the nominal bridge with the twin (twin.studies.compare.tuning_jobs, quick settings: 0.05 Hz
+#: grid, stepped sine, dwells up to 30 s; ideal damper, F0 = 2 N, Fw = 230 N; docs/compare_quick_tuning.csv):
+#: the scanned C_HIGH (0.25-8 c2; 0.25-1 x the rated force) with the lowest FRF maximum X1 k1 / Fw.
+#: displacement ground hook and phase/damping: the maximum falls over the whole scan (30.3 at 0.25 c2, 6.2 at
+#: 8 c2), so 8 c2, its edge (the ideal damper then gives up to 204 N, five times the real one's 40 N); phase/
+#: friction: the rated force (the scan's edge, 21.6; the device cannot give more). The velocity ground hooks with
+#: C_LOW = 0 leave the MR-STMD's travel at every scanned C_HIGH (2.95 Hz, 3.3 Hz: on the coupled mode in which
+#: xdot_d xdot_1 keeps one sign the law stays at C_LOW, and that mode is undamped), so no C_HIGH is best; 1 c2
+#: (Den Hartog's) is kept as the neutral value, and a user needs C_LOW > 0 with them.
+DEFAULT_HIGH = {"groundhook_velocity": 1.0, "groundhook_inverse_velocity": 1.0, "groundhook_displacement": 8.0,
+                "phase_friction": 1.0, "phase_damping": 8.0}
 
 
 def switching_gains(name: str, tmd: TmdParameters, design_bridge: BridgeParameters, c_high: float | None = None,

@@ -7,7 +7,8 @@ paper's detuning study, as ``twin experiment``), the FRF maximum X1 k1 / Fw and 
   its emulation through force tracking, as in the experiments);
 * C1, C2, C3 at damping gain 0.7 (the paper's recommended gain, section 4 and figures 11, 14-19);
 * the five switching laws of :mod:`controllers.groundhook` at their default gains
-  (:data:`twin.plant.laws.DEFAULT_HIGH`, C_LOW = 0);
+  (:data:`twin.plant.laws.DEFAULT_HIGH`, C_LOW = 0), as stepped sines (``start='warm'``: they have no predicted
+  steady state, and a point warm-started from the previous one settles sooner than one from rest);
 
 each with the ideal damper (7)-(8) with F0 = 2 N (the residual force the paper's simulations of C1-C3 use,
 which C1-C3 also assume) and with the real MR damper chain (``damper='mr'``: sensors, force tracking, the MR
@@ -50,12 +51,13 @@ DAMPERS = ("ideal", "mr")
 LAWS = (("passive 1.0 c2", "passive", 1.0), ("C1 0.7", "C1", 0.7), ("C2 0.7", "C2", 0.7), ("C3 0.7", "C3", 0.7),
         *((name, name, 1.0) for name in SWITCHING_CONTROLLERS))
 #: The C_HIGH values of the tuning scan: multiples of c2 (damping laws) or of the rated force (friction law).
-TUNING_RATIOS = {"damping": (0.5, 1.0, 1.5, 2.0, 3.0, 4.0), "friction": (0.1, 0.25, 0.5, 0.75, 1.0)}
+#: The friction law's scan stops at the rated force: the real damper cannot give more.
+TUNING_RATIOS = {"damping": (0.25, 0.5, 1.0, 2.0, 4.0, 8.0), "friction": (0.25, 0.5, 0.75, 1.0)}
 COLUMNS = ("bridge", "damper", "law", "controller", "damping_gain", "c_high", "c_low", "gain_unit", "force_amplitude_n",
            "residual_force_n", "max_amplitude_ratio", "frequency_at_max_hz", "change_vs_passive",
-           "max_damper_force_n", "exceeds_rated_force", "steady_points", "grid_points")
+           "max_damper_force_n", "exceeds_rated_force", "steady_points", "grid_points", "error")
 TUNING_COLUMNS = ("controller", "ratio", "c_high", "gain_unit", "max_amplitude_ratio", "frequency_at_max_hz",
-                  "max_damper_force_n", "steady_points", "grid_points")
+                  "max_damper_force_n", "steady_points", "grid_points", "error")
 
 
 @dataclass(frozen=True)
@@ -90,10 +92,13 @@ class CompareRun:
         return self.df if self.df is not None else (0.05 if self.quick else 0.02)
 
     def criterion_for(self, controller: str):
-        """Returns the curve's steady-state criterion (None: FrfJob's default for the controller)."""
+        """Returns the curve's steady-state criterion (None: FrfJob's default for the controller). Quick: 5-10 s
+        for C1-C3 (which start from their predicted steady state with the ideal damper), up to 30 s for the
+        passive TMD and the switching laws (no prediction: a stepped sine, each point from the previous one)."""
         if not self.quick:
             return None
-        return SteadyStateCriterion(min_dwell=5.0, max_dwell=30.0 if controller == "passive" else 10.0)
+        longer = controller == "passive" or controller in SWITCHING_CONTROLLERS
+        return SteadyStateCriterion(min_dwell=5.0, max_dwell=30.0 if longer else 10.0)
 
 
 def _job(run: CompareRun, bridge: str, damper: str, controller: str, gain: float, **extra) -> FrfJob:
@@ -103,7 +108,7 @@ def _job(run: CompareRun, bridge: str, damper: str, controller: str, gain: float
                   residual_force=0.0 if classical else LAW_RESIDUAL_FORCE, damper=damper,
                   frequency_source="known" if run.quick else "zero_crossings", df=run.grid_step, workers=run.workers,
                   refined_peaks=0 if (run.quick or damper == "mr") else 1, criterion=run.criterion_for(controller),
-                  **extra)
+                  start="warm" if controller in SWITCHING_CONTROLLERS else None, **extra)
 
 
 def compare_jobs(run: CompareRun) -> dict:
@@ -125,24 +130,25 @@ def tuning_jobs(run: CompareRun) -> dict:
     return jobs
 
 
-def run_groups(groups: dict, nthread: int, progress: bool = False) -> dict:
-    """Runs the jobs of every group ({group: {key: job}}) in one batch per group (twin.engine.batch); a group in
-    which a run fails (the MR-STMD leaves its travel, or diverges: a SimulationError, which ends a batch) is run
-    again curve by curve, and a curve that fails alone gets None and its error. Returns {key: (FrfResult or
-    None, error text or None)}."""
+def run_robustly(jobs: dict, groups, nthread: int, progress: bool = False) -> dict:
+    """Runs ``jobs`` ({key: FrfJob}) in one batch of the batch engine (twin.engine.batch). A run that fails (the
+    MR-STMD leaves its travel, or diverges: a SimulationError, which ends a batch) is run again split by
+    ``groups`` (a function of the key: one batch per group), then curve by curve; a curve that fails alone gets
+    None and its error. Returns {key: (FrfResult or None, error text or None)}."""
+    try:
+        results = run_batch(list(jobs.values()), nthread=nthread, progress=progress)
+        return {key: (result, None) for key, result in zip(jobs, results)}
+    except SimulationError as error:
+        if len(jobs) == 1:
+            return {key: (None, " ".join(str(error).split())) for key in jobs}
+    split = {}
+    for key, job in jobs.items():
+        split.setdefault(groups(key) if groups is not None else key, {})[key] = job
+    if len(split) == 1:  # the groups are the whole: curve by curve
+        split = {key: {key: job} for key, job in jobs.items()}
     out = {}
-    for jobs in groups.values():
-        try:
-            results = run_batch(list(jobs.values()), nthread=nthread, progress=progress)
-            out.update({key: (result, None) for key, result in zip(jobs, results)})
-            continue
-        except SimulationError:
-            pass
-        for key, job in jobs.items():
-            try:
-                out[key] = (run_batch([job], nthread=nthread, progress=progress)[0], None)
-            except SimulationError as error:
-                out[key] = (None, " ".join(str(error).split()))
+    for part in split.values():
+        out.update(run_robustly(part, None, nthread, progress))
     return out
 
 
@@ -160,21 +166,31 @@ def _maximum(result):
     return float(ratio[i]), float(frequency[i])
 
 
+def _curve_numbers(result) -> dict:
+    """The FRF maximum, its frequency, the largest damper force and the steady points of a curve (NaN, 0 for a
+    curve that failed: None)."""
+    if result is None:
+        return {"max_amplitude_ratio": math.nan, "frequency_at_max_hz": math.nan, "max_damper_force_n": math.nan,
+                "steady_points": 0, "grid_points": 0}
+    maximum, at = _maximum(result)
+    return {"max_amplitude_ratio": maximum, "frequency_at_max_hz": at,
+            "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
+            "steady_points": int(sum(p.steady for p in result.points)), "grid_points": len(result.points)}
+
+
 def _rows(jobs: dict, results: dict) -> list[dict]:
     rows = []
     for (bridge, damper, label), job in jobs.items():
-        result = results[(bridge, damper, label)]
-        maximum, at = _maximum(result)
-        passive, _ = _maximum(results[(bridge, damper, LAWS[0][0])])
+        result, error = results[(bridge, damper, label)]
+        numbers = _curve_numbers(result)
+        passive = _curve_numbers(results[(bridge, damper, LAWS[0][0])][0])["max_amplitude_ratio"]
         high, low, unit = _gains(job)
-        force = float(result.column("damper_force_peak_n").max())
         rows.append({"bridge": bridge, "damper": damper, "law": label, "controller": job.controller,
                      "damping_gain": job.damping_gain, "c_high": high, "c_low": low, "gain_unit": unit,
-                     "force_amplitude_n": job.force_amplitude, "residual_force_n": job.residual_force,
-                     "max_amplitude_ratio": maximum, "frequency_at_max_hz": at,
-                     "change_vs_passive": maximum / passive - 1.0, "max_damper_force_n": force,
-                     "exceeds_rated_force": bool(force > job.tmd.rated_force),
-                     "steady_points": int(sum(p.steady for p in result.points)), "grid_points": len(result.points)})
+                     "force_amplitude_n": job.force_amplitude, "residual_force_n": job.residual_force, **numbers,
+                     "change_vs_passive": numbers["max_amplitude_ratio"] / passive - 1.0,
+                     "exceeds_rated_force": bool(numbers["max_damper_force_n"] > job.tmd.rated_force),
+                     "error": error or ""})
     return rows
 
 
@@ -188,6 +204,9 @@ def _table(rows: list[dict]) -> str:
         cells = []
         for b, d in cases:
             r = index[(b, d, label)]
+            if r["error"]:
+                cells.append("left the travel" if "travel" in r["error"] else "failed")
+                continue
             change = "" if label == LAWS[0][0] else f" ({100 * r['change_vs_passive']:+.0f} %)"
             cells.append(f"{r['max_amplitude_ratio']:.2f}{change}, {r['max_damper_force_n']:.0f} N")
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
@@ -261,20 +280,24 @@ def run_compare(out: Path, run: CompareRun, tune: bool = False, verbose: bool = 
     start = time.perf_counter()
     jobs = compare_jobs(run)
     tuning = tuning_jobs(run) if tune else {}
-    every = list(jobs.values()) + list(tuning.values())
-    results = run_batch(every, nthread=run.workers, progress=run.progress)
+    every = {("compare", *key): job for key, job in jobs.items()}
+    every.update({("tuning", *key): job for key, job in tuning.items()})
+    # a batch per law (its three bridges, both dampers; tuning: per law): a curve that fails (the MR-STMD leaves
+    # its travel: a SimulationError ends a batch) costs its group a second pass, curve by curve
+    groups = {}
+    for key, job in every.items():
+        groups.setdefault(key[:1] + (key[3],) if key[0] == "compare" else key[:2], {})[key] = job
+    results = {}
+    for group in groups.values():
+        results.update(run_robustly(group, None, run.workers, run.progress))
     wall = time.perf_counter() - start
-    by_key = dict(zip(jobs, results[:len(jobs)]))
-    rows = _rows(jobs, by_key)
+    rows = _rows(jobs, {key: results[("compare", *key)] for key in jobs})
     tuning_rows = []
-    for (controller, ratio), job, result in zip(tuning, tuning.values(), results[len(jobs):]):
-        maximum, at = _maximum(result)
+    for (controller, ratio), job in tuning.items():
+        result, error = results[("tuning", controller, ratio)]
         high, _, unit = _gains(job)
         tuning_rows.append({"controller": controller, "ratio": ratio, "c_high": high, "gain_unit": unit,
-                            "max_amplitude_ratio": maximum, "frequency_at_max_hz": at,
-                            "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
-                            "steady_points": int(sum(p.steady for p in result.points)),
-                            "grid_points": len(result.points)})
+                            **_curve_numbers(result), "error": error or ""})
     settings = _settings_text(run)
     summary = {"settings": settings, "quick": run.quick, "df_hz": run.grid_step,
                "force_amplitude_nominal_n": run.force_amplitude, "force_scales": FORCE_SCALES,
@@ -289,6 +312,12 @@ def run_compare(out: Path, run: CompareRun, tune: bool = False, verbose: bool = 
               f"in one batch on {run.workers} thread(s): {wall:.0f} s wall time.\n\n"
               "Each cell: FRF maximum X1 k1 / Fw (change against the passive TMD of the same column), largest "
               "damper force.\n\n" + table)
+    failed = [r for r in rows if r["error"]] + [r for r in tuning_rows if r["error"]]
+    if failed:
+        report += "\nCurves that did not complete (no number in the table):\n\n" + "".join(
+            f"- {r.get('bridge', 'nominal')}, {r.get('damper', 'ideal')}, {r.get('law', r['controller'])}"
+            f"{'' if 'ratio' not in r else ' C_HIGH ratio ' + format(r['ratio'], 'g')}: {r['error']}\n"
+            for r in failed)
     with atomic_directory(out, "compare") as staging:
         write_csv(staging / "compare.csv", rows, COLUMNS)
         _plot(staging / "compare.png", rows, f"twin compare ({settings}), {wall:.0f} s")
