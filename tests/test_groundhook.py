@@ -219,3 +219,25 @@ def test_a_scenario_runs_a_switching_law_with_its_keys():
     assert isinstance(law, SwitchingController)
     assert (law.high, law.low) == (2.0 * C2, 0.1 * C2)
     assert "C_HIGH" in scenario.controller_label
+
+
+def test_compare_refuses_a_folder_of_other_files_before_computing(tmp_path, capsys):
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("keep")
+    assert main(["compare", "--quick", "--out", str(folder)]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert sorted(p.name for p in folder.iterdir()) == ["notes.txt"]
+
+
+def test_compare_jobs_are_the_detuning_study():
+    from twin.studies.compare import LAWS, CompareRun, compare_jobs
+    from twin.studies.experiment import FORCE_SCALES
+
+    jobs = compare_jobs(CompareRun(quick=True))
+    assert len(jobs) == 3 * 2 * len(LAWS) == 54
+    for (bridge, damper, label), job in jobs.items():
+        assert job.design_bridge_parameters == NOMINAL
+        assert job.force_amplitude == 230.0 * FORCE_SCALES[bridge]
+        assert job.residual_force == (0.0 if job.classical else 2.0)
+        assert supports(job)
