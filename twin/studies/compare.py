@@ -26,6 +26,7 @@ tuning.csv, tuning.png): nominal bridge, ideal damper, F0 = 2 N, Fw = ``force_am
 from __future__ import annotations
 
 import math
+import textwrap
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -228,6 +229,10 @@ def _plot(path: Path, rows: list[dict], title: str) -> None:
             values = [index[(bridge, damper, label)]["max_amplitude_ratio"] for label in labels]
             forces = [index[(bridge, damper, label)]["max_damper_force_n"] for label in labels]
             axes[0, column].bar(x + (k - 1) * width, values, width, label=f"{bridge} bridge")
+            for i, value in enumerate(values):
+                if not np.isfinite(value):  # the curve did not complete (the MR-STMD left its travel)
+                    axes[0, column].text(x[i] + (k - 1) * width, 0.5, "left the travel", rotation=90, ha="center",
+                                         va="bottom", fontsize=7, color=f"C{k}")
             axes[1, column].bar(x + (k - 1) * width, forces, width, label=f"{bridge} bridge")
         axes[0, column].set_title(f"{'ideal damper (F0 = 2 N)' if damper == 'ideal' else 'real MR damper (eq. 28)'}")
         axes[0, column].set_ylabel("FRF maximum X1 k1 / Fw")
@@ -237,7 +242,7 @@ def _plot(path: Path, rows: list[dict], title: str) -> None:
         axes[0, column].grid(axis="y", alpha=0.3)
         axes[1, column].grid(axis="y", alpha=0.3)
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(textwrap.fill(title, 140), fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -268,9 +273,10 @@ def _plot_tuning(path: Path, rows: list[dict]) -> None:
 def _settings_text(run: CompareRun) -> str:
     grid = f"{run.grid_step:g} Hz grid"
     if run.quick:
-        return (f"quick: {grid}, dwells of 5-10 s per point (passive up to 30 s), C1-C3 told the excitation "
-                "frequency, no refinement of the maxima")
-    return f"full: {grid}, dwells up to 60 s (passive 300 s), C1-C3 with the zero-crossing estimator, ideal maxima refined"
+        return (f"quick: {grid}, dwells of 5-10 s per point (passive TMD and switching laws up to 30 s, the latter as "
+                "stepped sines), C1-C3 told the excitation frequency, no refinement of the maxima")
+    return (f"full: {grid}, dwells up to 60 s (passive 300 s; the switching laws as stepped sines), C1-C3 with the "
+            "zero-crossing estimator, the ideal damper's maxima refined")
 
 
 def run_compare(out: Path, run: CompareRun, tune: bool = False, verbose: bool = True) -> dict:
