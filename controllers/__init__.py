@@ -5,10 +5,8 @@ damper force in newtons for the ideal damper. The same object runs on the MuJoCo
 simplification and could run on hardware, so nothing here imports mujoco.
 """
 
-from controllers.groundhook import SwitchingController
 from controllers.measurements import Measurements
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController, c1, c2, c3
 
-__all__ = ["Measurements", "NoControl", "PassiveViscous", "SemiActiveController", "SwitchingController", "c1", "c2",
-           "c3"]
+__all__ = ["Measurements", "NoControl", "PassiveViscous", "SemiActiveController", "c1", "c2", "c3"]

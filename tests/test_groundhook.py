@@ -150,7 +150,6 @@ def test_batch_points_are_twinplants(law):
     assert len(batch.points) == 3
 
 
-@pytest.mark.slow
 def test_real_damper_chain_batch_record_is_twinplants():
     """The real chain (sensors: the laser's x1 and its estimated xdot_1; force tracking; MR damper): 2 s of the
     phase-difference law from rest on the batch engine and on TwinPlant, the same to the bit."""
