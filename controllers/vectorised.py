@@ -18,7 +18,11 @@ scalar controller (tests/test_batch_controllers.py checks this sample by sample)
   (2)-(6), (22) or (26) and the guard; the slot's k and Fc are then copied back into the arrays;
 * the force law (1) for all slots: f_des = (c xdot_d + k x_d) + Fc sgn(xdot_d), with c the viscous
   coefficient of a passive slot (k = Fc = 0) and c = 0 for a semi-active slot, which gives bit for bit
-  c xdot_d and k x_d +- Fc (adding a zero changes no float).
+  c xdot_d and k x_d +- Fc (adding a zero changes no float);
+* a switching law of :mod:`controllers.groundhook` (OpenFAST's ground-hook and phase-difference laws): the
+  slot's ``law`` code and gains ``high``, ``low``; its force is the compiled
+  :func:`controllers.groundhook.switching_force` of the deck's and the stroke's signals, the function the scalar
+  :class:`~controllers.groundhook.SwitchingController` calls (``law`` 0: the force law (1) above).
 
 The scalar controllers keep their public state (estimated frequency, desired and applied stiffness,
 friction, guard), so whatever reads it from a scalar controller reads it here from ``slot_controller(i)``.
@@ -34,6 +38,7 @@ from numba import njit
 
 from controllers.estimators import (AMPLITUDE_PARAMETERS, AMPLITUDE_STATE, FREQUENCY_PARAMETERS, FREQUENCY_STATE,
                                    amplitude_sample, frequency_sample)
+from controllers.groundhook import SwitchingController, switching_forces
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController
 
@@ -60,6 +65,10 @@ class VectorisedController:
         self.viscous = np.zeros(n)
         self.stiffness = np.zeros(n)
         self.friction = np.zeros(n)
+        # the switching laws (controllers.groundhook): code (0: none, the force law (1)) and C_HIGH, C_LOW
+        self.law = np.zeros(n, dtype=np.int64)
+        self.high = np.zeros(n)
+        self.low = np.zeros(n)
         # which slots run the estimators (semi-active) and which estimate omega from zero crossings
         self._semi_active = np.zeros(n, dtype=bool)
         self._estimating = np.zeros(n, dtype=bool)
@@ -73,8 +82,8 @@ class VectorisedController:
 
     @staticmethod
     def supports(controller) -> bool:
-        """Whether ``controller`` can run in a slot (NoControl, PassiveViscous, C1-C3)."""
-        return isinstance(controller, (NoControl, PassiveViscous, SemiActiveController))
+        """Whether ``controller`` can run in a slot (NoControl, PassiveViscous, a SwitchingController, C1-C3)."""
+        return isinstance(controller, (NoControl, PassiveViscous, SwitchingController, SemiActiveController))
 
     def slot_controller(self, slot: int):
         """Returns the scalar controller of ``slot`` (its law and estimator state are current)."""
@@ -86,19 +95,24 @@ class VectorisedController:
         :meth:`~controllers.semi_active.SemiActiveController.seed_steady_state` does."""
         if not self.supports(controller):
             raise ValueError(f"controller {controller!r} cannot be vectorised; allowed: NoControl, PassiveViscous, "
-                             "SemiActiveController")
+                             "SwitchingController, SemiActiveController")
         self._controllers[slot] = controller
         if steady_state is not None and isinstance(controller, SemiActiveController):
             controller.seed_steady_state(*steady_state)
         else:
             controller.reset()
         self._bind(slot)
-        self.viscous[slot] = controller.damping if isinstance(controller, PassiveViscous) else 0.0
         self._copy_law(slot)
 
     def _bind(self, slot: int) -> None:
-        """Takes the slot controller's estimator rows into the arrays and gives its estimators views of them."""
+        """Takes the slot controller's parameters (viscous c, switching law and gains) and estimator rows into the
+        arrays, and gives its estimators views of its rows."""
         controller = self._controllers[slot]
+        self.viscous[slot] = controller.damping if isinstance(controller, PassiveViscous) else 0.0
+        switching = isinstance(controller, SwitchingController)
+        self.law[slot] = controller.code if switching else 0
+        self.high[slot] = controller.high if switching else 0.0
+        self.low[slot] = controller.low if switching else 0.0
         semi = isinstance(controller, SemiActiveController)
         self._semi_active[slot] = semi
         self._estimating[slot] = semi and controller.frequency_estimator is not None
@@ -127,10 +141,23 @@ class VectorisedController:
         else:
             self.stiffness[slot] = self.friction[slot] = 0.0
 
-    def __call__(self, stroke: np.ndarray, stroke_velocity: np.ndarray) -> np.ndarray:
-        """Takes one sample of x_d [m] and xdot_d [m/s] per slot; returns f_des of (1) per slot [N]."""
+    def __call__(self, stroke: np.ndarray, stroke_velocity: np.ndarray, deck_displacement: np.ndarray | None = None,
+                 deck_velocity: np.ndarray | None = None) -> np.ndarray:
+        """Takes one sample of x_d [m] and xdot_d [m/s] per slot (and of the deck's x1 [m] and xdot_1 [m/s], which
+        the switching laws need); returns f_des per slot [N]."""
         self.estimate(stroke)
-        return (self.viscous * stroke_velocity + self.stiffness * stroke) + self.friction * np.sign(stroke_velocity)
+        force = (self.viscous * stroke_velocity + self.stiffness * stroke) + self.friction * np.sign(stroke_velocity)
+        switching = self.law != 0
+        if switching.any():
+            if deck_displacement is None or deck_velocity is None:
+                raise ValueError("deck_displacement = None is out of range with a switching law; allowed: the deck's "
+                                 "x1 [m] and xdot_1 [m/s] per slot")
+            x1, v1 = np.asarray(deck_displacement, dtype=float), np.asarray(deck_velocity, dtype=float)
+            laws = np.empty(self.slots)
+            switching_forces(self.law, self.high, self.low, x1, v1, np.asarray(stroke, dtype=float),
+                             np.asarray(stroke_velocity, dtype=float), laws)
+            force = np.where(switching, laws, force)
+        return force
 
     def estimate(self, stroke: np.ndarray) -> None:
         """Takes one sample of x_d [m] per slot into the estimators and, at a slot's confirmed crossing, gives
@@ -148,14 +175,12 @@ class VectorisedController:
 
     def snapshot(self, slot: int):
         """Returns the slot's whole controller state, for :meth:`restore`."""
-        return copy.deepcopy(self._controllers[slot]), self.viscous[slot]
+        return copy.deepcopy(self._controllers[slot])
 
     def restore(self, slot: int, snapshot) -> None:
         """Restores a state taken by :meth:`snapshot` into ``slot``."""
-        controller, viscous = snapshot
-        self._controllers[slot] = copy.deepcopy(controller)
+        self._controllers[slot] = copy.deepcopy(snapshot)
         self._bind(slot)
-        self.viscous[slot] = viscous
         self._copy_law(slot)
 
 

@@ -45,7 +45,7 @@ from numba import njit
 
 from twin.plant.parameters import ParameterError, require_finite
 
-__all__ = ["SensorParameters", "SensorSuite", "sensors_tick", "sensor_readings", "estimate_velocity", "sensors_ticks", "parameter_row", "noise_block"]
+__all__ = ["SensorParameters", "SensorSuite", "sensors_tick", "sensor_readings", "estimate_velocities", "sensors_ticks", "parameter_row", "noise_block"]
 
 _BLOCK = 4096
 #: The stroke velocity estimators (module docstring).
@@ -99,10 +99,13 @@ class SensorParameters:
 PARAMETER_COLUMNS = ("deck_range", "stroke_range", "force_range", "acceleration_range", "deck_noise", "stroke_noise",
                      "force_noise", "acceleration_noise", "observer", "alpha", "position_gain", "velocity_gain",
                      "acceleration_gain", "sample_period")
-STATE_COLUMNS = ("previous_stroke", "has_previous", "velocity", "acceleration", "position")
+# The estimator's state of the stroke (LVDT) and, after it, of the deck (laser: xdot_1 for the ground-hook laws).
+STATE_COLUMNS = ("previous_stroke", "has_previous", "velocity", "acceleration", "position", "previous_deck",
+                 "deck_velocity", "deck_acceleration", "deck_position")
 (_DECK_RANGE, _STROKE_RANGE, _FORCE_RANGE, _ACC_RANGE, _DECK_NOISE, _STROKE_NOISE, _FORCE_NOISE, _ACC_NOISE, _OBSERVER,
  _ALPHA, _G, _GV, _GA, _H) = range(len(PARAMETER_COLUMNS))
-(_PREVIOUS, _HAS_PREVIOUS, _VELOCITY, _ACCELERATION, _POSITION) = range(len(STATE_COLUMNS))
+(_PREVIOUS, _HAS_PREVIOUS, _VELOCITY, _ACCELERATION, _POSITION, _DECK_PREVIOUS, _DECK_VELOCITY, _DECK_ACCELERATION,
+ _DECK_POSITION) = range(len(STATE_COLUMNS))
 
 
 def parameter_row(parameters: SensorParameters, sample_period: float) -> np.ndarray:
@@ -129,6 +132,25 @@ def _saturate(value, limit):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def _track(p, s, measured, first, previous, velocity, acceleration, position):  # pragma: no cover - compiled
+    """One tick of the velocity estimator (module docstring) of the reading ``measured``, its state in the
+    columns ``previous``, ``velocity``, ``acceleration``, ``position`` of ``s``; returns the velocity."""
+    if first:  # the first reading: the estimator starts from rest at it
+        s[position] = measured
+    elif p[_OBSERVER] != 0.0:
+        h, a = p[_H], s[acceleration]
+        predicted = s[position] + h * (s[velocity] + 0.5 * h * a)
+        residual = measured - predicted
+        s[position] = predicted + p[_G] * residual
+        s[velocity] += h * a + p[_GV] * residual
+        s[acceleration] = a + p[_GA] * residual
+    else:
+        s[velocity] += p[_ALPHA] * ((measured - s[previous]) / p[_H] - s[velocity])
+    s[previous] = measured
+    return s[velocity]
+
+
+@njit(cache=True, nogil=True)
 def sensor_readings(parameters, noise, row, deck_displacement, stroke, damper_force,
                     shaker_acceleration):  # pragma: no cover - compiled
     """The readings (x1, x_d, f_act, shaker acceleration) of one sensor suite: the true values (SI) with the
@@ -143,36 +165,28 @@ def sensor_readings(parameters, noise, row, deck_displacement, stroke, damper_fo
 
 
 @njit(cache=True, nogil=True)
-def estimate_velocity(parameters, state, xd):  # pragma: no cover - compiled
-    """Advances the stroke velocity estimator's ``state`` by the LVDT reading ``xd`` [m] and returns the
-    estimated xdot_d [m/s] (module docstring)."""
+def estimate_velocities(parameters, state, xd, x1):  # pragma: no cover - compiled
+    """Advances the velocity estimators' ``state`` (module docstring) by the LVDT reading ``xd`` and the laser
+    reading ``x1`` [m]; returns the estimated (xdot_d, xdot_1) [m/s], both by the same estimator."""
     p, s = parameters, state
-    if s[_HAS_PREVIOUS] == 0.0:  # the first reading: the estimators start from rest at it
-        s[_POSITION] = xd
-    elif p[_OBSERVER] != 0.0:
-        h, a = p[_H], s[_ACCELERATION]
-        predicted = s[_POSITION] + h * (s[_VELOCITY] + 0.5 * h * a)
-        residual = xd - predicted
-        s[_POSITION] = predicted + p[_G] * residual
-        s[_VELOCITY] += h * a + p[_GV] * residual
-        s[_ACCELERATION] = a + p[_GA] * residual
-    else:
-        s[_VELOCITY] += p[_ALPHA] * ((xd - s[_PREVIOUS]) / p[_H] - s[_VELOCITY])
-    s[_PREVIOUS] = xd
+    first = s[_HAS_PREVIOUS] == 0.0
+    velocity = _track(p, s, xd, first, _PREVIOUS, _VELOCITY, _ACCELERATION, _POSITION)
+    deck_velocity = _track(p, s, x1, first, _DECK_PREVIOUS, _DECK_VELOCITY, _DECK_ACCELERATION, _DECK_POSITION)
     s[_HAS_PREVIOUS] = 1.0
-    return s[_VELOCITY]
+    return velocity, deck_velocity
 
 
 @njit(cache=True, nogil=True)
 def sensors_tick(parameters, state, noise, row, deck_displacement, stroke, stroke_velocity, damper_force,
                  shaker_acceleration):  # pragma: no cover - compiled
-    """One reading of one sensor suite: returns (x1, x_d, xdot_d estimate, f_act, shaker acceleration) as
-    measured, from the true values (SI) and the standard normal draws ``noise[row]`` (laser, LVDT, load
-    cell, accelerometer), and advances the velocity estimator's ``state`` (module docstring)."""
+    """One reading of one sensor suite: returns (x1, x_d, xdot_d estimate, f_act, shaker acceleration,
+    xdot_1 estimate) as measured, from the true values (SI) and the standard normal draws ``noise[row]``
+    (laser, LVDT, load cell, accelerometer), and advances the velocity estimators' ``state`` (module
+    docstring): the LVDT's x_d gives xdot_d, the laser's x1 the deck's xdot_1, by the same estimator."""
     x1, xd, force, acc = sensor_readings(parameters, noise, row, deck_displacement, stroke, damper_force,
                                          shaker_acceleration)
-    velocity = estimate_velocity(parameters, state, xd)
-    return x1, xd, velocity, force, acc
+    velocity, deck_velocity = estimate_velocities(parameters, state, xd, x1)
+    return x1, xd, velocity, force, acc, deck_velocity
 
 
 class SensorSuite:
@@ -232,17 +246,17 @@ class SensorSuite:
         if self._index == _BLOCK:
             self._next_block()
         if self.faults is None:
-            x1, xd, velocity, force, acc = sensors_tick(self.row, self.state, self._noise, self._index,
-                                                        float(deck_displacement), float(stroke),
-                                                        float(stroke_velocity), float(damper_force),
-                                                        float(shaker_acceleration))
-        else:  # the faults act on the readings, before the velocity estimator (twin.plant.faults)
+            x1, xd, velocity, force, acc, deck_velocity = sensors_tick(
+                self.row, self.state, self._noise, self._index, float(deck_displacement), float(stroke),
+                float(stroke_velocity), float(damper_force), float(shaker_acceleration))
+        else:  # the faults act on the readings, before the velocity estimators (twin.plant.faults)
             x1, xd, force, acc = self.faults.readings(measurements.time, *sensor_readings(
                 self.row, self._noise, self._index, float(deck_displacement), float(stroke), float(damper_force),
                 float(shaker_acceleration)))
-            velocity = estimate_velocity(self.row, self.state, xd)
+            velocity, deck_velocity = estimate_velocities(self.row, self.state, xd, x1)
         self._index += 1
         measurements.deck_displacement = x1
+        measurements.deck_velocity = deck_velocity
         measurements.stroke = xd
         measurements.stroke_velocity = velocity
         measurements.damper_force = force
@@ -265,9 +279,12 @@ def sensors_ticks(parameters, states, noise, rows, deck_displacement, stroke, st
                   shaker_acceleration, measured):  # pragma: no cover - compiled
     """One reading of n sensor suites (row i of ``parameters`` and ``states``), suite i drawing
     ``noise[rows[i]]`` (each ``rows[i]`` then advances by one); writes x1, x_d, xdot_d, f_act and the shaker
-    acceleration as measured into ``measured`` (shape (n, 5))."""
+    acceleration as measured into ``measured`` (shape (n, 5); the deck's xdot_1 estimate into a sixth column
+    where it has one)."""
     for i in range(rows.shape[0]):
-        x1, xd, v, f, a = sensors_tick(parameters[i], states[i], noise, rows[i], deck_displacement[i], stroke[i],
+        x1, xd, v, f, a, v1 = sensors_tick(parameters[i], states[i], noise, rows[i], deck_displacement[i], stroke[i],
                                        stroke_velocity[i], damper_force[i], shaker_acceleration[i])
         rows[i] += 1
         measured[i, 0], measured[i, 1], measured[i, 2], measured[i, 3], measured[i, 4] = x1, xd, v, f, a
+        if measured.shape[1] > 5:
+            measured[i, 5] = v1
