@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from twin.plant import modal
@@ -181,6 +181,8 @@ def _frf_against_closed_form(bridge, mass_ratio, points=13):
 @settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mass=st.floats(1e3, 1e7), frequency=st.floats(1.0, 8.0), damping=st.floats(0.002, 0.03),
        mass_ratio=st.floats(0.01, 0.1))
+# found by hypothesis: a heavy TMD's lower peak (0.84 f1) below the scaled band (0.827 f1 was its first point)
+@example(mass=1000.0, frequency=7.0, damping=0.03, mass_ratio=0.09375)
 def test_the_designed_passive_tmd_of_any_bridge_is_the_exact_closed_form(mass, frequency, damping, mass_ratio):
     """For a random bridge and mass ratio the twin's FRF of the designed passive TMD (the classical TMD, oil
     damper c2 for the bridge simulated) is the exact 2-DOF closed form within 0.5 % at every grid point, and

@@ -140,7 +140,7 @@ class FrfJob:
         if self.force_amplitude is None:
             object.__setattr__(self, "force_amplitude", default_force_amplitude(simulated))
         if self.df is None:
-            object.__setattr__(self, "df", default_frequency_step(simulated))
+            object.__setattr__(self, "df", default_frequency_step(simulated, self.tmd))
         if self.criterion is None:
             # C1-C3 can settle into a slowly modulated state instead of a fixed amplitude (e.g. C2 at
             # 2.9 Hz, gain 0.7, F0 = 2 N: +-1.5 % with a 5 s period, also at 4 kHz control, so not a sampling
@@ -187,7 +187,7 @@ class FrfJob:
         if int(self.refined_peaks) != self.refined_peaks or not 0 <= self.refined_peaks <= 10:
             raise ParameterError(f"refined_peaks = {self.refined_peaks!r} is out of range; allowed: integer 0 to 10")
         check_workers(self.workers)
-        low, high = default_frequency_range(bridge)
+        low, high = default_frequency_range(bridge, self.tmd)
         object.__setattr__(self, "fmin", low if self.fmin is None else self.fmin)
         object.__setattr__(self, "fmax", high if self.fmax is None else self.fmax)
         frequency_grid(self.fmin, self.fmax, self.df)  # validates the grid

@@ -620,11 +620,31 @@ def require_residual_force(name: str, value: float, tmd: TmdParameters) -> float
                              "force at zero current)") from None
 
 
-def default_frequency_range(bridge: BridgeParameters) -> tuple[float, float]:
+def default_frequency_range(bridge: BridgeParameters, tmd: TmdParameters | None = None) -> tuple[float, float]:
     """Returns (fmin, fmax) [Hz] covering the two peaks with margin: 2.6-3.8 Hz for the nominal bridge,
-    scaled with f1 for the others and rounded to 0.01 Hz."""
+    scaled with f1 for the others and rounded to 0.01 Hz.
+
+    On a bridge of one's own with its MR-STMD ``tmd`` the band is widened, where needed, to reach 5 % beyond
+    the two undamped natural frequencies of the deck and the MR-STMD (:func:`undamped_natural_frequencies`),
+    between which the FRF's peaks lie for any damping: a heavy TMD (mass ratio above about 6 %) puts its lower
+    peak below 0.827 f1, outside the scaled band (mu = 9.4 %: the lower peak at 0.84 f1, the band's first
+    point the highest and the maximum missed by 0.8 %, found by tests/test_design.py). The Empa span's and
+    Wolgograd's bands are the paper's and unchanged."""
     scale = bridge.natural_frequency / _NOMINAL_FREQUENCY
-    return round(2.6 * scale, 2), round(3.8 * scale, 2)
+    low, high = round(2.6 * scale, 2), round(3.8 * scale, 2)
+    if tmd is None or is_empa_bridge(bridge) or FULL_SCALE_BRIDGES.get(bridge.name) == bridge:
+        return low, high
+    lower, upper = undamped_natural_frequencies(bridge, tmd)
+    return min(low, math.floor(0.95 * lower * 100) / 100), max(high, math.ceil(1.05 * upper * 100) / 100)
+
+
+def undamped_natural_frequencies(bridge: BridgeParameters, tmd: TmdParameters) -> tuple[float, float]:
+    """Returns the two natural frequencies [Hz] of the deck (m1, k1) and the MR-STMD (m2, k2) without damping:
+    the roots of m1 m2 w^4 - (m1 k2 + m2 (k1 + k2)) w^2 + k1 k2 = 0."""
+    m1, k1, m2, k2 = bridge.modal_mass, bridge.modal_stiffness, tmd.moving_mass, tmd.spring_stiffness
+    a, b, c = m1 * m2, m1 * k2 + m2 * (k1 + k2), k1 * k2
+    root = math.sqrt(b * b - 4 * a * c)
+    return tuple(math.sqrt(w2) / (2 * math.pi) for w2 in (2 * c / (b + root), (b + root) / (2 * a)))
 
 
 def as_dict(*parameter_sets) -> dict:
@@ -764,10 +784,11 @@ def default_force_amplitude(bridge: BridgeParameters) -> float:
     return DEFAULT_FORCE_AMPLITUDE
 
 
-def default_frequency_step(bridge: BridgeParameters) -> float:
+def default_frequency_step(bridge: BridgeParameters, tmd: TmdParameters | None = None) -> float:
     """Returns the default FRF grid step [Hz]: 0.005 Hz on the Empa span (241 points over 2.6-3.8 Hz); on any
-    other bridge the band of :func:`default_frequency_range` in 240 steps (the same 241 points)."""
+    other bridge the band of :func:`default_frequency_range` (with its MR-STMD ``tmd``) in 240 steps (the same
+    241 points)."""
     if is_empa_bridge(bridge):
         return 0.005
-    low, high = default_frequency_range(bridge)
+    low, high = default_frequency_range(bridge, tmd)
     return (high - low) / 240
