@@ -4,6 +4,7 @@ results.csv of the three sweeps (copied next to this file):
     twin sweep robustness --out DIR/robustness                         # C1, C2 limited to 40 N; classical passive
     twin sweep robustness_unlimited --out DIR/robustness_unlimited     # the former sweep, no limit
     twin sweep docs/robustness_limited/passive_emulated_limited.toml --out DIR/passive_emulated_limited
+    twin sweep docs/robustness_limited/groundhook_limited.toml --out DIR/groundhook_limited   # two switching laws
 
 Run: python docs/robustness_limited/make_figure.py (from the repository's root).
 """
@@ -23,8 +24,11 @@ from twin.outputs.plots import STYLE  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 SWEEPS = {"limited": HERE / "robustness.csv", "unlimited": HERE / "robustness_unlimited.csv",
-          "passive_emulated": HERE / "passive_emulated_limited.csv"}
-COLORS = {"passive": "k", "passive_emulated": "0.45", "C1": "C0", "C2": "C3"}
+          "passive_emulated": HERE / "passive_emulated_limited.csv", "groundhook": HERE / "groundhook_limited.csv"}
+COLORS = {"passive": "k", "passive_emulated": "0.45", "C1": "C0", "C2": "C3", "groundhook_displacement": "C2",
+          "phase_friction": "C4"}
+#: The switching laws (controllers.groundhook) have no damping gain: their C_HIGH, C_LOW are the defaults.
+SWITCHING = ("groundhook_displacement", "phase_friction")
 
 
 def _rows(path: Path) -> list[dict]:
@@ -44,7 +48,7 @@ def curves() -> dict:
             if sweep == "limited" and row["controller"] == "passive":
                 continue  # the same points as the unlimited sweep's (the classical TMD has no limit)
             limit = _number(row.get("force_limit_n", ""))
-            key = (sweep, row["controller"], float(row["damping_gain"]), None if math.isnan(limit) else limit)
+            key = (sweep, row["controller"], float(row.get("damping_gain") or 1.0), None if math.isnan(limit) else limit)
             out.setdefault(key, []).append((100 * float(row["frequency_shift"]), _number(row["max_amplitude_ratio"]),
                                             _number(row["max_damper_force_n"]),
                                             int(_number(row.get("force_limited_points", "")) or 0)
@@ -55,7 +59,8 @@ def curves() -> dict:
 
 def label(controller: str, gain: float, limit) -> str:
     name = {"passive": f"passive TMD {gain:g} $c_2$ (oil damper)",
-            "passive_emulated": f"passive {gain:g} $c_2$ emulated"}.get(controller, f"{controller}, gain {gain:g}")
+            "passive_emulated": f"passive {gain:g} $c_2$ emulated"}.get(
+        controller, f"{controller}, default gains" if controller in SWITCHING else f"{controller}, gain {gain:g}")
     return name + ("" if limit is None else f", |f| <= {limit:g} N")
 
 
@@ -76,7 +81,7 @@ def main() -> None:
         ax.set_ylabel(r"max over frequency of $X_1 k_1 / F_w$ (eq. 27) [-]")
         ax.set_title("FRF maximum as the bridge detunes, MR-STMD designed for the nominal bridge, Fw = 230 N\n"
                      "ideal damper limited to the device's 40 N (solid) and without a limit (dotted); F0 = 2 N "
-                     "(C1, C2, emulated passive)", fontsize=8)
+                     "(C1, C2, emulated passive, switching laws)", fontsize=8)
         ax.set_yscale("log")
         ax.legend(ncol=3, fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.13))
         fig.tight_layout()
@@ -96,7 +101,7 @@ def main() -> None:
         name = {"passive": "passive TMD (classical)", "passive_emulated": "passive TMD, emulated"}.get(controller,
                                                                                                      controller)
         print(f"| {name} "
-              f"| {gain:g} | {damper} | {worst[1]:.2f} | {worst[0]:+.1f} % | {nominal[1]:.2f} "
+              f"| {'default C_HIGH' if controller in SWITCHING else f'{gain:g}'} | {damper} | {worst[1]:.2f} | {worst[0]:+.1f} % | {nominal[1]:.2f} "
               f"| {max(p[2] for p in points):.1f} | {at_limit} |")
 
 
