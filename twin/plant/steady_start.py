@@ -121,24 +121,41 @@ def predict_steady_state(bridge: BridgeParameters, tmd: TmdParameters, controlle
         # first guess: the stroke of a viscous TMD with the law's desired damping c_des (5)
         law.apply_estimates(omega, max(law.initial_amplitude, law.minimum_amplitude), law.startup_half_cycles)
         amplitude = abs(response(0.0, max(law.desired_damping, 1e-9))[1])
-        for _ in range(_ITERATIONS):
+
+        def cycle(amplitude):
             law.apply_estimates(omega, max(amplitude, law.minimum_amplitude), law.startup_half_cycles)
             theta, _, _, force = ideal_damper_cycle(law.applied_stiffness, law.applied_friction, amplitude,
                                                     residual_force, omega, samples=_CYCLE_SAMPLES)
             if force_limit is not None:  # the rated force (>= F0) bounds the clipped force, sign kept
                 force = np.clip(force, -force_limit, force_limit)
-            k, c = first_harmonic_coefficients(theta, force, amplitude, omega)
-            z = response(k, c)
-            new = abs(z[1])
-            if not math.isfinite(new) or new <= 0.0:
-                return None
-            converged = abs(new / amplitude - 1.0) < _TOLERANCE
-            amplitude = (1.0 - _RELAXATION) * amplitude + _RELAXATION * new
-            if converged:
-                break
+            return theta, force
+
+        z, _ = _fixed_point(amplitude, cycle, response, omega)  # not converged: the last iterate
+        if z is None:
+            return None
     else:
         return None
     return SteadyStart(complex(z[0]), complex(z[1]), complex(z[2]), complex(z[3]), omega)
+
+
+def _fixed_point(amplitude, cycle, response, omega):
+    """The describing function's fixed point: the stroke amplitude X whose force cycle ``cycle(X) -> (theta,
+    force)``, reduced to its first-harmonic stiffness and damping, gives back X through ``response(k, c)`` (the
+    sampled-data steady state), relaxed. Returns (z of the last iterate, converged), (None, False) where the
+    response is not finite or not positive."""
+    z = None
+    for _ in range(_ITERATIONS):
+        theta, force = cycle(amplitude)
+        k, c = first_harmonic_coefficients(theta, force, amplitude, omega)
+        z = response(k, c)
+        new = abs(z[1])
+        if not math.isfinite(new) or new <= 0.0:
+            return None, False
+        converged = abs(new / amplitude - 1.0) < _TOLERANCE
+        amplitude = (1.0 - _RELAXATION) * amplitude + _RELAXATION * new
+        if converged:
+            return z, True
+    return z, False
 
 
 def _limited_viscous(damping, z, response, force_limit, omega):
@@ -149,18 +166,12 @@ def _limited_viscous(damping, z, response, force_limit, omega):
     if damping * amplitude * omega <= force_limit:
         return z
     theta = (np.arange(_CYCLE_SAMPLES) + 0.5) * (2.0 * np.pi / _CYCLE_SAMPLES)
-    for _ in range(_ITERATIONS):
-        force = np.clip(damping * amplitude * omega * np.cos(theta), -force_limit, force_limit)
-        k, c = first_harmonic_coefficients(theta, force, amplitude, omega)
-        z = response(k, c)
-        new = abs(z[1])
-        if not math.isfinite(new) or new <= 0.0:
-            return None
-        converged = abs(new / amplitude - 1.0) < _TOLERANCE
-        amplitude = (1.0 - _RELAXATION) * amplitude + _RELAXATION * new
-        if converged:
-            return z
-    return None
+
+    def cycle(amplitude):
+        return theta, np.clip(damping * amplitude * omega * np.cos(theta), -force_limit, force_limit)
+
+    z, converged = _fixed_point(amplitude, cycle, response, omega)
+    return z if converged else None
 
 
 def plant_steady_start(plant, frequency_hz: float, force_amplitude: float) -> SteadyStart | None:
