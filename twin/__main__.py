@@ -1,7 +1,5 @@
 """``python -m twin`` is the ``twin`` command."""
 
-import sys
+from twin.cli import run
 
-from twin.cli import main
-
-sys.exit(main())
+run()

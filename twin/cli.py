@@ -234,12 +234,10 @@ def main(argv=None) -> int:
             print(f"twin {args.command}: {error}; no output written", file=sys.stderr)
             code = 1
         except KeyboardInterrupt:
-            print(f"twin {args.command}: interrupted; no output written", file=sys.stderr)
-            code = 130
+            code = _interrupted(args.command)
         except Exception as error:
             if terminating():  # the signal's KeyboardInterrupt in disguise (see terminating)
-                print(f"twin {args.command}: interrupted; no output written", file=sys.stderr)
-                code = 130
+                code = _interrupted(args.command)
             elif os.environ.get("TWIN_DEBUG") == "1":
                 raise
             else:  # the last resort: one line, not a traceback
@@ -250,5 +248,24 @@ def main(argv=None) -> int:
     return 128 + received[0] if received else code
 
 
-if __name__ == "__main__":
+def _interrupted(command: str) -> int:
+    """Prints the interrupted command's one line and returns 130. From then on an error raised by a finaliser
+    is not printed: a signal that arrives while numba compiles leaves half-built LLVM objects whose finalisers
+    raise when they are collected, which Python would print as a traceback after the line (seen on a first
+    run, before the kernels are cached). The cleanup (staging folders, worker pools) is unchanged."""
+    print(f"twin {command}: interrupted; no output written", file=sys.stderr)
+    sys.unraisablehook = _ignore_unraisable
+    return 130
+
+
+def _ignore_unraisable(unraisable) -> None:
+    """Drops an exception raised in a finaliser after an interrupted command (see :func:`_interrupted`)."""
+
+
+def run() -> None:
+    """The ``twin`` command (and ``python -m twin``): exits with :func:`main`'s code."""
     sys.exit(main())
+
+
+if __name__ == "__main__":
+    run()
