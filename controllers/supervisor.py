@@ -66,7 +66,7 @@ from numba import njit
 
 from controllers.measurements import Measurements
 
-__all__ = ["FailSafeSupervisor", "supervisor_tick", "CAUSES", "friction_force_for_damping"]
+__all__ = ["FailSafeSupervisor", "supervisor_tick", "CAUSES"]
 
 #: What tripped the supervisor, by bit of its cause code.
 CAUSES = ("stroke stuck", "force stuck", "out of range", "stroke noise", "command frozen")
@@ -83,12 +83,6 @@ STATE_COLUMNS = ("stroke_ref", "stroke_count", "stroke_deck_min", "stroke_deck_m
 (_S_REF, _S_COUNT, _S_MIN, _S_MAX, _F_REF, _F_COUNT, _F_MIN, _F_MAX, _C_REF, _C_COUNT, _C_MIN, _C_MAX,
  _PREV, _PREV2, _SEEN, _NOISE_MS, _SATURATED, _FALLBACK_ON, _QUIET, _CAUSE, _TRIPS, _SENSORS_BAD) = range(
     len(STATE_COLUMNS))
-
-
-def friction_force_for_damping(damping: float, angular_frequency: float, amplitude: float) -> float:
-    """Returns the Coulomb force F_c [N] whose equivalent viscous damping c_eq = 4 F_c / (pi omega X) is
-    ``damping`` [N s/m] at the angular frequency omega [rad/s] and the amplitude X [m] (module docstring)."""
-    return math.pi * angular_frequency * amplitude * damping / 4.0
 
 
 @njit(cache=True, nogil=True)

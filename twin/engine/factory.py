@@ -13,7 +13,8 @@ import math
 
 from controllers import c1, c2, c3
 from controllers.force_tracking import ForceTrackingController
-from controllers.supervisor import FailSafeSupervisor, friction_force_for_damping
+from controllers.closed_forms import desired_friction
+from controllers.supervisor import FailSafeSupervisor
 from twin.engine.measured import TRACKING_RESIDUAL_FORCE, bingham_model, make_mr_plant
 from twin.engine.modal_plant import ModalPlant
 from twin.engine.simulation import TwinPlant
@@ -97,12 +98,12 @@ def fallback_current(scenario) -> float:
     Bingham model's table, twin.engine.measured.bingham_model) gives, with the damper's own viscous part c_0,
     Den Hartog's c2 (for the design bridge) as equivalent viscous damping at the TMD's natural frequency and
     the design stroke (``supervisor.design_stroke_m``, default :data:`DESIGN_STROKE`):
-    c2 = c_0 + 4 F_c / (pi omega2 X) (controllers.supervisor)."""
+    c2 = c_0 + 4 F_c / (pi omega2 X), the energy balance of eq. (4) (controllers.closed_forms.desired_friction)."""
     bingham = bingham_model()
     c2 = den_hartog_damping(scenario.tmd, scenario.design_bridge)
     omega2 = 2 * math.pi * scenario.tmd.natural_frequency
-    coulomb = friction_force_for_damping(max(c2 - bingham.viscous_damping, 0.0), omega2,
-                                         scenario.supervisor.get("design_stroke_m", DESIGN_STROKE))
+    coulomb = float(desired_friction(max(c2 - bingham.viscous_damping, 0.0), omega2,
+                                     scenario.supervisor.get("design_stroke_m", DESIGN_STROKE)))
     return bingham.current_for(coulomb, 0.0)
 
 
