@@ -33,11 +33,12 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.groundhook import FRICTION_LAWS
 from twin.engine.batch import run_batch
 from twin.engine.jobs import FrfJob, available_workers
 from twin.engine.stepped_sine import SteadyStateCriterion
 from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
-from twin.plant.laws import DEFAULT_HIGH, switching_gains
+from twin.plant.laws import DEFAULT_HIGH, gains_of
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, SWITCHING_CONTROLLERS, check_workers, den_hartog_damping,
                                    require_finite)
 from twin.plant.record import SimulationError
@@ -154,17 +155,11 @@ def run_robustly(jobs: dict, groups, nthread: int, progress: bool = False) -> di
 
 
 def _gains(job: FrfJob):
-    if job.controller not in SWITCHING_CONTROLLERS:
+    """(C_HIGH, C_LOW, unit) of a switching law (twin.plant.laws.gains_of), NaN for the other laws."""
+    gains = gains_of(job)
+    if gains is None:
         return math.nan, math.nan, ""
-    high, low = switching_gains(job.controller, job.tmd, job.design_bridge_parameters, job.c_high, job.c_low)
-    return high, low, "N" if job.controller == "phase_friction" else "N s/m"
-
-
-def _maximum(result):
-    ratio = np.array([p.amplitude_ratio for p in [*result.points, *result.peaks]])
-    frequency = np.array([p.frequency_hz for p in [*result.points, *result.peaks]])
-    i = int(np.argmax(ratio))
-    return float(ratio[i]), float(frequency[i])
+    return (*gains, "N" if job.controller in FRICTION_LAWS else "N s/m")
 
 
 def _curve_numbers(result) -> dict:
@@ -173,8 +168,8 @@ def _curve_numbers(result) -> dict:
     if result is None:
         return {"max_amplitude_ratio": math.nan, "frequency_at_max_hz": math.nan, "max_damper_force_n": math.nan,
                 "steady_points": 0, "grid_points": 0}
-    maximum, at = _maximum(result)
-    return {"max_amplitude_ratio": maximum, "frequency_at_max_hz": at,
+    maximum = result.maximum
+    return {"max_amplitude_ratio": maximum.amplitude_ratio, "frequency_at_max_hz": maximum.frequency_hz,
             "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
             "steady_points": int(sum(p.steady for p in result.points)), "grid_points": len(result.points)}
 
