@@ -12,7 +12,6 @@ from twin.plant import laws, modal
 from twin.plant.dampers import DAMPER_MODELS, FORCE_LIMIT_WORDS, require_force_limit
 from twin.engine.stepped_sine import (STARTS, interior_maxima, FrfResult, SteadyStateCriterion, frequency_grid, predicted_point,
                       refine_maximum, steady_state_point)
-from twin.plant.laws import switching_gains
 from twin.plant.parameters import (CONTROLLERS, SWITCHING_CONTROLLERS, is_classical_tmd,
                              require_no_residual_force, ParameterError, ShakerParameters, SimulationSettings,
                              TmdParameters, available_workers, check_workers,
@@ -173,7 +172,7 @@ class FrfJob:
             raise ParameterError(f"plant = {self.plant!r} is unknown; allowed: {', '.join(PLANTS)}")
         require_finite("damping_gain", self.damping_gain, minimum=0, maximum=100, strict_minimum=False)
         if self.controller in SWITCHING_CONTROLLERS:
-            switching_gains(self.controller, self.tmd, self.design_bridge_parameters, self.c_high, self.c_low)
+            laws.gains_of(self)  # checks C_HIGH, C_LOW (one line naming the bad value)
         elif self.c_high is not None or self.c_low is not None:
             raise ParameterError(f"c_high, c_low do not apply to controller = {self.controller!r}; allowed: the "
                                  f"switching laws {', '.join(SWITCHING_CONTROLLERS)}")
