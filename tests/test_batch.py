@@ -109,3 +109,29 @@ def test_the_batch_engine_reads_the_divergence_limit_of_the_settings():
     raised = replace(job, settings=replace(job.settings, divergence_limit=100.0))
     with pytest.raises(SimulationError, match="left its travel"):
         run_batch([raised], progress=False)
+
+
+def test_a_curve_that_leaves_its_travel_stops_alone():
+    """With ``failures`` a curve whose MR-STMD leaves its travel stops with its error; the other curves are
+    what they are alone (bit for bit: a slot's physics does not depend on the others), including one that
+    shares the failed curve's slots after it stopped."""
+    short_stroke = replace(FrfJob().tmd, travel=0.002)  # 2 mm: left within the first periods near 3 Hz
+    failing = FrfJob(controller="passive", fmin=2.9, fmax=3.1, df=0.05, refined_peaks=0, workers=1, criterion=SHORT,
+                     start="warm", tmd=short_stroke)
+    healthy = [FrfJob(controller="passive", fmin=3.3, fmax=3.4, df=0.05, refined_peaks=0, workers=1, criterion=SHORT,
+                      start="warm"),
+               FrfJob(controller="none", fmin=3.05, fmax=3.1, df=0.05, refined_peaks=0, workers=1, criterion=SHORT,
+                      start="warm")]
+    failures = {}
+    results = run_batch([healthy[0], failing, healthy[1]], segments=2, slots=2, nthread=1, progress=False,
+                        failures=failures)
+    assert results[1] is None and set(failures) == {1}
+    assert "left its travel" in failures[1] and "0.002 m" in failures[1]
+    for job, result in zip(healthy, (results[0], results[2])):
+        alone = run_batch([job], segments=2, slots=2, nthread=1, progress=False)[0]
+        np.testing.assert_array_equal(np.array([astuple(p) for p in result.points], dtype=float),
+                                      np.array([astuple(p) for p in alone.points], dtype=float))
+    # without ``failures`` the error ends the batch, as before
+    from twin.plant.record import SimulationError
+    with pytest.raises(SimulationError, match="left its travel"):
+        run_batch([healthy[0], failing], segments=2, slots=2, nthread=1, progress=False)

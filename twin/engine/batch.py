@@ -288,6 +288,7 @@ class _Engine:
         self._built = {}
         self.batch = None
         self.record_steps = 0  # the longest record of a RecordTask (the ring holds it)
+        self.curve_jobs = ()  # the FrfJobs of the curves (run's ``failures`` drops only these)
         self.ticks = 0  # batch steps taken by the last run (each steps every busy slot once)
         self.slot_steps = 0  # simulation steps taken by the last run (the busy slots summed over its batch steps)
 
@@ -302,8 +303,13 @@ class _Engine:
             self._built[key] = built
         return self._built[key]
 
-    def run(self, tasks: deque) -> None:
-        """Runs every task of the queue (tasks may append more) to completion."""
+    def run(self, tasks: deque, failures: dict | None = None) -> None:
+        """Runs every task of the queue (tasks may append more) to completion.
+
+        A SimulationError of a slot (its MR-STMD left the travel, a displacement diverged, MuJoCo warned) is
+        raised, unless ``failures`` is a dict: then the job's tasks are dropped (the slot's and every other
+        slot's and queued task of the same job object), ``failures[id(job)]`` gets the error, and the other
+        jobs run on."""
         n = min(self.slots, len(tasks))
         first = tasks[0][0]
         built = self.built(first)
@@ -487,7 +493,27 @@ class _Engine:
             block_starts[s].clear()
             deliver(s, _Outcome(None, None, window))
 
+        def fail(s, error):
+            """Drops every task of slot s's job after its SimulationError (``failures``), or raises it."""
+            job = slot_job[s]
+            if failures is None or not any(job is curve_job for curve_job in curve_jobs):
+                raise error
+            failures[id(job)] = " ".join(str(error).split())
+            kept = [(j, g) for j, g in tasks if j is not job]
+            tasks.clear()
+            tasks.extend(kept)
+            for other in range(n):
+                if slot_job[other] is job:
+                    block_starts[other].clear()
+                    next_task(other)
+
         def end_block(s):
+            try:
+                _end_block(s)
+            except SimulationError as error:
+                fail(s, error)
+
+        def _end_block(s):
             if request[s].fixed_steps is not None:
                 end_run_block(s)
                 return
@@ -535,6 +561,7 @@ class _Engine:
         log_velocity = np.zeros((length, n))
         chain.allocate_logs(length)
         log_x1, log_xd, log_force, log_disturbing = logs
+        curve_jobs = self.curve_jobs  # the FRF curves' jobs (a failure of an extra task always raises)
         ids = None  # all slots; else the int32 ids of the active ones
         step_batch = b._b.step  # the C call behind Batch.step, given ids validated once per change
         next_event = int(block_end.min())
@@ -567,7 +594,8 @@ class _Engine:
                 slot_steps += busy * (step - counted_to)
                 counted_to = step
                 for s in np.flatnonzero(block_end == step):
-                    end_block(int(s))
+                    if block_end[s] == step:  # (a failure may have given the slot a new task meanwhile)
+                        end_block(int(s))
                 for s in np.flatnonzero(~active):  # tasks queued since (refinements) go to idle slots
                     if not tasks:
                         break
@@ -810,7 +838,7 @@ def _label(job) -> str:
 
 
 def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int = 2, segments: int | None = None,
-              progress: bool = True, statistics: dict | None = None) -> list[FrfResult]:
+              progress: bool = True, statistics: dict | None = None, failures: dict | None = None) -> list[FrfResult]:
     """Runs the stepped-sine FRFs of ``jobs`` (FrfJob, all with the same SimulationSettings and rotor model) and the
     single steady states and fixed runs ``extra_tasks`` (BatchTask, RecordTask) in one batch; returns the
     FrfResults in job order.
@@ -826,6 +854,10 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
       statistics: a dict that, if given, receives ``ticks`` (batch steps, each stepping every busy slot once),
         ``slot_steps`` (simulation steps, refinement rounds included) and ``slots`` (the batch's
         simulations), for benchmarks/bench_twin.py.
+      failures: None (default): a curve's SimulationError (the MR-STMD left its travel, a displacement diverged,
+        MuJoCo warned) ends the batch and is raised. A dict: that curve alone stops, its result is None and
+        ``failures[i]`` holds the error's text for ``jobs[i]``; the other curves run on (an extra task's error
+        is still raised).
 
     Each curve's ``refined_peaks`` highest interior maxima are refined as in :func:`twin.engine.jobs.run_frf`.
     """
@@ -848,10 +880,10 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
     # with MuJoCo's threads for the two cores: measured, the C2 sweep 27.2 s with one BLAS thread against
     # 30.0 s, and the predictions in two processes slower than in one (15.5 s against 10.4 s) without it.
     with threadpool_limits(limits=1, user_api="blas"):
-        return _run(jobs, extra_tasks, every, int(slots), int(nthread), segments, progress, statistics)
+        return _run(jobs, extra_tasks, every, int(slots), int(nthread), segments, progress, statistics, failures)
 
 
-def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistics):
+def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistics, failures=None):
     curves = [_Curve(job, _label(job), job.frequencies) for job in jobs]
     predictions = iter(_grid_predictions([c for c in curves if c.job.start == "predicted"], nthread))
     tasks = deque()
@@ -910,18 +942,26 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
     try:
         engine = _Engine(every[0].settings, slots, nthread)
         engine.record_steps = record_steps
-        engine.run(tasks)
+        engine.curve_jobs = tuple(c.job for c in curves)
+        failed = {} if failures is not None else None
+        engine.run(tasks, failed)
         if statistics is not None:
             statistics.update(ticks=engine.ticks, slot_steps=engine.slot_steps,
                               slots=engine.batch.nsim if engine.batch is not None else 0)
     finally:
         for bar in bars:
             bar.close()
-    for c in curves:
+    results = []
+    for i, c in enumerate(curves):
+        if failed and id(c.job) in failed:
+            failures[i] = failed[id(c.job)]
+            results.append(None)
+            continue
         if c.maxima is not None:  # 'predicted': the refined maxima of the complete grid, speculative ones dropped
             c.peaks = [c.refining[index] for index in c.maxima]
-    return [FrfResult(points=c.points, peaks=sorted(c.peaks, key=lambda p: p.frequency_hz),
-                      force_amplitude=c.job.force_amplitude) for c in curves]
+        results.append(FrfResult(points=c.points, peaks=sorted(c.peaks, key=lambda p: p.frequency_hz),
+                                 force_amplitude=c.job.force_amplitude))
+    return results
 
 
 def default_segments(points: int, curves: int, slots: int = DEFAULT_SLOTS) -> int:

@@ -41,7 +41,6 @@ from twin.outputs.files import atomic_directory, check_output_folder, package_ve
 from twin.plant.laws import DEFAULT_HIGH, gains_of
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, SWITCHING_CONTROLLERS, check_workers, den_hartog_damping,
                                    require_finite)
-from twin.plant.record import SimulationError
 from twin.studies.experiment import FORCE_SCALES, LAW_RESIDUAL_FORCE
 
 __all__ = ["CompareRun", "LAWS", "BRIDGES", "DAMPERS", "compare_jobs", "tuning_jobs", "run_compare",
@@ -132,26 +131,13 @@ def tuning_jobs(run: CompareRun) -> dict:
     return jobs
 
 
-def run_robustly(jobs: dict, groups, nthread: int, progress: bool = False) -> dict:
-    """Runs ``jobs`` ({key: FrfJob}) in one batch of the batch engine (twin.engine.batch). A run that fails (the
-    MR-STMD leaves its travel, or diverges: a SimulationError, which ends a batch) is run again split by
-    ``groups`` (a function of the key: one batch per group), then curve by curve; a curve that fails alone gets
-    None and its error. Returns {key: (FrfResult or None, error text or None)}."""
-    try:
-        results = run_batch(list(jobs.values()), nthread=nthread, progress=progress)
-        return {key: (result, None) for key, result in zip(jobs, results)}
-    except SimulationError as error:
-        if len(jobs) == 1:
-            return {key: (None, " ".join(str(error).split())) for key in jobs}
-    split = {}
-    for key, job in jobs.items():
-        split.setdefault(groups(key) if groups is not None else key, {})[key] = job
-    if len(split) == 1:  # the groups are the whole: curve by curve
-        split = {key: {key: job} for key, job in jobs.items()}
-    out = {}
-    for part in split.values():
-        out.update(run_robustly(part, None, nthread, progress))
-    return out
+def run_robustly(jobs: dict, nthread: int, progress: bool = False) -> dict:
+    """Runs ``jobs`` ({key: FrfJob}) in one batch of the batch engine (twin.engine.batch). A curve that fails (the
+    MR-STMD leaves its travel, or diverges: a SimulationError) stops alone (run_batch's ``failures``) and gets
+    None and its error; the others run on. Returns {key: (FrfResult or None, error text or None)}."""
+    failures = {}
+    results = run_batch(list(jobs.values()), nthread=nthread, progress=progress, failures=failures)
+    return {key: (result, failures.get(i)) for i, (key, result) in enumerate(zip(jobs, results))}
 
 
 def _gains(job: FrfJob):
@@ -283,14 +269,8 @@ def run_compare(out: Path, run: CompareRun, tune: bool = False, verbose: bool = 
     tuning = tuning_jobs(run) if tune else {}
     every = {("compare", *key): job for key, job in jobs.items()}
     every.update({("tuning", *key): job for key, job in tuning.items()})
-    # a batch per law (its three bridges, both dampers; tuning: per law): a curve that fails (the MR-STMD leaves
-    # its travel: a SimulationError ends a batch) costs its group a second pass, curve by curve
-    groups = {}
-    for key, job in every.items():
-        groups.setdefault(key[:1] + (key[3],) if key[0] == "compare" else key[:2], {})[key] = job
-    results = {}
-    for group in groups.values():
-        results.update(run_robustly(group, None, run.workers, run.progress))
+    # one batch: a curve that fails (the MR-STMD leaves its travel) stops alone, the others run on
+    results = run_robustly(every, run.workers, run.progress)
     wall = time.perf_counter() - start
     rows = _rows(jobs, {key: results[("compare", *key)] for key in jobs})
     tuning_rows = []
