@@ -206,3 +206,48 @@ def test_a_plain_scenario_name_becomes_the_default_output_folder(tmp_path, monke
     monkeypatch.chdir(tmp_path)
     assert main([*RUN, "--set", 'name="decay-1.b_2"']) == 0
     assert (tmp_path / "out" / "run" / "decay-1.b_2" / "summary.json").is_file()
+
+
+def test_an_interruption_after_the_output_is_in_place_says_so_and_keeps_it(tmp_path, capsys, monkeypatch):
+    """A signal that lands after the folder was put in place (the command printing its summary) says which
+    output is complete, not 'no output written'."""
+    import builtins
+    out = tmp_path / "run"
+    real, raised = builtins.print, []
+
+    def stopping_print(*args, **kwargs):  # the run's own summary line, after the folder is in place
+        if out.exists() and not raised:
+            raised.append(True)
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr("builtins.print", stopping_print)
+    code = main(RUN + ["--out", str(out)])
+    monkeypatch.undo()
+    assert code == 130
+    err = capsys.readouterr().err
+    assert f"interrupted after its output was written: {out} (complete)" in err
+    assert (out / MANIFEST).exists() and (out / "summary.json").exists()
+
+
+def test_stopped_between_the_two_renames_the_earlier_output_is_back(tmp_path, monkeypatch):
+    """Replacing an earlier output takes two renames (old aside, new in); an interruption between them puts
+    the earlier output back and leaves no '.old' folder."""
+    from twin.outputs import files
+    out = tmp_path / "result"
+    with files.atomic_directory(out, "run") as staging:
+        (staging / "a.txt").write_text("first")
+    real_replace = os.replace
+
+    def interrupted_replace(source, destination):
+        if str(source).startswith(str(tmp_path / ".result.")) and "old" not in str(source):
+            raise KeyboardInterrupt  # the new folder's rename
+        return real_replace(source, destination)
+
+    monkeypatch.setattr(files.os, "replace", interrupted_replace)
+    with pytest.raises(KeyboardInterrupt):
+        with files.atomic_directory(out, "run") as staging:
+            (staging / "a.txt").write_text("second")
+    monkeypatch.undo()
+    assert (out / "a.txt").read_text() == "first"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result"]

@@ -28,6 +28,7 @@ from twin.studies.validation import run_validation
 from twin.studies.paper import PaperRun, run_paper
 from twin.plant.record import SimulationError
 from twin.engine.simulation import record_mujoco_warnings
+from twin.outputs import files
 from dataclasses import replace
 
 __all__ = ["OneLineParser", "main"]
@@ -223,6 +224,7 @@ def main(argv=None) -> int:
     if extra:  # named by the subcommand that got them (argparse names the top-level parser)
         parser.commands.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     record_mujoco_warnings()  # MuJoCo's warnings end the run as a SimulationError; none printed or logged
+    files.WRITTEN.clear()  # the output folders this command puts in place (an interrupted one names them)
     # SIGTERM and SIGHUP end every command as Ctrl-C does (same cleanup), with exit code 128 + signum.
     with termination_as_interrupt() as received:
         try:
@@ -249,11 +251,16 @@ def main(argv=None) -> int:
 
 
 def _interrupted(command: str) -> int:
-    """Prints the interrupted command's one line and returns 130. From then on an error raised by a finaliser
+    """Prints the interrupted command's one line (naming the output folders already in place, if any: a signal
+    after the last write) and returns 130. From then on an error raised by a finaliser
     is not printed: a signal that arrives while numba compiles leaves half-built LLVM objects whose finalisers
     raise when they are collected, which Python would print as a traceback after the line (seen on a first
     run, before the kernels are cached). The cleanup (staging folders, worker pools) is unchanged."""
-    print(f"twin {command}: interrupted; no output written", file=sys.stderr)
+    if files.WRITTEN:  # the signal came after the output was complete and in place
+        print(f"twin {command}: interrupted after its output was written: "
+              f"{', '.join(str(p) for p in files.WRITTEN)} (complete)", file=sys.stderr)
+    else:
+        print(f"twin {command}: interrupted; no output written", file=sys.stderr)
     sys.unraisablehook = _ignore_unraisable
     return 130
 

@@ -28,13 +28,17 @@ import mujoco
 import scipy
 
 __all__ = ["MANIFEST", "OUTPUT_KINDS", "check_output_folder", "check_output_file", "write_manifest",
-           "atomic_directory", "atomic_write_text", "ordinary_mode", "write_csv", "write_json", "package_versions"]
+           "atomic_directory", "atomic_write_text", "ordinary_mode", "write_csv", "write_json", "package_versions",
+           "WRITTEN"]
 
 #: The manifest of an output folder: which command wrote it and the entries it wrote.
 MANIFEST = ".twin-output.json"
 #: The kinds of output folder, by the command that writes them.
 OUTPUT_KINDS = ("frf", "paper", "experiment", "validate", "run", "sweep", "design")
 _TOOL = "mr-stmd-twin"
+#: The output folders :func:`atomic_directory` has put in place in this process, in order (the command line
+#: empties it before a command, and an interrupted command names them instead of saying nothing was written).
+WRITTEN: list = []
 
 
 def ordinary_mode(directory: bool = False) -> int:
@@ -188,11 +192,17 @@ def atomic_directory(target: Path, kind: str):
             if os.path.lexists(target):
                 check_output_folder(target, kind)  # still ours: nothing was put there meanwhile
                 old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old.", dir=target.parent))
-                os.replace(target, old / "previous")
-                os.replace(staging, target)
-                shutil.rmtree(old, ignore_errors=True)
+                try:
+                    os.replace(target, old / "previous")
+                    os.replace(staging, target)
+                    WRITTEN.append(target)
+                finally:  # also when interrupted here: no earlier output is left beside the new one, or lost
+                    if not os.path.lexists(target) and os.path.lexists(old / "previous"):
+                        os.replace(old / "previous", target)  # stopped between the renames: the earlier one back
+                    shutil.rmtree(old, ignore_errors=True)
             else:
                 os.replace(staging, target)
+                WRITTEN.append(target)
         except BaseException:
             shutil.rmtree(staging, ignore_errors=True)
             raise
