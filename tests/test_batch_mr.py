@@ -28,7 +28,7 @@ def _same(a, b):
 
 def _job(**kw):
     return FrfJob(**{"damper": "mr", "residual_force": 2.0, "fmin": 2.9, "fmax": 3.1, "df": 0.1, "criterion": SHORT,
-                     **kw})
+                     "refined_peaks": 0, **kw})
 
 
 @pytest.mark.parametrize("controller, gain, source", [("C2", 0.7, "zero_crossings"), ("passive", 1.0, "zero_crossings"),
@@ -45,7 +45,7 @@ def test_real_damper_points_on_the_batch_are_twinplants(controller, gain, source
     # eq. (28) from the laser and the accelerometer against eq. (27) from the true x1 and Fw: the sensors' noise
     # (5 um on x1 of a few mm, 0.01 m/s^2) and the shaker's centring loop differ by well under 1 %
     np.testing.assert_allclose(ratio, eq27, rtol=1e-2)
-    assert not batched.peaks  # the real damper's points are not refined (as on the plants)
+    assert not batched.peaks  # refined_peaks = 0 here: the refinement is tests/test_mr_refinement.py's
 
 
 def test_real_and_ideal_curves_in_one_batch_are_each_their_own():

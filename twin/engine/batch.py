@@ -237,7 +237,9 @@ def _refinement(curve: _Curve, index: int, tolerance: float = 2e-4):
 
 def _prediction(job, frequency_hz: float):
     """Returns the predicted steady state of ``job`` at ``frequency_hz`` (as TwinPlant.start_in_steady_state),
-    or None where there is none."""
+    or None where there is none (the real damper's chain: MeasuredPlant.start_in_steady_state)."""
+    if job.damper == "mr":
+        return None
     return predict_steady_state(job.bridge_parameters, job.device, make_controller(job), frequency_hz=frequency_hz,
                                 force_amplitude=job.force_amplitude, residual_force=job.residual_force,
                                 control_period=job.settings.control_period, locked=job.controller == "none",
@@ -549,7 +551,7 @@ class _Engine:
             if c.on:  # the real damper's slots: their sensors; the others' x_d, xdot_d copied
                 _sense(c.real, xd, vd, deck_q, c.acceleration, c.acceleration_part, c.fresh, c.sensor_rows, c.sensor_states, c.noise,
                        c.noise_row, c.damper_states, control_x, control_v, c.measured_force, c.log_x1, c.log_acceleration,
-                       c.log_measured_force, row, deck_v, control_x1, control_v1)
+                       c.log_measured_force, row, deck_v, control_x1, control_v1, c.held_acceleration)
             controller.estimate(control_x)
             _actuate(xd, vd, control_x, control_v, controller.viscous, controller.stiffness, controller.friction,
                      residual, force_limit, half_oil, torque_per_force, damper_column, phase, half_dphase, feed_forward,
@@ -637,18 +639,19 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
 @njit(cache=True, error_model="numpy", nogil=True)
 def _sense(real, xd, vd, deck_q, acceleration, acceleration_part, fresh, sensor_rows, sensor_states, noise, noise_row, damper_states,
            control_x, control_v, measured_force, log_x1, log_acceleration, log_measured_force,
-           row, deck_v, control_x1, control_v1):  # pragma: no cover - compiled
+           row, deck_v, control_x1, control_v1, held_acceleration):  # pragma: no cover - compiled
     """The sensors of the real damper's slots at one tick (twin.plant.sensors.sensors_tick, as TwinPlant with a
     SensorSuite): the laser, LVDT, load cell (the damper's force of the previous tick) and accelerometer
     (the shaker's acceleration of the previous step, ``acceleration`` + ``acceleration_part``: qacc of the deck
-    and of the armature, or MuJoCo's sensor and 0; 0 at the first tick after a reset, as MuJoCo's reset
-    sensordata), the controller's x_d and xdot_d estimate into ``control_x``, ``control_v``, the load cell
+    and of the armature, or MuJoCo's sensor and 0; at the first tick after a reset or a restore (``fresh``)
+    ``held_acceleration``: 0 after a reset, as MuJoCo's reset sensordata, the reading held at the snapshot after
+    a restore, as TwinPlant.restore), the controller's x_d and xdot_d estimate into ``control_x``, ``control_v``, the load cell
     into ``measured_force``, the laser and the accelerometer into the logs (eq. 28), the laser's x1 and its
     estimated xdot_1 into ``control_x1``, ``control_v1``. The other slots' controllers see the true x_d,
     xdot_d, x1, xdot_1 (copied)."""
     for i in range(xd.shape[0]):
         if real[i]:
-            a = 0.0 if fresh[i] else acceleration[i] + acceleration_part[i]
+            a = held_acceleration[i] if fresh[i] else acceleration[i] + acceleration_part[i]
             fresh[i] = False
             x1, xm, vm, fm, am, v1m = sensors_tick(sensor_rows[i], sensor_states[i], noise, noise_row[i], deck_q[i],
                                                    xd[i], vd[i], damper_states[i, _LAST_FORCE], a)
@@ -716,6 +719,7 @@ class _RealChain:
         self.control_stroke, self.control_velocity = np.zeros(n), np.zeros(n)
         self.control_deck, self.control_deck_velocity = np.zeros(n), np.zeros(n)
         self.fresh = np.zeros(n, dtype=np.bool_)
+        self.held_acceleration = np.zeros(n)  # the accelerometer's reading at a fresh slot's first tick
         self.noise_row = np.zeros(n, dtype=np.int64)
         self.seed = probe_sensors.seed if on else 0
         self._rng = np.random.default_rng(self.seed)
@@ -766,6 +770,7 @@ class _RealChain:
         self.sensor_rows[s], self.sensor_states[s] = sensors.row, sensors.state
         self.noise_row[s] = 0
         self.fresh[s] = True
+        self.held_acceleration[s] = 0.0
         self.measured_force[s] = 0.0
 
     def reserve(self, s: int, steps: int) -> None:
@@ -781,18 +786,26 @@ class _RealChain:
                 self.noise = np.concatenate(blocks)
 
     def snapshot(self, s: int):
+        """Slot s's devices (rows, states, noise position, load cell) and the accelerometer's held reading (the
+        shaker's acceleration of the last step, which the next tick reads; qacc is an output of the batch,
+        not state), as TwinPlant.snapshot; None for an ideal-damper slot."""
         if not self.real[s]:
             return None
-        return tuple(getattr(self, name)[s].copy() for name in self._STATE)
+        held = self.held_acceleration[s] if self.fresh[s] else self.acceleration[s] + self.acceleration_part[s]
+        return tuple(getattr(self, name)[s].copy() for name in self._STATE) + (float(held),)
 
     def restore(self, s: int, snapshot) -> None:
+        """Restores a snapshot: the slot's first tick then reads the held accelerometer reading."""
         self.real[s] = snapshot is not None
         if snapshot is not None:
-            for name, value in zip(self._STATE, snapshot):
+            *state, held = snapshot
+            for name, value in zip(self._STATE, state):
                 getattr(self, name)[s] = value
+            self.fresh[s] = True
+            self.held_acceleration[s] = held
 
     _STATE = ("tracking_rows", "tracking_states", "damper_rows", "damper_states", "sensor_rows", "sensor_states",
-              "noise_row", "fresh", "measured_force")
+              "noise_row", "measured_force")
 
     def measured_point(self, s: int, point, index, job):
         """The FRF point with its ratio from eq. (28) of the measured window (twin.engine.measured.measured_point)."""
@@ -941,8 +954,7 @@ def _with_completion(curve: _Curve, generator, tasks: deque, interior_maxima):
     """Runs a segment task; when the curve's last segment ends, queues the refinement of its peaks."""
     result = yield from generator
     curve.pending -= 1
-    # the real damper's points are discrete measurements by eq. (28), not refined (as twin.engine.jobs.run_frf's plants)
-    count = curve.job.refined_peaks if curve.job.damper != "mr" else 0
+    count = curve.job.refined_peaks
     if curve.pending == 0:
         ratio = np.array([p.amplitude_ratio for p in curve.points])
         maxima = interior_maxima(ratio, count)

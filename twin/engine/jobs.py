@@ -79,7 +79,8 @@ class FrfJob:
       plant: 'twin' (MuJoCo) or 'modal' (the modal simplification).
       workers: processes for the sweep (the grid is split into contiguous segments).
       refined_peaks: how many of the highest interior maxima of the grid curve are refined (the two
-        Den Hartog peaks by default; 0 for none).
+        Den Hartog peaks by default; 0 for none); with the real MR damper too, each evaluation of the
+        search by eq. (28) of its measured window, as the grid points.
       start: where each frequency starts (twin.engine.stepped_sine): 'predicted' (its predicted steady state; the default
         for the ideal damper) or 'warm' (a stepped sine from the previous frequency; the default, and
         the only choice, for the real MR damper, whose hysteresis and remanence the closed forms do not
@@ -275,10 +276,11 @@ def _sweep_segment(job: FrfJob, frequencies: np.ndarray, progress: bool = False)
     points, snapshots = [], []
     bar = _progress_bar(job, len(frequencies)) if progress else None
     point_at = predicted_point if job.start == "predicted" else steady_state_point
+    measure = _measure(job) if job.damper == "mr" else None
     for f in frequencies:
         point, records = point_at(plant, f, job.force_amplitude, job.criterion, stiffness)
-        if job.damper == "mr":  # eq. (28) from the measured signals, as in the experiments
-            point = measured_point(point, records, stiffness, job.shaker.shaking_mass)
+        if measure is not None:  # eq. (28) from the measured signals, as in the experiments
+            point = measure(point, records)
         points.append(point)
         snapshots.append(plant.snapshot())
         if bar is not None:
@@ -345,13 +347,21 @@ def _run_frf_on_plants(job: FrfJob, progress: bool) -> FrfResult:
     snapshots = [s for part in parts for s in part[1]]
     result = FrfResult(points=points, force_amplitude=job.force_amplitude)
     plant = None
-    # The real damper's points are discrete measurements by eq. (28), not refined (the search uses eq. 27).
     stiffness = job.bridge_parameters.modal_stiffness
-    for i in interior_maxima(result.column("amplitude_ratio"), job.refined_peaks if job.damper != "mr" else 0):
+    # the real damper's search maximises what its grid points are: eq. (28) of the measured window
+    measure = _measure(job) if job.damper == "mr" else None
+    for i in interior_maxima(result.column("amplitude_ratio"), job.refined_peaks):
         plant = plant or make_plant(job)
         result.peaks.append(refine_maximum(plant, job.start, frequencies[i - 1], frequencies[i + 1], points[i],
-                                           snapshots[i], job.force_amplitude, stiffness, job.criterion))
+                                           snapshots[i], job.force_amplitude, stiffness, job.criterion,
+                                           measure=measure))
     return result
+
+
+def _measure(job: FrfJob):
+    """The real damper's FRF point: eq. (28) of the measured window (twin.engine.measured.measured_point)."""
+    stiffness, shaking_mass = job.bridge_parameters.modal_stiffness, job.shaker.shaking_mass
+    return lambda point, records: measured_point(point, records, stiffness, shaking_mass)
 
 
 def closed_form_references(job: FrfJob, frequencies: np.ndarray):

@@ -106,6 +106,11 @@ class MeasuredPlant:
     def reset(self):
         self.plant.reset()
 
+    def start_in_steady_state(self, frequency_hz, force_amplitude) -> bool:
+        """Resets the twin and returns False: the closed forms predict no steady state of the real damper's
+        chain (its hysteresis, remanence and sensors), as TwinPlant with sensors."""
+        return self.plant.start_in_steady_state(frequency_hz, force_amplitude)
+
     def snapshot(self):
         return self.plant.snapshot()
 

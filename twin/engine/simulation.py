@@ -143,19 +143,25 @@ class TwinPlant:
         return True
 
     def snapshot(self):
-        """Returns a copy of the whole state (physics, shaker phase, controller, damper) for :meth:`restore`."""
+        """Returns a copy of the whole state (physics, shaker phase, controller, damper, sensors) for :meth:`restore`.
+
+        With sensors, their state (noise stream, velocity filters) and the accelerometer's held reading (the
+        shaker's acceleration of the last step, which the next tick reads; sensordata is not MuJoCo state) are
+        part of it, so a run from a restored snapshot is the run that would have followed the snapshot."""
         spec = mujoco.mjtState.mjSTATE_INTEGRATION
         state = np.empty(mujoco.mj_stateSize(self.model, spec))
         mujoco.mj_getState(self.model, self.data, state, spec)
+        held = float(self.data.sensordata[self.built.sensor_armature_acceleration])
         return state, copy.deepcopy((self.phase, self.frequency, self.last_damper_force, self.controller, self.damper,
-                                     self.supervisor))
+                                     self.supervisor, self.sensors, held))
 
     def restore(self, snapshot) -> None:
         """Restores a state taken by :meth:`snapshot`."""
         state, rest = snapshot
         mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
         (self.phase, self.frequency, self.last_damper_force, self.controller, self.damper,
-         self.supervisor) = copy.deepcopy(rest)
+         self.supervisor, self.sensors, held) = copy.deepcopy(rest)
+        self.data.sensordata[self.built.sensor_armature_acceleration] = held
 
     @property
     def time(self) -> float:

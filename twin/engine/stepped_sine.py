@@ -439,10 +439,15 @@ def refine_in_rounds(evaluate, low: float, high: float, grid_point: FrfPoint, po
 
 
 def refine_maximum(plant, start: str, low: float, high: float, grid_point: FrfPoint, snapshot, force_amplitude: float,
-                   stiffness: float, criterion: SteadyStateCriterion, tolerance_hz: float = REFINEMENT_TOLERANCE_HZ):
+                   stiffness: float, criterion: SteadyStateCriterion, tolerance_hz: float = REFINEMENT_TOLERANCE_HZ,
+                   measure=None):
     """Refines a grid maximum on one plant: 'predicted', in :func:`rounds` of points each from its predicted
     steady state; 'warm', by :func:`bounded_search`, each evaluation from the point's predicted steady state
     where the plant has one, else from ``snapshot`` (the state at the grid maximum).
+
+    ``measure(point, records) -> FrfPoint``, if given, makes each evaluated point what the grid points are
+    (the real damper's eq. (28) of the measured window, twin.engine.measured.measured_point), so the search
+    maximises the ratio the curve reports.
 
     From the grid maximum's state a sharp, lightly damped peak is a trap: the response creeps towards the
     new steady state with the decay time 1/(zeta omega) (12.8 s for the locked nominal bridge), slowly
@@ -455,7 +460,8 @@ def refine_maximum(plant, start: str, low: float, high: float, grid_point: FrfPo
     def evaluate(f):
         if not plant.start_in_steady_state(f, force_amplitude):
             plant.restore(snapshot)
-        return steady_state_point(plant, f, force_amplitude, criterion, stiffness)[0]
+        point, records = steady_state_point(plant, f, force_amplitude, criterion, stiffness)
+        return point if measure is None else measure(point, records)
 
     return drive(bounded_search(low, high, tolerance_hz), evaluate)
 
