@@ -93,7 +93,7 @@ def test_frf_with_the_mr_damper_writes_the_same_files(tmp_path):
     header = (tmp_path / "frf" / "frf.csv").read_text().splitlines()[0].split(",")
     assert header[:2] == ["frequency_hz", "amplitude_ratio"]
     assert (tmp_path / "frf" / "frf.png").exists() and (tmp_path / "frf" / "summary.json").exists()
-    assert summary["grid_points"] == 2 and summary["peaks"] == []  # measured points are not refined
+    assert summary["grid_points"] == 2 and summary["peaks"] == []  # two points: no interior maximum to refine
     assert 0 < summary["max_amplitude_ratio"] < 50
 
 

@@ -19,6 +19,7 @@ from twin.plant import modal
 # short dwells (blocks of 0.4 s, at most 6 blocks): the points are not steady, which does not matter for the
 # engines' agreement and keeps the search's dozen dwells cheap
 SHORT = SteadyStateCriterion(block_duration=0.4, min_dwell=2.0, max_dwell=2.4)
+TINY = SteadyStateCriterion(block_duration=0.2, min_dwell=1.0, max_dwell=1.2)
 
 
 def _same(a, b):
@@ -33,17 +34,19 @@ def _job(**kw):
     return FrfJob(**{"damper": "mr", "residual_force": 2.0, "criterion": SHORT, "refined_peaks": 1, **kw})
 
 
-@pytest.mark.parametrize("controller, gain, fmin, fmax", [
-    ("passive", 1.0, 2.9, 3.1),
-    pytest.param("C2", 0.7, 2.8, 3.0, marks=pytest.mark.slow)])
-def test_a_real_damper_refinement_on_the_batch_is_twinplants(controller, gain, fmin, fmax):
-    job = _job(controller=controller, damping_gain=gain, fmin=fmin, fmax=fmax, df=0.1)
+@pytest.mark.parametrize("controller, gain, fmin, fmax, df, criterion", [
+    ("C2", 0.7, 2.88, 2.92, 0.01, TINY),
+    pytest.param("passive", 1.0, 2.95, 3.05, 0.05, SHORT, marks=pytest.mark.slow)])  # its maximum a new point
+def test_a_real_damper_refinement_on_the_batch_is_twinplants(controller, gain, fmin, fmax, df, criterion):
+    """Each round's points on their own slots, each from the grid maximum's snapshot: TwinPlant's numbers."""
+    job = _job(controller=controller, damping_gain=gain, fmin=fmin, fmax=fmax, df=df, criterion=criterion)
     plant = _run_frf_on_plants(job, False)
     batched, = run_batch([job], segments=1, progress=False)
     assert len(plant.peaks) == len(batched.peaks) == 1
     _same(plant, batched)
-    peak = batched.peaks[0]
-    assert fmin <= peak.frequency_hz <= fmax
+    peak, i = batched.peaks[0], int(np.argmax(batched.column("amplitude_ratio")))
+    assert batched.points[i - 1].frequency_hz < peak.frequency_hz < batched.points[i + 1].frequency_hz
+    assert peak.amplitude_ratio >= batched.points[i].amplitude_ratio  # the rounds keep the best point found
 
 
 def _peak_frequency(bridge, tmd, damping, stiffness, low, high):

@@ -24,7 +24,9 @@ the same job (tests/test_batch.py checks the FRF points against TwinPlant's):
   ``IdealDamper`` and ``TwinPlant.run`` call;
 * blocks, dwell, the steady-state verdict and the evaluation window are those of :mod:`twin.engine.stepped_sine`
   (``block_duration``, ``block_verdict``, ``window_point``); peaks are refined with the same bounded
-  scipy search, its objective answered by the slot that holds the peak's task.
+  scipy search, its objective answered by the slot that holds the peak's task, or in the same rounds
+  (twin.engine.stepped_sine.rounds: the 'predicted' curves, and the real damper's, each point from the
+  state saved at the grid maximum, sensors, noise position and force tracking included).
 
 The ideal damper and the real MR damper with its experimental chain (twin.studies.experiment: sensors with the
 seed's noise, the force law on the measured x_d and xdot_d, force tracking, the MR damper; eq. (28) from the
@@ -192,8 +194,8 @@ class _Rounds:
     round's points are queued as tasks of their own; the last of a round sends the round, ascending in
     frequency, and queues the next."""
 
-    def __init__(self, curve: _Curve, index: int, tasks: deque):
-        self.curve, self.tasks, self.index = curve, tasks, index
+    def __init__(self, curve: _Curve, index: int, tasks: deque, snapshot=None):
+        self.curve, self.tasks, self.index, self.snapshot = curve, tasks, index, snapshot
         curve.refining[index] = None
         self.refinement = rounds(curve.frequencies[index - 1], curve.frequencies[index + 1], curve.points[index])
         self._queue_round(next(self.refinement))
@@ -204,7 +206,10 @@ class _Rounds:
             self.tasks.appendleft((self.curve.job, self._evaluate(float(f))))
 
     def _evaluate(self, frequency: float):
-        outcome = yield _Dwell(frequency, _PREDICTED, prediction=_prediction(self.curve.job, frequency))
+        # from the predicted steady state ('predicted'), or from the snapshot at the grid maximum (the real
+        # damper's warm curves, as twin.engine.stepped_sine.refine_maximum in_rounds)
+        outcome = yield (_Dwell(frequency, _PREDICTED, prediction=_prediction(self.curve.job, frequency))
+                         if self.snapshot is None else _Dwell(frequency, self.snapshot))
         self.results.append(outcome.point)
         self.pending -= 1
         if self.pending == 0:
@@ -963,6 +968,10 @@ def _with_completion(curve: _Curve, generator, tasks: deque, interior_maxima):
             for index in maxima:
                 if index not in curve.refining:
                     _Rounds(curve, index, tasks)
+        elif curve.job.damper == "mr":  # in rounds from the grid maximum's state (twin.engine.jobs)
+            curve.maxima = maxima
+            for index in maxima:
+                _Rounds(curve, index, tasks, curve.snapshots[index])
         else:
             for index in maxima:
                 tasks.appendleft((curve.job, _refinement(curve, index)))

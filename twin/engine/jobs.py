@@ -348,13 +348,14 @@ def _run_frf_on_plants(job: FrfJob, progress: bool) -> FrfResult:
     result = FrfResult(points=points, force_amplitude=job.force_amplitude)
     plant = None
     stiffness = job.bridge_parameters.modal_stiffness
-    # the real damper's search maximises what its grid points are: eq. (28) of the measured window
+    # the real damper's search maximises what its grid points are, eq. (28) of the measured window, in rounds of
+    # points from the grid maximum's state (twin.engine.batch dwells a round's points side by side)
     measure = _measure(job) if job.damper == "mr" else None
     for i in interior_maxima(result.column("amplitude_ratio"), job.refined_peaks):
         plant = plant or make_plant(job)
         result.peaks.append(refine_maximum(plant, job.start, frequencies[i - 1], frequencies[i + 1], points[i],
                                            snapshots[i], job.force_amplitude, stiffness, job.criterion,
-                                           measure=measure))
+                                           measure=measure, in_rounds=measure is not None))
     return result
 
 

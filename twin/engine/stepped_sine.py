@@ -42,8 +42,8 @@ spread (max - min) / mean of the block amplitudes inside the window.
 
 Interior maxima of the grid curve are refined, so a peak narrower than the grid spacing (the locked
 MR-STMD: half-power bandwidth 0.025 Hz) is not missed: 'warm' by a bounded scalar search (scipy), each
-evaluation from the state at the grid maximum; 'predicted' in rounds of independent points
-(:func:`refine_in_rounds`).
+evaluation from the state at the grid maximum (the real MR damper: in rounds, each point from that state);
+'predicted' in rounds of independent points (:func:`refine_in_rounds`).
 """
 
 from __future__ import annotations
@@ -440,14 +440,17 @@ def refine_in_rounds(evaluate, low: float, high: float, grid_point: FrfPoint, po
 
 def refine_maximum(plant, start: str, low: float, high: float, grid_point: FrfPoint, snapshot, force_amplitude: float,
                    stiffness: float, criterion: SteadyStateCriterion, tolerance_hz: float = REFINEMENT_TOLERANCE_HZ,
-                   measure=None):
+                   measure=None, in_rounds: bool = False):
     """Refines a grid maximum on one plant: 'predicted', in :func:`rounds` of points each from its predicted
-    steady state; 'warm', by :func:`bounded_search`, each evaluation from the point's predicted steady state
-    where the plant has one, else from ``snapshot`` (the state at the grid maximum).
+    steady state; 'warm', by :func:`bounded_search` (or, ``in_rounds``, in :func:`rounds`), each evaluation
+    from the point's predicted steady state where the plant has one, else from ``snapshot`` (the state at the
+    grid maximum).
 
     ``measure(point, records) -> FrfPoint``, if given, makes each evaluated point what the grid points are
     (the real damper's eq. (28) of the measured window, twin.engine.measured.measured_point), so the search
-    maximises the ratio the curve reports.
+    maximises the ratio the curve reports. The real damper is refined ``in_rounds`` from the snapshot
+    (twin.engine.jobs): a round's points are independent, so the batch engine dwells them side by side where
+    the bounded search's dozen dependent dwells would run one after the other on one slot each.
 
     From the grid maximum's state a sharp, lightly damped peak is a trap: the response creeps towards the
     new steady state with the decay time 1/(zeta omega) (12.8 s for the locked nominal bridge), slowly
@@ -463,6 +466,8 @@ def refine_maximum(plant, start: str, low: float, high: float, grid_point: FrfPo
         point, records = steady_state_point(plant, f, force_amplitude, criterion, stiffness)
         return point if measure is None else measure(point, records)
 
+    if in_rounds:
+        return refine_in_rounds(lambda fs: [evaluate(f) for f in fs], low, high, grid_point, tolerance_hz=tolerance_hz)
     return drive(bounded_search(low, high, tolerance_hz), evaluate)
 
 

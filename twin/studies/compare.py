@@ -109,7 +109,7 @@ def _job(run: CompareRun, bridge: str, damper: str, controller: str, gain: float
                   force_amplitude=run.force_amplitude * FORCE_SCALES[bridge],
                   residual_force=0.0 if classical else LAW_RESIDUAL_FORCE, damper=damper,
                   frequency_source="known" if run.quick else "zero_crossings", df=run.grid_step, workers=run.workers,
-                  refined_peaks=0 if (run.quick or damper == "mr") else 1, criterion=run.criterion_for(controller),
+                  refined_peaks=0 if run.quick else 1, criterion=run.criterion_for(controller),
                   start="warm" if controller in SWITCHING_CONTROLLERS else None, **extra)
 
 

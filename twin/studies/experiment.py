@@ -157,7 +157,8 @@ def curve_jobs(run: ExperimentRun) -> dict:
                 jobs[curve_key(bridge, damper, law, beta)] = FrfJob(
                     bridge=bridge, controller=_controller(law, damper), damping_gain=beta, force_amplitude=run.force_for(bridge),
                     residual_force=f0, damper=damper, frequency_source=run.curve_frequency_source, df=run.grid_step,
-                    workers=1, refined_peaks=0, criterion=run.criterion_for(law), design_bridge="nominal")
+                    workers=1, refined_peaks=0 if run.quick else 1, criterion=run.criterion_for(law),
+                    design_bridge="nominal")
     return jobs
 
 
@@ -326,7 +327,8 @@ def _transient_summary(law: str, job, records) -> dict:
 
 
 def _improvement(curve, reference) -> float:
-    return 1.0 - float(np.max(curve.column("amplitude_ratio"))) / float(np.max(reference.column("amplitude_ratio")))
+    """1 - max(curve) / max(reference), the maxima refined where the curves were (FrfResult.maximum)."""
+    return 1.0 - curve.maximum.amplitude_ratio / reference.maximum.amplitude_ratio
 
 
 def summarize(run: ExperimentRun, jobs: dict, curves: dict, tracking: list, transients: dict, wall: float) -> dict:
@@ -334,9 +336,11 @@ def summarize(run: ExperimentRun, jobs: dict, curves: dict, tracking: list, tran
     measured ones, the claims, the force tracking numbers and the transient's stability."""
     table = {}
     for key, (result, seconds) in curves.items():
-        ratio = result.column("amplitude_ratio")
-        i = int(np.argmax(ratio))
-        table[key] = {"max_amplitude_ratio": float(ratio[i]), "frequency_at_max_hz": float(result.points[i].frequency_hz),
+        maximum = result.maximum  # the refined maximum where there is one (the full run), else the grid's
+        table[key] = {"max_amplitude_ratio": float(maximum.amplitude_ratio),
+                      "frequency_at_max_hz": float(maximum.frequency_hz),
+                      "max_refined": any(maximum is peak for peak in result.peaks),
+                      "max_steady": bool(maximum.steady),
                       "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
                       "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
                       "steady_points": int(sum(p.steady for p in result.points)), "points": len(result.points),
