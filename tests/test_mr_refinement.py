@@ -34,6 +34,26 @@ def _job(**kw):
     return FrfJob(**{"damper": "mr", "residual_force": 2.0, "criterion": SHORT, "refined_peaks": 1, **kw})
 
 
+def test_a_restored_real_damper_plant_runs_as_it_would_have():
+    """TwinPlant's snapshot holds the sensors (noise stream, velocity filters) and the accelerometer's held
+    reading: a run after restore() is, to the bit and from its first tick, the run that followed the snapshot,
+    whatever ran in between (another frequency, more noise drawn)."""
+    from twin.engine.factory import make_plant
+
+    plant = make_plant(_job(controller="C2", damping_gain=0.7, fmin=2.9, fmax=3.1, df=0.1))
+    plant.reset()
+    plant.run(3.0, 230.0, 1.0)
+    snapshot = plant.snapshot()
+    first = plant.run(3.05, 230.0, 0.5)
+    plant.run(2.9, 230.0, 0.7)
+    plant.restore(snapshot)
+    second = plant.run(3.05, 230.0, 0.5)
+    for name in ("deck_displacement", "measured_deck_displacement", "measured_shaker_acceleration",
+                 "measured_stroke", "measured_damper_force", "coil_current"):
+        np.testing.assert_array_equal(getattr(first, name), getattr(second, name), err_msg=name)
+    assert first.measured_shaker_acceleration[0] != 0.0  # the held reading, not a reset's zero
+
+
 @pytest.mark.parametrize("controller, gain, fmin, fmax, df, criterion", [
     ("C2", 0.7, 2.88, 2.92, 0.01, TINY),
     pytest.param("passive", 1.0, 2.95, 3.05, 0.05, SHORT, marks=pytest.mark.slow)])  # its maximum a new point
