@@ -147,7 +147,8 @@ def curve_jobs(run: ExperimentRun) -> dict:
     damper's passive reference emulates 1.0 c2 through force tracking; the ideal damper's emulates it
     too ('passive_emulated': c2 xdot_d asked for at every tick, without residual force), so that the two
     compare the damper, not a continuous oil damper against a held force; C1/C2 assume (and the ideal
-    damper has) F0 = 2 N.
+    damper has) F0 = 2 N. The full run refines each curve's highest maximum (the real damper's by eq. 28, as
+    its grid points), the quick run none (as twin.studies.paper).
     """
     jobs = {}
     for bridge in BRIDGES:
