@@ -49,6 +49,10 @@ from numba import njit
 from threadpoolctl import threadpool_limits
 
 from controllers.force_tracking import tracking_tick
+from controllers.supervisor import CAUSES as _SUPERVISOR_CAUSES
+from controllers.supervisor import PARAMETER_COLUMNS as _SUPERVISOR_PARAMETERS
+from controllers.supervisor import STATE_COLUMNS as _SUPERVISOR_STATE
+from controllers.supervisor import supervisor_tick
 from controllers.groundhook import switching_force
 from controllers.vectorised import VectorisedController
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
@@ -60,12 +64,14 @@ from twin.plant.mr_damper import STATE_COLUMNS as _DAMPER_STATE
 from twin.plant.mr_damper import mr_damper_tick
 from twin.plant.parameters import PASSIVE_CONTROLLERS, ParameterError, SimulationSettings
 from twin.engine.processes import worker_pool
-from twin.plant.sensors import noise_block, sensors_tick
+from twin.plant.faults import TABLE_COLUMNS as _FAULT_COLUMNS
+from twin.plant.faults import fault_command, fault_readings
+from twin.plant.sensors import estimate_velocities, noise_block, sensor_readings, sensors_tick
 from twin.plant.shaker import amplifier_drive, harmonic_terms
 from twin.plant.record import SimulationError, check_divergence, check_travel
 from twin.engine.simulation import record_mujoco_warnings
 from twin.plant.steady_start import predict_steady_state
-from twin.engine.factory import make_controller
+from twin.engine.factory import job_faults, job_supervisor, make_controller
 from tqdm import tqdm
 from controllers import NoControl
 from types import SimpleNamespace
@@ -81,6 +87,9 @@ _NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 _TWO_PI = 2 * math.pi
 _LAST_FORCE = _DAMPER_STATE.index("last_force")
 _COIL_CURRENT = _DAMPER_STATE.index("current")
+_FALLBACK_CURRENT = _SUPERVISOR_PARAMETERS.index("fallback_current")
+_TRIPS = _SUPERVISOR_STATE.index("trips")
+_CAUSE = _SUPERVISOR_STATE.index("cause")
 _RESET = object()
 _PREDICTED = object()
 # The predicted steady states are within 1-4 % of the twin's for C1-C3 (exact for the locked and passive
@@ -168,6 +177,7 @@ class _Curve:
     predictions: list = field(default_factory=list)    # 'predicted': each grid point's SteadyStart (or None)
     maxima: list | None = None                         # the refined maxima, once the grid is complete
     bar: object = None
+    supervisor: dict = field(default_factory=dict)     # 'warm': grid index -> (trips, cause code) since its segment's start
 
 
 def _segment(curve: _Curve, start: int, stop: int):
@@ -175,6 +185,11 @@ def _segment(curve: _Curve, start: int, stop: int):
     for i in range(start, stop):
         outcome = yield _Dwell(curve.frequencies[i], _RESET if i == start else None)
         curve.points[i], curve.snapshots[i] = outcome.point, outcome.snapshot
+        chain_state = outcome.snapshot[3]  # _RealChain.snapshot: the supervisor's state since the segment's start
+        if chain_state is not None and chain_state[_RealChain._STATE.index("supervised")]:
+            state = chain_state[_RealChain._STATE.index("supervisor_states")]
+            before = curve.supervisor[i - 1][0] if i > start else 0
+            curve.supervisor[i] = (int(state[_TRIPS]), int(state[_CAUSE]), int(state[_TRIPS]) - before)
         if curve.bar is not None:
             curve.bar.update(1)
 
@@ -340,6 +355,7 @@ class _Engine:
         logs = None
         step = 0
         scratch = mujoco.MjData(model)
+        known_omega = np.zeros(n)  # the excitation's omega of each slot's dwell (set_known_frequency)
 
         def start_dwell(s, dwell_request):
             job = slot_job[s]
@@ -398,6 +414,7 @@ class _Engine:
             torque_per_force[s] = -job.tmd.lever_arm
             half_oil[s] = 0.5 * job.device.viscous_damping  # the classical TMD's explicit half (twin.plant.model)
             controller.set_known_frequency(s, omega)
+            known_omega[s] = omega
             request[s] = dwell_request
             amplitudes[s] = []
             dwell[s] = 0.0
@@ -549,7 +566,8 @@ class _Engine:
             if c.on:  # the real damper's slots: their sensors; the others' x_d, xdot_d copied
                 _sense(c.real, xd, vd, deck_q, c.acceleration, c.acceleration_part, c.fresh, c.sensor_rows, c.sensor_states, c.noise,
                        c.noise_row, c.damper_states, control_x, control_v, c.measured_force, c.log_x1, c.log_acceleration,
-                       c.log_measured_force, row, deck_v, control_x1, control_v1)
+                       c.log_measured_force, row, deck_v, control_x1, control_v1, c.fault_counts, c.fault_tables,
+                       c.fault_held, c.fault_stream(), c.fault_noise_row, c.fault_bursts, c.fault_range, sim_time)
             controller.estimate(control_x)
             _actuate(xd, vd, control_x, control_v, controller.viscous, controller.stiffness, controller.friction,
                      residual, force_limit, half_oil, torque_per_force, damper_column, phase, half_dphase, feed_forward,
@@ -557,7 +575,14 @@ class _Engine:
                      shaker_column, log_x1, log_xd, log_force, log_disturbing, log_velocity, row, c.real,
                      c.tracking_rows, c.tracking_states, c.currents, c.coulomb_forces, c.measured_force, c.damper_rows,
                      c.damper_states, c.log_desired, c.log_clipped, c.log_command, c.log_current, controller.law,
-                     controller.high, controller.low, control_x1, control_v1)
+                     controller.high, controller.low, control_x1, control_v1, c.supervised, c.supervisor_rows,
+                     c.supervisor_states, c.restart, c.fault_counts, c.fault_tables, sim_time)
+            if c.any_supervised and c.restart.any():  # the supervisor restarts the law (FailSafeSupervisor.restart)
+                for s in np.flatnonzero(c.restart):
+                    c.restart[s] = False
+                    c.tracking_states[s] = 0.0  # ForceTrackingController.reset: its state and its law's
+                    controller.assign(int(s), controller.slot_controller(int(s)))
+                    controller.set_known_frequency(int(s), known_omega[s])
             failed = step_batch(ids, 1, _VEL)
             if failed:
                 b._check(ids, failed)
@@ -584,7 +609,8 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
              velocity_gain, deck_q, arm_q, deck_v, arm_v, shaker_column, log_x1, log_xd, log_force, log_disturbing,
              log_velocity, row, real, tracking_rows, tracking_states, currents, coulomb_forces, measured_force,
              damper_rows, damper_states, log_desired, log_clipped, log_command, log_current, law, high, low, control_x1,
-             control_v1):  # pragma: no cover - compiled
+             control_v1, supervised, supervisor_rows, supervisor_states, restart, fault_counts, fault_tables,
+             sim_time):  # pragma: no cover - compiled
     """One control tick of every slot, compiled (numba, no fast-math), each value with the operations of the
     scalar code in the same order:
 
@@ -600,7 +626,12 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
     * the shaker's amplifier, twin.plant.shaker (as TwinPlant.run): feed-forward at mid-step plus the centring loop
       on the armature's absolute position and velocity;
     * the logs of row ``row``: x1, x_d, f_act, the force the deck receives and xdot_d; with the real damper
-      f_des, f_clip, the current command and the coil current.
+      f_des, f_clip, the current command and the coil current;
+    * where ``supervised``, the fail-safe supervisor (controllers.supervisor.supervisor_tick, as
+      FailSafeSupervisor) between the force tracking and the driver, on the laser, LVDT and load cell readings;
+      ``restart[i]`` is set where it asks for the law's restart (the engine resets the slot's law after the tick,
+      as the scalar supervisor calls the controller's reset); then the driver faults of ``fault_tables[i]``
+      (twin.plant.faults.fault_command, as TwinPlant with a FaultSet).
     """
     for i in range(xd.shape[0]):
         v = vd[i]
@@ -614,7 +645,17 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
         if real[i]:
             current, clipped, _, _ = tracking_tick(tracking_rows[i], tracking_states[i], currents, coulomb_forces,
                                                    command, cv, measured_force[i])
-            force = mr_damper_tick(damper_rows[i], damper_states[i], current, x, v)
+            applied = current
+            if supervised[i]:
+                fallback, _, restart_law = supervisor_tick(supervisor_rows[i], supervisor_states[i], control_x1[i],
+                                                           control_x[i], measured_force[i], current)
+                if restart_law:
+                    restart[i] = True
+                if fallback:
+                    applied = supervisor_rows[i, _FALLBACK_CURRENT]
+            if fault_counts[i] > 0:
+                applied = fault_command(fault_tables[i, :fault_counts[i]], sim_time[i], applied)
+            force = mr_damper_tick(damper_rows[i], damper_states[i], applied, x, v)
             log_desired[row, i] = command
             log_clipped[row, i] = clipped
             log_command[row, i] = current
@@ -637,7 +678,8 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
 @njit(cache=True, error_model="numpy", nogil=True)
 def _sense(real, xd, vd, deck_q, acceleration, acceleration_part, fresh, sensor_rows, sensor_states, noise, noise_row, damper_states,
            control_x, control_v, measured_force, log_x1, log_acceleration, log_measured_force,
-           row, deck_v, control_x1, control_v1):  # pragma: no cover - compiled
+           row, deck_v, control_x1, control_v1, fault_counts, fault_tables, fault_held, fault_noise, fault_noise_row,
+           fault_bursts, fault_range, sim_time):  # pragma: no cover - compiled
     """The sensors of the real damper's slots at one tick (twin.plant.sensors.sensors_tick, as TwinPlant with a
     SensorSuite): the laser, LVDT, load cell (the damper's force of the previous tick) and accelerometer
     (the shaker's acceleration of the previous step, ``acceleration`` + ``acceleration_part``: qacc of the deck
@@ -645,13 +687,30 @@ def _sense(real, xd, vd, deck_q, acceleration, acceleration_part, fresh, sensor_
     sensordata), the controller's x_d and xdot_d estimate into ``control_x``, ``control_v``, the load cell
     into ``measured_force``, the laser and the accelerometer into the logs (eq. 28), the laser's x1 and its
     estimated xdot_1 into ``control_x1``, ``control_v1``. The other slots' controllers see the true x_d,
-    xdot_d, x1, xdot_1 (copied)."""
+    xdot_d, x1, xdot_1 (copied).
+
+    A slot with faults (``fault_counts[i]`` rows of ``fault_tables[i]``, twin.plant.faults) reads its sensors in the
+    two halves of sensors_tick with twin.plant.faults.fault_readings between them, as SensorSuite.measure with a
+    FaultSet: the readings, the faults (their held values ``fault_held[i]``; a noise burst's draws from the
+    flat stream ``fault_noise`` of the FaultSet's seed, ``fault_counts[i]`` per tick from row
+    ``fault_noise_row[i]``), then the velocity estimators."""
     for i in range(xd.shape[0]):
         if real[i]:
             a = 0.0 if fresh[i] else acceleration[i] + acceleration_part[i]
             fresh[i] = False
-            x1, xm, vm, fm, am, v1m = sensors_tick(sensor_rows[i], sensor_states[i], noise, noise_row[i], deck_q[i],
-                                                   xd[i], vd[i], damper_states[i, _LAST_FORCE], a)
+            k = fault_counts[i]
+            if k == 0:
+                x1, xm, vm, fm, am, v1m = sensors_tick(sensor_rows[i], sensor_states[i], noise, noise_row[i],
+                                                       deck_q[i], xd[i], vd[i], damper_states[i, _LAST_FORCE], a)
+            else:
+                x1, xm, fm, am = sensor_readings(sensor_rows[i], noise, noise_row[i], deck_q[i], xd[i],
+                                                 damper_states[i, _LAST_FORCE], a)
+                first = fault_noise_row[i] * k if fault_bursts[i] else 0
+                x1, xm, fm, am = fault_readings(fault_tables[i, :k], fault_held[i, :k], sim_time[i],
+                                                fault_noise[first:first + k], fault_range[i], x1, xm, fm, am)
+                if fault_bursts[i]:
+                    fault_noise_row[i] += 1
+                vm, v1m = estimate_velocities(sensor_rows[i], sensor_states[i], xm, x1)
             noise_row[i] += 1
             control_x[i] = xm
             control_v[i] = vm
@@ -728,8 +787,45 @@ class _RealChain:
             self.acceleration = (batch.bind("sensordata")[:, built.sensor_armature_acceleration] if on
                                  else np.zeros(n))
             self.acceleration_part = np.zeros(n)
+        # the faults (twin.plant.faults, FrfJob.faults) and the fail-safe supervisor (controllers.supervisor) per
+        # slot: the FaultSet's table, held values and noise bursts' stream, the supervisor's rows
+        self.fault_counts = np.zeros(n, dtype=np.int64)
+        self.fault_bursts = np.zeros(n, dtype=np.bool_)
+        self.fault_range = np.zeros(n)
+        self.fault_noise_row = np.zeros(n, dtype=np.int64)
+        self._allocate_faults(1)
+        self._fault_rng = np.random.default_rng(self.seed)
+        self.fault_noise = np.zeros(0)
+        self._fault_noise_zero = np.zeros(1)
+        self.supervised = np.zeros(n, dtype=np.bool_)
+        self.any_supervised = False
+        self.supervisor_rows = np.zeros((n, len(_SUPERVISOR_PARAMETERS)))
+        self.supervisor_states = np.zeros((n, len(_SUPERVISOR_STATE)))
+        self.restart = np.zeros(n, dtype=np.bool_)
         self.allocate_logs(1)
         self.length = 1
+
+    def _allocate_faults(self, width: int) -> None:
+        """Makes room for ``width`` faults per slot (the rows already there kept)."""
+        tables, held = np.zeros((self.n, width, len(_FAULT_COLUMNS))), np.zeros((self.n, width))
+        if hasattr(self, "fault_tables"):
+            old = self.fault_tables.shape[1]
+            tables[:, :old], held[:, :old] = self.fault_tables, self.fault_held
+        self.fault_tables, self.fault_held = tables, held
+
+    def fault_stream(self):
+        """The noise bursts' flat stream (at least as long as any slot's fault count when there is none)."""
+        if self.fault_noise.size >= self.fault_tables.shape[1]:
+            return self.fault_noise
+        if self._fault_noise_zero.size < self.fault_tables.shape[1]:
+            self._fault_noise_zero = np.zeros(self.fault_tables.shape[1])
+        return self._fault_noise_zero
+
+    def supervisor_trips(self, s: int) -> tuple:
+        """Slot s's supervisor since its last start from rest: (trips, cause code), (0, 0) without one."""
+        if not self.supervised[s]:
+            return 0, 0
+        return int(self.supervisor_states[s, _TRIPS]), int(self.supervisor_states[s, _CAUSE])
 
     @staticmethod
     def _devices(job):
@@ -767,9 +863,30 @@ class _RealChain:
         self.noise_row[s] = 0
         self.fresh[s] = True
         self.measured_force[s] = 0.0
+        faults = job_faults(job, seed=sensors.seed)  # the FaultSet of make_mr_plant: its table, reset state
+        count = 0 if faults is None else len(faults.faults)
+        if count > self.fault_tables.shape[1]:
+            self._allocate_faults(count)
+        self.fault_counts[s] = count
+        self.fault_tables[s, :count] = faults.table if count else 0.0
+        self.fault_held[s] = 0.0
+        self.fault_range[s] = faults.stroke_range if count else 0.0
+        self.fault_bursts[s] = count > 0 and any(f.kind == "noise_burst" for f in faults.faults)
+        self.fault_noise_row[s] = 0
+        supervisor = job_supervisor(job)
+        self.supervised[s] = supervisor is not None
+        self.any_supervised = self.any_supervised or supervisor is not None
+        if supervisor is not None:
+            self.supervisor_rows[s], self.supervisor_states[s] = supervisor.row, supervisor.state
+        self.restart[s] = False
 
     def reserve(self, s: int, steps: int) -> None:
-        """Makes the noise table long enough for slot s's next ``steps`` ticks."""
+        """Makes the noise table long enough for slot s's next ``steps`` ticks (and the noise bursts' stream)."""
+        if self.real[s] and self.fault_bursts[s]:
+            needed = (int(self.fault_noise_row[s]) + steps) * int(self.fault_counts[s])
+            if needed > self.fault_noise.size:  # the FaultSet's draws, in its order (one generator, sequential)
+                grow = max(needed, 2 * self.fault_noise.size) - self.fault_noise.size
+                self.fault_noise = np.concatenate([self.fault_noise, self._fault_rng.standard_normal(grow)])
         if self.real[s]:
             needed = int(self.noise_row[s]) + steps
             if needed > len(self.noise):
@@ -789,10 +906,16 @@ class _RealChain:
         self.real[s] = snapshot is not None
         if snapshot is not None:
             for name, value in zip(self._STATE, snapshot):
-                getattr(self, name)[s] = value
+                if name in ("fault_tables", "fault_held"):  # taken before the tables grew: their first rows
+                    getattr(self, name)[s] = 0.0
+                    getattr(self, name)[s, :len(value)] = value
+                else:
+                    getattr(self, name)[s] = value
+            self.any_supervised = self.any_supervised or bool(self.supervised[s])
 
     _STATE = ("tracking_rows", "tracking_states", "damper_rows", "damper_states", "sensor_rows", "sensor_states",
-              "noise_row", "fresh", "measured_force")
+              "noise_row", "fresh", "measured_force", "fault_counts", "fault_bursts", "fault_range", "fault_noise_row",
+              "fault_tables", "fault_held", "supervised", "supervisor_rows", "supervisor_states")
 
     def measured_point(self, s: int, point, index, job):
         """The FRF point with its ratio from eq. (28) of the measured window (twin.engine.measured.measured_point)."""
@@ -920,8 +1043,18 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
     for c in curves:
         if c.maxima is not None:  # 'predicted': the refined maxima of the complete grid, speculative ones dropped
             c.peaks = [c.refining[index] for index in c.maxima]
-    return [FrfResult(points=c.points, peaks=sorted(c.peaks, key=lambda p: p.frequency_hz),
-                      force_amplitude=c.job.force_amplitude) for c in curves]
+    results = []
+    for c in curves:
+        result = FrfResult(points=c.points, peaks=sorted(c.peaks, key=lambda p: p.frequency_hz),
+                           force_amplitude=c.job.force_amplitude)
+        if c.job.supervisor and len(c.supervisor) == len(c.points):
+            code = 0
+            for _, cause, _ in c.supervisor.values():
+                code |= cause
+            result.supervisor_trips = [c.supervisor[i][2] for i in range(len(c.points))]
+            result.supervisor_causes = tuple(name for bit, name in enumerate(_SUPERVISOR_CAUSES) if code >> bit & 1)
+        results.append(result)
+    return results
 
 
 def default_segments(points: int, curves: int, slots: int = DEFAULT_SLOTS) -> int:

@@ -26,7 +26,7 @@ from twin.plant.parameters import ParameterError, den_hartog_damping
 from twin.plant.sensors import SensorParameters
 
 __all__ = ["make_controller", "make_plant", "build_plant", "make_supervisor", "fallback_current",
-           "DESIGN_STROKE"]
+           "passive_fallback_current", "fail_safe_supervisor", "job_supervisor", "job_faults", "DESIGN_STROKE"]
 
 #: The stroke amplitude [m] at which the supervisor's passive fallback (a constant current) gives Den Hartog's c2
 #: as the equivalent damping of its friction: 20 mm, the stroke of the built-in real-damper scenario
@@ -52,7 +52,8 @@ def make_plant(job):
     if job.damper == "mr":  # the experiments' chain: force tracking, sensors, MR damper (twin.engine.measured)
         if job.plant != "twin":
             raise ParameterError(f"plant = {job.plant!r} is out of range with damper = 'mr'; allowed: twin")
-        return make_mr_plant(job.bridge_parameters, job.device, job.shaker, job.settings, controller, locked=locked)
+        return make_mr_plant(job.bridge_parameters, job.device, job.shaker, job.settings, controller, locked=locked,
+                             faults=job_faults(job), supervisor=job_supervisor(job))
     damper = DAMPER_MODELS[job.damper](residual_force=job.residual_force, force_limit=job.force_limit)
     if job.plant == "modal":
         return ModalPlant(job.bridge_parameters, job.device, job.settings, controller, damper, locked=locked)
@@ -93,27 +94,63 @@ def build_plant(scenario, *, energy: bool = False, controller=None, damper=None)
                      supervisor=supervisor, faults=faults)
 
 
-def fallback_current(scenario) -> float:
+def passive_fallback_current(tmd, design_bridge, design_stroke: float = DESIGN_STROKE) -> float:
     """Returns the supervisor's passive setting [A]: the constant current whose Coulomb force F_c (the inverse
     Bingham model's table, twin.engine.measured.bingham_model) gives, with the damper's own viscous part c_0,
-    Den Hartog's c2 (for the design bridge) as equivalent viscous damping at the TMD's natural frequency and
-    the design stroke (``supervisor.design_stroke_m``, default :data:`DESIGN_STROKE`):
-    c2 = c_0 + 4 F_c / (pi omega2 X), the energy balance of eq. (4) (controllers.closed_forms.desired_friction)."""
+    Den Hartog's c2 (for ``design_bridge``) as equivalent viscous damping at the TMD's natural frequency and
+    the design stroke ``design_stroke`` [m]: c2 = c_0 + 4 F_c / (pi omega2 X), the energy balance of eq. (4)
+    (controllers.closed_forms.desired_friction)."""
     bingham = bingham_model()
-    c2 = den_hartog_damping(scenario.tmd, scenario.design_bridge)
-    omega2 = 2 * math.pi * scenario.tmd.natural_frequency
-    coulomb = float(desired_friction(max(c2 - bingham.viscous_damping, 0.0), omega2,
-                                     scenario.supervisor.get("design_stroke_m", DESIGN_STROKE)))
+    c2 = den_hartog_damping(tmd, design_bridge)
+    omega2 = 2 * math.pi * tmd.natural_frequency
+    coulomb = float(desired_friction(max(c2 - bingham.viscous_damping, 0.0), omega2, design_stroke))
     return bingham.current_for(coulomb, 0.0)
 
 
+def fallback_current(scenario) -> float:
+    """Returns the scenario's supervisor's passive setting [A] (:func:`passive_fallback_current` for its TMD and
+    design bridge at ``supervisor.design_stroke_m``, default :data:`DESIGN_STROKE`)."""
+    return passive_fallback_current(scenario.tmd, scenario.design_bridge,
+                                    scenario.supervisor.get("design_stroke_m", DESIGN_STROKE))
+
+
+def fail_safe_supervisor(tmd, design_bridge, sensors: SensorParameters, control_period: float, *, restart=None,
+                         design_stroke: float = DESIGN_STROKE) -> FailSafeSupervisor:
+    """Returns the fail-safe supervisor (controllers.supervisor) of a current-commanding controller (``restart``:
+    its ``reset``, called when the sensors recover), with the sensors' ranges and noise levels, the TMD's period
+    and the passive fallback of :func:`passive_fallback_current`: the one builder of scenarios
+    (:func:`make_supervisor`) and FRF jobs (:func:`job_supervisor`)."""
+    return FailSafeSupervisor(restart=restart,
+                              fallback_current=passive_fallback_current(tmd, design_bridge, design_stroke),
+                              tmd_period=1.0 / tmd.natural_frequency, sample_period=control_period,
+                              stroke_range=sensors.stroke_range, force_range=sensors.force_range,
+                              deck_range=sensors.deck_range, stroke_noise=sensors.stroke_noise,
+                              force_noise=sensors.force_noise)
+
+
 def make_supervisor(scenario, controller) -> FailSafeSupervisor:
-    """Returns the fail-safe supervisor (controllers.supervisor) of the scenario's current-commanding
-    controller (restarted by its ``reset`` when the sensors recover), with the scenario's sensors' ranges and
-    noise levels, the TMD's period and the passive fallback of :func:`fallback_current`."""
-    sensors = SensorParameters(**scenario.sensors)
-    return FailSafeSupervisor(restart=controller.reset, fallback_current=fallback_current(scenario),
-                              tmd_period=1.0 / scenario.tmd.natural_frequency,
-                              sample_period=scenario.settings.control_period, stroke_range=sensors.stroke_range,
-                              force_range=sensors.force_range, deck_range=sensors.deck_range,
-                              stroke_noise=sensors.stroke_noise, force_noise=sensors.force_noise)
+    """Returns the fail-safe supervisor of the scenario's current-commanding controller (restarted by its
+    ``reset`` when the sensors recover), with the scenario's sensors, TMD, design bridge, control period and
+    ``supervisor.design_stroke_m`` (:func:`fail_safe_supervisor`)."""
+    return fail_safe_supervisor(scenario.tmd, scenario.design_bridge, SensorParameters(**scenario.sensors),
+                                scenario.settings.control_period, restart=controller.reset,
+                                design_stroke=scenario.supervisor.get("design_stroke_m", DESIGN_STROKE))
+
+
+def job_supervisor(job, restart=None) -> FailSafeSupervisor | None:
+    """Returns the fail-safe supervisor of an FRF job with the real damper (``job.supervisor``; None when off):
+    :func:`fail_safe_supervisor` with the job's TMD, design bridge and control period, the real-damper chain's
+    sensors (twin.engine.measured.mr_devices: SensorParameters' defaults) and :data:`DESIGN_STROKE`."""
+    if not job.supervisor:
+        return None
+    return fail_safe_supervisor(job.tmd, job.design_bridge_parameters, SensorParameters(),
+                                job.settings.control_period, restart=restart)
+
+
+def job_faults(job, seed: int = 0) -> FaultSet | None:
+    """Returns the FaultSet of an FRF job's permanent faults (``job.faults``; None without), with the noise
+    seed ``seed`` (the sensors' seed, as :func:`build_plant`) and the chain's LVDT range."""
+    faults = job.fault_list
+    if not faults:
+        return None
+    return FaultSet(faults, seed=seed, stroke_range=SensorParameters().stroke_range)

@@ -21,6 +21,8 @@ from twin.plant.parameters import (CONTROLLERS, SWITCHING_CONTROLLERS, is_classi
                              default_tmd, is_empa_bridge, require_mass_ratio, require_prototype_damper,
                              resolve_bridge)
 from twin.engine.factory import make_plant
+from twin.plant.faults import parse_permanent_faults
+from controllers.supervisor import CAUSES
 from twin.engine.processes import worker_pool
 from twin.engine.measured import measured_point
 from tqdm import tqdm
@@ -32,6 +34,9 @@ __all__ = ["CONTROLLERS", "PLANTS", "FREQUENCY_SOURCES", "FrfJob", "MIN_FRF_POIN
 PLANTS = ("twin", "modal")
 FREQUENCY_SOURCES = ("zero_crossings", "known")
 _SEMI_ACTIVE = {"C1": c1, "C2": c2, "C3": c3}
+#: Whether an FRF with the real damper (damper 'mr', the MR-STMD not locked) runs the fail-safe supervisor when
+#: ``FrfJob.supervisor`` is None (issue 15 §3; docs/faults.md "FRFs with faults" for how it was chosen).
+SUPERVISOR_DEFAULT = False
 #: The most frequencies of one FRF grid (each is a dwell of seconds to minutes of simulated time).
 MAX_GRID_POINTS = 10_000
 
@@ -91,6 +96,13 @@ class FrfJob:
       c_high, c_low: a switching law's C_HIGH and C_LOW [N s/m; N for 'phase_friction'], >= 0; None: the
         defaults of twin.plant.laws.switching_gains (C_HIGH a multiple of c2 of the design bridge, or of the
         rated force; C_LOW 0). Only for the switching laws.
+      faults: faults of the real-damper chain present during the whole FRF, from t = 0 of every dwell or
+        segment on (twin.plant.faults.parse_permanent_faults: kinds of twin.plant.faults.FRF_FAULT_KINDS,
+        'noise_burst:RMS' with RMS in m, 'load_cell_failure:zero|stuck'); () none. Only with damper 'mr' on
+        the twin (the ideal damper and the modal plant have no sensors and no current driver).
+      supervisor: the fail-safe supervisor (controllers.supervisor, twin.engine.factory.job_supervisor)
+        between the force tracking and the driver; None: :data:`SUPERVISOR_DEFAULT` with damper 'mr' (the
+        MR-STMD not locked), else off. Only with damper 'mr', not with controller 'none'.
     """
 
     bridge: str | BridgeParameters = "nominal"
@@ -115,6 +127,8 @@ class FrfJob:
     force_limit: float | str | None = None
     c_high: float | None = None
     c_low: float | None = None
+    faults: tuple = ()
+    supervisor: bool | None = None
 
     def __post_init__(self):
         simulated = resolve_bridge(self.bridge)  # the bridge named (a subclass may change its modal mass)
@@ -183,6 +197,7 @@ class FrfJob:
         if self.classical:
             require_no_residual_force("residual_force", self.residual_force, "controller")
         self._resolve_force_limit()
+        self._check_faults()
         if int(self.refined_peaks) != self.refined_peaks or not 0 <= self.refined_peaks <= 10:
             raise ParameterError(f"refined_peaks = {self.refined_peaks!r} is out of range; allowed: integer 0 to 10")
         check_workers(self.workers)
@@ -212,6 +227,32 @@ class FrfJob:
                                  "'passive' with the ideal damper: an oil damper, continuous in time); allowed: none, "
                                  "or controller 'passive_emulated' (the passive law on the limited damper)")
         object.__setattr__(self, "force_limit", limit)
+
+    def _check_faults(self) -> None:
+        """Checks ``faults`` and resolves ``supervisor`` (one line naming the bad value)."""
+        object.__setattr__(self, "faults", tuple(self.faults) if isinstance(self.faults, list) else self.faults)
+        parse_permanent_faults(self.faults)
+        chain = self.damper == "mr" and self.plant == "twin"
+        why = ("the modal plant has no sensors and no current driver" if self.plant != "twin" else
+               f"the {self.damper} damper has no sensors and no current driver")
+        if self.faults and not chain:
+            raise ParameterError(f"faults = {', '.join(self.faults)} is out of range with damper = {self.damper!r}, "
+                                 f"plant = {self.plant!r} ({why}); allowed: damper mr on plant twin")
+        if self.supervisor is None:
+            object.__setattr__(self, "supervisor", SUPERVISOR_DEFAULT and chain and self.controller != "none")
+        if not isinstance(self.supervisor, bool):
+            raise ParameterError(f"supervisor = {self.supervisor!r} has the wrong type; allowed: true or false")
+        if self.supervisor and not chain:
+            raise ParameterError(f"supervisor = on is out of range with damper = {self.damper!r}, plant = "
+                                 f"{self.plant!r} ({why}); allowed: off, or damper mr on plant twin")
+        if self.supervisor and self.controller == "none":
+            raise ParameterError("supervisor = on is out of range with controller = 'none' (the MR-STMD locked: its "
+                                 "stroke does not move, which the supervisor reads as a stuck LVDT); allowed: off")
+
+    @property
+    def fault_list(self) -> tuple:
+        """Returns the job's faults as twin.plant.faults.Fault objects (permanent: start 0, no end)."""
+        return parse_permanent_faults(self.faults)
 
     @property
     def bridge_parameters(self) -> BridgeParameters:
@@ -275,17 +316,24 @@ def _sweep_segment(job: FrfJob, frequencies: np.ndarray, progress: bool = False)
     points, snapshots = [], []
     bar = _progress_bar(job, len(frequencies)) if progress else None
     point_at = predicted_point if job.start == "predicted" else steady_state_point
+    supervisor = getattr(plant, "supervisor", None)
+    trips, causes = [], ()
     for f in frequencies:
+        before = supervisor.trips if supervisor is not None else 0
         point, records = point_at(plant, f, job.force_amplitude, job.criterion, stiffness)
         if job.damper == "mr":  # eq. (28) from the measured signals, as in the experiments
             point = measured_point(point, records, stiffness, job.shaker.shaking_mass)
         points.append(point)
         snapshots.append(plant.snapshot())
+        if supervisor is not None:
+            supervisor = plant.supervisor  # (a restore would replace it; the sweep does not restore)
+            trips.append(supervisor.trips - before)
+            causes = supervisor.causes
         if bar is not None:
             bar.update(1)
     if bar is not None:
         bar.close()
-    return points, snapshots
+    return points, snapshots, (trips, causes) if supervisor is not None else None
 
 
 def _progress_bar(job: FrfJob, total: int):
@@ -344,6 +392,9 @@ def _run_frf_on_plants(job: FrfJob, progress: bool) -> FrfResult:
     points = [p for part in parts for p in part[0]]
     snapshots = [s for part in parts for s in part[1]]
     result = FrfResult(points=points, force_amplitude=job.force_amplitude)
+    if job.supervisor:
+        result.supervisor_trips = [t for part in parts for t in part[2][0]]
+        result.supervisor_causes = tuple(c for c in CAUSES if any(c in part[2][1] for part in parts))
     plant = None
     # The real damper's points are discrete measurements by eq. (28), not refined (the search uses eq. 27).
     stiffness = job.bridge_parameters.modal_stiffness

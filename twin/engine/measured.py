@@ -99,6 +99,11 @@ class MeasuredPlant:
         self.plant = plant
 
     @property
+    def supervisor(self):
+        """The fail-safe supervisor (controllers.supervisor.FailSafeSupervisor) or None."""
+        return self.plant.supervisor
+
+    @property
     def controller(self) -> _Logged:
         """The logged force tracking controller (its law's state is reachable through it)."""
         return self.plant.controller
@@ -145,7 +150,8 @@ def mr_devices(settings, force_law, *, seed: int = 0, sensor_parameters=None, da
 
 
 def make_mr_plant(bridge, tmd, shaker, settings, force_law, *, locked: bool = False, seed: int = 0,
-                  sensor_parameters=None, damper_parameters=None, tracking: dict | None = None) -> MeasuredPlant:
+                  sensor_parameters=None, damper_parameters=None, tracking: dict | None = None, faults=None,
+                  supervisor=None) -> MeasuredPlant:
     """Returns the whole experimental chain around the MuJoCo twin (module docstring).
 
     Args:
@@ -155,11 +161,21 @@ def make_mr_plant(bridge, tmd, shaker, settings, force_law, *, locked: bool = Fa
       seed: the sensors' noise seed.
       sensor_parameters, damper_parameters: ``SensorParameters`` / ``MrDamperParameters`` (defaults).
       tracking: keyword arguments for :class:`ForceTrackingController` (defaults otherwise).
+      faults: optional ``twin.plant.faults.FaultSet`` (sensor faults in the sensors, driver faults on the
+        command; a crash is not wrapped here: an FRF has none, twin.plant.faults.FRF_FAULT_KINDS).
+      supervisor: optional ``controllers.supervisor.FailSafeSupervisor`` between the force tracking and the
+        driver; its ``restart`` becomes the force tracking's reset (law and tracking), as in
+        ``twin.engine.factory.build_plant``.
     """
     controller, damper, sensors = mr_devices(settings, force_law, seed=seed, sensor_parameters=sensor_parameters,
                                              damper_parameters=damper_parameters, tracking=tracking)
     logged = _Logged(controller, damper)
-    plant = TwinPlant(bridge, tmd, shaker, settings, logged, _DamperView(logged), locked=locked, sensors=sensors)
+    if faults is not None and faults.has_sensor_faults:
+        sensors.faults = faults
+    if supervisor is not None:
+        supervisor.restart = logged.reset
+    plant = TwinPlant(bridge, tmd, shaker, settings, logged, _DamperView(logged), locked=locked, sensors=sensors,
+                      supervisor=supervisor, faults=faults)
     return MeasuredPlant(plant)
 
 

@@ -164,6 +164,10 @@ class FrfResult:
     points: list[FrfPoint]
     peaks: list[FrfPoint] = field(default_factory=list)
     force_amplitude: float = float("nan")
+    #: with the fail-safe supervisor (FrfJob.supervisor): per grid point, how many times it fell back during the
+    #: point's dwell, and every cause that fired (controllers.supervisor.CAUSES); None, () without it
+    supervisor_trips: list | None = None
+    supervisor_causes: tuple = ()
 
     def column(self, name: str) -> np.ndarray:
         """Returns one column of the grid points as an array."""

@@ -43,7 +43,7 @@ from numba import njit
 from twin.plant.parameters import ParameterError, require_finite
 
 __all__ = ["FAULT_KINDS", "FAULT_KEYS", "Fault", "parse_faults", "FaultSet", "CrashedController", "fault_readings",
-           "fault_command", "SENSOR_KINDS", "DRIVER_KINDS"]
+           "fault_command", "SENSOR_KINDS", "DRIVER_KINDS", "FRF_FAULT_KINDS", "parse_permanent_faults"]
 
 #: The fault kinds and what each does (module docstring).
 FAULT_KINDS = {
@@ -127,6 +127,55 @@ def parse_faults(tables, duration: float) -> tuple:
         if mode not in LOAD_CELL_MODES:
             raise ParameterError(f"{key}.mode = {mode!r} is unknown; allowed: {', '.join(LOAD_CELL_MODES)}")
         faults.append(Fault(kind, start, end, noise_rms, mode))
+    return tuple(faults)
+
+
+#: The kinds an FRF can carry, permanent from t = 0 of every dwell (``twin.engine.jobs.FrfJob.faults``): in a
+#: stepped sine a start time has no meaning. Left out: controller_crash (a crash from t = 0 holds the initial
+#: command, 0 A, for ever: the law never runs, which is driver_stuck_0A with a frozen command) and power_loss
+#: (every sensor reads 0, the FRF's laser and accelerometer too: eq. (28) has no value).
+FRF_FAULT_KINDS = tuple(kind for kind in FAULT_KINDS if kind not in ("controller_crash", "power_loss"))
+
+
+def parse_permanent_faults(specs, key: str = "faults") -> tuple:
+    """Returns the permanent Faults (start 0 s, no end) of an FRF's fault names: a kind of
+    :data:`FRF_FAULT_KINDS`, ``noise_burst:RMS`` (the noise rms [m], required, > 0 and <= 1 m) or
+    ``load_cell_failure:MODE`` (zero, the default, or stuck). Raises ParameterError (one line naming the value
+    and the allowed kinds or range). Held from t = 0, lvdt_stuck and load_cell_failure:stuck read the rest
+    value 0 (no reading before the fault), as lvdt_dropout and load_cell_failure:zero do."""
+    if isinstance(specs, str) or not isinstance(specs, (tuple, list)):
+        raise ParameterError(f"{key} = {specs!r} has the wrong type; allowed: a list of fault kinds "
+                             f"({', '.join(FRF_FAULT_KINDS)})")
+    faults = []
+    for spec in specs:
+        if not isinstance(spec, str):
+            raise ParameterError(f"{key} entry {spec!r} has the wrong type; allowed: a fault kind "
+                                 f"({', '.join(FRF_FAULT_KINDS)})")
+        kind, _, option = spec.partition(":")
+        if kind not in FRF_FAULT_KINDS:
+            why = (" is out of range in an FRF (every fault is permanent there: a crash from t = 0 never runs the "
+                   "law, a power loss blanks the FRF's own laser and accelerometer)" if kind in FAULT_KINDS
+                   else " is unknown")
+            raise ParameterError(f"{key} kind {kind!r}{why}; allowed: {', '.join(FRF_FAULT_KINDS)} "
+                                 "(noise_burst:RMS in m, load_cell_failure:zero|stuck)")
+        noise_rms, mode = 0.0, "zero"
+        if kind == "noise_burst":
+            try:
+                noise_rms = float(option)
+            except ValueError:
+                raise ParameterError(f"{key} entry {spec!r} has no noise rms; allowed: noise_burst:RMS with RMS in m, "
+                                     "> 0 and <= 1 (e.g. noise_burst:1e-4)") from None
+            if not (math.isfinite(noise_rms) and 0.0 < noise_rms <= 1.0):
+                raise ParameterError(f"{key} entry {spec!r}: noise rms = {noise_rms:g} m is out of range; allowed: "
+                                     "> 0 and <= 1 m")
+        elif kind == "load_cell_failure":
+            mode = option or "zero"
+            if mode not in LOAD_CELL_MODES:
+                raise ParameterError(f"{key} entry {spec!r}: mode = {mode!r} is unknown; allowed: "
+                                     f"{', '.join(LOAD_CELL_MODES)}")
+        elif option:
+            raise ParameterError(f"{key} entry {spec!r} takes no option; allowed: {kind}")
+        faults.append(Fault(kind, 0.0, math.inf, noise_rms, mode))
     return tuple(faults)
 
 
