@@ -105,6 +105,13 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
                              "ideal damper) or warm (a stepped sine from the previous frequency; default, and the "
                              "only choice, with --damper mr)")
     parser.add_argument("--workers", type=int, default=None, help="parallel processes for the sweep (default: all cores)")
+    parser.add_argument("--fault", action="append", default=None, metavar="KIND",
+                        help="a fault of the real-damper chain present during the whole FRF (repeatable; --damper mr): "
+                             "lvdt_dropout, lvdt_stuck, noise_burst:RMS (RMS in m), load_cell_failure[:zero|stuck], "
+                             "driver_stuck_0A, driver_stuck_2A (docs/faults.md)")
+    parser.add_argument("--supervisor", action=argparse.BooleanOptionalAction, default=None,
+                        help="the fail-safe supervisor between the force tracking and the driver (--damper mr; "
+                             "default off, docs/faults.md)")
 
 
 def _force_limit(text: str):
@@ -150,12 +157,15 @@ def _frf(args) -> int:
                  fmin=args.fmin, fmax=args.fmax, df=args.df, plant=args.plant, start=args.start,
                  c_high=args.c_high, c_low=args.c_low,
                  workers=args.workers if args.workers is not None else available_workers(),
-                 force_limit=args.force_limit)
+                 force_limit=args.force_limit, faults=tuple(args.fault or ()), supervisor=args.supervisor)
     require_frf_grid(job)
     summary = write_frf(job, Path(args.out))
     print(f"{summary['bridges']}; controller {job.controller}, Fw = {job.force_amplitude:g} N: max X1 k1/Fw = "
           f"{summary['max_amplitude_ratio']:.4f} at {summary['frequency_at_max_hz']:.4f} Hz; "
           f"{summary['grid_points']} points in {summary['wall_time_s']:.1f} s -> {args.out}")
+    if summary["supervisor_trips"] is not None:
+        print(f"fail-safe supervisor: {summary['supervisor_trips']} trips"
+              + (f" ({', '.join(summary['supervisor_causes'])})" if summary["supervisor_causes"] else ""))
     if job.force_limit is not None:
         print(f"damper force limited to {job.force_limit:g} N: largest force {summary['max_damper_force_n']:.4g} N, "
               f"{summary['force_limited_points']} of {summary['grid_points']} grid points at the limit")

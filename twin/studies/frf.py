@@ -60,6 +60,9 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
         "damper_force_exceeds_rated_40_n": bool(result.column("damper_force_peak_n").max() > rated_force),
         **force_limit_summary(job, result),
         "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
+        "faults": list(job.faults),
+        "supervisor_trips": None if result.supervisor_trips is None else int(sum(result.supervisor_trips)),
+        "supervisor_causes": list(result.supervisor_causes),
         "simulated_time_s": float(result.column("dwell_s").sum()),
         "wall_time_s": wall_time,
         "versions": package_versions(),
@@ -83,6 +86,8 @@ def write_frf(job: FrfJob, out: Path) -> dict:
         label = controller_label(job)
         rotor = "" if job.tmd.rotor_model == "massless" else f", {job.tmd.rotor_model} rotor"
         limit = "" if job.force_limit is None else f" limited to {_force_text(job.force_limit)}"
+        if job.faults or job.supervisor:  # the real-damper chain's faults and supervisor (docs/faults.md)
+            limit += (f" ({', '.join(job.faults) or 'healthy'}, supervisor {'on' if job.supervisor else 'off'})")
         title = (f"{bridges_label(job)}\n{label}, {job.damper} damper{limit}, F0 = {_force_text(job.residual_force)}, "
                  f"Fw = {_force_text(job.force_amplitude)} ({job.plant}{rotor})")
         plot_frf(staging / "frf.png", result, title, closed_form_references(job, job.frequencies))
