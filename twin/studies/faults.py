@@ -183,7 +183,10 @@ def write(out: Path, rows: list[dict], wall: float, scan: list[dict] | None = No
                                             _cell(r["fallback_current_a"]), _cell(r.get("deck_rms_before_mm")),
                                             _cell(r.get("deck_rms_end_mm")), _cell(r.get("stroke_rms_before_mm")),
                                             _cell(r.get("stroke_rms_end_mm")), r["bounded"]]) + " |")
-    (out / "faults.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    previous = (out / "faults.md").read_text(encoding="utf-8") if (out / "faults.md").exists() else ""
+    frfs = "## FRFs with faults"  # the FRF study's section (twin.studies.fault_frfs.SECTION_MARK) stays
+    kept = "\n" + previous[previous.index(frfs):] if frfs in previous else ""
+    (out / "faults.md").write_text("\n".join(lines) + "\n" + kept, encoding="utf-8")
 
 
 def main(argv=None) -> int:
