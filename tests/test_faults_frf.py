@@ -11,7 +11,8 @@ import pytest
 
 from twin.cli import main
 from twin.engine import batch
-from twin.engine.factory import fail_safe_supervisor, make_supervisor, passive_fallback_current
+from twin.engine.factory import (fail_safe_supervisor, job_supervisor, make_plant, make_supervisor,
+                                 passive_fallback_current)
 from twin.engine.jobs import FrfJob, _run_frf_on_plants
 from twin.engine.stepped_sine import SteadyStateCriterion
 from twin.plant.faults import FRF_FAULT_KINDS
@@ -51,7 +52,6 @@ def test_batch_slot_is_twin_plant_to_the_bit(faults, supervisor):
 
 def test_restarts_happen_in_the_noise_case():
     """The case above that exercises the law's restart does restart it (TwinPlant's supervisor counts them)."""
-    from twin.engine.factory import make_plant
     plant = make_plant(_job(("noise_burst:1e-4",), True))
     plant.reset()
     plant.run(2.95, 230.0, 1.0)
@@ -98,7 +98,6 @@ def test_one_supervisor_builder_for_scenarios_and_jobs():
                                   scenario.settings.control_period)
     assert np.array_equal(from_scenario.row, direct.row)
     job = _job(supervisor=True)
-    from twin.engine.factory import job_supervisor
     assert job_supervisor(job).fallback_current == passive_fallback_current(job.tmd, job.design_bridge_parameters)
 
 

@@ -161,7 +161,12 @@ def markdown_section(rows, df: float, criterion: SteadyStateCriterion, wall: flo
              f"computed in {wall:.0f} s on the batch engine ({len(rows)} curves one after the other, 2 threads, on "
              "a machine shared with other jobs). Bounded: the run ended without leaving the travel (+-110 mm) "
              "or diverging. Trips: how many times the supervisor fell back (it stays in its passive setting "
-             "while a permanent sensor fault lasts).", "",
+             "while a permanent sensor fault lasts). The segments start from rest at "
+             f"{', '.join(f'{f:g}' for f in job.frequencies[::batch.REAL_SEGMENT_POINTS])} Hz. The fallback is a "
+             "friction damper (a constant current): where the TMD's motion needs less than its yield force it "
+             "sticks (the TMD locked to the deck, a stroke of a few mm or less), elsewhere it slides, and its curve "
+             "jumps between the two; several of its points are not steady within the quick dwells: a quick grid's "
+             "maxima, not a converged FRF.", "",
              "Not run: `controller_crash` (from t = 0 the held command is the initial 0 A for ever: the law never "
              "runs, driver_stuck_0A with a frozen command) and `power_loss` (every sensor reads 0, the FRF's own "
              "laser and accelerometer too: eq. (28) has no value); FrfJob refuses both. `noise_burst:RMS` runs "
