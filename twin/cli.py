@@ -164,7 +164,7 @@ def _frf(args) -> int:
           f"{summary['max_amplitude_ratio']:.4f} at {summary['frequency_at_max_hz']:.4f} Hz; "
           f"{summary['grid_points']} points in {summary['wall_time_s']:.1f} s -> {args.out}")
     if summary["supervisor_trips"] is not None:
-        print(f"fail-safe supervisor: {summary['supervisor_trips']} trips"
+        print(f"fail-safe supervisor: {summary['supervisor_trips']} trip{'' if summary['supervisor_trips'] == 1 else 's'}"
               + (f" ({', '.join(summary['supervisor_causes'])})" if summary["supervisor_causes"] else ""))
     if job.force_limit is not None:
         print(f"damper force limited to {job.force_limit:g} N: largest force {summary['max_damper_force_n']:.4g} N, "
