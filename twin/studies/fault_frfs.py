@@ -176,14 +176,15 @@ def markdown_section(rows, df: float, criterion: SteadyStateCriterion, wall: flo
              "reading and reads the rest value 0, as `lvdt_dropout` does: the two rows are the same FRF.", "",
              "| fault | supervisor | max X1 k1/Fw | at [Hz] | max stroke [mm] | bounded | steady points | trips | "
              "causes |", "|---|---|---|---|---|---|---|---|---|"]
+    def cell(row, name):
+        value = row.get(name, "")
+        return "-" if value in ("", None) else str(value)
+
     for row in rows:
-        def cell(name):
-            value = row.get(name, "")
-            return "-" if value in ("", None) else str(value)
-        lines.append(f"| {row['case']} | {row['supervisor']} | {cell('max_amplitude_ratio')} | "
-                     f"{cell('frequency_at_max_hz')} | {cell('max_stroke_amplitude_mm')} | {row['bounded']} | "
-                     f"{cell('steady_points')}/{row['grid_points']} | {cell('supervisor_trips')} | "
-                     f"{cell('supervisor_causes')} |")
+        lines.append(f"| {row['case']} | {row['supervisor']} | {cell(row, 'max_amplitude_ratio')} | "
+                     f"{cell(row, 'frequency_at_max_hz')} | {cell(row, 'max_stroke_amplitude_mm')} | {row['bounded']} | "
+                     f"{cell(row, 'steady_points')}/{row['grid_points']} | {cell(row, 'supervisor_trips')} | "
+                     f"{cell(row, 'supervisor_causes')} |")
     for setting in ("off", "on"):
         unbounded = [row["case"] for row in rows if row["supervisor"] == setting and row["bounded"] != "yes"]
         lines.append(f"{'' if setting == 'off' else ' '}Unbounded with the supervisor {setting}: "
