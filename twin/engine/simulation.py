@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 
 from controllers.measurements import Measurements
+from twin.engine import compiled
 from twin.plant.model import BuiltModel, build_model, set_steady_state
 from twin.plant.record import Record, SimulationError, check_divergence, check_travel, empty_record
 from twin.plant.parameters import (BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters,
@@ -92,7 +93,13 @@ class TwinPlant:
       faults: optional ``twin.plant.faults.FaultSet`` whose driver faults (a stuck driver, a power loss) act on
         the command before the damper at every control tick (its sensor faults act in the sensors, a crash
         wraps the controller: ``twin.engine.factory.build_plant``); None (default): no fault.
+
+    Attribute ``compiled_path``: run a configuration that twin.engine.compiled covers as compiled blocks (the
+    control chain as MuJoCo's C control callback, one ``mj_step(nstep)`` per run; bit-identical to the loop);
+    False: always the Python loop.
     """
+
+    compiled_path = False
 
     def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
                  settings: SimulationSettings, controller, damper, *, locked: bool = False,
@@ -200,7 +207,7 @@ class TwinPlant:
         phase = harmonic_drive_terms(feed_forward, target_position, target_velocity, self.phase, dphase, half_dphase,
                                      forward, position_term, velocity_term)
         self.phase = math.fmod(phase, 2 * math.pi)
-        return self._advance(n, forward.tolist(), position_term.tolist(), velocity_term.tolist(), omega)
+        return self._advance(n, forward, position_term, velocity_term, omega)
 
     def run_excitation(self, excitation, duration: float) -> Record:
         """Runs the twin under any excitation of :mod:`twin.plant.excitation` and returns its record.
@@ -231,8 +238,8 @@ class TwinPlant:
         position_gain, velocity_gain = self._centering_gains()
         position, velocity = excitation.armature_reference(times, self.shaker.shaking_mass)
         forward = -excitation.force(times + 0.5 * h)
-        return self._advance(n, forward.tolist(), (position_gain * position).tolist(),
-                             (velocity_gain * velocity).tolist(), excitation.known_angular_frequency)
+        return self._advance(n, forward, position_gain * position, velocity_gain * velocity,
+                             excitation.known_angular_frequency)
 
     def _centering_gains(self) -> tuple[float, float]:
         """Returns the amplifier's centring gains on the armature's position [N/m] and velocity [N s/m]."""
@@ -244,7 +251,15 @@ class TwinPlant:
         """Steps the closed loop n times. The amplifier's drive at step k is forward[k] (the feed-forward,
         minus the desired deck force) + position_term[k] + velocity_term[k] (the centring loop's gains times
         the armature's reference) less the centring gains times the armature's absolute position and
-        velocity; the deck receives minus the drive."""
+        velocity; the deck receives minus the drive (arrays of n). A configuration the compiled block covers runs
+        there (twin.engine.compiled: the same arithmetic in C, bit for bit), unless ``compiled_path`` is False."""
+        if self.compiled_path and compiled.covers(self):
+            rec = compiled.advance(self, n, forward, position_term, velocity_term, known_frequency)
+            if rec is not None:
+                self._check(rec)
+                self._check_travel(rec)
+                return rec
+        forward, position_term, velocity_term = forward.tolist(), position_term.tolist(), velocity_term.tolist()
         m, d, b = self.model, self.data, self.built
         h = m.opt.timestep
         rec = empty_record(n, self.energy)

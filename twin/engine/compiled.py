@@ -1,0 +1,411 @@
+"""TwinPlant's control loop run in C: a block of steps as one ``mujoco.mj_step(model, data, nstep)`` call, the
+control chain as MuJoCo's control callback (issue 13).
+
+TwinPlant's Python loop (twin.engine.simulation) costs about 3-4 us per tick on top of the 1 ms step of MuJoCo
+(about 5 us here): ``mj_step1`` -> controller -> damper -> amplifier -> logs -> ``mj_step2``. MuJoCo calls its
+control callback ``mjcb_control`` inside ``mj_step`` exactly where TwinPlant's loop runs its chain: after the
+position and velocity stages (sensors included: ``mj_step1`` ends with the same call), before the actuation
+stage. With a compiled C callback doing the chain, ``mj_step(nstep=n)`` runs the whole block without Python,
+and as the arithmetic is the loop's, operation by operation, the trajectory and the record are the loop's to
+the bit (tests/test_compiled_path.py).
+
+The callback is a numba ``cfunc`` compiled once per process (about a second, :func:`compile_time`) and
+installed with ``mujoco.set_mjcb_control`` only for the block, in a ``try``/``finally``. It is process-global:
+it does nothing for any other MjData (it checks the data's address, so a model compile, which calls the
+callback once, or another simulation stepping meanwhile is left alone), and one block runs at a time (a lock;
+a second thread takes the loop). Its whole work is :func:`_tick`, compiled with ``cache=True``; it finds
+the block's arrays through one module-level table of addresses (:data:`_CONTEXT`, whose own address is the
+one constant baked into the callback), filled before each block. Per tick it calls the compiled kernels the
+loop and the batch engine call: the estimators' samples (controllers.estimators.frequency_sample,
+amplitude_sample), controllers.groundhook.switching_force, twin.plant.dampers.ideal_damper_force and
+twin.plant.shaker.amplifier_drive; the rare event of a semi-active law (a confirmed zero crossing of x_d,
+about six per second) calls back into Python (a ctypes callback) to run the controller's own
+``apply_estimates``, as :class:`controllers.vectorised.VectorisedController` does.
+
+Covered (:func:`covers`): the ideal damper (7)-(8) with no control, the passive law, a switching law of
+controllers.groundhook or C1-C3, control at every physics step, no sensors, supervisor, driver faults,
+energy recording or modal-mass schedule, and an integrator other than RK4 (under RK4 ``mj_step`` calls the
+callback at its four stages, while the loop's ``mj_step2`` integrates with Euler). Everything else runs on
+TwinPlant's loop. A run that makes MuJoCo warn is run again on the loop from the state before the block, so
+its SimulationError names the same step and counts.
+"""
+
+from __future__ import annotations
+
+import copy
+import ctypes
+import threading
+import time
+
+import mujoco
+import numpy as np
+from llvmlite import ir
+from numba import carray, cfunc, njit, types
+from numba.extending import intrinsic
+
+from controllers.estimators import amplitude_sample, frequency_sample
+from controllers.groundhook import SwitchingController, switching_force
+from controllers.passive import NoControl, PassiveViscous
+from controllers.semi_active import SemiActiveController
+from twin.plant.dampers import IdealDamper, ideal_damper_force
+from twin.plant.record import empty_record
+from twin.plant.shaker import amplifier_drive
+
+__all__ = ["covers", "advance", "compile_time", "LAW_CODES"]
+
+#: The controller kinds of the compiled tick, by class (exact classes: a subclass may change ``__call__``).
+LAW_CODES = {NoControl: 0, PassiveViscous: 1, SwitchingController: 2, SemiActiveController: 3}
+
+# The table of addresses and integers (_CONTEXT) and of floats (_FLOATS) the callback reads, one each per
+# process; their slots:
+(_DATA, _STEP, _STEPS, _QPOS, _QVEL, _CTRL, _SENSORDATA, _NQ, _NV, _NU, _NSENSOR, _I_X1, _I_XD, _I_VD, _Q_DECK,
+ _V_DECK, _Q_ARM, _V_ARM, _A_DAMPER, _A_SHAKER, _LAW, _SWITCHING_CODE, _ESTIMATING, _EVENT, _FORWARD, _POSITION_TERM,
+ _VELOCITY_TERM, _LOG_T, _LOG_X1, _LOG_XD, _LOG_VD, _LOG_F, _LOG_FW, _LOG_V1, _FREQUENCY_STATE,
+ _FREQUENCY_PARAMETERS, _AMPLITUDE_STATE, _AMPLITUDE_PARAMETERS, _FREQUENCY_STATE_SIZE, _FREQUENCY_PARAMETERS_SIZE,
+ _AMPLITUDE_STATE_SIZE, _AMPLITUDE_PARAMETERS_SIZE, _FAILED, _FLOAT_TABLE) = range(44)
+_CONTEXT_SIZE = 48
+(_T0, _H, _TORQUE_PER_FORCE, _HALF_OIL, _OIL, _POSITION_GAIN, _VELOCITY_GAIN, _RESIDUAL, _FORCE_LIMIT, _VISCOUS,
+ _HIGH, _LOW, _STIFFNESS, _FRICTION, _F_ACT) = range(15)
+_FLOATS_SIZE = 16
+
+_FLOATS = np.zeros(_FLOATS_SIZE)
+_TABLE_NAME = "twin_compiled_context"
+_LOCK = threading.Lock()
+_EVENT_TYPE = ctypes.CFUNCTYPE(None)
+_CALLBACK = [None, None, 0.0]  # the cfunc (loaded on first use), its context table, its load/compile time [s]
+_BLOCK = [None]  # the Python side of the running block (its event handler and any exception it raised)
+
+
+@intrinsic
+def _float_pointer(typingctx, address):
+    """The int64 ``address`` as a float64 pointer (for numba.carray)."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], ir.PointerType(ir.DoubleType()))
+    return types.CPointer(types.float64)(types.int64), codegen
+
+
+@intrinsic
+def _int_pointer(typingctx, address):
+    """The int64 ``address`` as an int64 pointer (for numba.carray)."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], ir.PointerType(ir.IntType(64)))
+    return types.CPointer(types.int64)(types.int64), codegen
+
+
+@intrinsic
+def _call(typingctx, address):
+    """Calls the C function ``void f(void)`` at the int64 ``address`` (the Python event handler, through ctypes,
+    which takes the GIL)."""
+    def codegen(context, builder, signature, args):
+        function = builder.inttoptr(args[0], ir.PointerType(ir.FunctionType(ir.VoidType(), [])))
+        builder.call(function, [])
+        return context.get_dummy_value()
+    return types.void(types.int64), codegen
+
+
+@njit(cache=True, nogil=True)
+def _floats(context, slot, size):  # pragma: no cover - compiled
+    return carray(_float_pointer(context[slot]), size)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _tick(context_address, data_address):  # pragma: no cover - compiled
+    """One control tick of TwinPlant's loop (twin.engine.simulation.TwinPlant._advance), on the arrays the table
+    at ``context_address`` names, with the loop's operations in the loop's order: the measurements from the
+    sensors of the position and velocity stages (x1, x_d, xdot_d; the deck's xdot_1 from qvel), the controller's
+    command, the ideal damper's force (7)-(8), the rotor's torque -f L with the explicit half of the oil damper,
+    the amplifier's drive and the logs of the tick. Does nothing for another MjData than the block's, nor past the
+    block's last step, nor after an event handler failed."""
+    context = carray(_int_pointer(context_address), _CONTEXT_SIZE)
+    if context[_DATA] != data_address:  # not the block's simulation (a model compile, another thread)
+        return
+    k = context[_STEP]
+    n = context[_STEPS]
+    if k >= n or context[_FAILED] != 0:
+        return
+    context[_STEP] = k + 1
+    floats = _floats(context, _FLOAT_TABLE, _FLOATS_SIZE)
+    qpos = _floats(context, _QPOS, context[_NQ])
+    qvel = _floats(context, _QVEL, context[_NV])
+    ctrl = _floats(context, _CTRL, context[_NU])
+    sensordata = _floats(context, _SENSORDATA, context[_NSENSOR])
+    xd = sensordata[context[_I_XD]]
+    vd = sensordata[context[_I_VD]]
+    law = context[_LAW]
+    if law == 0:  # NoControl
+        command = 0.0
+    elif law == 1:  # PassiveViscous
+        command = floats[_VISCOUS] * vd
+    elif law == 2:  # a switching law of controllers.groundhook (SwitchingController.__call__)
+        command = switching_force(context[_SWITCHING_CODE], floats[_HIGH], floats[_LOW], sensordata[context[_I_X1]],
+                                  qvel[context[_V_DECK]], xd, vd)
+    else:  # C1-C3 (SemiActiveController.__call__)
+        if context[_ESTIMATING] != 0:
+            frequency_sample(_floats(context, _FREQUENCY_STATE, context[_FREQUENCY_STATE_SIZE]),
+                             _floats(context, _FREQUENCY_PARAMETERS, context[_FREQUENCY_PARAMETERS_SIZE]), xd)
+        if amplitude_sample(_floats(context, _AMPLITUDE_STATE, context[_AMPLITUDE_STATE_SIZE]),
+                            _floats(context, _AMPLITUDE_PARAMETERS, context[_AMPLITUDE_PARAMETERS_SIZE]), xd):
+            _call(context[_EVENT])  # a half cycle ended: the controller's own law update (Python) sets k and Fc
+            if context[_FAILED] != 0:
+                return
+        stiffness, friction = floats[_STIFFNESS], floats[_FRICTION]
+        if vd > 0.0:
+            command = stiffness * xd + friction
+        elif vd < 0.0:
+            command = stiffness * xd - friction
+        else:
+            command = stiffness * xd
+    f_act = ideal_damper_force(command, vd, floats[_RESIDUAL], floats[_FORCE_LIMIT])
+    floats[_F_ACT] = f_act
+    ctrl[context[_A_DAMPER]] = floats[_TORQUE_PER_FORCE] * (f_act + floats[_HALF_OIL] * vd)
+    q_deck, q_arm, v_deck, v_arm = context[_Q_DECK], context[_Q_ARM], context[_V_DECK], context[_V_ARM]
+    drive = amplifier_drive(_floats(context, _FORWARD, n)[k], _floats(context, _POSITION_TERM, n)[k],
+                            _floats(context, _VELOCITY_TERM, n)[k], floats[_POSITION_GAIN], floats[_VELOCITY_GAIN],
+                            qpos[q_deck], qpos[q_arm], qvel[v_deck], qvel[v_arm])
+    ctrl[context[_A_SHAKER]] = drive
+    _floats(context, _LOG_T, n)[k] = floats[_T0] + k * floats[_H]
+    _floats(context, _LOG_X1, n)[k] = qpos[q_deck]
+    _floats(context, _LOG_XD, n)[k] = xd
+    _floats(context, _LOG_VD, n)[k] = vd
+    _floats(context, _LOG_F, n)[k] = f_act + floats[_OIL] * vd
+    _floats(context, _LOG_FW, n)[k] = -drive
+    _floats(context, _LOG_V1, n)[k] = qvel[v_deck]
+
+
+@intrinsic
+def _address_of(typingctx, pointer):
+    """The void pointer ``pointer`` as an int64."""
+    def codegen(context, builder, signature, args):
+        return builder.ptrtoint(args[0], ir.IntType(64))
+    return types.int64(types.voidptr), codegen
+
+
+@intrinsic
+def _context_table(typingctx):
+    """The address of the context table: a global array of int64 in the callback's own compiled code (so the
+    callback needs no per-process constant and is cached on disk with the rest)."""
+    def codegen(context, builder, signature, args):
+        kind = ir.ArrayType(ir.IntType(64), _CONTEXT_SIZE)
+        try:
+            table = builder.module.get_global(_TABLE_NAME)
+        except KeyError:
+            table = ir.GlobalVariable(builder.module, kind, _TABLE_NAME)
+            table.linkage = "internal"
+            table.initializer = ir.Constant(kind, None)
+        return builder.ptrtoint(table, ir.IntType(64))
+    return types.int64(), codegen
+
+
+@intrinsic
+def _store(typingctx, address, value):
+    """Writes the int64 ``value`` at ``address``."""
+    def codegen(context, builder, signature, args):
+        builder.store(args[1], builder.inttoptr(args[0], ir.PointerType(ir.IntType(64))))
+        return context.get_dummy_value()
+    return types.void(types.int64, types.int64), codegen
+
+
+def _compiled_callback():
+    """Returns the control callback, a numba cfunc ``void(const mjModel*, mjData*)``, loaded (or, the first time,
+    compiled and cached on disk) on the first call in the process, and the context table it reads (a numpy
+    view of its global array). Called with a null model, the callback writes the table's address at ``data``."""
+    if _CALLBACK[0] is None:
+        start = time.perf_counter()
+
+        @cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=True)
+        def control(model, data):  # pragma: no cover - compiled
+            table = _context_table()
+            if _address_of(model) == 0:
+                _store(_address_of(data), table)
+            else:
+                _tick(table, _address_of(data))
+
+        address = ctypes.c_int64(0)
+        control.ctypes(None, ctypes.byref(address))
+        table = np.ctypeslib.as_array((ctypes.c_int64 * _CONTEXT_SIZE).from_address(address.value))
+        _CALLBACK[0], _CALLBACK[1], _CALLBACK[2] = control, table, time.perf_counter() - start
+    return _CALLBACK[0], _CALLBACK[1]
+
+
+def compile_time() -> float:
+    """Returns the wall time [s] the control callback took to compile in this process (compiling it now if it was
+    not yet): the cfunc, and :func:`_tick` (from numba's disk cache after the first process)."""
+    _compiled_callback()
+    return _CALLBACK[2]
+
+
+class _Block:
+    """The Python side of a running block: the controller whose law an event recomputes, and the exception the
+    event handler raised, if any."""
+
+    def __init__(self, controller):
+        self.controller, self.error = controller, None
+
+
+def _on_event() -> None:
+    """A confirmed zero crossing of x_d in a semi-active controller's estimators (called from the compiled tick,
+    through ctypes): the controller takes its estimators' omega_w and X_d and recomputes its law
+    (SemiActiveController._new_half_cycle); k and Fc go to the tick's table. An exception stops the block's
+    ticks and is raised when the block ends (ctypes would only print it)."""
+    block = _BLOCK[0]
+    try:
+        controller = block.controller
+        estimator = controller.frequency_estimator
+        omega = controller.estimated_frequency if estimator is None else estimator.angular_frequency
+        amplitude = controller.amplitude_estimator
+        controller.apply_estimates(omega, amplitude.amplitude, amplitude.half_cycles)
+        _FLOATS[_STIFFNESS] = controller.applied_stiffness
+        _FLOATS[_FRICTION] = controller.applied_friction
+    except BaseException as error:  # noqa: BLE001 - nothing may propagate into MuJoCo's C code
+        block.error = error
+        _CALLBACK[1][_FAILED] = 1
+
+
+_EVENT_HANDLER = _EVENT_TYPE(_on_event)  # kept alive for the process
+_EVENT_ADDRESS = ctypes.cast(_EVENT_HANDLER, ctypes.c_void_p).value
+
+
+def _contiguous(array) -> bool:
+    return isinstance(array, np.ndarray) and array.dtype == np.float64 and array.flags.c_contiguous
+
+
+def covers(plant) -> bool:
+    """Whether the compiled block can run this TwinPlant's configuration (module docstring): the ideal damper, a
+    controller of :data:`LAW_CODES` (C1-C3 with their estimators' own arrays), control at every step, no sensors,
+    supervisor, driver faults, energy recording or modal-mass schedule, an integrator other than RK4."""
+    controller = plant.controller
+    if type(plant.damper) is not IdealDamper or type(controller) not in LAW_CODES:
+        return False
+    if plant.sensors is not None or plant.supervisor is not None or plant.energy \
+            or plant.modal_mass_schedule is not None:
+        return False
+    if plant.faults is not None and plant.faults.has_driver_faults:
+        return False
+    if plant.settings.substeps != 1 or plant.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
+        return False
+    if type(controller) is SemiActiveController:
+        estimators = [controller.amplitude_estimator]
+        if controller.frequency_estimator is not None:
+            estimators.append(controller.frequency_estimator)
+        if not all(_contiguous(e.state) and _contiguous(e.parameters) for e in estimators):
+            return False
+    return True
+
+
+def advance(plant, n: int, forward, position_term, velocity_term, known_frequency):
+    """Steps the covered plant (:func:`covers`) n >= 1 times as its loop would, in one ``mj_step(nstep=n)``
+    call with the compiled tick as MuJoCo's control callback, and returns the record; or returns None, the plant
+    untouched, where the loop must run instead: another block is running (another thread), a control callback
+    is installed, the data has warned before, or MuJoCo warned during the block (the plant is then put back to
+    its state before the block, so that the loop reports the warning as it does)."""
+    if n < 1 or not _LOCK.acquire(blocking=False):
+        return None
+    try:
+        return _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency)
+    finally:
+        _LOCK.release()
+
+
+def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency):
+    m, d, b = plant.model, plant.data, plant.built
+    if mujoco.get_mjcb_control() is not None or d.warning.number.any():
+        return None
+    callback, c = _compiled_callback()
+    controller = plant.controller
+    law = LAW_CODES[type(controller)]
+    semi_active = law == LAW_CODES[SemiActiveController]
+    if semi_active and controller.frequency_source == "known" and known_frequency != controller.estimated_frequency:
+        controller._set_known_frequency(known_frequency)  # as its __call__ at the first tick (and the batch engine)
+    # the state before the block, put back if MuJoCo warns
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state, spec)
+    saved_controller = copy.deepcopy(controller) if semi_active else None
+
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in (forward, position_term, velocity_term)]
+    rec = empty_record(n, False)
+    logs = (rec.time, rec.deck_displacement, rec.stroke, rec.stroke_velocity, rec.damper_force, rec.disturbing_force,
+            rec.deck_velocity)
+    c[:] = 0
+    c[_FLOAT_TABLE] = _FLOATS.ctypes.data
+    c[_DATA], c[_STEPS] = d._address, n
+    for slot, array in ((_QPOS, d.qpos), (_QVEL, d.qvel), (_CTRL, d.ctrl), (_SENSORDATA, d.sensordata)):
+        if not _contiguous(array):
+            return None
+        c[slot] = array.ctypes.data
+    c[_NQ], c[_NV], c[_NU], c[_NSENSOR] = d.qpos.size, d.qvel.size, d.ctrl.size, d.sensordata.size
+    c[_I_X1], c[_I_XD], c[_I_VD] = b.sensor_deck_displacement, b.sensor_stroke, b.sensor_stroke_velocity
+    c[_Q_DECK], c[_V_DECK], c[_Q_ARM], c[_V_ARM] = b.deck_qpos, b.deck_dof, b.armature_qpos, b.armature_dof
+    c[_A_DAMPER], c[_A_SHAKER] = b.damper_actuator, b.shaker_actuator
+    c[_LAW] = law
+    c[_EVENT] = _EVENT_ADDRESS
+    for slot, array in zip((_FORWARD, _POSITION_TERM, _VELOCITY_TERM), arrays):
+        c[slot] = array.ctypes.data
+    for slot, array in zip((_LOG_T, _LOG_X1, _LOG_XD, _LOG_VD, _LOG_F, _LOG_FW, _LOG_V1), logs):
+        c[slot] = array.ctypes.data
+    f = _FLOATS
+    f[:] = 0.0
+    f[_T0], f[_H] = d.time, m.opt.timestep
+    f[_TORQUE_PER_FORCE] = -plant.tmd.lever_arm
+    oil = plant.tmd.viscous_damping
+    f[_OIL], f[_HALF_OIL] = oil, 0.5 * oil
+    f[_POSITION_GAIN], f[_VELOCITY_GAIN] = plant._centering_gains()
+    f[_RESIDUAL], f[_FORCE_LIMIT] = plant.damper.residual_force, plant.damper._limit
+    f[_F_ACT] = plant.last_damper_force
+    if law == LAW_CODES[PassiveViscous]:
+        f[_VISCOUS] = controller.damping
+    elif law == LAW_CODES[SwitchingController]:
+        c[_SWITCHING_CODE] = controller.code
+        f[_HIGH], f[_LOW] = controller.high, controller.low
+    elif semi_active:
+        f[_STIFFNESS], f[_FRICTION] = controller.applied_stiffness, controller.applied_friction
+        frequency, amplitude = controller.frequency_estimator, controller.amplitude_estimator
+        c[_ESTIMATING] = frequency is not None
+        rows = [(_AMPLITUDE_STATE, _AMPLITUDE_STATE_SIZE, amplitude.state),
+                (_AMPLITUDE_PARAMETERS, _AMPLITUDE_PARAMETERS_SIZE, amplitude.parameters)]
+        if frequency is not None:
+            rows += [(_FREQUENCY_STATE, _FREQUENCY_STATE_SIZE, frequency.state),
+                     (_FREQUENCY_PARAMETERS, _FREQUENCY_PARAMETERS_SIZE, frequency.parameters)]
+        for slot, size, array in rows:
+            c[slot] = array.ctypes.data
+            c[size] = array.size
+    block = _Block(controller)
+    _BLOCK[0] = block
+    warnings = d.warning.number.copy()
+    mujoco.set_mjcb_control(callback.ctypes)
+    try:
+        mujoco.mj_step(m, d, nstep=n)
+    finally:
+        mujoco.set_mjcb_control(None)
+        _BLOCK[0] = None
+        c[_DATA] = 0
+    if block.error is not None:
+        raise block.error
+    if c[_STEP] != n:
+        raise RuntimeError(f"the compiled block ran {int(c[_STEP])} of its {n} ticks")  # MuJoCo skipped the callback
+    if not np.array_equal(d.warning.number, warnings):  # MuJoCo warned: back to the start, for the loop
+        mujoco.mj_setState(m, d, state, spec)
+        for i in range(len(d.warning)):
+            d.warning[i].number, d.warning[i].lastinfo = 0, 0
+        if saved_controller is not None:
+            _restore(controller, saved_controller)
+        return None
+    plant.last_damper_force = float(f[_F_ACT])
+    meas = plant.measurements
+    meas.excitation_frequency = known_frequency
+    meas.time = float(rec.time[-1])
+    meas.deck_displacement, meas.deck_velocity = float(rec.deck_displacement[-1]), float(rec.deck_velocity[-1])
+    meas.stroke, meas.stroke_velocity = float(rec.stroke[-1]), float(rec.stroke_velocity[-1])
+    return rec
+
+
+def _restore(controller: SemiActiveController, saved: SemiActiveController) -> None:
+    """Puts the semi-active controller back to the state ``saved`` (a deep copy), in place: its law's values and
+    its estimators' state rows."""
+    for name in SemiActiveController.__slots__:
+        if name in ("frequency_estimator", "amplitude_estimator"):
+            continue
+        setattr(controller, name, getattr(saved, name))
+    if controller.frequency_estimator is not None:
+        controller.frequency_estimator.state[:] = saved.frequency_estimator.state
+    controller.amplitude_estimator.state[:] = saved.amplitude_estimator.state
