@@ -65,7 +65,7 @@ LAW_CODES = {NoControl: 0, PassiveViscous: 1, SwitchingController: 2, SemiActive
  _AMPLITUDE_STATE_SIZE, _AMPLITUDE_PARAMETERS_SIZE, _FAILED, _FLOAT_TABLE) = range(44)
 _CONTEXT_SIZE = 48
 (_T0, _H, _TORQUE_PER_FORCE, _HALF_OIL, _OIL, _POSITION_GAIN, _VELOCITY_GAIN, _RESIDUAL, _FORCE_LIMIT, _VISCOUS,
- _HIGH, _LOW, _STIFFNESS, _FRICTION, _F_ACT) = range(15)
+ _HIGH, _LOW, _STIFFNESS, _FRICTION, _F_ACT, _F_MEASURED) = range(16)
 _FLOATS_SIZE = 16
 
 _FLOATS = np.zeros(_FLOATS_SIZE)
@@ -132,6 +132,7 @@ def _tick(context_address, data_address):  # pragma: no cover - compiled
     xd = sensordata[context[_I_XD]]
     vd = sensordata[context[_I_VD]]
     law = context[_LAW]
+    floats[_F_MEASURED] = floats[_F_ACT]  # the loop's measurements.damper_force: the previous tick's f_act
     if law == 0:  # NoControl
         command = 0.0
     elif law == 1:  # PassiveViscous
@@ -396,6 +397,7 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     meas.time = float(rec.time[-1])
     meas.deck_displacement, meas.deck_velocity = float(rec.deck_displacement[-1]), float(rec.deck_velocity[-1])
     meas.stroke, meas.stroke_velocity = float(rec.stroke[-1]), float(rec.stroke_velocity[-1])
+    meas.damper_force = float(f[_F_MEASURED])
     return rec
 
 

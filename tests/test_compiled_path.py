@@ -1,0 +1,149 @@
+"""The compiled block (twin.engine.compiled): TwinPlant's control chain as MuJoCo's C control callback, one
+``mj_step(nstep)`` per run, gives the Python loop's trajectory and record to the bit.
+
+Bit-identical is the expected result, not a tolerance choice: MuJoCo calls its control callback inside ``mj_step``
+where the loop runs its chain (between ``mj_step1``'s stages and ``mj_step2``'s), and the callback does the loop's
+floating-point operations in the loop's order with the same compiled kernels (the ideal damper, the amplifier,
+the estimators' samples, the switching laws) and the controller's own Python law update at a zero crossing.
+"""
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from controllers import PassiveViscous
+from twin.engine import compiled
+from twin.engine.factory import make_plant
+from twin.engine.jobs import FrfJob
+from twin.engine.simulation import TwinPlant
+from twin.plant.dampers import IdealDamper
+from twin.plant.excitation import Chirp
+from twin.plant.parameters import BRIDGE_PRESETS, BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters
+from twin.plant.record import SimulationError
+
+
+def _pair(job):
+    """The same plant twice: on the loop and on the compiled block."""
+    loop, fast = make_plant(job), make_plant(job)
+    loop.compiled_path, fast.compiled_path = False, True
+    return loop, fast
+
+
+def _state(plant):
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(plant.model, spec))
+    mujoco.mj_getState(plant.model, plant.data, state, spec)
+    return state
+
+
+def _assert_same_run(loop_record, fast_record, loop, fast):
+    for name, expected in vars(loop_record).items():
+        if expected is None:
+            assert getattr(fast_record, name) is None, name
+        else:
+            np.testing.assert_array_equal(getattr(fast_record, name), expected, err_msg=name)
+    np.testing.assert_array_equal(_state(fast), _state(loop))
+    assert fast.last_damper_force == loop.last_damper_force
+    assert repr(fast.measurements) == repr(loop.measurements)  # the last tick's, as the controller saw them
+    assert getattr(fast.controller, "state", None) == getattr(loop.controller, "state", None)
+
+
+@pytest.fixture
+def counted_blocks(monkeypatch):
+    """Counts the blocks the compiled path ran (advance returned a record)."""
+    blocks = []
+    advance = compiled.advance
+
+    def counting(*args):
+        record = advance(*args)
+        blocks.append(record is not None)
+        return record
+
+    monkeypatch.setattr(compiled, "advance", counting)
+    return blocks
+
+
+@pytest.mark.parametrize("job", [
+    FrfJob(controller="passive"),
+    FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0),
+    FrfJob(controller="C3", damping_gain=0.7, residual_force=2.0, frequency_source="known"),
+    FrfJob(controller="groundhook_velocity"),
+    FrfJob(controller="none"),
+], ids=["passive", "C2", "C3-known", "groundhook", "locked"])
+def test_the_compiled_block_is_the_loop_bit_for_bit(job, counted_blocks):
+    """A stepped sine (3.0 Hz then 3.05 Hz, continuing from the first run's state, the C2 law through several zero
+    crossings), records, final states and controller states equal."""
+    loop, fast = _pair(job)
+    assert compiled.covers(fast)
+    for frequency, duration in ((3.0, 2.0), (3.05, 1.0)):
+        _assert_same_run(loop.run(frequency, 230.0, duration), fast.run(frequency, 230.0, duration), loop, fast)
+    assert counted_blocks == [True, True]
+    assert mujoco.get_mjcb_control() is None  # uninstalled after the block
+
+
+def test_a_chirp_runs_compiled_as_on_the_loop(counted_blocks):
+    job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0)
+    loop, fast = _pair(job)
+    chirp = Chirp(2.8, 3.4, 2.0, 230.0)
+    _assert_same_run(loop.run_excitation(chirp, 2.0), fast.run_excitation(chirp, 2.0), loop, fast)
+    assert counted_blocks == [True]
+
+
+class _OwnViscous:
+    """A user's own controller in Python: f_des = c xdot_d, as PassiveViscous."""
+
+    def __init__(self, damping):
+        self.damping = damping
+
+    def reset(self):
+        pass
+
+    def __call__(self, measurements):
+        return self.damping * measurements.stroke_velocity
+
+
+def _plant(controller, bridge=None, **settings):
+    plant = TwinPlant(bridge or BRIDGE_PRESETS["nominal"], TmdParameters(), ShakerParameters(),
+                      SimulationSettings(**settings), controller, IdealDamper(2.0))
+    plant.compiled_path = True
+    return plant
+
+
+def test_a_python_controller_runs_on_the_loop_with_the_same_physics(counted_blocks):
+    """Not covered, so the loop runs it; the viscous law it computes is PassiveViscous's, run compiled."""
+    own, builtin = _plant(_OwnViscous(80.0)), _plant(PassiveViscous(80.0))
+    assert not compiled.covers(own) and compiled.covers(builtin)
+    _assert_same_run(own.run(3.0, 230.0, 2.0), builtin.run(3.0, 230.0, 2.0), own, builtin)
+    assert counted_blocks == [True]  # only the built-in law's run
+
+
+@pytest.mark.parametrize("settings", [{"integrator": "RK4"}, {"control_period": 2e-3}], ids=["RK4", "sub-stepped"])
+def test_what_the_block_does_not_cover_runs_on_the_loop(settings):
+    """Under RK4 MuJoCo calls the callback at its four stages (the loop's mj_step2 integrates with Euler); a control
+    period of several steps holds the command."""
+    assert not compiled.covers(_plant(PassiveViscous(80.0), **settings))
+
+
+def test_a_warning_of_mujoco_is_reported_as_by_the_loop(tmp_path, monkeypatch, counted_blocks):
+    """A numerically unstable model: the block is run again on the loop from the state before it, so the error
+    names the same step and counts; the callback is uninstalled and models compile afterwards."""
+    monkeypatch.chdir(tmp_path)
+    stiff = BridgeParameters("stiff", 1681.0, 1e15, 0.004)
+    messages = []
+    for path in (False, True):
+        plant = _plant(PassiveViscous(80.0), bridge=stiff)
+        plant.compiled_path = path
+        with pytest.raises(SimulationError) as error:
+            plant.run(3.0, 100.0, 2.0)
+        messages.append(str(error.value))
+    assert messages[1] == messages[0] and "mjWARN_BADQACC" in messages[0]
+    assert counted_blocks == [False]
+    assert mujoco.get_mjcb_control() is None
+    _plant(PassiveViscous(80.0))  # a model compiles
+
+
+def test_the_callback_loads_once_per_process():
+    first = compiled.compile_time()
+    assert compiled.compile_time() == first and first > 0
