@@ -10,7 +10,9 @@ Prints, per simulated step (1 ms):
   the prototype rotor on its hinge and the coupling equality (``TmdParameters.rotor_model = 'prototype'``),
   and bare ``mj_step1`` +
   ``mj_step2``;
-* the closed-loop TwinPlant step (sensors, controller, damper, shaker amplifier, logging), passive and C2;
+* the closed-loop TwinPlant step (sensors, controller, damper, shaker amplifier, logging), passive and C2, on the
+  Python loop and as the compiled block (twin.engine.compiled: one ``mj_step(nstep)`` with the chain as MuJoCo's C
+  control callback), with a bare ``mj_step(nstep)`` call for it;
 * a bare ``mujoco.batch`` step of 64 simulations on two threads, per simulation;
 * the closed-loop batch engine (twin.engine.batch) per simulation and step, passive and C2, 64 slots all busy
   (every slot holds one point from rest for 20 s: the engine's cost without the tail of a sweep, where
@@ -47,6 +49,7 @@ from twin.engine.batch import run_batch  # noqa: E402
 from twin.engine.stepped_sine import SteadyStateCriterion  # noqa: E402
 from twin.engine.jobs import FrfJob, available_workers, run_frf
 from twin.engine.factory import make_plant
+from twin.engine.compiled import compile_time
 from twin.plant.parameters import TmdParameters  # noqa: E402
 
 
@@ -154,6 +157,13 @@ def main() -> None:
     batch_steps = max(1, n // 16)
     bare_batch = best_of(lambda: [b.step(stage=mujoco.mjtStage.mjSTAGE_VEL) for _ in range(batch_steps)]) \
         / (batch_steps * sims) * 1e6
+    bare_nstep = best_of(lambda: mujoco.mj_step(model, data, nstep=n)) / n * 1e6
+    compiled_steps = {}
+    for name, job in (("passive", passive_job), ("C2", c2_job)):  # the compiled block (twin.engine.compiled)
+        fast = make_plant(job)
+        fast.compiled_path = True
+        fast.run(3.0, 230.0, 1.0)  # the callback loaded (compile_time below), the code warm
+        compiled_steps[name] = best_of(lambda: fast.run(3.0, 230.0, n * h)) / n * 1e6
     mr_job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, damper="mr")
     real = make_plant(mr_job)
     real.run(3.0, 230.0, 1.0)
@@ -165,8 +175,10 @@ def main() -> None:
     batch_closed_loop(mr_job, slots=1, dwell=2.0)  # compiled and warm
     batch_mr_single = batch_closed_loop(mr_job, slots=1)
     rows = [("bare mj_step", bare), ("bare mj_step, prototype rotor on its hinge", hinge),
-            ("bare mj_step1 + mj_step2", split),
+            ("bare mj_step1 + mj_step2", split), ("bare mj_step(nstep), one call", bare_nstep),
             ("TwinPlant closed-loop step, passive", twin), ("TwinPlant closed-loop step, C2", c2_step),
+            ("TwinPlant compiled block, passive", compiled_steps["passive"]),
+            ("TwinPlant compiled block, C2", compiled_steps["C2"]),
             ("TwinPlant closed-loop step, real damper C2 (sensors, tracking)", mr_step),
             ("bare mujoco.batch step, 64 sims, 2 threads, per sim", bare_batch),
             ("batch engine closed loop, passive, 64 slots, per sim", batch_passive),
@@ -175,6 +187,8 @@ def main() -> None:
             ("batch engine closed loop, real damper C2, 1 slot (n = 1)", batch_mr_single)]
     for name, value in rows:
         print(f"{name:55s} {value:7.2f} us  {value / bare:5.2f} x bare mj_step")
+    print(f"compiled block over the bare mj_step(nstep): passive {compiled_steps['passive'] / bare_nstep:.2f} x, "
+          f"C2 {compiled_steps['C2'] / bare_nstep:.2f} x; its callback loaded in {compile_time() * 1e3:.0f} ms")
     print(f"batch engine overhead over the bare batch step: passive {batch_passive / bare_batch:.2f} x, "
           f"C2 {batch_c2 / bare_batch:.2f} x, real damper C2 {batch_mr / bare_batch:.2f} x")
     if args.real_damper or args.full_experiment:

@@ -10,6 +10,12 @@ installed every compile in the process fails), it is called at the intermediate 
 controller is no longer a zero-order hold at the control rate) and it costs more per call. The loop
 splits each step into ``mj_step1`` / ``mj_step2`` so the controller sees the sensors of the current
 state, as a real controller sampling at the tick would, with no extra sample of delay.
+
+Where the configuration allows (twin.engine.compiled.covers: the ideal damper, the built-in laws, control at
+every step, no sensors, supervisor or faults), a run is one compiled block instead: the same chain, compiled,
+as a C control callback (numba cfunc) installed only for one ``mj_step(nstep)`` call. A C callback does not make
+compiles fail (only a Python one does), it checks that it is called for its own MjData, RK4 is not covered, and
+it costs less than the loop; the block's trajectory and record are the loop's to the bit.
 """
 
 from __future__ import annotations
@@ -94,12 +100,12 @@ class TwinPlant:
         the command before the damper at every control tick (its sensor faults act in the sensors, a crash
         wraps the controller: ``twin.engine.factory.build_plant``); None (default): no fault.
 
-    Attribute ``compiled_path``: run a configuration that twin.engine.compiled covers as compiled blocks (the
-    control chain as MuJoCo's C control callback, one ``mj_step(nstep)`` per run; bit-identical to the loop);
-    False: always the Python loop.
+    Attribute ``compiled_path`` (default True): run a configuration that twin.engine.compiled covers as one
+    compiled block per run (the control chain as MuJoCo's C control callback inside ``mj_step(nstep)``; the
+    loop's trajectory and record to the bit, about twice as fast); False: always the Python loop.
     """
 
-    compiled_path = False
+    compiled_path = True
 
     def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
                  settings: SimulationSettings, controller, damper, *, locked: bool = False,
