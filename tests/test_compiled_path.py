@@ -17,6 +17,7 @@ from controllers import PassiveViscous
 from twin.engine import compiled
 from twin.engine.factory import make_plant
 from twin.engine.jobs import FrfJob
+from twin.engine.measured import make_mr_plant
 from twin.engine.simulation import TwinPlant
 from twin.plant.dampers import IdealDamper
 from twin.plant.excitation import Chirp
@@ -25,9 +26,11 @@ from twin.plant.record import SimulationError
 
 
 def _pair(job):
-    """The same plant twice: on the loop and on the compiled block."""
+    """The same plant twice: on the loop and on the compiled block (TwinPlants; the real damper's MeasuredPlant
+    around one)."""
     loop, fast = make_plant(job), make_plant(job)
-    loop.compiled_path, fast.compiled_path = False, True
+    inner = (lambda plant: plant.plant) if job.damper == "mr" else (lambda plant: plant)
+    inner(loop).compiled_path, inner(fast).compiled_path = False, True
     return loop, fast
 
 
@@ -47,7 +50,13 @@ def _assert_same_run(loop_record, fast_record, loop, fast):
     np.testing.assert_array_equal(_state(fast), _state(loop))
     assert fast.last_damper_force == loop.last_damper_force
     assert repr(fast.measurements) == repr(loop.measurements)  # the last tick's, as the controller saw them
-    assert getattr(fast.controller, "state", None) == getattr(loop.controller, "state", None)
+    assert repr(getattr(_law(fast), "state", None)) == repr(getattr(_law(loop), "state", None))
+
+
+def _law(plant):
+    """The force law: the plant's controller, or the one inside the real damper's force tracking."""
+    tracking = getattr(plant.controller, "controller", None)
+    return tracking.force_law if tracking is not None else plant.controller
 
 
 @pytest.fixture
@@ -81,6 +90,28 @@ def test_the_compiled_block_is_the_loop_bit_for_bit(job, counted_blocks):
         _assert_same_run(loop.run(frequency, 230.0, duration), fast.run(frequency, 230.0, duration), loop, fast)
     assert counted_blocks == [True, True]
     assert mujoco.get_mjcb_control() is None  # uninstalled after the block
+
+
+@pytest.mark.parametrize("controller", ["C2", "passive"])
+def test_the_real_damper_chain_runs_compiled_as_on_the_loop(controller, counted_blocks):
+    """Sensors (with the seed's noise, across a block of draws), force tracking and the MR damper: the measured
+    record (the sensors' readings, f_des, f_clip, the current command and the coil current) and every device's
+    state equal, and the noise generator is where the loop leaves it."""
+    loop, fast = _pair(FrfJob(controller=controller, damping_gain=0.7, residual_force=2.0, damper="mr"))
+    assert compiled.covers(fast.plant)
+    for frequency, duration in ((3.0, 4.5), (3.05, 1.0)):  # 5500 ticks: the sensors draw a second noise block
+        _assert_same_run(loop.run(frequency, 230.0, duration), fast.run(frequency, 230.0, duration), loop.plant,
+                         fast.plant)
+    tracking = (loop.controller.controller, fast.controller.controller)
+    assert fast.plant.sensors._index == loop.plant.sensors._index
+    np.testing.assert_array_equal(fast.plant.sensors._noise, loop.plant.sensors._noise)
+    np.testing.assert_array_equal(fast.plant.sensors.state, loop.plant.sensors.state)
+    np.testing.assert_array_equal(tracking[1].state, tracking[0].state)
+    assert [getattr(tracking[1], name) for name in compiled._TRACKING_OUTPUTS] == [
+        getattr(tracking[0], name) for name in compiled._TRACKING_OUTPUTS]
+    np.testing.assert_array_equal(fast.controller.damper.state, loop.controller.damper.state)
+    assert fast.plant.sensors._rng.standard_normal() == loop.plant.sensors._rng.standard_normal()
+    assert counted_blocks == [True, True]
 
 
 def test_a_chirp_runs_compiled_as_on_the_loop(counted_blocks):
@@ -142,6 +173,22 @@ def test_a_warning_of_mujoco_is_reported_as_by_the_loop(tmp_path, monkeypatch, c
     assert counted_blocks == [False]
     assert mujoco.get_mjcb_control() is None
     _plant(PassiveViscous(80.0))  # a model compiles
+
+
+def test_a_warning_with_the_real_damper_is_reported_as_by_the_loop(tmp_path, monkeypatch, counted_blocks):
+    """As above with the sensors, force tracking and MR damper: their states (the noise generator's too) are put
+    back before the loop runs the block again."""
+    monkeypatch.chdir(tmp_path)
+    stiff = BridgeParameters("stiff", 1681.0, 1e15, 0.004)
+    messages = []
+    for path in (False, True):
+        plant = make_mr_plant(stiff, TmdParameters(), ShakerParameters(), SimulationSettings(), PassiveViscous(80.0))
+        plant.plant.compiled_path = path
+        with pytest.raises(SimulationError) as error:
+            plant.run(3.0, 100.0, 2.0)
+        messages.append(str(error.value))
+    assert messages[1] == messages[0] and "mjWARN_BADQACC" in messages[0]
+    assert counted_blocks == [False]
 
 
 def test_the_callback_loads_once_per_process():

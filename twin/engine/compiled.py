@@ -9,25 +9,34 @@ stage. With a compiled C callback doing the chain, ``mj_step(nstep=n)`` runs the
 and as the arithmetic is the loop's, operation by operation, the trajectory and the record are the loop's to
 the bit (tests/test_compiled_path.py).
 
-The callback is a numba ``cfunc`` compiled once per process (about a second, :func:`compile_time`) and
-installed with ``mujoco.set_mjcb_control`` only for the block, in a ``try``/``finally``. It is process-global:
-it does nothing for any other MjData (it checks the data's address, so a model compile, which calls the
-callback once, or another simulation stepping meanwhile is left alone), and one block runs at a time (a lock;
-a second thread takes the loop). Its whole work is :func:`_tick`, compiled with ``cache=True``; it finds
-the block's arrays through one module-level table of addresses (:data:`_CONTEXT`, whose own address is the
-one constant baked into the callback), filled before each block. Per tick it calls the compiled kernels the
-loop and the batch engine call: the estimators' samples (controllers.estimators.frequency_sample,
+The callback is a numba ``cfunc``, loaded once per process (:func:`compile_time`: about 10 ms from numba's disk
+cache; its first compile, after a change of this file, takes 5-10 s on the shared machine) and installed with ``mujoco.set_mjcb_control`` only for the block, in a ``try``/``finally``. It is process-global:
+unlike a Python callback it does not make model compiles fail, but a compile calls it once, so it does nothing
+for any other MjData than the block's (it checks the data's address; another simulation stepping meanwhile is
+left alone too), and one block runs at a time (a lock; a second thread takes the loop). Its work is
+:func:`_tick`; it finds
+the block's arrays through one table of addresses, a global array of the callback's own compiled code (so the
+callback has no per-process constant and numba caches it on disk: it loads in about 10 ms), filled before
+each block. Per tick it calls the compiled kernels the loop and the batch engine call: the estimators' samples (controllers.estimators.frequency_sample,
 amplitude_sample), controllers.groundhook.switching_force, twin.plant.dampers.ideal_damper_force and
 twin.plant.shaker.amplifier_drive; the rare event of a semi-active law (a confirmed zero crossing of x_d,
 about six per second) calls back into Python (a ctypes callback) to run the controller's own
 ``apply_estimates``, as :class:`controllers.vectorised.VectorisedController` does.
 
-Covered (:func:`covers`): the ideal damper (7)-(8) with no control, the passive law, a switching law of
-controllers.groundhook or C1-C3, control at every physics step, no sensors, supervisor, driver faults,
-energy recording or modal-mass schedule, and an integrator other than RK4 (under RK4 ``mj_step`` calls the
-callback at its four stages, while the loop's ``mj_step2`` integrates with Euler). Everything else runs on
-TwinPlant's loop. A run that makes MuJoCo warn is run again on the loop from the state before the block, so
-its SimulationError names the same step and counts.
+With the real MR damper (twin.engine.measured's chain, registered by that module), the tick also runs the
+sensors (twin.plant.sensors.sensors_tick on the seed's noise, drawn for the whole block before it, in the loop's
+order), the force tracking (controllers.force_tracking.tracking_tick) and the damper
+(twin.plant.mr_damper.mr_damper_tick), and logs what the chain's Python wrappers keep; the logs are handed to
+them after the block.
+
+Covered (:func:`covers`): the ideal damper (7)-(8) without sensors, or the real damper's chain (sensors without
+faults, force tracking, MR damper), with no control, the passive law, a switching law of controllers.groundhook
+or C1-C3, control at every physics step, no supervisor, driver faults, energy recording or modal-mass schedule,
+and an integrator other than RK4 (under RK4 ``mj_step`` calls the callback at its four stages, while the loop's
+``mj_step2`` integrates with Euler). Everything else (a controller of one's own, the supervisor, faults, a
+sub-stepped control period, energy, a modal-mass schedule) runs on TwinPlant's loop. A run that makes MuJoCo
+warn is run again on the loop from the state before the block (the devices and the noise generator put back
+too), so its SimulationError names the same step and counts.
 """
 
 from __future__ import annotations
@@ -47,8 +56,12 @@ from controllers.estimators import amplitude_sample, frequency_sample
 from controllers.groundhook import SwitchingController, switching_force
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController
+from controllers.force_tracking import ForceTrackingController, tracking_tick
 from twin.plant.dampers import IdealDamper, ideal_damper_force
+from twin.plant.mr_damper import STATE_COLUMNS as MR_STATE_COLUMNS
+from twin.plant.mr_damper import MrDamper, mr_damper_tick
 from twin.plant.record import empty_record
+from twin.plant.sensors import SensorSuite, sensors_tick
 from twin.plant.shaker import amplifier_drive
 
 __all__ = ["covers", "advance", "compile_time", "LAW_CODES"]
@@ -56,18 +69,27 @@ __all__ = ["covers", "advance", "compile_time", "LAW_CODES"]
 #: The controller kinds of the compiled tick, by class (exact classes: a subclass may change ``__call__``).
 LAW_CODES = {NoControl: 0, PassiveViscous: 1, SwitchingController: 2, SemiActiveController: 3}
 
-# The table of addresses and integers (_CONTEXT) and of floats (_FLOATS) the callback reads, one each per
-# process; their slots:
+# The table of addresses and integers (the callback's global array) and of floats (_FLOATS) the callback reads,
+# one each per process; their slots:
 (_DATA, _STEP, _STEPS, _QPOS, _QVEL, _CTRL, _SENSORDATA, _NQ, _NV, _NU, _NSENSOR, _I_X1, _I_XD, _I_VD, _Q_DECK,
  _V_DECK, _Q_ARM, _V_ARM, _A_DAMPER, _A_SHAKER, _LAW, _SWITCHING_CODE, _ESTIMATING, _EVENT, _FORWARD, _POSITION_TERM,
  _VELOCITY_TERM, _LOG_T, _LOG_X1, _LOG_XD, _LOG_VD, _LOG_F, _LOG_FW, _LOG_V1, _FREQUENCY_STATE,
  _FREQUENCY_PARAMETERS, _AMPLITUDE_STATE, _AMPLITUDE_PARAMETERS, _FREQUENCY_STATE_SIZE, _FREQUENCY_PARAMETERS_SIZE,
- _AMPLITUDE_STATE_SIZE, _AMPLITUDE_PARAMETERS_SIZE, _FAILED, _FLOAT_TABLE) = range(44)
-_CONTEXT_SIZE = 48
+ _AMPLITUDE_STATE_SIZE, _AMPLITUDE_PARAMETERS_SIZE, _FAILED, _FLOAT_TABLE,
+ # the real damper's chain (0: the ideal damper): sensors, force tracking, MR damper, and their logs
+ _CHAIN, _I_ACC, _SENSOR_ROW, _SENSOR_ROW_SIZE, _SENSOR_STATE, _SENSOR_STATE_SIZE, _NOISE, _NOISE_ROWS, _NOISE_ROW,
+ _TRACKING_ROW, _TRACKING_ROW_SIZE, _TRACKING_STATE, _TRACKING_STATE_SIZE, _CURRENTS, _COULOMB_FORCES,
+ _BINGHAM_SIZE, _DAMPER_ROW, _DAMPER_ROW_SIZE, _DAMPER_STATE, _DAMPER_STATE_SIZE, _SENSOR_LOG, _CHAIN_LOG) = range(66)
+_CONTEXT_SIZE = 72
 (_T0, _H, _TORQUE_PER_FORCE, _HALF_OIL, _OIL, _POSITION_GAIN, _VELOCITY_GAIN, _RESIDUAL, _FORCE_LIMIT, _VISCOUS,
- _HIGH, _LOW, _STIFFNESS, _FRICTION, _F_ACT, _F_MEASURED) = range(16)
-_FLOATS_SIZE = 16
-
+ _HIGH, _LOW, _STIFFNESS, _FRICTION, _F_ACT, _F_MEASURED, _DECK_VELOCITY_ESTIMATE, _SHAKER_ACCELERATION,
+ _FEED_FORWARD, _DEMAGNETISING) = range(20)
+_FLOATS_SIZE = 24
+#: The columns of the chain's logs: SensorSuite.log's row of a tick (twin.plant.sensors), and what
+#: twin.engine.measured's logged controller and damper keep (f_des, f_clip, the current command, the coil current).
+_SENSOR_LOG_COLUMNS = 11
+_CHAIN_LOG_COLUMNS = 4
+_COIL_CURRENT = MR_STATE_COLUMNS.index("current")
 _FLOATS = np.zeros(_FLOATS_SIZE)
 _TABLE_NAME = "twin_compiled_context"
 _LOCK = threading.Lock()
@@ -131,32 +153,77 @@ def _tick(context_address, data_address):  # pragma: no cover - compiled
     sensordata = _floats(context, _SENSORDATA, context[_NSENSOR])
     xd = sensordata[context[_I_XD]]
     vd = sensordata[context[_I_VD]]
+    chain = context[_CHAIN] != 0
+    f_previous = floats[_F_ACT]
+    floats[_F_MEASURED] = f_previous  # the loop's measurements.damper_force: the previous tick's f_act
+    if chain:  # the sensors (SensorSuite.measure): the controller sees their readings
+        acceleration = sensordata[context[_I_ACC]]  # of the previous step (mj_step2), as the loop's
+        true_x1 = sensordata[context[_I_X1]]
+        row = context[_NOISE_ROW]
+        context[_NOISE_ROW] = row + 1
+        noise = carray(_float_pointer(context[_NOISE]), (context[_NOISE_ROWS], 4))
+        x1, x, v, measured_force, measured_acceleration, v1 = sensors_tick(
+            _floats(context, _SENSOR_ROW, context[_SENSOR_ROW_SIZE]),
+            _floats(context, _SENSOR_STATE, context[_SENSOR_STATE_SIZE]), noise, row, true_x1, xd, vd, f_previous,
+            acceleration)
+        log = carray(_float_pointer(context[_SENSOR_LOG]), (n, _SENSOR_LOG_COLUMNS))
+        log[k, 0] = floats[_T0] + k * floats[_H]
+        log[k, 1] = true_x1
+        log[k, 2] = xd
+        log[k, 3] = vd
+        log[k, 4] = f_previous
+        log[k, 5] = acceleration
+        log[k, 6] = x1
+        log[k, 7] = x
+        log[k, 8] = v
+        log[k, 9] = measured_force
+        log[k, 10] = measured_acceleration
+        floats[_F_MEASURED] = measured_force
+        floats[_DECK_VELOCITY_ESTIMATE] = v1
+        floats[_SHAKER_ACCELERATION] = measured_acceleration
+    else:
+        x, v, x1, v1 = xd, vd, sensordata[context[_I_X1]], qvel[context[_V_DECK]]
+        measured_force = f_previous
     law = context[_LAW]
-    floats[_F_MEASURED] = floats[_F_ACT]  # the loop's measurements.damper_force: the previous tick's f_act
     if law == 0:  # NoControl
         command = 0.0
     elif law == 1:  # PassiveViscous
-        command = floats[_VISCOUS] * vd
+        command = floats[_VISCOUS] * v
     elif law == 2:  # a switching law of controllers.groundhook (SwitchingController.__call__)
-        command = switching_force(context[_SWITCHING_CODE], floats[_HIGH], floats[_LOW], sensordata[context[_I_X1]],
-                                  qvel[context[_V_DECK]], xd, vd)
+        command = switching_force(context[_SWITCHING_CODE], floats[_HIGH], floats[_LOW], x1, v1, x, v)
     else:  # C1-C3 (SemiActiveController.__call__)
         if context[_ESTIMATING] != 0:
             frequency_sample(_floats(context, _FREQUENCY_STATE, context[_FREQUENCY_STATE_SIZE]),
-                             _floats(context, _FREQUENCY_PARAMETERS, context[_FREQUENCY_PARAMETERS_SIZE]), xd)
+                             _floats(context, _FREQUENCY_PARAMETERS, context[_FREQUENCY_PARAMETERS_SIZE]), x)
         if amplitude_sample(_floats(context, _AMPLITUDE_STATE, context[_AMPLITUDE_STATE_SIZE]),
-                            _floats(context, _AMPLITUDE_PARAMETERS, context[_AMPLITUDE_PARAMETERS_SIZE]), xd):
+                            _floats(context, _AMPLITUDE_PARAMETERS, context[_AMPLITUDE_PARAMETERS_SIZE]), x):
             _call(context[_EVENT])  # a half cycle ended: the controller's own law update (Python) sets k and Fc
             if context[_FAILED] != 0:
                 return
         stiffness, friction = floats[_STIFFNESS], floats[_FRICTION]
-        if vd > 0.0:
-            command = stiffness * xd + friction
-        elif vd < 0.0:
-            command = stiffness * xd - friction
+        if v > 0.0:
+            command = stiffness * x + friction
+        elif v < 0.0:
+            command = stiffness * x - friction
         else:
-            command = stiffness * xd
-    f_act = ideal_damper_force(command, vd, floats[_RESIDUAL], floats[_FORCE_LIMIT])
+            command = stiffness * x
+    if chain:  # the force tracking (ForceTrackingController.__call__) and the MR damper (MrDamper.force)
+        bingham = context[_BINGHAM_SIZE]
+        current, clipped, feed_forward, demagnetising = tracking_tick(
+            _floats(context, _TRACKING_ROW, context[_TRACKING_ROW_SIZE]),
+            _floats(context, _TRACKING_STATE, context[_TRACKING_STATE_SIZE]), _floats(context, _CURRENTS, bingham),
+            _floats(context, _COULOMB_FORCES, bingham), command, v, measured_force)
+        damper_state = _floats(context, _DAMPER_STATE, context[_DAMPER_STATE_SIZE])
+        f_act = mr_damper_tick(_floats(context, _DAMPER_ROW, context[_DAMPER_ROW_SIZE]), damper_state, current, xd, vd)
+        logged = carray(_float_pointer(context[_CHAIN_LOG]), (n, _CHAIN_LOG_COLUMNS))
+        logged[k, 0] = command
+        logged[k, 1] = clipped
+        logged[k, 2] = current
+        logged[k, 3] = damper_state[_COIL_CURRENT]
+        floats[_FEED_FORWARD] = feed_forward
+        floats[_DEMAGNETISING] = 1.0 if demagnetising else 0.0
+    else:
+        f_act = ideal_damper_force(command, vd, floats[_RESIDUAL], floats[_FORCE_LIMIT])
     floats[_F_ACT] = f_act
     ctrl[context[_A_DAMPER]] = floats[_TORQUE_PER_FORCE] * (f_act + floats[_HALF_OIL] * vd)
     q_deck, q_arm, v_deck, v_arm = context[_Q_DECK], context[_Q_ARM], context[_V_DECK], context[_V_ARM]
@@ -270,24 +337,58 @@ def _contiguous(array) -> bool:
     return isinstance(array, np.ndarray) and array.dtype == np.float64 and array.flags.c_contiguous
 
 
+def register_measured_chain(logged_type, damper_view_type) -> None:
+    """Tells the compiled block the wrapper types of twin.engine.measured's chain (the logged force tracking and
+    the damper view around it), whose per-tick bookkeeping it does (its logs are filled after the block)."""
+    _MEASURED_CHAIN[:] = [logged_type, damper_view_type]
+
+
+_MEASURED_CHAIN: list = []
+
+
+def _chain(plant):
+    """Returns (logged wrapper, force tracking, MR damper) if the plant runs twin.engine.measured's chain of
+    devices that the block covers (sensors without faults, the force tracking, the MR damper), else None."""
+    if not _MEASURED_CHAIN:
+        return None
+    logged_type, view_type = _MEASURED_CHAIN
+    logged, view, sensors = plant.controller, plant.damper, plant.sensors
+    if type(logged) is not logged_type or type(view) is not view_type or view.logged is not logged:
+        return None
+    tracking, damper = logged.controller, logged.damper
+    if type(tracking) is not ForceTrackingController or type(damper) is not MrDamper:
+        return None
+    if type(sensors) is not SensorSuite or sensors.faults is not None:
+        return None
+    arrays = (sensors.row, sensors.state, sensors._noise, tracking.row, tracking.state, *tracking.bingham.tables,
+              damper.row, damper.state)
+    return (logged, tracking, damper) if all(_contiguous(a) for a in arrays) else None
+
+
 def covers(plant) -> bool:
-    """Whether the compiled block can run this TwinPlant's configuration (module docstring): the ideal damper, a
-    controller of :data:`LAW_CODES` (C1-C3 with their estimators' own arrays), control at every step, no sensors,
+    """Whether the compiled block can run this TwinPlant's configuration (module docstring): the ideal damper
+    without sensors, or the real damper's chain of twin.engine.measured (sensors, force tracking, MR damper), with
+    a force law of :data:`LAW_CODES` (C1-C3 with their estimators' own arrays), control at every step, no
     supervisor, driver faults, energy recording or modal-mass schedule, an integrator other than RK4."""
-    controller = plant.controller
-    if type(plant.damper) is not IdealDamper or type(controller) not in LAW_CODES:
+    chain = _chain(plant)
+    if chain is not None:
+        law = chain[1].force_law
+    elif type(plant.damper) is IdealDamper and plant.sensors is None:
+        law = plant.controller
+    else:
         return False
-    if plant.sensors is not None or plant.supervisor is not None or plant.energy \
-            or plant.modal_mass_schedule is not None:
+    if type(law) not in LAW_CODES:
+        return False
+    if plant.supervisor is not None or plant.energy or plant.modal_mass_schedule is not None:
         return False
     if plant.faults is not None and plant.faults.has_driver_faults:
         return False
     if plant.settings.substeps != 1 or plant.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
         return False
-    if type(controller) is SemiActiveController:
-        estimators = [controller.amplitude_estimator]
-        if controller.frequency_estimator is not None:
-            estimators.append(controller.frequency_estimator)
+    if type(law) is SemiActiveController:
+        estimators = [law.amplitude_estimator]
+        if law.frequency_estimator is not None:
+            estimators.append(law.frequency_estimator)
         if not all(_contiguous(e.state) and _contiguous(e.parameters) for e in estimators):
             return False
     return True
@@ -307,32 +408,87 @@ def advance(plant, n: int, forward, position_term, velocity_term, known_frequenc
         _LOCK.release()
 
 
+_TRACKING_OUTPUTS = ("desired_force", "clipped_force", "feed_forward_current", "command_current", "demagnetising")
+
+
+def _saved_devices(law, chain, sensors):
+    """The devices' state before a block (the law's, and the chain's: sensors with their noise stream, force
+    tracking, MR damper), for :func:`_restore_devices`."""
+    saved_law = copy.deepcopy(law) if type(law) is SemiActiveController else None
+    if chain is None:
+        return saved_law, None
+    _, tracking, damper = chain
+    return saved_law, (copy.deepcopy(sensors._rng.bit_generator.state), sensors._noise, sensors._index,
+                       sensors.state.copy(), tracking.state.copy(),
+                       tuple(getattr(tracking, name) for name in _TRACKING_OUTPUTS), damper.state.copy())
+
+
+def _restore_devices(law, chain, sensors, saved) -> None:
+    saved_law, saved_chain = saved
+    if saved_law is not None:
+        _restore(law, saved_law)
+    if saved_chain is not None:
+        _, tracking, damper = chain
+        rng_state, sensors._noise, sensors._index, sensor_state, tracking_state, outputs, damper_state = saved_chain
+        sensors._rng.bit_generator.state = rng_state
+        sensors.state[:] = sensor_state
+        tracking.state[:] = tracking_state
+        for name, value in zip(_TRACKING_OUTPUTS, outputs):
+            setattr(tracking, name, value)
+        damper.state[:] = damper_state
+
+
+def _noise_table(sensors, n: int):
+    """The sensors' draws for the next n ticks as one table, and its first row: the rest of the current block,
+    then the blocks SensorSuite.measure would draw meanwhile (drawn now, in the same order, so the generator ends
+    where the loop's would); the suite is left at the block and row the loop would leave it at."""
+    rows = sensors._noise.shape[0]
+    start = sensors._index
+    if n <= rows - start:
+        table = sensors._noise
+        sensors._index = start + n
+        return table, start
+    parts = [sensors._noise[start:]]
+    left = n - (rows - start)
+    while left > 0:
+        sensors._next_block()
+        parts.append(sensors._noise)
+        used = min(left, rows)
+        sensors._index = used
+        left -= used
+    return np.ascontiguousarray(np.concatenate(parts)), 0
+
+
 def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency):
     m, d, b = plant.model, plant.data, plant.built
     if mujoco.get_mjcb_control() is not None or d.warning.number.any():
         return None
     callback, c = _compiled_callback()
-    controller = plant.controller
-    law = LAW_CODES[type(controller)]
+    chain = _chain(plant)
+    sensors = plant.sensors
+    law_controller = chain[1].force_law if chain is not None else plant.controller
+    law = LAW_CODES[type(law_controller)]
     semi_active = law == LAW_CODES[SemiActiveController]
-    if semi_active and controller.frequency_source == "known" and known_frequency != controller.estimated_frequency:
-        controller._set_known_frequency(known_frequency)  # as its __call__ at the first tick (and the batch engine)
+    if semi_active and law_controller.frequency_source == "known" \
+            and known_frequency != law_controller.estimated_frequency:
+        law_controller._set_known_frequency(known_frequency)  # as its __call__ at the first tick (and the batch's)
     # the state before the block, put back if MuJoCo warns
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     state = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, d, state, spec)
-    saved_controller = copy.deepcopy(controller) if semi_active else None
+    saved = _saved_devices(law_controller, chain, sensors)
 
     arrays = [np.ascontiguousarray(a, dtype=float) for a in (forward, position_term, velocity_term)]
     rec = empty_record(n, False)
     logs = (rec.time, rec.deck_displacement, rec.stroke, rec.stroke_velocity, rec.damper_force, rec.disturbing_force,
             rec.deck_velocity)
+    for array in (d.qpos, d.qvel, d.ctrl, d.sensordata):
+        if not _contiguous(array):
+            return None
     c[:] = 0
     c[_FLOAT_TABLE] = _FLOATS.ctypes.data
     c[_DATA], c[_STEPS] = d._address, n
     for slot, array in ((_QPOS, d.qpos), (_QVEL, d.qvel), (_CTRL, d.ctrl), (_SENSORDATA, d.sensordata)):
-        if not _contiguous(array):
-            return None
         c[slot] = array.ctypes.data
     c[_NQ], c[_NV], c[_NU], c[_NSENSOR] = d.qpos.size, d.qvel.size, d.ctrl.size, d.sensordata.size
     c[_I_X1], c[_I_XD], c[_I_VD] = b.sensor_deck_displacement, b.sensor_stroke, b.sensor_stroke_velocity
@@ -351,16 +507,15 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     oil = plant.tmd.viscous_damping
     f[_OIL], f[_HALF_OIL] = oil, 0.5 * oil
     f[_POSITION_GAIN], f[_VELOCITY_GAIN] = plant._centering_gains()
-    f[_RESIDUAL], f[_FORCE_LIMIT] = plant.damper.residual_force, plant.damper._limit
     f[_F_ACT] = plant.last_damper_force
     if law == LAW_CODES[PassiveViscous]:
-        f[_VISCOUS] = controller.damping
+        f[_VISCOUS] = law_controller.damping
     elif law == LAW_CODES[SwitchingController]:
-        c[_SWITCHING_CODE] = controller.code
-        f[_HIGH], f[_LOW] = controller.high, controller.low
+        c[_SWITCHING_CODE] = law_controller.code
+        f[_HIGH], f[_LOW] = law_controller.high, law_controller.low
     elif semi_active:
-        f[_STIFFNESS], f[_FRICTION] = controller.applied_stiffness, controller.applied_friction
-        frequency, amplitude = controller.frequency_estimator, controller.amplitude_estimator
+        f[_STIFFNESS], f[_FRICTION] = law_controller.applied_stiffness, law_controller.applied_friction
+        frequency, amplitude = law_controller.frequency_estimator, law_controller.amplitude_estimator
         c[_ESTIMATING] = frequency is not None
         rows = [(_AMPLITUDE_STATE, _AMPLITUDE_STATE_SIZE, amplitude.state),
                 (_AMPLITUDE_PARAMETERS, _AMPLITUDE_PARAMETERS_SIZE, amplitude.parameters)]
@@ -370,9 +525,27 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
         for slot, size, array in rows:
             c[slot] = array.ctypes.data
             c[size] = array.size
-    block = _Block(controller)
+    if chain is None:
+        f[_RESIDUAL], f[_FORCE_LIMIT] = plant.damper.residual_force, plant.damper._limit
+    else:
+        logged, tracking, damper = chain
+        noise, c[_NOISE_ROW] = _noise_table(sensors, n)
+        sensor_log, chain_log = np.empty((n, _SENSOR_LOG_COLUMNS)), np.empty((n, _CHAIN_LOG_COLUMNS))
+        currents, coulomb_forces = tracking.bingham.tables
+        c[_CHAIN], c[_I_ACC] = 1, b.sensor_armature_acceleration
+        c[_NOISE], c[_NOISE_ROWS] = noise.ctypes.data, noise.shape[0]
+        c[_CURRENTS], c[_COULOMB_FORCES], c[_BINGHAM_SIZE] = currents.ctypes.data, coulomb_forces.ctypes.data, currents.size
+        for slot, size, array in ((_SENSOR_ROW, _SENSOR_ROW_SIZE, sensors.row),
+                                  (_SENSOR_STATE, _SENSOR_STATE_SIZE, sensors.state),
+                                  (_TRACKING_ROW, _TRACKING_ROW_SIZE, tracking.row),
+                                  (_TRACKING_STATE, _TRACKING_STATE_SIZE, tracking.state),
+                                  (_DAMPER_ROW, _DAMPER_ROW_SIZE, damper.row),
+                                  (_DAMPER_STATE, _DAMPER_STATE_SIZE, damper.state)):
+            c[slot], c[size] = array.ctypes.data, array.size
+        c[_SENSOR_LOG], c[_CHAIN_LOG] = sensor_log.ctypes.data, chain_log.ctypes.data
+    block = _Block(law_controller)
     _BLOCK[0] = block
-    warnings = d.warning.number.copy()
+    warnings = d.warning.number.copy(), d.warning.lastinfo.copy()
     mujoco.set_mjcb_control(callback.ctypes)
     try:
         mujoco.mj_step(m, d, nstep=n)
@@ -384,21 +557,40 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
         raise block.error
     if c[_STEP] != n:
         raise RuntimeError(f"the compiled block ran {int(c[_STEP])} of its {n} ticks")  # MuJoCo skipped the callback
-    if not np.array_equal(d.warning.number, warnings):  # MuJoCo warned: back to the start, for the loop
+    if not np.array_equal(d.warning.number, warnings[0]):  # MuJoCo warned: back to the start, for the loop
         mujoco.mj_setState(m, d, state, spec)
         for i in range(len(d.warning)):
-            d.warning[i].number, d.warning[i].lastinfo = 0, 0
-        if saved_controller is not None:
-            _restore(controller, saved_controller)
+            d.warning[i].number, d.warning[i].lastinfo = int(warnings[0][i]), int(warnings[1][i])
+        _restore_devices(law_controller, chain, sensors, saved)
         return None
     plant.last_damper_force = float(f[_F_ACT])
     meas = plant.measurements
     meas.excitation_frequency = known_frequency
     meas.time = float(rec.time[-1])
-    meas.deck_displacement, meas.deck_velocity = float(rec.deck_displacement[-1]), float(rec.deck_velocity[-1])
-    meas.stroke, meas.stroke_velocity = float(rec.stroke[-1]), float(rec.stroke_velocity[-1])
-    meas.damper_force = float(f[_F_MEASURED])
+    if chain is None:
+        meas.deck_displacement, meas.deck_velocity = float(rec.deck_displacement[-1]), float(rec.deck_velocity[-1])
+        meas.stroke, meas.stroke_velocity = float(rec.stroke[-1]), float(rec.stroke_velocity[-1])
+        meas.damper_force = float(f[_F_MEASURED])
+    else:
+        _end_chain(chain, sensors, meas, sensor_log, chain_log)
     return rec
+
+
+def _end_chain(chain, sensors, meas, sensor_log, chain_log) -> None:
+    """Leaves the real damper's devices, their logs and the measurements as the loop would after the block."""
+    logged, tracking, _ = chain
+    last = sensor_log[-1]
+    meas.deck_displacement, meas.stroke, meas.stroke_velocity = float(last[6]), float(last[7]), float(last[8])
+    meas.damper_force, meas.shaker_acceleration = float(last[9]), float(last[10])
+    meas.deck_velocity = float(_FLOATS[_DECK_VELOCITY_ESTIMATE])
+    if sensors.log is not None:
+        sensors.log.extend(sensor_log.tolist())
+    for column, values in enumerate((logged.desired, logged.clipped, logged.command, logged.current)):
+        values.extend(chain_log[:, column].tolist())
+    tracking.desired_force, tracking.clipped_force = float(chain_log[-1, 0]), float(chain_log[-1, 1])
+    tracking.command_current = float(chain_log[-1, 2])
+    tracking.feed_forward_current = float(_FLOATS[_FEED_FORWARD])
+    tracking.demagnetising = bool(_FLOATS[_DEMAGNETISING])
 
 
 def _restore(controller: SemiActiveController, saved: SemiActiveController) -> None:

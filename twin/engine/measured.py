@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.force_tracking import ForceTrackingController
+from twin.engine import compiled
 from twin.engine.simulation import TwinPlant
 from twin.plant.mr_damper import MrDamper, identify_bingham
 from twin.plant.record import Record
@@ -174,6 +175,10 @@ class _DamperView:
 
     def force(self, command, stroke, stroke_velocity):
         return self.logged.force(command, stroke, stroke_velocity)
+
+
+# TwinPlant's compiled block runs this chain too, filling the logs of _Logged and the sensors after each block.
+compiled.register_measured_chain(_Logged, _DamperView)
 
 
 def eq28_ratio(records, primary_stiffness: float, shaking_mass: float) -> float:
