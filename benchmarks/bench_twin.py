@@ -10,8 +10,8 @@ Prints, per simulated step (1 ms):
   the prototype rotor on its hinge and the coupling equality (``TmdParameters.rotor_model = 'prototype'``),
   and bare ``mj_step1`` +
   ``mj_step2``;
-* the closed-loop TwinPlant step (sensors, controller, damper, shaker amplifier, logging), passive and C2, on the
-  Python loop and as the compiled block (twin.engine.compiled: one ``mj_step(nstep)`` with the chain as MuJoCo's C
+* the closed-loop TwinPlant step (sensors, controller, damper, shaker amplifier, logging), passive and C2 (and
+  the real damper's below), on the Python loop and as the compiled block (twin.engine.compiled: one ``mj_step(nstep)`` with the chain as MuJoCo's C
   control callback), with a bare ``mj_step(nstep)`` call for it;
 * a bare ``mujoco.batch`` step of 64 simulations on two threads, per simulation;
 * the closed-loop batch engine (twin.engine.batch) per simulation and step, passive and C2, 64 slots all busy
@@ -123,6 +123,7 @@ def main() -> None:
     passive_job = FrfJob(controller="passive")
     c2_job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0)
     plant = make_plant(passive_job)
+    plant.compiled_path = False  # the Python loop (the compiled block has its own lines)
     h = plant.model.opt.timestep
     model, data = plant.model, plant.data
 
@@ -149,6 +150,7 @@ def main() -> None:
     bare = best_of(bare_steps) / n * 1e6
     split = best_of(split_steps) / n * 1e6
     semi_active = make_plant(c2_job)
+    semi_active.compiled_path = False
     semi_active.run(3.0, 230.0, 1.0)
     c2_step = best_of(lambda: semi_active.run(3.0, 230.0, n * h)) / n * 1e6
     sims = 64
@@ -166,8 +168,12 @@ def main() -> None:
         compiled_steps[name] = best_of(lambda: fast.run(3.0, 230.0, n * h)) / n * 1e6
     mr_job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, damper="mr")
     real = make_plant(mr_job)
+    real.plant.compiled_path = False
     real.run(3.0, 230.0, 1.0)
     mr_step = best_of(lambda: real.run(3.0, 230.0, n * h)) / n * 1e6
+    real_fast = make_plant(mr_job)
+    real_fast.run(3.0, 230.0, 1.0)
+    compiled_steps["real damper C2"] = best_of(lambda: real_fast.run(3.0, 230.0, n * h)) / n * 1e6
     print("(CPU time of the process counts both threads; wall = CPU / 2 only on two otherwise idle cores)")
     batch_passive = batch_closed_loop(passive_job)
     batch_c2 = batch_closed_loop(c2_job)
@@ -180,6 +186,7 @@ def main() -> None:
             ("TwinPlant compiled block, passive", compiled_steps["passive"]),
             ("TwinPlant compiled block, C2", compiled_steps["C2"]),
             ("TwinPlant closed-loop step, real damper C2 (sensors, tracking)", mr_step),
+            ("TwinPlant compiled block, real damper C2 (sensors, tracking)", compiled_steps["real damper C2"]),
             ("bare mujoco.batch step, 64 sims, 2 threads, per sim", bare_batch),
             ("batch engine closed loop, passive, 64 slots, per sim", batch_passive),
             ("batch engine closed loop, C2, 64 slots, per sim", batch_c2),
@@ -187,8 +194,9 @@ def main() -> None:
             ("batch engine closed loop, real damper C2, 1 slot (n = 1)", batch_mr_single)]
     for name, value in rows:
         print(f"{name:55s} {value:7.2f} us  {value / bare:5.2f} x bare mj_step")
-    print(f"compiled block over the bare mj_step(nstep): passive {compiled_steps['passive'] / bare_nstep:.2f} x, "
-          f"C2 {compiled_steps['C2'] / bare_nstep:.2f} x; its callback loaded in {compile_time() * 1e3:.0f} ms")
+    print("compiled block over the bare mj_step(nstep): " + ", ".join(
+        f"{name} {value / bare_nstep:.2f} x" for name, value in compiled_steps.items())
+        + f"; its callback loaded in {compile_time() * 1e3:.0f} ms")
     print(f"batch engine overhead over the bare batch step: passive {batch_passive / bare_batch:.2f} x, "
           f"C2 {batch_c2 / bare_batch:.2f} x, real damper C2 {batch_mr / bare_batch:.2f} x")
     if args.real_damper or args.full_experiment:
