@@ -23,6 +23,7 @@ from twin.plant.dampers import IdealDamper
 from twin.plant.excitation import Chirp
 from twin.plant.parameters import BRIDGE_PRESETS, BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters
 from twin.plant.record import SimulationError
+from twin.plant.sensors import SensorSuite
 
 
 def _pair(job):
@@ -194,3 +195,17 @@ def test_a_warning_with_the_real_damper_is_reported_as_by_the_loop(tmp_path, mon
 def test_the_callback_loads_once_per_process():
     first = compiled.compile_time()
     assert compiled.compile_time() == first and first > 0
+
+
+def test_the_sensor_log_keeps_ticks_and_blocks_in_order():
+    """SensorSuite.take_log with a tick of the loop, then a compiled block's rows, then a tick: the rows in order."""
+    sensors = SensorSuite()
+    sensors.start_log()
+    columns = len(SensorSuite._LOG_NAMES)
+    sensors.log.append(tuple(range(columns)))
+    sensors.log.append(np.arange(columns, 3 * columns, dtype=float).reshape(2, columns))
+    sensors.log.append(tuple(range(3 * columns, 4 * columns)))
+    log = sensors.take_log()
+    np.testing.assert_array_equal(log["time"], [0.0, columns, 2 * columns, 3 * columns])
+    np.testing.assert_array_equal(log["measured_shaker_acceleration"], [columns - 1, 2 * columns - 1,
+                                                                        3 * columns - 1, 4 * columns - 1])

@@ -584,7 +584,7 @@ def _end_chain(chain, sensors, meas, sensor_log, chain_log) -> None:
     meas.damper_force, meas.shaker_acceleration = float(last[9]), float(last[10])
     meas.deck_velocity = float(_FLOATS[_DECK_VELOCITY_ESTIMATE])
     if sensors.log is not None:
-        sensors.log.extend(sensor_log.tolist())
+        sensors.log.append(sensor_log)  # one entry for the block's rows (SensorSuite.take_log)
     for column, values in enumerate((logged.desired, logged.clipped, logged.command, logged.current)):
         values.extend(chain_log[:, column].tolist())
     tracking.desired_force, tracking.clipped_force = float(chain_log[-1, 0]), float(chain_log[-1, 1])

@@ -268,8 +268,19 @@ class SensorSuite:
     def take_log(self) -> dict:
         """Returns the log since :meth:`start_log` as a dict of numpy arrays (keys: true signals
         time, deck_displacement, stroke, stroke_velocity, damper_force, shaker_acceleration, and their
-        readings measured_*) and starts a new one."""
-        rows = np.asarray(self.log or [], dtype=float).reshape(-1, len(self._LOG_NAMES))
+        readings measured_*) and starts a new one. An entry of the log is one tick's tuple, or an array of
+        ticks' rows (twin.engine.compiled logs a whole block as one)."""
+        columns = len(self._LOG_NAMES)
+        parts, ticks = [], []
+        for entry in self.log or []:
+            if isinstance(entry, np.ndarray):
+                parts += [np.asarray(ticks, dtype=float).reshape(-1, columns), entry] if ticks else [entry]
+                ticks = []
+            else:
+                ticks.append(entry)
+        if ticks or not parts:
+            parts.append(np.asarray(ticks, dtype=float).reshape(-1, columns))
+        rows = parts[0] if len(parts) == 1 else np.concatenate(parts)
         self.start_log()
         return {name: rows[:, j].copy() for j, name in enumerate(self._LOG_NAMES)}
 
