@@ -21,6 +21,7 @@ from twin.engine.measured import make_mr_plant
 from twin.engine.simulation import TwinPlant
 from twin.plant.dampers import IdealDamper
 from twin.plant.excitation import Chirp
+from twin.plant.laws import design_controller
 from twin.plant.parameters import BRIDGE_PRESETS, BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters
 from twin.plant.record import SimulationError
 from twin.plant.sensors import SensorSuite
@@ -158,19 +159,27 @@ def test_what_the_block_does_not_cover_runs_on_the_loop(settings):
     assert not compiled.covers(_plant(PassiveViscous(80.0), **settings))
 
 
-def test_a_warning_of_mujoco_is_reported_as_by_the_loop(tmp_path, monkeypatch, counted_blocks):
-    """A numerically unstable model: the block is run again on the loop from the state before it, so the error
-    names the same step and counts; the callback is uninstalled and models compile afterwards."""
+@pytest.mark.parametrize("law", ["passive", "C2"])
+def test_a_warning_of_mujoco_is_reported_as_by_the_loop(law, tmp_path, monkeypatch, counted_blocks):
+    """A numerically unstable model (it warns at t = 3 ms): the block is run again on the loop from the state before
+    it (the law's estimators put back), so the error names the same step and counts and the states after it are the loop's; the
+    callback is uninstalled and models compile afterwards."""
     monkeypatch.chdir(tmp_path)
     stiff = BridgeParameters("stiff", 1681.0, 1e15, 0.004)
-    messages = []
+    messages, plants = [], []
     for path in (False, True):
-        plant = _plant(PassiveViscous(80.0), bridge=stiff)
+        controller = PassiveViscous(80.0) if law == "passive" else design_controller(
+            "C2", damping_gain=0.7, design_bridge=BRIDGE_PRESETS["nominal"], tmd=TmdParameters(), residual_force=2.0,
+            control_period=1e-3, frequency_source="zero_crossings")
+        plant = _plant(controller, bridge=stiff)
         plant.compiled_path = path
         with pytest.raises(SimulationError) as error:
             plant.run(3.0, 100.0, 2.0)
         messages.append(str(error.value))
+        plants.append(plant)
     assert messages[1] == messages[0] and "mjWARN_BADQACC" in messages[0]
+    np.testing.assert_array_equal(_state(plants[1]), _state(plants[0]))
+    assert repr(getattr(plants[1].controller, "state", None)) == repr(getattr(plants[0].controller, "state", None))
     assert counted_blocks == [False]
     assert mujoco.get_mjcb_control() is None
     _plant(PassiveViscous(80.0))  # a model compiles
@@ -181,14 +190,21 @@ def test_a_warning_with_the_real_damper_is_reported_as_by_the_loop(tmp_path, mon
     back before the loop runs the block again."""
     monkeypatch.chdir(tmp_path)
     stiff = BridgeParameters("stiff", 1681.0, 1e15, 0.004)
-    messages = []
+    messages, plants = [], []
     for path in (False, True):
         plant = make_mr_plant(stiff, TmdParameters(), ShakerParameters(), SimulationSettings(), PassiveViscous(80.0))
         plant.plant.compiled_path = path
         with pytest.raises(SimulationError) as error:
             plant.run(3.0, 100.0, 2.0)
         messages.append(str(error.value))
+        plants.append(plant)
     assert messages[1] == messages[0] and "mjWARN_BADQACC" in messages[0]
+    loop, fast = (p.plant for p in plants)
+    np.testing.assert_array_equal(fast.sensors.state, loop.sensors.state)
+    np.testing.assert_array_equal(fast.controller.damper.state, loop.controller.damper.state)
+    np.testing.assert_array_equal(fast.controller.controller.state, loop.controller.controller.state)
+    assert fast.sensors._index == loop.sensors._index
+    assert fast.sensors._rng.standard_normal() == loop.sensors._rng.standard_normal()
     assert counted_blocks == [False]
 
 

@@ -41,7 +41,6 @@ too), so its SimulationError names the same step and counts.
 
 from __future__ import annotations
 
-import copy
 import ctypes
 import threading
 import time
@@ -414,11 +413,11 @@ _TRACKING_OUTPUTS = ("desired_force", "clipped_force", "feed_forward_current", "
 def _saved_devices(law, chain, sensors):
     """The devices' state before a block (the law's, and the chain's: sensors with their noise stream, force
     tracking, MR damper), for :func:`_restore_devices`."""
-    saved_law = copy.deepcopy(law) if type(law) is SemiActiveController else None
+    saved_law = _law_state(law) if type(law) is SemiActiveController else None
     if chain is None:
         return saved_law, None
     _, tracking, damper = chain
-    return saved_law, (copy.deepcopy(sensors._rng.bit_generator.state), sensors._noise, sensors._index,
+    return saved_law, (sensors._rng.bit_generator.state, sensors._noise, sensors._index,
                        sensors.state.copy(), tracking.state.copy(),
                        tuple(getattr(tracking, name) for name in _TRACKING_OUTPUTS), damper.state.copy())
 
@@ -593,13 +592,23 @@ def _end_chain(chain, sensors, meas, sensor_log, chain_log) -> None:
     tracking.demagnetising = bool(_FLOATS[_DEMAGNETISING])
 
 
-def _restore(controller: SemiActiveController, saved: SemiActiveController) -> None:
-    """Puts the semi-active controller back to the state ``saved`` (a deep copy), in place: its law's values and
-    its estimators' state rows."""
-    for name in SemiActiveController.__slots__:
-        if name in ("frequency_estimator", "amplitude_estimator"):
-            continue
-        setattr(controller, name, getattr(saved, name))
-    if controller.frequency_estimator is not None:
-        controller.frequency_estimator.state[:] = saved.frequency_estimator.state
-    controller.amplitude_estimator.state[:] = saved.amplitude_estimator.state
+_LAW_VALUES = tuple(name for name in SemiActiveController.__slots__
+                    if name not in ("frequency_estimator", "amplitude_estimator"))
+
+
+def _law_state(controller: SemiActiveController):
+    """The semi-active controller's state (its law's values, all immutable, and copies of its estimators' rows),
+    for :func:`_restore`."""
+    frequency = controller.frequency_estimator
+    return (tuple(getattr(controller, name) for name in _LAW_VALUES),
+            None if frequency is None else frequency.state.copy(), controller.amplitude_estimator.state.copy())
+
+
+def _restore(controller: SemiActiveController, saved) -> None:
+    """Puts the semi-active controller back to the state ``saved`` by :func:`_law_state`, in place."""
+    values, frequency_state, amplitude_state = saved
+    for name, value in zip(_LAW_VALUES, values):
+        setattr(controller, name, value)
+    if frequency_state is not None:
+        controller.frequency_estimator.state[:] = frequency_state
+    controller.amplitude_estimator.state[:] = amplitude_state
