@@ -225,3 +225,15 @@ def test_the_sensor_log_keeps_ticks_and_blocks_in_order():
     np.testing.assert_array_equal(log["time"], [0.0, columns, 2 * columns, 3 * columns])
     np.testing.assert_array_equal(log["measured_shaker_acceleration"], [columns - 1, 2 * columns - 1,
                                                                         3 * columns - 1, 4 * columns - 1])
+
+
+def test_a_run_shorter_than_the_blocks_minimum_runs_on_the_loop(counted_blocks):
+    """Below MINIMUM_STEPS the block's setup costs more than it saves; the short runs continue the same
+    trajectory as one run would."""
+    loop, fast = _pair(FrfJob(controller="passive"))
+    steps = compiled.MINIMUM_STEPS - 1
+    h = fast.model.opt.timestep
+    short = [fast.run(3.0, 230.0, steps * h) for _ in range(3)]
+    assert not any(counted_blocks)
+    whole = loop.run(3.0, 230.0, 3 * steps * h)
+    np.testing.assert_array_equal(np.concatenate([r.stroke for r in short]), whole.stroke)

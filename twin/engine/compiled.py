@@ -63,7 +63,13 @@ from twin.plant.record import empty_record
 from twin.plant.sensors import SensorSuite, sensors_tick
 from twin.plant.shaker import amplifier_drive
 
-__all__ = ["covers", "advance", "compile_time", "LAW_CODES"]
+__all__ = ["covers", "advance", "compile_time", "register_measured_chain", "LAW_CODES", "MINIMUM_STEPS"]
+
+#: The shortest run the block takes: its setup costs about 70-100 us (addresses, the state kept for a warning,
+#: installing the callback) and it saves about 3 us per tick, so it breaks even at 20-35 steps (measured with
+#: runs of 1-100 steps on the shared machine: at 50 steps 360 vs 410 us passive, 380 vs 480 us C2); shorter
+#: runs (an environment's steps) stay on the loop.
+MINIMUM_STEPS = 50
 
 #: The controller kinds of the compiled tick, by class (exact classes: a subclass may change ``__call__``).
 LAW_CODES = {NoControl: 0, PassiveViscous: 1, SwitchingController: 2, SemiActiveController: 3}
@@ -396,10 +402,10 @@ def covers(plant) -> bool:
 def advance(plant, n: int, forward, position_term, velocity_term, known_frequency):
     """Steps the covered plant (:func:`covers`) n >= 1 times as its loop would, in one ``mj_step(nstep=n)``
     call with the compiled tick as MuJoCo's control callback, and returns the record; or returns None, the plant
-    untouched, where the loop must run instead: another block is running (another thread), a control callback
+    untouched, where the loop must run instead: fewer than :data:`MINIMUM_STEPS` steps, another block is running (another thread), a control callback
     is installed, the data has warned before, or MuJoCo warned during the block (the plant is then put back to
     its state before the block, so that the loop reports the warning as it does)."""
-    if n < 1 or not _LOCK.acquire(blocking=False):
+    if n < MINIMUM_STEPS or not _LOCK.acquire(blocking=False):
         return None
     try:
         return _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency)
@@ -458,6 +464,30 @@ def _noise_table(sensors, n: int):
     return np.ascontiguousarray(np.concatenate(parts)), 0
 
 
+def _template(plant):
+    """The table's slots that stay for the plant's MjData (its arrays' addresses, sizes, the model's indices),
+    built once per plant (reading an address costs 1-3 us); None if an array is not contiguous."""
+    d, b = plant.data, plant.built
+    cached = plant.__dict__.get("_compiled_template")
+    if cached is not None and cached[0] is d and cached[1][_DATA] == d._address:  # not a copy of the plant's
+        return cached[1]
+    arrays = (d.qpos, d.qvel, d.ctrl, d.sensordata)
+    if not all(_contiguous(array) for array in arrays):
+        return None
+    c = np.zeros(_CONTEXT_SIZE, dtype=np.int64)
+    c[_FLOAT_TABLE] = _FLOATS.ctypes.data
+    c[_DATA] = d._address
+    for slot, array in zip((_QPOS, _QVEL, _CTRL, _SENSORDATA), arrays):
+        c[slot] = array.ctypes.data
+    c[_NQ], c[_NV], c[_NU], c[_NSENSOR] = (array.size for array in arrays)
+    c[_I_X1], c[_I_XD], c[_I_VD] = b.sensor_deck_displacement, b.sensor_stroke, b.sensor_stroke_velocity
+    c[_Q_DECK], c[_V_DECK], c[_Q_ARM], c[_V_ARM] = b.deck_qpos, b.deck_dof, b.armature_qpos, b.armature_dof
+    c[_A_DAMPER], c[_A_SHAKER], c[_I_ACC] = b.damper_actuator, b.shaker_actuator, b.sensor_armature_acceleration
+    c[_EVENT] = _EVENT_ADDRESS
+    plant.__dict__["_compiled_template"] = (d, c)
+    return c
+
+
 def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency):
     m, d, b = plant.model, plant.data, plant.built
     if mujoco.get_mjcb_control() is not None or d.warning.number.any():
@@ -481,20 +511,12 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     rec = empty_record(n, False)
     logs = (rec.time, rec.deck_displacement, rec.stroke, rec.stroke_velocity, rec.damper_force, rec.disturbing_force,
             rec.deck_velocity)
-    for array in (d.qpos, d.qvel, d.ctrl, d.sensordata):
-        if not _contiguous(array):
-            return None
-    c[:] = 0
-    c[_FLOAT_TABLE] = _FLOATS.ctypes.data
-    c[_DATA], c[_STEPS] = d._address, n
-    for slot, array in ((_QPOS, d.qpos), (_QVEL, d.qvel), (_CTRL, d.ctrl), (_SENSORDATA, d.sensordata)):
-        c[slot] = array.ctypes.data
-    c[_NQ], c[_NV], c[_NU], c[_NSENSOR] = d.qpos.size, d.qvel.size, d.ctrl.size, d.sensordata.size
-    c[_I_X1], c[_I_XD], c[_I_VD] = b.sensor_deck_displacement, b.sensor_stroke, b.sensor_stroke_velocity
-    c[_Q_DECK], c[_V_DECK], c[_Q_ARM], c[_V_ARM] = b.deck_qpos, b.deck_dof, b.armature_qpos, b.armature_dof
-    c[_A_DAMPER], c[_A_SHAKER] = b.damper_actuator, b.shaker_actuator
+    template = _template(plant)
+    if template is None:
+        return None
+    c[:] = template
+    c[_STEPS] = n
     c[_LAW] = law
-    c[_EVENT] = _EVENT_ADDRESS
     for slot, array in zip((_FORWARD, _POSITION_TERM, _VELOCITY_TERM), arrays):
         c[slot] = array.ctypes.data
     for slot, array in zip((_LOG_T, _LOG_X1, _LOG_XD, _LOG_VD, _LOG_F, _LOG_FW, _LOG_V1), logs):
@@ -531,7 +553,7 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
         noise, c[_NOISE_ROW] = _noise_table(sensors, n)
         sensor_log, chain_log = np.empty((n, _SENSOR_LOG_COLUMNS)), np.empty((n, _CHAIN_LOG_COLUMNS))
         currents, coulomb_forces = tracking.bingham.tables
-        c[_CHAIN], c[_I_ACC] = 1, b.sensor_armature_acceleration
+        c[_CHAIN] = 1
         c[_NOISE], c[_NOISE_ROWS] = noise.ctypes.data, noise.shape[0]
         c[_CURRENTS], c[_COULOMB_FORCES], c[_BINGHAM_SIZE] = currents.ctypes.data, coulomb_forces.ctypes.data, currents.size
         for slot, size, array in ((_SENSOR_ROW, _SENSOR_ROW_SIZE, sensors.row),
