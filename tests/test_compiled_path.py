@@ -77,12 +77,13 @@ def counted_blocks(monkeypatch):
 
 
 @pytest.mark.parametrize("job", [
-    FrfJob(controller="passive"),
+    FrfJob(controller="passive"),  # the classical TMD: its oil damper, half of it applied by the tick
+    FrfJob(controller="passive_emulated", damping_gain=0.7, residual_force=2.0),
     FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0),
     FrfJob(controller="C3", damping_gain=0.7, residual_force=2.0, frequency_source="known"),
     FrfJob(controller="groundhook_velocity"),
     FrfJob(controller="none"),
-], ids=["passive", "C2", "C3-known", "groundhook", "locked"])
+], ids=["classical", "passive", "C2", "C3-known", "groundhook", "locked"])
 def test_the_compiled_block_is_the_loop_bit_for_bit(job, counted_blocks):
     """A stepped sine (3.0 Hz then 3.05 Hz, continuing from the first run's state, the C2 law through several zero
     crossings), records, final states and controller states equal."""

@@ -52,10 +52,10 @@ from numba import carray, cfunc, njit, types
 from numba.extending import intrinsic
 
 from controllers.estimators import amplitude_sample, frequency_sample
+from controllers.force_tracking import ForceTrackingController, tracking_tick
 from controllers.groundhook import SwitchingController, switching_force
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController
-from controllers.force_tracking import ForceTrackingController, tracking_tick
 from twin.plant.dampers import IdealDamper, ideal_damper_force
 from twin.plant.mr_damper import STATE_COLUMNS as MR_STATE_COLUMNS
 from twin.plant.mr_damper import MrDamper, mr_damper_tick
@@ -87,8 +87,8 @@ LAW_CODES = {NoControl: 0, PassiveViscous: 1, SwitchingController: 2, SemiActive
  _BINGHAM_SIZE, _DAMPER_ROW, _DAMPER_ROW_SIZE, _DAMPER_STATE, _DAMPER_STATE_SIZE, _SENSOR_LOG, _CHAIN_LOG) = range(66)
 _CONTEXT_SIZE = 72
 (_T0, _H, _TORQUE_PER_FORCE, _HALF_OIL, _OIL, _POSITION_GAIN, _VELOCITY_GAIN, _RESIDUAL, _FORCE_LIMIT, _VISCOUS,
- _HIGH, _LOW, _STIFFNESS, _FRICTION, _F_ACT, _F_MEASURED, _DECK_VELOCITY_ESTIMATE, _SHAKER_ACCELERATION,
- _FEED_FORWARD, _DEMAGNETISING) = range(20)
+ _HIGH, _LOW, _STIFFNESS, _FRICTION, _F_ACT, _F_MEASURED, _DECK_VELOCITY_ESTIMATE, _FEED_FORWARD,
+ _DEMAGNETISING) = range(19)
 _FLOATS_SIZE = 24
 #: The columns of the chain's logs: SensorSuite.log's row of a tick (twin.plant.sensors), and what
 #: twin.engine.measured's logged controller and damper keep (f_des, f_clip, the current command, the coil current).
@@ -185,7 +185,6 @@ def _tick(context_address, data_address):  # pragma: no cover - compiled
         log[k, 10] = measured_acceleration
         floats[_F_MEASURED] = measured_force
         floats[_DECK_VELOCITY_ESTIMATE] = v1
-        floats[_SHAKER_ACCELERATION] = measured_acceleration
     else:
         x, v, x1, v1 = xd, vd, sensordata[context[_I_X1]], qvel[context[_V_DECK]]
         measured_force = f_previous
