@@ -194,9 +194,33 @@ def main() -> None:
             ("batch engine closed loop, real damper C2, 1 slot (n = 1)", batch_mr_single)]
     for name, value in rows:
         print(f"{name:55s} {value:7.2f} us  {value / bare:5.2f} x bare mj_step")
-    print("compiled block over the bare mj_step(nstep): " + ", ".join(
-        f"{name} {value / bare_nstep:.2f} x" for name, value in compiled_steps.items())
-        + f"; its callback loaded in {compile_time() * 1e3:.0f} ms")
+    # The compiled block against the loop and the bare step, interleaved (each round times every case once, the
+    # least of the rounds is kept), so that a shared machine's drifting load falls on all of them alike.
+    jobs = {"passive": passive_job, "C2": c2_job, "real damper C2": mr_job}
+    loops, fasts = {name: make_plant(job) for name, job in jobs.items()}, {name: make_plant(job) for name, job in jobs.items()}
+    for name in jobs:
+        (loops[name].plant if name == "real damper C2" else loops[name]).compiled_path = False
+        loops[name].run(3.0, 230.0, 1.0)
+        fasts[name].run(3.0, 230.0, 1.0)
+    rest = mujoco.MjData(model)  # bare steps of their own (the plants' states stay theirs)
+    cases = {"bare mj_step": lambda: [mujoco.mj_step(model, rest) for _ in range(n)],
+             "bare mj_step(nstep)": lambda: mujoco.mj_step(model, rest, nstep=n)}
+    for name in loops:
+        cases[f"{name}, loop"] = lambda p=loops[name]: p.run(3.0, 230.0, n * h)
+        cases[f"{name}, compiled"] = lambda p=fasts[name]: p.run(3.0, 230.0, n * h)
+    least = dict.fromkeys(cases, float("inf"))
+    for _ in range(5):
+        for name, case in cases.items():
+            start = time.perf_counter()
+            case()
+            least[name] = min(least[name], (time.perf_counter() - start) / n * 1e6)
+    print(f"interleaved, per step: bare mj_step {least['bare mj_step']:.2f} us, one mj_step(nstep) call "
+          f"{least['bare mj_step(nstep)']:.2f} us; the compiled block's callback loaded in {compile_time() * 1e3:.0f} ms")
+    for name in loops:
+        loop, fast = least[f"{name}, loop"], least[f"{name}, compiled"]
+        print(f"  {name:15s} loop {loop:6.2f} us {loop / least['bare mj_step']:5.2f} x, compiled block {fast:6.2f} us "
+              f"{fast / least['bare mj_step']:5.2f} x bare mj_step ({fast / least['bare mj_step(nstep)']:.2f} x "
+              f"mj_step(nstep))")
     print(f"batch engine overhead over the bare batch step: passive {batch_passive / bare_batch:.2f} x, "
           f"C2 {batch_c2 / bare_batch:.2f} x, real damper C2 {batch_mr / bare_batch:.2f} x")
     if args.real_damper or args.full_experiment:
