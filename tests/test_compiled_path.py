@@ -238,3 +238,19 @@ def test_a_run_shorter_than_the_blocks_minimum_runs_on_the_loop(counted_blocks):
     assert not any(counted_blocks)
     whole = loop.run(3.0, 230.0, 3 * steps * h)
     np.testing.assert_array_equal(np.concatenate([r.stroke for r in short]), whole.stroke)
+
+
+def test_a_model_compiles_while_the_c_callback_is_installed_and_it_ignores_other_data():
+    """Unlike a Python callback (technotes §1.4), the C callback leaves compiles working; a compile and another
+    simulation's steps call it, and it does nothing for them (no tick counted, their ctrl untouched)."""
+    callback, table = compiled._compiled_callback()
+    other = _plant(PassiveViscous(80.0))
+    table[compiled._STEP] = 0
+    mujoco.set_mjcb_control(callback.ctypes)
+    try:
+        built = _plant(PassiveViscous(80.0))  # compiles the twin's model
+        mujoco.mj_step(other.model, other.data, nstep=10)
+    finally:
+        mujoco.set_mjcb_control(None)
+    assert built.model.nu == other.model.nu
+    assert table[compiled._STEP] == 0 and not other.data.ctrl.any()

@@ -11,8 +11,9 @@ controller is no longer a zero-order hold at the control rate) and it costs more
 splits each step into ``mj_step1`` / ``mj_step2`` so the controller sees the sensors of the current
 state, as a real controller sampling at the tick would, with no extra sample of delay.
 
-Where the configuration allows (twin.engine.compiled.covers: the ideal damper, the built-in laws, control at
-every step, no sensors, supervisor or faults), a run is one compiled block instead: the same chain, compiled,
+Where the configuration allows (twin.engine.compiled.covers: the ideal damper or the real damper's chain of
+twin.engine.measured, the built-in laws, control at every step, no supervisor or faults, 50 steps or more), a run
+is one compiled block instead: the same chain, compiled,
 as a C control callback (numba cfunc) installed only for one ``mj_step(nstep)`` call. A C callback does not make
 compiles fail (only a Python one does), it checks that it is called for its own MjData, RK4 is not covered, and
 it costs less than the loop; the block's trajectory and record are the loop's to the bit.
@@ -102,7 +103,7 @@ class TwinPlant:
 
     Attribute ``compiled_path`` (default True): run a configuration that twin.engine.compiled covers as one
     compiled block per run (the control chain as MuJoCo's C control callback inside ``mj_step(nstep)``; the
-    loop's trajectory and record to the bit, about twice as fast); False: always the Python loop.
+    loop's trajectory and record to the bit, 1.7-3.3 times as fast); False: always the Python loop.
     """
 
     compiled_path = True
