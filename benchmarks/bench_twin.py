@@ -10,9 +10,8 @@ Prints, per simulated step (1 ms):
   the prototype rotor on its hinge and the coupling equality (``TmdParameters.rotor_model = 'prototype'``),
   and bare ``mj_step1`` +
   ``mj_step2``;
-* the closed-loop TwinPlant step (sensors, controller, damper, shaker amplifier, logging), passive and C2 (and
-  the real damper's below), on the Python loop and as the compiled block (twin.engine.compiled: one ``mj_step(nstep)`` with the chain as MuJoCo's C
-  control callback), with a bare ``mj_step(nstep)`` call for it;
+* the closed-loop TwinPlant step on its Python loop (sensors, controller, damper, shaker amplifier, logging),
+  passive and C2; a bare ``mj_step(nstep)`` call;
 * a bare ``mujoco.batch`` step of 64 simulations on two threads, per simulation;
 * the closed-loop batch engine (twin.engine.batch) per simulation and step, passive and C2, 64 slots all busy
   (every slot holds one point from rest for 20 s: the engine's cost without the tail of a sweep, where
@@ -27,7 +26,11 @@ With the real MR damper (its chain: sensors, force tracking, MR damper): the Twi
 engine's step with one slot and with 64 (n = 1 against the bare ``mj_step``); with ``--real-damper`` also the
 wall time of ``twin frf --damper mr --controller C2 --damping-gain 0.7`` (default grid) and of
 ``twin experiment --quick``; with ``--full-experiment`` also the full ``twin experiment`` (every point's
-steadiness reported). The load average of the machine is printed at the start and the end: the CPU may be shared.
+steadiness reported). The step costs end with the compiled block (twin.engine.compiled: one ``mj_step(nstep)`` per run with the
+control chain as MuJoCo's C control callback) against the loop and the bare steps, passive, C2 and the real
+damper's C2, in interleaved rounds on fresh plants (each round times every case once; the least is kept), so
+that a shared machine's drifting load falls on all alike. The load average of the machine is printed at the
+start and the end: the CPU may be shared.
 """
 
 from __future__ import annotations
@@ -160,20 +163,11 @@ def main() -> None:
     bare_batch = best_of(lambda: [b.step(stage=mujoco.mjtStage.mjSTAGE_VEL) for _ in range(batch_steps)]) \
         / (batch_steps * sims) * 1e6
     bare_nstep = best_of(lambda: mujoco.mj_step(model, data, nstep=n)) / n * 1e6
-    compiled_steps = {}
-    for name, job in (("passive", passive_job), ("C2", c2_job)):  # the compiled block (twin.engine.compiled)
-        fast = make_plant(job)
-        fast.compiled_path = True
-        fast.run(3.0, 230.0, 1.0)  # the callback loaded (compile_time below), the code warm
-        compiled_steps[name] = best_of(lambda: fast.run(3.0, 230.0, n * h)) / n * 1e6
     mr_job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, damper="mr")
     real = make_plant(mr_job)
     real.plant.compiled_path = False
     real.run(3.0, 230.0, 1.0)
     mr_step = best_of(lambda: real.run(3.0, 230.0, n * h)) / n * 1e6
-    real_fast = make_plant(mr_job)
-    real_fast.run(3.0, 230.0, 1.0)
-    compiled_steps["real damper C2"] = best_of(lambda: real_fast.run(3.0, 230.0, n * h)) / n * 1e6
     print("(CPU time of the process counts both threads; wall = CPU / 2 only on two otherwise idle cores)")
     batch_passive = batch_closed_loop(passive_job)
     batch_c2 = batch_closed_loop(c2_job)
@@ -183,10 +177,7 @@ def main() -> None:
     rows = [("bare mj_step", bare), ("bare mj_step, prototype rotor on its hinge", hinge),
             ("bare mj_step1 + mj_step2", split), ("bare mj_step(nstep), one call", bare_nstep),
             ("TwinPlant closed-loop step, passive", twin), ("TwinPlant closed-loop step, C2", c2_step),
-            ("TwinPlant compiled block, passive", compiled_steps["passive"]),
-            ("TwinPlant compiled block, C2", compiled_steps["C2"]),
             ("TwinPlant closed-loop step, real damper C2 (sensors, tracking)", mr_step),
-            ("TwinPlant compiled block, real damper C2 (sensors, tracking)", compiled_steps["real damper C2"]),
             ("bare mujoco.batch step, 64 sims, 2 threads, per sim", bare_batch),
             ("batch engine closed loop, passive, 64 slots, per sim", batch_passive),
             ("batch engine closed loop, C2, 64 slots, per sim", batch_c2),
