@@ -130,8 +130,10 @@ def _call(typingctx, address):
     return types.void(types.int64), codegen
 
 
-@njit(cache=True, nogil=True)
+@njit(inline="always")
 def _floats(context, slot, size):  # pragma: no cover - compiled
+    """The float64 array of ``size`` at the address in the table's ``slot`` (inlined: the slots are constants, and
+    a compiled function would be specialised and cached for each)."""
     return carray(_float_pointer(context[slot]), size)
 
 
