@@ -10,7 +10,7 @@ and as the arithmetic is the loop's, operation by operation, the trajectory and 
 the bit (tests/test_compiled_path.py).
 
 The callback is a numba ``cfunc``, loaded once per process (:func:`compile_time`: about 10 ms from numba's disk
-cache; its first compile, after a change of this file, takes 5-10 s on the shared machine) and installed with ``mujoco.set_mjcb_control`` only for the block, in a ``try``/``finally``. It is process-global:
+cache; its first compile, after a change of this file, takes about 3 s on the shared machine) and installed with ``mujoco.set_mjcb_control`` only for the block, in a ``try``/``finally``. It is process-global:
 unlike a Python callback it does not make model compiles fail, but a compile calls it once, so it does nothing
 for any other MjData than the block's (it checks the data's address; another simulation stepping meanwhile is
 left alone too), and one block runs at a time (a lock; a second thread takes the loop). Its work is
