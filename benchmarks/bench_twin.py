@@ -196,8 +196,8 @@ def main() -> None:
     rest = mujoco.MjData(model)  # bare steps of their own (the plants' states stay theirs)
     cases = {"bare mj_step": lambda: [mujoco.mj_step(model, rest) for _ in range(n)],
              "bare mj_step(nstep)": lambda: mujoco.mj_step(model, rest, nstep=n)}
-    for name in loops:
-        cases[f"{name}, loop"] = lambda p=loops[name]: p.run(3.0, 230.0, n * h)
+    for name, loop in loops.items():
+        cases[f"{name}, loop"] = lambda p=loop: p.run(3.0, 230.0, n * h)
         cases[f"{name}, compiled"] = lambda p=fasts[name]: p.run(3.0, 230.0, n * h)
     least = dict.fromkeys(cases, float("inf"))
     for _ in range(5):

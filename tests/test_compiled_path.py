@@ -7,8 +7,6 @@ floating-point operations in the loop's order with the same compiled kernels (th
 the estimators' samples, the switching laws) and the controller's own Python law update at a zero crossing.
 """
 
-import dataclasses
-
 import mujoco
 import numpy as np
 import pytest

@@ -63,7 +63,7 @@ from twin.plant.record import empty_record
 from twin.plant.sensors import SensorSuite, sensors_tick
 from twin.plant.shaker import amplifier_drive
 
-__all__ = ["covers", "advance", "compile_time", "register_measured_chain", "LAW_CODES", "MINIMUM_STEPS"]
+__all__ = ["LAW_CODES", "MINIMUM_STEPS", "advance", "compile_time", "covers", "register_measured_chain"]
 
 #: The shortest run the block takes: its setup costs about 70-100 us (addresses, the state kept for a warning,
 #: installing the callback) and it saves about 3 us per tick, so it breaks even at 20-35 steps (measured with
@@ -490,7 +490,7 @@ def _template(plant):
 
 
 def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency):
-    m, d, b = plant.model, plant.data, plant.built
+    m, d = plant.model, plant.data
     if mujoco.get_mjcb_control() is not None or d.warning.number.any():
         return None
     callback, c = _compiled_callback()
@@ -550,7 +550,7 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     if chain is None:
         f[_RESIDUAL], f[_FORCE_LIMIT] = plant.damper.residual_force, plant.damper._limit
     else:
-        logged, tracking, damper = chain
+        _, tracking, damper = chain
         noise, c[_NOISE_ROW] = _noise_table(sensors, n)
         sensor_log, chain_log = np.empty((n, _SENSOR_LOG_COLUMNS)), np.empty((n, _CHAIN_LOG_COLUMNS))
         currents, coulomb_forces = tracking.bingham.tables
