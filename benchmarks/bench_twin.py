@@ -10,7 +10,8 @@ Prints, per simulated step (1 ms):
   the prototype rotor on its hinge and the coupling equality (``TmdParameters.rotor_model = 'prototype'``),
   and bare ``mj_step1`` +
   ``mj_step2``;
-* the closed-loop TwinPlant step (sensors, controller, damper, shaker amplifier, logging), passive and C2;
+* the closed-loop TwinPlant step on its Python loop (sensors, controller, damper, shaker amplifier, logging),
+  passive and C2; a bare ``mj_step(nstep)`` call;
 * a bare ``mujoco.batch`` step of 64 simulations on two threads, per simulation;
 * the closed-loop batch engine (twin.engine.batch) per simulation and step, passive and C2, 64 slots all busy
   (every slot holds one point from rest for 20 s: the engine's cost without the tail of a sweep, where
@@ -25,7 +26,11 @@ With the real MR damper (its chain: sensors, force tracking, MR damper): the Twi
 engine's step with one slot and with 64 (n = 1 against the bare ``mj_step``); with ``--real-damper`` also the
 wall time of ``twin frf --damper mr --controller C2 --damping-gain 0.7`` (default grid) and of
 ``twin experiment --quick``; with ``--full-experiment`` also the full ``twin experiment`` (every point's
-steadiness reported). The load average of the machine is printed at the start and the end: the CPU may be shared.
+steadiness reported). The step costs end with the compiled block (twin.engine.compiled: one ``mj_step(nstep)`` per run with the
+control chain as MuJoCo's C control callback) against the loop and the bare steps, passive, C2 and the real
+damper's C2, in interleaved rounds on fresh plants (each round times every case once; the least is kept), so
+that a shared machine's drifting load falls on all alike. The load average of the machine is printed at the
+start and the end: the CPU may be shared.
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ from twin.engine.batch import run_batch  # noqa: E402
 from twin.engine.stepped_sine import SteadyStateCriterion  # noqa: E402
 from twin.engine.jobs import FrfJob, available_workers, run_frf
 from twin.engine.factory import make_plant
+from twin.engine.compiled import compile_time
 from twin.plant.parameters import TmdParameters  # noqa: E402
 
 
@@ -120,6 +126,7 @@ def main() -> None:
     passive_job = FrfJob(controller="passive")
     c2_job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0)
     plant = make_plant(passive_job)
+    plant.compiled_path = False  # the Python loop (the compiled block has its own lines)
     h = plant.model.opt.timestep
     model, data = plant.model, plant.data
 
@@ -146,6 +153,7 @@ def main() -> None:
     bare = best_of(bare_steps) / n * 1e6
     split = best_of(split_steps) / n * 1e6
     semi_active = make_plant(c2_job)
+    semi_active.compiled_path = False
     semi_active.run(3.0, 230.0, 1.0)
     c2_step = best_of(lambda: semi_active.run(3.0, 230.0, n * h)) / n * 1e6
     sims = 64
@@ -154,8 +162,10 @@ def main() -> None:
     batch_steps = max(1, n // 16)
     bare_batch = best_of(lambda: [b.step(stage=mujoco.mjtStage.mjSTAGE_VEL) for _ in range(batch_steps)]) \
         / (batch_steps * sims) * 1e6
+    bare_nstep = best_of(lambda: mujoco.mj_step(model, data, nstep=n)) / n * 1e6
     mr_job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, damper="mr")
     real = make_plant(mr_job)
+    real.plant.compiled_path = False
     real.run(3.0, 230.0, 1.0)
     mr_step = best_of(lambda: real.run(3.0, 230.0, n * h)) / n * 1e6
     print("(CPU time of the process counts both threads; wall = CPU / 2 only on two otherwise idle cores)")
@@ -165,7 +175,7 @@ def main() -> None:
     batch_closed_loop(mr_job, slots=1, dwell=2.0)  # compiled and warm
     batch_mr_single = batch_closed_loop(mr_job, slots=1)
     rows = [("bare mj_step", bare), ("bare mj_step, prototype rotor on its hinge", hinge),
-            ("bare mj_step1 + mj_step2", split),
+            ("bare mj_step1 + mj_step2", split), ("bare mj_step(nstep), one call", bare_nstep),
             ("TwinPlant closed-loop step, passive", twin), ("TwinPlant closed-loop step, C2", c2_step),
             ("TwinPlant closed-loop step, real damper C2 (sensors, tracking)", mr_step),
             ("bare mujoco.batch step, 64 sims, 2 threads, per sim", bare_batch),
@@ -175,6 +185,33 @@ def main() -> None:
             ("batch engine closed loop, real damper C2, 1 slot (n = 1)", batch_mr_single)]
     for name, value in rows:
         print(f"{name:55s} {value:7.2f} us  {value / bare:5.2f} x bare mj_step")
+    # The compiled block against the loop and the bare step, interleaved (each round times every case once, the
+    # least of the rounds is kept), so that a shared machine's drifting load falls on all of them alike.
+    jobs = {"passive": passive_job, "C2": c2_job, "real damper C2": mr_job}
+    loops, fasts = {name: make_plant(job) for name, job in jobs.items()}, {name: make_plant(job) for name, job in jobs.items()}
+    for name in jobs:
+        (loops[name].plant if name == "real damper C2" else loops[name]).compiled_path = False
+        loops[name].run(3.0, 230.0, 1.0)
+        fasts[name].run(3.0, 230.0, 1.0)
+    rest = mujoco.MjData(model)  # bare steps of their own (the plants' states stay theirs)
+    cases = {"bare mj_step": lambda: [mujoco.mj_step(model, rest) for _ in range(n)],
+             "bare mj_step(nstep)": lambda: mujoco.mj_step(model, rest, nstep=n)}
+    for name, loop in loops.items():
+        cases[f"{name}, loop"] = lambda p=loop: p.run(3.0, 230.0, n * h)
+        cases[f"{name}, compiled"] = lambda p=fasts[name]: p.run(3.0, 230.0, n * h)
+    least = dict.fromkeys(cases, float("inf"))
+    for _ in range(5):
+        for name, case in cases.items():
+            start = time.perf_counter()
+            case()
+            least[name] = min(least[name], (time.perf_counter() - start) / n * 1e6)
+    print(f"interleaved, per step: bare mj_step {least['bare mj_step']:.2f} us, one mj_step(nstep) call "
+          f"{least['bare mj_step(nstep)']:.2f} us; the compiled block's callback loaded in {compile_time() * 1e3:.0f} ms")
+    for name in loops:
+        loop, fast = least[f"{name}, loop"], least[f"{name}, compiled"]
+        print(f"  {name:15s} loop {loop:6.2f} us {loop / least['bare mj_step']:5.2f} x, compiled block {fast:6.2f} us "
+              f"{fast / least['bare mj_step']:5.2f} x bare mj_step ({fast / least['bare mj_step(nstep)']:.2f} x "
+              f"mj_step(nstep))")
     print(f"batch engine overhead over the bare batch step: passive {batch_passive / bare_batch:.2f} x, "
           f"C2 {batch_c2 / bare_batch:.2f} x, real damper C2 {batch_mr / bare_batch:.2f} x")
     if args.real_damper or args.full_experiment:

@@ -10,6 +10,13 @@ installed every compile in the process fails), it is called at the intermediate 
 controller is no longer a zero-order hold at the control rate) and it costs more per call. The loop
 splits each step into ``mj_step1`` / ``mj_step2`` so the controller sees the sensors of the current
 state, as a real controller sampling at the tick would, with no extra sample of delay.
+
+Where the configuration allows (twin.engine.compiled.covers: the ideal damper or the real damper's chain of
+twin.engine.measured, the built-in laws, control at every step, no supervisor or faults, 50 steps or more), a run
+is one compiled block instead: the same chain, compiled,
+as a C control callback (numba cfunc) installed only for one ``mj_step(nstep)`` call. A C callback does not make
+compiles fail (only a Python one does), it checks that it is called for its own MjData, RK4 is not covered, and
+it costs less than the loop; the block's trajectory and record are the loop's to the bit.
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ import mujoco
 import numpy as np
 
 from controllers.measurements import Measurements
+from twin.engine import compiled
 from twin.plant.model import BuiltModel, build_model, set_steady_state
 from twin.plant.record import Record, SimulationError, check_divergence, check_travel, empty_record
 from twin.plant.parameters import (BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters,
@@ -92,7 +100,13 @@ class TwinPlant:
       faults: optional ``twin.plant.faults.FaultSet`` whose driver faults (a stuck driver, a power loss) act on
         the command before the damper at every control tick (its sensor faults act in the sensors, a crash
         wraps the controller: ``twin.engine.factory.build_plant``); None (default): no fault.
+
+    Attribute ``compiled_path`` (default True): run a configuration that twin.engine.compiled covers as one
+    compiled block per run (the control chain as MuJoCo's C control callback inside ``mj_step(nstep)``; the
+    loop's trajectory and record to the bit, 1.7-3.3 times as fast); False: always the Python loop.
     """
+
+    compiled_path = True
 
     def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
                  settings: SimulationSettings, controller, damper, *, locked: bool = False,
@@ -206,7 +220,7 @@ class TwinPlant:
         phase = harmonic_drive_terms(feed_forward, target_position, target_velocity, self.phase, dphase, half_dphase,
                                      forward, position_term, velocity_term)
         self.phase = math.fmod(phase, 2 * math.pi)
-        return self._advance(n, forward.tolist(), position_term.tolist(), velocity_term.tolist(), omega)
+        return self._advance(n, forward, position_term, velocity_term, omega)
 
     def run_excitation(self, excitation, duration: float) -> Record:
         """Runs the twin under any excitation of :mod:`twin.plant.excitation` and returns its record.
@@ -237,8 +251,8 @@ class TwinPlant:
         position_gain, velocity_gain = self._centering_gains()
         position, velocity = excitation.armature_reference(times, self.shaker.shaking_mass)
         forward = -excitation.force(times + 0.5 * h)
-        return self._advance(n, forward.tolist(), (position_gain * position).tolist(),
-                             (velocity_gain * velocity).tolist(), excitation.known_angular_frequency)
+        return self._advance(n, forward, position_gain * position, velocity_gain * velocity,
+                             excitation.known_angular_frequency)
 
     def _centering_gains(self) -> tuple[float, float]:
         """Returns the amplifier's centring gains on the armature's position [N/m] and velocity [N s/m]."""
@@ -250,7 +264,15 @@ class TwinPlant:
         """Steps the closed loop n times. The amplifier's drive at step k is forward[k] (the feed-forward,
         minus the desired deck force) + position_term[k] + velocity_term[k] (the centring loop's gains times
         the armature's reference) less the centring gains times the armature's absolute position and
-        velocity; the deck receives minus the drive."""
+        velocity; the deck receives minus the drive (arrays of n). A configuration the compiled block covers runs
+        there (twin.engine.compiled: the same arithmetic in C, bit for bit), unless ``compiled_path`` is False."""
+        if self.compiled_path and compiled.covers(self):
+            rec = compiled.advance(self, n, forward, position_term, velocity_term, known_frequency)
+            if rec is not None:
+                self._check(rec)
+                self._check_travel(rec)
+                return rec
+        forward, position_term, velocity_term = forward.tolist(), position_term.tolist(), velocity_term.tolist()
         m, d, b = self.model, self.data, self.built
         h = m.opt.timestep
         rec = empty_record(n, self.energy)

@@ -1,0 +1,254 @@
+"""The compiled block (twin.engine.compiled): TwinPlant's control chain as MuJoCo's C control callback, one
+``mj_step(nstep)`` per run, gives the Python loop's trajectory and record to the bit.
+
+Bit-identical is the expected result, not a tolerance choice: MuJoCo calls its control callback inside ``mj_step``
+where the loop runs its chain (between ``mj_step1``'s stages and ``mj_step2``'s), and the callback does the loop's
+floating-point operations in the loop's order with the same compiled kernels (the ideal damper, the amplifier,
+the estimators' samples, the switching laws) and the controller's own Python law update at a zero crossing.
+"""
+
+import mujoco
+import numpy as np
+import pytest
+
+from controllers import PassiveViscous
+from twin.engine import compiled
+from twin.engine.factory import make_plant
+from twin.engine.jobs import FrfJob
+from twin.engine.measured import make_mr_plant
+from twin.engine.simulation import TwinPlant
+from twin.plant.dampers import IdealDamper
+from twin.plant.excitation import Chirp
+from twin.plant.laws import design_controller
+from twin.plant.parameters import BRIDGE_PRESETS, BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters
+from twin.plant.record import SimulationError
+from twin.plant.sensors import SensorSuite
+
+
+def _pair(job):
+    """The same plant twice: on the loop and on the compiled block (TwinPlants; the real damper's MeasuredPlant
+    around one)."""
+    loop, fast = make_plant(job), make_plant(job)
+    inner = (lambda plant: plant.plant) if job.damper == "mr" else (lambda plant: plant)
+    inner(loop).compiled_path, inner(fast).compiled_path = False, True
+    return loop, fast
+
+
+def _state(plant):
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(plant.model, spec))
+    mujoco.mj_getState(plant.model, plant.data, state, spec)
+    return state
+
+
+def _assert_same_run(loop_record, fast_record, loop, fast):
+    for name, expected in vars(loop_record).items():
+        if expected is None:
+            assert getattr(fast_record, name) is None, name
+        else:
+            np.testing.assert_array_equal(getattr(fast_record, name), expected, err_msg=name)
+    np.testing.assert_array_equal(_state(fast), _state(loop))
+    assert fast.last_damper_force == loop.last_damper_force
+    assert repr(fast.measurements) == repr(loop.measurements)  # the last tick's, as the controller saw them
+    assert repr(getattr(_law(fast), "state", None)) == repr(getattr(_law(loop), "state", None))
+
+
+def _law(plant):
+    """The force law: the plant's controller, or the one inside the real damper's force tracking."""
+    tracking = getattr(plant.controller, "controller", None)
+    return tracking.force_law if tracking is not None else plant.controller
+
+
+@pytest.fixture
+def counted_blocks(monkeypatch):
+    """Counts the blocks the compiled path ran (advance returned a record)."""
+    blocks = []
+    advance = compiled.advance
+
+    def counting(*args):
+        record = advance(*args)
+        blocks.append(record is not None)
+        return record
+
+    monkeypatch.setattr(compiled, "advance", counting)
+    return blocks
+
+
+@pytest.mark.parametrize("job", [
+    FrfJob(controller="passive"),  # the classical TMD: its oil damper, half of it applied by the tick
+    FrfJob(controller="passive_emulated", damping_gain=0.7, residual_force=2.0),
+    FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0),
+    FrfJob(controller="C3", damping_gain=0.7, residual_force=2.0, frequency_source="known"),
+    FrfJob(controller="groundhook_velocity"),
+    FrfJob(controller="none"),
+], ids=["classical", "passive", "C2", "C3-known", "groundhook", "locked"])
+def test_the_compiled_block_is_the_loop_bit_for_bit(job, counted_blocks):
+    """A stepped sine (3.0 Hz then 3.05 Hz, continuing from the first run's state, the C2 law through several zero
+    crossings), records, final states and controller states equal."""
+    loop, fast = _pair(job)
+    assert compiled.covers(fast)
+    for frequency, duration in ((3.0, 2.0), (3.05, 1.0)):
+        _assert_same_run(loop.run(frequency, 230.0, duration), fast.run(frequency, 230.0, duration), loop, fast)
+    assert counted_blocks == [True, True]
+    assert mujoco.get_mjcb_control() is None  # uninstalled after the block
+
+
+@pytest.mark.parametrize("controller", ["C2", "passive"])
+def test_the_real_damper_chain_runs_compiled_as_on_the_loop(controller, counted_blocks):
+    """Sensors (with the seed's noise, across a block of draws), force tracking and the MR damper: the measured
+    record (the sensors' readings, f_des, f_clip, the current command and the coil current) and every device's
+    state equal, and the noise generator is where the loop leaves it."""
+    loop, fast = _pair(FrfJob(controller=controller, damping_gain=0.7, residual_force=2.0, damper="mr"))
+    assert compiled.covers(fast.plant)
+    for frequency, duration in ((3.0, 4.5), (3.05, 1.0)):  # 5500 ticks: the sensors draw a second noise block
+        _assert_same_run(loop.run(frequency, 230.0, duration), fast.run(frequency, 230.0, duration), loop.plant,
+                         fast.plant)
+    tracking = (loop.controller.controller, fast.controller.controller)
+    assert fast.plant.sensors._index == loop.plant.sensors._index
+    np.testing.assert_array_equal(fast.plant.sensors._noise, loop.plant.sensors._noise)
+    np.testing.assert_array_equal(fast.plant.sensors.state, loop.plant.sensors.state)
+    np.testing.assert_array_equal(tracking[1].state, tracking[0].state)
+    assert [getattr(tracking[1], name) for name in compiled._TRACKING_OUTPUTS] == [
+        getattr(tracking[0], name) for name in compiled._TRACKING_OUTPUTS]
+    np.testing.assert_array_equal(fast.controller.damper.state, loop.controller.damper.state)
+    assert fast.plant.sensors._rng.standard_normal() == loop.plant.sensors._rng.standard_normal()
+    assert counted_blocks == [True, True]
+
+
+def test_a_chirp_runs_compiled_as_on_the_loop(counted_blocks):
+    job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0)
+    loop, fast = _pair(job)
+    chirp = Chirp(2.8, 3.4, 2.0, 230.0)
+    _assert_same_run(loop.run_excitation(chirp, 2.0), fast.run_excitation(chirp, 2.0), loop, fast)
+    assert counted_blocks == [True]
+
+
+class _OwnViscous:
+    """A user's own controller in Python: f_des = c xdot_d, as PassiveViscous."""
+
+    def __init__(self, damping):
+        self.damping = damping
+
+    def reset(self):
+        pass
+
+    def __call__(self, measurements):
+        return self.damping * measurements.stroke_velocity
+
+
+def _plant(controller, bridge=None, **settings):
+    plant = TwinPlant(bridge or BRIDGE_PRESETS["nominal"], TmdParameters(), ShakerParameters(),
+                      SimulationSettings(**settings), controller, IdealDamper(2.0))
+    plant.compiled_path = True
+    return plant
+
+
+def test_a_python_controller_runs_on_the_loop_with_the_same_physics(counted_blocks):
+    """Not covered, so the loop runs it; the viscous law it computes is PassiveViscous's, run compiled."""
+    own, builtin = _plant(_OwnViscous(80.0)), _plant(PassiveViscous(80.0))
+    assert not compiled.covers(own) and compiled.covers(builtin)
+    _assert_same_run(own.run(3.0, 230.0, 2.0), builtin.run(3.0, 230.0, 2.0), own, builtin)
+    assert counted_blocks == [True]  # only the built-in law's run
+
+
+@pytest.mark.parametrize("settings", [{"integrator": "RK4"}, {"control_period": 2e-3}], ids=["RK4", "sub-stepped"])
+def test_what_the_block_does_not_cover_runs_on_the_loop(settings):
+    """Under RK4 MuJoCo calls the callback at its four stages (the loop's mj_step2 integrates with Euler); a control
+    period of several steps holds the command."""
+    assert not compiled.covers(_plant(PassiveViscous(80.0), **settings))
+
+
+@pytest.mark.parametrize("law", ["passive", "C2"])
+def test_a_warning_of_mujoco_is_reported_as_by_the_loop(law, tmp_path, monkeypatch, counted_blocks):
+    """A numerically unstable model (it warns at t = 3 ms): the block is run again on the loop from the state before
+    it (the law's estimators put back), so the error names the same step and counts and the states after it are the loop's; the
+    callback is uninstalled and models compile afterwards."""
+    monkeypatch.chdir(tmp_path)
+    stiff = BridgeParameters("stiff", 1681.0, 1e15, 0.004)
+    messages, plants = [], []
+    for path in (False, True):
+        controller = PassiveViscous(80.0) if law == "passive" else design_controller(
+            "C2", damping_gain=0.7, design_bridge=BRIDGE_PRESETS["nominal"], tmd=TmdParameters(), residual_force=2.0,
+            control_period=1e-3, frequency_source="zero_crossings")
+        plant = _plant(controller, bridge=stiff)
+        plant.compiled_path = path
+        with pytest.raises(SimulationError) as error:
+            plant.run(3.0, 100.0, 2.0)
+        messages.append(str(error.value))
+        plants.append(plant)
+    assert messages[1] == messages[0] and "mjWARN_BADQACC" in messages[0]
+    np.testing.assert_array_equal(_state(plants[1]), _state(plants[0]))
+    assert repr(getattr(plants[1].controller, "state", None)) == repr(getattr(plants[0].controller, "state", None))
+    assert counted_blocks == [False]
+    assert mujoco.get_mjcb_control() is None
+    _plant(PassiveViscous(80.0))  # a model compiles
+
+
+def test_a_warning_with_the_real_damper_is_reported_as_by_the_loop(tmp_path, monkeypatch, counted_blocks):
+    """As above with the sensors, force tracking and MR damper: their states (the noise generator's too) are put
+    back before the loop runs the block again."""
+    monkeypatch.chdir(tmp_path)
+    stiff = BridgeParameters("stiff", 1681.0, 1e15, 0.004)
+    messages, plants = [], []
+    for path in (False, True):
+        plant = make_mr_plant(stiff, TmdParameters(), ShakerParameters(), SimulationSettings(), PassiveViscous(80.0))
+        plant.plant.compiled_path = path
+        with pytest.raises(SimulationError) as error:
+            plant.run(3.0, 100.0, 2.0)
+        messages.append(str(error.value))
+        plants.append(plant)
+    assert messages[1] == messages[0] and "mjWARN_BADQACC" in messages[0]
+    loop, fast = (p.plant for p in plants)
+    np.testing.assert_array_equal(fast.sensors.state, loop.sensors.state)
+    np.testing.assert_array_equal(fast.controller.damper.state, loop.controller.damper.state)
+    np.testing.assert_array_equal(fast.controller.controller.state, loop.controller.controller.state)
+    assert fast.sensors._index == loop.sensors._index
+    assert fast.sensors._rng.standard_normal() == loop.sensors._rng.standard_normal()
+    assert counted_blocks == [False]
+
+
+def test_the_callback_loads_once_per_process():
+    first = compiled.compile_time()
+    assert compiled.compile_time() == first and first > 0
+
+
+def test_the_sensor_log_keeps_ticks_and_blocks_in_order():
+    """SensorSuite.take_log with a tick of the loop, then a compiled block's rows, then a tick: the rows in order."""
+    sensors = SensorSuite()
+    sensors.start_log()
+    columns = len(SensorSuite._LOG_NAMES)
+    sensors.log.append(tuple(range(columns)))
+    sensors.log.append(np.arange(columns, 3 * columns, dtype=float).reshape(2, columns))
+    sensors.log.append(tuple(range(3 * columns, 4 * columns)))
+    log = sensors.take_log()
+    np.testing.assert_array_equal(log["time"], [0.0, columns, 2 * columns, 3 * columns])
+    np.testing.assert_array_equal(log["measured_shaker_acceleration"], [columns - 1, 2 * columns - 1,
+                                                                        3 * columns - 1, 4 * columns - 1])
+
+
+def test_a_run_shorter_than_the_blocks_minimum_runs_on_the_loop(counted_blocks):
+    """Below MINIMUM_STEPS the block's setup costs more than it saves; the short runs continue the same
+    trajectory as one run would."""
+    loop, fast = _pair(FrfJob(controller="passive"))
+    steps = compiled.MINIMUM_STEPS - 1
+    h = fast.model.opt.timestep
+    short = [fast.run(3.0, 230.0, steps * h) for _ in range(3)]
+    assert not any(counted_blocks)
+    whole = loop.run(3.0, 230.0, 3 * steps * h)
+    np.testing.assert_array_equal(np.concatenate([r.stroke for r in short]), whole.stroke)
+
+
+def test_a_model_compiles_while_the_c_callback_is_installed_and_it_ignores_other_data():
+    """Unlike a Python callback (technotes §1.4), the C callback leaves compiles working; a compile and another
+    simulation's steps call it, and it does nothing for them (no tick counted, their ctrl untouched)."""
+    callback, table = compiled._compiled_callback()
+    other = _plant(PassiveViscous(80.0))
+    table[compiled._STEP] = 0
+    mujoco.set_mjcb_control(callback.ctypes)
+    try:
+        built = _plant(PassiveViscous(80.0))  # compiles the twin's model
+        mujoco.mj_step(other.model, other.data, nstep=10)
+    finally:
+        mujoco.set_mjcb_control(None)
+    assert built.model.nu == other.model.nu
+    assert table[compiled._STEP] == 0 and not other.data.ctrl.any()
