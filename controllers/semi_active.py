@@ -36,6 +36,7 @@ import math
 from controllers.estimators import (HalfCycleAmplitudeEstimator, ZeroCrossingFrequencyEstimator, amplitude_sample,
                                    frequency_sample)
 from controllers.measurements import Measurements
+from numba import njit
 
 __all__ = [
     "CORRECTIONS",
@@ -44,6 +45,7 @@ __all__ = [
     "c1",
     "c2",
     "c3",
+    "force_law",
 ]
 
 #: Allowed ``correction`` values and the name of the control law each one gives.
@@ -52,6 +54,16 @@ CORRECTIONS = {"none": "C1", "stiffness": "C2", "damping": "C3"}
 FREQUENCY_SOURCES = ("zero_crossings", "known")
 
 _QUARTER_PI = 0.25 * math.pi
+
+
+@njit(cache=True, nogil=True)
+def force_law(viscous, stiffness, friction, stroke, stroke_velocity):  # pragma: no cover - compiled
+    """The desired force of a viscous, stiffness and friction law [N], eq. (1) with a viscous part:
+    f_des = (c xdot_d + k x_d) + Fc sgn(xdot_d), sgn(0) = 0. C1-C3 are c = 0 with their applied k and Fc, the
+    passive law k = Fc = 0. The one implementation of it: SemiActiveController.__call__, the batch engine's
+    slots (twin.engine.batch) and the compiled single run (twin.engine.compiled) call it."""
+    sign = 1.0 if stroke_velocity > 0.0 else (-1.0 if stroke_velocity < 0.0 else 0.0)
+    return (viscous * stroke_velocity + stiffness * stroke) + friction * sign
 
 
 # ---------------------------------------------------------------------------------------------
@@ -350,12 +362,7 @@ class SemiActiveController:
         estimator = self.amplitude_estimator
         if amplitude_sample(estimator.state, estimator.parameters, x):  # a half cycle ended: new X_d (and omega_w)
             self._new_half_cycle()
-        v = measurements.stroke_velocity
-        if v > 0.0:
-            return self._k * x + self._fc
-        if v < 0.0:
-            return self._k * x - self._fc
-        return self._k * x
+        return force_law(0.0, self._k, self._fc, x, measurements.stroke_velocity)
 
     def _set_known_frequency(self, omega) -> None:
         if omega is None:

@@ -40,7 +40,7 @@ from controllers.estimators import (AMPLITUDE_PARAMETERS, AMPLITUDE_STATE, FREQU
                                    amplitude_sample, frequency_sample)
 from controllers.groundhook import SwitchingController, switching_forces
 from controllers.passive import NoControl, PassiveViscous
-from controllers.semi_active import SemiActiveController
+from controllers.semi_active import SemiActiveController, force_law
 
 __all__ = ["VectorisedController"]
 
@@ -146,7 +146,8 @@ class VectorisedController:
         """Takes one sample of x_d [m] and xdot_d [m/s] per slot (and of the deck's x1 [m] and xdot_1 [m/s], which
         the switching laws need); returns f_des per slot [N]."""
         self.estimate(stroke)
-        force = (self.viscous * stroke_velocity + self.stiffness * stroke) + self.friction * np.sign(stroke_velocity)
+        stroke, stroke_velocity = np.asarray(stroke, dtype=float), np.asarray(stroke_velocity, dtype=float)
+        force = _force_laws(self.viscous, self.stiffness, self.friction, stroke, stroke_velocity, np.empty(self.slots))
         switching = self.law != 0
         if switching.any():
             if deck_displacement is None or deck_velocity is None:
@@ -154,8 +155,7 @@ class VectorisedController:
                                  "x1 [m] and xdot_1 [m/s] per slot")
             x1, v1 = np.asarray(deck_displacement, dtype=float), np.asarray(deck_velocity, dtype=float)
             laws = np.empty(self.slots)
-            switching_forces(self.law, self.high, self.low, x1, v1, np.asarray(stroke, dtype=float),
-                             np.asarray(stroke_velocity, dtype=float), laws)
+            switching_forces(self.law, self.high, self.low, x1, v1, stroke, stroke_velocity, laws)
             force = np.where(switching, laws, force)
         return force
 
@@ -200,3 +200,11 @@ def _estimate(x, semi_active, estimating, frequency_state, frequency_parameters,
             events[count_events] = i
             count_events += 1
     return count_events
+
+
+@njit(cache=True, nogil=True)
+def _force_laws(viscous, stiffness, friction, stroke, stroke_velocity, out):  # pragma: no cover - compiled
+    """controllers.semi_active.force_law per slot, into ``out``."""
+    for i in range(out.shape[0]):
+        out[i] = force_law(viscous[i], stiffness[i], friction[i], stroke[i], stroke_velocity[i])
+    return out

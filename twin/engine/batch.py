@@ -56,6 +56,7 @@ from controllers.supervisor import PARAMETER_COLUMNS as _SUPERVISOR_PARAMETERS
 from controllers.supervisor import STATE_COLUMNS as _SUPERVISOR_STATE
 from controllers.supervisor import supervisor_tick
 from controllers.groundhook import switching_force
+from controllers.semi_active import force_law
 from controllers.vectorised import VectorisedController
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
                                       interior_maxima, rounds, window_point)
@@ -673,11 +674,10 @@ def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residua
         v = vd[i]
         x = xd[i]
         cv = control_v[i]
-        sign = 1.0 if cv > 0.0 else (-1.0 if cv < 0.0 else 0.0)
         if law[i] != 0:
             command = switching_force(law[i], high[i], low[i], control_x1[i], control_v1[i], control_x[i], cv)
         else:
-            command = (viscous[i] * cv + stiffness[i] * control_x[i]) + friction[i] * sign
+            command = force_law(viscous[i], stiffness[i], friction[i], control_x[i], cv)
         if real[i]:
             current, clipped, _, _ = tracking_tick(tracking_rows[i], tracking_states[i], currents, coulomb_forces,
                                                    command, cv, measured_force[i])

@@ -55,7 +55,7 @@ from controllers.estimators import amplitude_sample, frequency_sample
 from controllers.force_tracking import ForceTrackingController, tracking_tick
 from controllers.groundhook import SwitchingController, switching_force
 from controllers.passive import NoControl, PassiveViscous
-from controllers.semi_active import SemiActiveController
+from controllers.semi_active import SemiActiveController, force_law
 from twin.plant.dampers import IdealDamper, ideal_damper_force
 from twin.plant.mr_damper import STATE_COLUMNS as MR_STATE_COLUMNS
 from twin.plant.mr_damper import MrDamper, mr_damper_tick
@@ -206,13 +206,7 @@ def _tick(context_address, data_address):  # pragma: no cover - compiled
             _call(context[_EVENT])  # a half cycle ended: the controller's own law update (Python) sets k and Fc
             if context[_FAILED] != 0:
                 return
-        stiffness, friction = floats[_STIFFNESS], floats[_FRICTION]
-        if v > 0.0:
-            command = stiffness * x + friction
-        elif v < 0.0:
-            command = stiffness * x - friction
-        else:
-            command = stiffness * x
+        command = force_law(0.0, floats[_STIFFNESS], floats[_FRICTION], x, v)
     if chain:  # the force tracking (ForceTrackingController.__call__) and the MR damper (MrDamper.force)
         bingham = context[_BINGHAM_SIZE]
         current, clipped, feed_forward, demagnetising = tracking_tick(
