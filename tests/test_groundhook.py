@@ -15,7 +15,7 @@ from twin.engine.modal_plant import ModalPlant
 from twin.engine.simulation import TwinPlant
 from twin.engine.stepped_sine import SteadyStateCriterion
 from twin.plant.dampers import IdealDamper
-from twin.plant.laws import DEFAULT_HIGH, design_controller
+from twin.plant.laws import DEFAULT_HIGH, DEFAULT_LOW, design_controller
 from twin.plant.parameters import (BRIDGE_PRESETS, ParameterError, SimulationSettings, default_shaker, default_tmd,
                                    den_hartog_damping)
 from twin.plant.scenarios import load_scenario
@@ -129,7 +129,87 @@ def test_the_defaults_scale_with_the_design_bridge_and_the_rated_force():
                                            control_period=1e-3, frequency_source="zero_crossings")
             scale = TMD.rated_force if law == "phase_friction" else den_hartog_damping(TMD, design)
             assert controller.high == pytest.approx(DEFAULT_HIGH[law] * scale, rel=1e-15)
-            assert controller.low == 0.0
+            assert controller.low == pytest.approx(DEFAULT_LOW[law] * scale, rel=1e-15)
+
+
+# The velocity ground hooks in a coupled mode of the deck and the MR-STMD. In an undamped normal mode
+# x = phi cos(w t), x1 and x_d move exactly in phase (lower mode: x_d / x1 > 0) or in anti-phase (upper mode:
+# x_d / x1 < -1), so xdot_d xdot_1 keeps its sign over the cycle: the velocity ground hook (HIGH when
+# xdot_d xdot_1 <= 0) stays at C_LOW in the lower mode, the inverse law (HIGH when >= 0) in the upper one.
+VELOCITY_MODES = [("groundhook_velocity", 0), ("groundhook_inverse_velocity", 1)]
+
+
+def _normal_modes(bridge):
+    import scipy.linalg
+
+    from twin.plant.modal import modal_matrices
+    mass, _, stiffness = modal_matrices(bridge, TMD)
+    squared, shapes = scipy.linalg.eigh(stiffness, mass)
+    return mass, stiffness, np.sqrt(squared), shapes
+
+
+@pytest.mark.parametrize("law, mode", VELOCITY_MODES)
+def test_a_velocity_ground_hook_leaves_its_mode_undamped_with_c_low_zero(law, mode):
+    """Free vibration in the undamped bridge's normal mode (modal plant, F0 = 0): with C_LOW = 0 the law never
+    asks for a force and the energy stays (to rounding); with the default C_LOW the mode decays as the linear
+    TMD with damping C_LOW predicts, exp(-2 zeta w t), zeta = C_LOW phi_d^2 / (2 w phi' M phi) (to first order
+    in zeta: the law stays at C_LOW but for the instants both velocities vanish)."""
+    import dataclasses
+
+    undamped = dataclasses.replace(NOMINAL, damping_ratio=0.0)
+    mass, stiffness, omega, shapes = _normal_modes(undamped)
+    shape = shapes[:, mode] * (0.02 / abs(shapes[1, mode]))  # 20 mm stroke
+    assert (shape[1] / shape[0] > 0) == (mode == 0)  # in phase (lower), anti-phase (upper)
+
+    def energy(z):
+        return 0.5 * z[2:4] @ mass @ z[2:4] + 0.5 * z[:2] @ stiffness @ z[:2]
+
+    duration = 5.0
+    low_default = DEFAULT_LOW[law] * C2
+    assert low_default > 0.0
+    ratios = {}
+    for low in (0.0, low_default):
+        plant = ModalPlant(undamped, TMD, SimulationSettings(), SwitchingController(law, C2, low),
+                           IdealDamper(residual_force=0.0))
+        plant.state[:2] = shape
+        start = energy(plant.state)
+        record = plant.run(1.0, 0.0, duration)
+        ratios[low] = energy(plant.state) / start
+        if low == 0.0:
+            assert np.max(np.abs(record.damper_force)) == 0.0  # at C_LOW = 0 all along
+    assert ratios[0.0] == pytest.approx(1.0, abs=1e-12)
+    w = omega[mode]
+    zeta = low_default * shape[1] ** 2 / (2 * w * (shape @ mass @ shape))
+    assert math.log(ratios[low_default]) == pytest.approx(-2 * zeta * w * duration, rel=0.03)
+
+
+@pytest.mark.parametrize("law, mode", VELOCITY_MODES)
+def test_a_velocity_ground_hook_with_the_default_c_low_stays_inside_its_travel_at_resonance(law, mode):
+    """Forced at the coupled mode's undamped frequency (nominal bridge, Fw = 230 N, ideal damper with F0 = 2 N
+    and the rated 40 N; modal plant, from rest): with C_LOW = 0 the stroke grows out of the +-110 mm travel;
+    with the default C_LOW it settles inside, near the stroke of the linear TMD with damping C_LOW at that
+    frequency (the law stays at C_LOW but near the zero crossings, where HIGH only adds dissipation)."""
+    from twin.plant.modal import modal_matrices
+    from twin.plant.parameters import undamped_natural_frequencies
+    from twin.plant.record import SimulationError
+
+    frequency = undamped_natural_frequencies(NOMINAL, TMD)[mode]
+
+    def plant(low):
+        damper = IdealDamper(residual_force=2.0, force_limit=TMD.rated_force)
+        return ModalPlant(NOMINAL, TMD, SimulationSettings(), SwitchingController(law, C2, low), damper)
+
+    with pytest.raises(SimulationError, match="left its travel"):
+        plant(0.0).run(frequency, 230.0, 30.0)
+    low = DEFAULT_LOW[law] * C2
+    controlled = plant(low)
+    controlled.run(frequency, 230.0, 40.0)
+    stroke = np.max(np.abs(controlled.run(frequency, 230.0, 5.0).stroke))
+    mass, damping, stiffness = modal_matrices(NOMINAL, TMD, passive_damping=low)
+    w = 2 * math.pi * frequency
+    linear = abs(np.linalg.solve(stiffness - w * w * mass + 1j * w * damping, np.array([230.0, 0.0]))[1])
+    assert stroke < TMD.travel
+    assert stroke == pytest.approx(linear, rel=0.05)
 
 
 def _short_job(law, **kw):

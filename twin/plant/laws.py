@@ -15,7 +15,7 @@ from controllers.groundhook import FRICTION_LAWS, SwitchingController
 from twin.plant.parameters import (PASSIVE_CONTROLLERS, SWITCHING_CONTROLLERS, BridgeParameters, ParameterError,
                                    TmdParameters, den_hartog_damping, require_finite)
 
-__all__ = ["SEMI_ACTIVE_LAWS", "DEFAULT_HIGH", "design_controller", "switching_gains", "gains_of", "law_label", "bridges_label"]
+__all__ = ["SEMI_ACTIVE_LAWS", "DEFAULT_HIGH", "DEFAULT_LOW", "design_controller", "switching_gains", "gains_of", "law_label", "bridges_label"]
 
 #: The semi-active laws of the paper by name.
 SEMI_ACTIVE_LAWS = {"C1": c1, "C2": c2, "C3": c3}
@@ -34,19 +34,23 @@ SEMI_ACTIVE_LAWS = {"C1": c1, "C2": c2, "C3": c3}
 #: (Den Hartog's) is kept as the neutral value, and a user needs C_LOW > 0 with them.
 DEFAULT_HIGH = {"groundhook_velocity": 1.0, "groundhook_inverse_velocity": 1.0, "groundhook_displacement": 8.0,
                 "phase_friction": 1.0, "phase_damping": 8.0}
+DEFAULT_LOW = {"groundhook_velocity": 0.25, "groundhook_inverse_velocity": 0.25, "groundhook_displacement": 0.0,
+               "phase_friction": 0.0, "phase_damping": 0.0}
 
 
 def switching_gains(name: str, tmd: TmdParameters, design_bridge: BridgeParameters, c_high: float | None = None,
                     c_low: float | None = None) -> tuple[float, float]:
     """Returns (C_HIGH, C_LOW) of the switching law ``name`` [N s/m; N for 'phase_friction']: the given ones,
-    checked (finite and >= 0; one line naming the value), or the defaults (:data:`DEFAULT_HIGH`, C_LOW = 0)."""
+    checked (finite and >= 0; one line naming the value), or the defaults (:data:`DEFAULT_HIGH`,
+    :data:`DEFAULT_LOW`: multiples of c2 of the design bridge, or of the rated force)."""
     friction = name in FRICTION_LAWS
     unit = "N" if friction else "N s/m"
-    if c_high is None:
+    if c_high is None or c_low is None:
         scale = tmd.rated_force if friction else den_hartog_damping(tmd, design_bridge)
-        c_high = DEFAULT_HIGH[name] * scale
+        c_high = DEFAULT_HIGH[name] * scale if c_high is None else c_high
+        c_low = DEFAULT_LOW[name] * scale if c_low is None else c_low
     high = require_finite("c_high", c_high, unit, minimum=0, strict_minimum=False)
-    low = require_finite("c_low", 0.0 if c_low is None else c_low, unit, minimum=0, strict_minimum=False)
+    low = require_finite("c_low", c_low, unit, minimum=0, strict_minimum=False)
     return high, low
 
 

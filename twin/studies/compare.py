@@ -7,7 +7,7 @@ paper's detuning study, as ``twin experiment``), the FRF maximum X1 k1 / Fw and 
   its emulation through force tracking, as in the experiments);
 * C1, C2, C3 at damping gain 0.7 (the paper's recommended gain, section 4 and figures 11, 14-19);
 * the five switching laws of :mod:`controllers.groundhook` at their default gains
-  (:data:`twin.plant.laws.DEFAULT_HIGH`, C_LOW = 0), as stepped sines (``start='warm'``: they have no predicted
+  (:data:`twin.plant.laws.DEFAULT_HIGH`, :data:`twin.plant.laws.DEFAULT_LOW`), as stepped sines (``start='warm'``: they have no predicted
   steady state, and a point warm-started from the previous one settles sooner than one from rest);
 
 each with the ideal damper (7)-(8) with F0 = 2 N (the residual force the paper's simulations of C1-C3 use,
@@ -19,8 +19,9 @@ range). All curves run in one batch of the batch engine (twin.engine.batch).
 Outputs (atomic, the refuse/replace rules of every command): compare.csv (one row per bridge x damper x law),
 compare.png (grouped bars), report.md (the table, the settings, the compute time), summary.json.
 
-:func:`tuning_jobs` is the scan behind the switching laws' default C_HIGH (``twin compare --tune``:
-tuning.csv, tuning.png): nominal bridge, ideal damper, F0 = 2 N, Fw = ``force_amplitude``.
+:func:`tuning_jobs` is the scan behind the switching laws' default C_HIGH and C_LOW (``twin compare --tune``:
+tuning.csv, tuning.png): nominal bridge, ideal damper limited to the device's rated force, F0 = 2 N,
+Fw = ``force_amplitude``.
 """
 
 from __future__ import annotations
@@ -38,14 +39,14 @@ from twin.engine.batch import run_batch
 from twin.engine.jobs import FrfJob, available_workers
 from twin.engine.stepped_sine import SteadyStateCriterion
 from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
-from twin.plant.laws import DEFAULT_HIGH, gains_of
+from twin.plant.laws import DEFAULT_HIGH, DEFAULT_LOW, gains_of
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, SWITCHING_CONTROLLERS, check_workers, den_hartog_damping,
                                    require_finite)
 from twin.plant.record import SimulationError
 from twin.studies.experiment import FORCE_SCALES, LAW_RESIDUAL_FORCE
 
 __all__ = ["CompareRun", "LAWS", "BRIDGES", "DAMPERS", "compare_jobs", "tuning_jobs", "run_compare",
-           "add_compare_parser", "TUNING_RATIOS"]
+           "add_compare_parser", "TUNING_RATIOS", "TUNING_LOW_RATIOS", "tuning_family"]
 
 BRIDGES = ("nominal", "lighter", "heavier")
 DAMPERS = ("ideal", "mr")
@@ -53,13 +54,20 @@ DAMPERS = ("ideal", "mr")
 LAWS = (("passive 1.0 c2", "passive", 1.0), ("C1 0.7", "C1", 0.7), ("C2 0.7", "C2", 0.7), ("C3 0.7", "C3", 0.7),
         *((name, name, 1.0) for name in SWITCHING_CONTROLLERS))
 #: The C_HIGH values of the tuning scan: multiples of c2 (damping laws) or of the rated force (friction law).
-#: The friction law's scan stops at the rated force: the real damper cannot give more.
-TUNING_RATIOS = {"damping": (0.25, 0.5, 1.0, 2.0, 4.0, 8.0), "friction": (0.25, 0.5, 0.75, 1.0)}
+#: The friction law's scan stops at the rated force: the real damper cannot give more. 'velocity': the two
+#: velocity ground hooks, scanned with C_LOW > 0 (:data:`TUNING_LOW_RATIOS`).
+TUNING_RATIOS = {"damping": (0.25, 0.5, 1.0, 2.0, 4.0, 8.0), "friction": (0.25, 0.5, 0.75, 1.0),
+                 "velocity": (0.5, 1.0, 2.0, 4.0)}
+#: The C_LOW values of the tuning scan, in the units of :data:`TUNING_RATIOS`: the velocity ground hooks need
+#: C_LOW > 0 (with C_LOW = 0 one coupled mode of the bridge and the TMD, in which xdot_d xdot_1 keeps its sign,
+#: is undamped); the friction law also with a LOW friction of 0.1 x the rated force.
+TUNING_LOW_RATIOS = {"damping": (0.0,), "friction": (0.0, 0.1), "velocity": (0.1, 0.25, 0.5)}
+VELOCITY_LAWS = ("groundhook_velocity", "groundhook_inverse_velocity")
 COLUMNS = ("bridge", "damper", "law", "controller", "damping_gain", "c_high", "c_low", "gain_unit", "force_amplitude_n",
            "residual_force_n", "max_amplitude_ratio", "frequency_at_max_hz", "change_vs_passive",
            "max_damper_force_n", "exceeds_rated_force", "steady_points", "grid_points", "error")
 TUNING_COLUMNS = ("controller", "ratio", "c_high", "gain_unit", "max_amplitude_ratio", "frequency_at_max_hz",
-                  "max_damper_force_n", "steady_points", "grid_points", "error")
+                  "max_damper_force_n", "steady_points", "grid_points", "error", "c_low")
 
 
 @dataclass(frozen=True)
@@ -119,16 +127,28 @@ def compare_jobs(run: CompareRun) -> dict:
             for bridge in BRIDGES for damper in DAMPERS for label, controller, gain in LAWS}
 
 
+def tuning_family(controller: str) -> str:
+    """The key of a switching law's scan in :data:`TUNING_RATIOS` and :data:`TUNING_LOW_RATIOS`."""
+    if controller in FRICTION_LAWS:
+        return "friction"
+    return "velocity" if controller in VELOCITY_LAWS else "damping"
+
+
 def tuning_jobs(run: CompareRun) -> dict:
-    """Returns the scan of C_HIGH behind the defaults, keyed (controller, ratio): nominal bridge, ideal damper,
-    F0 = 2 N, C_LOW = 0, C_HIGH = ratio x c2 (damping laws) or ratio x the rated force (friction law)."""
+    """Returns the scan of C_HIGH and C_LOW behind the defaults, keyed (controller, ratio, low ratio): nominal
+    bridge, the ideal damper with F0 = 2 N and the device's rated force as its limit (``force_limit='rated'``,
+    40 N: the defaults must suit the real device), C_HIGH = ratio x c2 (damping laws) or ratio x the rated force
+    (friction law), C_LOW = low ratio x the same scale (:data:`TUNING_RATIOS`, :data:`TUNING_LOW_RATIOS`)."""
     jobs = {}
     for controller in SWITCHING_CONTROLLERS:
-        friction = controller == "phase_friction"
-        for ratio in TUNING_RATIOS["friction" if friction else "damping"]:
-            probe = _job(run, "nominal", "ideal", controller, 1.0)
-            scale = probe.tmd.rated_force if friction else den_hartog_damping(probe.tmd, probe.design_bridge_parameters)
-            jobs[(controller, ratio)] = _job(run, "nominal", "ideal", controller, 1.0, c_high=ratio * scale, c_low=0.0)
+        family = tuning_family(controller)
+        probe = _job(run, "nominal", "ideal", controller, 1.0)
+        scale = (probe.tmd.rated_force if family == "friction"
+                 else den_hartog_damping(probe.tmd, probe.design_bridge_parameters))
+        for low in TUNING_LOW_RATIOS[family]:
+            for ratio in TUNING_RATIOS[family]:
+                jobs[(controller, ratio, low)] = _job(run, "nominal", "ideal", controller, 1.0, c_high=ratio * scale,
+                                                      c_low=low * scale, force_limit="rated")
     return jobs
 
 
@@ -250,16 +270,19 @@ def _plot_tuning(path: Path, rows: list[dict]) -> None:
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for controller in SWITCHING_CONTROLLERS:
-        mine = [r for r in rows if r["controller"] == controller]
         ax = axes[1 if controller == "phase_friction" else 0]
-        ax.plot([r["ratio"] for r in mine], [r["max_amplitude_ratio"] for r in mine], "o-", label=controller)
+        for low in sorted({r["low_ratio"] for r in rows if r["controller"] == controller}):
+            mine = [r for r in rows if r["controller"] == controller and r["low_ratio"] == low]
+            ax.plot([r["ratio"] for r in mine], [r["max_amplitude_ratio"] for r in mine], "o-",
+                    label=f"{controller}, C_LOW {low:g}")
     axes[0].set_xlabel("C_HIGH / c2 (Den Hartog, nominal bridge)")
     axes[1].set_xlabel("C_HIGH / rated force (40 N)")
     for ax in axes:
         ax.set_ylabel("FRF maximum X1 k1 / Fw")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle("tuning of C_HIGH (C_LOW = 0): nominal bridge, ideal damper, F0 = 2 N", fontsize=10)
+    fig.suptitle("tuning of C_HIGH and C_LOW (in units of the x axis): nominal bridge, ideal damper limited to the "
+                 "rated 40 N, F0 = 2 N", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -294,15 +317,16 @@ def run_compare(out: Path, run: CompareRun, tune: bool = False, verbose: bool = 
     wall = time.perf_counter() - start
     rows = _rows(jobs, {key: results[("compare", *key)] for key in jobs})
     tuning_rows = []
-    for (controller, ratio), job in tuning.items():
-        result, error = results[("tuning", controller, ratio)]
-        high, _, unit = _gains(job)
+    for (controller, ratio, low_ratio), job in tuning.items():
+        result, error = results[("tuning", controller, ratio, low_ratio)]
+        high, low, unit = _gains(job)
         tuning_rows.append({"controller": controller, "ratio": ratio, "c_high": high, "gain_unit": unit,
-                            **_curve_numbers(result), "error": error or ""})
+                            **_curve_numbers(result), "error": error or "", "c_low": low, "low_ratio": low_ratio})
     settings = _settings_text(run)
     summary = {"settings": settings, "quick": run.quick, "df_hz": run.grid_step,
                "force_amplitude_nominal_n": run.force_amplitude, "force_scales": FORCE_SCALES,
-               "residual_force_n": LAW_RESIDUAL_FORCE, "default_c_high": DEFAULT_HIGH, "rows": rows,
+               "residual_force_n": LAW_RESIDUAL_FORCE, "default_c_high": DEFAULT_HIGH,
+               "default_c_low": DEFAULT_LOW, "rows": rows,
                "tuning": tuning_rows, "curves": len(every), "workers": run.workers, "wall_time_s": wall,
                "versions": package_versions()}
     table = _table(rows)
@@ -317,7 +341,8 @@ def run_compare(out: Path, run: CompareRun, tune: bool = False, verbose: bool = 
     if failed:
         report += "\nCurves that did not complete (no number in the table):\n\n" + "".join(
             f"- {r.get('bridge', 'nominal')}, {r.get('damper', 'ideal')}, {r.get('law', r['controller'])}"
-            f"{'' if 'ratio' not in r else ' C_HIGH ratio ' + format(r['ratio'], 'g')}: {r['error']}\n"
+            f"{'' if 'ratio' not in r else ' C_HIGH ratio ' + format(r['ratio'], 'g')}"
+            f"{' C_LOW ratio ' + format(r['low_ratio'], 'g') if r.get('low_ratio') else ''}: {r['error']}\n"
             for r in failed)
     with atomic_directory(out, "compare") as staging:
         write_csv(staging / "compare.csv", rows, COLUMNS)
@@ -351,6 +376,6 @@ def add_compare_parser(commands) -> None:
                         help=f"Fw [N] on the nominal bridge (default {DEFAULT_FORCE_AMPLITUDE:g}; scaled on the "
                              "detuned bridges as in twin experiment)")
     parser.add_argument("--tune", action="store_true",
-                        help="also the scan of C_HIGH behind the switching laws' defaults (tuning.csv, tuning.png)")
+                        help="also the scan of C_HIGH and C_LOW behind the switching laws' defaults (tuning.csv, tuning.png)")
     parser.add_argument("--workers", type=int, default=None, help="threads of the batch engine (default: all cores)")
     parser.set_defaults(handler=_compare)
