@@ -169,7 +169,7 @@ def test_a_velocity_ground_hook_leaves_its_mode_undamped_with_c_low_zero(law, mo
     assert low_default > 0.0
     ratios = {}
     for low in (0.0, low_default):
-        plant = ModalPlant(undamped, TMD, SimulationSettings(), SwitchingController(law, C2, low),
+        plant = ModalPlant(undamped, TMD, SimulationSettings(), SwitchingController(law, DEFAULT_HIGH[law] * C2, low),
                            IdealDamper(residual_force=0.0))
         plant.state[:2] = shape
         start = energy(plant.state)
@@ -187,8 +187,8 @@ def test_a_velocity_ground_hook_leaves_its_mode_undamped_with_c_low_zero(law, mo
 def test_a_velocity_ground_hook_with_the_default_c_low_stays_inside_its_travel_at_resonance(law, mode):
     """Forced at the coupled mode's undamped frequency (nominal bridge, Fw = 230 N, ideal damper with F0 = 2 N
     and the rated 40 N; modal plant, from rest): with C_LOW = 0 the stroke grows out of the +-110 mm travel;
-    with the default C_LOW it settles inside, near the stroke of the linear TMD with damping C_LOW at that
-    frequency (the law stays at C_LOW but near the zero crossings, where HIGH only adds dissipation)."""
+    with the default C_LOW it settles inside, a little below the stroke of the linear TMD with damping C_LOW at
+    that frequency (the law stays at C_LOW but near the zero crossings, where HIGH only adds dissipation)."""
     from twin.plant.modal import modal_matrices
     from twin.plant.parameters import undamped_natural_frequencies
     from twin.plant.record import SimulationError
@@ -197,7 +197,8 @@ def test_a_velocity_ground_hook_with_the_default_c_low_stays_inside_its_travel_a
 
     def plant(low):
         damper = IdealDamper(residual_force=2.0, force_limit=TMD.rated_force)
-        return ModalPlant(NOMINAL, TMD, SimulationSettings(), SwitchingController(law, C2, low), damper)
+        return ModalPlant(NOMINAL, TMD, SimulationSettings(), SwitchingController(law, DEFAULT_HIGH[law] * C2, low),
+                          damper)
 
     with pytest.raises(SimulationError, match="left its travel"):
         plant(0.0).run(frequency, 230.0, 30.0)
@@ -209,7 +210,7 @@ def test_a_velocity_ground_hook_with_the_default_c_low_stays_inside_its_travel_a
     w = 2 * math.pi * frequency
     linear = abs(np.linalg.solve(stiffness - w * w * mass + 1j * w * damping, np.array([230.0, 0.0]))[1])
     assert stroke < TMD.travel
-    assert stroke == pytest.approx(linear, rel=0.05)
+    assert 0.9 * linear < stroke < linear
 
 
 def _short_job(law, **kw):

@@ -89,8 +89,8 @@ class FrfJob:
         bridge of one's own needs its tmd, from ``twin design``). The dwell limits of the criterion are the
         Empa span's, in proportion to the bridge's period where it is slower (another bridge only).
       c_high, c_low: a switching law's C_HIGH and C_LOW [N s/m; N for 'phase_friction'], >= 0; None: the
-        defaults of twin.plant.laws.switching_gains (C_HIGH a multiple of c2 of the design bridge, or of the
-        rated force; C_LOW 0). Only for the switching laws.
+        defaults of twin.plant.laws.switching_gains (DEFAULT_HIGH, DEFAULT_LOW: multiples of c2 of the design
+        bridge, or of the rated force). Only for the switching laws.
     """
 
     bridge: str | BridgeParameters = "nominal"

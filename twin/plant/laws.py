@@ -20,22 +20,31 @@ __all__ = ["SEMI_ACTIVE_LAWS", "DEFAULT_HIGH", "DEFAULT_LOW", "design_controller
 #: The semi-active laws of the paper by name.
 SEMI_ACTIVE_LAWS = {"C1": c1, "C2": c2, "C3": c3}
 
-#: The default C_HIGH of each switching law: for the damping laws a multiple of Den Hartog's c2 of the design
-#: bridge (so it carries to any bridge), for 'phase_friction' a fraction of the device's rated force
-#: (TmdParameters.rated_force, 40 N for the prototype). C_LOW defaults to 0 (the damper off, its residual force
-#: F0 only). Chosen on the nominal bridge with the twin (twin.studies.compare.tuning_jobs, quick settings: 0.05 Hz
-#: grid, stepped sine, dwells up to 30 s; ideal damper, F0 = 2 N, Fw = 230 N; docs/compare_quick_tuning.csv):
-#: the scanned C_HIGH (0.25-8 c2; 0.25-1 x the rated force) with the lowest FRF maximum X1 k1 / Fw.
-#: displacement ground hook and phase/damping: the maximum falls over the whole scan (30.3 at 0.25 c2, 6.2 at
-#: 8 c2), so 8 c2, its edge (the ideal damper then gives up to 204 N, five times the real one's 40 N); phase/
-#: friction: the rated force (the scan's edge, 21.6; the device cannot give more). The velocity ground hooks with
-#: C_LOW = 0 leave the MR-STMD's travel at every scanned C_HIGH (2.95 Hz, 3.3 Hz: on the coupled mode in which
-#: xdot_d xdot_1 keeps one sign the law stays at C_LOW, and that mode is undamped), so no C_HIGH is best; 1 c2
-#: (Den Hartog's) is kept as the neutral value, and a user needs C_LOW > 0 with them.
-DEFAULT_HIGH = {"groundhook_velocity": 1.0, "groundhook_inverse_velocity": 1.0, "groundhook_displacement": 8.0,
-                "phase_friction": 1.0, "phase_damping": 8.0}
-DEFAULT_LOW = {"groundhook_velocity": 0.25, "groundhook_inverse_velocity": 0.25, "groundhook_displacement": 0.0,
-               "phase_friction": 0.0, "phase_damping": 0.0}
+#: The default C_HIGH and C_LOW of each switching law: for the damping laws multiples of Den Hartog's c2 of the
+#: design bridge (so they carry to any bridge; 77.89 N s/m on the nominal one), for 'phase_friction' of the
+#: device's rated force (TmdParameters.rated_force, 40 N for the prototype). Chosen with the twin for the device
+#: as built (twin.studies.compare.tuning_jobs, ``twin compare --quick --tune``; docs/compare_quick_tuning.csv):
+#: nominal bridge, the ideal damper LIMITED to the rated 40 N (force_limit='rated'), F0 = 2 N, Fw = 230 N, quick
+#: settings (0.05 Hz grid, stepped sine, dwells 5-30 s, so the maxima are good to a few per cent); C_HIGH 0.25-8
+#: c2 with C_LOW = 0 (displacement, phase/damping), 0.5-4 c2 x C_LOW 0.1/0.25/0.5 c2 (velocity ground hooks),
+#: 0.25-1 x rated with C_LOW 0 or 0.1 x rated (phase/friction); 98 FRFs (with the 54 of the comparison) in 1133 s
+#: on the shared 2-core machine, 2 threads. Rule: the lowest FRF maximum X1 k1 / Fw among the points where the
+#: law switches (C_HIGH > C_LOW), and where the curve is flat to 2 % the smallest such C_HIGH. For reference,
+#: the classical passive TMD at 1 c2: 10.48. Findings:
+#: - velocity ground hooks: with C_LOW = 0.1 c2 or more they stay inside the travel (with C_LOW = 0 an undamped
+#:   coupled mode drives them out: xdot_d xdot_1 keeps its sign there, the law stays at C_LOW). The maximum falls
+#:   as C_LOW rises and as C_HIGH falls to C_LOW: the scan's best, 13.60, is at its corner C_HIGH = C_LOW =
+#:   0.5 c2, the passive TMD at 0.5 c2 (the switching does not help on this bridge). Default C_HIGH 1 c2,
+#:   C_LOW 0.5 c2 (the C_LOW edge of the scan): 13.86 (velocity) and 14.12 (inverse), largest force 34 and 32 N.
+#: - displacement ground hook and phase/damping (the same law here): the maximum falls over the whole scan, but
+#:   the damper is at its 40 N from 0.5 c2 on and the curve flattens (24.16 at 1 c2, 22.39 at 4 c2, 21.99 at
+#:   8 c2, the edge): default 4 c2 (22.39, 40 N; an unlimited damper would be asked for about 135 N).
+#: - phase/friction: the lowest maximum at the rated force (the device cannot give more) with the LOW friction
+#:   0.1 x rated (4 N), both scan edges: 19.33 (21.58 with C_LOW = 0; 0.25 x rated leaves the travel).
+DEFAULT_HIGH = {"groundhook_velocity": 1.0, "groundhook_inverse_velocity": 1.0, "groundhook_displacement": 4.0,
+                "phase_friction": 1.0, "phase_damping": 4.0}
+DEFAULT_LOW = {"groundhook_velocity": 0.5, "groundhook_inverse_velocity": 0.5, "groundhook_displacement": 0.0,
+               "phase_friction": 0.1, "phase_damping": 0.0}
 
 
 def switching_gains(name: str, tmd: TmdParameters, design_bridge: BridgeParameters, c_high: float | None = None,
