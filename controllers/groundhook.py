@@ -27,7 +27,8 @@ xdot_d > 0) or (x1 < 0, xdot_1 < 0, x_d > 0, xdot_d > 0) or (x1 > 0, xdot_1 > 0,
 comparisons strict as in OpenFAST. In its four HIGH cases OpenFAST's Ph_FF sets F_fr = +C_HIGH, -C_HIGH,
 -C_HIGH, +C_HIGH, i.e. f = -F_fr = C_HIGH sgn(xdot_d) in every case: a dissipative friction force. Its LOW
 branch sets F_fr = +C_LOW without a sign, a constant force that is not dissipative for C_LOW > 0; here LOW is
-the friction C_LOW sgn(xdot_d) instead (the same for the default C_LOW = 0; stated as a deviation). OpenFAST's
+the friction C_LOW sgn(xdot_d) instead (the same for C_LOW = 0; the twin's default is 0.1 x the rated force,
+twin.plant.laws.DEFAULT_LOW; stated as a deviation). OpenFAST's
 end-stop braking (C_BRAKE near the stroke limits) is not part of these laws: the twin's device has its own
 travel check. The velocity-based ground hook is Koo et al.'s (J. Vib. Control 10, 2004): the damper force on
 the deck, c xdot_d, has the sign of the "ground hook" force -c xdot_1 exactly when xdot_d xdot_1 <= 0.
