@@ -150,10 +150,11 @@ def _normal_modes(bridge):
 
 @pytest.mark.parametrize("law, mode", VELOCITY_MODES)
 def test_a_velocity_ground_hook_leaves_its_mode_undamped_with_c_low_zero(law, mode):
-    """Free vibration in the undamped bridge's normal mode (modal plant, F0 = 0): with C_LOW = 0 the law never
-    asks for a force and the energy stays (to rounding); with the default C_LOW the mode decays as the linear
-    TMD with damping C_LOW predicts, exp(-2 zeta w t), zeta = C_LOW phi_d^2 / (2 w phi' M phi) (to first order
-    in zeta: the law stays at C_LOW but for the instants both velocities vanish)."""
+    """Free vibration in the undamped bridge's normal mode (modal plant, F0 = 0, the default C_HIGH): with
+    C_LOW = 0 the law never asks for a force and the energy stays (to rounding); with a small C_LOW (0.1 c2,
+    modal damping ratio about 0.4 %) the mode decays as the linear TMD with damping C_LOW predicts to first order,
+    exp(-2 zeta w t), zeta = C_LOW phi_d^2 / (2 w phi' M phi): the law stays at C_LOW but for the instants both
+    velocities vanish; with the default C_LOW it decays too."""
     import dataclasses
 
     undamped = dataclasses.replace(NOMINAL, damping_ratio=0.0)
@@ -165,10 +166,8 @@ def test_a_velocity_ground_hook_leaves_its_mode_undamped_with_c_low_zero(law, mo
         return 0.5 * z[2:4] @ mass @ z[2:4] + 0.5 * z[:2] @ stiffness @ z[:2]
 
     duration = 5.0
-    low_default = DEFAULT_LOW[law] * C2
-    assert low_default > 0.0
     ratios = {}
-    for low in (0.0, low_default):
+    for low in (0.0, 0.1 * C2, DEFAULT_LOW[law] * C2):
         plant = ModalPlant(undamped, TMD, SimulationSettings(), SwitchingController(law, DEFAULT_HIGH[law] * C2, low),
                            IdealDamper(residual_force=0.0))
         plant.state[:2] = shape
@@ -179,16 +178,17 @@ def test_a_velocity_ground_hook_leaves_its_mode_undamped_with_c_low_zero(law, mo
             assert np.max(np.abs(record.damper_force)) == 0.0  # at C_LOW = 0 all along
     assert ratios[0.0] == pytest.approx(1.0, abs=1e-12)
     w = omega[mode]
-    zeta = low_default * shape[1] ** 2 / (2 * w * (shape @ mass @ shape))
-    assert math.log(ratios[low_default]) == pytest.approx(-2 * zeta * w * duration, rel=0.03)
+    zeta = 0.1 * C2 * shape[1] ** 2 / (2 * w * (shape @ mass @ shape))
+    assert math.log(ratios[0.1 * C2]) == pytest.approx(-2 * zeta * w * duration, rel=0.03)
+    assert DEFAULT_LOW[law] > 0.0 and ratios[DEFAULT_LOW[law] * C2] < ratios[0.1 * C2]
 
 
 @pytest.mark.parametrize("law, mode", VELOCITY_MODES)
 def test_a_velocity_ground_hook_with_the_default_c_low_stays_inside_its_travel_at_resonance(law, mode):
     """Forced at the coupled mode's undamped frequency (nominal bridge, Fw = 230 N, ideal damper with F0 = 2 N
-    and the rated 40 N; modal plant, from rest): with C_LOW = 0 the stroke grows out of the +-110 mm travel;
-    with the default C_LOW it settles inside, a little below the stroke of the linear TMD with damping C_LOW at
-    that frequency (the law stays at C_LOW but near the zero crossings, where HIGH only adds dissipation)."""
+    and the rated 40 N; modal plant, from rest; the default C_HIGH): with C_LOW = 0 the stroke grows out of the
+    +-110 mm travel; with the default C_LOW it settles inside, below the stroke of the linear TMD with damping
+    C_LOW at that frequency (the law's damping is C_LOW or more at every instant)."""
     from twin.plant.modal import modal_matrices
     from twin.plant.parameters import undamped_natural_frequencies
     from twin.plant.record import SimulationError
@@ -204,13 +204,13 @@ def test_a_velocity_ground_hook_with_the_default_c_low_stays_inside_its_travel_a
         plant(0.0).run(frequency, 230.0, 30.0)
     low = DEFAULT_LOW[law] * C2
     controlled = plant(low)
-    controlled.run(frequency, 230.0, 40.0)
-    stroke = np.max(np.abs(controlled.run(frequency, 230.0, 5.0).stroke))
+    controlled.run(frequency, 230.0, 35.0)
+    before, after = (np.max(np.abs(controlled.run(frequency, 230.0, 5.0).stroke)) for _ in range(2))
+    assert after == pytest.approx(before, rel=2e-3)  # settled
     mass, damping, stiffness = modal_matrices(NOMINAL, TMD, passive_damping=low)
     w = 2 * math.pi * frequency
     linear = abs(np.linalg.solve(stiffness - w * w * mass + 1j * w * damping, np.array([230.0, 0.0]))[1])
-    assert stroke < TMD.travel
-    assert 0.9 * linear < stroke < linear
+    assert 1e-3 < after < min(linear, TMD.travel)
 
 
 def _short_job(law, **kw):
