@@ -74,11 +74,12 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
                              "phase_friction, phase_damping (C_HIGH/C_LOW: --c-high, --c-low); default passive")
     parser.add_argument("--c-high", type=float, default=None,
                         help="switching laws: C_HIGH [N s/m; N for phase_friction], >= 0 (default: "
-                             "groundhook_displacement and phase_damping 4 c2, the velocity ground hooks 1 c2 of the "
+                             "groundhook_displacement and phase_damping 8 c2, the velocity ground hooks 2 c2 of the "
                              "design bridge, phase_friction the rated force; README 'Other semi-active laws')")
     parser.add_argument("--c-low", type=float, default=None,
                         help="switching laws: C_LOW [N s/m; N for phase_friction], >= 0 (default: the velocity "
-                             "ground hooks 0.5 c2, phase_friction 0.1 x the rated force, the others 0)")
+                             "ground hooks 1 c2, groundhook_displacement and phase_damping 0.5 c2, phase_friction "
+                             "0.1 x the rated force)")
     parser.add_argument("--frequency-source", default="zero_crossings",
                         help="C1-C3: zero_crossings (estimated from x_d, the paper's) or known (the excitation's)")
     parser.add_argument("--damping-gain", type=float, default=1.0,

@@ -26,25 +26,24 @@ SEMI_ACTIVE_LAWS = {"C1": c1, "C2": c2, "C3": c3}
 #: as built (twin.studies.compare.tuning_jobs, ``twin compare --quick --tune``; docs/compare_quick_tuning.csv):
 #: nominal bridge, the ideal damper LIMITED to the rated 40 N (force_limit='rated'), F0 = 2 N, Fw = 230 N, quick
 #: settings (0.05 Hz grid, stepped sine, dwells 5-30 s, so the maxima are good to a few per cent); C_HIGH 0.25-8
-#: c2 with C_LOW = 0 (displacement, phase/damping), 0.5-4 c2 x C_LOW 0.1/0.25/0.5 c2 (velocity ground hooks),
-#: 0.25-1 x rated with C_LOW 0 or 0.1 x rated (phase/friction); 98 FRFs (with the 54 of the comparison) in 1133 s
-#: on the shared 2-core machine, 2 threads. Rule: the lowest FRF maximum X1 k1 / Fw among the points where the
-#: law switches (C_HIGH > C_LOW), and where the curve is flat to 2 % the smallest such C_HIGH. For reference,
-#: the classical passive TMD at 1 c2: 10.48. Findings:
-#: - velocity ground hooks: with C_LOW = 0.1 c2 or more they stay inside the travel (with C_LOW = 0 an undamped
-#:   coupled mode drives them out: xdot_d xdot_1 keeps its sign there, the law stays at C_LOW). The maximum falls
-#:   as C_LOW rises and as C_HIGH falls to C_LOW: the scan's best, 13.60, is at its corner C_HIGH = C_LOW =
-#:   0.5 c2, the passive TMD at 0.5 c2 (the switching does not help on this bridge). Default C_HIGH 1 c2,
-#:   C_LOW 0.5 c2 (the C_LOW edge of the scan): 13.86 (velocity) and 14.12 (inverse), largest force 34 and 32 N.
-#: - displacement ground hook and phase/damping (the same law here): the maximum falls over the whole scan, but
-#:   the damper is at its 40 N from 0.5 c2 on and the curve flattens (24.16 at 1 c2, 22.39 at 4 c2, 21.99 at
-#:   8 c2, the edge): default 4 c2 (22.39, 40 N; an unlimited damper would be asked for about 135 N).
+#: c2 x C_LOW 0/0.5/1 c2 (displacement, phase/damping), 0.5-4 c2 x C_LOW 0.25/0.5/1 c2 (velocity ground hooks),
+#: 0.25-1 x rated x C_LOW 0/0.1 x rated (phase/friction); 122 FRFs (68 of the scan, 54 of the comparison) in
+#: 972 s on the shared 2-core machine, 2 threads. Rule: the lowest FRF maximum X1 k1 / Fw among the points where
+#: the law switches (C_HIGH > C_LOW), and where the curve is flat to 2 % the smallest such C_HIGH. For reference,
+#: the classical passive TMD at 1 c2: 10.48 (10.56 for C_HIGH = C_LOW = 1 c2 in the scan, F0 = 2 N). Findings:
+#: - velocity ground hooks: with C_LOW = 0 an undamped coupled mode drives them out of the travel (xdot_d xdot_1
+#:   keeps its sign there, the law stays at C_LOW); the maximum falls as C_LOW rises (0.25 -> 1 c2) and as C_HIGH
+#:   falls to C_LOW, the best being the passive corner C_HIGH = C_LOW = 1 c2 (10.56): switching does not help.
+#:   Default C_HIGH 2 c2, C_LOW 1 c2 (the C_LOW edge of the scan): 12.44 (velocity), 11.94 (inverse), 40 N.
+#: - displacement ground hook and phase/damping (the same law here): C_LOW matters most (C_LOW = 0: 21.99 at
+#:   best). Default C_HIGH 8 c2 (the scan's edge; 9.11 at 4 c2, the maximum still falling), C_LOW 0.5 c2:
+#:   8.75, the damper at its 40 N (17 % below the passive TMD).
 #: - phase/friction: the lowest maximum at the rated force (the device cannot give more) with the LOW friction
 #:   0.1 x rated (4 N), both scan edges: 19.33 (21.58 with C_LOW = 0; 0.25 x rated leaves the travel).
-DEFAULT_HIGH = {"groundhook_velocity": 1.0, "groundhook_inverse_velocity": 1.0, "groundhook_displacement": 4.0,
-                "phase_friction": 1.0, "phase_damping": 4.0}
-DEFAULT_LOW = {"groundhook_velocity": 0.5, "groundhook_inverse_velocity": 0.5, "groundhook_displacement": 0.0,
-               "phase_friction": 0.1, "phase_damping": 0.0}
+DEFAULT_HIGH = {"groundhook_velocity": 2.0, "groundhook_inverse_velocity": 2.0, "groundhook_displacement": 8.0,
+                "phase_friction": 1.0, "phase_damping": 8.0}
+DEFAULT_LOW = {"groundhook_velocity": 1.0, "groundhook_inverse_velocity": 1.0, "groundhook_displacement": 0.5,
+               "phase_friction": 0.1, "phase_damping": 0.5}
 
 
 def switching_gains(name: str, tmd: TmdParameters, design_bridge: BridgeParameters, c_high: float | None = None,

@@ -60,8 +60,9 @@ TUNING_RATIOS = {"damping": (0.25, 0.5, 1.0, 2.0, 4.0, 8.0), "friction": (0.25, 
                  "velocity": (0.5, 1.0, 2.0, 4.0)}
 #: The C_LOW values of the tuning scan, in the units of :data:`TUNING_RATIOS`: the velocity ground hooks need
 #: C_LOW > 0 (with C_LOW = 0 one coupled mode of the bridge and the TMD, in which xdot_d xdot_1 keeps its sign,
-#: is undamped); the friction law also with a LOW friction of 0.1 x the rated force.
-TUNING_LOW_RATIOS = {"damping": (0.0,), "friction": (0.0, 0.1), "velocity": (0.1, 0.25, 0.5)}
+#: is undamped); under the rated force the displacement laws gain from C_LOW > 0 too; the friction law also
+#: with a LOW friction of 0.1 x the rated force.
+TUNING_LOW_RATIOS = {"damping": (0.0, 0.5, 1.0), "friction": (0.0, 0.1), "velocity": (0.25, 0.5, 1.0)}
 VELOCITY_LAWS = ("groundhook_velocity", "groundhook_inverse_velocity")
 COLUMNS = ("bridge", "damper", "law", "controller", "damping_gain", "c_high", "c_low", "gain_unit", "force_amplitude_n",
            "residual_force_n", "max_amplitude_ratio", "frequency_at_max_hz", "change_vs_passive",
