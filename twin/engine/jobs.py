@@ -95,8 +95,8 @@ class FrfJob:
         bridge of one's own needs its tmd, from ``twin design``). The dwell limits of the criterion are the
         Empa span's, in proportion to the bridge's period where it is slower (another bridge only).
       c_high, c_low: a switching law's C_HIGH and C_LOW [N s/m; N for 'phase_friction'], >= 0; None: the
-        defaults of twin.plant.laws.switching_gains (C_HIGH a multiple of c2 of the design bridge, or of the
-        rated force; C_LOW 0). Only for the switching laws.
+        defaults of twin.plant.laws.switching_gains (DEFAULT_HIGH, DEFAULT_LOW: multiples of c2 of the design
+        bridge, or of the rated force). Only for the switching laws.
       faults: faults of the real-damper chain present during the whole FRF, from t = 0 of every dwell or
         segment on (twin.plant.faults.parse_permanent_faults: kinds of twin.plant.faults.FRF_FAULT_KINDS,
         'noise_burst:RMS' with RMS in m, 'load_cell_failure:zero|stuck'); () none. Only with damper 'mr' on
