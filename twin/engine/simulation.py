@@ -267,11 +267,16 @@ class TwinPlant:
         velocity; the deck receives minus the drive (arrays of n). A configuration the compiled block covers runs
         there (twin.engine.compiled: the same arithmetic in C, bit for bit), unless ``compiled_path`` is False."""
         if self.compiled_path and compiled.covers(self):
+            count, messages = _WARNING_COUNT[0], list(_WARNING_MESSAGES)
             rec = compiled.advance(self, n, forward, position_term, velocity_term, known_frequency)
             if rec is not None:
                 self._check(rec)
                 self._check_travel(rec)
                 return rec
+            # a block that warned was put back to its start and runs again on the loop, which records the
+            # warning itself: the block's recording of it is forgotten (one warning, once)
+            _WARNING_COUNT[0] = count
+            _WARNING_MESSAGES[:] = messages
         forward, position_term, velocity_term = forward.tolist(), position_term.tolist(), velocity_term.tolist()
         m, d, b = self.model, self.data, self.built
         h = m.opt.timestep
