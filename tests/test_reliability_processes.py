@@ -124,8 +124,9 @@ def command(tmp_path):
 
 
 # A scenario swept over its duration: the 0.2 s point ends at once, the two others keep both workers busy
-# for about two seconds each; a rerun computes only what is missing.
-SWEEP = ("sweep", "c2_near_resonance", "--grid", "duration_s=0.2,15,16", "--grid", "outputs.measure_from_s=0",
+# for a few seconds each (600 s of simulated time: about 2.5 s on the compiled single run, which made 15 s
+# points end before the signal); a rerun computes only what is missing.
+SWEEP = ("sweep", "c2_near_resonance", "--grid", "duration_s=0.2,600,610", "--grid", "outputs.measure_from_s=0",
          "--workers", "2", "--out", "sweep")
 
 
