@@ -317,7 +317,7 @@ def _sweep_segment(job: FrfJob, frequencies: np.ndarray, progress: bool = False)
     points, snapshots = [], []
     bar = _progress_bar(job, len(frequencies)) if progress else None
     point_at = predicted_point if job.start == "predicted" else steady_state_point
-    measure = _measure(job) if job.damper == "mr" else None
+    measure = _measure(job)
     supervisor = getattr(plant, "supervisor", None)
     trips, causes = [], ()
     for f in frequencies:
@@ -401,7 +401,7 @@ def _run_frf_on_plants(job: FrfJob, progress: bool) -> FrfResult:
     stiffness = job.bridge_parameters.modal_stiffness
     # the real damper's search maximises what its grid points are, eq. (28) of the measured window, in rounds of
     # points from the grid maximum's state (twin.engine.batch dwells a round's points side by side)
-    measure = _measure(job) if job.damper == "mr" else None
+    measure = _measure(job)
     for i in interior_maxima(result.column("amplitude_ratio"), job.refined_peaks):
         plant = plant or make_plant(job)
         result.peaks.append(refine_maximum(plant, job.start, frequencies[i - 1], frequencies[i + 1], points[i],
@@ -411,7 +411,10 @@ def _run_frf_on_plants(job: FrfJob, progress: bool) -> FrfResult:
 
 
 def _measure(job: FrfJob):
-    """The real damper's FRF point: eq. (28) of the measured window (twin.engine.measured.measured_point)."""
+    """The real damper's FRF point: eq. (28) of the measured window (twin.engine.measured.measured_point); None
+    for the ideal damper, whose points are eq. (27) of the true x1 as computed."""
+    if job.damper != "mr":
+        return None
     stiffness, shaking_mass = job.bridge_parameters.modal_stiffness, job.shaker.shaking_mass
     return lambda point, records: measured_point(point, records, stiffness, shaking_mass)
 
