@@ -271,6 +271,29 @@ def test_the_first_termination_signal_raises_and_the_next_ones_do_not():
     assert received == [signal.SIGTERM, signal.SIGTERM]
 
 
+def test_a_signal_inside_a_ctypes_callback_is_not_lost(capsys):
+    """A signal whose handler runs inside a ctypes callback (numba's compile notifications on a first run, which
+    a CI run caught) raises there, and ctypes would only print 'Exception ignored': the interruption is raised
+    again in the main thread, once, and nothing is printed; the unraisable hook is restored afterwards."""
+    import ctypes
+    hook = sys.unraisablehook
+    calls = []
+
+    def inside():
+        calls.append(True)
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.5)  # the handler runs here, inside the callback
+
+    callback = ctypes.CFUNCTYPE(None)(inside)
+    with pytest.raises(Terminated) as caught:
+        with termination_as_interrupt() as received:
+            callback()
+            time.sleep(1)  # the re-delivered interruption is raised here
+    assert caught.value.signum == signal.SIGTERM and received == [signal.SIGTERM] and calls == [True]
+    assert "Exception ignored" not in capsys.readouterr().err
+    assert sys.unraisablehook is hook
+
+
 def test_an_interrupted_pool_terminates_its_busy_workers():
     start = time.monotonic()
     with pytest.raises(KeyboardInterrupt):

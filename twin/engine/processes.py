@@ -19,6 +19,7 @@ import os
 import select
 import signal
 import sys
+import _thread
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -61,19 +62,44 @@ def termination_as_interrupt():
         yield received
         return
 
+    lost = []  # a Terminated that a ctypes callback swallowed (see below), to be raised again
+
     def handler(signum, frame):
+        if lost:  # the re-delivery of a swallowed interruption (lost_interruption)
+            lost.clear()
+            raise Terminated(received[0])
         received.append(signum)
         if len(received) == 1:
             raise Terminated(signum)
+
+    # A signal that arrives while Python code runs inside a ctypes callback (numba's object-cache notifications
+    # while it compiles, on a first run) raises Terminated there, and ctypes only reports it as unraisable: the
+    # interruption would be lost and the command run on. The hook drops that report and delivers the signal to
+    # the main thread again, 50 ms later from a timer thread (from the hook itself the handler would run in the
+    # hook, where a raise is ignored too), whose handler then raises it where it can propagate (another callback
+    # swallowing it starts the same again).
+    passed_on = sys.unraisablehook
+
+    def lost_interruption(unraisable):
+        if isinstance(unraisable.exc_value, Terminated) and received:
+            lost.append(True)
+            timer = threading.Timer(0.05, _thread.interrupt_main, (received[0],))
+            timer.daemon = True
+            timer.start()
+            return
+        passed_on(unraisable)
 
     previous = {}
     try:
         for signum in TERMINATION_SIGNALS:
             previous[signum] = signal.signal(signum, handler)
+        sys.unraisablehook = lost_interruption
         _active = received
         yield received
     finally:
         _active = None
+        if sys.unraisablehook is lost_interruption:
+            sys.unraisablehook = passed_on
         for signum, old in previous.items():
             signal.signal(signum, old)
 
