@@ -42,7 +42,7 @@ from controllers.groundhook import SwitchingController, switching_forces
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController, force_law
 
-__all__ = ["VectorisedController"]
+__all__ = ["VectorisedController", "estimator_samples"]
 
 
 class VectorisedController:
@@ -162,8 +162,9 @@ class VectorisedController:
     def estimate(self, stroke: np.ndarray) -> None:
         """Takes one sample of x_d [m] per slot into the estimators and, at a slot's confirmed crossing, gives
         its scalar controller the new omega_w and X_d (the law arrays ``stiffness`` and ``friction`` are then
-        current for this sample). The per-sample arithmetic runs compiled (:func:`_estimate`)."""
-        events = _estimate(stroke, self._semi_active, self._estimating, self._frequency_state,
+        current for this sample). The per-sample arithmetic runs compiled (:func:`estimator_samples`, which
+        twin.engine.compiled's single run calls too)."""
+        events = estimator_samples(stroke, self._semi_active, self._estimating, self._frequency_state,
                            self._frequency_parameters, self._amplitude_state, self._amplitude_parameters, self._events)
         for slot in self._events[:events]:
             controller = self._controllers[slot]
@@ -185,7 +186,7 @@ class VectorisedController:
 
 
 @njit(cache=True, nogil=True)
-def _estimate(x, semi_active, estimating, frequency_state, frequency_parameters, amplitude_state,
+def estimator_samples(x, semi_active, estimating, frequency_state, frequency_parameters, amplitude_state,
               amplitude_parameters, events):  # pragma: no cover - compiled
     """One sample of every semi-active slot's estimators (the kernels of controllers.estimators on the slot's
     rows): omega_w from the zero crossings where the slot estimates it, X_d everywhere. Writes the slots whose

@@ -2,9 +2,10 @@
 ``mj_step(nstep)`` per run, gives the Python loop's trajectory and record to the bit.
 
 Bit-identical is the expected result, not a tolerance choice: MuJoCo calls its control callback inside ``mj_step``
-where the loop runs its chain (between ``mj_step1``'s stages and ``mj_step2``'s), and the callback does the loop's
-floating-point operations in the loop's order with the same compiled kernels (the ideal damper, the amplifier,
-the estimators' samples, the switching laws) and the controller's own Python law update at a zero crossing.
+where the loop runs its chain (between ``mj_step1``'s stages and ``mj_step2``'s), and the callback, the batch
+engine's tick (twin.engine.tick) at n = 1, does the loop's floating-point operations in the loop's order with the
+same compiled kernels (the ideal damper, the amplifier, the estimators' samples, the switching laws, the sensors,
+the force tracking, the MR damper) and the controller's own Python law update at a zero crossing.
 """
 
 import mujoco

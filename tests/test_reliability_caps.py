@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from twin.cli import main
-from twin.plant.parameters import ParameterError, check_workers, max_workers
+from twin.plant.parameters import ParameterError, check_workers, max_workers, require_finite
 from twin.plant import record
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,9 +58,22 @@ def test_workers_have_one_bound_on_every_command(command, tmp_path, capsys):
 
 def test_check_workers():
     assert check_workers(1) == 1 and check_workers(max_workers()) == max_workers()
-    for bad in (0, -1, 2.5, max_workers() + 1, float("nan"), True, "2", None):
+    # 10**400: an int beyond the floats (found by the fuzz test: an OverflowError, an internal error)
+    for bad in (0, -1, 2.5, max_workers() + 1, float("nan"), True, "2", None, 10**400):
         with pytest.raises(ParameterError, match="workers = .* is out of range"):
             check_workers(bad)
+
+
+def test_a_number_beyond_the_floats_is_out_of_range_with_exit_2(tmp_path, capsys):
+    """An integer option too large for a float (--df, --workers of 400 digits) is a one-line error, exit 2."""
+    huge = "9" * 400
+    for option in ("--df", "--workers"):
+        assert main(["frf", option, huge, "--out", str(tmp_path / "out")]) == 2
+        (line,) = _err(capsys)
+        assert "is out of range" in line or "is not finite" in line
+    with pytest.raises(ParameterError, match=r"df = 9+ Hz is out of range; allowed: > 0 Hz"):
+        require_finite("df", int(huge), "Hz", minimum=0.0)
+    assert not (tmp_path / "out").exists()
 
 
 def test_the_number_of_steps_of_a_run_is_capped(tmp_path, capsys):

@@ -30,7 +30,8 @@ the same job (tests/test_batch.py checks the FRF points against TwinPlant's):
 
 The ideal damper and the real MR damper with its experimental chain (twin.studies.experiment: sensors with the
 seed's noise, the force law on the measured x_d and xdot_d, force tracking, the MR damper; eq. (28) from the
-measured laser and accelerometer) are supported, each slot running the devices' compiled per-slot kernels
+measured laser and accelerometer) are supported, the slots running the control tick of twin.engine.tick (which the
+compiled single run, twin.engine.compiled, runs at n = 1), with the devices' compiled per-slot kernels
 (twin.plant.sensors.sensors_tick, controllers.force_tracking.tracking_tick, twin.plant.mr_damper.mr_damper_tick) that the
 scalar devices on TwinPlant call, so a real-damper point is TwinPlant's to the bit (tests/test_batch_mr.py);
 a control period equal to the physics step is required; everything else (the modal plant, other dampers,
@@ -47,32 +48,25 @@ from dataclasses import dataclass, field
 import mujoco
 from mujoco import batch as mujoco_batch
 import numpy as np
-from numba import njit
 from threadpoolctl import threadpool_limits
 
-from controllers.force_tracking import tracking_tick
 from controllers.supervisor import CAUSES as _SUPERVISOR_CAUSES
 from controllers.supervisor import PARAMETER_COLUMNS as _SUPERVISOR_PARAMETERS
 from controllers.supervisor import STATE_COLUMNS as _SUPERVISOR_STATE
-from controllers.supervisor import supervisor_tick
-from controllers.groundhook import switching_force
-from controllers.semi_active import force_law
 from controllers.vectorised import VectorisedController
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
                                       interior_maxima, rounds, window_point)
-from twin.plant.dampers import ideal_damper_force, kernel_force_limit
+from twin.plant.dampers import kernel_force_limit
 from twin.plant.laws import gains_of, law_label
 from twin.plant.model import build_model, set_steady_state
 from twin.plant.mr_damper import STATE_COLUMNS as _DAMPER_STATE
-from twin.plant.mr_damper import mr_damper_tick
 from twin.plant.parameters import PASSIVE_CONTROLLERS, ParameterError, SimulationSettings
 from twin.engine.processes import worker_pool
 from twin.plant.faults import TABLE_COLUMNS as _FAULT_COLUMNS
-from twin.plant.faults import fault_command, fault_readings
-from twin.plant.sensors import estimate_velocities, noise_block, sensor_readings, sensors_tick
-from twin.plant.shaker import amplifier_drive, harmonic_terms
+from twin.plant.sensors import noise_block
 from twin.plant.record import SimulationError, check_divergence, check_travel
 from twin.engine.simulation import record_mujoco_warnings
+from twin.engine.tick import actuate, sense
 from twin.plant.steady_start import predict_steady_state
 from twin.engine.factory import job_faults, job_supervisor, make_controller
 from tqdm import tqdm
@@ -89,8 +83,6 @@ _VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 _NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 _TWO_PI = 2 * math.pi
 _LAST_FORCE = _DAMPER_STATE.index("last_force")
-_COIL_CURRENT = _DAMPER_STATE.index("current")
-_FALLBACK_CURRENT = _SUPERVISOR_PARAMETERS.index("fallback_current")
 _TRIPS = _SUPERVISOR_STATE.index("trips")
 _CAUSE = _SUPERVISOR_STATE.index("cause")
 _RESET = object()
@@ -596,23 +588,26 @@ class _Engine:
         c = chain
         control_x, control_v = (c.control_stroke, c.control_velocity) if c.on else (xd, vd)
         control_x1, control_v1 = (c.control_deck, c.control_deck_velocity) if c.on else (deck_q, deck_v)
+        unused_terms = (np.zeros(n),) * 3  # the harmonic drive's terms come from each slot's phase
+        applied_force = np.zeros(n)  # f_act of the last tick (the load cell reads it from the damper's state)
         while busy:
             row = step % length
             if c.on:  # the real damper's slots: their sensors; the others' x_d, xdot_d copied
-                _sense(c.real, xd, vd, deck_q, c.acceleration, c.acceleration_part, c.fresh, c.sensor_rows, c.sensor_states, c.noise,
+                sense(c.real, xd, vd, deck_q, c.acceleration, c.acceleration_part, c.fresh, c.sensor_rows, c.sensor_states, c.noise,
                        c.noise_row, c.damper_states, control_x, control_v, c.measured_force, c.log_x1, c.log_acceleration,
                        c.log_measured_force, row, deck_v, control_x1, control_v1, c.held_acceleration, c.fault_counts,
                        c.fault_tables, c.fault_held, c.fault_stream(), c.fault_noise_row, c.fault_bursts, c.fault_range,
                        sim_time)
             controller.estimate(control_x)
-            _actuate(xd, vd, control_x, control_v, controller.viscous, controller.stiffness, controller.friction,
+            actuate(xd, vd, control_x, control_v, controller.viscous, controller.stiffness, controller.friction,
                      residual, force_limit, half_oil, torque_per_force, damper_column, phase, half_dphase, feed_forward,
                      target_position, target_velocity, position_gain, velocity_gain, deck_q, arm_q, deck_v, arm_v,
                      shaker_column, log_x1, log_xd, log_force, log_disturbing, log_velocity, row, c.real,
                      c.tracking_rows, c.tracking_states, c.currents, c.coulomb_forces, c.measured_force, c.damper_rows,
                      c.damper_states, c.log_desired, c.log_clipped, c.log_command, c.log_current, controller.law,
                      controller.high, controller.low, control_x1, control_v1, c.supervised, c.supervisor_rows,
-                     c.supervisor_states, c.restart, c.fault_counts, c.fault_tables, sim_time)
+                     c.supervisor_states, c.restart, c.fault_counts, c.fault_tables, sim_time, True, *unused_terms,
+                     applied_force, c.feed_forward_current, c.demagnetising)
             if c.any_supervised and c.restart.any():  # the supervisor restarts the law (FailSafeSupervisor.restart)
                 for s in np.flatnonzero(c.restart):
                     c.restart[s] = False
@@ -638,130 +633,6 @@ class _Engine:
                 ids = None if active.all() else np.flatnonzero(active).astype(np.int32)
                 busy = int(np.count_nonzero(active))
         self.ticks, self.slot_steps = step, slot_steps
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
-def _actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residual, force_limit, half_oil, torque_per_force,
-             damper_column, phase, half_dphase, feed_forward, target_position, target_velocity, position_gain,
-             velocity_gain, deck_q, arm_q, deck_v, arm_v, shaker_column, log_x1, log_xd, log_force, log_disturbing,
-             log_velocity, row, real, tracking_rows, tracking_states, currents, coulomb_forces, measured_force,
-             damper_rows, damper_states, log_desired, log_clipped, log_command, log_current, law, high, low, control_x1,
-             control_v1, supervised, supervisor_rows, supervisor_states, restart, fault_counts, fault_tables,
-             sim_time):  # pragma: no cover - compiled
-    """One control tick of every slot, compiled (numba, no fast-math), each value with the operations of the
-    scalar code in the same order:
-
-    * the force law (1) of the controller's x_d, xdot_d (``control_x``, ``control_v``: the true ones, or the
-      real damper's sensors), f_des = (c xdot_d + k x_d) + Fc sgn(xdot_d) (VectorisedController.__call__), or
-      where ``law`` is not 0 the switching law controllers.groundhook.switching_force of the controller's x1,
-      xdot_1 (``control_x1``, ``control_v1``: true, or the laser and its estimated derivative) and x_d, xdot_d;
-    * the ideal damper (7)-(8) with its rated force ``force_limit`` (+inf: none), twin.plant.dampers.ideal_damper_force
-      (IdealDamper.force);
-      or, where ``real``, the force tracking (controllers.force_tracking.tracking_tick, with the load cell's
-      ``measured_force``) and the MR damper (twin.plant.mr_damper.mr_damper_tick) at the true x_d, xdot_d; the torque
-      -f L on the rotor, with the explicit half of a classical TMD's oil damper added (as TwinPlant);
-    * the shaker's amplifier, twin.plant.shaker (as TwinPlant.run): feed-forward at mid-step plus the centring loop
-      on the armature's absolute position and velocity;
-    * the logs of row ``row``: x1, x_d, f_act, the force the deck receives and xdot_d; with the real damper
-      f_des, f_clip, the current command and the coil current;
-    * where ``supervised``, the fail-safe supervisor (controllers.supervisor.supervisor_tick, as
-      FailSafeSupervisor) between the force tracking and the driver, on the laser, LVDT and load cell readings;
-      ``restart[i]`` is set where it asks for the law's restart (the engine resets the slot's law after the tick,
-      as the scalar supervisor calls the controller's reset); then the driver faults of ``fault_tables[i]``
-      (twin.plant.faults.fault_command, as TwinPlant with a FaultSet).
-    """
-    for i in range(xd.shape[0]):
-        v = vd[i]
-        x = xd[i]
-        cv = control_v[i]
-        if law[i] != 0:
-            command = switching_force(law[i], high[i], low[i], control_x1[i], control_v1[i], control_x[i], cv)
-        else:
-            command = force_law(viscous[i], stiffness[i], friction[i], control_x[i], cv)
-        if real[i]:
-            current, clipped, _, _ = tracking_tick(tracking_rows[i], tracking_states[i], currents, coulomb_forces,
-                                                   command, cv, measured_force[i])
-            applied = current
-            if supervised[i]:
-                fallback, _, restart_law = supervisor_tick(supervisor_rows[i], supervisor_states[i], control_x1[i],
-                                                           control_x[i], measured_force[i], current)
-                if restart_law:
-                    restart[i] = True
-                if fallback:
-                    applied = supervisor_rows[i, _FALLBACK_CURRENT]
-            if fault_counts[i] > 0:
-                applied = fault_command(fault_tables[i, :fault_counts[i]], sim_time[i], applied)
-            force = mr_damper_tick(damper_rows[i], damper_states[i], applied, x, v)
-            log_desired[row, i] = command
-            log_clipped[row, i] = clipped
-            log_command[row, i] = current
-            log_current[row, i] = damper_states[i, _COIL_CURRENT]
-        else:
-            force = ideal_damper_force(command, v, residual[i], force_limit[i])
-        damper_column[i] = torque_per_force[i] * (force + half_oil[i] * v)
-        forward, position_term, velocity_term = harmonic_terms(feed_forward[i], target_position[i], target_velocity[i],
-                                                               phase[i], half_dphase[i])
-        drive = amplifier_drive(forward, position_term, velocity_term, position_gain[i], velocity_gain[i], deck_q[i],
-                                arm_q[i], deck_v[i], arm_v[i])
-        shaker_column[i] = drive
-        log_x1[row, i] = deck_q[i]
-        log_xd[row, i] = x
-        log_force[row, i] = force + (half_oil[i] + half_oil[i]) * v
-        log_disturbing[row, i] = -drive
-        log_velocity[row, i] = v
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
-def _sense(real, xd, vd, deck_q, acceleration, acceleration_part, fresh, sensor_rows, sensor_states, noise, noise_row, damper_states,
-           control_x, control_v, measured_force, log_x1, log_acceleration, log_measured_force,
-           row, deck_v, control_x1, control_v1, held_acceleration, fault_counts, fault_tables, fault_held, fault_noise,
-           fault_noise_row, fault_bursts, fault_range, sim_time):  # pragma: no cover - compiled
-    """The sensors of the real damper's slots at one tick (twin.plant.sensors.sensors_tick, as TwinPlant with a
-    SensorSuite): the laser, LVDT, load cell (the damper's force of the previous tick) and accelerometer
-    (the shaker's acceleration of the previous step, ``acceleration`` + ``acceleration_part``: qacc of the deck
-    and of the armature, or MuJoCo's sensor and 0; at the first tick after a reset or a restore (``fresh``)
-    ``held_acceleration``: 0 after a reset, as MuJoCo's reset sensordata, the reading held at the snapshot after
-    a restore, as TwinPlant.restore), the controller's x_d and xdot_d estimate into ``control_x``, ``control_v``, the load cell
-    into ``measured_force``, the laser and the accelerometer into the logs (eq. 28), the laser's x1 and its
-    estimated xdot_1 into ``control_x1``, ``control_v1``. The other slots' controllers see the true x_d,
-    xdot_d, x1, xdot_1 (copied).
-
-    A slot with faults (``fault_counts[i]`` rows of ``fault_tables[i]``, twin.plant.faults) reads its sensors in the
-    two halves of sensors_tick with twin.plant.faults.fault_readings between them, as SensorSuite.measure with a
-    FaultSet: the readings, the faults (their held values ``fault_held[i]``; a noise burst's draws from the
-    flat stream ``fault_noise`` of the FaultSet's seed, ``fault_counts[i]`` per tick from row
-    ``fault_noise_row[i]``), then the velocity estimators."""
-    for i in range(xd.shape[0]):
-        if real[i]:
-            a = held_acceleration[i] if fresh[i] else acceleration[i] + acceleration_part[i]
-            fresh[i] = False
-            k = fault_counts[i]
-            if k == 0:
-                x1, xm, vm, fm, am, v1m = sensors_tick(sensor_rows[i], sensor_states[i], noise, noise_row[i],
-                                                       deck_q[i], xd[i], vd[i], damper_states[i, _LAST_FORCE], a)
-            else:
-                x1, xm, fm, am = sensor_readings(sensor_rows[i], noise, noise_row[i], deck_q[i], xd[i],
-                                                 damper_states[i, _LAST_FORCE], a)
-                first = fault_noise_row[i] * k if fault_bursts[i] else 0
-                x1, xm, fm, am = fault_readings(fault_tables[i, :k], fault_held[i, :k], sim_time[i],
-                                                fault_noise[first:first + k], fault_range[i], x1, xm, fm, am)
-                if fault_bursts[i]:
-                    fault_noise_row[i] += 1
-                vm, v1m = estimate_velocities(sensor_rows[i], sensor_states[i], xm, x1)
-            noise_row[i] += 1
-            control_x[i] = xm
-            control_v[i] = vm
-            control_x1[i] = x1
-            control_v1[i] = v1m
-            measured_force[i] = fm
-            log_x1[row, i] = x1
-            log_acceleration[row, i] = am
-            log_measured_force[row, i] = fm
-        else:
-            control_x[i] = xd[i]
-            control_v[i] = vd[i]
-            control_x1[i] = deck_q[i]
-            control_v1[i] = deck_v[i]
 
 
 def accelerometer_from_qacc(built) -> bool:
@@ -793,7 +664,7 @@ def accelerometer_from_qacc(built) -> bool:
 
 class _RealChain:
     """The real damper's devices of every slot (twin.engine.measured.mr_devices: sensors, force tracking, MR
-    damper) as rows of arrays for :func:`_sense` and :func:`_actuate`, the sensors' noise as one table of the
+    damper) as rows of arrays for twin.engine.tick's :func:`sense` and :func:`actuate`, the sensors' noise as one table of the
     seed's stream (twin.plant.sensors.noise_block; every slot restarts it at a reset, as SensorSuite.reset), and
     the logs of the measured x1 and shaker acceleration for eq. (28)."""
 
@@ -809,6 +680,7 @@ class _RealChain:
         self.sensor_states = np.zeros((n, probe_sensors.state.size if on else 1))
         self.currents, self.coulomb_forces = probe_tracking.bingham.tables if on else (np.zeros(2), np.ones(2))
         self.measured_force = np.zeros(n)
+        self.feed_forward_current, self.demagnetising = np.zeros(n), np.zeros(n, dtype=np.bool_)
         self.control_stroke, self.control_velocity = np.zeros(n), np.zeros(n)
         self.control_deck, self.control_deck_velocity = np.zeros(n), np.zeros(n)
         self.fresh = np.zeros(n, dtype=np.bool_)

@@ -10,24 +10,25 @@ and as the arithmetic is the loop's, operation by operation, the trajectory and 
 the bit (tests/test_compiled_path.py).
 
 The callback is a numba ``cfunc``, loaded once per process (:func:`compile_time`: about 10 ms from numba's disk
-cache; its first compile, after a change of this file, takes about 3 s on the shared machine) and installed with ``mujoco.set_mjcb_control`` only for the block, in a ``try``/``finally``. It is process-global:
-unlike a Python callback it does not make model compiles fail, but a compile calls it once, so it does nothing
-for any other MjData than the block's (it checks the data's address; another simulation stepping meanwhile is
-left alone too), and one block runs at a time (a lock; a second thread takes the loop). Its work is
-:func:`_tick`; it finds
+cache; its first compile, after a change of this file or of twin.engine.tick, takes a few seconds) and installed
+with ``mujoco.set_mjcb_control`` only for the block, in a ``try``/``finally``. It is process-global: unlike a
+Python callback it does not make model compiles fail, but a compile calls it once, so it does nothing for any
+other MjData than the block's (it checks the data's address; another simulation stepping meanwhile is left alone
+too), and one block runs at a time (a lock; a second thread takes the loop). Its work is :func:`_tick`; it finds
 the block's arrays through one table of addresses, a global array of the callback's own compiled code (so the
-callback has no per-process constant and numba caches it on disk: it loads in about 10 ms), filled before
-each block. Per tick it calls the compiled kernels the loop and the batch engine call: the estimators' samples (controllers.estimators.frequency_sample,
-amplitude_sample), controllers.groundhook.switching_force, twin.plant.dampers.ideal_damper_force and
-twin.plant.shaker.amplifier_drive; the rare event of a semi-active law (a confirmed zero crossing of x_d,
-about six per second) calls back into Python (a ctypes callback) to run the controller's own
-``apply_estimates``, as :class:`controllers.vectorised.VectorisedController` does.
+callback has no per-process constant and numba caches it on disk), filled before each block.
 
-With the real MR damper (twin.engine.measured's chain, registered by that module), the tick also runs the
-sensors (twin.plant.sensors.sensors_tick on the seed's noise, drawn for the whole block before it, in the loop's
-order), the force tracking (controllers.force_tracking.tracking_tick) and the damper
-(twin.plant.mr_damper.mr_damper_tick), and logs what the chain's Python wrappers keep; the logs are handed to
-them after the block.
+Per tick it runs the chain of twin.engine.tick, the one the batch engine runs over its slots, at n = 1: the
+sensors (twin.engine.tick.sense; with the ideal damper the true signals), the estimators' samples
+(controllers.vectorised.estimator_samples) and the law-to-torque chain (twin.engine.tick.actuate: the force law or
+a switching law, the force tracking and the MR damper or the ideal damper, the rotor's torque, the amplifier's
+drive from the excitation's terms of the tick); each simulation's value of the engine's per-simulation arrays is
+a slot of one float table (or of the address table, for the flags), its devices' rows are the scalar devices'
+own arrays. The rare event of a semi-active law (a confirmed zero crossing of x_d, about six per second) calls
+back into Python (a ctypes callback) to run the controller's own ``apply_estimates``, as
+:class:`controllers.vectorised.VectorisedController` does. The tick then logs what TwinPlant's record and the
+real damper's Python wrappers keep (the sensors' rows of SensorSuite.log, f_des, f_clip, the current command and
+the coil current); the logs are handed to them after the block.
 
 Covered (:func:`covers`): the ideal damper (7)-(8) without sensors, or the real damper's chain (sensors without
 faults, force tracking, MR damper), with no control, the passive law, a switching law of controllers.groundhook
@@ -51,19 +52,21 @@ from llvmlite import ir
 from numba import carray, cfunc, njit, types
 from numba.extending import intrinsic
 
-from controllers.estimators import amplitude_sample, frequency_sample
-from controllers.force_tracking import ForceTrackingController, tracking_tick
-from controllers.groundhook import SwitchingController, switching_force
+from controllers.force_tracking import ForceTrackingController
+from controllers.groundhook import SwitchingController
 from controllers.passive import NoControl, PassiveViscous
-from controllers.semi_active import SemiActiveController, force_law
-from twin.plant.dampers import IdealDamper, ideal_damper_force
-from twin.plant.mr_damper import STATE_COLUMNS as MR_STATE_COLUMNS
-from twin.plant.mr_damper import MrDamper, mr_damper_tick
+from controllers.semi_active import SemiActiveController
+from controllers.supervisor import PARAMETER_COLUMNS as SUPERVISOR_PARAMETERS
+from controllers.supervisor import STATE_COLUMNS as SUPERVISOR_STATE
+from controllers.vectorised import estimator_samples
+from twin.engine.tick import actuate, sense
+from twin.plant.dampers import IdealDamper
+from twin.plant.faults import TABLE_COLUMNS as FAULT_COLUMNS
+from twin.plant.mr_damper import MrDamper
 from twin.plant.record import empty_record
-from twin.plant.sensors import SensorSuite, sensors_tick
-from twin.plant.shaker import amplifier_drive
+from twin.plant.sensors import SensorSuite
 
-__all__ = ["LAW_CODES", "MINIMUM_STEPS", "advance", "compile_time", "covers", "register_measured_chain"]
+__all__ = ["LAWS", "MINIMUM_STEPS", "advance", "compile_time", "covers", "register_measured_chain"]
 
 #: The shortest run the block takes: its setup costs about 70-100 us (addresses, the state kept for a warning,
 #: installing the callback) and it saves about 3 us per tick, so it breaks even at 20-35 steps (measured with
@@ -71,31 +74,41 @@ __all__ = ["LAW_CODES", "MINIMUM_STEPS", "advance", "compile_time", "covers", "r
 #: runs (an environment's steps) stay on the loop.
 MINIMUM_STEPS = 50
 
-#: The controller kinds of the compiled tick, by class (exact classes: a subclass may change ``__call__``).
-LAW_CODES = {NoControl: 0, PassiveViscous: 1, SwitchingController: 2, SemiActiveController: 3}
+#: The controllers the compiled tick runs, by class (exact classes: a subclass may change ``__call__``).
+LAWS = (NoControl, PassiveViscous, SwitchingController, SemiActiveController)
 
 # The table of addresses and integers (the callback's global array) and of floats (_FLOATS) the callback reads,
 # one each per process; their slots:
-(_DATA, _STEP, _STEPS, _QPOS, _QVEL, _CTRL, _SENSORDATA, _NQ, _NV, _NU, _NSENSOR, _I_X1, _I_XD, _I_VD, _Q_DECK,
- _V_DECK, _Q_ARM, _V_ARM, _A_DAMPER, _A_SHAKER, _LAW, _SWITCHING_CODE, _ESTIMATING, _EVENT, _FORWARD, _POSITION_TERM,
- _VELOCITY_TERM, _LOG_T, _LOG_X1, _LOG_XD, _LOG_VD, _LOG_F, _LOG_FW, _LOG_V1, _FREQUENCY_STATE,
- _FREQUENCY_PARAMETERS, _AMPLITUDE_STATE, _AMPLITUDE_PARAMETERS, _FREQUENCY_STATE_SIZE, _FREQUENCY_PARAMETERS_SIZE,
- _AMPLITUDE_STATE_SIZE, _AMPLITUDE_PARAMETERS_SIZE, _FAILED, _FLOAT_TABLE,
- # the real damper's chain (0: the ideal damper): sensors, force tracking, MR damper, and their logs
- _CHAIN, _I_ACC, _SENSOR_ROW, _SENSOR_ROW_SIZE, _SENSOR_STATE, _SENSOR_STATE_SIZE, _NOISE, _NOISE_ROWS, _NOISE_ROW,
- _TRACKING_ROW, _TRACKING_ROW_SIZE, _TRACKING_STATE, _TRACKING_STATE_SIZE, _CURRENTS, _COULOMB_FORCES,
- _BINGHAM_SIZE, _DAMPER_ROW, _DAMPER_ROW_SIZE, _DAMPER_STATE, _DAMPER_STATE_SIZE, _SENSOR_LOG, _CHAIN_LOG) = range(66)
-_CONTEXT_SIZE = 72
+(_DATA, _STEP, _STEPS, _QPOS, _QVEL, _CTRL, _SENSORDATA, _NQ, _NV, _NU, _NSENSOR, _I_XD, _I_VD, _I_ACC, _Q_DECK,
+ _V_DECK, _Q_ARM, _V_ARM, _A_DAMPER, _A_SHAKER, _FLOAT_TABLE, _EVENT, _FAILED,
+ # the force law: the switching law's code (0: the force law (1)), the estimators of C1-C3 and their events
+ _LAW, _SEMI_ACTIVE, _ESTIMATING, _EVENTS, _FREQUENCY_STATE, _FREQUENCY_STATE_SIZE, _FREQUENCY_PARAMETERS,
+ _FREQUENCY_PARAMETERS_SIZE, _AMPLITUDE_STATE, _AMPLITUDE_STATE_SIZE, _AMPLITUDE_PARAMETERS,
+ _AMPLITUDE_PARAMETERS_SIZE,
+ # the excitation's terms and the record of every tick
+ _FORWARD, _POSITION_TERM, _VELOCITY_TERM, _LOG_T, _LOG_X1, _LOG_XD, _LOG_VD, _LOG_F, _LOG_FW, _LOG_V1,
+ # the real damper's chain (_CHAIN 0: the ideal damper): sensors, force tracking, MR damper, and their logs; the
+ # supervisor's and the driver faults' flags, all 0 here
+ _CHAIN, _FRESH, _SUPERVISED, _RESTART, _FAULT_COUNTS, _FAULT_BURSTS, _FAULT_NOISE_ROW, _NOISE_ROW, _NOISE,
+ _NOISE_ROWS, _SENSOR_ROW, _SENSOR_ROW_SIZE, _SENSOR_STATE, _SENSOR_STATE_SIZE, _TRACKING_ROW, _TRACKING_ROW_SIZE,
+ _TRACKING_STATE, _TRACKING_STATE_SIZE, _CURRENTS, _COULOMB_FORCES, _BINGHAM_SIZE, _DAMPER_ROW, _DAMPER_ROW_SIZE,
+ _DAMPER_STATE, _DAMPER_STATE_SIZE, _SUPERVISOR_ROW, _SUPERVISOR_ROW_SIZE, _SUPERVISOR_STATE, _SUPERVISOR_STATE_SIZE,
+ _FAULT_TABLE, _FAULT_TABLE_COLUMNS, _FAULT_HELD, _SENSOR_LOG, _LOG_DESIRED, _LOG_CLIPPED, _LOG_COMMAND,
+ _LOG_CURRENT) = range(82)
+_CONTEXT_SIZE = 88
+# The floats: the constants of the run and the one simulation's values of twin.engine.tick's per-simulation arrays
 (_T0, _H, _TORQUE_PER_FORCE, _HALF_OIL, _OIL, _POSITION_GAIN, _VELOCITY_GAIN, _RESIDUAL, _FORCE_LIMIT, _VISCOUS,
- _HIGH, _LOW, _STIFFNESS, _FRICTION, _F_ACT, _F_MEASURED, _DECK_VELOCITY_ESTIMATE, _FEED_FORWARD,
- _DEMAGNETISING) = range(19)
-_FLOATS_SIZE = 24
-#: The columns of the chain's logs: SensorSuite.log's row of a tick (twin.plant.sensors), and what
-#: twin.engine.measured's logged controller and damper keep (f_des, f_clip, the current command, the coil current).
+ _STIFFNESS, _FRICTION, _HIGH, _LOW, _APPLIED_FORCE, _F_MEASURED, _CONTROL_X, _CONTROL_V, _CONTROL_X1, _CONTROL_V1,
+ _MEASURED_FORCE, _HELD_ACCELERATION, _ACCELERATION_PART, _FAULT_RANGE, _SIM_TIME, _FEED_FORWARD, _DEMAGNETISING,
+ _PHASE, _HALF_DPHASE, _SHAKER_FEED_FORWARD, _TARGET_POSITION, _TARGET_VELOCITY, _SENSED_X1, _SENSED_ACCELERATION,
+ _SENSED_FORCE, _FAULT_NOISE) = range(36)
+_FLOATS_SIZE = 40
+#: The columns of the sensors' log: SensorSuite.log's row of a tick (twin.plant.sensors).
 _SENSOR_LOG_COLUMNS = 11
-_CHAIN_LOG_COLUMNS = 4
-_COIL_CURRENT = MR_STATE_COLUMNS.index("current")
 _FLOATS = np.zeros(_FLOATS_SIZE)
+# what the ideal damper's block gives the chain's arrays that twin.engine.tick reads only with the real damper,
+# and the rows of a supervisor and of driver faults, which the block does not run
+_UNUSED = np.zeros(max(len(SUPERVISOR_PARAMETERS), len(SUPERVISOR_STATE), len(FAULT_COLUMNS), 4))
 _TABLE_NAME = "twin_compiled_context"
 _LOCK = threading.Lock()
 _EVENT_TYPE = ctypes.CFUNCTYPE(None)
@@ -137,14 +150,33 @@ def _floats(context, slot, size):  # pragma: no cover - compiled
     return carray(_float_pointer(context[slot]), size)
 
 
+@njit(inline="always")
+def _row(context, slot, size_slot):  # pragma: no cover - compiled
+    """The float64 row at the table's ``slot`` (its size at ``size_slot``) as the (1, size) array of one
+    simulation's device row in twin.engine.tick."""
+    return carray(_float_pointer(context[slot]), (1, context[size_slot]))
+
+
+@njit(inline="always")
+def _column(context, slot, n):  # pragma: no cover - compiled
+    """The float64 log of n ticks at the table's ``slot`` as the (n, 1) log of one simulation."""
+    return carray(_float_pointer(context[slot]), (n, 1))
+
+
+@njit(inline="always")
+def _flag(context, slot):  # pragma: no cover - compiled
+    """The table's int64 ``slot`` itself as a one-simulation array (a flag or counter of twin.engine.tick)."""
+    return context[slot:slot + 1]
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _tick(context_address, data_address):  # pragma: no cover - compiled
-    """One control tick of TwinPlant's loop (twin.engine.simulation.TwinPlant._advance), on the arrays the table
-    at ``context_address`` names, with the loop's operations in the loop's order: the measurements from the
-    sensors of the position and velocity stages (x1, x_d, xdot_d; the deck's xdot_1 from qvel), the controller's
-    command, the ideal damper's force (7)-(8), the rotor's torque -f L with the explicit half of the oil damper,
-    the amplifier's drive and the logs of the tick. Does nothing for another MjData than the block's, nor past the
-    block's last step, nor after an event handler failed."""
+    """One control tick of the block's simulation: twin.engine.tick's sensors, the estimators' samples, and
+    twin.engine.tick's law-to-torque chain with the excitation's terms of this tick, at n = 1, on the arrays the
+    table at ``context_address`` names (MjData's own for the state and the controls); then the logs of the tick.
+    A confirmed zero crossing of a semi-active law calls the Python event handler between the estimators and the
+    force law, as VectorisedController.estimate does. Does nothing for another MjData than the block's, nor past
+    the block's last step, nor after an event handler failed."""
     context = carray(_int_pointer(context_address), _CONTEXT_SIZE)
     if context[_DATA] != data_address:  # not the block's simulation (a model compile, another thread)
         return
@@ -158,86 +190,79 @@ def _tick(context_address, data_address):  # pragma: no cover - compiled
     qvel = _floats(context, _QVEL, context[_NV])
     ctrl = _floats(context, _CTRL, context[_NU])
     sensordata = _floats(context, _SENSORDATA, context[_NSENSOR])
-    xd = sensordata[context[_I_XD]]
-    vd = sensordata[context[_I_VD]]
-    chain = context[_CHAIN] != 0
-    f_previous = floats[_F_ACT]
-    floats[_F_MEASURED] = f_previous  # the loop's measurements.damper_force: the previous tick's f_act
-    if chain:  # the sensors (SensorSuite.measure): the controller sees their readings
-        acceleration = sensordata[context[_I_ACC]]  # of the previous step (mj_step2), as the loop's
-        true_x1 = sensordata[context[_I_X1]]
-        row = context[_NOISE_ROW]
-        context[_NOISE_ROW] = row + 1
-        noise = carray(_float_pointer(context[_NOISE]), (context[_NOISE_ROWS], 4))
-        x1, x, v, measured_force, measured_acceleration, v1 = sensors_tick(
-            _floats(context, _SENSOR_ROW, context[_SENSOR_ROW_SIZE]),
-            _floats(context, _SENSOR_STATE, context[_SENSOR_STATE_SIZE]), noise, row, true_x1, xd, vd, f_previous,
-            acceleration)
-        log = carray(_float_pointer(context[_SENSOR_LOG]), (n, _SENSOR_LOG_COLUMNS))
-        log[k, 0] = floats[_T0] + k * floats[_H]
-        log[k, 1] = true_x1
-        log[k, 2] = xd
-        log[k, 3] = vd
-        log[k, 4] = f_previous
-        log[k, 5] = acceleration
-        log[k, 6] = x1
-        log[k, 7] = x
-        log[k, 8] = v
-        log[k, 9] = measured_force
-        log[k, 10] = measured_acceleration
-        floats[_F_MEASURED] = measured_force
-        floats[_DECK_VELOCITY_ESTIMATE] = v1
-    else:
-        x, v, x1, v1 = xd, vd, sensordata[context[_I_X1]], qvel[context[_V_DECK]]
-        measured_force = f_previous
-    law = context[_LAW]
-    if law == 0:  # NoControl
-        command = 0.0
-    elif law == 1:  # PassiveViscous
-        command = floats[_VISCOUS] * v
-    elif law == 2:  # a switching law of controllers.groundhook (SwitchingController.__call__)
-        command = switching_force(context[_SWITCHING_CODE], floats[_HIGH], floats[_LOW], x1, v1, x, v)
-    else:  # C1-C3 (SemiActiveController.__call__)
-        if context[_ESTIMATING] != 0:
-            frequency_sample(_floats(context, _FREQUENCY_STATE, context[_FREQUENCY_STATE_SIZE]),
-                             _floats(context, _FREQUENCY_PARAMETERS, context[_FREQUENCY_PARAMETERS_SIZE]), x)
-        if amplitude_sample(_floats(context, _AMPLITUDE_STATE, context[_AMPLITUDE_STATE_SIZE]),
-                            _floats(context, _AMPLITUDE_PARAMETERS, context[_AMPLITUDE_PARAMETERS_SIZE]), x):
-            _call(context[_EVENT])  # a half cycle ended: the controller's own law update (Python) sets k and Fc
-            if context[_FAILED] != 0:
-                return
-        command = force_law(0.0, floats[_STIFFNESS], floats[_FRICTION], x, v)
-    if chain:  # the force tracking (ForceTrackingController.__call__) and the MR damper (MrDamper.force)
-        bingham = context[_BINGHAM_SIZE]
-        current, clipped, feed_forward, demagnetising = tracking_tick(
-            _floats(context, _TRACKING_ROW, context[_TRACKING_ROW_SIZE]),
-            _floats(context, _TRACKING_STATE, context[_TRACKING_STATE_SIZE]), _floats(context, _CURRENTS, bingham),
-            _floats(context, _COULOMB_FORCES, bingham), command, v, measured_force)
-        damper_state = _floats(context, _DAMPER_STATE, context[_DAMPER_STATE_SIZE])
-        f_act = mr_damper_tick(_floats(context, _DAMPER_ROW, context[_DAMPER_ROW_SIZE]), damper_state, current, xd, vd)
-        logged = carray(_float_pointer(context[_CHAIN_LOG]), (n, _CHAIN_LOG_COLUMNS))
-        logged[k, 0] = command
-        logged[k, 1] = clipped
-        logged[k, 2] = current
-        logged[k, 3] = damper_state[_COIL_CURRENT]
-        floats[_FEED_FORWARD] = feed_forward
-        floats[_DEMAGNETISING] = 1.0 if demagnetising else 0.0
-    else:
-        f_act = ideal_damper_force(command, vd, floats[_RESIDUAL], floats[_FORCE_LIMIT])
-    floats[_F_ACT] = f_act
-    ctrl[context[_A_DAMPER]] = floats[_TORQUE_PER_FORCE] * (f_act + floats[_HALF_OIL] * vd)
+    i_xd, i_vd, i_acc = context[_I_XD], context[_I_VD], context[_I_ACC]
     q_deck, q_arm, v_deck, v_arm = context[_Q_DECK], context[_Q_ARM], context[_V_DECK], context[_V_ARM]
-    drive = amplifier_drive(_floats(context, _FORWARD, n)[k], _floats(context, _POSITION_TERM, n)[k],
-                            _floats(context, _VELOCITY_TERM, n)[k], floats[_POSITION_GAIN], floats[_VELOCITY_GAIN],
-                            qpos[q_deck], qpos[q_arm], qvel[v_deck], qvel[v_arm])
-    ctrl[context[_A_SHAKER]] = drive
-    _floats(context, _LOG_T, n)[k] = floats[_T0] + k * floats[_H]
-    _floats(context, _LOG_X1, n)[k] = qpos[q_deck]
-    _floats(context, _LOG_XD, n)[k] = xd
-    _floats(context, _LOG_VD, n)[k] = vd
-    _floats(context, _LOG_F, n)[k] = f_act + floats[_OIL] * vd
-    _floats(context, _LOG_FW, n)[k] = -drive
-    _floats(context, _LOG_V1, n)[k] = qvel[v_deck]
+    xd, vd = sensordata[i_xd:i_xd + 1], sensordata[i_vd:i_vd + 1]
+    deck_q, deck_v = qpos[q_deck:q_deck + 1], qvel[v_deck:v_deck + 1]
+    control_x, control_v = floats[_CONTROL_X:_CONTROL_X + 1], floats[_CONTROL_V:_CONTROL_V + 1]
+    control_x1, control_v1 = floats[_CONTROL_X1:_CONTROL_X1 + 1], floats[_CONTROL_V1:_CONTROL_V1 + 1]
+    measured_force = floats[_MEASURED_FORCE:_MEASURED_FORCE + 1]
+    sim_time = floats[_SIM_TIME:_SIM_TIME + 1]
+    real = _flag(context, _CHAIN)
+    fault_counts = _flag(context, _FAULT_COUNTS)
+    fault_table = carray(_float_pointer(context[_FAULT_TABLE]), (1, 1, context[_FAULT_TABLE_COLUMNS]))
+    damper_row = _row(context, _DAMPER_ROW, _DAMPER_ROW_SIZE)
+    damper_state = _row(context, _DAMPER_STATE, _DAMPER_STATE_SIZE)
+    f_previous = floats[_APPLIED_FORCE]
+    floats[_F_MEASURED] = f_previous  # the loop's measurements.damper_force: the previous tick's f_act
+    sense(real, xd, vd, deck_q, sensordata[i_acc:i_acc + 1], floats[_ACCELERATION_PART:_ACCELERATION_PART + 1],
+          _flag(context, _FRESH), _row(context, _SENSOR_ROW, _SENSOR_ROW_SIZE),
+          _row(context, _SENSOR_STATE, _SENSOR_STATE_SIZE),
+          carray(_float_pointer(context[_NOISE]), (context[_NOISE_ROWS], 4)), _flag(context, _NOISE_ROW),
+          damper_state, control_x, control_v, measured_force, floats[_SENSED_X1:_SENSED_X1 + 1].reshape((1, 1)),
+          floats[_SENSED_ACCELERATION:_SENSED_ACCELERATION + 1].reshape((1, 1)),
+          floats[_SENSED_FORCE:_SENSED_FORCE + 1].reshape((1, 1)), 0, deck_v, control_x1, control_v1,
+          floats[_HELD_ACCELERATION:_HELD_ACCELERATION + 1], fault_counts, fault_table,
+          carray(_float_pointer(context[_FAULT_HELD]), (1, 1)), floats[_FAULT_NOISE:_FAULT_NOISE + 1],
+          _flag(context, _FAULT_NOISE_ROW), _flag(context, _FAULT_BURSTS), floats[_FAULT_RANGE:_FAULT_RANGE + 1],
+          sim_time)
+    t = floats[_T0] + k * floats[_H]
+    if real[0] != 0:  # SensorSuite.log's row of the tick (the sensors' Python side reads it)
+        log = carray(_float_pointer(context[_SENSOR_LOG]), (n, _SENSOR_LOG_COLUMNS))
+        log[k, 0] = t
+        log[k, 1] = deck_q[0]
+        log[k, 2] = xd[0]
+        log[k, 3] = vd[0]
+        log[k, 4] = f_previous
+        log[k, 5] = sensordata[i_acc]  # of the previous step (mj_step2), as the loop's
+        log[k, 6] = control_x1[0]
+        log[k, 7] = control_x[0]
+        log[k, 8] = control_v[0]
+        log[k, 9] = measured_force[0]
+        log[k, 10] = floats[_SENSED_ACCELERATION]
+        floats[_F_MEASURED] = measured_force[0]
+    if estimator_samples(control_x, _flag(context, _SEMI_ACTIVE), _flag(context, _ESTIMATING),
+                         _row(context, _FREQUENCY_STATE, _FREQUENCY_STATE_SIZE),
+                         _row(context, _FREQUENCY_PARAMETERS, _FREQUENCY_PARAMETERS_SIZE),
+                         _row(context, _AMPLITUDE_STATE, _AMPLITUDE_STATE_SIZE),
+                         _row(context, _AMPLITUDE_PARAMETERS, _AMPLITUDE_PARAMETERS_SIZE), _flag(context, _EVENTS)):
+        _call(context[_EVENT])  # a half cycle ended: the controller's own law update (Python) sets k and Fc
+        if context[_FAILED] != 0:
+            return
+    bingham = context[_BINGHAM_SIZE]
+    actuate(xd, vd, control_x, control_v, floats[_VISCOUS:_VISCOUS + 1], floats[_STIFFNESS:_STIFFNESS + 1],
+            floats[_FRICTION:_FRICTION + 1], floats[_RESIDUAL:_RESIDUAL + 1], floats[_FORCE_LIMIT:_FORCE_LIMIT + 1],
+            floats[_HALF_OIL:_HALF_OIL + 1], floats[_TORQUE_PER_FORCE:_TORQUE_PER_FORCE + 1],
+            ctrl[context[_A_DAMPER]:context[_A_DAMPER] + 1], floats[_PHASE:_PHASE + 1],
+            floats[_HALF_DPHASE:_HALF_DPHASE + 1], floats[_SHAKER_FEED_FORWARD:_SHAKER_FEED_FORWARD + 1],
+            floats[_TARGET_POSITION:_TARGET_POSITION + 1], floats[_TARGET_VELOCITY:_TARGET_VELOCITY + 1],
+            floats[_POSITION_GAIN:_POSITION_GAIN + 1], floats[_VELOCITY_GAIN:_VELOCITY_GAIN + 1], deck_q,
+            qpos[q_arm:q_arm + 1], deck_v, qvel[v_arm:v_arm + 1], ctrl[context[_A_SHAKER]:context[_A_SHAKER] + 1],
+            _column(context, _LOG_X1, n), _column(context, _LOG_XD, n), _column(context, _LOG_F, n),
+            _column(context, _LOG_FW, n), _column(context, _LOG_VD, n), k, real,
+            _row(context, _TRACKING_ROW, _TRACKING_ROW_SIZE), _row(context, _TRACKING_STATE, _TRACKING_STATE_SIZE),
+            _floats(context, _CURRENTS, bingham), _floats(context, _COULOMB_FORCES, bingham), measured_force,
+            damper_row, damper_state, _column(context, _LOG_DESIRED, n), _column(context, _LOG_CLIPPED, n),
+            _column(context, _LOG_COMMAND, n), _column(context, _LOG_CURRENT, n), _flag(context, _LAW),
+            floats[_HIGH:_HIGH + 1], floats[_LOW:_LOW + 1], control_x1, control_v1, _flag(context, _SUPERVISED),
+            _row(context, _SUPERVISOR_ROW, _SUPERVISOR_ROW_SIZE),
+            _row(context, _SUPERVISOR_STATE, _SUPERVISOR_STATE_SIZE), _flag(context, _RESTART), fault_counts,
+            fault_table, sim_time, False, _floats(context, _FORWARD, n)[k:k + 1],
+            _floats(context, _POSITION_TERM, n)[k:k + 1], _floats(context, _VELOCITY_TERM, n)[k:k + 1],
+            floats[_APPLIED_FORCE:_APPLIED_FORCE + 1], floats[_FEED_FORWARD:_FEED_FORWARD + 1],
+            floats[_DEMAGNETISING:_DEMAGNETISING + 1])
+    _floats(context, _LOG_T, n)[k] = t
+    _floats(context, _LOG_V1, n)[k] = deck_v[0]
 
 
 @intrinsic
@@ -368,7 +393,7 @@ def _chain(plant):
 def covers(plant) -> bool:
     """Whether the compiled block can run this TwinPlant's configuration (module docstring): the ideal damper
     without sensors, or the real damper's chain of twin.engine.measured (sensors, force tracking, MR damper), with
-    a force law of :data:`LAW_CODES` (C1-C3 with their estimators' own arrays), control at every step, no
+    a force law of :data:`LAWS` (C1-C3 with their estimators' own arrays), control at every step, no
     supervisor, driver faults, energy recording or modal-mass schedule, an integrator other than RK4."""
     chain = _chain(plant)
     if chain is not None:
@@ -377,7 +402,7 @@ def covers(plant) -> bool:
         law = plant.controller
     else:
         return False
-    if type(law) not in LAW_CODES:
+    if type(law) not in LAWS:
         return False
     if plant.supervisor is not None or plant.energy or plant.modal_mass_schedule is not None:
         return False
@@ -475,43 +500,53 @@ def _template(plant):
     for slot, array in zip((_QPOS, _QVEL, _CTRL, _SENSORDATA), arrays):
         c[slot] = array.ctypes.data
     c[_NQ], c[_NV], c[_NU], c[_NSENSOR] = (array.size for array in arrays)
-    c[_I_X1], c[_I_XD], c[_I_VD] = b.sensor_deck_displacement, b.sensor_stroke, b.sensor_stroke_velocity
+    c[_I_XD], c[_I_VD], c[_I_ACC] = b.sensor_stroke, b.sensor_stroke_velocity, b.sensor_armature_acceleration
     c[_Q_DECK], c[_V_DECK], c[_Q_ARM], c[_V_ARM] = b.deck_qpos, b.deck_dof, b.armature_qpos, b.armature_dof
-    c[_A_DAMPER], c[_A_SHAKER], c[_I_ACC] = b.damper_actuator, b.shaker_actuator, b.sensor_armature_acceleration
+    c[_A_DAMPER], c[_A_SHAKER] = b.damper_actuator, b.shaker_actuator
     c[_EVENT] = _EVENT_ADDRESS
     plant.__dict__["_compiled_template"] = (d, c)
     return c
+
+
+_UNUSED_ROWS = (_FREQUENCY_STATE, _FREQUENCY_PARAMETERS, _AMPLITUDE_STATE, _AMPLITUDE_PARAMETERS, _SENSOR_ROW,
+                _SENSOR_STATE, _TRACKING_ROW, _TRACKING_STATE, _DAMPER_ROW, _DAMPER_STATE, _SUPERVISOR_ROW,
+                _SUPERVISOR_STATE, _FAULT_TABLE, _FAULT_HELD, _NOISE, _CURRENTS, _COULOMB_FORCES, _SENSOR_LOG,
+                _LOG_DESIRED, _LOG_CLIPPED, _LOG_COMMAND, _LOG_CURRENT)
 
 
 def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency):
     m, d = plant.model, plant.data
     if mujoco.get_mjcb_control() is not None or d.warning.number.any():
         return None
+    template = _template(plant)
+    if template is None:
+        return None
     callback, c = _compiled_callback()
     chain = _chain(plant)
     sensors = plant.sensors
-    law_controller = chain[1].force_law if chain is not None else plant.controller
-    law = LAW_CODES[type(law_controller)]
-    semi_active = law == LAW_CODES[SemiActiveController]
-    if semi_active and law_controller.frequency_source == "known" \
-            and known_frequency != law_controller.estimated_frequency:
-        law_controller._set_known_frequency(known_frequency)  # as its __call__ at the first tick (and the batch's)
+    law = chain[1].force_law if chain is not None else plant.controller
+    semi_active = type(law) is SemiActiveController
+    if semi_active and law.frequency_source == "known" and known_frequency != law.estimated_frequency:
+        law._set_known_frequency(known_frequency)  # as its __call__ at the first tick (and the batch's)
     # the state before the block, put back if MuJoCo warns
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     state = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, d, state, spec)
-    saved = _saved_devices(law_controller, chain, sensors)
+    saved = _saved_devices(law, chain, sensors)
 
     arrays = [np.ascontiguousarray(a, dtype=float) for a in (forward, position_term, velocity_term)]
     rec = empty_record(n, False)
     logs = (rec.time, rec.deck_displacement, rec.stroke, rec.stroke_velocity, rec.damper_force, rec.disturbing_force,
             rec.deck_velocity)
-    template = _template(plant)
-    if template is None:
-        return None
     c[:] = template
     c[_STEPS] = n
-    c[_LAW] = law
+    for slot in _UNUSED_ROWS:  # what this block does not use: rows of one zero, never read
+        c[slot] = _UNUSED.ctypes.data
+    for slot in (_FREQUENCY_STATE_SIZE, _FREQUENCY_PARAMETERS_SIZE, _AMPLITUDE_STATE_SIZE,
+                 _AMPLITUDE_PARAMETERS_SIZE, _SENSOR_ROW_SIZE, _SENSOR_STATE_SIZE, _TRACKING_ROW_SIZE,
+                 _TRACKING_STATE_SIZE, _DAMPER_ROW_SIZE, _DAMPER_STATE_SIZE, _SUPERVISOR_ROW_SIZE,
+                 _SUPERVISOR_STATE_SIZE, _FAULT_TABLE_COLUMNS, _NOISE_ROWS, _BINGHAM_SIZE):
+        c[slot] = 1
     for slot, array in zip((_FORWARD, _POSITION_TERM, _VELOCITY_TERM), arrays):
         c[slot] = array.ctypes.data
     for slot, array in zip((_LOG_T, _LOG_X1, _LOG_XD, _LOG_VD, _LOG_F, _LOG_FW, _LOG_V1), logs):
@@ -523,30 +558,32 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     oil = plant.tmd.viscous_damping
     f[_OIL], f[_HALF_OIL] = oil, 0.5 * oil
     f[_POSITION_GAIN], f[_VELOCITY_GAIN] = plant._centering_gains()
-    f[_F_ACT] = plant.last_damper_force
-    if law == LAW_CODES[PassiveViscous]:
-        f[_VISCOUS] = law_controller.damping
-    elif law == LAW_CODES[SwitchingController]:
-        c[_SWITCHING_CODE] = law_controller.code
-        f[_HIGH], f[_LOW] = law_controller.high, law_controller.low
+    f[_APPLIED_FORCE] = plant.last_damper_force
+    f[_FORCE_LIMIT] = np.inf
+    if type(law) is PassiveViscous:
+        f[_VISCOUS] = law.damping
+    elif type(law) is SwitchingController:
+        c[_LAW] = law.code
+        f[_HIGH], f[_LOW] = law.high, law.low
     elif semi_active:
-        f[_STIFFNESS], f[_FRICTION] = law_controller.applied_stiffness, law_controller.applied_friction
-        frequency, amplitude = law_controller.frequency_estimator, law_controller.amplitude_estimator
-        c[_ESTIMATING] = frequency is not None
+        f[_STIFFNESS], f[_FRICTION] = law.applied_stiffness, law.applied_friction
+        frequency, amplitude = law.frequency_estimator, law.amplitude_estimator
+        c[_SEMI_ACTIVE], c[_ESTIMATING] = 1, frequency is not None
         rows = [(_AMPLITUDE_STATE, _AMPLITUDE_STATE_SIZE, amplitude.state),
                 (_AMPLITUDE_PARAMETERS, _AMPLITUDE_PARAMETERS_SIZE, amplitude.parameters)]
         if frequency is not None:
             rows += [(_FREQUENCY_STATE, _FREQUENCY_STATE_SIZE, frequency.state),
                      (_FREQUENCY_PARAMETERS, _FREQUENCY_PARAMETERS_SIZE, frequency.parameters)]
         for slot, size, array in rows:
-            c[slot] = array.ctypes.data
-            c[size] = array.size
+            c[slot], c[size] = array.ctypes.data, array.size
+    chain_logs = None
     if chain is None:
         f[_RESIDUAL], f[_FORCE_LIMIT] = plant.damper.residual_force, plant.damper._limit
     else:
         _, tracking, damper = chain
         noise, c[_NOISE_ROW] = _noise_table(sensors, n)
-        sensor_log, chain_log = np.empty((n, _SENSOR_LOG_COLUMNS)), np.empty((n, _CHAIN_LOG_COLUMNS))
+        sensor_log = np.empty((n, _SENSOR_LOG_COLUMNS))
+        chain_logs = [np.empty(n) for _ in range(4)]  # f_des, f_clip, the current command, the coil current
         currents, coulomb_forces = tracking.bingham.tables
         c[_CHAIN] = 1
         c[_NOISE], c[_NOISE_ROWS] = noise.ctypes.data, noise.shape[0]
@@ -558,8 +595,10 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
                                   (_DAMPER_ROW, _DAMPER_ROW_SIZE, damper.row),
                                   (_DAMPER_STATE, _DAMPER_STATE_SIZE, damper.state)):
             c[slot], c[size] = array.ctypes.data, array.size
-        c[_SENSOR_LOG], c[_CHAIN_LOG] = sensor_log.ctypes.data, chain_log.ctypes.data
-    block = _Block(law_controller)
+        c[_SENSOR_LOG] = sensor_log.ctypes.data
+        for slot, array in zip((_LOG_DESIRED, _LOG_CLIPPED, _LOG_COMMAND, _LOG_CURRENT), chain_logs):
+            c[slot] = array.ctypes.data
+    block = _Block(law)
     _BLOCK[0] = block
     warnings = d.warning.number.copy(), d.warning.lastinfo.copy()
     mujoco.set_mjcb_control(callback.ctypes)
@@ -577,9 +616,9 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
         mujoco.mj_setState(m, d, state, spec)
         for i in range(len(d.warning)):
             d.warning[i].number, d.warning[i].lastinfo = int(warnings[0][i]), int(warnings[1][i])
-        _restore_devices(law_controller, chain, sensors, saved)
+        _restore_devices(law, chain, sensors, saved)
         return None
-    plant.last_damper_force = float(f[_F_ACT])
+    plant.last_damper_force = float(f[_APPLIED_FORCE])
     meas = plant.measurements
     meas.excitation_frequency = known_frequency
     meas.time = float(rec.time[-1])
@@ -588,23 +627,24 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
         meas.stroke, meas.stroke_velocity = float(rec.stroke[-1]), float(rec.stroke_velocity[-1])
         meas.damper_force = float(f[_F_MEASURED])
     else:
-        _end_chain(chain, sensors, meas, sensor_log, chain_log)
+        _end_chain(chain, sensors, meas, sensor_log, chain_logs)
     return rec
 
 
-def _end_chain(chain, sensors, meas, sensor_log, chain_log) -> None:
+def _end_chain(chain, sensors, meas, sensor_log, chain_logs) -> None:
     """Leaves the real damper's devices, their logs and the measurements as the loop would after the block."""
     logged, tracking, _ = chain
     last = sensor_log[-1]
     meas.deck_displacement, meas.stroke, meas.stroke_velocity = float(last[6]), float(last[7]), float(last[8])
     meas.damper_force, meas.shaker_acceleration = float(last[9]), float(last[10])
-    meas.deck_velocity = float(_FLOATS[_DECK_VELOCITY_ESTIMATE])
+    meas.deck_velocity = float(_FLOATS[_CONTROL_V1])
     if sensors.log is not None:
         sensors.log.append(sensor_log)  # one entry for the block's rows (SensorSuite.take_log)
-    for column, values in enumerate((logged.desired, logged.clipped, logged.command, logged.current)):
-        values.extend(chain_log[:, column].tolist())
-    tracking.desired_force, tracking.clipped_force = float(chain_log[-1, 0]), float(chain_log[-1, 1])
-    tracking.command_current = float(chain_log[-1, 2])
+    for values, log in zip((logged.desired, logged.clipped, logged.command, logged.current), chain_logs):
+        values.extend(log.tolist())
+    desired, clipped, command, _ = chain_logs
+    tracking.desired_force, tracking.clipped_force = float(desired[-1]), float(clipped[-1])
+    tracking.command_current = float(command[-1])
     tracking.feed_forward_current = float(_FLOATS[_FEED_FORWARD])
     tracking.demagnetising = bool(_FLOATS[_DEMAGNETISING])
 

@@ -13,7 +13,7 @@ state, as a real controller sampling at the tick would, with no extra sample of 
 
 Where the configuration allows (twin.engine.compiled.covers: the ideal damper or the real damper's chain of
 twin.engine.measured, the built-in laws, control at every step, no supervisor or faults, 50 steps or more), a run
-is one compiled block instead: the same chain, compiled,
+is one compiled block instead: the batch engine's control tick (twin.engine.tick) at n = 1,
 as a C control callback (numba cfunc) installed only for one ``mj_step(nstep)`` call. A C callback does not make
 compiles fail (only a Python one does), it checks that it is called for its own MjData, RK4 is not covered, and
 it costs less than the loop; the block's trajectory and record are the loop's to the bit.

@@ -69,8 +69,9 @@ def check_workers(workers, name: str = "workers") -> int:
     """Returns ``workers`` (local processes or threads) as an int, or raises ParameterError (one line)
     unless it is an integer from 1 to :func:`max_workers`. The one bound of every command's --workers."""
     limit = max_workers()
-    if isinstance(workers, bool) or not isinstance(workers, numbers.Real) or not math.isfinite(workers) \
-            or int(workers) != workers or not 1 <= workers <= limit:
+    if isinstance(workers, bool) or not isinstance(workers, numbers.Real) \
+            or not (isinstance(workers, numbers.Integral) or math.isfinite(workers)) \
+            or int(workers) != workers or not 1 <= workers <= limit:  # (an int of any size is finite)
         raise ParameterError(f"{name} = {workers!r} is out of range; allowed: integer 1 to {limit} "
                              f"({WORKERS_PER_CORE} x the {available_workers()} available cores)")
     return int(workers)
@@ -79,14 +80,16 @@ def check_workers(workers, name: str = "workers") -> int:
 def require_finite(name: str, value: float, unit: str = "", *, minimum: float | None = None,
                    maximum: float | None = None, strict_minimum: bool = True) -> float:
     """Returns ``value`` as a float, or raises ParameterError naming it and its allowed range."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} = {value!r} is not a number") from None
     low = "" if minimum is None else (f"> {minimum:g}" if strict_minimum else f">= {minimum:g}")
     high = "" if maximum is None else f"<= {maximum:g}"
     allowed = " and ".join(part for part in (low, high) if part) or "finite"
     unit_text = f" {unit}" if unit else ""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} = {value!r} is not a number") from None
+    except OverflowError:  # an int beyond the floats
+        raise ParameterError(f"{name} = {value!r}{unit_text} is out of range; allowed: {allowed}{unit_text}") from None
     if not math.isfinite(number):
         raise ParameterError(f"{name} = {value!r}{unit_text} is not finite; allowed: {allowed}{unit_text}")
     too_low = minimum is not None and (number <= minimum if strict_minimum else number < minimum)
