@@ -607,7 +607,7 @@ class _Engine:
                      c.damper_states, c.log_desired, c.log_clipped, c.log_command, c.log_current, controller.law,
                      controller.high, controller.low, control_x1, control_v1, c.supervised, c.supervisor_rows,
                      c.supervisor_states, c.restart, c.fault_counts, c.fault_tables, sim_time, True, *unused_terms,
-                     applied_force, c.feed_forward_current, c.demagnetising)
+                     applied_force, c.feed_forward_current, c.demagnetising, c.supervisor_cause)
             if c.any_supervised and c.restart.any():  # the supervisor restarts the law (FailSafeSupervisor.restart)
                 for s in np.flatnonzero(c.restart):
                     c.restart[s] = False
@@ -681,6 +681,7 @@ class _RealChain:
         self.currents, self.coulomb_forces = probe_tracking.bingham.tables if on else (np.zeros(2), np.ones(2))
         self.measured_force = np.zeros(n)
         self.feed_forward_current, self.demagnetising = np.zeros(n), np.zeros(n, dtype=np.bool_)
+        self.supervisor_cause = np.zeros(n, dtype=np.int64)  # the supervisors' cause code of the last tick
         self.control_stroke, self.control_velocity = np.zeros(n), np.zeros(n)
         self.control_deck, self.control_deck_velocity = np.zeros(n), np.zeros(n)
         self.fresh = np.zeros(n, dtype=np.bool_)

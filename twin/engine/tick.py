@@ -52,7 +52,7 @@ def actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residual
             damper_rows, damper_states, log_desired, log_clipped, log_command, log_current, law, high, low, control_x1,
             control_v1, supervised, supervisor_rows, supervisor_states, restart, fault_counts, fault_tables,
             sim_time, harmonic, forward_terms, position_terms, velocity_terms, applied_force, tracking_feed_forward,
-            tracking_demagnetising):  # pragma: no cover - compiled
+            tracking_demagnetising, supervisor_cause):  # pragma: no cover - compiled
     """One control tick of every simulation after its sensors (:func:`sense`) and estimators, compiled (numba, no
     fast-math), each value with the operations of the scalar devices in the same order:
 
@@ -68,8 +68,8 @@ def actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residual
       f_act into ``applied_force``; the torque -f L on the rotor, with the explicit half of a classical TMD's oil
       damper added (as TwinPlant);
     * where ``supervised``, the fail-safe supervisor (controllers.supervisor.supervisor_tick, as
-      FailSafeSupervisor) between the force tracking and the driver, on the laser, LVDT and load cell readings;
-      ``restart[i]`` is set where it asks for the law's restart (the engine resets the simulation's law after the
+      FailSafeSupervisor) between the force tracking and the driver, on the laser, LVDT and load cell readings
+      (the cause code of the tick into ``supervisor_cause``); ``restart[i]`` is set where it asks for the law's restart (the engine resets the simulation's law after the
       tick, as the scalar supervisor calls the controller's reset); then the driver faults of ``fault_tables[i]``
       (twin.plant.faults.fault_command, as TwinPlant with a FaultSet);
     * the shaker's amplifier, twin.plant.shaker (as TwinPlant.run): feed-forward at mid-step plus the centring loop
@@ -95,8 +95,9 @@ def actuate(xd, vd, control_x, control_v, viscous, stiffness, friction, residual
             tracking_demagnetising[i] = demagnetising
             applied = current
             if supervised[i]:
-                fallback, _, restart_law = supervisor_tick(supervisor_rows[i], supervisor_states[i], control_x1[i],
-                                                           control_x[i], measured_force[i], current)
+                fallback, cause, restart_law = supervisor_tick(supervisor_rows[i], supervisor_states[i],
+                                                               control_x1[i], control_x[i], measured_force[i], current)
+                supervisor_cause[i] = cause
                 if restart_law:
                     restart[i] = True
                 if fallback:
