@@ -14,16 +14,17 @@ import pytest
 
 from controllers import PassiveViscous
 from twin.engine import compiled
-from twin.engine.factory import make_plant
+from twin.engine.factory import fail_safe_supervisor, make_plant
 from twin.engine.jobs import FrfJob
 from twin.engine.measured import make_mr_plant
 from twin.engine.simulation import TwinPlant
 from twin.plant.dampers import IdealDamper
 from twin.plant.excitation import Chirp
+from twin.plant.faults import Fault, FaultSet
 from twin.plant.laws import design_controller
 from twin.plant.parameters import BRIDGE_PRESETS, BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters
 from twin.plant.record import SimulationError
-from twin.plant.sensors import SensorSuite
+from twin.plant.sensors import SensorParameters, SensorSuite
 
 
 def _pair(job):
@@ -122,6 +123,65 @@ def test_a_chirp_runs_compiled_as_on_the_loop(counted_blocks):
     chirp = Chirp(2.8, 3.4, 2.0, 230.0)
     _assert_same_run(loop.run_excitation(chirp, 2.0), fast.run_excitation(chirp, 2.0), loop, fast)
     assert counted_blocks == [True]
+
+
+def _assert_same_safety(loop, fast):
+    """The supervisor's and the faults' Python side after the runs: events, restarts, trips, the stuck values and
+    the noise bursts' generator."""
+    if loop.supervisor is not None:
+        assert fast.supervisor.events == loop.supervisor.events
+        assert (fast.supervisor.restarts, fast.supervisor.fallback) == (loop.supervisor.restarts,
+                                                                        loop.supervisor.fallback)
+        np.testing.assert_array_equal(fast.supervisor.state, loop.supervisor.state)
+    if loop.faults is not None:
+        np.testing.assert_array_equal(fast.faults.held, loop.faults.held)
+        assert fast.faults._index == loop.faults._index
+        assert fast.faults._rng.standard_normal() == loop.faults._rng.standard_normal()
+
+
+# Permanent faults of an FRF (as tests/test_faults_frf.py: the noise burst at the supervisor's threshold restarts
+# the law many times a second) and faults that start and end inside the runs (a scenario's)
+WINDOWED = (Fault("lvdt_dropout", 0.8, 1.3), Fault("noise_burst", 1.5, 2.5, noise_rms=1e-4),
+            Fault("driver_stuck_2A", 2.7, 3.0), Fault("load_cell_failure", 3.05, 3.2, mode="stuck"),
+            Fault("power_loss", 3.3, 3.4))
+
+
+@pytest.mark.parametrize("faults, supervisor", [
+    (("noise_burst:1e-4",), True), (("lvdt_stuck", "driver_stuck_0A"), True), (("driver_stuck_2A",), False),
+    (("load_cell_failure:stuck",), False), ((), True), (WINDOWED, True), (WINDOWED, False)],
+    ids=["noise-burst", "stuck-lvdt-and-driver", "driver-2A", "load-cell", "healthy-supervised", "windowed-supervised",
+         "windowed"])
+def test_the_supervisor_and_the_faults_run_compiled_as_on_the_loop(faults, supervisor, counted_blocks):
+    """The real damper's chain with the fail-safe supervisor and faults of the readings and of the driver: records,
+    device states, the supervisor's events, restarts and trips, the faults' stuck values and noise generator equal
+    (C2 at 2.95 Hz for 2 s, then 3.0 Hz for 1.6 s from there)."""
+    if faults and isinstance(faults[0], Fault):
+        plants = []
+        for path in (False, True):
+            fault_set = FaultSet(faults, seed=0)
+            guard = fail_safe_supervisor(TmdParameters(), BRIDGE_PRESETS["nominal"], SensorParameters(), 1e-3) \
+                if supervisor else None
+            law = design_controller("C2", damping_gain=0.7, design_bridge=BRIDGE_PRESETS["nominal"],
+                                    tmd=TmdParameters(), residual_force=2.0, control_period=1e-3,
+                                    frequency_source="zero_crossings")
+            plant = make_mr_plant(BRIDGE_PRESETS["nominal"], TmdParameters(), ShakerParameters(), SimulationSettings(),
+                                  law, faults=fault_set, supervisor=guard)
+            plant.plant.compiled_path = path
+            plants.append(plant)
+        loop, fast = plants
+    else:
+        loop, fast = _pair(FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, damper="mr",
+                                  faults=faults, supervisor=supervisor))
+    assert compiled.covers(fast.plant)
+    for frequency, duration in ((2.95, 2.0), (3.0, 1.6)):
+        _assert_same_run(loop.run(frequency, 230.0, duration), fast.run(frequency, 230.0, duration), loop.plant,
+                         fast.plant)
+        _assert_same_safety(loop.plant, fast.plant)
+    if supervisor and faults:
+        assert loop.plant.supervisor.trips >= 1  # the supervisor acted
+    if faults and faults[0] == "noise_burst:1e-4":
+        assert loop.plant.supervisor.restarts > 1
+    assert counted_blocks == [True, True]
 
 
 class _OwnViscous:

@@ -30,14 +30,16 @@ back into Python (a ctypes callback) to run the controller's own ``apply_estimat
 real damper's Python wrappers keep (the sensors' rows of SensorSuite.log, f_des, f_clip, the current command and
 the coil current); the logs are handed to them after the block.
 
-Covered (:func:`covers`): the ideal damper (7)-(8) without sensors, or the real damper's chain (sensors without
-faults, force tracking, MR damper), with no control, the passive law, a switching law of controllers.groundhook
-or C1-C3, control at every physics step, no supervisor, driver faults, energy recording or modal-mass schedule,
-and an integrator other than RK4 (under RK4 ``mj_step`` calls the callback at its four stages, while the loop's
-``mj_step2`` integrates with Euler). Everything else (a controller of one's own, the supervisor, faults, a
-sub-stepped control period, energy, a modal-mass schedule) runs on TwinPlant's loop. A run that makes MuJoCo
-warn is run again on the loop from the state before the block (the devices and the noise generator put back
-too), so its SimulationError names the same step and counts.
+Covered (:func:`covers`): the ideal damper (7)-(8) without sensors, or the real damper's chain (sensors, force
+tracking, MR damper, with the fail-safe supervisor and a FaultSet's sensor and driver faults if the plant has
+them), with no control, the passive law, a switching law of controllers.groundhook or C1-C3, control at every
+physics step, no energy recording or modal-mass schedule, and an integrator other than RK4 (under RK4 ``mj_step``
+calls the callback at its four stages, while the loop's ``mj_step2`` integrates with Euler): every configuration
+the batch engine runs. The supervisor's rare events (a restart of the law, a switch to or from its fallback) call
+back into Python as the law's do, for its ``restart`` and its event list. Everything else (a controller of one's
+own, a controller crash, a sub-stepped control period, energy, a modal-mass schedule) runs on TwinPlant's loop. A
+run that makes MuJoCo warn is run again on the loop from the state before the block (the devices and the noise
+generators put back too), so its SimulationError names the same step and counts.
 """
 
 from __future__ import annotations
@@ -56,12 +58,15 @@ from controllers.force_tracking import ForceTrackingController
 from controllers.groundhook import SwitchingController
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController
+from controllers.supervisor import CAUSES as SUPERVISOR_CAUSES
 from controllers.supervisor import PARAMETER_COLUMNS as SUPERVISOR_PARAMETERS
+from controllers.supervisor import FailSafeSupervisor
 from controllers.supervisor import STATE_COLUMNS as SUPERVISOR_STATE
 from controllers.vectorised import estimator_samples
 from twin.engine.tick import actuate, sense
 from twin.plant.dampers import IdealDamper
 from twin.plant.faults import TABLE_COLUMNS as FAULT_COLUMNS
+from twin.plant.faults import FaultSet
 from twin.plant.mr_damper import MrDamper
 from twin.plant.record import empty_record
 from twin.plant.sensors import SensorSuite
@@ -94,20 +99,24 @@ LAWS = (NoControl, PassiveViscous, SwitchingController, SemiActiveController)
  _TRACKING_STATE, _TRACKING_STATE_SIZE, _CURRENTS, _COULOMB_FORCES, _BINGHAM_SIZE, _DAMPER_ROW, _DAMPER_ROW_SIZE,
  _DAMPER_STATE, _DAMPER_STATE_SIZE, _SUPERVISOR_ROW, _SUPERVISOR_ROW_SIZE, _SUPERVISOR_STATE, _SUPERVISOR_STATE_SIZE,
  _FAULT_TABLE, _FAULT_TABLE_COLUMNS, _FAULT_HELD, _SENSOR_LOG, _LOG_DESIRED, _LOG_CLIPPED, _LOG_COMMAND,
- _LOG_CURRENT) = range(82)
-_CONTEXT_SIZE = 88
+ _LOG_CURRENT,
+ # the fail-safe supervisor's events (a restart of the law, a switch to or from the fallback) and the driver and
+ # sensor faults' rows and noise stream
+ _SUPERVISOR_EVENT, _RESTARTED_AT, _FAULT_ROWS, _FAULT_NOISE, _FAULT_NOISE_SIZE) = range(87)
+_CONTEXT_SIZE = 96
 # The floats: the constants of the run and the one simulation's values of twin.engine.tick's per-simulation arrays
 (_T0, _H, _TORQUE_PER_FORCE, _HALF_OIL, _OIL, _POSITION_GAIN, _VELOCITY_GAIN, _RESIDUAL, _FORCE_LIMIT, _VISCOUS,
  _STIFFNESS, _FRICTION, _HIGH, _LOW, _APPLIED_FORCE, _F_MEASURED, _CONTROL_X, _CONTROL_V, _CONTROL_X1, _CONTROL_V1,
  _MEASURED_FORCE, _HELD_ACCELERATION, _ACCELERATION_PART, _FAULT_RANGE, _SIM_TIME, _FEED_FORWARD, _DEMAGNETISING,
  _PHASE, _HALF_DPHASE, _SHAKER_FEED_FORWARD, _TARGET_POSITION, _TARGET_VELOCITY, _SENSED_X1, _SENSED_ACCELERATION,
- _SENSED_FORCE, _FAULT_NOISE) = range(36)
+ _SENSED_FORCE, _SUPERVISOR_CAUSE, _WAS_FALLBACK) = range(37)
 _FLOATS_SIZE = 40
 #: The columns of the sensors' log: SensorSuite.log's row of a tick (twin.plant.sensors).
 _SENSOR_LOG_COLUMNS = 11
 _FLOATS = np.zeros(_FLOATS_SIZE)
 # what the ideal damper's block gives the chain's arrays that twin.engine.tick reads only with the real damper,
 # and the rows of a supervisor and of driver faults, which the block does not run
+_SUPERVISOR_FALLBACK = SUPERVISOR_STATE.index("fallback")
 _UNUSED = np.zeros(max(len(SUPERVISOR_PARAMETERS), len(SUPERVISOR_STATE), len(FAULT_COLUMNS), 4))
 _TABLE_NAME = "twin_compiled_context"
 _LOCK = threading.Lock()
@@ -200,7 +209,10 @@ def _tick(context_address, data_address):  # pragma: no cover - compiled
     sim_time = floats[_SIM_TIME:_SIM_TIME + 1]
     real = _flag(context, _CHAIN)
     fault_counts = _flag(context, _FAULT_COUNTS)
-    fault_table = carray(_float_pointer(context[_FAULT_TABLE]), (1, 1, context[_FAULT_TABLE_COLUMNS]))
+    fault_table = carray(_float_pointer(context[_FAULT_TABLE]), (1, context[_FAULT_ROWS], context[_FAULT_TABLE_COLUMNS]))
+    supervisor_state = _row(context, _SUPERVISOR_STATE, _SUPERVISOR_STATE_SIZE)
+    t = floats[_T0] + k * floats[_H]
+    sim_time[0] = t
     damper_row = _row(context, _DAMPER_ROW, _DAMPER_ROW_SIZE)
     damper_state = _row(context, _DAMPER_STATE, _DAMPER_STATE_SIZE)
     f_previous = floats[_APPLIED_FORCE]
@@ -213,10 +225,10 @@ def _tick(context_address, data_address):  # pragma: no cover - compiled
           floats[_SENSED_ACCELERATION:_SENSED_ACCELERATION + 1].reshape((1, 1)),
           floats[_SENSED_FORCE:_SENSED_FORCE + 1].reshape((1, 1)), 0, deck_v, control_x1, control_v1,
           floats[_HELD_ACCELERATION:_HELD_ACCELERATION + 1], fault_counts, fault_table,
-          carray(_float_pointer(context[_FAULT_HELD]), (1, 1)), floats[_FAULT_NOISE:_FAULT_NOISE + 1],
+          carray(_float_pointer(context[_FAULT_HELD]), (1, context[_FAULT_ROWS])),
+          _floats(context, _FAULT_NOISE, context[_FAULT_NOISE_SIZE]),
           _flag(context, _FAULT_NOISE_ROW), _flag(context, _FAULT_BURSTS), floats[_FAULT_RANGE:_FAULT_RANGE + 1],
           sim_time)
-    t = floats[_T0] + k * floats[_H]
     if real[0] != 0:  # SensorSuite.log's row of the tick (the sensors' Python side reads it)
         log = carray(_float_pointer(context[_SENSOR_LOG]), (n, _SENSOR_LOG_COLUMNS))
         log[k, 0] = t
@@ -256,11 +268,18 @@ def _tick(context_address, data_address):  # pragma: no cover - compiled
             _column(context, _LOG_COMMAND, n), _column(context, _LOG_CURRENT, n), _flag(context, _LAW),
             floats[_HIGH:_HIGH + 1], floats[_LOW:_LOW + 1], control_x1, control_v1, _flag(context, _SUPERVISED),
             _row(context, _SUPERVISOR_ROW, _SUPERVISOR_ROW_SIZE),
-            _row(context, _SUPERVISOR_STATE, _SUPERVISOR_STATE_SIZE), _flag(context, _RESTART), fault_counts,
+            supervisor_state, _flag(context, _RESTART), fault_counts,
             fault_table, sim_time, False, _floats(context, _FORWARD, n)[k:k + 1],
             _floats(context, _POSITION_TERM, n)[k:k + 1], _floats(context, _VELOCITY_TERM, n)[k:k + 1],
             floats[_APPLIED_FORCE:_APPLIED_FORCE + 1], floats[_FEED_FORWARD:_FEED_FORWARD + 1],
-            floats[_DEMAGNETISING:_DEMAGNETISING + 1])
+            floats[_DEMAGNETISING:_DEMAGNETISING + 1], floats[_SUPERVISOR_CAUSE:_SUPERVISOR_CAUSE + 1])
+    if context[_SUPERVISED] != 0:  # the supervisor restarted the law or switched: its Python side (events, reset)
+        fallback = supervisor_state[0, _SUPERVISOR_FALLBACK]
+        if context[_RESTART] != 0 or fallback != floats[_WAS_FALLBACK]:
+            floats[_WAS_FALLBACK] = fallback
+            _call(context[_SUPERVISOR_EVENT])
+            if context[_FAILED] != 0:
+                return
     _floats(context, _LOG_T, n)[k] = t
     _floats(context, _LOG_V1, n)[k] = deck_v[0]
 
@@ -328,11 +347,19 @@ def compile_time() -> float:
 
 
 class _Block:
-    """The Python side of a running block: the controller whose law an event recomputes, and the exception the
-    event handler raised, if any."""
+    """The Python side of a running block: the controller whose law an event recomputes, the fail-safe supervisor
+    (None: none), the excitation's omega (a restarted law told it again), and the exception an event handler
+    raised, if any."""
 
-    def __init__(self, controller):
-        self.controller, self.error = controller, None
+    def __init__(self, controller, supervisor=None, known_frequency=None):
+        self.controller, self.supervisor, self.known_frequency, self.error = controller, supervisor, known_frequency, None
+
+
+def _copy_law(law) -> None:
+    """A semi-active law's applied k and Fc into the tick's table."""
+    if type(law) is SemiActiveController:
+        _FLOATS[_STIFFNESS] = law.applied_stiffness
+        _FLOATS[_FRICTION] = law.applied_friction
 
 
 def _on_event() -> None:
@@ -347,15 +374,47 @@ def _on_event() -> None:
         omega = controller.estimated_frequency if estimator is None else estimator.angular_frequency
         amplitude = controller.amplitude_estimator
         controller.apply_estimates(omega, amplitude.amplitude, amplitude.half_cycles)
-        _FLOATS[_STIFFNESS] = controller.applied_stiffness
-        _FLOATS[_FRICTION] = controller.applied_friction
+        _copy_law(controller)
     except BaseException as error:  # noqa: BLE001 - nothing may propagate into MuJoCo's C code
         block.error = error
         _CALLBACK[1][_FAILED] = 1
 
 
+def _on_supervisor_event() -> None:
+    """The supervisor's kernel asked for the law's restart or switched to or from its fallback (called from the
+    compiled tick, through ctypes): what FailSafeSupervisor.__call__ does then, in its order: the restart (its
+    ``restart``, the force tracking's and the law's reset; a known excitation frequency told again, as the law's
+    next call would), then the switch's event (time, 'fallback' or 'law', the tick's causes)."""
+    block = _BLOCK[0]
+    table = _CALLBACK[1]
+    try:
+        supervisor = block.supervisor
+        if table[_RESTART] != 0:
+            table[_RESTART] = 0
+            if supervisor.restart is not None:
+                supervisor.restart()
+                supervisor.restarts += 1
+                table[_RESTARTED_AT] = table[_STEP]
+                law = block.controller
+                if type(law) is SemiActiveController and law.frequency_source == "known" \
+                        and block.known_frequency != law.estimated_frequency:
+                    law._set_known_frequency(block.known_frequency)
+                _copy_law(law)
+        fallback = bool(supervisor.state[_SUPERVISOR_FALLBACK] != 0.0)
+        if fallback != supervisor.fallback:
+            supervisor.fallback = fallback
+            cause = int(_FLOATS[_SUPERVISOR_CAUSE])
+            supervisor.events.append((float(_FLOATS[_SIM_TIME]), "fallback" if fallback else "law",
+                                      tuple(c for bit, c in enumerate(SUPERVISOR_CAUSES) if cause >> bit & 1)))
+    except BaseException as error:  # noqa: BLE001 - nothing may propagate into MuJoCo's C code
+        block.error = error
+        table[_FAILED] = 1
+
+
 _EVENT_HANDLER = _EVENT_TYPE(_on_event)  # kept alive for the process
 _EVENT_ADDRESS = ctypes.cast(_EVENT_HANDLER, ctypes.c_void_p).value
+_SUPERVISOR_HANDLER = _EVENT_TYPE(_on_supervisor_event)
+_SUPERVISOR_ADDRESS = ctypes.cast(_SUPERVISOR_HANDLER, ctypes.c_void_p).value
 
 
 def _contiguous(array) -> bool:
@@ -373,7 +432,8 @@ _MEASURED_CHAIN: list = []
 
 def _chain(plant):
     """Returns (logged wrapper, force tracking, MR damper) if the plant runs twin.engine.measured's chain of
-    devices that the block covers (sensors without faults, the force tracking, the MR damper), else None."""
+    devices that the block covers (sensors, with the plant's sensor faults if any, the force tracking, the MR
+    damper), else None."""
     if not _MEASURED_CHAIN:
         return None
     logged_type, view_type = _MEASURED_CHAIN
@@ -383,7 +443,8 @@ def _chain(plant):
     tracking, damper = logged.controller, logged.damper
     if type(tracking) is not ForceTrackingController or type(damper) is not MrDamper:
         return None
-    if type(sensors) is not SensorSuite or sensors.faults is not None:
+    if type(sensors) is not SensorSuite or sensors.faults is not (plant.faults if plant.faults is not None
+                                                                   and plant.faults.has_sensor_faults else None):
         return None
     arrays = (sensors.row, sensors.state, sensors._noise, tracking.row, tracking.state, *tracking.bingham.tables,
               damper.row, damper.state)
@@ -393,8 +454,9 @@ def _chain(plant):
 def covers(plant) -> bool:
     """Whether the compiled block can run this TwinPlant's configuration (module docstring): the ideal damper
     without sensors, or the real damper's chain of twin.engine.measured (sensors, force tracking, MR damper), with
-    a force law of :data:`LAWS` (C1-C3 with their estimators' own arrays), control at every step, no
-    supervisor, driver faults, energy recording or modal-mass schedule, an integrator other than RK4."""
+    a force law of :data:`LAWS` (C1-C3 with their estimators' own arrays), control at every step, with the real
+    damper the fail-safe supervisor and the faults (a FaultSet's sensor and driver faults) if any, no energy
+    recording or modal-mass schedule, an integrator other than RK4."""
     chain = _chain(plant)
     if chain is not None:
         law = chain[1].force_law
@@ -404,9 +466,14 @@ def covers(plant) -> bool:
         return False
     if type(law) not in LAWS:
         return False
-    if plant.supervisor is not None or plant.energy or plant.modal_mass_schedule is not None:
+    if plant.energy or plant.modal_mass_schedule is not None:
         return False
-    if plant.faults is not None and plant.faults.has_driver_faults:
+    supervisor, faults = plant.supervisor, plant.faults
+    if supervisor is not None and (chain is None or type(supervisor) is not FailSafeSupervisor
+                                   or not (_contiguous(supervisor.row) and _contiguous(supervisor.state))):
+        return False
+    if faults is not None and (chain is None or type(faults) is not FaultSet or faults.crashes
+                               or not (_contiguous(faults.table) and _contiguous(faults.held))):
         return False
     if plant.settings.substeps != 1 or plant.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
         return False
@@ -436,20 +503,25 @@ def advance(plant, n: int, forward, position_term, velocity_term, known_frequenc
 _TRACKING_OUTPUTS = ("desired_force", "clipped_force", "feed_forward_current", "command_current", "demagnetising")
 
 
-def _saved_devices(law, chain, sensors):
+def _saved_devices(law, chain, sensors, supervisor, faults):
     """The devices' state before a block (the law's, and the chain's: sensors with their noise stream, force
-    tracking, MR damper), for :func:`_restore_devices`."""
+    tracking, MR damper, supervisor, faults with their noise stream), for :func:`_restore_devices`."""
     saved_law = _law_state(law) if type(law) is SemiActiveController else None
     if chain is None:
-        return saved_law, None
+        return saved_law, None, None
     _, tracking, damper = chain
-    return saved_law, (sensors._rng.bit_generator.state, sensors._noise, sensors._index,
-                       sensors.state.copy(), tracking.state.copy(),
-                       tuple(getattr(tracking, name) for name in _TRACKING_OUTPUTS), damper.state.copy())
+    saved_chain = (sensors._rng.bit_generator.state, sensors._noise, sensors._index,
+                   sensors.state.copy(), tracking.state.copy(),
+                   tuple(getattr(tracking, name) for name in _TRACKING_OUTPUTS), damper.state.copy())
+    saved_safety = (None if supervisor is None else (supervisor.state.copy(), list(supervisor.events),
+                                                      supervisor.fallback, supervisor.restarts),
+                    None if faults is None else (faults.held.copy(), faults._rng.bit_generator.state, faults._noise,
+                                                 faults._index))
+    return saved_law, saved_chain, saved_safety
 
 
-def _restore_devices(law, chain, sensors, saved) -> None:
-    saved_law, saved_chain = saved
+def _restore_devices(law, chain, sensors, supervisor, faults, saved) -> None:
+    saved_law, saved_chain, saved_safety = saved
     if saved_law is not None:
         _restore(law, saved_law)
     if saved_chain is not None:
@@ -461,6 +533,34 @@ def _restore_devices(law, chain, sensors, saved) -> None:
         for name, value in zip(_TRACKING_OUTPUTS, outputs):
             setattr(tracking, name, value)
         damper.state[:] = damper_state
+    if saved_safety is not None:
+        saved_supervisor, saved_faults = saved_safety
+        if saved_supervisor is not None:
+            state, supervisor.events, supervisor.fallback, supervisor.restarts = saved_supervisor
+            supervisor.state[:] = state
+        if saved_faults is not None:
+            held, rng_state, faults._noise, faults._index = saved_faults
+            faults.held[:] = held
+            faults._rng.bit_generator.state = rng_state
+
+
+def _fault_noise_table(faults, n: int):
+    """The noise bursts' draws of a FaultSet for the next n ticks as one flat array (row after row of one draw per
+    fault, from the FaultSet's current row; FaultSet.readings draws a block when a tick needs one, so the blocks
+    it would draw meanwhile are drawn now, in the same order), the FaultSet left at the block and row the loop
+    would leave it at; without a noise burst, one row of zeros (never read)."""
+    if not faults._bursts:
+        return np.zeros(max(1, len(faults.faults)))
+    rows, parts, left = faults._BLOCK, [], n
+    while left > 0:
+        if faults._index == rows:
+            faults._noise = faults._rng.standard_normal((rows, len(faults.faults)))
+            faults._index = 0
+        used = min(left, rows - faults._index)
+        parts.append(faults._noise[faults._index:faults._index + used])
+        faults._index += used
+        left -= used
+    return np.ascontiguousarray(np.concatenate(parts)).ravel()
 
 
 def _noise_table(sensors, n: int):
@@ -503,14 +603,14 @@ def _template(plant):
     c[_I_XD], c[_I_VD], c[_I_ACC] = b.sensor_stroke, b.sensor_stroke_velocity, b.sensor_armature_acceleration
     c[_Q_DECK], c[_V_DECK], c[_Q_ARM], c[_V_ARM] = b.deck_qpos, b.deck_dof, b.armature_qpos, b.armature_dof
     c[_A_DAMPER], c[_A_SHAKER] = b.damper_actuator, b.shaker_actuator
-    c[_EVENT] = _EVENT_ADDRESS
+    c[_EVENT], c[_SUPERVISOR_EVENT] = _EVENT_ADDRESS, _SUPERVISOR_ADDRESS
     plant.__dict__["_compiled_template"] = (d, c)
     return c
 
 
 _UNUSED_ROWS = (_FREQUENCY_STATE, _FREQUENCY_PARAMETERS, _AMPLITUDE_STATE, _AMPLITUDE_PARAMETERS, _SENSOR_ROW,
                 _SENSOR_STATE, _TRACKING_ROW, _TRACKING_STATE, _DAMPER_ROW, _DAMPER_STATE, _SUPERVISOR_ROW,
-                _SUPERVISOR_STATE, _FAULT_TABLE, _FAULT_HELD, _NOISE, _CURRENTS, _COULOMB_FORCES, _SENSOR_LOG,
+                _SUPERVISOR_STATE, _FAULT_TABLE, _FAULT_HELD, _FAULT_NOISE, _NOISE, _CURRENTS, _COULOMB_FORCES, _SENSOR_LOG,
                 _LOG_DESIRED, _LOG_CLIPPED, _LOG_COMMAND, _LOG_CURRENT)
 
 
@@ -532,7 +632,8 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     state = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, d, state, spec)
-    saved = _saved_devices(law, chain, sensors)
+    supervisor, faults = plant.supervisor, plant.faults
+    saved = _saved_devices(law, chain, sensors, supervisor, faults)
 
     arrays = [np.ascontiguousarray(a, dtype=float) for a in (forward, position_term, velocity_term)]
     rec = empty_record(n, False)
@@ -545,7 +646,8 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     for slot in (_FREQUENCY_STATE_SIZE, _FREQUENCY_PARAMETERS_SIZE, _AMPLITUDE_STATE_SIZE,
                  _AMPLITUDE_PARAMETERS_SIZE, _SENSOR_ROW_SIZE, _SENSOR_STATE_SIZE, _TRACKING_ROW_SIZE,
                  _TRACKING_STATE_SIZE, _DAMPER_ROW_SIZE, _DAMPER_STATE_SIZE, _SUPERVISOR_ROW_SIZE,
-                 _SUPERVISOR_STATE_SIZE, _FAULT_TABLE_COLUMNS, _NOISE_ROWS, _BINGHAM_SIZE):
+                 _SUPERVISOR_STATE_SIZE, _FAULT_TABLE_COLUMNS, _FAULT_ROWS, _FAULT_NOISE_SIZE, _NOISE_ROWS,
+                 _BINGHAM_SIZE):
         c[slot] = 1
     for slot, array in zip((_FORWARD, _POSITION_TERM, _VELOCITY_TERM), arrays):
         c[slot] = array.ctypes.data
@@ -596,9 +698,23 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
                                   (_DAMPER_STATE, _DAMPER_STATE_SIZE, damper.state)):
             c[slot], c[size] = array.ctypes.data, array.size
         c[_SENSOR_LOG] = sensor_log.ctypes.data
+        if supervisor is not None:
+            c[_SUPERVISED] = 1
+            for slot, size, array in ((_SUPERVISOR_ROW, _SUPERVISOR_ROW_SIZE, supervisor.row),
+                                      (_SUPERVISOR_STATE, _SUPERVISOR_STATE_SIZE, supervisor.state)):
+                c[slot], c[size] = array.ctypes.data, array.size
+            f[_WAS_FALLBACK] = supervisor.state[_SUPERVISOR_FALLBACK]
+        c[_RESTARTED_AT] = -1
+        if faults is not None and faults.faults:
+            fault_noise = _fault_noise_table(faults, n)
+            c[_FAULT_COUNTS], c[_FAULT_ROWS] = len(faults.faults), len(faults.faults)
+            c[_FAULT_TABLE], c[_FAULT_TABLE_COLUMNS] = faults.table.ctypes.data, faults.table.shape[1]
+            c[_FAULT_HELD], c[_FAULT_BURSTS] = faults.held.ctypes.data, faults._bursts
+            c[_FAULT_NOISE], c[_FAULT_NOISE_SIZE] = fault_noise.ctypes.data, fault_noise.size
+            f[_FAULT_RANGE] = faults.stroke_range
         for slot, array in zip((_LOG_DESIRED, _LOG_CLIPPED, _LOG_COMMAND, _LOG_CURRENT), chain_logs):
             c[slot] = array.ctypes.data
-    block = _Block(law)
+    block = _Block(law, supervisor, known_frequency)
     _BLOCK[0] = block
     warnings = d.warning.number.copy(), d.warning.lastinfo.copy()
     mujoco.set_mjcb_control(callback.ctypes)
@@ -616,7 +732,7 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
         mujoco.mj_setState(m, d, state, spec)
         for i in range(len(d.warning)):
             d.warning[i].number, d.warning[i].lastinfo = int(warnings[0][i]), int(warnings[1][i])
-        _restore_devices(law, chain, sensors, saved)
+        _restore_devices(law, chain, sensors, supervisor, faults, saved)
         return None
     plant.last_damper_force = float(f[_APPLIED_FORCE])
     meas = plant.measurements
@@ -627,12 +743,13 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
         meas.stroke, meas.stroke_velocity = float(rec.stroke[-1]), float(rec.stroke_velocity[-1])
         meas.damper_force = float(f[_F_MEASURED])
     else:
-        _end_chain(chain, sensors, meas, sensor_log, chain_logs)
+        _end_chain(chain, sensors, meas, sensor_log, chain_logs, restarted_last=c[_RESTARTED_AT] == n)
     return rec
 
 
-def _end_chain(chain, sensors, meas, sensor_log, chain_logs) -> None:
-    """Leaves the real damper's devices, their logs and the measurements as the loop would after the block."""
+def _end_chain(chain, sensors, meas, sensor_log, chain_logs, restarted_last: bool) -> None:
+    """Leaves the real damper's devices, their logs and the measurements as the loop would after the block (the
+    force tracking's outputs as its reset left them if the supervisor restarted it at the block's last tick)."""
     logged, tracking, _ = chain
     last = sensor_log[-1]
     meas.deck_displacement, meas.stroke, meas.stroke_velocity = float(last[6]), float(last[7]), float(last[8])
@@ -642,6 +759,8 @@ def _end_chain(chain, sensors, meas, sensor_log, chain_logs) -> None:
         sensors.log.append(sensor_log)  # one entry for the block's rows (SensorSuite.take_log)
     for values, log in zip((logged.desired, logged.clipped, logged.command, logged.current), chain_logs):
         values.extend(log.tolist())
+    if restarted_last:
+        return
     desired, clipped, command, _ = chain_logs
     tracking.desired_force, tracking.clipped_force = float(desired[-1]), float(clipped[-1])
     tracking.command_current = float(command[-1])

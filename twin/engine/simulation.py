@@ -12,7 +12,7 @@ splits each step into ``mj_step1`` / ``mj_step2`` so the controller sees the sen
 state, as a real controller sampling at the tick would, with no extra sample of delay.
 
 Where the configuration allows (twin.engine.compiled.covers: the ideal damper or the real damper's chain of
-twin.engine.measured, the built-in laws, control at every step, no supervisor or faults, 50 steps or more), a run
+twin.engine.measured with its supervisor and faults, the built-in laws, control at every step, 50 steps or more), a run
 is one compiled block instead: the batch engine's control tick (twin.engine.tick) at n = 1,
 as a C control callback (numba cfunc) installed only for one ``mj_step(nstep)`` call. A C callback does not make
 compiles fail (only a Python one does), it checks that it is called for its own MjData, RK4 is not covered, and
