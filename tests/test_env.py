@@ -47,7 +47,8 @@ def test_specs_have_units_and_bounds():
             array_spec.validate(step.observation[key])
     # Time advances by one control tick per step; without excitation observations only the sensors remain.
     assert [float(s.observation["time"]) for s in steps] == pytest.approx([k * 1e-3 for k in range(6)], abs=1e-12)
-    assert list(make(observe_excitation=False).observation_spec()) == list(OBSERVATION_UNITS)[:5]
+    assert list(make(observe_excitation=False).observation_spec()) == [
+        key for key in OBSERVATION_UNITS if key not in ("excitation_frequency", "excitation_phase")]
 
 
 def test_same_seed_same_episode_other_seed_other_frequency():

@@ -6,7 +6,8 @@ Two entry points, one physics (the MuJoCo twin, :class:`twin.engine.simulation.T
   suite's shapes: a :class:`twin.env.physics.TwinPhysics` (a ``dm_control.mujoco.Physics`` with named
   accessors ``deck_displacement()``, ``stroke()``, ... and ``render()``) and a ``base.Task`` per task name
   in :data:`TASKS`. The tasks, their action and observation specs with units and the reward are in
-  :mod:`twin.env.tasks`; reference policies (passive TMD, the paper's C2, random) in :mod:`twin.env.policies`.
+  :mod:`twin.env.tasks`; reference policies (passive TMD, the paper's C2, the switching laws, random) in
+  :mod:`twin.env.policies`.
 * ``twin.env.make(...)``: the hand-written ``dm_env.Environment`` (:mod:`twin.env.direct`), which behaves as
   the ``harmonic`` task and also runs the modal plant and the scenarios.
 

@@ -7,6 +7,9 @@ returning a shape-(1,) float64 array; a stateful one resets its controller at ``
   damper emulating the viscous damper; :class:`controllers.PassiveViscous`).
 * :func:`c2`: the paper's C2 law (:func:`controllers.c2`: precise stiffness emulation, eq. (22) in (1)),
   designed for the task's bridge and MR-STMD, sampling the observations once per env step.
+* :func:`switching`: one of OpenFAST's switching laws (:mod:`controllers.groundhook`: the velocity and
+  displacement ground hooks, the phase laws) with the twin's default C_HIGH, C_LOW for the task's bridge
+  (:func:`twin.plant.laws.switching_gains`); the velocity laws read the observed ``deck_velocity``.
 * :func:`random`: uniform in the action spec (seeded).
 
 For ``real_damper`` (the action is a current) the force laws are wrapped in the experiments' force
@@ -21,12 +24,14 @@ import numpy as np
 
 from controllers import Measurements, PassiveViscous
 from controllers import c2 as c2_law
-from twin.plant.parameters import den_hartog_damping, WOLGOGRAD_LENGTH_SCALE as length, WOLGOGRAD_TIME_SCALE as time
+from twin.plant.laws import design_controller
+from twin.plant.parameters import (SWITCHING_CONTROLLERS, ParameterError, den_hartog_damping,
+                                   WOLGOGRAD_LENGTH_SCALE as length, WOLGOGRAD_TIME_SCALE as time)
 from twin.env import load
 from controllers.force_tracking import ForceTrackingController
 from twin.engine.measured import TRACKING_RESIDUAL_FORCE, bingham_model
 
-__all__ = ["ControllerPolicy", "passive", "c2", "random"]
+__all__ = ["ControllerPolicy", "passive", "c2", "switching", "random"]
 
 
 def _environment(env):
@@ -52,6 +57,7 @@ class ControllerPolicy:
         observation, m = time_step.observation, self.measurements
         m.time = float(observation["time"])
         m.deck_displacement = float(observation["deck_displacement"])
+        m.deck_velocity = float(observation["deck_velocity"])
         m.stroke = float(observation["stroke"])
         m.stroke_velocity = float(observation["stroke_velocity"])
         m.damper_force = float(observation["damper_force"])
@@ -110,6 +116,26 @@ def c2(env, *, damping_gain: float = 0.7, frequency_source: str = "zero_crossing
                  bridge_angular_frequency=bridge.angular_frequency, tmd_mass=tmd.moving_mass,
                  spring_stiffness=tmd.spring_stiffness, residual_force=residual, sample_period=period,
                  frequency_source=frequency_source, **options)
+    return ControllerPolicy(_with_damper(env, law, period))
+
+
+def switching(env, law: str = "groundhook_velocity", *, c_high: float | None = None,
+              c_low: float | None = None) -> ControllerPolicy:
+    """Returns a switching law of :mod:`controllers.groundhook` as a policy, as ``twin frf --controller LAW`` builds it.
+
+    Args:
+      env: a ``twin.env.load`` environment, or a task name.
+      law: a name of ``twin.plant.parameters.SWITCHING_CONTROLLERS`` (default the velocity ground hook).
+      c_high, c_low: C_HIGH and C_LOW [N s/m; N for 'phase_friction']; None: the defaults for the task's bridge
+        (``twin.plant.laws.DEFAULT_HIGH``, ``DEFAULT_LOW``).
+    """
+    env = _environment(env)
+    if law not in SWITCHING_CONTROLLERS:
+        raise ParameterError(f"law = {law!r} is unknown; allowed: {', '.join(SWITCHING_CONTROLLERS)}")
+    period = env.control_timestep()
+    law = design_controller(law, damping_gain=1.0, design_bridge=env.task.bridge, tmd=env.physics.plant.tmd,
+                            residual_force=0.0, control_period=period, frequency_source="zero_crossings",
+                            c_high=c_high, c_low=c_low)
     return ControllerPolicy(_with_damper(env, law, period))
 
 

@@ -47,7 +47,8 @@ A finite action outside the bounds is clipped to them; one that is not one finit
 ValueError naming the action spec, and the physics is not stepped.
 
 Observation (``OrderedDict`` of shape-() float64 arrays, read at the start of the next control tick, i.e.
-exactly what a controller reads there; ``observe_excitation=False`` drops the last two):
+exactly what a controller reads there; ``observe_excitation=False`` drops the two excitation keys, the others
+keep their order):
 
 =====================  =====================================================================  ========
 key                    meaning                                                                unit
@@ -59,6 +60,10 @@ stroke_velocity        xdot_d (real_damper: estimated from the LVDT readings)   
 damper_force           f_act applied during the previous tick (load cell; real_damper: noise)  N
 excitation_frequency   omega of the disturbing force (known to the control computer)          rad/s
 excitation_phase       phase of Fw sin(phase), in [0, 2 pi)                                   rad
+deck_velocity          xdot_1, deck anti-node velocity (``physics.deck_velocity()``;          m/s
+                       real_damper: estimated from the laser's x1 readings, as the stroke
+                       velocity from the LVDT's); what the switching laws of
+                       ``controllers.groundhook`` read
 =====================  =====================================================================  ========
 
 Reward (per step): ``-2 mean((x1 / x_ref)^2)`` of the true x1 over the physics steps of the env step,
@@ -82,7 +87,7 @@ from dm_env import specs
 
 from controllers.measurements import Measurements
 from twin.plant.dampers import IdealDamper
-from twin.env.direct import OBSERVATION_UNITS, TASKS, HeldCommand, action_command
+from twin.env.direct import OBSERVATION_UNITS, TASKS, HeldCommand, action_command, observation_keys
 from twin.env.physics import TwinPhysics
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, WOLGOGRAD_BRIDGE, WOLGOGRAD_FORCE_AMPLITUDE,
                              WOLGOGRAD_SETTINGS, WOLGOGRAD_SHAKER, WOLGOGRAD_TIME_SCALE, WOLGOGRAD_TMD, BridgeParameters,
@@ -192,7 +197,7 @@ class TwinTask(base.Task):
         self._action_spec = specs.BoundedArray((1,), np.float64, np.full(1, float(action_bounds[0])),
                                                np.full(1, float(action_bounds[1])),
                                                name="damper_current" if action_unit == "A" else "damper_force")
-        keys = list(OBSERVATION_UNITS)[:None if observe_excitation else 5]
+        keys = observation_keys(observe_excitation)
         self._observation_spec = OrderedDict((key, specs.Array((), np.float64, name=key)) for key in keys)
         self._observation_keys = tuple(keys)
         self.episode_frequency_hz = math.nan
@@ -236,14 +241,17 @@ class TwinTask(base.Task):
         plant = physics.plant
         x1, xd, vd, force = physics.deck_displacement(), physics.stroke(), physics.stroke_velocity(), \
             plant.last_damper_force
+        v1 = physics.deck_velocity()
         if self.sensors is not None:
             acc = physics.data.sensordata[plant.built.sensor_armature_acceleration]
             reading = self.sensors.read(plant.time, x1, xd, vd, force, acc)
             x1, xd, vd, force = reading.deck_displacement, reading.stroke, reading.stroke_velocity, reading.damper_force
+            v1 = reading.deck_velocity  # the laser's x1 through the velocity estimator
+        values = {"time": plant.data.time, "deck_displacement": x1, "stroke": xd, "stroke_velocity": vd,
+                  "damper_force": force, "excitation_frequency": 2 * math.pi * self.episode_frequency_hz,
+                  "excitation_phase": plant.phase % (2 * math.pi), "deck_velocity": v1}
         array = np.array
-        values = (plant.data.time, x1, xd, vd, force, 2 * math.pi * self.episode_frequency_hz,
-                  plant.phase % (2 * math.pi))
-        return OrderedDict(zip(self._observation_keys, [array(value, dtype=np.float64) for value in values]))
+        return OrderedDict([(key, array(values[key], dtype=np.float64)) for key in self._observation_keys])
 
     def get_reward(self, physics: TwinPhysics) -> float:
         """Returns ``-2 mean((x1 / x_ref)^2)`` over the physics steps of the last env step."""
