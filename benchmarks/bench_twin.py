@@ -28,7 +28,7 @@ wall time of ``twin frf --damper mr --controller C2 --damping-gain 0.7`` (defaul
 ``twin experiment --quick``; with ``--full-experiment`` also the full ``twin experiment`` (every point's
 steadiness reported). The step costs end with the compiled block (twin.engine.compiled: one ``mj_step(nstep)`` per run with the
 control chain as MuJoCo's C control callback) against the loop and the bare steps, passive, C2 and the real
-damper's C2, in interleaved rounds on fresh plants (each round times every case once; the least is kept), so
+damper's C2, without and with the fail-safe supervisor and a stuck LVDT, in interleaved rounds on fresh plants (each round times every case once; the least is kept), so
 that a shared machine's drifting load falls on all alike. The load average of the machine is printed at the
 start and the end: the CPU may be shared.
 """
@@ -187,10 +187,13 @@ def main() -> None:
         print(f"{name:55s} {value:7.2f} us  {value / bare:5.2f} x bare mj_step")
     # The compiled block against the loop and the bare step, interleaved (each round times every case once, the
     # least of the rounds is kept), so that a shared machine's drifting load falls on all of them alike.
-    jobs = {"passive": passive_job, "C2": c2_job, "real damper C2": mr_job}
+    # the real damper's C2 with the fail-safe supervisor and a permanent stuck LVDT (it trips at once and stays in
+    # its fallback: the supervisor's and the faults' per-tick work without its rare Python events)
+    guarded_job = replace(mr_job, faults=("lvdt_stuck",), supervisor=True)
+    jobs = {"passive": passive_job, "C2": c2_job, "real damper C2": mr_job, "+ supervisor, fault": guarded_job}
     loops, fasts = {name: make_plant(job) for name, job in jobs.items()}, {name: make_plant(job) for name, job in jobs.items()}
-    for name in jobs:
-        (loops[name].plant if name == "real damper C2" else loops[name]).compiled_path = False
+    for name, job in jobs.items():
+        (loops[name].plant if job.damper == "mr" else loops[name]).compiled_path = False
         loops[name].run(3.0, 230.0, 1.0)
         fasts[name].run(3.0, 230.0, 1.0)
     rest = mujoco.MjData(model)  # bare steps of their own (the plants' states stay theirs)
@@ -209,7 +212,7 @@ def main() -> None:
           f"{least['bare mj_step(nstep)']:.2f} us; the compiled block's callback loaded in {compile_time() * 1e3:.0f} ms")
     for name in loops:
         loop, fast = least[f"{name}, loop"], least[f"{name}, compiled"]
-        print(f"  {name:15s} loop {loop:6.2f} us {loop / least['bare mj_step']:5.2f} x, compiled block {fast:6.2f} us "
+        print(f"  {name:20s} loop {loop:6.2f} us {loop / least['bare mj_step']:5.2f} x, compiled block {fast:6.2f} us "
               f"{fast / least['bare mj_step']:5.2f} x bare mj_step ({fast / least['bare mj_step(nstep)']:.2f} x "
               f"mj_step(nstep))")
     print(f"batch engine overhead over the bare batch step: passive {batch_passive / bare_batch:.2f} x, "

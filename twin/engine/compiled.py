@@ -10,7 +10,10 @@ and as the arithmetic is the loop's, operation by operation, the trajectory and 
 the bit (tests/test_compiled_path.py).
 
 The callback is a numba ``cfunc``, loaded once per process (:func:`compile_time`: about 10 ms from numba's disk
-cache; its first compile, after a change of this file or of twin.engine.tick, takes a few seconds) and installed
+cache; its first compile, on a fresh install or after a change of this file, takes a few seconds; numba's cache
+does not see a change of a kernel in another module, so after editing twin.engine.tick or a device's kernel,
+delete ``twin/engine/__pycache__/compiled.*.nb?`` (the same holds for every cached kernel that calls another
+file's: ``find . -name '*.nb?' -delete`` clears them all)) and installed
 with ``mujoco.set_mjcb_control`` only for the block, in a ``try``/``finally``. It is process-global: unlike a
 Python callback it does not make model compiles fail, but a compile calls it once, so it does nothing for any
 other MjData than the block's (it checks the data's address; another simulation stepping meanwhile is left alone
@@ -217,19 +220,23 @@ def _tick(context_address, data_address):  # pragma: no cover - compiled
     damper_state = _row(context, _DAMPER_STATE, _DAMPER_STATE_SIZE)
     f_previous = floats[_APPLIED_FORCE]
     floats[_F_MEASURED] = f_previous  # the loop's measurements.damper_force: the previous tick's f_act
-    sense(real, xd, vd, deck_q, sensordata[i_acc:i_acc + 1], floats[_ACCELERATION_PART:_ACCELERATION_PART + 1],
-          _flag(context, _FRESH), _row(context, _SENSOR_ROW, _SENSOR_ROW_SIZE),
-          _row(context, _SENSOR_STATE, _SENSOR_STATE_SIZE),
-          carray(_float_pointer(context[_NOISE]), (context[_NOISE_ROWS], 4)), _flag(context, _NOISE_ROW),
-          damper_state, control_x, control_v, measured_force, floats[_SENSED_X1:_SENSED_X1 + 1].reshape((1, 1)),
-          floats[_SENSED_ACCELERATION:_SENSED_ACCELERATION + 1].reshape((1, 1)),
-          floats[_SENSED_FORCE:_SENSED_FORCE + 1].reshape((1, 1)), 0, deck_v, control_x1, control_v1,
-          floats[_HELD_ACCELERATION:_HELD_ACCELERATION + 1], fault_counts, fault_table,
-          carray(_float_pointer(context[_FAULT_HELD]), (1, context[_FAULT_ROWS])),
-          _floats(context, _FAULT_NOISE, context[_FAULT_NOISE_SIZE]),
-          _flag(context, _FAULT_NOISE_ROW), _flag(context, _FAULT_BURSTS), floats[_FAULT_RANGE:_FAULT_RANGE + 1],
-          sim_time)
-    if real[0] != 0:  # SensorSuite.log's row of the tick (the sensors' Python side reads it)
+    if real[0] == 0:  # the ideal damper: the law sees the true signals (as the batch's ideal-damper slots)
+        control_x, control_v, control_x1, control_v1 = xd, vd, deck_q, deck_v
+    else:
+        sense(real, xd, vd, deck_q, sensordata[i_acc:i_acc + 1],
+              floats[_ACCELERATION_PART:_ACCELERATION_PART + 1],
+              _flag(context, _FRESH), _row(context, _SENSOR_ROW, _SENSOR_ROW_SIZE),
+              _row(context, _SENSOR_STATE, _SENSOR_STATE_SIZE),
+              carray(_float_pointer(context[_NOISE]), (context[_NOISE_ROWS], 4)), _flag(context, _NOISE_ROW),
+              damper_state, control_x, control_v, measured_force, floats[_SENSED_X1:_SENSED_X1 + 1].reshape((1, 1)),
+              floats[_SENSED_ACCELERATION:_SENSED_ACCELERATION + 1].reshape((1, 1)),
+              floats[_SENSED_FORCE:_SENSED_FORCE + 1].reshape((1, 1)), 0, deck_v, control_x1, control_v1,
+              floats[_HELD_ACCELERATION:_HELD_ACCELERATION + 1], fault_counts, fault_table,
+              carray(_float_pointer(context[_FAULT_HELD]), (1, context[_FAULT_ROWS])),
+              _floats(context, _FAULT_NOISE, context[_FAULT_NOISE_SIZE]),
+              _flag(context, _FAULT_NOISE_ROW), _flag(context, _FAULT_BURSTS), floats[_FAULT_RANGE:_FAULT_RANGE + 1],
+              sim_time)
+        # SensorSuite.log's row of the tick (the sensors' Python side reads it)
         log = carray(_float_pointer(context[_SENSOR_LOG]), (n, _SENSOR_LOG_COLUMNS))
         log[k, 0] = t
         log[k, 1] = deck_q[0]
@@ -243,11 +250,12 @@ def _tick(context_address, data_address):  # pragma: no cover - compiled
         log[k, 9] = measured_force[0]
         log[k, 10] = floats[_SENSED_ACCELERATION]
         floats[_F_MEASURED] = measured_force[0]
-    if estimator_samples(control_x, _flag(context, _SEMI_ACTIVE), _flag(context, _ESTIMATING),
-                         _row(context, _FREQUENCY_STATE, _FREQUENCY_STATE_SIZE),
-                         _row(context, _FREQUENCY_PARAMETERS, _FREQUENCY_PARAMETERS_SIZE),
-                         _row(context, _AMPLITUDE_STATE, _AMPLITUDE_STATE_SIZE),
-                         _row(context, _AMPLITUDE_PARAMETERS, _AMPLITUDE_PARAMETERS_SIZE), _flag(context, _EVENTS)):
+    if context[_SEMI_ACTIVE] != 0 and estimator_samples(
+            control_x, _flag(context, _SEMI_ACTIVE), _flag(context, _ESTIMATING),
+            _row(context, _FREQUENCY_STATE, _FREQUENCY_STATE_SIZE),
+            _row(context, _FREQUENCY_PARAMETERS, _FREQUENCY_PARAMETERS_SIZE),
+            _row(context, _AMPLITUDE_STATE, _AMPLITUDE_STATE_SIZE),
+            _row(context, _AMPLITUDE_PARAMETERS, _AMPLITUDE_PARAMETERS_SIZE), _flag(context, _EVENTS)):
         _call(context[_EVENT])  # a half cycle ended: the controller's own law update (Python) sets k and Fc
         if context[_FAILED] != 0:
             return
