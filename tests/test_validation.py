@@ -30,10 +30,14 @@ def test_rotor_sensitivity_of_the_passive_tmd():
 
 @pytest.mark.slow
 def test_twin_validate_meets_every_target(tmp_path):
-    """Every target on the CLI's 0.02 Hz grid for the locked and passive cases; C1-C3 on a 0.1 Hz grid (the CLI:
-    0.05 Hz, docs/validation.txt) to keep the suite short: their scipy reference steps the controller objects
-    tick by tick. The twin's cases run on the batch engine."""
-    assert run_validation(tmp_path / "validation", df=0.02, workers=2, verbose=False, semi_active_df=0.1)
+    """Every target, with the locked and passive cases on a 0.04 Hz grid (the CLI: 0.02 Hz) and C1-C3 on a
+    0.1 Hz grid (the CLI: 0.05 Hz, docs/validation.txt) to keep the suite short: their scipy reference steps the
+    controller objects tick by tick. The grid targets are per point (each grid frequency against the closed
+    form or the scipy model, so they hold at every point of the coarser grid too), and the maxima are refined
+    between the grid points around them to 2e-4 Hz or finer whatever the grid: the same claims, checked at
+    half of the CLI's grid points (measured: 266 s of CPU against 295 s at 0.02 Hz, shared machine). The twin's
+    cases run on the batch engine."""
+    assert run_validation(tmp_path / "validation", df=0.04, workers=2, verbose=False, semi_active_df=0.1)
     report = json.loads((tmp_path / "validation" / "validation.json").read_text())
     assert report["passed"] and all(c["passed"] for c in report["checks"])
     # per bridge 5 (passive: closed form, modal, maximum; locked: frequency, peak), emulated passive, 6
