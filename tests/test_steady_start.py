@@ -2,8 +2,6 @@
 stepped sine's."""
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -11,6 +9,7 @@ import pytest
 from controllers.closed_forms import desired_stiffness
 from twin.engine.stepped_sine import (REFINEMENT_TOLERANCE_HZ, FrfPoint, SteadyStateCriterion, _amplitude, block_duration,
                       refine_in_rounds, stepped_sine)
+from twin.cli import main
 from twin.engine.jobs import FrfJob
 from twin.engine.factory import make_controller, make_plant
 from twin.plant.modal import modal_matrices, sampled_steady_response
@@ -131,11 +130,11 @@ def test_refinement_in_rounds_finds_a_maximum_between_grid_points(grid_step):
     (["--start", "sideways"], "start = 'sideways' is unknown; allowed: predicted, warm"),
     (["--damper", "mr", "--start", "predicted"], "start = 'predicted' is out of range with damper = 'mr'"),
 ])
-def test_bad_start_is_one_line_and_exit_2(tmp_path, arguments, fragment):
+def test_bad_start_is_one_line_and_exit_2(tmp_path, capsys, arguments, fragment):
+    """The command line's main in this process (as the other one-line-error tests): the error is decided before
+    any simulation, so an interpreter start of its own would only add its import time."""
     out = tmp_path / "frf"
-    run = subprocess.run([sys.executable, "-m", "twin", "frf", *arguments, "--out", str(out)],
-                         capture_output=True, text=True, timeout=120)
-    assert run.returncode == 2
-    lines = run.stderr.strip().splitlines()
+    assert main(["frf", *arguments, "--out", str(out)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0]
     assert not out.exists()
