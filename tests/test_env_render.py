@@ -84,10 +84,14 @@ def test_render_shows_the_mr_stmd_move_and_the_pixels_wrapper_works():
     assert out["pixels_keys"] == ["pixels"] and out["later_reward"] <= 0
 
 
-def test_view_video_writes_a_gif_clip_and_keeps_other_files(tmp_path):
+def test_view_video_writes_a_gif_clip_and_keeps_other_files(tmp_path, capsys):
     """twin view --video FILE.gif writes one frame per 40 ms of the run (plus the rest frame), replaces its
-    own earlier clip, refuses a user's file and another suffix (exit 2, nothing written)."""
+    own earlier clip, refuses a user's file and another suffix (exit 2, nothing written). The refusals are
+    decided before anything is simulated or rendered (twin.outputs.video.check_video_path), so they run in this
+    process (twin.cli.main), sparing two interpreter starts."""
     from PIL import Image
+
+    from twin.cli import main
 
     clip = tmp_path / "run.gif"
     args = ("-m", "twin", "view", "--video", str(clip), "--duration", "0.4")
@@ -103,10 +107,13 @@ def test_view_video_writes_a_gif_clip_and_keeps_other_files(tmp_path):
     assert _run(None, *args, cwd=tmp_path).returncode == 0  # its own clip is replaced
     user = tmp_path / "user.gif"
     user.write_bytes(b"GIF89a not ours")
-    refused = _run(None, "-m", "twin", "view", "--video", str(user), "--duration", "0.1", cwd=tmp_path)
-    assert refused.returncode == 2 and "did not write" in refused.stderr and user.read_bytes() == b"GIF89a not ours"
-    wrong = _run(None, "-m", "twin", "view", "--video", str(tmp_path / "run.avi"), cwd=tmp_path)
-    assert wrong.returncode == 2 and "allowed: .mp4, .gif" in wrong.stderr
+    capsys.readouterr()
+    assert main(["view", "--video", str(user), "--duration", "0.1"]) == 2
+    refused = capsys.readouterr().err
+    assert "did not write" in refused and refused.count("\n") == 1 and user.read_bytes() == b"GIF89a not ours"
+    assert main(["view", "--video", str(tmp_path / "run.avi")]) == 2
+    wrong = capsys.readouterr().err
+    assert "allowed: .mp4, .gif" in wrong and wrong.count("\n") == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.gif", "user.gif"]
 
 
