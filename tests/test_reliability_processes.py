@@ -124,9 +124,12 @@ def command(tmp_path):
 
 
 # A scenario swept over its duration: the 0.2 s point ends at once, the two others keep both workers busy
-# for a few seconds each (600 s of simulated time: about 2.5 s on the compiled single run, which made 15 s
-# points end before the signal); a rerun computes only what is missing.
-SWEEP = ("sweep", "c2_near_resonance", "--grid", "duration_s=0.2,600,610", "--grid", "outputs.measure_from_s=0",
+# for a second or more each (300 s of simulated time: about 1.2 s on the compiled single run of an idle
+# machine, 2.4 s on a loaded one, against the 0.06 s of the 15 s points that once ended before the signal;
+# the signal goes as soon as the 0.2 s point's file exists, so the long points' length only sets how much
+# the rerun recomputes: 600 s points cost each of the four sweep tests about 5 s more); a rerun computes
+# only what is missing.
+SWEEP = ("sweep", "c2_near_resonance", "--grid", "duration_s=0.2,300,310", "--grid", "outputs.measure_from_s=0",
          "--workers", "2", "--out", "sweep")
 
 
