@@ -215,11 +215,16 @@ def test_a_velocity_ground_hook_with_the_default_c_low_stays_inside_its_travel_a
 
 def _short_job(law, **kw):
     return FrfJob(controller=law, residual_force=2.0, fmin=3.0, fmax=3.2, df=0.1, refined_peaks=1, workers=1,
-                  criterion=SteadyStateCriterion(min_dwell=6.0, max_dwell=12.0), **kw)
+                  criterion=SteadyStateCriterion(min_dwell=6.0, max_dwell=9.0), **kw)
 
 
 @pytest.mark.parametrize("law", ["groundhook_velocity", "phase_friction"])
 def test_batch_points_are_twinplants(law):
+    """The batch engine's points and refined peak are TwinPlant's, to the bit. The dwell (6 to 9 s, none of
+    the points steady: each is held on past its first verdict) is short for the suite's time; the claim, the
+    same numbers from both engines, holds for any dwell, and 3.1 Hz stays the grid's interior maximum (12.63
+    against 12.60 at 3.0 Hz for groundhook_velocity), so a peak is refined on both (measured: 11 s for both
+    engines against 17 s with a 12 s dwell)."""
     job = _short_job(law)
     assert supports(job)
     batch, plant = run_frf(job, engine="batch", progress=False), run_frf(job, engine="plant", progress=False)
@@ -227,7 +232,7 @@ def test_batch_points_are_twinplants(law):
         assert a.frequency_hz == b.frequency_hz
         assert a.amplitude_ratio == b.amplitude_ratio
         assert a.damper_force_peak_n == b.damper_force_peak_n
-    assert len(batch.peaks) == len(plant.peaks)
+    assert len(batch.peaks) == len(plant.peaks) == 1
     assert len(batch.points) == 3
 
 
