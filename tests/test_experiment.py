@@ -73,10 +73,15 @@ def test_real_damper_passive_tmd_is_the_ideal_emulation_within_3_percent_and_its
     0.02 Hz grid over 2.6-3.8 Hz: within 3 % at every grid frequency (measured: 2.2 %, before issue 12:
     10 %). The two peaks differ by 7.4 % (the ideal emulation's: 3.2 %; before issue 12: 24 %): the
     magnetic hysteresis that the proportional feedback only partly removes still adds about +45 N/m of
-    stiffness (0.5 % of k2); the check is that they differ by less than 8 %, not that they are equal."""
+    stiffness (0.5 % of k2); the check is that they differ by less than 8 %, not that they are equal.
+
+    One batch thread (workers=1): the curves are the same to the bit with two (the batch's segments do not
+    depend on its threads), and a second thread adds CPU without shortening this run (the real damper's chain
+    is stepped in Python between the batch's steps): measured 31.5 s of CPU (and wall) with one against
+    54.0 s of CPU (35.2 s wall) with two (2026-12-17, shared machine)."""
     from twin.engine.jobs import run_frf
 
-    grid = dict(fmin=2.6, fmax=3.8, df=0.02, workers=2, refined_peaks=0)
+    grid = dict(fmin=2.6, fmax=3.8, df=0.02, workers=1, refined_peaks=0)
     real = run_frf(FrfJob(controller="passive", damper="mr", **grid))
     ideal = run_frf(FrfJob(controller="passive_emulated", **grid))
     f, a_real, a_ideal = (np.asarray(r.column(c)) for r, c in ((real, "frequency_hz"), (real, "amplitude_ratio"),
