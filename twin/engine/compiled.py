@@ -108,11 +108,11 @@ LAWS = (NoControl, PassiveViscous, SwitchingController, SemiActiveController)
  _SUPERVISOR_EVENT, _RESTARTED_AT, _FAULT_ROWS, _FAULT_NOISE, _FAULT_NOISE_SIZE) = range(87)
 _CONTEXT_SIZE = 96
 # The floats: the constants of the run and the one simulation's values of twin.engine.tick's per-simulation arrays
-(_T0, _H, _TORQUE_PER_FORCE, _HALF_OIL, _OIL, _POSITION_GAIN, _VELOCITY_GAIN, _RESIDUAL, _FORCE_LIMIT, _VISCOUS,
+(_T0, _H, _TORQUE_PER_FORCE, _HALF_OIL, _POSITION_GAIN, _VELOCITY_GAIN, _RESIDUAL, _FORCE_LIMIT, _VISCOUS,
  _STIFFNESS, _FRICTION, _HIGH, _LOW, _APPLIED_FORCE, _F_MEASURED, _CONTROL_X, _CONTROL_V, _CONTROL_X1, _CONTROL_V1,
  _MEASURED_FORCE, _HELD_ACCELERATION, _ACCELERATION_PART, _FAULT_RANGE, _SIM_TIME, _FEED_FORWARD, _DEMAGNETISING,
  _PHASE, _HALF_DPHASE, _SHAKER_FEED_FORWARD, _TARGET_POSITION, _TARGET_VELOCITY, _SENSED_X1, _SENSED_ACCELERATION,
- _SENSED_FORCE, _SUPERVISOR_CAUSE, _WAS_FALLBACK) = range(37)
+ _SENSED_FORCE, _SUPERVISOR_CAUSE, _WAS_FALLBACK) = range(36)
 _FLOATS_SIZE = 40
 #: The columns of the sensors' log: SensorSuite.log's row of a tick (twin.plant.sensors).
 _SENSOR_LOG_COLUMNS = 11
@@ -666,7 +666,7 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     f[_T0], f[_H] = d.time, m.opt.timestep
     f[_TORQUE_PER_FORCE] = -plant.tmd.lever_arm
     oil = plant.tmd.viscous_damping
-    f[_OIL], f[_HALF_OIL] = oil, 0.5 * oil
+    f[_HALF_OIL] = 0.5 * oil  # the explicit half of a classical TMD's oil damper (the record adds both halves)
     f[_POSITION_GAIN], f[_VELOCITY_GAIN] = plant._centering_gains()
     f[_APPLIED_FORCE] = plant.last_damper_force
     f[_FORCE_LIMIT] = np.inf
