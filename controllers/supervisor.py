@@ -231,14 +231,21 @@ class FailSafeSupervisor:
         fallback, cause, restart = supervisor_tick(self.row, self.state, float(measurements.deck_displacement),
                                                    float(measurements.stroke), float(measurements.damper_force),
                                                    float(command))
-        if restart and self.restart is not None:  # the sensors are quiet again: the law restarts afresh
+        self.after_tick(measurements.time, fallback, cause, restart)
+        return self.fallback_current if fallback else command
+
+    def after_tick(self, time: float, fallback: bool, cause: int, restart: bool) -> bool:
+        """The Python side of one tick of :func:`supervisor_tick` (here, or in a compiled engine's tick) at
+        ``time`` [s], from its outputs: the law's restart (``restart``, counted) and the event of a switch to or
+        from the fallback. Returns whether the law was restarted."""
+        restarted = bool(restart) and self.restart is not None
+        if restarted:  # the sensors are quiet again: the law restarts afresh
             self.restart()
             self.restarts += 1
         if fallback != self.fallback:
-            self.fallback = fallback
-            self.events.append((float(measurements.time), "fallback" if fallback else "law",
-                                tuple(c for bit, c in enumerate(CAUSES) if cause >> bit & 1)))
-        return self.fallback_current if fallback else command
+            self.fallback = bool(fallback)
+            self.events.append((float(time), "fallback" if fallback else "law", _cause_names(cause)))
+        return restarted
 
     @property
     def trips(self) -> int:
@@ -248,5 +255,10 @@ class FailSafeSupervisor:
     @property
     def causes(self) -> tuple:
         """Every cause that fired since :meth:`reset` (names of :data:`CAUSES`)."""
-        code = int(self.state[_CAUSE])
-        return tuple(c for bit, c in enumerate(CAUSES) if code >> bit & 1)
+        return _cause_names(self.state[_CAUSE])
+
+
+def _cause_names(code) -> tuple:
+    """The names of :data:`CAUSES` whose bits are set in the cause ``code``."""
+    code = int(code)
+    return tuple(c for bit, c in enumerate(CAUSES) if code >> bit & 1)

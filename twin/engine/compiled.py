@@ -61,7 +61,6 @@ from controllers.force_tracking import ForceTrackingController
 from controllers.groundhook import SwitchingController
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController
-from controllers.supervisor import CAUSES as SUPERVISOR_CAUSES
 from controllers.supervisor import PARAMETER_COLUMNS as SUPERVISOR_PARAMETERS
 from controllers.supervisor import FailSafeSupervisor
 from controllers.supervisor import STATE_COLUMNS as SUPERVISOR_STATE
@@ -390,30 +389,22 @@ def _on_event() -> None:
 
 def _on_supervisor_event() -> None:
     """The supervisor's kernel asked for the law's restart or switched to or from its fallback (called from the
-    compiled tick, through ctypes): what FailSafeSupervisor.__call__ does then, in its order: the restart (its
-    ``restart``, the force tracking's and the law's reset; a known excitation frequency told again, as the law's
-    next call would), then the switch's event (time, 'fallback' or 'law', the tick's causes)."""
+    compiled tick, through ctypes): FailSafeSupervisor.after_tick with the tick's outputs (the restart: the force
+    tracking's and the law's reset; the switch's event), then the restarted law's k and Fc into the tick's table
+    (a known excitation frequency told again, as the law's next call would)."""
     block = _BLOCK[0]
     table = _CALLBACK[1]
     try:
-        supervisor = block.supervisor
-        if table[_RESTART] != 0:
-            table[_RESTART] = 0
-            if supervisor.restart is not None:
-                supervisor.restart()
-                supervisor.restarts += 1
-                table[_RESTARTED_AT] = table[_STEP]
-                law = block.controller
-                if type(law) is SemiActiveController and law.frequency_source == "known" \
-                        and block.known_frequency != law.estimated_frequency:
-                    law._set_known_frequency(block.known_frequency)
-                _copy_law(law)
-        fallback = bool(supervisor.state[_SUPERVISOR_FALLBACK] != 0.0)
-        if fallback != supervisor.fallback:
-            supervisor.fallback = fallback
-            cause = int(_FLOATS[_SUPERVISOR_CAUSE])
-            supervisor.events.append((float(_FLOATS[_SIM_TIME]), "fallback" if fallback else "law",
-                                      tuple(c for bit, c in enumerate(SUPERVISOR_CAUSES) if cause >> bit & 1)))
+        restart = table[_RESTART] != 0
+        table[_RESTART] = 0
+        fallback = bool(block.supervisor.state[_SUPERVISOR_FALLBACK] != 0.0)  # the kernel's flag of this tick
+        if block.supervisor.after_tick(float(_FLOATS[_SIM_TIME]), fallback, int(_FLOATS[_SUPERVISOR_CAUSE]), restart):
+            table[_RESTARTED_AT] = table[_STEP]
+            law = block.controller
+            if type(law) is SemiActiveController and law.frequency_source == "known" \
+                    and block.known_frequency != law.estimated_frequency:
+                law._set_known_frequency(block.known_frequency)
+            _copy_law(law)
     except BaseException as error:  # noqa: BLE001 - nothing may propagate into MuJoCo's C code
         block.error = error
         table[_FAILED] = 1

@@ -103,7 +103,7 @@ class TwinPlant:
 
     Attribute ``compiled_path`` (default True): run a configuration that twin.engine.compiled covers as one
     compiled block per run (the control chain as MuJoCo's C control callback inside ``mj_step(nstep)``; the
-    loop's trajectory and record to the bit, 1.7-3.3 times as fast); False: always the Python loop.
+    loop's trajectory and record to the bit, 1.5-3.6 times as fast: docs/speed.md); False: always the Python loop.
     """
 
     compiled_path = True
