@@ -99,7 +99,7 @@ def test_peaks_first_and_early_refinement_change_no_number():
 def test_the_batch_engine_reads_the_divergence_limit_of_the_settings():
     """A point whose predicted steady state (Fw = 1 MN on the prototype: x1 about 14 m) exceeds the settings'
     divergence limit ends the batch with the one divergence check of every plant (twin.plant.record); with the
-    limit raised it is the MR-STMD's travel that ends it instead."""
+    limit raised it is the MR-STMD's end stops, crushed, that end it instead."""
     from twin.plant.record import SimulationError
 
     job = FrfJob(force_amplitude=1e6, fmin=3.0, fmax=3.4, df=0.05, refined_peaks=0)
@@ -107,7 +107,7 @@ def test_the_batch_engine_reads_the_divergence_limit_of_the_settings():
                                               r"= .* m exceeds 1 m$"):
         run_batch([job], progress=False)
     raised = replace(job, settings=replace(job.settings, divergence_limit=100.0))
-    with pytest.raises(SimulationError, match="left its travel"):
+    with pytest.raises(SimulationError, match="went through its end stops .* exceeds tmd.spring_length = 0.22 m"):
         run_batch([raised], progress=False)
 
 
@@ -115,7 +115,7 @@ def test_a_curve_that_leaves_its_travel_stops_alone():
     """With ``failures`` a curve whose MR-STMD leaves its travel stops with its error; the other curves are
     what they are alone (bit for bit: a slot's physics does not depend on the others), including one that
     shares the failed curve's slots after it stopped."""
-    short_stroke = replace(FrfJob().tmd, travel=0.002)  # 2 mm: left within the first periods near 3 Hz
+    short_stroke = replace(FrfJob().tmd, travel=0.002, end_stops=False)  # 2 mm, no stops: left near 3 Hz at once
     failing = FrfJob(controller="passive", fmin=2.9, fmax=3.1, df=0.05, refined_peaks=0, workers=1, criterion=SHORT,
                      start="warm", tmd=short_stroke)
     healthy = [FrfJob(controller="passive", fmin=3.3, fmax=3.4, df=0.05, refined_peaks=0, workers=1, criterion=SHORT,

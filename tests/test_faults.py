@@ -99,13 +99,13 @@ def test_every_fault_scenario_stays_bounded_with_the_supervisor(name):
     if kind in DRIVER_OUTPUT:
         # The damper gets 0 A whatever is commanded: with and without the supervisor the runs are the same (the
         # TMD keeps its residual friction only and, at 2.92 Hz on the lower mode of the undamped coupled system,
-        # leaves its travel); the supervisor cannot make them worse.
-        outcomes = []
+        # reaches its end stops, which hold it within 5 % of the travel); the supervisor cannot make them worse.
+        strokes = []
         for enabled in (True, False):
-            with pytest.raises(SimulationError) as error:
-                _run(name, scenario.duration, {"supervisor.enabled": enabled})
-            outcomes.append(str(error.value))
-        assert outcomes[0] == outcomes[1] and "left its travel" in outcomes[0]
+            _, record, _ = _run(name, scenario.duration, {"supervisor.enabled": enabled})
+            strokes.append(record.stroke)
+            assert np.max(np.abs(record.stroke)) < 1.05 * scenario.tmd.travel and np.max(np.abs(record.stop_force)) > 0
+        np.testing.assert_array_equal(strokes[0], strokes[1])
         return
     _, record, _ = _run(name, scenario.duration)  # raises SimulationError beyond the travel or diverging
     assert np.all(np.isfinite(record.stroke)) and np.max(np.abs(record.stroke)) < scenario.tmd.travel

@@ -2,6 +2,8 @@
 batch engine against TwinPlant, the laser's deck velocity, and bad input."""
 
 import math
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -187,21 +189,23 @@ def test_a_velocity_ground_hook_leaves_its_mode_undamped_with_c_low_zero(law, mo
 def test_a_velocity_ground_hook_with_the_default_c_low_stays_inside_its_travel_at_resonance(law, mode):
     """Forced at the coupled mode's undamped frequency (nominal bridge, Fw = 230 N, ideal damper with F0 = 2 N
     and the rated 40 N; modal plant, from rest; the default C_HIGH): with C_LOW = 0 the stroke grows out of the
-    +-110 mm travel; with the default C_LOW it settles inside, below the stroke of the linear TMD with damping
-    C_LOW at that frequency (the law's damping is C_LOW or more at every instant)."""
+    +-110 mm travel (without end stops: the run ends; with them the mass is held in contact); with the default C_LOW it
+    settles inside, below the stroke of the linear TMD with damping C_LOW at that frequency (the law's damping is
+    C_LOW or more at every instant)."""
     from twin.plant.modal import modal_matrices
     from twin.plant.parameters import undamped_natural_frequencies
     from twin.plant.record import SimulationError
 
     frequency = undamped_natural_frequencies(NOMINAL, TMD)[mode]
 
-    def plant(low):
-        damper = IdealDamper(residual_force=2.0, force_limit=TMD.rated_force)
-        return ModalPlant(NOMINAL, TMD, SimulationSettings(), SwitchingController(law, DEFAULT_HIGH[law] * C2, low),
+    def plant(low, tmd=TMD):
+        damper = IdealDamper(residual_force=2.0, force_limit=tmd.rated_force)
+        return ModalPlant(NOMINAL, tmd, SimulationSettings(), SwitchingController(law, DEFAULT_HIGH[law] * C2, low),
                           damper)
 
     with pytest.raises(SimulationError, match="left its travel"):
-        plant(0.0).run(frequency, 230.0, 30.0)
+        plant(0.0, replace(TMD, end_stops=False)).run(frequency, 230.0, 30.0)
+    assert np.max(plant(0.0).run(frequency, 230.0, 30.0).stop_force) > 0
     low = DEFAULT_LOW[law] * C2
     controlled = plant(low)
     controlled.run(frequency, 230.0, 35.0)

@@ -16,8 +16,9 @@ from twin.plant import record
 ROOT = Path(__file__).resolve().parents[1]
 HARMONIC = '[excitation]\ntype = "harmonic"\nfrequency_hz = 3.0\n'
 # A stiff spring on a coarse explicit step: MuJoCo's accelerations become NaN at t = 0.02 s, and it warns
-# (mjWARN_BADQACC) and resets the state; a large divergence limit leaves the warning as the only sign.
-WARNS = ('duration_s = 2.0\n[tmd]\nspring_stiffness = 1e12\n[simulation]\ntimestep = 0.01\ncontrol_period = 0.01\n'
+# (mjWARN_BADQACC) and resets the state; a large divergence limit leaves the warning as the only sign (no end stops:
+# their explicit force would refuse the step first).
+WARNS = ('duration_s = 2.0\n[tmd]\nspring_stiffness = 1e12\nend_stops = false\n[simulation]\ntimestep = 0.01\ncontrol_period = 0.01\n'
          'integrator = "Euler"\ndivergence_limit = 1000.0\n' + HARMONIC)
 
 

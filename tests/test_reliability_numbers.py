@@ -77,10 +77,13 @@ def test_frf_point_keys_are_unchanged():
 
 def test_inside_the_travel_the_stroke_scales_linearly_and_beyond_it_the_run_ends():
     """Within the travel the twin is linear (the stroke doubles with Fw); 4600 N on the nominal bridge (a
-    740 mm stroke before) ends with one line naming the time and the stroke, in the MuJoCo twin and in the
-    modal plant."""
+    740 mm stroke before) is held by the end stops, and without them (tmd.end_stops = false) ends with one line
+    naming the time and the stroke, in the MuJoCo twin and in the modal plant."""
+    from dataclasses import replace
+
     from twin.engine.jobs import FrfJob
     from twin.engine.factory import make_plant
+    from twin.plant.parameters import TmdParameters
     from twin.plant.record import SimulationError
 
     strokes = []
@@ -92,6 +95,10 @@ def test_inside_the_travel_the_stroke_scales_linearly_and_beyond_it_the_run_ends
     for name in ("twin", "modal"):
         plant = make_plant(FrfJob(force_amplitude=4600.0, plant=name))
         plant.reset()
+        held = plant.run(3.0, 4600.0, 5.0)
+        assert 0.11 < np.max(np.abs(held.stroke)) < 1.1 * 0.11 and np.max(held.stop_force) > 0
+        plant = make_plant(FrfJob(force_amplitude=4600.0, plant=name, tmd=replace(TmdParameters(), end_stops=False)))
+        plant.reset()
         with pytest.raises(SimulationError) as error:
             plant.run(3.0, 4600.0, 5.0)
         text = str(error.value)
@@ -99,17 +106,28 @@ def test_inside_the_travel_the_stroke_scales_linearly_and_beyond_it_the_run_ends
         assert "exceeds tmd.travel = 0.11 m" in text and "|stroke x_d| = 0.11" in text
 
 
-def test_a_sweep_point_beyond_the_travel_is_nan_with_the_error_in_every_engine(tmp_path):
+def test_a_sweep_point_in_contact_has_numbers_and_one_that_diverges_is_nan_with_the_error_in_every_engine(tmp_path):
+    """1500 N near 3 Hz drives the MR-STMD into its end stops: every engine gives the same points, those in contact
+    flagged, and the sweep point its numbers; 30 kN drives the deck beyond the divergence limit: the error in every
+    engine, and the sweep point NaN with the error's text."""
     from twin.engine.jobs import FrfJob, run_frf
     from twin.plant.record import SimulationError
     from twin.studies.sweep import frf_point
 
     job = FrfJob(force_amplitude=1500.0, fmin=2.9, fmax=3.1, df=0.1)
-    for engine in ("batch", "plant"):
-        with pytest.raises(SimulationError, match=r"left its travel at \d\.?\d* Hz at t = .* exceeds tmd.travel"):
-            run_frf(job, engine=engine, progress=False)
+    results = [run_frf(job, engine=engine, progress=False) for engine in ("batch", "plant")]
+    assert [p.stop_contacts for p in results[0].points] == [p.stop_contacts for p in results[1].points]
+    assert results[0].contact_points >= 1 and [row["in_contact"] for row in results[0].rows()] == [
+        p.stop_contacts > 0 for p in results[0].points]
+    assert results[0].maximum.amplitude_ratio == results[1].maximum.amplitude_ratio
     result = frf_point({"force_amplitude": 1500.0, "fmin": 2.9, "fmax": 3.1, "df": 0.1, "refined_peaks": 0})
-    assert math.isnan(result["max_amplitude_ratio"]) and "left its travel" in result["error"]
+    assert math.isfinite(result["max_amplitude_ratio"]) and "error" not in result
+    diverging = FrfJob(force_amplitude=3e4, fmin=2.9, fmax=3.1, df=0.1)
+    for engine in ("batch", "plant"):
+        with pytest.raises(SimulationError, match=r"diverged .*at t = .* \|deck displacement x1\| = 1 m exceeds 1 m"):
+            run_frf(diverging, engine=engine, progress=False)
+    result = frf_point({"force_amplitude": 3e4, "fmin": 2.9, "fmax": 3.1, "df": 0.1, "refined_peaks": 0})
+    assert math.isnan(result["max_amplitude_ratio"]) and "diverged" in result["error"]
 
 
 def test_the_travel_is_a_scenario_key_and_scaled_for_the_full_scale_preset():
@@ -122,8 +140,9 @@ def test_the_travel_is_a_scenario_key_and_scaled_for_the_full_scale_preset():
     assert WOLGOGRAD_TMD.travel == pytest.approx(0.11 * WOLGOGRAD_LENGTH_SCALE) and WOLGOGRAD_TMD.travel > 0.2
     with pytest.raises(ParameterError, match=r"^tmd.travel = 0.3 m is out of range; allowed: > 0 and <= 0.22 m$"):
         load_scenario("passive_nominal", {"tmd.travel": 0.3})
-    # The built-in run strokes about 20 mm: with a 5 mm travel it ends, with the default it does not.
-    short = load_scenario("passive_nominal", {"duration_s": 1.0, "outputs.measure_from_s": 0.0, "tmd.travel": 0.005})
+    # The built-in run strokes about 20 mm: with a 5 mm travel and no end stops it ends, with the default it does not.
+    short = load_scenario("passive_nominal", {"duration_s": 1.0, "outputs.measure_from_s": 0.0, "tmd.travel": 0.005,
+                                              "tmd.end_stops": False})
     with pytest.raises(SimulationError, match=r"exceeds tmd.travel = 0.005 m"):
         run_scenario(short)
     run_scenario(load_scenario("passive_nominal", {"duration_s": 1.0, "outputs.measure_from_s": 0.0}))

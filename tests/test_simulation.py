@@ -1,5 +1,7 @@
 """The stepping loop: signs of the damper force, clear errors on instability and divergence."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -23,8 +25,8 @@ class ConstantPlusViscous:
         return self.constant + self.damping * stroke_velocity
 
 
-def make_plant(damper, controller=None, bridge=None, **kwargs):
-    return TwinPlant(bridge or BRIDGE_PRESETS["nominal"], TmdParameters(), ShakerParameters(), SimulationSettings(),
+def make_plant(damper, controller=None, bridge=None, tmd=None, **kwargs):
+    return TwinPlant(bridge or BRIDGE_PRESETS["nominal"], tmd or TmdParameters(), ShakerParameters(), SimulationSettings(),
                      controller or NoControl(), damper, **kwargs)
 
 
@@ -56,8 +58,14 @@ def test_locked_mass_does_not_move_relative_to_the_deck():
 
 
 def test_an_active_negative_damping_diverges_with_a_clear_error():
-    with pytest.raises(SimulationError, match=r"diverged at t = \d+\.\d+ s: \|(stroke x_d|deck displacement x1)\| = .* exceeds 1 m"):
+    """An active force that pumps energy in drives the mass through its end stops (the buffers crushed), and,
+    without them, beyond the divergence limit: one line each, naming the time and the signal."""
+    with pytest.raises(SimulationError, match=r"^the MR-STMD went through its end stops at 3 Hz at t = \d+\.\d+ s: "
+                                              r"\|stroke x_d\| = .* exceeds tmd.spring_length = 0.22 m"):
         make_plant(ConstantPlusViscous(0.0, -1500.0)).run(3.0, 100.0, 30.0)
+    no_stops = replace(TmdParameters(), end_stops=False)
+    with pytest.raises(SimulationError, match=r"diverged at t = \d+\.\d+ s: \|(stroke x_d|deck displacement x1)\| = .* exceeds 1 m"):
+        make_plant(ConstantPlusViscous(0.0, -1500.0), tmd=no_stops).run(3.0, 100.0, 30.0)
 
 
 def test_a_numerically_unstable_model_raises_naming_the_time_and_the_warning(tmp_path, monkeypatch):

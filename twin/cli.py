@@ -114,6 +114,10 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--supervisor", action=argparse.BooleanOptionalAction, default=None,
                         help="the fail-safe supervisor between the force tracking and the driver (--damper mr; "
                              "default off, docs/faults.md)")
+    parser.add_argument("--end-stops", action=argparse.BooleanOptionalAction, default=True,
+                        help="the MR-STMD's end stops at +-tmd.travel (docs/end_stops.md): on by default, a point in "
+                             "contact is flagged in frf.csv (in_contact); --no-end-stops: none, a stroke beyond the "
+                             "travel ends the FRF with an error")
 
 
 #: --frequency-source's default: given otherwise, it must apply to the chosen law.
@@ -202,6 +206,8 @@ def _frf(args) -> int:
                  workers=args.workers if args.workers is not None else available_workers(),
                  force_limit=args.force_limit, faults=tuple(args.fault or ()), supervisor=args.supervisor,
                  law_parameters=law_parameters)
+    if not args.end_stops:
+        job = replace(job, tmd=replace(job.tmd, end_stops=False))
     require_frf_grid(job)
     summary = write_frf(job, Path(args.out))
     print(f"{summary['bridges']}; controller {job.controller}, Fw = {job.force_amplitude:g} N: max X1 k1/Fw = "
@@ -210,6 +216,9 @@ def _frf(args) -> int:
     if summary["supervisor_trips"] is not None:
         print(f"fail-safe supervisor: {summary['supervisor_trips']} trip{'' if summary['supervisor_trips'] == 1 else 's'}"
               + (f" ({', '.join(summary['supervisor_causes'])})" if summary["supervisor_causes"] else ""))
+    if summary["stop_contact_points"]:
+        print(f"end stops (+-{1e3 * job.tmd.travel:g} mm): {summary['stop_contact_points']} of {summary['grid_points']} "
+              f"grid points in contact (frf.csv: in_contact), peak stop force {summary['max_stop_force_n']:.4g} N")
     if job.force_limit is not None:
         print(f"damper force limited to {job.force_limit:g} N: largest force {summary['max_damper_force_n']:.4g} N, "
               f"{summary['force_limited_points']} of {summary['grid_points']} grid points at the limit")

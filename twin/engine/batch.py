@@ -57,7 +57,7 @@ from controllers import registry
 from controllers.vectorised import VectorisedController
 from twin.engine import tick as tick_module
 from twin.engine.tick import (CHAIN_LOG, COLUMNS, PLANT_LOG, ROW, TABLE_SIZE, Chain, Law, Logs, Plant, Safety, Shaker,
-                              Tables, TickRun, column, fill_table, plant_index, table_tick)
+                              Tables, TickRun, column, fill_table, plant_index, set_end_stops, table_tick)
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
                                       interior_maxima, rounds, window_point)
 from twin.plant.dampers import kernel_force_limit
@@ -506,7 +506,7 @@ class _Engine:
             block_start = block_starts[s][-1]
             check_divergence(lambda k: block_start + k * h, {"deck displacement x1": x1, "stroke x_d": stroke},
                              slot_job[s].settings.divergence_limit, f" at {request[s].frequency_hz:g} Hz")
-            check_travel(lambda k: block_start + k * h, stroke, slot_job[s].tmd.travel,
+            check_travel(lambda k: block_start + k * h, stroke, slot_job[s].tmd,
                          f" at {request[s].frequency_hz:g} Hz")
             return x1
 
@@ -529,7 +529,8 @@ class _Engine:
         def window_of(s, index):
             """The plant's logged signals of slot s at the ring rows ``index``."""
             return {"deck_displacement": log_x1[index, s], "stroke": log_xd[index, s],
-                    "damper_force": log_force[index, s], "disturbing_force": log_disturbing[index, s]}
+                    "damper_force": log_force[index, s], "disturbing_force": log_disturbing[index, s],
+                    "stop_force": log_stop[index, s]}
 
         def end_run_block(s):
             """A block of a fixed run (RecordTask): the phase is reduced only at the run's end, as TwinPlant.run."""
@@ -594,7 +595,7 @@ class _Engine:
             job = slot_job[s]
             point = window_point(request[s].frequency_hz, job.force_amplitude, job.bridge_parameters.modal_stiffness,
                                  dwell[s], steady, controller=controller.slot_controller(s),
-                                 block_amplitudes=amplitudes[s][-blocks:], **window)
+                                 block_amplitudes=amplitudes[s][-blocks:], travel=job.tmd.travel, **window)
             if chain.real[s]:  # eq. (28) from the measured signals, as in the experiments (twin.studies.experiment)
                 point = chain.measured_point(s, point, index, job)
             snapshot = (b.state[s].copy(), float(shaker_values[s, _PHASE]), controller.snapshot(s), chain.snapshot(s))
@@ -617,6 +618,7 @@ class _Engine:
         log_x1, log_xd, log_vd = (logs.plant[PLANT_LOG.index(name)] for name in ("deck_displacement", "stroke",
                                                                                   "stroke_velocity"))
         log_force, log_disturbing = logs.plant[PLANT_LOG.index("damper_force")], logs.plant[PLANT_LOG.index("disturbing_force")]
+        log_stop = logs.plant[PLANT_LOG.index("stop_force")]
         with run:  # raises what an event handler raised
             for s in range(n):
                 next_task(s)
@@ -785,6 +787,7 @@ class _Chain:
         v[_FORCE_LIMIT] = kernel_force_limit(job.force_limit)
         v[_TORQUE_PER_FORCE] = -job.tmd.lever_arm
         v[_HALF_OIL] = 0.5 * job.device.viscous_damping
+        set_end_stops(v, job.tmd)
 
     def idle(self, s: int) -> None:
         """Slot s has no task: it reads no sensors."""

@@ -58,8 +58,8 @@ from controllers.supervisor import FailSafeSupervisor
 from controllers.supervisor import STATE_COLUMNS as SUPERVISOR_STATE
 from twin.engine import tick as tick_module
 from twin.engine.tick import (CHAIN_LOG, COLUMNS, DATA, PLANT_LOG, STEP, STEPS, TABLE_SIZE, Chain, Law, Logs, Plant,
-                              Safety, Shaker, Tables, TickRun, column, fill_table, plant_index, table_events,
-                              tick_from_contiguous_table)
+                              Safety, Shaker, Tables, TickRun, column, fill_table, plant_index, set_end_stops,
+                              table_events, tick_from_contiguous_table)
 from twin.engine.tick import _int_pointer  # the table's int64 pointers
 from twin.plant.dampers import IdealDamper
 from twin.plant.faults import TABLE_COLUMNS as FAULT_COLUMNS
@@ -386,6 +386,7 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     chain_values[0, column("chain.values.torque_per_force")] = -plant.tmd.lever_arm
     # the explicit half of a classical TMD's oil damper (the record adds both halves)
     chain_values[0, column("chain.values.half_oil_damping")] = 0.5 * plant.tmd.viscous_damping
+    set_end_stops(chain_values[0], plant.tmd)
     chain_values[0, _APPLIED_FORCE] = plant.last_damper_force
     safety_flags = np.zeros((1, len(COLUMNS["safety.flags"])), dtype=np.int64)
     safety_values = np.zeros((1, len(COLUMNS["safety.values"])))
@@ -454,7 +455,8 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     plant_log = logs.plant[:, :, 0]
     rec = Record(**{name: plant_log[PLANT_LOG.index(name)] for name in ("time", "deck_displacement", "stroke",
                                                                         "stroke_velocity", "damper_force",
-                                                                        "disturbing_force", "deck_velocity")},
+                                                                        "disturbing_force", "deck_velocity",
+                                                                        "stop_force")},
                  energy=None)
     plant.last_damper_force = float(chain_values[0, _APPLIED_FORCE])
     meas = plant.measurements

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from controllers.measurements import Measurements
+from twin.plant.end_stops import end_stop_force
 from twin.plant.modal import modal_matrices, zero_order_hold_transition
 from twin.plant.parameters import BridgeParameters, SimulationSettings, TmdParameters, require_finite
 from twin.plant.record import Record, check_divergence, check_travel
@@ -32,6 +33,8 @@ class ModalPlant:
         self.mass, self.damping, self.stiffness = modal_matrices(
             bridge, tmd, passive_damping=passive_damping, locked=locked)
         self.ndof = self.mass.shape[0]
+        if self.ndof == 2:
+            tmd.check_stop_timestep(settings.control_period, "simulation.control_period")
         self.measurements = Measurements()
         self._discrete = {}
         self.reset()
@@ -84,16 +87,22 @@ class ModalPlant:
         n_steps = int(round(duration / h))
         z = self.state
         n = self.ndof
-        rec = Record(*(np.empty(n_steps) for _ in range(7)))
+        rec = Record(*(np.empty(n_steps) for _ in range(7)), stop_force=np.empty(n_steps))
         meas, controller, damper_force = self.measurements, self.controller, self.damper.force
         meas.excitation_frequency = omega
         f_act = self.last_damper_force
         t0 = self.time
         # The state's values as Python floats (the same doubles): the controller's and the damper's scalar
         # arithmetic is several times faster on them than on numpy scalars.
-        time_log, x1_log, xd_log, vd_log, v1_log, f_log, fw_log = (memoryview(a) for a in (
+        time_log, x1_log, xd_log, vd_log, v1_log, f_log, fw_log, stop_log = (memoryview(a) for a in (
             rec.time, rec.deck_displacement, rec.stroke, rec.stroke_velocity, rec.deck_velocity, rec.damper_force,
-            rec.disturbing_force))
+            rec.disturbing_force, rec.stop_force))
+        # The end stops (twin.plant.end_stops), their force held over the step as the damper's. Held from the step's
+        # start over the exact flow, a stiff spring's force lags by half a step, which acts as a negative damping
+        # k_s h / 2 (half the buffers' own at 1 ms); evaluated at the step's predicted mid-point x_d + xdot_d h / 2
+        # the lag is of second order, as in MuJoCo's semi-implicit step, and the two agree (tests/test_end_stops.py).
+        half_step = 0.5 * h
+        travel, stop_stiffness, stop_damping = self.tmd.travel, self.tmd.stop_stiffness, self.tmd.stop_damping
         for k in range(n_steps):
             values = z.tolist()
             x1, v1 = values[0], values[n]
@@ -102,13 +111,15 @@ class ModalPlant:
             meas.deck_displacement, meas.stroke, meas.stroke_velocity, meas.damper_force = x1, xd, vd, f_act
             meas.deck_velocity = v1
             f_act = damper_force(controller(meas), xd, vd) if n == 2 else 0.0
+            stop = end_stop_force(xd + half_step * vd, vd, travel, stop_stiffness, stop_damping) if n == 2 else 0.0
             time_log[k] = meas.time
             x1_log[k], xd_log[k], vd_log[k], v1_log[k] = x1, xd, vd, v1
             f_log[k] = f_act
+            stop_log[k] = stop
             fw_log[k] = force_amplitude * values[2 * n]
-            z = transition @ z + force_input * f_act
+            z = transition @ z + force_input * (f_act + stop)
         self.state, self.time, self.last_damper_force = z, t0 + n_steps * h, f_act
         check_divergence(rec.time, {"deck displacement x1": rec.deck_displacement, "stroke x_d": rec.stroke},
                          self.settings.divergence_limit, " (modal model)")
-        check_travel(rec.time, rec.stroke, self.tmd.travel, f" at {frequency_hz:g} Hz (modal model)")
+        check_travel(rec.time, rec.stroke, self.tmd, f" at {frequency_hz:g} Hz (modal model)")
         return rec

@@ -29,6 +29,7 @@ import numpy as np
 
 from controllers.measurements import Measurements
 from twin.engine import compiled
+from twin.plant.end_stops import end_stop_force
 from twin.plant.model import BuiltModel, build_model, set_steady_state
 from twin.plant.record import Record, SimulationError, check_divergence, check_travel, empty_record
 from twin.plant.parameters import (BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters,
@@ -286,12 +287,13 @@ class TwinPlant:
         rec = empty_record(n, self.energy)
         t_log, x1_log, xd_log, vd_log = rec.time, rec.deck_displacement, rec.stroke, rec.stroke_velocity
         f_log, fw_log, v1_log, e_log = rec.damper_force, rec.disturbing_force, rec.deck_velocity, rec.energy
+        stop_log = rec.stop_force
 
         # Memoryviews read and write plain Python floats: several times cheaper per access than numpy
         # scalar indexing, and this loop touches about twenty values per millisecond of simulated time.
         qpos, qvel, ctrl, sensordata = (memoryview(a) for a in (d.qpos, d.qvel, d.ctrl, d.sensordata))
-        t_log, x1_log, xd_log, vd_log, f_log, fw_log, v1_log = (
-            memoryview(a) for a in (t_log, x1_log, xd_log, vd_log, f_log, fw_log, v1_log))
+        t_log, x1_log, xd_log, vd_log, f_log, fw_log, v1_log, stop_log = (
+            memoryview(a) for a in (t_log, x1_log, xd_log, vd_log, f_log, fw_log, v1_log, stop_log))
         energy = memoryview(d.energy) if e_log is not None else None
         i_x1, i_xd, i_vd = b.sensor_deck_displacement, b.sensor_stroke, b.sensor_stroke_velocity
         q_deck, v_deck, q_arm, v_arm = b.deck_qpos, b.deck_dof, b.armature_qpos, b.armature_dof
@@ -307,6 +309,8 @@ class TwinPlant:
         # joint damping (implicit), the other half is applied here at every step (twin.plant.model.build_spec).
         oil = self.tmd.viscous_damping
         half_oil = 0.5 * oil
+        # the end stops (twin.plant.end_stops): a force of the state at every physics step
+        travel, stop_stiffness, stop_damping = self.tmd.travel, self.tmd.stop_stiffness, self.tmd.stop_damping
         substeps = self.settings.substeps
         position_gain, velocity_gain = self._centering_gains()
         f_act = self.last_damper_force
@@ -347,7 +351,8 @@ class TwinPlant:
                         command = faulty_driver(t, command)
                     f_act = damper_force(command, xd, vd)
             countdown -= 1
-            ctrl[a_damper] = torque_per_force * (f_act + half_oil * vd)
+            stop = end_stop_force(xd, vd, travel, stop_stiffness, stop_damping)
+            ctrl[a_damper] = torque_per_force * (f_act + half_oil * vd + stop)
             drive = amplifier_drive(forward[k], position_term[k], velocity_term[k], position_gain, velocity_gain,
                                     qpos[q_deck], qpos[q_arm], qvel[v_deck], qvel[v_arm])
             ctrl[a_shaker] = drive
@@ -358,6 +363,7 @@ class TwinPlant:
             v1_log[k] = qvel[v_deck]
             f_log[k] = f_act + oil * vd
             fw_log[k] = -drive
+            stop_log[k] = stop
             if energy is not None:
                 e_log[k] = energy[0] + energy[1]
             step2(m, d)
@@ -378,7 +384,7 @@ class TwinPlant:
         """Raises SimulationError if the stroke left the MR-STMD's travel (after :meth:`_check`: a diverged or
         unstable run is reported as such)."""
         harmonic = self.frequency is not None and math.isfinite(self.frequency)
-        check_travel(rec.time, rec.stroke, self.tmd.travel, f" at {self.frequency:g} Hz" if harmonic else "")
+        check_travel(rec.time, rec.stroke, self.tmd, f" at {self.frequency:g} Hz" if harmonic else "")
 
     def _start_shaker(self, force_amplitude: float, omega: float) -> None:
         """Starts the armature on its steady trajectory (deck at rest), as a shaker already running."""

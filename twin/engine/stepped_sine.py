@@ -57,6 +57,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from twin.engine.evaluation import cycle_measures
+from twin.plant.end_stops import contact_measures
 from twin.plant.parameters import ParameterError, require_finite
 
 __all__ = ["SteadyStateCriterion", "FrfPoint", "FrfResult", "frequency_grid", "stepped_sine", "steady_state_point",
@@ -69,11 +70,12 @@ CSV_COLUMNS = ("frequency_hz", "amplitude_ratio", "deck_amplitude_m", "stroke_am
                "first_harmonic_stiffness_n_per_m", "first_harmonic_damping_n_s_per_m",
                "desired_stiffness_n_per_m", "applied_stiffness_n_per_m", "desired_damping_n_s_per_m",
                "applied_friction_n", "estimated_frequency_hz", "guard_active", "amplitude_modulation",
-               "evaluation_window_s", "deck_acceleration_amplitude_m_s2", "stroke_amplitude_mm")
+               "evaluation_window_s", "deck_acceleration_amplitude_m_s2", "stroke_amplitude_mm",
+               "stop_contacts", "stop_contact_time_s", "stop_force_peak_n", "in_contact")
 #: Columns of frf.csv derived from a point's others (not FrfPoint fields): the deck's acceleration amplitude
-#: (2 pi f)^2 X1 [m/s^2] (X1 the sqrt(2)-rms amplitude, so the first harmonic's for a harmonic response) and
-#: the stroke amplitude in mm.
-DERIVED_COLUMNS = ("deck_acceleration_amplitude_m_s2", "stroke_amplitude_mm")
+#: (2 pi f)^2 X1 [m/s^2] (X1 the sqrt(2)-rms amplitude, so the first harmonic's for a harmonic response), the
+#: stroke amplitude in mm and whether the point touched the end stops in its evaluation window.
+DERIVED_COLUMNS = ("deck_acceleration_amplitude_m_s2", "stroke_amplitude_mm", "in_contact")
 
 # Controller properties recorded at the end of each point (NaN for controllers without them).
 _CONTROLLER_STATE = {"desired_stiffness_n_per_m": "desired_stiffness", "applied_stiffness_n_per_m": "applied_stiffness",
@@ -155,6 +157,11 @@ class FrfPoint:
     guard_active: bool = False
     amplitude_modulation: float = math.nan
     evaluation_window_s: float = math.nan
+    #: the end stops over the evaluation window (twin.plant.end_stops.contact_measures): the contacts, the time in
+    #: contact [s] and the largest stop force [N]
+    stop_contacts: int = 0
+    stop_contact_time_s: float = 0.0
+    stop_force_peak_n: float = 0.0
 
 
 @dataclass
@@ -181,7 +188,13 @@ class FrfResult:
     def rows(self) -> list[dict]:
         """Returns the grid points as dicts in CSV column order."""
         return [asdict(p) | {"deck_acceleration_amplitude_m_s2": (2 * math.pi * p.frequency_hz) ** 2 * p.deck_amplitude_m,
-                             "stroke_amplitude_mm": 1e3 * p.stroke_amplitude_m} for p in self.points]
+                             "stroke_amplitude_mm": 1e3 * p.stroke_amplitude_m, "in_contact": p.stop_contacts > 0}
+                for p in self.points]
+
+    @property
+    def contact_points(self) -> int:
+        """Returns how many grid points touched the end stops in their evaluation window."""
+        return sum(p.stop_contacts > 0 for p in self.points)
 
 
 def frequency_grid(fmin: float, fmax: float, df: float) -> np.ndarray:
@@ -241,10 +254,14 @@ def block_verdict(amplitudes: list[float], dwell: float, block: float,
 
 def window_point(frequency_hz: float, force_amplitude: float, stiffness: float, dwell: float, steady: bool,
                  time: np.ndarray, deck_displacement: np.ndarray, stroke: np.ndarray, damper_force: np.ndarray,
-                 disturbing_force: np.ndarray, controller, block_amplitudes) -> FrfPoint:
+                 disturbing_force: np.ndarray, controller, block_amplitudes, stop_force: np.ndarray | None = None,
+                 travel: float = math.inf) -> FrfPoint:
     """Returns the FRF point of an evaluation window (whole periods) and the controller's state at its end;
-    ``block_amplitudes`` are the amplitudes of the window's blocks [m]."""
+    ``block_amplitudes`` are the amplitudes of the window's blocks [m]; ``stop_force`` [N] the end stops' force over
+    the window, the stops at +-``travel`` [m] (twin.plant.end_stops)."""
     deck_amplitude = _amplitude(deck_displacement)
+    contacts = contact_measures(stroke, np.zeros_like(stroke) if stop_force is None else stop_force, travel,
+                                float(time[1] - time[0]))
     blocks = np.asarray(block_amplitudes)
     cycle = cycle_measures(time, stroke, damper_force, 2 * math.pi * frequency_hz)
     state = {column: float(getattr(controller, name, math.nan)) for column, name in _CONTROLLER_STATE.items()}
@@ -266,6 +283,9 @@ def window_point(frequency_hz: float, force_amplitude: float, stiffness: float, 
         guard_active=bool(getattr(controller, "guard_active", False)),
         amplitude_modulation=float((blocks.max() - blocks.min()) / blocks.mean()) if blocks.mean() > 0 else 0.0,
         evaluation_window_s=float(time[-1] - time[0] + (time[1] - time[0])),
+        stop_contacts=contacts["stop_contacts"],
+        stop_contact_time_s=contacts["stop_contact_time_s"],
+        stop_force_peak_n=contacts["stop_force_peak_n"],
         **state,
     )
 
@@ -287,9 +307,9 @@ def steady_state_point(plant, frequency_hz: float, force_amplitude: float,
             break
     records = records[-window:]
     joined = {name: np.concatenate([getattr(r, name) for r in records])
-              for name in ("time", "deck_displacement", "stroke", "damper_force", "disturbing_force")}
+              for name in ("time", "deck_displacement", "stroke", "damper_force", "disturbing_force", "stop_force")}
     point = window_point(frequency_hz, force_amplitude, stiffness, dwell, steady, controller=plant.controller,
-                         block_amplitudes=amplitudes[-window:], **joined)
+                         block_amplitudes=amplitudes[-window:], travel=plant.tmd.travel, **joined)
     return point, records
 
 

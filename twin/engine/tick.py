@@ -57,6 +57,7 @@ from controllers.supervisor import PARAMETER_COLUMNS as SUPERVISOR_PARAMETERS
 from controllers.supervisor import STATE_COLUMNS as SUPERVISOR_STATE
 from controllers.supervisor import supervisor_tick
 from twin.plant.dampers import ideal_damper_force
+from twin.plant.end_stops import end_stop_force
 from twin.plant.faults import fault_command, fault_readings
 from twin.plant.mr_damper import STATE_COLUMNS as DAMPER_STATE
 from twin.plant.mr_damper import mr_damper_tick
@@ -65,13 +66,14 @@ from twin.plant.shaker import amplifier_drive, harmonic_terms
 
 __all__ = ["STAGES", "GROUP_FIELDS", "FIELDS", "COLUMNS", "PLANT_INDEX", "PLANT_LOG", "CHAIN_LOG", "Plant", "Law",
            "Chain", "Safety", "Shaker", "Tables", "Logs", "Events", "tick", "TickRun", "column", "plant_index", "LOCK",
+           "set_end_stops",
            "HEADER",
            "FIELD_KINDS", "TABLE_SIZE", "fill_table", "tick_from_table", "tick_from_contiguous_table", "table_tick"]
 
 #: The stages of one control tick, in their order (every engine runs them so).
 STAGES = ("sensors and sensor faults", "law sample (and its event)", "law command",
           "force tracking (real damper) or the ideal damper's clipping and residual force", "fail-safe supervisor",
-          "driver faults", "MR damper", "rotor torque", "shaker amplifier", "logs", "supervisor's event")
+          "driver faults", "MR damper", "end stops", "rotor torque", "shaker amplifier", "logs", "supervisor's event")
 
 #: The fields of every group (namedtuples of arrays), each with its element type and number of dimensions as the
 #: C entry points read it from the table (a matrix may have a row stride of its own; the other arrays are
@@ -112,9 +114,11 @@ COLUMNS = {
     "chain.flags": ("real", "fresh", "noise_row"),
     # the ideal damper (F0, the rated force or +inf), the classical TMD's explicit half of its oil damper, the
     # rotor's torque per damper force (-L), f_act of the last tick, the force tracking's outputs of the last tick,
-    # the accelerometer's reading at a fresh simulation's first tick
+    # the accelerometer's reading at a fresh simulation's first tick; the end stops' travel, stiffness (0: none)
+    # and damping (twin.plant.end_stops)
     "chain.values": ("residual_force", "force_limit", "half_oil_damping", "torque_per_force", "applied_force",
-                     "feed_forward_current", "demagnetising", "held_acceleration"),
+                     "feed_forward_current", "demagnetising", "held_acceleration", "stop_travel", "stop_stiffness",
+                     "stop_damping"),
     # the supervisor on, its restart request and cause code of the last tick, its fallback after the last event;
     # the faults' count, whether a noise burst draws, its row in the faults' noise stream
     "safety.flags": ("supervised", "restart", "cause", "was_fallback", "fault_count", "fault_bursts",
@@ -129,9 +133,10 @@ COLUMNS = {
 }
 PLANT_INDEX = COLUMNS["plant.index"]
 #: The record of every tick, per simulation: the time, the deck's x1 and xdot_1, the stroke x_d and xdot_d, the
-#: damper force the MR-STMD receives (f_act plus a classical TMD's oil damper) and the disturbing force on the deck.
+#: damper force the MR-STMD receives (f_act plus a classical TMD's oil damper), the disturbing force on the deck and
+#: the end stops' force.
 PLANT_LOG = ("time", "deck_displacement", "deck_velocity", "stroke", "stroke_velocity", "damper_force",
-             "disturbing_force")
+             "disturbing_force", "stop_force")
 #: With the real damper: the true load-cell force (f_act of the previous tick) and shaker acceleration the sensors
 #: read, their readings (laser, LVDT, its velocity estimate, load cell, accelerometer), f_des, f_clip (7), the
 #: current command and the coil current.
@@ -149,6 +154,12 @@ def plant_index(built, acceleration_column: int, acceleration_part_column: int) 
                     dtype=np.int64)
 
 
+def set_end_stops(values: np.ndarray, tmd) -> None:
+    """Writes the end stops of the MR-STMD ``tmd`` (TmdParameters: travel, k_s, c_s; k_s 0 without stops) into a
+    simulation's ``chain.values`` row."""
+    values[_STOP_TRAVEL], values[_STOP_STIFFNESS], values[_STOP_DAMPING] = tmd.travel, tmd.stop_stiffness, tmd.stop_damping
+
+
 def column(name: str) -> int:
     """The index of column ``group.matrix.column`` (e.g. 'chain.values.applied_force') in :data:`COLUMNS`."""
     matrix, _, name = name.rpartition(".")
@@ -160,7 +171,7 @@ def column(name: str) -> int:
  _ACCELERATION_PART_COLUMN) = range(len(PLANT_INDEX))
 (_REAL, _FRESH, _NOISE_ROW) = range(len(COLUMNS["chain.flags"]))
 (_RESIDUAL, _FORCE_LIMIT, _HALF_OIL, _TORQUE_PER_FORCE, _APPLIED_FORCE, _FEED_FORWARD_CURRENT, _DEMAGNETISING,
- _HELD_ACCELERATION) = range(len(COLUMNS["chain.values"]))
+ _HELD_ACCELERATION, _STOP_TRAVEL, _STOP_STIFFNESS, _STOP_DAMPING) = range(len(COLUMNS["chain.values"]))
 (_SUPERVISED, _RESTART, _CAUSE, _WAS_FALLBACK, _FAULT_COUNT, _FAULT_BURSTS,
  _FAULT_NOISE_ROW) = range(len(COLUMNS["safety.flags"]))
 (_FAULT_RANGE,) = range(len(COLUMNS["safety.values"]))
@@ -168,7 +179,7 @@ def column(name: str) -> int:
  _VELOCITY_GAIN, _KNOWN_FREQUENCY) = range(len(COLUMNS["shaker.values"]))
 (_SLOT, _FAILED) = range(len(COLUMNS["events.pending"]))
 (_LAW_HANDLER, _SAFETY_HANDLER) = range(len(COLUMNS["events.handlers"]))
-(_L_TIME, _L_X1, _L_V1, _L_XD, _L_VD, _L_FORCE, _L_DISTURBING) = range(len(PLANT_LOG))
+(_L_TIME, _L_X1, _L_V1, _L_XD, _L_VD, _L_FORCE, _L_DISTURBING, _L_STOP) = range(len(PLANT_LOG))
 (_L_TRUE_FORCE, _L_TRUE_ACCELERATION, _L_X1M, _L_XDM, _L_VDM, _L_FM, _L_AM, _L_DESIRED, _L_CLIPPED, _L_COMMAND,
  _L_CURRENT) = range(len(CHAIN_LOG))
 _LAST_FORCE = DAMPER_STATE.index("last_force")
@@ -203,7 +214,8 @@ def tick(plant, law, chain, safety, shaker, tables, logs, events, row):  # pragm
     * the real damper: the force tracking (its feed-forward current and demagnetising flag kept), the supervisor
       (its fallback current where it falls back, its restart request kept for the event), the driver faults and the
       MR damper at the true x_d, xdot_d; or the ideal damper (7)-(8) with its rated force;
-    * the torque -f L on the rotor with a classical TMD's explicit half of its oil damper; the shaker's amplifier
+    * the torque -(f + f_stop) L on the rotor with a classical TMD's explicit half of its oil damper and the end
+      stops' force (twin.plant.end_stops); the shaker's amplifier
       (feed-forward at mid-step plus the centring loop), the harmonic drive's phase advanced by a step;
     * the logs, then the supervisor's event (a restart of the law, a switch to or from its fallback).
     """
@@ -290,9 +302,11 @@ def tick(plant, law, chain, safety, shaker, tables, logs, events, row):  # pragm
         else:
             force = ideal_damper_force(command, v, chain_values[i, _RESIDUAL], chain_values[i, _FORCE_LIMIT])
         chain_values[i, _APPLIED_FORCE] = force
-        # -- rotor torque and shaker amplifier
+        # -- rotor torque (the damper, a classical TMD's explicit half of its oil damper, the end stops) and shaker
         half_oil = chain_values[i, _HALF_OIL]
-        ctrl[i, index[_DAMPER_U]] = chain_values[i, _TORQUE_PER_FORCE] * (force + half_oil * v)
+        stop = end_stop_force(x, v, chain_values[i, _STOP_TRAVEL], chain_values[i, _STOP_STIFFNESS],
+                              chain_values[i, _STOP_DAMPING])
+        ctrl[i, index[_DAMPER_U]] = chain_values[i, _TORQUE_PER_FORCE] * (force + half_oil * v + stop)
         if harmonic:
             forward, position_term, velocity_term = harmonic_terms(
                 shaker_values[i, _FEED_FORWARD], shaker_values[i, _TARGET_POSITION], shaker_values[i, _TARGET_VELOCITY],
@@ -308,6 +322,7 @@ def tick(plant, law, chain, safety, shaker, tables, logs, events, row):  # pragm
         r[_L_TIME], r[_L_X1], r[_L_V1], r[_L_XD], r[_L_VD] = t, x1, v1, x, v
         r[_L_FORCE] = force + (half_oil + half_oil) * v
         r[_L_DISTURBING] = -drive
+        r[_L_STOP] = stop
         # -- the supervisor's event: a restart of the law, or a switch to or from its fallback
         if real and safety_flags[i, _SUPERVISED] != 0:
             fallback_now = 1 if safety.supervisor_states[i, _FALLBACK] != 0.0 else 0

@@ -74,6 +74,8 @@ def read_curve(path: Path) -> FrfResult:
             for name, text in row.items():
                 if _FIELDS.get(name) == "bool":
                     values[name] = text == "True"
+                elif _FIELDS.get(name) == "int":
+                    values[name] = int(text) if text != "" else 0
                 elif name in _FIELDS:
                     values[name] = float(text) if text != "" else math.nan
             points.append(FrfPoint(**values))

@@ -531,7 +531,7 @@ class CommandLog:
 def _concatenate(records):
     energy = None if records[0].energy is None else np.concatenate([r.energy for r in records])
     names = ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force", "disturbing_force",
-             "deck_velocity")
+             "deck_velocity", "stop_force")
     return Record(**{n: np.concatenate([getattr(r, n) for r in records]) for n in names}, energy=energy)
 
 

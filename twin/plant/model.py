@@ -144,7 +144,9 @@ class BuiltModel:
 
 def build_model(bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
                 settings: SimulationSettings, *, locked: bool = False, energy: bool = False) -> BuiltModel:
-    """Returns the compiled model with its index table."""
+    """Returns the compiled model with its index table (ParameterError where the physics step cannot run the end
+    stops' explicit force: TmdParameters.check_stop_timestep)."""
+    tmd.check_stop_timestep(settings.timestep)
     model = build_spec(bridge, tmd, shaker, settings, locked=locked, energy=energy).compile()
 
     def joint(name):

@@ -380,6 +380,13 @@ PROTOTYPE_SPRING_LENGTH = 0.22
 PROTOTYPE_TRAVEL = 0.5 * PROTOTYPE_SPRING_LENGTH
 #: Maximum force of the prototype's MR damper at the mass [N] (SPEC §1: about 40 N; 45 N m / L).
 PROTOTYPE_RATED_FORCE = 40.0
+#: The end stops' stiffness k_s relative to the springs' k2 (TmdParameters.stop_stiffness_ratio).
+STOP_STIFFNESS_RATIO = 200.0
+#: The damping ratio of the mass on an end stop, c_s / (2 sqrt(k_s m2)) (TmdParameters.stop_damping_ratio).
+STOP_DAMPING_RATIO = 0.15
+#: The largest contact frequency times the physics step that the explicit stop force is run with [-]: a contact
+#: (half a period of the mass on the buffer, pi / omega_s) then spans at least 2 pi steps.
+STOP_STEP_LIMIT = 0.5
 
 
 @dataclass(frozen=True)
@@ -415,21 +422,31 @@ class TmdParameters:
       spring_length: [m] length of the springs at rest (models/mr_stmd.xml: 0.22 m). Only geometry, but a
         spring tendon shorter than the stroke would pass through zero length and turn its force round,
         so a full-scale device needs longer ones.
-      travel: [m] the largest |x_d| the model stands for; a run whose stroke leaves +-travel ends with a
-        SimulationError naming the time and the stroke (every engine: twin, batch, modal). The paper gives
-        no travel and models no end stop; its LVDT reads +-25 mm (SPEC §1: 50 mm range), so the tests
-        stayed inside +-25 mm. Default 0.11 m, half the springs' 0.22 m rest length: a helical compression
-        spring's working deflection is kept below about half its free length (nearer its solid length the
-        coils close and it stiffens), while the twin's springs are linear tendons with no end stop that
-        would turn their force round at the full rest length (at 4600 N on the nominal bridge a 740 mm
-        stroke, 70 % above linear scaling). The largest stroke the documented runs reach is 86.7 mm (twin
-        experiment --quick --uniform-force: heavier bridge, C1 with the MR damper at 2.70 Hz, 83.5 mm while it
-        settles from rest); the paper's own settings stay near 25 mm. Must not exceed
-        ``spring_length``. Scaled by lambda_L for the full-scale presets (1.0 m for wolgograd, whose
-        strokes reach 0.237 m: wolgograd_c2 over its whole 600 s run).
+      travel: [m] the mass's travel, +-: where it meets its end stops (``end_stops``), or, without them, the
+        largest |x_d| the model stands for (a run whose stroke leaves +-travel then ends with a SimulationError
+        naming the time and the stroke, on every engine: twin, batch, modal). The paper gives no travel and no
+        end stop; its LVDT reads +-25 mm (SPEC §1: 50 mm range), so the tests stayed inside +-25 mm. Default
+        0.11 m, half the springs' 0.22 m rest length: a helical compression spring's working deflection is kept
+        below about half its free length (nearer its solid length the coils close and it stiffens). The largest
+        stroke of the documented healthy runs is 86.7 mm (twin experiment --quick --uniform-force: heavier
+        bridge, C1 with the MR damper at 2.70 Hz, 83.5 mm while it settles from rest), inside the stops; the
+        paper's own settings stay near 25 mm. Must not exceed ``spring_length``. Scaled by lambda_L for the
+        full-scale presets (1.0 m for wolgograd, whose strokes reach 0.237 m: wolgograd_c2 over its whole 600 s
+        run).
       rated_force: [N] the MR damper's maximum force at the mass (about 40 N at 2 A, SPEC §1; the
         ``rated_force`` numeric of models/mr_stmd.xml). Bounds the residual force F0, the damper's force
         at zero current, which cannot exceed it. Scaled by the force scale for the full-scale presets.
+      end_stops: the mass's travel ends in end stops (True, default): elastomer buffers at x_d = +-travel
+        (twin.plant.end_stops) that hold the mass, a run in contact going on (the contacts reported); the stroke
+        then ends a run with SimulationError only beyond the springs' rest length (the buffers crushed). False:
+        no stops, a run ends with SimulationError where the stroke leaves +-travel.
+      stop_stiffness_ratio: the buffers' stiffness k_s relative to k2 [-] (default 200: 2.0 MN/m on the
+        prototype; a contact frequency of 44 Hz, 14 times the TMD's, so that a contact is short against the
+        TMD's period and the stroke stays within a few per cent of the travel at the impact speeds the faults
+        give). The paper's prototype has no documented stops: the buffer is an assumption (models/README.md).
+      stop_damping_ratio: the damping ratio of the mass on a buffer, zeta_s = c_s / (2 sqrt(k_s m2)) [-] (default
+        0.15: a coefficient of restitution exp(-pi zeta_s / sqrt(1 - zeta_s^2)) = 0.62 of the linear contact,
+        within the 0.5-0.8 of rubber buffers at moderate impact speeds).
     """
 
     moving_mass: float = 26.325
@@ -444,11 +461,18 @@ class TmdParameters:
     spring_length: float = PROTOTYPE_SPRING_LENGTH
     travel: float = PROTOTYPE_TRAVEL
     rated_force: float = PROTOTYPE_RATED_FORCE
+    end_stops: bool = True
+    stop_stiffness_ratio: float = STOP_STIFFNESS_RATIO
+    stop_damping_ratio: float = STOP_DAMPING_RATIO
 
     def __post_init__(self):
         require_finite("spring_length", self.spring_length, "m", minimum=0, maximum=100)
         require_finite("travel", self.travel, "m", minimum=0, maximum=self.spring_length)
         require_finite("rated_force", self.rated_force, "N", minimum=0)
+        require_finite("stop_stiffness_ratio", self.stop_stiffness_ratio, "", minimum=1, maximum=1e5)
+        require_finite("stop_damping_ratio", self.stop_damping_ratio, "", minimum=0, maximum=1, strict_minimum=False)
+        if not isinstance(self.end_stops, bool):
+            raise ParameterError(f"end_stops = {self.end_stops!r} is out of range; allowed: true or false")
         require_finite("moving_mass", self.moving_mass, "kg", minimum=0)
         require_finite("spring_stiffness", self.spring_stiffness, "N/m", minimum=0)
         require_finite("lever_arm", self.lever_arm, "m", minimum=0)
@@ -501,6 +525,39 @@ class TmdParameters:
     def natural_frequency(self) -> float:
         """Returns the passive natural frequency sqrt(k2 / effective_mass) / 2 pi [Hz]."""
         return math.sqrt(self.spring_stiffness / self.effective_mass) / (2 * math.pi)
+
+    @property
+    def stop_stiffness(self) -> float:
+        """Returns the end stops' stiffness k_s = stop_stiffness_ratio x k2 [N/m]; 0 without stops."""
+        return self.stop_stiffness_ratio * self.spring_stiffness if self.end_stops else 0.0
+
+    @property
+    def stop_damping(self) -> float:
+        """Returns the end stops' damping c_s = 2 zeta_s sqrt(k_s m2) [N s/m] (m2: the stroke's inertia); 0 without
+        stops."""
+        return 2 * self.stop_damping_ratio * math.sqrt(self.stop_stiffness * self.effective_mass)
+
+    @property
+    def stop_frequency(self) -> float:
+        """Returns the angular frequency of the mass on an end stop, sqrt(k_s / m2) [rad/s]; 0 without stops."""
+        return math.sqrt(self.stop_stiffness / self.effective_mass)
+
+    @property
+    def stroke_limit(self) -> float:
+        """Returns the largest |x_d| a run may reach [m] (twin.plant.record.check_travel): the springs' rest length
+        with end stops (beyond it the buffers are crushed and the springs would pass through zero length), the
+        travel without."""
+        return self.spring_length if self.end_stops else self.travel
+
+    def check_stop_timestep(self, timestep: float, key: str = "simulation.timestep") -> None:
+        """Raises ParameterError if the explicit end-stop force cannot be run at ``timestep`` [s]: the contact
+        frequency times the step above :data:`STOP_STEP_LIMIT` (the step would not resolve a contact)."""
+        omega = self.stop_frequency
+        if omega * timestep > STOP_STEP_LIMIT:
+            raise ParameterError(
+                f"{key} = {timestep:g} s is out of range for the MR-STMD's end stops (contact frequency "
+                f"{omega / (2 * math.pi):.4g} Hz); allowed: <= {STOP_STEP_LIMIT / omega:.4g} s, or a lower "
+                f"tmd.stop_stiffness_ratio (now {self.stop_stiffness_ratio:g}), or tmd.end_stops = false")
 
 
 def den_hartog_damping(tmd: TmdParameters, design_bridge: BridgeParameters | None = None) -> float:

@@ -18,23 +18,29 @@ class SimulationError(RuntimeError):
     """The simulation became unstable or diverged, or left the range the model stands for."""
 
 
-def check_travel(time, stroke, travel: float, where: str = "") -> None:
+def check_travel(time, stroke, tmd, where: str = "") -> None:
     """Raises SimulationError (one line naming the time and the stroke) at the first sample whose stroke
-    |x_d| leaves the MR-STMD's travel (``TmdParameters.travel``); NaN is left to the divergence check.
+    |x_d| leaves the range the MR-STMD ``tmd`` (TmdParameters) stands for, ``tmd.stroke_limit``: with its end stops
+    the springs' rest length (the stops crushed), without them its travel; NaN is left to the divergence check.
 
     Args:
       time: sample times [s] (an array like ``stroke``), or a callable index -> time.
       stroke: x_d [m].
-      travel: [m].
+      tmd: the MR-STMD (its ``end_stops``, ``travel``, ``spring_length``).
       where: context after 'the MR-STMD left its travel', e.g. ' at 3.1 Hz'.
     """
-    outside = np.abs(stroke) > travel
+    limit = tmd.stroke_limit
+    outside = np.abs(stroke) > limit
     if outside.any():
         k = int(np.argmax(outside))
         t = time(k) if callable(time) else time[k]
+        if tmd.end_stops:
+            raise SimulationError(f"the MR-STMD went through its end stops{where} at t = {t:.3f} s: |stroke x_d| = "
+                                  f"{abs(stroke[k]):.6g} m exceeds tmd.spring_length = {limit:.6g} m (the buffers at "
+                                  f"+-{tmd.travel:.6g} m crushed; a higher tmd.stop_stiffness_ratio holds the mass)")
         raise SimulationError(f"the MR-STMD left its travel{where} at t = {t:.3f} s: |stroke x_d| = "
-                              f"{abs(stroke[k]):.6g} m exceeds tmd.travel = {travel:.6g} m (the range of the "
-                              "linear springs; the device has no modelled end stop)")
+                              f"{abs(stroke[k]):.6g} m exceeds tmd.travel = {limit:.6g} m (the range of the "
+                              "linear springs; tmd.end_stops = false: no end stops)")
 
 
 def check_divergence(time, signals: dict, limit: float, where: str = "") -> None:
@@ -69,6 +75,8 @@ class Record:
       disturbing_force: force of the shaker on the deck [N] held over the step.
       deck_velocity: x1dot [m/s].
       energy: total mechanical energy of the twin (only when built with energy=True) [J], else None.
+      stop_force: f_stop [N] of the end stops held over the step (twin.plant.end_stops; +f on the deck, -f on the
+        mass, as the damper force), 0 out of contact; None for a record that has none (a measured one).
     """
 
     time: np.ndarray
@@ -79,9 +87,10 @@ class Record:
     disturbing_force: np.ndarray
     deck_velocity: np.ndarray
     energy: np.ndarray | None = None
+    stop_force: np.ndarray | None = None
 
 
 def empty_record(n: int, energy: bool) -> Record:
-    return Record(*(np.empty(n) for _ in range(7)), energy=np.empty(n) if energy else None)
+    return Record(*(np.empty(n) for _ in range(7)), energy=np.empty(n) if energy else None, stop_force=np.empty(n))
 
 

@@ -11,9 +11,10 @@ and the allowed values (the command line turns it into exit code 2). Sections (a
                   preset's or file's), added_mass_times_s and
                   added_mass_kg (a modal mass changing during the run, linear between the points)
     [tmd]         preset (prototype, wolgograd), moving_mass, spring_stiffness, lever_arm, rotor_model
-                  (massless, the paper's 2-DOF; prototype, the assumed rotor on its hinge), ..., travel (the
-                  stroke a run may reach; beyond it the run ends with an error), rated_force (bounds the
-                  residual force F0 of [damper] and [controller])
+                  (massless, the paper's 2-DOF; prototype, the assumed rotor on its hinge), ..., travel (where the
+                  mass meets its end stops), end_stops (default true; false: no stops, a stroke beyond the
+                  travel ends the run with an error), stop_stiffness_ratio, stop_damping_ratio (the buffers,
+                  twin.plant.end_stops), rated_force (bounds the residual force F0 of [damper] and [controller])
     [damper]      model (twin.plant.dampers.DAMPER_MODELS) and that model's constructor arguments
     [sensors]     ranges and noise levels of twin.plant.sensors.SensorParameters; with this table, or with a
                   current-driven damper (model = "mr"), the controller sees the sensors, not the true state
@@ -137,6 +138,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "rotor_inertia_in_moving_mass": Field("bool"),
         "travel": _number("m", 0, 1e3),
         "rated_force": _number("N", 0, 1e9),
+        "end_stops": Field("bool"),
+        "stop_stiffness_ratio": _number("", 1, 1e5),
+        "stop_damping_ratio": _number("", 0, 1, strict=False),
     },
     "damper": {"model": Field("choice", choices=(), default="ideal")},  # + the model's constructor arguments
     "sensors": {},  # the fields of twin.plant.sensors.SensorParameters (added in _section_fields)

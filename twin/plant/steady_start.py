@@ -18,6 +18,9 @@ for a linear feedback f = k x_d + c xdot_d, as :func:`twin.plant.modal.sampled_a
   sampled estimators (measured on the nominal bridge, C2, damping gain 0.7, F0 = 2 N: the deck
   amplitude within 1-3 %).
 
+A prediction whose stroke amplitude exceeds the MR-STMD's travel is none (the mass would be in contact with its end
+stops, twin.plant.end_stops, or, without them, beyond the range the model stands for): that point starts from rest.
+
 A controller that has :meth:`seed_steady_state` (C1-C3) is put into the state it has after a long
 harmonic motion at that frequency and amplitude: frequency estimate and filter at omega, X_d at the
 predicted amplitude, start-up half cycles over. Other controllers (force tracking of the real MR
@@ -134,6 +137,8 @@ def predict_steady_state(bridge: BridgeParameters, tmd: TmdParameters, controlle
         if z is None:
             return None
     else:
+        return None
+    if abs(z[1]) > tmd.travel:  # the predicted stroke crosses the end stops: no linear prediction holds (from rest)
         return None
     return SteadyStart(complex(z[0]), complex(z[1]), complex(z[2]), complex(z[3]), omega)
 

@@ -64,6 +64,8 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
         "damper_force_exceeds_rated_40_n": bool(result.column("damper_force_peak_n").max() > rated_force),
         **force_limit_summary(job, result),
         "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
+        "stop_contact_points": result.contact_points,
+        "max_stop_force_n": float(result.column("stop_force_peak_n").max()),
         "faults": list(job.faults),
         "supervisor_trips": None if result.supervisor_trips is None else int(sum(result.supervisor_trips)),
         "supervisor_causes": list(result.supervisor_causes),

@@ -23,6 +23,7 @@ from twin.plant.parameters import ParameterError, den_hartog_damping
 from twin.plant.scenarios import Scenario, check_steps, list_scenarios, load_scenario, make_excitation
 from twin.engine.factory import build_plant
 from twin.plant.record import Record, SimulationError
+from twin.plant.end_stops import contact_measures
 from scipy.signal import find_peaks
 from twin.outputs.plots import STYLE, plt
 
@@ -31,7 +32,7 @@ __all__ = ["ScenarioRun", "run_scenario", "measures", "write_run", "plot_time_hi
 
 #: Columns of timeseries.csv (SI units).
 TIMESERIES_COLUMNS = ("time_s", "x1_m", "xd_m", "damper_force_n", "disturbing_force_n", "x1_velocity_m_s",
-                      "xd_velocity_m_s", "excitation_frequency_hz", "modal_mass_kg")
+                      "xd_velocity_m_s", "excitation_frequency_hz", "modal_mass_kg", "stop_force_n")
 
 _CHUNK_STEPS = 100_000  # the run goes in pieces of 100 s at 1 ms, to bound the loop's reference lists
 
@@ -99,7 +100,9 @@ def measures(run: ScenarioRun) -> dict:
     The energies are integrated over the whole run with the forces held over each step and the mean
     velocity of the step (trapezoid, O(h^2)): the damper's dissipation sum(f xdot_d h) (> 0 for a
     dissipating damper, SPEC §8), the work of the disturbing force on the deck sum(F xdot_1 h), and the
-    bridge's own viscous dissipation sum(c1 xdot_1^2 h).
+    bridge's own viscous dissipation sum(c1 xdot_1^2 h). The end stops' contacts over the whole run
+    (twin.plant.end_stops.contact_measures): their count, the time in contact, the peak stop force and the work the
+    stops took, ``stop_dissipated_energy_j``, a term of the same energy balance.
     """
     rec, s = run.record, run.scenario
     h = s.settings.timestep
@@ -121,6 +124,7 @@ def measures(run: ScenarioRun) -> dict:
         "damper_dissipated_energy_j": float(np.sum(rec.damper_force * _step_mean(rec.stroke_velocity)) * h),
         "disturbing_force_work_j": float(np.sum(rec.disturbing_force * _step_mean(rec.deck_velocity)) * h),
         "bridge_dissipated_energy_j": float(np.sum(c1 * _step_mean(rec.deck_velocity**2)) * h),
+        **contact_measures(rec.stroke, rec.stop_force, s.tmd.travel, h, rec.stroke_velocity),
     }
 
 
@@ -151,7 +155,7 @@ def _parameters(s: Scenario) -> dict:
 def _timeseries(run: ScenarioRun) -> tuple[np.ndarray, list[str]]:
     rec = run.record
     columns = [rec.time, rec.deck_displacement, rec.stroke, rec.damper_force, rec.disturbing_force,
-               rec.deck_velocity, rec.stroke_velocity, run.excitation_frequency, run.modal_mass]
+               rec.deck_velocity, rec.stroke_velocity, run.excitation_frequency, run.modal_mass, rec.stop_force]
     every = run.scenario.outputs["sample_every"]
     return np.column_stack(columns)[::every], list(TIMESERIES_COLUMNS)
 
@@ -309,6 +313,10 @@ def _run(args) -> int:
           f"{m['max_abs_damper_force_n']:.4g} N (from t = {m['window_start_s']:g} s); "
           f"{summary['timings']['simulated_s']:g} s simulated in {summary['timings']['simulation_wall_s']:.1f} s "
           f"-> {out}")
+    if m["stop_contacts"]:
+        print(f"{scenario.name}: the MR-STMD hit its end stops (+-{1e3 * scenario.tmd.travel:g} mm) {m['stop_contacts']} "
+              f"time(s), {m['stop_contact_time_s']:.3f} s in contact, peak stop force {m['stop_force_peak_n']:.4g} N, "
+              f"{m['stop_dissipated_energy_j']:.4g} J taken by the stops")
     if summary.get("supervisor", {}).get("trips"):
         s = summary["supervisor"]
         print(f"{scenario.name}: the fail-safe supervisor fell back to {s['fallback_current_a']:.3f} A {s['trips']} "

@@ -92,7 +92,8 @@ def energy_balance(frequency_hz: float = 3.0, duration: float = 20.0, force_ampl
     """Runs the passive TMD from rest and returns the terms of the energy balance [J].
 
     Work of the disturbing force on the deck = energy dissipated by the deck's damping and by the
-    damper + change of the kinetic and potential energy of span and MR-STMD (MuJoCo's own energy,
+    damper + the work the end stops took (what their damping dissipated and what their buffers hold at the end;
+    0 without contact) + change of the kinetic and potential energy of span and MR-STMD (MuJoCo's own energy,
     less the shaker armature's kinetic energy).
     """
     bridge = BRIDGE_PRESETS[bridge_name]
@@ -110,6 +111,7 @@ def energy_balance(frequency_hz: float = 3.0, duration: float = 20.0, force_ampl
     work_disturbing = float(np.sum(rec.disturbing_force * v1_mean) * h)
     dissipated_deck = float(np.sum(bridge.modal_damping * v1[1:] * v1_mean) * h)
     dissipated_damper = float(np.sum(rec.damper_force * vd_mean) * h)
+    work_stops = float(np.sum(rec.stop_force * vd_mean) * h)
     mujoco.mj_forward(plant.model, d)
     shaker_mass = plant.shaker.shaking_mass
     armature_kinetic_final = 0.5 * shaker_mass * (d.qvel[b.deck_dof] + d.qvel[b.armature_dof]) ** 2
@@ -117,9 +119,9 @@ def energy_balance(frequency_hz: float = 3.0, duration: float = 20.0, force_ampl
     stored_final = float(d.energy[0] + d.energy[1] - armature_kinetic_final)
     stored_initial = float(rec.energy[0] - armature_kinetic_initial)  # zero: span and MR-STMD start at rest
     change = stored_final - stored_initial
-    residual = work_disturbing - dissipated_deck - dissipated_damper - change
+    residual = work_disturbing - dissipated_deck - dissipated_damper - work_stops - change
     return {"frequency_hz": frequency_hz, "duration_s": duration, "work_disturbing_force_j": work_disturbing,
-            "dissipated_deck_j": dissipated_deck, "dissipated_damper_j": dissipated_damper,
+            "dissipated_deck_j": dissipated_deck, "dissipated_damper_j": dissipated_damper, "end_stops_work_j": work_stops,
             "stored_energy_change_j": change, "relative_error": abs(residual) / abs(work_disturbing)}
 
 
