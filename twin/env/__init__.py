@@ -20,10 +20,11 @@ from __future__ import annotations
 import functools
 import importlib
 
-from twin.env.direct import OBSERVATION_UNITS, PLANTS, TASKS, HeldCommand, MrStmdEnv, make
+from twin.env.direct import (OBSERVATION_UNITS, PLANTS, TASKS, HeldCommand, MrStmdEnv, flattened_observation_keys,
+                             make)
 
 __all__ = ["TASKS", "load", "loader", "make", "HeldCommand", "MrStmdEnv", "OBSERVATION_UNITS", "PLANTS", "policies", "tasks",
-           "physics"]
+           "physics", "flattened_observation_keys"]
 
 
 
@@ -32,12 +33,16 @@ def load(task_name: str, *, seed=None, **task_kwargs):
 
     Args:
       task_name: 'harmonic', 'detuned', 'drifting', 'real_damper' or 'wolgograd' (:mod:`twin.env.tasks`).
-      seed: seed of the task's draws (int, or anything ``numpy.random.default_rng`` takes): the same seed
-        gives the identical sequence of episodes.
+      seed: the task's ``random`` (``base.Task(random=seed)``, as a dm_control suite task: None, an integer
+        0 to 2**32 - 1 or a ``numpy.random.RandomState``), from which every draw comes: the same seed gives
+        the identical sequence of episodes, and gymnasium's ``reset(seed=s)`` through shimmy (which replaces
+        the task's ``random`` by ``RandomState(s)``) gives the episode of ``load(task_name, seed=s)``.
       **task_kwargs: the task's options (:func:`twin.env.tasks.build`), e.g. ``control_decimation=10``.
 
     Raises:
-      ParameterError: an unknown task name (the message lists the names) or option, or a value out of range.
+      ParameterError: an unknown task name (the message lists the names) or option, a value out of range, or a
+        bridge the device was not made for (the prototype on ``bridge='wolgograd'``: a mass ratio outside
+        ``MASS_RATIO_RANGE``, as the command line refuses it).
     """
     from twin.env.tasks import build
 

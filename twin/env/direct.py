@@ -63,10 +63,10 @@ x1 = X1 sin(.), mean(x1^2) = X1^2 / 2, so the mean reward is ``-(X1 k1 / Fw)^2``
 amplitude ratio of eq. (27) (about -119 for the passive TMD at its 10.9 peak, -15 800 for the locked
 MR-STMD at resonance). ``reference_displacement`` overrides x_ref.
 
-Seeding: ``make(seed=...)`` seeds a ``numpy.random.Generator``; each ``reset()`` draws the excitation
-frequency uniformly from ``frequency_band`` (default: the bridge's FRF band, 2.6-3.8 Hz for the
-nominal bridge) unless ``frequency_hz`` fixes it. The plant itself is deterministic, so the same
-seed gives the identical sequence of episodes.
+Seeding: ``make(seed=...)`` seeds a ``numpy.random.RandomState`` (:func:`random_state`, as a dm_control
+suite task's ``random``); each ``reset()`` draws the excitation frequency uniformly from ``frequency_band``
+(default: the bridge's FRF band, 2.6-3.8 Hz for the nominal bridge) unless ``frequency_hz`` fixes it. The
+plant itself is deterministic, so the same seed gives the identical sequence of episodes.
 
 Speed: ``TwinPlant.run`` has a fixed cost per call (record allocation, index look-ups, checks) on top
 of the few microseconds per physics step, so one tick per env step is several times slower than the
@@ -89,11 +89,12 @@ from twin.plant.dampers import DAMPER_MODELS
 from twin.plant.law_names import LOCKED
 from twin.plant.parameters import (ParameterError, ShakerParameters, SimulationSettings,
                                    TmdParameters, default_frequency_range, resolve_bridge,
-                                   require_excitation_frequency, require_finite, require_residual_force,
+                                   require_excitation_frequency, require_finite, require_mass_ratio,
+                                   require_residual_force,
                                    default_force_amplitude, default_settings, default_shaker, default_tmd)
 
 __all__ = ["HeldCommand", "MrStmdEnv", "make", "OBSERVATION_UNITS", "EXCITATION_KEYS", "observation_keys", "PLANTS",
-           "TASKS", "action_command"]
+           "TASKS", "action_command", "random_state", "flattened_observation_keys"]
 
 #: The task names of :func:`twin.env.load` (:mod:`twin.env.tasks`), here so that naming them loads no dm_control.
 TASKS = ("harmonic", "detuned", "drifting", "real_damper", "wolgograd")
@@ -113,6 +114,25 @@ def observation_keys(observe_excitation: bool) -> list[str]:
     """Returns the observed keys in their order: those of :data:`OBSERVATION_UNITS`, without
     :data:`EXCITATION_KEYS` unless ``observe_excitation``."""
     return [key for key in OBSERVATION_UNITS if observe_excitation or key not in EXCITATION_KEYS]
+
+
+def flattened_observation_keys(observe_excitation: bool = True) -> list[str]:
+    """Returns the observed keys in the order of gymnasium's ``FlattenObservation`` on a task wrapped by shimmy's
+    ``DmControlCompatibilityV0``: alphabetical (gymnasium's ``spaces.Dict`` sorts the keys of the dict shimmy
+    builds), not the order of ``observation_spec()``."""
+    return sorted(observation_keys(observe_excitation))
+
+def random_state(seed) -> np.random.RandomState:
+    """Returns the ``numpy.random.RandomState`` of ``seed``: None (fresh entropy), an integer 0 to 2**32 - 1, or
+    a RandomState (used as it is), the seeds a dm_control suite task takes (``base.Task(random=...)``);
+    anything else raises ParameterError (one line)."""
+    if seed is None or isinstance(seed, np.random.RandomState):
+        return np.random.RandomState(seed) if seed is None else seed
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and 0 <= seed < 2**32:
+        return np.random.RandomState(int(seed))
+    raise ParameterError(f"seed = {seed!r} is out of range; allowed: None, an integer 0 to {2**32 - 1} or a "
+                         "numpy.random.RandomState")
+
 
 # SPEC §1: the prototype's MR damper gives about 40 N at the mass, at its 2 A maximum constant current.
 _RATED_FORCE = 40.0
@@ -252,7 +272,7 @@ class MrStmdEnv(dm_env.Environment):
                                                name="damper_current" if self.action_unit == "A" else "damper_force")
         keys = observation_keys(self.observe_excitation)
         self._observation_spec = OrderedDict((key, specs.Array((), np.float64, name=key)) for key in keys)
-        self._rng = np.random.default_rng(seed)
+        self._random = random_state(seed)
         self._reset_next_step = True
         self._step_count = 0
         self.episode_frequency_hz = math.nan
@@ -273,7 +293,7 @@ class MrStmdEnv(dm_env.Environment):
             self.episode_frequency_hz = math.nan  # the scenario's excitation sets it, at every instant
         else:
             self.episode_frequency_hz = (self.frequency_hz if self.frequency_hz is not None
-                                         else float(self._rng.uniform(*self.frequency_band)))
+                                         else float(self._random.uniform(*self.frequency_band)))
         self.plant.reset()
         self._step_count = 0
         self._reset_next_step = False
@@ -359,7 +379,7 @@ def make(*, bridge=None, damper: str = "ideal", residual_force: float = 0.0,
       reference_displacement: x_ref of the reward [m]; None: Fw / k1.
       observe_excitation: include the excitation's frequency and phase in the observation.
       plant: 'twin' (MuJoCo) or 'modal' (the exact modal simplification; faster, same interface).
-      seed: seed of the excitation-frequency draw (int, or anything numpy.random.default_rng takes).
+      seed: seed of the excitation-frequency draw (:func:`random_state`: None, an int or a RandomState).
       tmd, shaker, settings: parameter sets (defaults: the bridge's, twin.plant.parameters.default_tmd, ...: the
         prototype on the Empa span, 1 kHz control; a bridge of one's own needs ``design`` or ``tmd``).
       design: a design file of ``twin design``: its MR-STMD, and its bridge (``bridge``, if given, must be it).
@@ -388,6 +408,8 @@ def make(*, bridge=None, damper: str = "ideal", residual_force: float = 0.0,
     if tmd is None:
         raise ParameterError(f"tmd = None is out of range for the bridge {resolved.name!r}, which has no MR-STMD of its "
                              "own; allowed: design = a design file of twin design, or tmd = TmdParameters")
+    if scenario is None:  # the device must be one for this bridge, as the command line requires (a scenario checks its own)
+        require_mass_ratio(tmd, resolved)
     force_amplitude = default_force_amplitude(resolved) if force_amplitude is None else force_amplitude
     max_force = (scenario.tmd if scenario is not None else tmd).rated_force if max_force is None else max_force
     shaker, settings = shaker or default_shaker(resolved), settings or default_settings(resolved, tmd)

@@ -8,7 +8,12 @@ shaker's harmonic force Fw sin(phase) (the shaker's amplifier and centring loop,
 control tick, the damper model, clipping (7) and F0 (8) of the ideal damper), followed by ``mj_step1`` so
 that positions, velocities and the position/velocity sensors describe the state reached (what a
 controller reads at the start of the next tick; the next step recomputes the same values, so the
-trajectory is unchanged).
+trajectory is unchanged). A run that fails (the twin's SimulationError: it diverged, left the MR-STMD's
+travel, or MuJoCo warned) does not raise: :meth:`TwinPhysics.failure` names it, and the task ends the
+episode with discount 0 (``Task.get_termination``), as dm_control ends one on a physics divergence.
+
+A TwinPhysics pickles and deep-copies with its plant (model, state and loop: shaker phase, controller,
+damper, sensors): the copy steps exactly as the original.
 
 This module imports dm_control; :mod:`twin.env` imports it only in :func:`twin.env.load`.
 """
@@ -20,7 +25,6 @@ import math
 import mujoco
 import numpy as np
 from dm_control.mujoco import engine, wrapper
-from dm_control.rl import control
 
 from twin.plant import names
 from twin.plant.record import SimulationError
@@ -33,41 +37,80 @@ class TwinPhysics(engine.Physics):
 
     Build it with :meth:`from_plant`. The plant's controller is what the task sets the command of
     (:class:`twin.env.direct.HeldCommand`); ``frequency_hz`` and ``force_amplitude`` are the shaker's.
-    ``copy()`` is not supported (the plant's loop state is not in ``MjData``).
+    ``copy()`` is not supported (the plant's loop state is not in ``MjData``); ``copy.deepcopy`` and pickle are.
     """
 
     plant = None
+    #: The message of the SimulationError that ended the last :meth:`step`, None while the run is sound.
+    divergence = None
 
     @classmethod
     def from_plant(cls, plant, *, force_amplitude: float) -> "TwinPhysics":
         """Returns the physics stepping ``plant`` (a :class:`twin.engine.simulation.TwinPlant`) under Fw = ``force_amplitude`` [N]."""
         physics = cls(wrapper.MjData(plant.data))
-        physics.plant = plant
+        physics._attach(plant)
         physics.force_amplitude = float(force_amplitude)
         physics.frequency_hz = None
         physics.last_record = None
+        return physics
+
+    def _attach(self, plant) -> None:
+        """Binds the accessors to ``plant`` (whose ``data`` this physics wraps)."""
+        self.plant = plant
         model = plant.model
-        physics._sensor = {key: int(model.sensor(name).adr[0]) for key, name in (
+        self._sensor = {key: int(model.sensor(name).adr[0]) for key, name in (
             ("x1", names.DECK_DISPLACEMENT_SENSOR), ("v1", names.DECK_VELOCITY_SENSOR),
             ("xd", names.STROKE_SENSOR), ("vd", names.STROKE_VELOCITY_SENSOR))}
-        physics._shaker = model.actuator(names.SHAKER_ACTUATOR).id
-        physics._sensordata = memoryview(plant.data.sensordata)
-        physics._ctrl = memoryview(plant.data.ctrl)
-        return physics
+        self._shaker = model.actuator(names.SHAKER_ACTUATOR).id
+        self._sensordata = memoryview(plant.data.sensordata)
+        self._ctrl = memoryview(plant.data.ctrl)
+
+    _STATE = ("plant", "force_amplitude", "frequency_hz", "last_record", "divergence")
+
+    def __getstate__(self):
+        return {name: getattr(self, name) for name in self._STATE}
+
+    def __setstate__(self, state) -> None:
+        plant = state["plant"]
+        # An unpickled MjData carries its own copy of the model: the plant steps that one, which the physics
+        # wraps too (a deep copy keeps the two as one already).
+        plant.model = plant.data.model
+        super().__setstate__(wrapper.MjData(plant.data))
+        self._attach(plant)
+        for name in self._STATE[1:]:
+            setattr(self, name, state[name])
 
     def step(self, nstep: int = 1) -> None:
         """Advances the twin by ``nstep`` physics steps under Fw sin(phase) at ``frequency_hz``.
 
-        Raises:
-          dm_control.rl.control.PhysicsError: the run diverged, left the MR-STMD's travel or MuJoCo warned
-            (the twin's SimulationError, with its message).
+        A run that fails (the twin's SimulationError: it diverged, left the MR-STMD's travel or MuJoCo warned)
+        does not raise: its message is kept in :attr:`divergence` and :meth:`failure` returns it.
         """
         plant = self.plant
         try:
             self.last_record = plant.run(self.frequency_hz, self.force_amplitude, nstep * plant.model.opt.timestep)
+            self.divergence = None
         except SimulationError as error:
-            raise control.PhysicsError(str(error)) from error
-        mujoco.mj_step1(plant.model, plant.data)
+            self.last_record, self.divergence = None, str(error)
+        if self._state_is_finite():
+            mujoco.mj_step1(plant.model, plant.data)
+
+    def _state_is_finite(self) -> bool:
+        data = self.plant.data
+        return bool(np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all())
+
+    def failure(self) -> str | None:
+        """Returns why the twin cannot go on from its current state (one line), or None: the last step's
+        SimulationError, a state that is not finite, or a stroke |x_d| beyond the MR-STMD's travel."""
+        if self.divergence is not None:
+            return self.divergence
+        if not self._state_is_finite():
+            return f"the state is not finite at t = {self.plant.time:.3f} s"
+        travel = self.plant.tmd.travel
+        if abs(self.stroke()) > travel:
+            return (f"the MR-STMD left its travel at t = {self.plant.time:.3f} s: |stroke x_d| = {abs(self.stroke()):.6g} "
+                    f"m exceeds tmd.travel = {travel:.6g} m")
+        return None
 
     def reset(self, keyframe_id=None) -> None:
         """Returns the twin to rest (``TwinPlant.reset``: static equilibrium, shaker phase 0, controller,
@@ -75,7 +118,7 @@ class TwinPhysics(engine.Physics):
         if keyframe_id is not None:
             raise ValueError(f"keyframe_id = {keyframe_id!r} is out of range; allowed: None (the model has no keyframes)")
         self.plant.reset()
-        self.last_record = None
+        self.last_record, self.divergence = None, None
         self.after_reset()
 
     def after_reset(self) -> None:

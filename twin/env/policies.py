@@ -14,6 +14,8 @@ returning a shape-(1,) float64 array; a stateful one resets its controller at ``
   (:func:`twin.plant.laws.switching_gains`); the velocity laws read the observed ``deck_velocity``.
 * :func:`random`: uniform in the action spec (seeded).
 
+With ``normalised_action=True`` the policies return the normalised action of the same force or current.
+
 For ``real_damper`` (the action is a current) the force laws are wrapped in the experiments' force
 tracking (:class:`controllers.force_tracking.ForceTrackingController`: the inverse Bingham model
 identified from the damper model, load-cell feedback, demagnetising pulses), as ``twin frf --damper mr``.
@@ -53,11 +55,14 @@ class ControllerPolicy:
 
     Args:
       controller: ``controller(measurements) -> command`` with ``reset()``.
+      to_action: ``to_action(command) -> action``; None: the command [N or A] as a shape-(1,) array (a task's
+        ``action_for`` maps it onto a normalised action).
     """
 
-    def __init__(self, controller):
+    def __init__(self, controller, to_action=None):
         self.controller = controller
         self.measurements = Measurements()
+        self.to_action = to_action
 
     def __call__(self, time_step) -> np.ndarray:
         if time_step.first():
@@ -71,7 +76,8 @@ class ControllerPolicy:
         m.damper_force = float(observation["damper_force"])
         omega = observation.get("excitation_frequency")
         m.excitation_frequency = None if omega is None else float(omega)
-        return np.array([self.controller(m)], dtype=np.float64)
+        command = self.controller(m)
+        return np.array([command], dtype=np.float64) if self.to_action is None else self.to_action(command)
 
 
 def _with_damper(env, law, sample_period):
@@ -111,7 +117,7 @@ def law(env, name: str, **parameters) -> ControllerPolicy:
     controller = design_controller(name, design_bridge=env.task.bridge, tmd=plant.tmd, residual_force=residual,
                                    control_period=period, damper="mr" if current else "ideal", **dedicated,
                                    **parameters)
-    return ControllerPolicy(_with_damper(env, controller, period))
+    return ControllerPolicy(_with_damper(env, controller, period), to_action=env.task.action_for)
 
 
 _law_policy = law  # (switching's argument ``law`` names the law)

@@ -44,7 +44,10 @@ real_damper  coil current command of the MR damper          -1 ... 2 (the driver
 ===========  =============================================  ===================================  ======
 
 A finite action outside the bounds is clipped to them; one that is not one finite real number raises
-ValueError naming the action spec, and the physics is not stepped.
+ValueError naming the action spec, and the physics is not stepped. ``normalised_action=True``: the action
+is in [-1, 1], mapped linearly onto the bounds above (-1 the lower, +1 the upper: a f_max for the force,
+0.5 + 1.5 a A for the default current range, so 0 A is a = -1/3); ``task.action_for(command)`` gives the
+action of a force or current.
 
 Observation (``OrderedDict`` of shape-() float64 arrays, read at the start of the next control tick, i.e.
 exactly what a controller reads there; ``observe_excitation=False`` drops the two excitation keys, the others
@@ -66,12 +69,38 @@ deck_velocity          xdot_1, deck anti-node velocity (``physics.deck_velocity(
                        ``controllers.groundhook`` read
 =====================  =====================================================================  ========
 
+Bounds: a key with a physical range is a ``BoundedArray`` (gymnasium: a finite ``Box``): time 0 to the
+episode's duration (plus half a step); x1 +-``settings.divergence_limit`` (1 m; the twin's range, where a run
+ends) and x_d +-``tmd.travel`` (110 mm), real_damper: +-the laser's and the LVDT's ranges (25 mm, where
+their readings saturate); f_act +-max(``max_force``, F0), real_damper: +-the load cell's range (500 N); the
+excitation frequency 2 pi times the band the control tick resolves (0.1 Hz to 1 / (20 tick)); the phase 0 to
+2 pi. The two velocities have no physical bound and stay ``Array`` (infinite in gymnasium).
+
+Through gymnasium (``shimmy.DmControlCompatibilityV0``) the observation is a ``spaces.Dict`` whose keys are
+sorted, so ``FlattenObservation`` concatenates them alphabetically: damper_force, deck_displacement,
+deck_velocity, excitation_frequency, excitation_phase, stroke, stroke_velocity, time
+(``twin.env.flattened_observation_keys()``), not in the order of the table.
+
 Reward (per step): ``-2 mean((x1 / x_ref)^2)`` of the true x1 over the physics steps of the env step,
 x_ref = Fw / k1 the static deflection of eq. (27): over whole periods of a steady harmonic response the
 mean reward is minus the squared amplitude ratio of eq. (27). The episode ends at its time limit with
-``discount = 1`` (a truncation). Seeding: ``load(task, seed=s)`` draws every episode's random numbers
-from ``numpy.random.default_rng(s)`` (the frequency first, as ``make(seed=s)`` does, so ``harmonic``
-reproduces ``make``'s episodes); the plant is deterministic.
+``discount = 1`` (a truncation).
+
+A failed step ends the episode with ``discount = 0`` (a termination, ``Task.get_termination``, as dm_control
+ends one on a physics divergence), never with an exception: the twin diverged, MuJoCo warned, the state is
+not finite or the stroke left the travel (``TwinPhysics.failure``; ``task.failure`` keeps the message). Its
+reward scores the rest of the episode, that step and those left to the time limit, at the steady reward of
+the deck with the MR-STMD locked at the locked resonance, -(Fw / (c1 omega_locked x_ref))^2 per step (about
+-15 800 on the nominal bridge; ``TwinTask.failure_reward``), so ending early never pays; its observation is
+clipped into the bounds. The next step starts a new episode.
+
+Seeding, as in dm_control's suite: every draw (the frequency first, then the task's own: the detuned mass,
+the drifting masses, the sensors' noise seed) comes from the task's ``random``, the
+``numpy.random.RandomState`` of ``load(task, seed=s)`` (``base.Task(random=s)``), which shimmy's
+``reset(seed=s)`` replaces by ``RandomState(s)``: both give the same episode. ``make(seed=s)`` draws from the
+same RandomState, so ``harmonic`` reproduces ``make``'s episodes. The plant is deterministic.
+
+Every task (its environment) pickles and deep-copies; the copy steps exactly as the original.
 """
 
 from __future__ import annotations
@@ -87,13 +116,13 @@ from dm_env import specs
 
 from controllers.measurements import Measurements
 from twin.plant.dampers import IdealDamper
-from twin.env.direct import OBSERVATION_UNITS, TASKS, HeldCommand, action_command, observation_keys
+from twin.env.direct import OBSERVATION_UNITS, TASKS, HeldCommand, action_command, observation_keys, random_state
 from twin.env.physics import TwinPhysics
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, WOLGOGRAD_BRIDGE, WOLGOGRAD_FORCE_AMPLITUDE,
                              WOLGOGRAD_SETTINGS, WOLGOGRAD_SHAKER, WOLGOGRAD_TIME_SCALE, WOLGOGRAD_TMD, BridgeParameters,
                              ParameterError, ShakerParameters, SimulationSettings, TmdParameters, bridge_preset,
-                             default_frequency_range, require_excitation_frequency, require_finite,
-                             require_residual_force)
+                             default_frequency_range, excitation_frequency_range, locked_resonant_amplitude,
+                             require_excitation_frequency, require_finite, require_mass_ratio, require_residual_force)
 from twin.plant.sensors import SensorSuite
 from twin.plant.mr_damper import MrDamper
 from twin.engine.simulation import TwinPlant
@@ -107,16 +136,16 @@ EPISODE_DURATION = 30.0
 MASS_CHANGE = (-0.15, 0.15)
 
 _COMMON_OPTIONS = ("force_amplitude", "frequency_hz", "frequency_band", "episode_duration", "control_decimation",
-                   "max_force", "residual_force", "reference_displacement", "observe_excitation", "tmd", "shaker",
-                   "settings")
+                   "max_force", "residual_force", "reference_displacement", "observe_excitation", "normalised_action",
+                   "tmd", "shaker", "settings")
 #: The keyword options of each task (:func:`build`).
 TASK_OPTIONS = {
     "harmonic": ("bridge", *_COMMON_OPTIONS),
     "detuned": ("bridge", *_COMMON_OPTIONS, "mass_change"),
     "drifting": ("bridge", *_COMMON_OPTIONS, "mass_change"),
     "real_damper": ("bridge", "force_amplitude", "frequency_hz", "frequency_band", "episode_duration",
-                    "control_decimation", "reference_displacement", "observe_excitation", "tmd", "shaker", "settings",
-                    "damper_parameters", "sensor_parameters"),
+                    "control_decimation", "reference_displacement", "observe_excitation", "normalised_action", "tmd",
+                    "shaker", "settings", "damper_parameters", "sensor_parameters"),
     "wolgograd": tuple(k for k in _COMMON_OPTIONS if k not in ("tmd", "shaker", "settings")),
 }
 
@@ -138,13 +167,13 @@ class _ObservedSensors:
     _FIELDS = ("deck_displacement", "stroke", "stroke_velocity", "damper_force", "shaker_acceleration", "deck_velocity")
 
     def __init__(self, parameters=None, *, sample_period: float):
-        self._make = lambda seed: SensorSuite(parameters, sample_period=sample_period, seed=seed)
-        self.suite = self._make(0)
+        self.suite = SensorSuite(parameters, sample_period=sample_period, seed=0)
+        self.parameters, self.sample_period = self.suite.parameters, sample_period
         self._pending = None
 
     def new_noise(self, seed: int) -> None:
         """Replaces the suite by one whose noise stream starts from ``seed`` (at rest, nothing pending)."""
-        self.suite = self._make(seed)
+        self.suite = SensorSuite(self.parameters, sample_period=self.sample_period, seed=seed)
         self._pending = None
 
     def reset(self) -> None:
@@ -177,14 +206,18 @@ class TwinTask(base.Task):
     """The common task: a harmonic disturbing force at a frequency drawn each episode, the reward of eq. (27).
 
     Subclasses change the episode's bridge (:meth:`modal_mass_schedule`). Arguments are those of
-    :func:`build` after validation; ``seed`` feeds ``numpy.random.default_rng``.
+    :func:`build` after validation; every draw comes from the task's ``random`` (``base.Task(random=seed)``,
+    the ``numpy.random.RandomState`` that dm_control and gymnasium's wrappers seed).
     """
 
-    def __init__(self, *, bridge: BridgeParameters, force_amplitude: float, frequency_hz: float | None,
-                 frequency_band: tuple[float, float] | None, action_bounds: tuple[float, float], action_unit: str,
-                 reference_displacement: float, observe_excitation: bool, seed=None, sensors=None):
-        super().__init__(random=seed if isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0 else None)
+    def __init__(self, *, bridge: BridgeParameters, tmd: TmdParameters, force_amplitude: float,
+                 frequency_hz: float | None, frequency_band: tuple[float, float] | None,
+                 action_bounds: tuple[float, float], action_unit: str, reference_displacement: float,
+                 observe_excitation: bool, observation_bounds: dict, normalised_action: bool = False, seed=None,
+                 sensors=None):
+        super().__init__(random=random_state(seed))
         self.bridge = bridge
+        self.tmd = tmd
         self.force_amplitude = force_amplitude
         self.frequency_hz = frequency_hz
         self.frequency_band_given = frequency_band
@@ -192,39 +225,74 @@ class TwinTask(base.Task):
         self.reference_displacement = reference_displacement
         self.observe_excitation = observe_excitation
         self.action_unit = action_unit
+        self.action_bounds = (float(action_bounds[0]), float(action_bounds[1]))
+        self.normalised_action = bool(normalised_action)
         self.sensors = sensors
-        self._rng = np.random.default_rng(seed)
-        self._action_spec = specs.BoundedArray((1,), np.float64, np.full(1, float(action_bounds[0])),
-                                               np.full(1, float(action_bounds[1])),
+        low, high = (-1.0, 1.0) if self.normalised_action else self.action_bounds
+        self._action_spec = specs.BoundedArray((1,), np.float64, np.full(1, low), np.full(1, high),
                                                name="damper_current" if action_unit == "A" else "damper_force")
         keys = observation_keys(observe_excitation)
-        self._observation_spec = OrderedDict((key, specs.Array((), np.float64, name=key)) for key in keys)
+        self._observation_spec = OrderedDict(
+            (key, specs.BoundedArray((), np.float64, *observation_bounds[key], name=key) if key in observation_bounds
+             else specs.Array((), np.float64, name=key)) for key in keys)
         self._observation_keys = tuple(keys)
+        self._bounds = [observation_bounds.get(key, (-math.inf, math.inf)) for key in keys]
         self.episode_frequency_hz = math.nan
+        self.failure = None
+        self._steps_taken = 0
 
     # -- episode ----------------------------------------------------------------------------------
 
     def draw_frequency(self, band: tuple[float, float]) -> float:
         """Returns this episode's excitation frequency [Hz]: the fixed one, or uniform in ``band``."""
-        return self.frequency_hz if self.frequency_hz is not None else float(self._rng.uniform(*band))
+        return self.frequency_hz if self.frequency_hz is not None else float(self.random.uniform(*band))
 
     def modal_mass_schedule(self):
         """Returns this episode's ``m1(t)`` [kg] (vectorised over t), or None for the bridge's constant m1."""
         return None
 
+    def draw_episode(self):
+        """Returns this episode's (excitation frequency [Hz], ``m1(t)`` or None), drawn in that order."""
+        return self.draw_frequency(self.frequency_band), self.modal_mass_schedule()
+
     def initialize_episode(self, physics: TwinPhysics) -> None:
         """Draws the episode (frequency, then the task's own draws); the twin is at rest (physics.reset)."""
-        self.episode_frequency_hz = self.draw_frequency(self.frequency_band)
+        self.episode_frequency_hz, schedule = self.draw_episode()
         physics.frequency_hz = self.episode_frequency_hz
         plant = physics.plant
-        plant.modal_mass_schedule = schedule = self.modal_mass_schedule()
+        plant.modal_mass_schedule = schedule
         if schedule is not None:  # the model's mass from t = 0 (the plant sets it again at every step)
             physics.model.body_mass[plant.deck_body] = float(schedule(np.zeros(1))[0]) - plant.tmd.rotor_mass
+        self._steps_taken = 0
         super().initialize_episode(physics)
 
     def before_step(self, action, physics: TwinPhysics) -> None:
-        """Holds the action (clipped to the spec) as the plant's command for the coming ticks."""
-        physics.plant.controller.command = action_command(action, self._action_spec)
+        """Holds the action (clipped to the spec; a normalised one mapped linearly from [-1, 1] onto the
+        command's bounds) as the plant's command for the coming ticks."""
+        command = action_command(action, self._action_spec)
+        if self.normalised_action:
+            low, high = self.action_bounds
+            command = 0.5 * (low + high) + 0.5 * (high - low) * command
+        physics.plant.controller.command = command
+        self._steps_taken += 1
+
+    def after_step(self, physics: TwinPhysics) -> None:
+        """Notes whether the step failed (:meth:`TwinPhysics.failure`: diverged, not finite, out of travel)."""
+        self.failure = physics.failure()
+        super().after_step(physics)
+
+    def get_termination(self, physics: TwinPhysics):
+        """Returns 0.0 (the episode terminates, discount 0, as dm_control's physics divergence) after a failed
+        step, else None (the time limit truncates with discount 1)."""
+        return 0.0 if self.failure is not None else None
+
+    def action_for(self, command: float) -> np.ndarray:
+        """Returns the action that holds ``command`` [N, or A for real_damper]: the command itself, or its
+        normalised value in [-1, 1] (``normalised_action``)."""
+        if self.normalised_action:
+            low, high = self.action_bounds
+            command = (command - 0.5 * (low + high)) / (0.5 * (high - low))
+        return np.array([command], dtype=np.float64)
 
     # -- specs, observation, reward ---------------------------------------------------------------
 
@@ -233,7 +301,8 @@ class TwinTask(base.Task):
         return self._action_spec
 
     def observation_spec(self, physics) -> OrderedDict:
-        """Returns the observation specs, an OrderedDict of shape-() float64 ``Array``."""
+        """Returns the observation specs, an OrderedDict of shape-() float64 ``BoundedArray`` where the
+        quantity has a physical range, else ``Array`` (module docstring)."""
         return self._observation_spec
 
     def get_observation(self, physics: TwinPhysics) -> OrderedDict:
@@ -251,18 +320,58 @@ class TwinTask(base.Task):
                   "damper_force": force, "excitation_frequency": 2 * math.pi * self.episode_frequency_hz,
                   "excitation_phase": plant.phase % (2 * math.pi), "deck_velocity": v1}
         array = np.array
+        if self.failure is not None:  # the last observation of a failed episode: finite, inside the bounds
+            return OrderedDict([(key, array(np.clip(np.nan_to_num(float(values[key])), low, high), dtype=np.float64))
+                                for key, (low, high) in zip(self._observation_keys, self._bounds)])
         return OrderedDict([(key, array(values[key], dtype=np.float64)) for key in self._observation_keys])
 
     def get_reward(self, physics: TwinPhysics) -> float:
-        """Returns ``-2 mean((x1 / x_ref)^2)`` over the physics steps of the last env step."""
+        """Returns ``-2 mean((x1 / x_ref)^2)`` over the physics steps of the last env step; after a failed step,
+        :meth:`failure_reward`."""
+        if self.failure is not None:
+            return self.failure_reward()
         x1 = physics.step_deck_displacements() / self.reference_displacement
         # np.mean(x1 * x1) is np.add.reduce(x1 * x1) / len(x1): make()'s rewards to the last bit, without
         # np.mean's Python-level overhead (about 10 us a step).
         return -2.0 * float(_sum(x1 * x1) / len(x1))
 
+    def failure_reward(self) -> float:
+        """Returns the reward of a failed step: the rest of the episode (this step and those left to the time
+        limit) scored at the steady reward of the deck with the MR-STMD locked, at the locked resonance
+        (``locked_resonant_amplitude``: Fw / (c1 omega_locked), about -15 800 a step on the nominal bridge), so
+        that ending the episode early never pays more than riding it out with the device stuck."""
+        locked = locked_resonant_amplitude(self.bridge, self.tmd, self.force_amplitude) / self.reference_displacement
+        steps_left = max(self.steps_per_episode - self._steps_taken + 1, 1)
+        return -locked * locked * steps_left
+
 
 class HarmonicTask(TwinTask):
     """``harmonic``: the bridge as it is, a frequency in its band each episode."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ConstantModalMass:
+    """m1(t) = ``modal_mass`` [kg] (vectorised over t): the detuned episode's bridge."""
+
+    modal_mass: float
+
+    def __call__(self, t):
+        return np.full(np.shape(t), self.modal_mass)
+
+
+@dataclasses.dataclass(frozen=True)
+class LinearModalMass:
+    """m1(t) = m1 (1 + a + (b - a) clip(t / duration, 0, 1)) [kg] (vectorised over t): the drifting episode's
+    bridge, ``a`` = ``start_change`` and ``b`` = ``end_change`` fractions of ``modal_mass``."""
+
+    modal_mass: float
+    start_change: float
+    end_change: float
+    duration: float
+
+    def __call__(self, t):
+        a, b = self.start_change, self.end_change
+        return self.modal_mass * (1.0 + a + (b - a) * np.clip(np.asarray(t, dtype=float) / self.duration, 0.0, 1.0))
 
 
 class DetunedTask(TwinTask):
@@ -274,19 +383,14 @@ class DetunedTask(TwinTask):
         self.mass_change = mass_change
         self.episode_modal_mass = math.nan
 
-    def initialize_episode(self, physics):
+    def draw_episode(self):
         # The frequency's band depends on the drawn mass; the frequency is still drawn first (seed order).
-        u = self._rng.uniform() if self.frequency_hz is None else None
-        self.episode_modal_mass = self.bridge.modal_mass * (1 + float(self._rng.uniform(*self.mass_change)))
+        u = self.random.uniform() if self.frequency_hz is None else None
+        self.episode_modal_mass = self.bridge.modal_mass * (1 + float(self.random.uniform(*self.mass_change)))
         detuned = dataclasses.replace(self.bridge, modal_mass=self.episode_modal_mass)
         low, high = self.frequency_band_given or default_frequency_range(detuned)
-        self.episode_frequency_hz = self.frequency_hz if u is None else low + (high - low) * u
-        physics.frequency_hz = self.episode_frequency_hz
-        plant = physics.plant
-        mass = self.episode_modal_mass
-        plant.modal_mass_schedule = lambda t: np.full(np.shape(t), mass)
-        physics.model.body_mass[plant.deck_body] = mass - plant.tmd.rotor_mass
-        base.Task.initialize_episode(self, physics)
+        frequency = self.frequency_hz if u is None else low + (high - low) * u
+        return frequency, ConstantModalMass(self.episode_modal_mass)
 
 
 class DriftingTask(TwinTask):
@@ -300,10 +404,9 @@ class DriftingTask(TwinTask):
         self.episode_mass_change = (math.nan, math.nan)
 
     def modal_mass_schedule(self):
-        a, b = (float(v) for v in self._rng.uniform(*self.mass_change, size=2))
+        a, b = (float(v) for v in self.random.uniform(*self.mass_change, size=2))
         self.episode_mass_change = (a, b)
-        m1, duration = self.bridge.modal_mass, self.episode_duration
-        return lambda t: m1 * (1.0 + a + (b - a) * np.clip(np.asarray(t, dtype=float) / duration, 0.0, 1.0))
+        return LinearModalMass(self.bridge.modal_mass, a, b, self.episode_duration)
 
 
 class RealDamperTask(TwinTask):
@@ -312,7 +415,7 @@ class RealDamperTask(TwinTask):
 
     def initialize_episode(self, physics):
         super().initialize_episode(physics)
-        self.sensors.new_noise(int(self._rng.integers(2**31)))
+        self.sensors.new_noise(int(self.random.randint(2**31)))
 
 
 _TASK_CLASSES = {"harmonic": HarmonicTask, "detuned": DetunedTask, "drifting": DriftingTask,
@@ -353,12 +456,14 @@ def build(task_name: str, *, seed=None, **options) -> control.Environment:
       residual_force: F0 of the ideal damper [N] (eq. 8; default 0; not real_damper).
       reference_displacement: x_ref of the reward [m]; None: Fw / k1.
       observe_excitation: observe the excitation's frequency and phase (default True).
+      normalised_action: the action in [-1, 1], mapped linearly onto the force or current bounds (default False).
       tmd, shaker, settings: parameter sets (defaults: the prototype, 1 kHz control; not wolgograd).
       mass_change: (low, high) fractions of m1 (detuned, drifting; default (-0.15, 0.15)).
       damper_parameters: ``twin.plant.mr_damper.MrDamperParameters`` (real_damper).
       sensor_parameters: ``twin.plant.sensors.SensorParameters`` (real_damper).
     """
     check_options(task_name, options)
+    random = random_state(seed)
     full_scale = task_name == "wolgograd"
     if full_scale:
         bridge, tmd, shaker, settings = WOLGOGRAD_BRIDGE, WOLGOGRAD_TMD, WOLGOGRAD_SHAKER, WOLGOGRAD_SETTINGS
@@ -369,6 +474,9 @@ def build(task_name: str, *, seed=None, **options) -> control.Environment:
         shaker = options.get("shaker") or ShakerParameters()
         settings = options.get("settings") or SimulationSettings()
         default_amplitude, default_duration = DEFAULT_FORCE_AMPLITUDE, EPISODE_DURATION
+        # The device must be one for this bridge, as on the command line: the prototype's 26 kg on the 3,980 t
+        # wolgograd deck is refused (that bridge with its own MR-STMD is the task 'wolgograd').
+        require_mass_ratio(tmd, bridge, "tmd.moving_mass")
     force_amplitude = require_finite("force_amplitude", options.get("force_amplitude", default_amplitude), "N",
                                      minimum=0, maximum=1e12)
     decimation = options.get("control_decimation", 1)
@@ -400,20 +508,36 @@ def build(task_name: str, *, seed=None, **options) -> control.Environment:
         damper = MrDamper(options.get("damper_parameters"), sample_period=tick)
         bounds, unit = (damper.parameters.minimum_current, damper.parameters.maximum_current), "A"
         sensors = _ObservedSensors(options.get("sensor_parameters"), sample_period=tick)
+        ranges = sensors.parameters  # the readings saturate at the sensors' ranges
+        measured = {"deck_displacement": ranges.deck_range, "stroke": ranges.stroke_range,
+                    "damper_force": ranges.force_range}
     else:
         residual = require_residual_force("residual_force", options.get("residual_force", 0.0), tmd)
         damper = IdealDamper(residual)
         max_force = options.get("max_force", tmd.rated_force if full_scale else PROTOTYPE_RATED_FORCE)
         require_finite("max_force", max_force, "N", minimum=0)
         bounds, unit = (-float(max_force), float(max_force)), "N"
-
+        # x1 within the twin's divergence limit and x_d within the travel (beyond either the episode ends),
+        # |f_act| within the action's bound, or F0 (8) if that is larger
+        measured = {"deck_displacement": settings.divergence_limit, "stroke": tmd.travel,
+                    "damper_force": max(float(max_force), residual)}
+    normalised = options.get("normalised_action", False)
+    if not isinstance(normalised, (bool, np.bool_)):
+        raise ParameterError(f"normalised_action = {normalised!r} is out of range; allowed: True or False")
+    lowest, highest = excitation_frequency_range(tick)
+    observation_bounds = {key: (-value, value) for key, value in measured.items()} | {
+        "time": (0.0, (steps_per_episode + 0.5) * step_duration),  # half a step for the rounding of the sums
+        "excitation_frequency": (2 * math.pi * lowest, 2 * math.pi * highest),
+        "excitation_phase": (0.0, 2 * math.pi)}
 
     plant = TwinPlant(bridge, tmd, shaker, settings, controller, damper, sensors=sensors)
     physics = TwinPhysics.from_plant(plant, force_amplitude=force_amplitude)
-    kwargs = dict(bridge=bridge, force_amplitude=force_amplitude, frequency_hz=frequency_hz,
+    kwargs = dict(bridge=bridge, tmd=tmd, force_amplitude=force_amplitude, frequency_hz=frequency_hz,
                   frequency_band=band,
                   action_bounds=bounds, action_unit=unit, reference_displacement=reference,
-                  observe_excitation=bool(options.get("observe_excitation", True)), seed=seed, sensors=sensors)
+                  observe_excitation=bool(options.get("observe_excitation", True)),
+                  observation_bounds=observation_bounds, normalised_action=bool(normalised), seed=random,
+                  sensors=sensors)
     if task_name in ("detuned", "drifting"):
         kwargs["mass_change"] = _range("mass_change", options.get("mass_change", MASS_CHANGE), "", -0.9, 10.0)
     if task_name == "drifting":
