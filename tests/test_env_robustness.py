@@ -22,6 +22,16 @@ def observations(steps):
     return np.array([[float(v) for v in s.observation.values()] for s in steps])
 
 
+def locked_reward() -> float:
+    """The steady reward per step of the nominal deck with the MR-STMD locked, at the locked resonance: minus the
+    squared amplitude ratio k1 / (c1 omega_locked), c1 = 2 zeta1 m1 omega1, omega_locked^2 = k1 / (m1 + block)."""
+    bridge = BRIDGE_PRESETS["nominal"]
+    omega1 = 2 * math.pi * bridge.natural_frequency
+    omega_locked = omega1 * math.sqrt(bridge.modal_mass / (bridge.modal_mass + TmdParameters().block_mass))
+    ratio = bridge.modal_stiffness / (2 * bridge.damping_ratio * bridge.modal_mass * omega1 * omega_locked)
+    return -ratio * ratio
+
+
 # At 2.95 Hz, near the lower of the two resonances of the bridge with an undamped TMD, f1 (1 - sqrt(mu) / 2)
 # = 3.145 (1 - 0.063) Hz, the stroke of the undamped MR-STMD grows past its 110 mm travel within 10-15 s.
 @pytest.mark.parametrize("task, off", [("harmonic", 0.0), ("real_damper", 0.0)])
@@ -44,13 +54,9 @@ def test_damper_off_ends_the_episode_with_discount_zero_not_an_exception(task, o
     rewards = np.array([s.reward for s in steps[1:-1]])
     assert np.all(np.isfinite(rewards)) and np.all(rewards < 0)
 
-    bridge, tmd = BRIDGE_PRESETS["nominal"], TmdParameters()
-    omega1 = 2 * math.pi * bridge.natural_frequency
-    omega_locked = omega1 * math.sqrt(bridge.modal_mass / (bridge.modal_mass + tmd.block_mass))
-    ratio = bridge.modal_stiffness / (2 * bridge.damping_ratio * bridge.modal_mass * omega1 * omega_locked)
     steps_left = env.task.steps_per_episode - (len(steps) - 1) + 1
-    assert last.reward == pytest.approx(-ratio**2 * steps_left, rel=1e-12)
-    assert -ratio**2 < 5 * rewards.min()  # a step of the locked device is far worse than any step that ran
+    assert last.reward == pytest.approx(locked_reward() * steps_left, rel=1e-12)
+    assert locked_reward() < 5 * rewards.min()  # a step of the locked device is far worse than any step that ran
     assert last.reward < rewards.sum()  # ending early never pays
 
     first = env.step(np.array([off]))
@@ -58,6 +64,20 @@ def test_damper_off_ends_the_episode_with_discount_zero_not_an_exception(task, o
     assert env.physics.time() == 0.0
     following = env.step(np.array([1.0 if task == "real_damper" else 20.0]))
     assert following.mid() and following.discount == 1.0 and following.reward < 0
+
+
+@pytest.mark.parametrize("plant", ["twin", "modal"])
+def test_damper_off_ends_a_make_episode_the_same_way(plant):
+    """make() (the hand-written dm_env environment, either plant): the same termination, the same reward."""
+    env = make(plant=plant, frequency_hz=2.95, episode_duration=20.0, control_decimation=100)
+    steps = [env.reset()]
+    while not steps[-1].last():
+        steps.append(env.step(np.zeros(1)))
+    last = steps[-1]
+    assert last.discount == 0.0 and len(steps) - 1 < env.steps_per_episode and "left its travel" in env.failure
+    assert all(np.isfinite(float(v)) for v in last.observation.values())
+    assert last.reward == pytest.approx(locked_reward() * (env.steps_per_episode - (len(steps) - 1) + 1), rel=1e-12)
+    assert env.step(np.zeros(1)).first() and env.failure is None
 
 
 def test_damper_off_through_gymnasium_is_terminated_not_truncated():
@@ -168,7 +188,7 @@ def test_observation_bounds_are_the_physical_ranges():
 
 
 def test_the_prototype_on_the_wolgograd_deck_is_refused_in_one_line():
-    """As on the command line (a mass ratio outside 0.1 % to 20 %): the prototype's 26 kg on the 3,980 t deck."""
+    """As on the command line (a mass ratio outside 0.1 % to 20 %): the prototype's 26 kg on the 3,985 t deck."""
     for build in (lambda: load("harmonic", bridge="wolgograd"), lambda: load("real_damper", bridge="wolgograd"),
                   lambda: make(bridge="wolgograd", tmd=TmdParameters())):
         with pytest.raises(ParameterError) as error:

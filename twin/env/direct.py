@@ -4,9 +4,11 @@
 in dm_control's conventions (``reset()`` / ``step(action)`` return a ``TimeStep``; ``action_spec()``
 is a ``BoundedArray``; ``observation_spec()`` an ``OrderedDict`` of ``Array`` specs; the episode ends
 at a time limit with ``discount = 1``, a truncation, and the step after the last one starts a new
-episode). The plant is the MuJoCo twin (:class:`twin.engine.simulation.TwinPlant`, unchanged) or the modal
-simplification (:class:`twin.engine.modal_plant.ModalPlant`) with the shaker's harmonic disturbing force
-Fw sin(omega t) on the deck.
+episode; a step whose run fails, the twin's SimulationError, ends it with ``discount = 0``, a termination,
+its reward :func:`failure_reward`, its message in ``env.failure``). The plant is the MuJoCo twin
+(:class:`twin.engine.simulation.TwinPlant`, unchanged) or the modal simplification
+(:class:`twin.engine.modal_plant.ModalPlant`) with the shaker's harmonic disturbing force Fw sin(omega t) on
+the deck.
 
 **One environment step = ``control_decimation`` control ticks** (1 ms each by default,
 ``SimulationSettings.control_period``); the action is held over them. The agent's action is handed to
@@ -87,14 +89,15 @@ from dm_env import specs
 from controllers.measurements import Measurements
 from twin.plant.dampers import DAMPER_MODELS
 from twin.plant.law_names import LOCKED
+from twin.plant.record import SimulationError
 from twin.plant.parameters import (ParameterError, ShakerParameters, SimulationSettings,
                                    TmdParameters, default_frequency_range, resolve_bridge,
-                                   require_excitation_frequency, require_finite, require_mass_ratio,
-                                   require_residual_force,
+                                   locked_resonant_amplitude, require_excitation_frequency, require_finite,
+                                   require_mass_ratio, require_residual_force,
                                    default_force_amplitude, default_settings, default_shaker, default_tmd)
 
 __all__ = ["HeldCommand", "MrStmdEnv", "make", "OBSERVATION_UNITS", "EXCITATION_KEYS", "observation_keys", "PLANTS",
-           "TASKS", "action_command", "random_state", "flattened_observation_keys"]
+           "TASKS", "action_command", "random_state", "flattened_observation_keys", "failure_reward"]
 
 #: The task names of :func:`twin.env.load` (:mod:`twin.env.tasks`), here so that naming them loads no dm_control.
 TASKS = ("harmonic", "detuned", "drifting", "real_damper", "wolgograd")
@@ -121,6 +124,16 @@ def flattened_observation_keys(observe_excitation: bool = True) -> list[str]:
     ``DmControlCompatibilityV0``: alphabetical (gymnasium's ``spaces.Dict`` sorts the keys of the dict shimmy
     builds), not the order of ``observation_spec()``."""
     return sorted(observation_keys(observe_excitation))
+
+def failure_reward(locked_amplitude: float, reference_displacement: float, steps_left: int) -> float:
+    """Returns the reward of a step that failed (the twin diverged, left the travel, MuJoCo warned): the rest
+    of the episode, ``steps_left`` steps counting the failed one, scored at the steady reward of a deck
+    amplitude ``locked_amplitude`` [m], -(X / x_ref)^2 per step (over whole periods of X sin(.), the mean of
+    -2 (x1 / x_ref)^2). With X the locked MR-STMD's resonant amplitude (about -15 870 a step on the nominal
+    bridge) ending the episode early never pays more than riding it out with the device stuck."""
+    ratio = locked_amplitude / reference_displacement
+    return -ratio * ratio * max(int(steps_left), 1)
+
 
 def random_state(seed) -> np.random.RandomState:
     """Returns the ``numpy.random.RandomState`` of ``seed``: None (fresh entropy), an integer 0 to 2**32 - 1, or
@@ -273,6 +286,11 @@ class MrStmdEnv(dm_env.Environment):
         keys = observation_keys(self.observe_excitation)
         self._observation_spec = OrderedDict((key, specs.Array((), np.float64, name=key)) for key in keys)
         self._random = random_state(seed)
+        # the failure reward's deck amplitude: the locked MR-STMD at the locked resonance, or (no harmonic force)
+        # the reference displacement, the free decay's start
+        self.locked_amplitude = (locked_resonant_amplitude(self.bridge, self.plant.tmd, self.force_amplitude)
+                                 if self.force_amplitude > 0 else self.reference_displacement)
+        self.failure = None
         self._reset_next_step = True
         self._step_count = 0
         self.episode_frequency_hz = math.nan
@@ -297,6 +315,7 @@ class MrStmdEnv(dm_env.Environment):
         self.plant.reset()
         self._step_count = 0
         self._reset_next_step = False
+        self.failure = None
         return dm_env.restart(self._observation())
 
     def step(self, action) -> dm_env.TimeStep:
@@ -304,13 +323,21 @@ class MrStmdEnv(dm_env.Environment):
         if self._reset_next_step:
             return self.reset()
         self.controller.command = self._command(action)
-        if self.excitation is not None:
-            record = self.plant.run_excitation(self.excitation, self.step_duration)
-        else:
-            record = self.plant.run(self.episode_frequency_hz, self.force_amplitude, self.step_duration)
+        self._step_count += 1
+        try:
+            if self.excitation is not None:
+                record = self.plant.run_excitation(self.excitation, self.step_duration)
+            else:
+                record = self.plant.run(self.episode_frequency_hz, self.force_amplitude, self.step_duration)
+        except SimulationError as error:  # the episode terminates (discount 0), as a task's (twin.env.tasks)
+            self.failure = str(error)
+            self._reset_next_step = True
+            reward = failure_reward(self.locked_amplitude, self.reference_displacement,
+                                    self.steps_per_episode - self._step_count + 1)
+            observation = OrderedDict((key, np.nan_to_num(value)) for key, value in self._observation().items())
+            return dm_env.termination(reward, observation)
         x1 = record.deck_displacement / self.reference_displacement
         reward = -2.0 * float(np.mean(x1 * x1))
-        self._step_count += 1
         observation = self._observation()
         if self._step_count >= self.steps_per_episode:
             self._reset_next_step = True

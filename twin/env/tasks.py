@@ -91,7 +91,7 @@ ends one on a physics divergence), never with an exception: the twin diverged, M
 not finite or the stroke left the travel (``TwinPhysics.failure``; ``task.failure`` keeps the message). Its
 reward scores the rest of the episode, that step and those left to the time limit, at the steady reward of
 the deck with the MR-STMD locked at the locked resonance, -(Fw / (c1 omega_locked x_ref))^2 per step (about
--15 800 on the nominal bridge; ``TwinTask.failure_reward``), so ending early never pays; its observation is
+-15 870 on the nominal bridge; ``TwinTask.failure_reward``), so ending early never pays; its observation is
 clipped into the bounds. The next step starts a new episode.
 
 Seeding, as in dm_control's suite: every draw (the frequency first, then the task's own: the detuned mass,
@@ -116,7 +116,8 @@ from dm_env import specs
 
 from controllers.measurements import Measurements
 from twin.plant.dampers import IdealDamper
-from twin.env.direct import OBSERVATION_UNITS, TASKS, HeldCommand, action_command, observation_keys, random_state
+from twin.env.direct import (OBSERVATION_UNITS, TASKS, HeldCommand, action_command, failure_reward, observation_keys,
+                             random_state)
 from twin.env.physics import TwinPhysics
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, WOLGOGRAD_BRIDGE, WOLGOGRAD_FORCE_AMPLITUDE,
                              WOLGOGRAD_SETTINGS, WOLGOGRAD_SHAKER, WOLGOGRAD_TIME_SCALE, WOLGOGRAD_TMD, BridgeParameters,
@@ -336,13 +337,11 @@ class TwinTask(base.Task):
         return -2.0 * float(_sum(x1 * x1) / len(x1))
 
     def failure_reward(self) -> float:
-        """Returns the reward of a failed step: the rest of the episode (this step and those left to the time
-        limit) scored at the steady reward of the deck with the MR-STMD locked, at the locked resonance
-        (``locked_resonant_amplitude``: Fw / (c1 omega_locked), about -15 800 a step on the nominal bridge), so
-        that ending the episode early never pays more than riding it out with the device stuck."""
-        locked = locked_resonant_amplitude(self.bridge, self.tmd, self.force_amplitude) / self.reference_displacement
-        steps_left = max(self.steps_per_episode - self._steps_taken + 1, 1)
-        return -locked * locked * steps_left
+        """Returns the reward of a failed step (:func:`twin.env.direct.failure_reward`): this step and those left
+        to the time limit at the steady reward of the deck with the MR-STMD locked, at the locked resonance
+        (``locked_resonant_amplitude``: Fw / (c1 omega_locked))."""
+        return failure_reward(locked_resonant_amplitude(self.bridge, self.tmd, self.force_amplitude),
+                              self.reference_displacement, self.steps_per_episode - self._steps_taken + 1)
 
 
 class HarmonicTask(TwinTask):
@@ -474,7 +473,7 @@ def build(task_name: str, *, seed=None, **options) -> control.Environment:
         shaker = options.get("shaker") or ShakerParameters()
         settings = options.get("settings") or SimulationSettings()
         default_amplitude, default_duration = DEFAULT_FORCE_AMPLITUDE, EPISODE_DURATION
-        # The device must be one for this bridge, as on the command line: the prototype's 26 kg on the 3,980 t
+        # The device must be one for this bridge, as on the command line: the prototype's 26 kg on the 3,985 t
         # wolgograd deck is refused (that bridge with its own MR-STMD is the task 'wolgograd').
         require_mass_ratio(tmd, bridge, "tmd.moving_mass")
     force_amplitude = require_finite("force_amplitude", options.get("force_amplitude", default_amplitude), "N",
