@@ -98,8 +98,9 @@ def test_failure_names_a_non_finite_state_and_the_travel():
     env.reset()
     physics = env.physics
     assert physics.failure() is None
-    physics.data.qvel[0] = np.nan
-    assert "not finite" in physics.failure()
+    physics.named.data.qvel["deck_vertical"] = np.nan
+    physics.after_reset()  # the sensors of that state
+    assert "the state is not finite" in physics.failure() and "xdot_1 = nan m/s" in physics.failure()
     physics.reset()
     stroke = physics.named.model.jnt_qposadr["mr_stmd/stroke"]
     physics.data.qpos[stroke] = 1.5 * physics.plant.tmd.travel

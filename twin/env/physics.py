@@ -92,24 +92,25 @@ class TwinPhysics(engine.Physics):
             self.divergence = None
         except SimulationError as error:
             self.last_record, self.divergence = None, str(error)
-        if self._state_is_finite():
-            mujoco.mj_step1(plant.model, plant.data)
-
-    def _state_is_finite(self) -> bool:
-        data = self.plant.data
-        return bool(np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all())
+            data = plant.data
+            if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
+                return  # the sensors keep their last values; failure() names the divergence
+        mujoco.mj_step1(plant.model, plant.data)
 
     def failure(self) -> str | None:
         """Returns why the twin cannot go on from its current state (one line), or None: the last step's
-        SimulationError, a state that is not finite, or a stroke |x_d| beyond the MR-STMD's travel."""
+        SimulationError, a deck or stroke displacement or velocity that is not finite, or a stroke |x_d| beyond
+        the MR-STMD's travel (it reads four sensor values: cheap enough for every step)."""
         if self.divergence is not None:
             return self.divergence
-        if not self._state_is_finite():
-            return f"the state is not finite at t = {self.plant.time:.3f} s"
+        x1, v1, xd, vd = (self._sensordata[self._sensor[key]] for key in ("x1", "v1", "xd", "vd"))
+        if not (math.isfinite(x1) and math.isfinite(v1) and math.isfinite(xd) and math.isfinite(vd)):
+            return (f"the state is not finite at t = {self.plant.time:.3f} s: x1 = {x1:g} m, xdot_1 = {v1:g} m/s, "
+                    f"x_d = {xd:g} m, xdot_d = {vd:g} m/s")
         travel = self.plant.tmd.travel
-        if abs(self.stroke()) > travel:
-            return (f"the MR-STMD left its travel at t = {self.plant.time:.3f} s: |stroke x_d| = {abs(self.stroke()):.6g} "
-                    f"m exceeds tmd.travel = {travel:.6g} m")
+        if abs(xd) > travel:
+            return (f"the MR-STMD left its travel at t = {self.plant.time:.3f} s: |stroke x_d| = {abs(xd):.6g} m "
+                    f"exceeds tmd.travel = {travel:.6g} m")
         return None
 
     def reset(self, keyframe_id=None) -> None:
