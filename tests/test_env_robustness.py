@@ -1,10 +1,11 @@
-"""twin.env.load under what an RL client does to it: the damper switched off until the MR-STMD leaves its
-travel (the episode terminates, never raises), pickling and deep copies, normalised actions, the observation
-bounds, and the device-bridge pairing."""
+"""twin.env.load under what an RL client does to it: the damper switched off (the end stops hold the mass and the
+episode runs to its time limit; without stops the MR-STMD leaves its travel and the episode terminates, never
+raises), pickling and deep copies, normalised actions, the observation bounds, and the device-bridge pairing."""
 
 import copy
 import math
 import pickle
+from dataclasses import replace
 
 import dm_env
 import numpy as np
@@ -16,6 +17,7 @@ from twin.plant.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, WOLG
 from twin.plant.sensors import SensorParameters
 
 SHORT = {"wolgograd": 8.0}
+NO_STOPS = replace(TmdParameters(), end_stops=False)
 
 
 def observations(steps):
@@ -34,13 +36,27 @@ def locked_reward() -> float:
 
 # At 2.95 Hz, near the lower of the two resonances of the bridge with an undamped TMD, f1 (1 - sqrt(mu) / 2)
 # = 3.145 (1 - 0.063) Hz, the stroke of the undamped MR-STMD grows past its 110 mm travel within 10-15 s.
+def test_damper_off_is_an_episode_that_the_end_stops_hold():
+    """Zero force at 2.95 Hz with the device's end stops: the mass reaches them and they hold it (within 5 % of the
+    travel); the episode runs to its time limit (a truncation, discount 1) with finite rewards."""
+    env = load("harmonic", seed=0, frequency_hz=2.95, episode_duration=20.0, control_decimation=100)
+    steps = [env.reset()]
+    while not steps[-1].last():
+        steps.append(env.step(np.zeros(1)))
+    assert len(steps) - 1 == env.task.steps_per_episode and steps[-1].discount == 1.0 and env.task.failure is None
+    strokes = np.array([float(s.observation["stroke"]) for s in steps])
+    travel = TmdParameters().travel
+    assert travel < np.max(np.abs(strokes)) < 1.05 * travel
+    assert np.all(np.isfinite([s.reward for s in steps[1:]]))
+
+
 @pytest.mark.parametrize("task, off", [("harmonic", 0.0), ("real_damper", 0.0)])
-def test_damper_off_ends_the_episode_with_discount_zero_not_an_exception(task, off):
-    """Zero force (zero current) at 2.95 Hz: the stroke leaves the travel; the episode terminates (LAST,
-    discount 0) before its time limit, the observation finite and inside the spec's bounds; the reward of that
-    step scores the steps left at the locked MR-STMD's resonant response, Fw / (c1 omega_locked) with
+def test_damper_off_without_stops_ends_the_episode_with_discount_zero_not_an_exception(task, off):
+    """Zero force (zero current) at 2.95 Hz, the end stops removed: the stroke leaves the travel; the episode
+    terminates (LAST, discount 0) before its time limit, the observation finite and inside the spec's bounds; the
+    reward of that step scores the steps left at the locked MR-STMD's resonant response, Fw / (c1 omega_locked) with
     c1 = 2 zeta1 m1 omega1; the next step starts a new episode that runs normally."""
-    env = load(task, seed=0, frequency_hz=2.95, episode_duration=20.0, control_decimation=100)
+    env = load(task, seed=0, frequency_hz=2.95, episode_duration=20.0, control_decimation=100, tmd=NO_STOPS)
     steps = [env.reset()]
     while not steps[-1].last():
         steps.append(env.step(np.array([off])))
@@ -68,8 +84,9 @@ def test_damper_off_ends_the_episode_with_discount_zero_not_an_exception(task, o
 
 @pytest.mark.parametrize("plant", ["twin", "modal"])
 def test_damper_off_ends_a_make_episode_the_same_way(plant):
-    """make() (the hand-written dm_env environment, either plant): the same termination, the same reward."""
-    env = make(plant=plant, frequency_hz=2.95, episode_duration=20.0, control_decimation=100)
+    """make() (the hand-written dm_env environment, either plant), without stops: the same termination, the same
+    reward."""
+    env = make(plant=plant, frequency_hz=2.95, episode_duration=20.0, control_decimation=100, tmd=NO_STOPS)
     steps = [env.reset()]
     while not steps[-1].last():
         steps.append(env.step(np.zeros(1)))
@@ -83,7 +100,7 @@ def test_damper_off_ends_a_make_episode_the_same_way(plant):
 def test_damper_off_through_gymnasium_is_terminated_not_truncated():
     shimmy = pytest.importorskip("shimmy")
     env = shimmy.DmControlCompatibilityV0(load("harmonic", frequency_hz=2.95, episode_duration=20.0,
-                                               control_decimation=100))
+                                               control_decimation=100, tmd=NO_STOPS))
     observation, _ = env.reset(seed=1)
     terminated = truncated = False
     while not (terminated or truncated):
@@ -103,6 +120,14 @@ def test_failure_names_a_non_finite_state_and_the_travel():
     assert "the state is not finite" in physics.failure() and "xdot_1 = nan m/s" in physics.failure()
     physics.reset()
     stroke = physics.named.model.jnt_qposadr["mr_stmd/stroke"]
+    physics.data.qpos[stroke] = 1.5 * physics.plant.tmd.travel  # in contact with the stops: the twin goes on
+    physics.after_reset()
+    assert physics.failure() is None
+    physics.data.qpos[stroke] = 1.05 * physics.plant.tmd.spring_length  # through them
+    physics.after_reset()
+    assert "went through its end stops" in physics.failure()
+    physics = load("harmonic", frequency_hz=3.0, episode_duration=1.0, control_decimation=10, tmd=NO_STOPS).physics
+    physics.reset()
     physics.data.qpos[stroke] = 1.5 * physics.plant.tmd.travel
     physics.after_reset()
     assert "left its travel" in physics.failure()
@@ -165,7 +190,7 @@ def test_observation_bounds_are_the_physical_ranges():
     ideal = load("harmonic", episode_duration=2.0, control_decimation=10, residual_force=2.0, max_force=30.0)
     spec = ideal.observation_spec()
     tmd, settings = TmdParameters(), SimulationSettings()
-    assert (spec["stroke"].minimum, spec["stroke"].maximum) == (-tmd.travel, tmd.travel)
+    assert (spec["stroke"].minimum, spec["stroke"].maximum) == (-tmd.spring_length, tmd.spring_length)
     assert (spec["deck_displacement"].minimum, spec["deck_displacement"].maximum) == (
         -settings.divergence_limit, settings.divergence_limit)
     assert spec["damper_force"].maximum == 30.0

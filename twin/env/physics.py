@@ -100,17 +100,21 @@ class TwinPhysics(engine.Physics):
     def failure(self) -> str | None:
         """Returns why the twin cannot go on from its current state (one line), or None: the last step's
         SimulationError, a deck or stroke displacement or velocity that is not finite, or a stroke |x_d| beyond
-        the MR-STMD's travel (it reads four sensor values: cheap enough for every step)."""
+        the range the MR-STMD stands for (``TmdParameters.stroke_limit``: through its end stops, or, without them,
+        beyond its travel; it reads four sensor values: cheap enough for every step)."""
         if self.divergence is not None:
             return self.divergence
         x1, v1, xd, vd = (self._sensordata[self._sensor[key]] for key in ("x1", "v1", "xd", "vd"))
         if not (math.isfinite(x1) and math.isfinite(v1) and math.isfinite(xd) and math.isfinite(vd)):
             return (f"the state is not finite at t = {self.plant.time:.3f} s: x1 = {x1:g} m, xdot_1 = {v1:g} m/s, "
                     f"x_d = {xd:g} m, xdot_d = {vd:g} m/s")
-        travel = self.plant.tmd.travel
-        if abs(xd) > travel:
+        tmd = self.plant.tmd
+        if abs(xd) > tmd.stroke_limit:
+            if tmd.end_stops:
+                return (f"the MR-STMD went through its end stops at t = {self.plant.time:.3f} s: |stroke x_d| = "
+                        f"{abs(xd):.6g} m exceeds tmd.spring_length = {tmd.stroke_limit:.6g} m")
             return (f"the MR-STMD left its travel at t = {self.plant.time:.3f} s: |stroke x_d| = {abs(xd):.6g} m "
-                    f"exceeds tmd.travel = {travel:.6g} m")
+                    f"exceeds tmd.travel = {tmd.stroke_limit:.6g} m")
         return None
 
     def reset(self, keyframe_id=None) -> None:

@@ -71,7 +71,8 @@ deck_velocity          xdot_1, deck anti-node velocity (``physics.deck_velocity(
 
 Bounds: a key with a physical range is a ``BoundedArray`` (gymnasium: a finite ``Box``): time 0 to the
 episode's duration (plus half a step); x1 +-``settings.divergence_limit`` (1 m; the twin's range, where a run
-ends) and x_d +-``tmd.travel`` (110 mm), real_damper: +-the laser's and the LVDT's ranges (25 mm, where
+ends) and x_d +-``tmd.stroke_limit`` (220 mm: the end stops at +-110 mm hold the mass inside the springs' rest
+length; without stops the travel), real_damper: +-the laser's and the LVDT's ranges (25 mm, where
 their readings saturate); f_act +-max(``max_force``, F0), real_damper: +-the load cell's range (500 N); the
 excitation frequency 2 pi times the band the control tick resolves (0.1 Hz to 1 / (20 tick)); the phase 0 to
 2 pi. The two velocities have no physical bound and stay ``Array`` (infinite in gymnasium).
@@ -88,7 +89,7 @@ mean reward is minus the squared amplitude ratio of eq. (27). The episode ends a
 
 A failed step ends the episode with ``discount = 0`` (a termination, ``Task.get_termination``, as dm_control
 ends one on a physics divergence), never with an exception: the twin diverged, MuJoCo warned, the state is
-not finite or the stroke left the travel (``TwinPhysics.failure``; ``task.failure`` keeps the message). Its
+not finite or the stroke went through the end stops (``TwinPhysics.failure``; ``task.failure`` keeps the message). Its
 reward scores the rest of the episode, that step and those left to the time limit, at the steady reward of
 the deck with the MR-STMD locked at the locked resonance, -(Fw / (c1 omega_locked x_ref))^2 per step (about
 -15 870 on the nominal bridge; ``TwinTask.failure_reward``), so ending early never pays; its observation is
@@ -516,9 +517,10 @@ def build(task_name: str, *, seed=None, **options) -> control.Environment:
         max_force = options.get("max_force", tmd.rated_force if full_scale else PROTOTYPE_RATED_FORCE)
         require_finite("max_force", max_force, "N", minimum=0)
         bounds, unit = (-float(max_force), float(max_force)), "N"
-        # x1 within the twin's divergence limit and x_d within the travel (beyond either the episode ends),
-        # |f_act| within the action's bound, or F0 (8) if that is larger
-        measured = {"deck_displacement": settings.divergence_limit, "stroke": tmd.travel,
+        # x1 within the twin's divergence limit and x_d within the springs' rest length (the end stops hold it there;
+        # without stops the travel; beyond either the episode ends), |f_act| within the action's bound, or F0 (8)
+        # if that is larger
+        measured = {"deck_displacement": settings.divergence_limit, "stroke": tmd.stroke_limit,
                     "damper_force": max(float(max_force), residual)}
     normalised = options.get("normalised_action", False)
     if not isinstance(normalised, (bool, np.bool_)):
