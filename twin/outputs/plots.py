@@ -36,6 +36,10 @@ def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndar
         f = result.column("frequency_hz")
         ax.plot(f, result.column("amplitude_ratio"), "o-", ms=2.5, lw=1.4, color="C3", alpha=0.8, label="MuJoCo twin",
                 zorder=2)
+        contact = result.column("stop_contacts") > 0  # the points whose MR-STMD hit its end stops
+        if contact.any():
+            ax.plot(f[contact], result.column("amplitude_ratio")[contact], "x", ms=5, color="k", zorder=4,
+                    label=f"in contact with the end stops ({int(contact.sum())} points)")
         for i, peak in enumerate(sorted(result.peaks, key=lambda p: p.frequency_hz)):
             ax.plot(peak.frequency_hz, peak.amplitude_ratio, "k^", ms=5)
             ax.annotate(f"{peak.amplitude_ratio:.2f} at {peak.frequency_hz:.3f} Hz",
