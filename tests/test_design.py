@@ -12,11 +12,13 @@ from hypothesis import strategies as st
 from twin.plant import modal
 from twin.cli import main
 from twin.plant.design_file import design_toml, load_design, read_design
-from twin.studies.design import MASS_RATIO_RANGE, design_tmd, passive_maximum, passive_response
+from twin.studies.design import (MASS_RATIO_RANGE, ForceSizing, design_tmd, detuned_bridge, law_force_need,
+                                 passive_maximum, passive_response)
 from twin.engine.jobs import FrfJob, run_frf
 from twin.engine.factory import make_controller
 from twin.plant.parameters import (BRIDGE_PRESETS, FULL_SCALE_BRIDGES, BridgeParameters, ParameterError, TmdParameters,
-                             bridge_from_values, den_hartog_damping, read_bridge_file)
+                             bridge_from_values, default_frequency_range, den_hartog_damping, read_bridge_file)
+from twin.engine.stepped_sine import frequency_grid
 
 FOOTBRIDGE = dict(modal_mass=28000.0, natural_frequency=2.1, damping_ratio=0.005)
 
@@ -127,7 +129,7 @@ def test_a_mass_ratio_outside_its_range_exits_2(tmp_path, capsys, mass_ratio):
 def test_twin_design_writes_a_design_that_frf_takes_and_refuses_it_for_another_bridge(tmp_path, capsys):
     bridge = _write_bridge(tmp_path / "foot.toml", name="footbridge", **FOOTBRIDGE)
     out = tmp_path / "design"
-    assert main(["design", "--bridge", str(bridge), "--mass-ratio", "0.02", "--out", str(out)]) == 0
+    assert main(["design", "--bridge", str(bridge), "--mass-ratio", "0.02", "--no-law-sizing", "--out", str(out)]) == 0
     summary = json.loads((out / "design.json").read_text())
     assert summary["design"]["spring_stiffness_n_per_m"] == pytest.approx(
         560 * (2 * math.pi * 2.1 / 1.02) ** 2, rel=1e-12)
@@ -228,7 +230,7 @@ def test_c2_on_the_footbridge_lies_below_the_designed_passive_tmd():
 def test_twin_run_takes_the_design_and_writes_a_sampled_time_series(tmp_path, capsys):
     design = tmp_path / "design"
     bridge = _write_bridge(tmp_path / "foot.toml", name="footbridge", **FOOTBRIDGE)
-    assert main(["design", "--bridge", str(bridge), "--mass-ratio", "0.02", "--out", str(design)]) == 0
+    assert main(["design", "--bridge", str(bridge), "--mass-ratio", "0.02", "--no-law-sizing", "--out", str(design)]) == 0
     common = ["--set", "excitation.frequency_hz=2.0", "--set", "outputs.measure_from_s=0", "--duration", "1"]
     every, full = tmp_path / "every10", tmp_path / "full"
     assert main(["run", "passive_nominal", "--design", str(design / "design.toml"), *common, "--sample-every", "10",
@@ -351,3 +353,144 @@ def test_a_tmd_made_for_another_bridge_is_refused(tmp_path, capsys):
     assert "mass ratio of 6.61e-06, out of range; allowed: 0.001 to 0.2" in error and not out.exists()
     with pytest.raises(ParameterError, match="mass ratio of .* out of range"):
         FrfJob(bridge="wolgograd", tmd=TmdParameters())
+
+
+def test_the_force_a_law_needs_is_simulated_over_the_detuning_range():
+    """The sizing's simulation against the exact closed form: the classical passive TMD (Den Hartog's c2 for the
+    footbridge) on the footbridge detuned by -10 %, 0, +10 % (k1 kept: f1 = sqrt(k1/m1)) asks for the largest
+    c2 omega |X_d| Fw of the closed form over the same grid, at every detuning."""
+    bridge = _footbridge()
+    design = design_tmd(bridge, 0.02, damped_optimum=False)
+    need = law_force_need(design, ForceSizing(law="passive", damping_gain=1.0, detuning=0.1, detuning_steps=3,
+                                              grid_steps=12, margin=1.0, workers=1))
+    assert need["detunings"] == [-0.1, 0.0, 0.1]
+    for detuning, force in zip(need["detunings"], need["max_damper_force_per_detuning_n"]):
+        detuned = detuned_bridge(bridge, detuning)
+        assert detuned.modal_stiffness == bridge.modal_stiffness
+        assert detuned.natural_frequency == pytest.approx(2.1 * (1 + detuning), rel=1e-12)
+        low, high = default_frequency_range(detuned, design.tmd)
+        f = frequency_grid(low, high, (high - low) / 12)
+        _, stroke = passive_response(f, detuned, design.tmd.moving_mass, design.tmd.spring_stiffness,
+                                     design.passive_damping)
+        expected = np.max(design.passive_damping * 2 * np.pi * f * np.abs(stroke)) * design.force_amplitude
+        assert force == pytest.approx(expected, rel=2e-3)
+    assert need["max_damper_force_n"] == max(need["max_damper_force_per_detuning_n"])
+    assert need["rated_force_n"] == need["max_damper_force_n"]  # margin 1
+    # detuned, even the passive TMD asks for more than on the bridge it was designed for
+    assert min(need["max_damper_force_per_detuning_n"][0], need["max_damper_force_per_detuning_n"][2]) > \
+        need["max_damper_force_per_detuning_n"][1]
+
+
+def test_twin_design_rates_the_device_for_c2_over_the_detuning_range_when_asked(tmp_path, capsys):
+    """--rated-force law: the rated force is the margin times the largest force C2 (gain 0.7) asks for on the
+    footbridge detuned by -5 .. +5 %; the design file records the rule and why; the passive rule's value is
+    kept beside it and is the default's."""
+    bridge = _write_bridge(tmp_path / "foot.toml", name="footbridge", **FOOTBRIDGE)
+    out = tmp_path / "design"
+    assert main(["design", "--bridge", str(bridge), "--mass-ratio", "0.02", "--rated-force", "law", "--detuning", "0.05",
+                 "--force-margin", "1.25", "--workers", "1", "--out", str(out)]) == 0
+    printed = capsys.readouterr()
+    v = json.loads((out / "design.json").read_text())["design"]
+    passive = design_tmd(_footbridge(), 0.02, damped_optimum=False)
+    assert v["passive_rated_force_n"] == passive.values["rated_force_n"]
+    assert v["law_sizing_law"] == "C2" and v["law_sizing_damping_gain"] == 0.7
+    assert v["law_sizing_detunings"] == [-0.05, -0.025, 0.0, 0.025, 0.05]
+    assert v["law_max_damper_force_n"] == max(v["law_max_damper_force_per_detuning_n"])
+    assert v["rated_force_choice"] == "law" and v["rated_force_n"] == pytest.approx(1.25 * v["law_max_damper_force_n"],
+                                                                                    rel=1e-12)
+    assert "C2 (damping gain 0.7) asks up to" in v["rated_force_reason"]
+    # C2 asks for more than the passive rule gives, and most where the bridge is detuned (SPEC §8)
+    assert v["law_max_damper_force_n"] > v["passive_rated_force_n"]
+    assert v["law_max_damper_force_detuning"] != 0.0
+    _, tmd = read_design(out / "design.toml")
+    assert tmd.rated_force == pytest.approx(v["rated_force_n"], rel=1e-12)
+    assert tmd.spring_stiffness == passive.tmd.spring_stiffness  # only the rating differs
+    assert "rated by the law rule" in printed.out and not printed.err
+    with pytest.raises(ParameterError, match="rated_force = 'law' is out of range without the law's sizing"):
+        design_tmd(_footbridge(), 0.02, rated_force_choice="law")
+
+
+@pytest.mark.parametrize("values, message", [(dict(detuning=0.5), "detuning = 0.5 is out of range"),
+                                             (dict(margin=0.9), "force_margin = 0.9 is out of range"),
+                                             (dict(law="C9"), "C9"),
+                                             (dict(detuning_steps=0), "detuning_steps = 0 is out of range")])
+def test_a_bad_sizing_is_one_line(values, message):
+    with pytest.raises(ParameterError, match=message):
+        ForceSizing(**values)
+
+
+def test_a_design_for_the_design_bridge_is_that_bridges_on_a_detuned_one(tmp_path):
+    """twin frf --mass-ratio 0.02 --design-bridge B on a shifted bridge: the MR-STMD is designed for B (Den
+    Hartog's k2 = m2 (omega1 / (1 + mu))^2 with B's m1 and omega1), not for the bridge simulated."""
+    from twin.cli import bridge_and_tmd
+
+    design_bridge = _write_bridge(tmp_path / "foot.toml", name="footbridge", **FOOTBRIDGE)
+    shifted = _write_bridge(tmp_path / "shifted.toml", name="shifted", modal_mass=28000.0 * 1.1 ** 2,
+                            natural_frequency=2.1 / 1.1, damping_ratio=0.005)
+    bridge, tmd = bridge_and_tmd(str(shifted), None, 0.02, None, str(design_bridge))
+    assert bridge.name == "shifted"
+    m2 = 0.02 * 28000.0
+    assert tmd.moving_mass == pytest.approx(m2, rel=1e-12)
+    assert tmd.spring_stiffness == pytest.approx(m2 * (2 * math.pi * 2.1 / 1.02) ** 2, rel=1e-12)  # 93.7 kN/m
+    job = FrfJob(bridge=bridge, tmd=tmd, design_bridge=str(design_bridge))
+    assert job.passive_damping == pytest.approx(den_hartog_damping(tmd, _footbridge()), rel=1e-12)
+    _, own = bridge_and_tmd(str(shifted), None, 0.02)  # without --design-bridge: designed for the bridge simulated
+    assert own.spring_stiffness == pytest.approx(0.02 * bridge.modal_mass * (bridge.angular_frequency / 1.02) ** 2,
+                                                 rel=1e-12)
+
+
+def test_implausible_bridges_are_named_and_an_impossible_one_refused(tmp_path, capsys):
+    """modal_mass = 28 (tonnes meant): a warning for each implausible value (lighter than the prototype, a 2.29 m
+    stroke, 8 g at the deck), the design written; 1e-30 kg: one line, exit 2, nothing written (twin design and
+    twin frf --mass-ratio); the footbridge itself: no warning."""
+    tonnes = _write_bridge(tmp_path / "tonnes.toml", name="tonnes", **(FOOTBRIDGE | dict(modal_mass=28.0)))
+    out = tmp_path / "design"
+    assert main(["design", "--bridge", str(tonnes), "--mass-ratio", "0.02", "--no-law-sizing", "--out", str(out)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 3 and all(line.startswith("twin design: warning: bridge 'tonnes': modal_mass = 28 kg")
+                                 for line in err)
+    v = json.loads((out / "design.json").read_text())["design"]
+    stroke = 1e-3 * v["max_stroke_amplitude_mm"]
+    assert stroke == pytest.approx(2.29, abs=0.005) and f"{stroke:.3g} m" in err[1]
+    assert v["max_deck_acceleration_m_s2"] > 9.81 and "beyond 1 g" in err[2]
+    assert v["plausibility_warnings"] == [line.removeprefix("twin design: warning: ") for line in err]
+    assert design_tmd(_footbridge(), 0.02, damped_optimum=False).values["plausibility_warnings"] == []
+    tiny = _write_bridge(tmp_path / "tiny.toml", name="tiny", **(FOOTBRIDGE | dict(modal_mass=1e-30)))
+    for command in (["design", "--bridge", str(tiny), "--mass-ratio", "0.02"],
+                    ["frf", "--bridge", str(tiny), "--mass-ratio", "0.02"]):
+        target = tmp_path / f"{command[0]}_tiny"
+        assert main([*command, "--out", str(target)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "modal_mass = 1e-30 kg" in err and "allowed:" in err
+        assert not target.exists()
+
+
+def test_a_run_and_an_frf_that_ask_more_than_the_rating_say_so(tmp_path, capsys):
+    """A device rated 5 N: the run's and the FRF's summaries check their largest damper force against the
+    device's rating (damper_force_exceeds_rated_force, with rated_force_n) and stderr names both."""
+    from dataclasses import replace
+    from twin.studies.design import Design
+
+    nominal = BRIDGE_PRESETS["nominal"]
+    design = design_tmd(nominal, TmdParameters().moving_mass / nominal.modal_mass, damped_optimum=False)
+    design = Design(design.bridge, replace(design.tmd, rated_force=5.0), design.mass_ratio, design.force_amplitude,
+                    design.values)
+    (tmp_path / "weak.toml").write_text(design_toml(design))
+    run = tmp_path / "run"
+    assert main(["run", "c2_near_resonance", "--design", str(tmp_path / "weak.toml"), "--duration", "2",
+                 "--set", "outputs.measure_from_s=1", "--set", "damper.residual_force=0", "--sample-every", "1",
+                 "--out", str(run)]) == 0
+    summary = json.loads((run / "summary.json").read_text())
+    largest = summary["max_abs_damper_force_run_n"]
+    assert largest == pytest.approx(np.max(np.abs(np.loadtxt(run / "timeseries.csv", delimiter=",", skiprows=1)[:, 3])),
+                                    rel=1e-6)
+    assert summary["rated_force_n"] == 5.0 and summary["damper_force_exceeds_rated_force"] is (largest > 5.0) is True
+    err = capsys.readouterr().err
+    assert f"the damper force reaches {largest:.4g} N" in err and "rated force 5 N" in err
+    frf = tmp_path / "frf"
+    assert main(["frf", "--design", str(tmp_path / "weak.toml"), "--controller", "passive_emulated", "--plant", "modal",
+                 "--fmin", "2.9", "--fmax", "3.3", "--df", "0.2", "--workers", "1", "--out", str(frf)]) == 0
+    summary = json.loads((frf / "summary.json").read_text())
+    assert summary["rated_force_n"] == 5.0 and summary["damper_force_exceeds_rated_force"] is True
+    assert summary["damper_force_exceeds_rated_40_n"] is summary["damper_force_exceeds_rated_force"]
+    assert f"reaches {summary['max_damper_force_n']:.4g} N at" in capsys.readouterr().err

@@ -32,7 +32,7 @@ from twin.studies.run import add_run_parser, add_scenarios_parser
 from twin.studies.sweep import add_sweep_parser
 from twin.studies.viewing import add_view_parser
 from twin.engine.jobs import FrfJob, available_workers, require_frf_grid
-from twin.studies.frf import write_frf
+from twin.studies.frf import force_warning, write_frf
 from twin.studies.validation import run_validation
 from twin.studies.paper import PaperRun, run_paper
 from twin.plant.record import SimulationError
@@ -168,10 +168,12 @@ def _force_limit(text: str):
 
 
 def bridge_and_tmd(bridge: str | None, design: str | None, mass_ratio: float | None = None,
-                   force_amplitude: float | None = None):
+                   force_amplitude: float | None = None, design_bridge: str | None = None):
     """Returns (bridge, tmd or None) of the command line's --bridge, --design and --mass-ratio: the bridge a
     preset or a file (default nominal, or the design's), the TMD the design's, designed here (--mass-ratio,
-    twin.studies.design.design_tmd), or None (the bridge's own: the prototype, the wolgograd unit)."""
+    twin.studies.design.design_tmd: for --design-bridge where given, a design for B being B's on whatever bridge
+    it is simulated; the design's implausible values named on stderr), or None (the bridge's own: the prototype,
+    the wolgograd unit)."""
     if design is not None and mass_ratio is not None:
         raise ParameterError("--design and --mass-ratio are given together; allowed: one of them (a design file, "
                              "or a mass ratio to design for here)")
@@ -179,13 +181,17 @@ def bridge_and_tmd(bridge: str | None, design: str | None, mass_ratio: float | N
         return load_design(design, bridge)
     resolved = resolve_bridge("nominal" if bridge is None else bridge)
     if mass_ratio is not None:
-        fw = default_force_amplitude(resolved) if force_amplitude is None else force_amplitude
-        return resolved, design_tmd(resolved, mass_ratio, fw, damped_optimum=False).tmd
+        designed_for = resolved if design_bridge is None else resolve_bridge(design_bridge)
+        fw = default_force_amplitude(resolved) if force_amplitude is None else force_amplitude  # the FRF's Fw
+        designed = design_tmd(designed_for, mass_ratio, fw, damped_optimum=False)
+        for line in designed.values["plausibility_warnings"]:
+            print(f"twin frf: warning: {line}", file=sys.stderr)
+        return resolved, designed.tmd
     return resolved, None
 
 
 def _frf(args) -> int:
-    bridge, tmd = bridge_and_tmd(args.bridge, args.design, args.mass_ratio, args.force_amplitude)
+    bridge, tmd = bridge_and_tmd(args.bridge, args.design, args.mass_ratio, args.force_amplitude, args.design_bridge)
     tmd = tmd if tmd is not None else default_tmd(bridge)
     law_parameters = _law_parameters(args)
     if args.design is None and (args.bridge is None or not args.bridge.endswith(".toml")):
@@ -204,6 +210,8 @@ def _frf(args) -> int:
                  law_parameters=law_parameters)
     require_frf_grid(job)
     summary = write_frf(job, Path(args.out))
+    if (warning := force_warning(summary)) is not None:
+        print(f"twin frf: {warning}", file=sys.stderr)
     print(f"{summary['bridges']}; controller {job.controller}, Fw = {job.force_amplitude:g} N: max X1 k1/Fw = "
           f"{summary['max_amplitude_ratio']:.4f} at {summary['frequency_at_max_hz']:.4f} Hz; "
           f"{summary['grid_points']} points in {summary['wall_time_s']:.1f} s -> {args.out}")

@@ -24,26 +24,48 @@ m2 / 26.325 kg, length scale the ratio of the passive TMD's stroke amplitude at 
 prototype's under its 230 N, and the rated force the passive TMD's largest damper force amplitude times the
 prototype's margin (its 40 N over the 1.0 c2 damper force the prototype needs at 230 N; C1-C3 ask for more
 than the passive TMD, C2 at gain 0.7 about 40 N there).
+
+The semi-active law asks for more than that once the bridge is detuned (SPEC §8: the forces on the lighter and
+heavier bridges exceed the 40 N). :func:`law_force_need` therefore simulates the law (default C2 at gain 0.7,
+SPEC §7) with the designed device on the design bridge detuned by -D .. +D in f1 (default D = 10 %; k1 kept and
+m1 changed, as the Empa span's lighter and heavier bridges are, SPEC §1), every law designed for the design
+bridge, at the design's Fw, with the ideal damper unlimited and F0 = 0 (its forces are then in proportion to Fw,
+SPEC §8): stepped-sine FRFs of the twin (twin.engine.jobs.FrfJob, all detunings in one run of the batch engine),
+the excitation frequency known to the law. The law's rated force is the largest damper force any grid point's
+window asks for, times a stated margin (default 1.1: the force's maximum may lie between grid points, and a
+real damper's force tracking needs headroom). The design is rated by one of the two rules, the user's choice
+(``rated_force_choice``; the passive rule by default, whose designs are unchanged).
+
+:func:`plausibility_warnings` names the values of a bridge that a device cannot be made for: a deck
+acceleration beyond 1 g (anything not fastened would lift off the deck; footbridge comfort limits are
+0.5-2.5 m/s^2, Setra 2006), a stroke beyond the travel of the largest device the twin images (the full-scale
+Wolgograd unit's, twin.plant.parameters.WOLGOGRAD_TMD), a modal mass lighter than the prototype MR-STMD's
+moving mass, rotor and cantilever together; :func:`design_tmd` refuses a design whose stroke leaves the
+longest travel a device may have (100 m, TmdParameters.spring_length).
 """
 
 from __future__ import annotations
 
+import argparse
 import math
-from dataclasses import asdict, dataclass
+import sys
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from twin.plant.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, BridgeParameters,
-                                   ParameterError, TmdParameters, den_hartog_tuning, require_finite, resolve_bridge,
-                                   den_hartog_damping)
+from twin.plant.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, WOLGOGRAD_TMD,
+                                   BridgeParameters, ParameterError, TmdParameters, check_workers,
+                                   default_frequency_range, default_settings, den_hartog_tuning, require_finite,
+                                   resolve_bridge, den_hartog_damping)
 
 from twin.plant.design_file import design_toml
 from twin.plant.parameters import MASS_RATIO_RANGE  # 0.1 % to 20 % (twin.plant.parameters)
 from scipy.optimize import minimize_scalar, minimize
 
 __all__ = ["MASS_RATIO_RANGE", "Design", "passive_response", "passive_maximum", "den_hartog_tuning", "design_tmd",
-           "optimum_for_damped_structure", "write_design", "add_design_parser"]
+           "optimum_for_damped_structure", "write_design", "add_design_parser", "ForceSizing", "RATED_FORCE_RULES",
+           "detuned_bridge", "law_force_need", "plausibility_warnings"]
 from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_json
 _PROTOTYPE = TmdParameters()
 
@@ -156,12 +178,141 @@ def _prototype_reference() -> dict:
             "damper_force": passive_maximum(nominal, tmd.moving_mass, tmd.spring_stiffness, c2, "damper_force")[1]}
 
 
+#: The rules a design's rated force may follow (``rated_force_choice``): 'passive' the passive TMD's largest damper
+#: force times the prototype's margin; 'law' the largest force the semi-active law asks for over the detuning
+#: range (:func:`law_force_need`) times the sizing's margin.
+RATED_FORCE_RULES = ("passive", "law")
+#: The travel [m] of the largest device the twin images: the full-scale Wolgograd unit (twin.plant.parameters).
+LARGEST_TRAVEL = WOLGOGRAD_TMD.travel
+#: Deck accelerations beyond 1 g [m/s^2] lift anything not fastened off the deck: no bridge of this model.
+PLAUSIBLE_ACCELERATION = 9.81
+#: The longest travel [m] a device may have (TmdParameters.spring_length's maximum, 100 m).
+LONGEST_TRAVEL = 100.0
+
+
+@dataclass(frozen=True)
+class ForceSizing:
+    """How :func:`law_force_need` sizes the damper for a law (the module docstring gives the method).
+
+    Attributes:
+      law: a registered law (controllers.registry; default C2, the paper's law of precise stiffness).
+      damping_gain: beta [-] of the law (default 0.7, SPEC §7: C2's best; given to the laws that have it).
+      detuning: D [-]: the bridge's f1 from (1 - D) to (1 + D) times the design bridge's, 0 to 0.3 (default 0.1).
+      detuning_steps: detunings simulated over that range, evenly spaced, ends included (odd: 0 among them).
+      grid_steps: frequency steps of each FRF over its default band (0.827 .. 1.208 f1 of the bridge simulated).
+      margin: the rated force over the largest force the law asks for, 1 to 3 (default 1.1).
+      workers: threads of the batch engine (None: the machine's cores).
+    """
+
+    law: str = "C2"
+    damping_gain: float = 0.7
+    detuning: float = 0.1
+    detuning_steps: int = 5
+    grid_steps: int = 40
+    margin: float = 1.1
+    workers: int | None = None
+
+    def __post_init__(self):
+        from controllers import registry
+        registry.get(self.law)  # one line naming the registered laws if unknown
+        require_finite("damping_gain", self.damping_gain, minimum=0, maximum=100, strict_minimum=False)
+        require_finite("detuning", self.detuning, minimum=0, maximum=0.3, strict_minimum=False)
+        require_finite("force_margin", self.margin, minimum=1, maximum=3, strict_minimum=False)
+        for name, low, high in (("detuning_steps", 1, 21), ("grid_steps", 4, 240)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise ParameterError(f"{name} = {value!r} is out of range; allowed: an integer {low} to {high}")
+        if self.workers is not None:
+            check_workers(self.workers)
+
+    @property
+    def detunings(self) -> np.ndarray:
+        """Returns the detunings simulated, f1 / f1 of the design bridge - 1 [-]."""
+        return np.round(np.linspace(-self.detuning, self.detuning, self.detuning_steps), 12) if self.detuning_steps > 1 \
+            else np.zeros(1)
+
+
+def detuned_bridge(bridge: BridgeParameters, detuning: float) -> BridgeParameters:
+    """Returns ``bridge`` with f1 times (1 + detuning): k1 and zeta1 kept, m1 = k1 / (2 pi f1)^2 (SPEC §1, as the
+    Empa span's lighter and heavier bridges), named e.g. 'footbridge-10%'."""
+    frequency = bridge.natural_frequency * (1 + detuning)
+    return BridgeParameters(f"{bridge.name}{100 * detuning:+.4g}%", bridge.modal_stiffness / (2 * math.pi * frequency) ** 2,
+                            bridge.modal_stiffness, bridge.damping_ratio)
+
+
+def law_force_need(design: "Design", sizing: ForceSizing = ForceSizing()) -> dict:
+    """Returns the largest damper force [N] the law asks for with the designed device, over the detuning range
+    of ``sizing`` at the design's Fw (the module docstring gives the method): the largest of every grid point's
+    peak force (its evaluation window), where it is (detuning, frequency), the largest force of each detuning,
+    and that force times the margin (the law's rated force). Raises twin.plant.record.SimulationError if a
+    curve diverges or leaves the travel."""
+    from twin.engine import batch
+    from twin.engine.jobs import FrfJob, available_workers, run_frf
+    workers = available_workers() if sizing.workers is None else sizing.workers
+    settings = default_settings(design.bridge, design.tmd)  # one batch: the design bridge's step for every curve
+    jobs = []
+    for detuning in sizing.detunings:
+        simulated = detuned_bridge(design.bridge, float(detuning))
+        low, high = default_frequency_range(simulated, design.tmd)
+        jobs.append(FrfJob(bridge=simulated, design_bridge=design.bridge, tmd=design.tmd, controller=sizing.law,
+                           damping_gain=sizing.damping_gain, force_amplitude=design.force_amplitude,
+                           residual_force=0.0, frequency_source="known", settings=settings,
+                           df=(high - low) / sizing.grid_steps, refined_peaks=0, workers=workers))
+    if all(batch.supports(job) for job in jobs):
+        results = batch.run_batch(jobs, nthread=workers, progress=False)
+    else:
+        results = [run_frf(job, progress=False) for job in jobs]
+    forces = [result.column("damper_force_peak_n") for result in results]
+    largest = [float(np.max(f)) for f in forces]
+    at = int(np.argmax(largest))
+    force = largest[at]
+    return {"law": sizing.law, "damping_gain": sizing.damping_gain, "detuning": sizing.detuning,
+            "detunings": [float(d) for d in sizing.detunings], "max_damper_force_per_detuning_n": largest,
+            "max_damper_force_n": force, "detuning_at_max": float(sizing.detunings[at]),
+            "frequency_at_max_hz": float(results[at].column("frequency_hz")[int(np.argmax(forces[at]))]),
+            "grid_points": int(sum(len(f) for f in forces)), "margin": sizing.margin,
+            "rated_force_n": sizing.margin * force}
+
+
+def plausibility_warnings(bridge: BridgeParameters, tmd: TmdParameters, stroke_amplitude: float,
+                          deck_acceleration: float) -> list[str]:
+    """Returns a line for each value of ``bridge`` that no device could be made for (the module docstring):
+    the expected stroke amplitude [m] beyond :data:`LARGEST_TRAVEL`, the deck acceleration amplitude [m/s^2]
+    beyond :data:`PLAUSIBLE_ACCELERATION`, a modal mass lighter than the prototype MR-STMD. Empty: plausible."""
+    lines = []
+    prototype = _PROTOTYPE.moving_mass + _PROTOTYPE.rotor_mass
+    where = f"bridge {bridge.name!r}: modal_mass = {bridge.modal_mass:g} kg"
+    if bridge.modal_mass < prototype:
+        lines.append(f"{where} is lighter than the prototype MR-STMD alone ({prototype:.3g} kg of mass, rotor and "
+                     f"cantilever): a TMD heavier than the bridge (a modal mass in kg, not tonnes?)")
+    if stroke_amplitude > LARGEST_TRAVEL:
+        lines.append(f"{where} gives a stroke amplitude of {stroke_amplitude:.3g} m, beyond the "
+                     f"{LARGEST_TRAVEL:.3g} m travel of the largest device the twin images (the full-scale Wolgograd "
+                     f"unit); m2 = {tmd.moving_mass:.3g} kg")
+    if deck_acceleration > PLAUSIBLE_ACCELERATION:
+        lines.append(f"{where} gives a deck acceleration amplitude of {deck_acceleration:.3g} m/s^2, beyond 1 g "
+                     f"({PLAUSIBLE_ACCELERATION:g} m/s^2; footbridge comfort limits are 0.5-2.5 m/s^2)")
+    return lines
+
+
 def design_tmd(bridge: BridgeParameters, mass_ratio: float, force_amplitude: float = DEFAULT_FORCE_AMPLITUDE,
-               damped_optimum: bool = True) -> Design:
+               damped_optimum: bool = True, sizing: ForceSizing | None = None,
+               rated_force_choice: str = "passive") -> Design:
     """Returns the MR-STMD designed for ``bridge`` at ``mass_ratio`` (0.1 % to 20 %), its stroke and forces
-    stated for the disturbing force amplitude ``force_amplitude`` [N]; raises ParameterError (one line)."""
+    stated for the disturbing force amplitude ``force_amplitude`` [N]; raises ParameterError (one line), also
+    for a bridge whose stroke would leave the longest travel a device may have (:data:`LONGEST_TRAVEL`).
+
+    ``sizing`` (None: none) simulates the law over the detuning range (:func:`law_force_need`, seconds to
+    minutes) and states its rated force beside the passive rule's; ``rated_force_choice`` (one of
+    :data:`RATED_FORCE_RULES`; 'law' needs ``sizing``) is the rule the device is rated by. The values name the
+    implausible ones of the bridge (``plausibility_warnings``, :func:`plausibility_warnings`)."""
     mass_ratio = _check_mass_ratio(mass_ratio)
     force_amplitude = require_finite("force_amplitude", force_amplitude, "N", minimum=0, maximum=1e9)
+    if rated_force_choice not in RATED_FORCE_RULES:
+        raise ParameterError(f"rated_force = {rated_force_choice!r} is unknown; allowed: {', '.join(RATED_FORCE_RULES)}")
+    if rated_force_choice == "law" and sizing is None:
+        raise ParameterError("rated_force = 'law' is out of range without the law's sizing; allowed: passive, or "
+                             "law with the sizing (twin design's default)")
     m2 = mass_ratio * bridge.modal_mass
     omega1 = bridge.angular_frequency
     frequency_ratio, zeta2 = den_hartog_tuning(mass_ratio)
@@ -171,6 +322,11 @@ def design_tmd(bridge: BridgeParameters, mass_ratio: float, force_amplitude: flo
     f_stroke, stroke = passive_maximum(bridge, m2, k2, c2, "stroke")
     f_force, damper_force = passive_maximum(bridge, m2, k2, c2, "damper_force")
     f_acc, acceleration = passive_maximum(bridge, m2, k2, c2, "acceleration")
+    if stroke * force_amplitude > LONGEST_TRAVEL:
+        raise ParameterError(f"bridge {bridge.name!r}: modal_mass = {bridge.modal_mass:g} kg gives a stroke amplitude "
+                             f"of {stroke * force_amplitude:.3g} m at Fw = {force_amplitude:g} N, out of range; "
+                             f"allowed: a bridge whose stroke stays within the longest travel a device may have, "
+                             f"{LONGEST_TRAVEL:g} m (a modal mass in kg)")
     reference = _prototype_reference()
     mass_scale = m2 / _PROTOTYPE.moving_mass
     length_scale = stroke * force_amplitude / (reference["stroke"] * DEFAULT_FORCE_AMPLITUDE)
@@ -202,7 +358,42 @@ def design_tmd(bridge: BridgeParameters, mass_ratio: float, force_amplitude: flo
         "rated_force_rule": f"passive damper force amplitude x the prototype's margin {force_margin:.4g} "
                             "(40 N over its 1.0 c2 force at 230 N on the nominal bridge)",
         "mass_scale": mass_scale, "length_scale": length_scale,
+        "plausibility_warnings": plausibility_warnings(bridge, tmd, stroke * force_amplitude,
+                                                       acceleration * force_amplitude),
+        "passive_rated_force_n": rated_force, "rated_force_choice": rated_force_choice,
     }
+    if sizing is not None:
+        need = law_force_need(Design(bridge, tmd, mass_ratio, force_amplitude, values), sizing)
+        law = f"{need['law']} (damping gain {need['damping_gain']:g})"
+        span = f"f1 {-100 * need['detuning']:+.3g} .. {100 * need['detuning']:+.3g} % of the design bridge's"
+        values |= {
+            "law_sizing_law": need["law"], "law_sizing_damping_gain": need["damping_gain"],
+            "law_sizing_detuning": need["detuning"], "law_sizing_detunings": need["detunings"],
+            "law_sizing_method": f"stepped-sine FRFs of the twin (batch engine), {need['grid_points']} points over "
+                                 f"{span} (k1 kept), the law designed for the design bridge, Fw = "
+                                 f"{force_amplitude:g} N, ideal damper without limit, F0 = 0, frequency known",
+            "law_max_damper_force_per_detuning_n": need["max_damper_force_per_detuning_n"],
+            "law_max_damper_force_n": need["max_damper_force_n"],
+            "law_max_damper_force_detuning": need["detuning_at_max"],
+            "law_max_damper_force_frequency_hz": need["frequency_at_max_hz"],
+            "law_force_margin": need["margin"], "law_rated_force_n": need["rated_force_n"]}
+        ratio = need["max_damper_force_n"] / rated_force
+        if rated_force_choice == "law":
+            rated_force = need["rated_force_n"]
+            tmd = replace(tmd, rated_force=rated_force)
+            values |= {"rated_force_n": rated_force,
+                       "rated_force_rule": f"largest damper force {law} asks for over {span}, x the margin "
+                                           f"{need['margin']:g}",
+                       "rated_force_reason": f"chosen (rated_force = 'law'): {law} asks up to "
+                                             f"{need['max_damper_force_n']:.4g} N, {ratio:.3g} x the passive rule's "
+                                             f"{values['passive_rated_force_n']:.4g} N"}
+        else:
+            values["rated_force_reason"] = (f"chosen (rated_force = 'passive', the default): {law} asks up to "
+                                            f"{need['max_damper_force_n']:.4g} N over {span}, {ratio:.3g} x this "
+                                            "rating" + (" (the law will ask more than the device gives)"
+                                                        if ratio > 1 else ""))
+    else:
+        values["rated_force_reason"] = "chosen (rated_force = 'passive', the default); the law's need not simulated"
     if damped_optimum:
         optimum = optimum_for_damped_structure(bridge, mass_ratio)
         values |= {"damped_structure_optimum_frequency_ratio": optimum["frequency_ratio"],
@@ -234,9 +425,15 @@ def write_design(design: Design, out: Path) -> dict:
 def _design(args) -> int:
     check_output_folder(Path(args.out), "design")  # before computing: a folder that holds a user's files is refused
     bridge = resolve_bridge(args.bridge)
-    design = design_tmd(bridge, args.mass_ratio, args.force_amplitude)
-    write_design(design, Path(args.out))
+    sizing = None if not args.law_sizing else ForceSizing(
+        law=args.sizing_law, damping_gain=args.sizing_damping_gain, detuning=args.detuning,
+        margin=args.force_margin, workers=args.workers)
+    design = design_tmd(bridge, args.mass_ratio, args.force_amplitude, sizing=sizing,
+                        rated_force_choice=args.rated_force)
     v = design.values
+    for line in v["plausibility_warnings"]:
+        print(f"twin design: warning: {line}", file=sys.stderr)
+    write_design(design, Path(args.out))
     print(f"{bridge.name} (f1 = {bridge.natural_frequency:.4g} Hz, m1 = {bridge.modal_mass:.6g} kg, zeta1 = "
           f"{bridge.damping_ratio:g}), mu = {design.mass_ratio:g}: m2 = {v['moving_mass_kg']:.6g} kg, k2 = "
           f"{v['spring_stiffness_n_per_m']:.6g} N/m (f2 = {v['tmd_natural_frequency_hz']:.4g} Hz), c2 = "
@@ -244,6 +441,12 @@ def _design(args) -> int:
           f"{v['expected_max_amplitude_ratio']:.4g} at {v['frequency_at_max_hz']:.4g} Hz; at Fw = "
           f"{design.force_amplitude:g} N stroke {v['max_stroke_amplitude_mm']:.3g} mm, damper force "
           f"{v['passive_damper_force_amplitude_n']:.4g} N, rated force {v['rated_force_n']:.4g} N -> {args.out}")
+    if sizing is not None:
+        print(f"rated force: passive rule {v['passive_rated_force_n']:.4g} N; {v['law_sizing_law']} (damping gain "
+              f"{v['law_sizing_damping_gain']:g}) asks up to {v['law_max_damper_force_n']:.4g} N over f1 +-"
+              f"{100 * v['law_sizing_detuning']:g} % (at {100 * v['law_max_damper_force_detuning']:+.3g} %, "
+              f"{v['law_max_damper_force_frequency_hz']:.4g} Hz), x {v['law_force_margin']:g} = "
+              f"{v['law_rated_force_n']:.4g} N; rated by the {args.rated_force} rule (--rated-force)")
     return 0
 
 
@@ -259,5 +462,24 @@ def add_design_parser(commands) -> None:
     parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
                         help=f"disturbing force amplitude Fw [N] the stroke and forces are stated for "
                              f"(default {DEFAULT_FORCE_AMPLITUDE:g})")
+    parser.add_argument("--rated-force", default="passive", choices=RATED_FORCE_RULES,
+                        help="the rule the damper is rated by: passive (the passive damper force x the prototype's "
+                             "margin; default) or law (the largest force the law asks for over the detuning range x "
+                             "--force-margin)")
+    parser.add_argument("--law-sizing", action=argparse.BooleanOptionalAction, default=True,
+                        help="simulate the law over the detuning range and state its rated force (default on; "
+                             "--no-law-sizing: the passive rule alone, at once)")
+    sizing = ForceSizing()
+    parser.add_argument("--sizing-law", default=sizing.law,
+                        help=f"the law the damper is sized for (default {sizing.law}; twin laws lists them)")
+    parser.add_argument("--sizing-damping-gain", type=float, default=sizing.damping_gain,
+                        help=f"its damping gain beta (default {sizing.damping_gain:g})")
+    parser.add_argument("--detuning", type=float, default=sizing.detuning,
+                        help=f"the detuning range D: f1 from (1 - D) to (1 + D) times the bridge's, 0 to 0.3 (default "
+                             f"{sizing.detuning:g}, +-{100 * sizing.detuning:g} %%)")
+    parser.add_argument("--force-margin", type=float, default=sizing.margin,
+                        help=f"the law's rated force over the largest force it asks for, 1 to 3 (default "
+                             f"{sizing.margin:g})")
+    parser.add_argument("--workers", type=int, default=None, help="threads of the sizing's batch (default: all cores)")
     parser.add_argument("--out", default="out/design", help="output folder (default out/design)")
     parser.set_defaults(handler=_design)

@@ -15,9 +15,9 @@ from twin.outputs.files import atomic_directory, check_output_folder, package_ve
 from controllers import registry
 from twin.plant.parameters import BridgeParameters, den_hartog_damping
 from twin.outputs.plots import plot_frf
-from twin.engine.force_limit import force_limit_summary
+from twin.engine.force_limit import force_limit_summary, rated_force_check, rated_force_warning
 
-__all__ = ["summarize", "write_frf"]
+__all__ = ["summarize", "write_frf", "force_warning"]
 
 
 def _bridge_summary(bridge: BridgeParameters) -> dict:
@@ -61,7 +61,11 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
         "grid_points": len(result.points),
         "steady_points": int(sum(p.steady for p in result.points)),
         "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
+        # the old name of damper_force_exceeds_rated_force, kept for readers of it: it checks rated_force_n too
         "damper_force_exceeds_rated_40_n": bool(result.column("damper_force_peak_n").max() > rated_force),
+        **rated_force_check(float(result.column("damper_force_peak_n").max()), rated_force),
+        "frequency_at_max_damper_force_hz": float(result.column("frequency_hz")[
+            int(np.argmax(result.column("damper_force_peak_n")))]),
         **force_limit_summary(job, result),
         "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
         "faults": list(job.faults),
@@ -71,6 +75,13 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
         "wall_time_s": wall_time,
         "versions": package_versions(),
     }
+
+
+def force_warning(summary: dict) -> str | None:
+    """Returns the warning line of an FRF summary whose damper force is above the device's rated force
+    (twin.engine.force_limit.rated_force_warning), None when it is not."""
+    return rated_force_warning(summary["max_damper_force_n"], summary["rated_force_n"],
+                               f" at {summary['frequency_at_max_damper_force_hz']:.4g} Hz")
 
 
 def _force_text(force: float) -> str:

@@ -23,6 +23,7 @@ from twin.plant.parameters import ParameterError, den_hartog_damping
 from twin.plant.scenarios import Scenario, check_steps, list_scenarios, load_scenario, make_excitation
 from twin.engine.factory import build_plant
 from twin.plant.record import Record, SimulationError
+from twin.engine.force_limit import rated_force_check, rated_force_warning
 from scipy.signal import find_peaks
 from twin.outputs.plots import STYLE, plt
 
@@ -124,6 +125,11 @@ def measures(run: ScenarioRun) -> dict:
     }
 
 
+def _largest(signal: np.ndarray) -> float:
+    """Returns max |signal| (0 for an empty one)."""
+    return float(np.max(np.abs(signal), initial=0.0))
+
+
 def _step_mean(signal: np.ndarray) -> np.ndarray:
     """Returns the mean of each step's start and end values (the last step: its start value)."""
     out = signal.copy()
@@ -185,6 +191,9 @@ def write_run(scenario: Scenario, out: Path, duration: float | None = None) -> d
                         "real_time_factor": simulated / run.wall_time if run.wall_time > 0 else math.inf,
                         "total_wall_s": time.perf_counter() - started},
             "measures": measures(run), "files": ["timeseries.csv", "summary.json"] + figures,
+            # the device's rating against the largest damper force of the whole run (not only the window)
+            "max_abs_damper_force_run_n": _largest(run.record.damper_force),
+            **rated_force_check(_largest(run.record.damper_force), scenario.tmd.rated_force),
         }
         if scenario.faults:
             summary["faults"] = [vars(fault) | {"end": None if math.isinf(fault.end) else fault.end}
@@ -303,6 +312,9 @@ def _run(args) -> int:
     except SimulationError as error:
         print(f"twin run: {error}; no output written", file=sys.stderr)
         return 1
+    warning = rated_force_warning(summary["max_abs_damper_force_run_n"], summary["rated_force_n"])
+    if warning is not None:
+        print(f"twin run: {warning}", file=sys.stderr)
     m = summary["measures"]
     print(f"{scenario.name}: max |x1| = {1e3 * m['max_abs_x1_m']:.3f} mm, rms x1 = {1e3 * m['rms_x1_m']:.3f} mm, "
           f"max stroke = {1e3 * m['max_abs_stroke_m']:.2f} mm, max damper force = "
