@@ -358,18 +358,21 @@ def test_a_tmd_made_for_another_bridge_is_refused(tmp_path, capsys):
 def test_the_force_a_law_needs_is_simulated_over_the_detuning_range():
     """The sizing's simulation against the exact closed form: the classical passive TMD (Den Hartog's c2 for the
     footbridge) on the footbridge detuned by -10 %, 0, +10 % (k1 kept: f1 = sqrt(k1/m1)) asks for the largest
-    c2 omega |X_d| Fw of the closed form over the same grid, at every detuning."""
+    c2 omega |X_d| Fw of the closed form over the same points (the grid and the two refined peaks), at every
+    detuning."""
     bridge = _footbridge()
     design = design_tmd(bridge, 0.02, damped_optimum=False)
     need = law_force_need(design, ForceSizing(law="passive", damping_gain=1.0, detuning=0.1, detuning_steps=3,
-                                              grid_steps=12, margin=1.0, workers=1))
+                                              grid_steps=12, margin=1.0, refined_peaks=2, workers=1))
     assert need["detunings"] == [-0.1, 0.0, 0.1]
-    for detuning, force in zip(need["detunings"], need["max_damper_force_per_detuning_n"]):
+    for detuning, force, f in zip(need["detunings"], need["max_damper_force_per_detuning_n"], need["frequencies_hz"]):
         detuned = detuned_bridge(bridge, detuning)
         assert detuned.modal_stiffness == bridge.modal_stiffness
         assert detuned.natural_frequency == pytest.approx(2.1 * (1 + detuning), rel=1e-12)
         low, high = default_frequency_range(detuned, design.tmd)
-        f = frequency_grid(low, high, (high - low) / 12)
+        f = np.array(f)  # the grid, then the refined peaks
+        np.testing.assert_allclose(f[:13], frequency_grid(low, high, (high - low) / 12), rtol=1e-12)
+        assert 13 < len(f) <= 15  # one or two interior maxima of the grid refined
         _, stroke = passive_response(f, detuned, design.tmd.moving_mass, design.tmd.spring_stiffness,
                                      design.passive_damping)
         expected = np.max(design.passive_damping * 2 * np.pi * f * np.abs(stroke)) * design.force_amplitude
@@ -387,8 +390,8 @@ def test_twin_design_rates_the_device_for_c2_over_the_detuning_range_when_asked(
     kept beside it and is the default's."""
     bridge = _write_bridge(tmp_path / "foot.toml", name="footbridge", **FOOTBRIDGE)
     out = tmp_path / "design"
-    assert main(["design", "--bridge", str(bridge), "--mass-ratio", "0.02", "--rated-force", "law", "--detuning", "0.05",
-                 "--force-margin", "1.25", "--workers", "1", "--out", str(out)]) == 0
+    assert main(["design", "--bridge", str(bridge), "--mass-ratio", "0.02", "--rated-force", "law", "--detuning",
+                 "0.05", "--force-margin", "1.25", "--workers", "1", "--out", str(out)]) == 0
     printed = capsys.readouterr()
     v = json.loads((out / "design.json").read_text())["design"]
     passive = design_tmd(_footbridge(), 0.02, damped_optimum=False)

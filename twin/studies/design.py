@@ -31,10 +31,13 @@ SPEC §7) with the designed device on the design bridge detuned by -D .. +D in f
 m1 changed, as the Empa span's lighter and heavier bridges are, SPEC §1), every law designed for the design
 bridge, at the design's Fw, with the ideal damper unlimited and F0 = 0 (its forces are then in proportion to Fw,
 SPEC §8): stepped-sine FRFs of the twin (twin.engine.jobs.FrfJob, all detunings in one run of the batch engine),
-the excitation frequency known to the law. The law's rated force is the largest damper force any grid point's
-window asks for, times a stated margin (default 1.1: the force's maximum may lie between grid points, and a
-real damper's force tracking needs headroom). The design is rated by one of the two rules, the user's choice
-(``rated_force_choice``; the passive rule by default, whose designs are unchanged).
+the excitation frequency known to the law. The law's rated force is the largest damper force any point's window
+asks for, times a stated margin (default 1.1: the force's maximum may lie between grid points, and a real
+damper's force tracking needs headroom). The design is rated by one of the two rules, the user's choice
+(``rated_force_choice``; the passive rule by default, whose designs are unchanged). Why it matters, on the
+footbridge of README 'Your own bridge' (mu = 2 %, Fw = 230 N, 41-point FRFs, peaks refined): detuned by -10 %,
+C2 at gain 0.7 limited to the passive rule's 44.8 N peaks at X1 k1/Fw = 46.0 against the passive TMD's 26.3
+(+10 %: 31.4 against 17.8); limited to the law's 99.5 N it peaks at 9.89 (6.99), as without a limit.
 
 :func:`plausibility_warnings` names the values of a bridge that a device cannot be made for: a deck
 acceleration beyond 1 g (anything not fastened would lift off the deck; footbridge comfort limits are
@@ -54,6 +57,9 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers import registry
+from twin.engine import batch
+from twin.engine.jobs import FrfJob, available_workers, run_frf
 from twin.plant.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, WOLGOGRAD_TMD,
                                    BridgeParameters, ParameterError, TmdParameters, check_workers,
                                    default_frequency_range, default_settings, den_hartog_tuning, require_finite,
@@ -201,6 +207,9 @@ class ForceSizing:
       detuning_steps: detunings simulated over that range, evenly spaced, ends included (odd: 0 among them).
       grid_steps: frequency steps of each FRF over its default band (0.827 .. 1.208 f1 of the bridge simulated).
       margin: the rated force over the largest force the law asks for, 1 to 3 (default 1.1).
+      refined_peaks: how many of each curve's interior maxima are refined and counted too, 0 to 2 (default 0: a
+        semi-active law's flat-topped curves need none; C2 on the footbridge: 90.51 N with both refined against
+        90.48 N on the grid, for about three times the computing time; a passive TMD's sharp peaks need them).
       workers: threads of the batch engine (None: the machine's cores).
     """
 
@@ -210,15 +219,18 @@ class ForceSizing:
     detuning_steps: int = 5
     grid_steps: int = 40
     margin: float = 1.1
+    refined_peaks: int = 0
     workers: int | None = None
 
     def __post_init__(self):
-        from controllers import registry
-        registry.get(self.law)  # one line naming the registered laws if unknown
+        try:
+            registry.get(self.law)
+        except ParameterError as error:  # one line naming the registered laws
+            raise ParameterError(f"sizing law: {error}") from None
         require_finite("damping_gain", self.damping_gain, minimum=0, maximum=100, strict_minimum=False)
         require_finite("detuning", self.detuning, minimum=0, maximum=0.3, strict_minimum=False)
         require_finite("force_margin", self.margin, minimum=1, maximum=3, strict_minimum=False)
-        for name, low, high in (("detuning_steps", 1, 21), ("grid_steps", 4, 240)):
+        for name, low, high in (("detuning_steps", 1, 21), ("grid_steps", 4, 240), ("refined_peaks", 0, 2)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
                 raise ParameterError(f"{name} = {value!r} is out of range; allowed: an integer {low} to {high}")
@@ -228,26 +240,27 @@ class ForceSizing:
     @property
     def detunings(self) -> np.ndarray:
         """Returns the detunings simulated, f1 / f1 of the design bridge - 1 [-]."""
-        return np.round(np.linspace(-self.detuning, self.detuning, self.detuning_steps), 12) if self.detuning_steps > 1 \
-            else np.zeros(1)
+        if self.detuning_steps == 1:
+            return np.zeros(1)
+        return np.round(np.linspace(-self.detuning, self.detuning, self.detuning_steps), 12)
 
 
 def detuned_bridge(bridge: BridgeParameters, detuning: float) -> BridgeParameters:
     """Returns ``bridge`` with f1 times (1 + detuning): k1 and zeta1 kept, m1 = k1 / (2 pi f1)^2 (SPEC §1, as the
     Empa span's lighter and heavier bridges), named e.g. 'footbridge-10%'."""
     frequency = bridge.natural_frequency * (1 + detuning)
-    return BridgeParameters(f"{bridge.name}{100 * detuning:+.4g}%", bridge.modal_stiffness / (2 * math.pi * frequency) ** 2,
-                            bridge.modal_stiffness, bridge.damping_ratio)
+    return BridgeParameters(f"{bridge.name}{100 * detuning:+.4g}%",
+                            bridge.modal_stiffness / (2 * math.pi * frequency) ** 2, bridge.modal_stiffness,
+                            bridge.damping_ratio)
 
 
 def law_force_need(design: "Design", sizing: ForceSizing = ForceSizing()) -> dict:
     """Returns the largest damper force [N] the law asks for with the designed device, over the detuning range
-    of ``sizing`` at the design's Fw (the module docstring gives the method): the largest of every grid point's
-    peak force (its evaluation window), where it is (detuning, frequency), the largest force of each detuning,
-    and that force times the margin (the law's rated force). Raises twin.plant.record.SimulationError if a
+    of ``sizing`` at the design's Fw (the module docstring gives the method): the largest of every point's
+    peak force (its evaluation window; the grid and the refined peaks, ``sizing.refined_peaks``), where it is
+    (detuning, frequency), the largest force of each detuning, the frequencies of each detuning's points, and
+    that force times the margin (the law's rated force). Raises twin.plant.record.SimulationError if a
     curve diverges or leaves the travel."""
-    from twin.engine import batch
-    from twin.engine.jobs import FrfJob, available_workers, run_frf
     workers = available_workers() if sizing.workers is None else sizing.workers
     settings = default_settings(design.bridge, design.tmd)  # one batch: the design bridge's step for every curve
     jobs = []
@@ -257,20 +270,23 @@ def law_force_need(design: "Design", sizing: ForceSizing = ForceSizing()) -> dic
         jobs.append(FrfJob(bridge=simulated, design_bridge=design.bridge, tmd=design.tmd, controller=sizing.law,
                            damping_gain=sizing.damping_gain, force_amplitude=design.force_amplitude,
                            residual_force=0.0, frequency_source="known", settings=settings,
-                           df=(high - low) / sizing.grid_steps, refined_peaks=0, workers=workers))
+                           df=(high - low) / sizing.grid_steps, refined_peaks=sizing.refined_peaks,
+                           workers=workers))
     if all(batch.supports(job) for job in jobs):
         results = batch.run_batch(jobs, nthread=workers, progress=False)
     else:
         results = [run_frf(job, progress=False) for job in jobs]
-    forces = [result.column("damper_force_peak_n") for result in results]
-    largest = [float(np.max(f)) for f in forces]
-    at = int(np.argmax(largest))
-    force = largest[at]
+    points = [result.points + result.peaks for result in results]  # refined peaks: a sharp maximum's force
+    largest = [max(points_of, key=lambda p: p.damper_force_peak_n) for points_of in points]
+    at = int(np.argmax([p.damper_force_peak_n for p in largest]))
+    force = float(largest[at].damper_force_peak_n)
     return {"law": sizing.law, "damping_gain": sizing.damping_gain, "detuning": sizing.detuning,
-            "detunings": [float(d) for d in sizing.detunings], "max_damper_force_per_detuning_n": largest,
+            "detunings": [float(d) for d in sizing.detunings],
+            "max_damper_force_per_detuning_n": [float(p.damper_force_peak_n) for p in largest],
+            "frequencies_hz": [[float(p.frequency_hz) for p in points_of] for points_of in points],
             "max_damper_force_n": force, "detuning_at_max": float(sizing.detunings[at]),
-            "frequency_at_max_hz": float(results[at].column("frequency_hz")[int(np.argmax(forces[at]))]),
-            "grid_points": int(sum(len(f) for f in forces)), "margin": sizing.margin,
+            "frequency_at_max_hz": float(largest[at].frequency_hz),
+            "grid_points": int(sum(len(result.points) for result in results)), "margin": sizing.margin,
             "rated_force_n": sizing.margin * force}
 
 
@@ -309,7 +325,8 @@ def design_tmd(bridge: BridgeParameters, mass_ratio: float, force_amplitude: flo
     mass_ratio = _check_mass_ratio(mass_ratio)
     force_amplitude = require_finite("force_amplitude", force_amplitude, "N", minimum=0, maximum=1e9)
     if rated_force_choice not in RATED_FORCE_RULES:
-        raise ParameterError(f"rated_force = {rated_force_choice!r} is unknown; allowed: {', '.join(RATED_FORCE_RULES)}")
+        raise ParameterError(f"rated_force = {rated_force_choice!r} is unknown; allowed: "
+                             f"{', '.join(RATED_FORCE_RULES)}")
     if rated_force_choice == "law" and sizing is None:
         raise ParameterError("rated_force = 'law' is out of range without the law's sizing; allowed: passive, or "
                              "law with the sizing (twin design's default)")
