@@ -457,6 +457,10 @@ def test_implausible_bridges_are_named_and_an_impossible_one_refused(tmp_path, c
     assert stroke == pytest.approx(2.29, abs=0.005) and f"{stroke:.3g} m" in err[1]
     assert v["max_deck_acceleration_m_s2"] > 9.81 and "beyond 1 g" in err[2]
     assert v["plausibility_warnings"] == [line.removeprefix("twin design: warning: ") for line in err]
+    from twin.cli import bridge_and_tmd  # twin frf --design names them too
+
+    bridge_and_tmd(None, str(out / "design.toml"))
+    assert capsys.readouterr().err.splitlines() == [f"twin frf: warning: {line}" for line in v["plausibility_warnings"]]
     assert design_tmd(_footbridge(), 0.02, damped_optimum=False).values["plausibility_warnings"] == []
     tiny = _write_bridge(tmp_path / "tiny.toml", name="tiny", **(FOOTBRIDGE | dict(modal_mass=1e-30)))
     for command in (["design", "--bridge", str(tiny), "--mass-ratio", "0.02"],

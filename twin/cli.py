@@ -25,7 +25,7 @@ from twin.plant.laws import DEDICATED_PARAMETERS, laws_with, parameters_by_name
 from twin.studies.compare import add_compare_parser
 from twin.plant.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError, resolve_bridge, default_force_amplitude, default_tmd)
 from twin.plant.design_file import load_design
-from twin.studies.design import add_design_parser, design_tmd
+from twin.studies.design import add_design_parser, design_tmd, plausibility_warnings
 from twin.plant.parameters import (FULL_SCALE_BRIDGES, WOLGOGRAD_FORCE_AMPLITUDE)
 from twin.engine.processes import terminating, termination_as_interrupt
 from twin.studies.run import add_run_parser, add_scenarios_parser
@@ -172,22 +172,30 @@ def bridge_and_tmd(bridge: str | None, design: str | None, mass_ratio: float | N
     """Returns (bridge, tmd or None) of the command line's --bridge, --design and --mass-ratio: the bridge a
     preset or a file (default nominal, or the design's), the TMD the design's, designed here (--mass-ratio,
     twin.studies.design.design_tmd: for --design-bridge where given, a design for B being B's on whatever bridge
-    it is simulated; the design's implausible values named on stderr), or None (the bridge's own: the prototype,
-    the wolgograd unit)."""
+    it is simulated), or None (the bridge's own: the prototype, the wolgograd unit). A design's implausible
+    values (twin.studies.design.plausibility_warnings) are warnings on stderr."""
     if design is not None and mass_ratio is not None:
         raise ParameterError("--design and --mass-ratio are given together; allowed: one of them (a design file, "
                              "or a mass ratio to design for here)")
     if design is not None:
-        return load_design(design, bridge)
+        resolved, tmd = load_design(design, bridge)
+        fw = default_force_amplitude(resolved) if force_amplitude is None else force_amplitude
+        _warn("frf", plausibility_warnings(resolved, tmd, fw))
+        return resolved, tmd
     resolved = resolve_bridge("nominal" if bridge is None else bridge)
     if mass_ratio is not None:
         designed_for = resolved if design_bridge is None else resolve_bridge(design_bridge)
         fw = default_force_amplitude(resolved) if force_amplitude is None else force_amplitude  # the FRF's Fw
         designed = design_tmd(designed_for, mass_ratio, fw, damped_optimum=False)
-        for line in designed.values["plausibility_warnings"]:
-            print(f"twin frf: warning: {line}", file=sys.stderr)
+        _warn("frf", designed.values["plausibility_warnings"])
         return resolved, designed.tmd
     return resolved, None
+
+
+def _warn(command: str, lines) -> None:
+    """Prints each line as a warning of the command on stderr."""
+    for line in lines:
+        print(f"twin {command}: warning: {line}", file=sys.stderr)
 
 
 def _frf(args) -> int:

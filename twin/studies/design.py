@@ -290,11 +290,15 @@ def law_force_need(design: "Design", sizing: ForceSizing = ForceSizing()) -> dic
             "rated_force_n": sizing.margin * force}
 
 
-def plausibility_warnings(bridge: BridgeParameters, tmd: TmdParameters, stroke_amplitude: float,
-                          deck_acceleration: float) -> list[str]:
-    """Returns a line for each value of ``bridge`` that no device could be made for (the module docstring):
-    the expected stroke amplitude [m] beyond :data:`LARGEST_TRAVEL`, the deck acceleration amplitude [m/s^2]
-    beyond :data:`PLAUSIBLE_ACCELERATION`, a modal mass lighter than the prototype MR-STMD. Empty: plausible."""
+def plausibility_warnings(bridge: BridgeParameters, tmd: TmdParameters, force_amplitude: float) -> list[str]:
+    """Returns a line for each value of ``bridge`` that no device could be made for (the module docstring): with
+    ``tmd`` as the passive TMD (Den Hartog's c2 for the bridge) under Fw = ``force_amplitude`` [N], the largest
+    stroke amplitude of the closed form beyond :data:`LARGEST_TRAVEL`, the largest deck acceleration amplitude
+    beyond :data:`PLAUSIBLE_ACCELERATION`; a modal mass lighter than the prototype MR-STMD. Empty: plausible."""
+    c2 = den_hartog_damping(tmd, bridge)
+    stroke_amplitude, deck_acceleration = (
+        force_amplitude * passive_maximum(bridge, tmd.moving_mass, tmd.spring_stiffness, c2, quantity)[1]
+        for quantity in ("stroke", "acceleration"))
     lines = []
     prototype = _PROTOTYPE.moving_mass + _PROTOTYPE.rotor_mass
     where = f"bridge {bridge.name!r}: modal_mass = {bridge.modal_mass:g} kg"
@@ -375,8 +379,7 @@ def design_tmd(bridge: BridgeParameters, mass_ratio: float, force_amplitude: flo
         "rated_force_rule": f"passive damper force amplitude x the prototype's margin {force_margin:.4g} "
                             "(40 N over its 1.0 c2 force at 230 N on the nominal bridge)",
         "mass_scale": mass_scale, "length_scale": length_scale,
-        "plausibility_warnings": plausibility_warnings(bridge, tmd, stroke * force_amplitude,
-                                                       acceleration * force_amplitude),
+        "plausibility_warnings": plausibility_warnings(bridge, tmd, force_amplitude),
         "passive_rated_force_n": rated_force, "rated_force_choice": rated_force_choice,
     }
     if sizing is not None:
