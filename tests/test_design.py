@@ -437,6 +437,12 @@ def test_a_design_for_the_design_bridge_is_that_bridges_on_a_detuned_one(tmp_pat
     assert tmd.spring_stiffness == pytest.approx(m2 * (2 * math.pi * 2.1 / 1.02) ** 2, rel=1e-12)  # 93.7 kN/m
     job = FrfJob(bridge=bridge, tmd=tmd, design_bridge=str(design_bridge))
     assert job.passive_damping == pytest.approx(den_hartog_damping(tmd, _footbridge()), rel=1e-12)
+    # a design file for B, simulated on the shifted bridge with --design-bridge B: B's device as it is
+    (tmp_path / "design.toml").write_text(design_toml(design_tmd(_footbridge(), 0.02, damped_optimum=False)))
+    simulated, designed = bridge_and_tmd(str(shifted), str(tmp_path / "design.toml"), None, None, str(design_bridge))
+    assert simulated.name == "shifted" and designed == tmd
+    with pytest.raises(ParameterError, match="or the design's bridge as --design-bridge"):
+        bridge_and_tmd(str(shifted), str(tmp_path / "design.toml"))
     _, own = bridge_and_tmd(str(shifted), None, 0.02)  # without --design-bridge: designed for the bridge simulated
     assert own.spring_stiffness == pytest.approx(0.02 * bridge.modal_mass * (bridge.angular_frequency / 1.02) ** 2,
                                                  rel=1e-12)

@@ -178,7 +178,7 @@ def bridge_and_tmd(bridge: str | None, design: str | None, mass_ratio: float | N
         raise ParameterError("--design and --mass-ratio are given together; allowed: one of them (a design file, "
                              "or a mass ratio to design for here)")
     if design is not None:
-        resolved, tmd = load_design(design, bridge)
+        resolved, tmd = load_design(design, bridge, design_bridge)
         fw = default_force_amplitude(resolved) if force_amplitude is None else force_amplitude
         _warn("frf", plausibility_warnings(resolved, tmd, fw))
         return resolved, tmd

@@ -77,18 +77,21 @@ def read_design(path) -> tuple[BridgeParameters, TmdParameters]:
     return bridge, tmd
 
 
-def load_design(path, bridge=None) -> tuple[BridgeParameters, TmdParameters]:
+def load_design(path, bridge=None, design_bridge=None) -> tuple[BridgeParameters, TmdParameters]:
     """Returns (bridge, tmd) of a design file, checked against ``bridge`` (a preset name, a bridge file or
-    BridgeParameters; None: the design's own): a design for another bridge is a ParameterError naming both."""
+    BridgeParameters; None: the design's own): a design for another bridge is a ParameterError naming both,
+    unless ``design_bridge`` (the bridge the laws are designed for, as ``bridge``) is the design's own: a
+    detuning study, the design for B simulated on another bridge."""
     designed_for, tmd = read_design(path)
     if bridge is None:
         return designed_for, tmd
     given = resolve_bridge(bridge)
-    if not same_bridge(given, designed_for):
+    detuning = design_bridge is not None and same_bridge(resolve_bridge(design_bridge), designed_for)
+    if not detuning and not same_bridge(given, designed_for):
         raise ParameterError(
             f"design {str(path)!r} is for the bridge {designed_for.name!r} (m1 = {designed_for.modal_mass:g} kg, "
             f"f1 = {designed_for.natural_frequency:g} Hz, zeta1 = {designed_for.damping_ratio:g}), not for "
             f"{given.name!r} (m1 = {given.modal_mass:g} kg, f1 = {given.natural_frequency:g} Hz, zeta1 = "
-            f"{given.damping_ratio:g}); allowed: a design of the same bridge (twin design --bridge ...), or no "
-            "--bridge")
+            f"{given.damping_ratio:g}); allowed: a design of the same bridge (twin design --bridge ...), no "
+            "--bridge, or the design's bridge as --design-bridge (a detuning study)")
     return given, tmd
