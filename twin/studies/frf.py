@@ -36,6 +36,7 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
     passive = registry.get(job.controller).family == "passive"
     design = job.design_bridge_parameters
     omega = 2 * np.pi * result.column("frequency_hz")
+    forces = result.column("damper_force_peak_n")  # each grid point's peak over its window
     return {
         "job": job_dict,
         **({"law_parameters": law_parameters} if law_parameters else {}),
@@ -60,12 +61,11 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
         "peaks": [asdict(p) for p in result.peaks],
         "grid_points": len(result.points),
         "steady_points": int(sum(p.steady for p in result.points)),
-        "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
+        "max_damper_force_n": float(forces.max()),
         # the old name of damper_force_exceeds_rated_force, kept for readers of it: it checks rated_force_n too
-        "damper_force_exceeds_rated_40_n": bool(result.column("damper_force_peak_n").max() > rated_force),
-        **rated_force_check(float(result.column("damper_force_peak_n").max()), rated_force),
-        "frequency_at_max_damper_force_hz": float(result.column("frequency_hz")[
-            int(np.argmax(result.column("damper_force_peak_n")))]),
+        "damper_force_exceeds_rated_40_n": bool(forces.max() > rated_force),
+        **rated_force_check(float(forces.max()), rated_force),
+        "frequency_at_max_damper_force_hz": float(result.column("frequency_hz")[int(np.argmax(forces))]),
         **force_limit_summary(job, result),
         "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
         "faults": list(job.faults),
