@@ -15,9 +15,9 @@ from twin.outputs.files import atomic_directory, check_output_folder, package_ve
 from controllers import registry
 from twin.plant.parameters import BridgeParameters, den_hartog_damping
 from twin.outputs.plots import plot_frf
-from twin.engine.force_limit import force_limit_summary
+from twin.engine.force_limit import force_limit_summary, rated_force_check, rated_force_warning
 
-__all__ = ["summarize", "write_frf"]
+__all__ = ["summarize", "write_frf", "force_warning"]
 
 
 def _bridge_summary(bridge: BridgeParameters) -> dict:
@@ -36,6 +36,7 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
     passive = registry.get(job.controller).family == "passive"
     design = job.design_bridge_parameters
     omega = 2 * np.pi * result.column("frequency_hz")
+    forces = result.column("damper_force_peak_n")  # each grid point's peak over its window
     return {
         "job": job_dict,
         **({"law_parameters": law_parameters} if law_parameters else {}),
@@ -60,8 +61,11 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
         "peaks": [asdict(p) for p in result.peaks],
         "grid_points": len(result.points),
         "steady_points": int(sum(p.steady for p in result.points)),
-        "max_damper_force_n": float(result.column("damper_force_peak_n").max()),
-        "damper_force_exceeds_rated_40_n": bool(result.column("damper_force_peak_n").max() > rated_force),
+        "max_damper_force_n": float(forces.max()),
+        # the old name of damper_force_exceeds_rated_force, kept for readers of it: it checks rated_force_n too
+        "damper_force_exceeds_rated_40_n": bool(forces.max() > rated_force),
+        **rated_force_check(float(forces.max()), rated_force),
+        "frequency_at_max_damper_force_hz": float(result.column("frequency_hz")[int(np.argmax(forces))]),
         **force_limit_summary(job, result),
         "max_stroke_amplitude_m": float(result.column("stroke_amplitude_m").max()),
         "stop_contact_points": result.contact_points,
@@ -73,6 +77,13 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
         "wall_time_s": wall_time,
         "versions": package_versions(),
     }
+
+
+def force_warning(summary: dict) -> str | None:
+    """Returns the warning line of an FRF summary whose damper force is above the device's rated force
+    (twin.engine.force_limit.rated_force_warning), None when it is not."""
+    return rated_force_warning(summary["max_damper_force_n"], summary["rated_force_n"],
+                               f" at {summary['frequency_at_max_damper_force_hz']:.4g} Hz")
 
 
 def _force_text(force: float) -> str:
