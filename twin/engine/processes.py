@@ -22,12 +22,13 @@ import sys
 import _thread
 import threading
 import time
+from pathlib import Path
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import resource_tracker
 import ctypes
 
 __all__ = ["TERMINATION_SIGNALS", "Terminated", "termination_as_interrupt", "terminating", "worker_pool",
-           "stop_pool", "die_with_parent"]
+           "stop_pool", "die_with_parent", "quiet_abandoned_starts", "alive"]
 
 TERMINATION_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
 # How long the workers of an interrupted pool get to end after SIGTERM before they are killed.
@@ -153,11 +154,39 @@ def die_with_parent(owner: int) -> None:
     if os.getppid() == owner:
         _set_parent_death_signal()  # immediate, by the kernel; the watchdog covers a forkserver's workers
     threading.Thread(target=_watch, args=(owner,), daemon=True, name="twin-owner-watchdog").start()
-    if not _alive(owner):  # it ended before the watch began
+    if not alive(owner):  # it ended before the watch began
         os.kill(os.getpid(), signal.SIGKILL)
 
 
-def _alive(pid: int) -> bool:
+def _abandoned_start(error: BaseException, traceback) -> bool:
+    """True for the error of a worker that a forkserver forked for a pool that was stopped meanwhile: reading its
+    start-up data, it finds the pool's semaphores already removed (FileNotFoundError in SemLock.__setstate__)."""
+    if not isinstance(error, FileNotFoundError) or traceback is None:
+        return False
+    while traceback.tb_next is not None:
+        traceback = traceback.tb_next
+    code = traceback.tb_frame.f_code
+    return code.co_name == "__setstate__" and Path(code.co_filename).parts[-2:] == ("multiprocessing",
+                                                                                   "synchronize.py")
+
+
+def quiet_abandoned_starts() -> None:
+    """Makes this process's ``sys.excepthook`` silent for :func:`_abandoned_start` errors (every other one
+    is reported as before). For a forkserver, which reports a forked worker's error by ``sys.excepthook``: an
+    interruption (Ctrl-C, SIGTERM) in the first seconds of a sweep stops the pool while the forkserver still
+    forks workers for it, and each of them would print a traceback of that error, although it has nothing left
+    to do and ends with the command (twin.engine.forkserver_start installs this in the forkserver)."""
+    passed_on = sys.excepthook
+
+    def hook(kind, error, traceback):
+        if not _abandoned_start(error, traceback):
+            passed_on(kind, error, traceback)
+
+    sys.excepthook = hook
+
+
+def alive(pid: int) -> bool:
+    """True while process ``pid`` exists (also one of another user's)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:

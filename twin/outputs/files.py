@@ -12,10 +12,13 @@ permissions it had; a new folder gets the ordinary ones (0777 less the umask).
 from __future__ import annotations
 
 import contextlib
+import errno
 import csv
 import json
 import math
 import os
+import re
+import socket
 import shutil
 import tempfile
 from pathlib import Path
@@ -23,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from twin.plant.parameters import ParameterError
+from twin.engine.processes import alive
 import platform
 import mujoco
 import scipy
@@ -72,8 +76,9 @@ def _require_writable_parent(target: Path, label: str) -> None:
         raise ParameterError(f"{label} is inside {str(ancestor)!r}, which is a file; allowed: a path under a folder")
     try:  # the real test (also on a read-only file system, and for root): make and remove a folder there
         os.rmdir(tempfile.mkdtemp(prefix=".twin-probe.", dir=ancestor))
-    except OSError as error:
-        raise ParameterError(f"{label} cannot be written ({str(ancestor)!r}: {error.strerror}); allowed: a path "
+    except OSError as error:  # ENOENT in a folder that exists: a file system without folders of its own (/proc)
+        reason = "no folder can be made in it" if error.errno == errno.ENOENT else error.strerror
+        raise ParameterError(f"{label} cannot be written ({str(ancestor)!r}: {reason}); allowed: a path "
                              "in a writable folder") from None
 
 
@@ -183,8 +188,9 @@ def atomic_directory(target: Path, kind: str):
     """
     target = check_output_folder(target, kind)
     created = _make_parents(target.parent)
+    _remove_abandoned_staging(target)
     try:
-        staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+        staging = Path(tempfile.mkdtemp(prefix=f"{_staging_prefix(target)}{os.getpid()}.", dir=target.parent))
         try:
             yield staging
             write_manifest(staging, kind, [entry.name for entry in staging.iterdir()])
@@ -211,6 +217,25 @@ def atomic_directory(target: Path, kind: str):
             with contextlib.suppress(OSError):
                 folder.rmdir()
         raise
+
+
+def _staging_prefix(target: Path) -> str:
+    """The start of the name of a staging folder of ``target``: the target's name and this host; the pid of the
+    process that writes it follows (a SIGKILL leaves the folder behind; :func:`_remove_abandoned_staging`
+    finds it by these)."""
+    host = re.sub(r"[^A-Za-z0-9-]", "-", socket.gethostname())[:32]
+    return f".{target.name[:100]}.staging-{host}-"
+
+
+def _remove_abandoned_staging(target: Path) -> None:
+    """Removes the staging folders of ``target`` left by a process of this host that has ended (killed before
+    it could clean up); a folder of a process still running, or of another host, is left alone."""
+    pattern = re.compile(re.escape(_staging_prefix(target)) + r"(\d+)\.[a-z0-9_]{8}")
+    with contextlib.suppress(OSError):
+        for entry in os.scandir(target.parent):
+            match = pattern.fullmatch(entry.name)
+            if match and entry.is_dir(follow_symlinks=False) and not alive(int(match.group(1))):
+                shutil.rmtree(entry.path, ignore_errors=True)
 
 
 def atomic_write_text(path: Path, text: str) -> None:

@@ -46,6 +46,7 @@ __all__ = [
 from controllers import registry as _registry  # noqa: E402
 from controllers.registry import ParameterError  # noqa: E402 - the one class of bad input, below every layer
 from twin.plant.law_names import PASSIVE, PASSIVE_EMULATED  # noqa: E402
+from twin.plant.toml_text import parse_toml  # noqa: E402
 
 
 def available_workers() -> int:
@@ -249,7 +250,8 @@ def bridge_from_values(name: str = "custom", modal_mass: float | None = None, na
 
 def _read_toml_file(path, what: str) -> dict:
     try:
-        return tomllib.loads(open(path, encoding="utf-8").read())
+        with open(path, encoding="utf-8") as handle:
+            return parse_toml(handle.read())
     except tomllib.TOMLDecodeError as error:
         raise ParameterError(f"{path}: not valid TOML ({' '.join(str(error).split())}); allowed: a TOML {what}") \
             from None

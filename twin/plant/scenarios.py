@@ -74,9 +74,10 @@ from twin.plant.sensors import SensorParameters, VELOCITY_ESTIMATORS, SensorSuit
 from twin.plant.parameters import default_settings as default_settings_of
 from twin.plant.design_file import load_design, same_bridge
 from twin.plant.faults import parse_faults
+from twin.plant.toml_text import parse_toml
 
 __all__ = ["SCHEMA", "EXCITATION_KEYS", "CONTROLLER_KEYS", "controller_keys", "Scenario", "load_scenario", "parse_scenario",
-           "list_scenarios", "apply_overrides", "check_steps", "MAX_STEPS", "MAX_TEXT", "make_excitation",
+           "list_scenarios", "apply_overrides", "check_steps", "check_duration", "MAX_STEPS", "MAX_TEXT", "make_excitation",
            "scenario_files", "make_controller", "make_damper"]
 
 #: The most physics steps of one run (duration / timestep): every step is kept in memory (about 70 bytes).
@@ -419,6 +420,9 @@ def apply_overrides(data: dict, overrides: dict | None) -> dict:
     """Returns a copy of the raw scenario dict with values set by dotted key (``"controller.damping_gain"``).
 
     The key's section must exist in :data:`SCHEMA`; the values are validated when the result is parsed."""
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise ParameterError(f"overrides = {overrides!r:.60} has the wrong type ({type(overrides).__name__}); "
+                             "allowed: a dict of dotted keys, e.g. {'controller.damping_gain': 0.7}")
     result = copy.deepcopy(data)
     for dotted, value in (overrides or {}).items():
         parts = str(dotted).split(".")
@@ -587,7 +591,7 @@ def _design_bridge_of(text: str | None, bridge: BridgeParameters, base_dir) -> B
 def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = ".",
                    overrides: dict | None = None) -> Scenario:
     """Returns the Scenario of a raw dict (as tomllib gives it), validated; raises ParameterError."""
-    given = {section: dict(data[section]) if isinstance(data.get(section), dict) else {}
+    given = {section: dict(data[section]) if isinstance(data, dict) and isinstance(data.get(section), dict) else {}
              for section in ("bridge", "tmd")}
     data = _validate(data)
     b = data["bridge"]
@@ -662,6 +666,7 @@ def parse_scenario(data: dict, name: str | None = None, base_dir: Path | str = "
         outputs=data["outputs"], data=data, base_dir=Path(base_dir), overrides=dict(overrides or {}),
         faults=faults, supervisor=data.get("supervisor", {}))
     make_excitation(scenario)  # validates the excitation's values (and reads a force history)
+    _in_section("sensors", lambda: SensorParameters(**scenario.sensors))  # their ranges, named sensors.KEY
     _in_section("damper", lambda: make_damper(scenario))
     if scenario.classical:
         require_no_residual_force("damper.residual_force", damper_table.get("residual_force", 0.0), "controller.name")
@@ -682,6 +687,14 @@ def check_steps(duration: float, timestep: float, name: str = "duration_s") -> i
     return int(round(steps))
 
 
+def check_duration(duration, timestep: float, name: str = "duration") -> float:
+    """Returns a run's duration [s] (a number in the range of ``duration_s``) as a float; raises ParameterError
+    (one line) for another type, a value out of that range, or more steps than MAX_STEPS (:func:`check_steps`)."""
+    value = float(_check_value(name, SCHEMA[""]["duration_s"], duration))
+    check_steps(value, timestep, name)
+    return value
+
+
 def _in_section(section: str, build):
     """Returns build(); a ParameterError of a parameter dataclass gets the section's name in front of the key."""
     try:
@@ -693,14 +706,12 @@ def _in_section(section: str, build):
 
 def _read_toml(path: Path) -> dict:
     try:
-        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        return parse_toml(Path(path).read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as error:
         raise ParameterError(f"{path}: not valid TOML ({error}); allowed: a TOML scenario file") from None
     except UnicodeDecodeError as error:
         raise ParameterError(f"{path}: not UTF-8 text (byte {error.start}: {error.reason}); allowed: a UTF-8 TOML "
                              "scenario file") from None
-    except RecursionError:
-        raise ParameterError(f"{path}: nested too deeply; allowed: a TOML scenario file") from None
     except OSError as error:
         raise ParameterError(f"{path}: cannot be read ({error.strerror or error}); allowed: a readable TOML "
                              "scenario file") from None

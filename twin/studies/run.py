@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import textwrap
 import time
@@ -20,9 +21,10 @@ import numpy as np
 
 from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_json
 from twin.plant.parameters import ParameterError, den_hartog_damping
-from twin.plant.scenarios import Scenario, check_steps, list_scenarios, load_scenario, make_excitation
+from twin.plant.scenarios import Scenario, check_duration, list_scenarios, load_scenario, make_excitation
 from twin.engine.factory import build_plant
 from twin.plant.record import Record, SimulationError
+from twin.plant.toml_text import parse_toml
 from scipy.signal import find_peaks
 from twin.outputs.plots import STYLE, plt
 
@@ -63,14 +65,13 @@ def run_scenario(scenario: Scenario, duration: float | None = None) -> ScenarioR
 
     Args:
       scenario: a validated Scenario.
-      duration: [s] instead of the scenario's (e.g. a short check).
+      duration: [s] instead of the scenario's (e.g. a short check): > 0 and <= 100000 s, as duration_s.
 
     Raises:
+      twin.plant.parameters.ParameterError: not a Scenario, or a bad duration (one line, as the command line's).
       twin.plant.record.SimulationError: the run diverged (beyond simulation.divergence_limit) or MuJoCo warned.
     """
-    total = scenario.duration if duration is None else duration
-    if duration is not None:
-        check_steps(duration, scenario.settings.timestep, "duration")
+    total = _run_duration(scenario, duration)
     excitation = make_excitation(scenario)
     plant = build_plant(scenario)
     h = plant.model.opt.timestep
@@ -91,6 +92,18 @@ def run_scenario(scenario: Scenario, duration: float | None = None) -> ScenarioR
         "events": [list(event) for event in watch.events]}
     return ScenarioRun(scenario, record, excitation.frequency_hz(record.time), scenario.modal_mass(record.time), wall,
                        supervisor)
+
+
+def _run_duration(scenario, duration) -> float:
+    """Returns the duration [s] a run of ``scenario`` takes (``duration`` if given); raises ParameterError (one
+    line) if ``scenario`` is not a Scenario or ``duration`` is not a duration the scenario could hold."""
+    if not isinstance(scenario, Scenario):
+        text = repr(scenario)
+        raise ParameterError(f"scenario = {text[:60] + '...' if len(text) > 60 else text} has the wrong type "
+                             f"({type(scenario).__name__}); allowed: a Scenario (twin.plant.scenarios.load_scenario)")
+    if duration is None:
+        return scenario.duration
+    return check_duration(duration, scenario.settings.timestep, "duration")
 
 
 def measures(run: ScenarioRun) -> dict:
@@ -161,6 +174,10 @@ def write_run(scenario: Scenario, out: Path, duration: float | None = None) -> d
 
     Returns the summary. On any error (bad input, divergence, Ctrl-C) nothing is left at ``out``.
     """
+    _run_duration(scenario, duration)  # bad input is refused before the folder is checked or made
+    if not isinstance(out, (str, os.PathLike)) or not str(out):
+        what = "is empty" if isinstance(out, str) else f"has the wrong type ({type(out).__name__})"
+        raise ParameterError(f"out = {out!r} {what}; allowed: a folder path")
     out = Path(out)
     check_output_folder(out, "run")  # before computing: a folder that holds a user's files is refused
     started = time.perf_counter()
@@ -245,7 +262,7 @@ def _parse_override(text: str) -> tuple[str, object]:
         raise ParameterError(f"--set {text!r} is not key=value; allowed: e.g. controller.damping_gain=0.7")
     key, value = (part.strip() for part in text.split("=", 1))
     try:
-        return key, tomllib.loads(f"value = {value}")["value"]
+        return key, parse_toml(f"value = {value}")["value"]
     except tomllib.TOMLDecodeError:
         return key, value
 
@@ -291,12 +308,11 @@ def _run(args) -> int:
     if args.sample_every is not None:
         overrides["outputs.sample_every"] = args.sample_every
     overrides |= dict(_parse_override(item) for item in args.set or [])
-    scenario = load_scenario(args.scenario, overrides)
     if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= 1e5):
         raise ParameterError(f"--duration = {args.duration!r} s is out of range; allowed: > 0 and <= 100000 s")
-    if args.duration is not None:  # checked before anything is written (e.g. against outputs.measure_from_s)
-        check_steps(args.duration, scenario.settings.timestep, "--duration")
-        scenario = scenario.override({"duration_s": args.duration})
+    if args.duration is not None:  # one more override: the step cap and outputs.measure_from_s see the run's duration
+        overrides["duration_s"] = args.duration
+    scenario = load_scenario(args.scenario, overrides)  # every override applied, then validated
     out = Path(args.out if args.out else f"out/run/{scenario.name}")
     try:
         summary = write_run(scenario, out, args.duration)

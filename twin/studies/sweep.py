@@ -62,6 +62,7 @@ from twin.engine.processes import terminating, worker_pool
 from twin.engine.jobs import FrfJob, run_frf, available_workers
 from twin.engine.force_limit import limited_points
 from twin.plant.record import SimulationError
+from twin.plant.toml_text import parse_toml
 from twin.plant.scenarios import load_scenario, scenario_files, list_scenarios
 from twin.studies.run import measures, run_scenario
 from twin.outputs.files import check_output_folder, atomic_write_text, package_versions, write_manifest, _plain as plain
@@ -362,7 +363,7 @@ def builtin_sweeps() -> dict[str, Path]:
 def _parse_value(token: str):
     token = token.strip()
     try:
-        return tomllib.loads(f"v = {token}")["v"]
+        return parse_toml(f"v = {token}")["v"]
     except tomllib.TOMLDecodeError:
         return token  # a bare word: a string (controller=passive,C2)
 
@@ -461,13 +462,11 @@ def load_sweep(name_or_file: str, *, quick: bool = False, grid: list[str] | None
 def _read_sweep_file(path: Path) -> dict:
     """Returns the TOML document of a sweep file; ParameterError (one line) if it cannot be read as one."""
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        return parse_toml(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError, ValueError) as error:
         reason = str(error).splitlines()[0][:200] if str(error) else type(error).__name__
         raise ParameterError(f"sweep file {str(path)!r} is not valid TOML ({reason}); allowed: a UTF-8 TOML sweep "
                              "file") from None
-    except RecursionError:
-        raise ParameterError(f"sweep file {str(path)!r} is nested too deeply; allowed: a TOML sweep file") from None
     except OSError as error:
         raise ParameterError(f"sweep file {str(path)!r} cannot be read ({error.strerror or error})") from None
 
@@ -533,7 +532,8 @@ def _process_context():
     single-threaded server process (never from this one, which may hold Dask's or tqdm's threads) and
     start without re-importing mujoco and scipy."""
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["twin.studies.sweep", "twin.engine.jobs", "twin.studies.run", "twin.engine.processes"])
+    context.set_forkserver_preload(["twin.studies.sweep", "twin.engine.jobs", "twin.studies.run", "twin.engine.processes",
+                                    "twin.engine.forkserver_start"])
     return context
 
 

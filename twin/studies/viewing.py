@@ -10,12 +10,16 @@ from pathlib import Path
 
 from twin.outputs.video import check_video_path, write_video
 from twin.outputs.view import DEFAULT_MAGNIFICATION, resolve_scenario, serve, write_html
-from twin.plant.parameters import require_finite
+from twin.plant.parameters import ParameterError, require_finite
 
 __all__ = ["add_view_parser"]
 
 
 def _view(args) -> int:
+    for option, value in (("--html", args.html), ("--video", getattr(args, "video", None))):
+        if value is not None and not value.strip():  # not "no file": an empty name would start the live server
+            raise ParameterError(f"{option} {value!r} is empty; allowed: a file name, e.g. {option} "
+                                 f"out/view.{'html' if option == '--html' else 'mp4'}")
     scenario = resolve_scenario(args.scenario)
     if args.duration is not None:
         scenario = replace(scenario, duration=args.duration)
