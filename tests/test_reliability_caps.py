@@ -86,7 +86,7 @@ def test_the_number_of_steps_of_a_run_is_capped(tmp_path, capsys):
     fine = _write(tmp_path / "fine.toml", 'duration_s = 1.0\n[simulation]\ntimestep = 1e-7\n'
                   'control_period = 1e-3\n' + HARMONIC)  # 1e7 steps: allowed; a longer --duration is not
     assert main(["run", fine, "--duration", "100", "--out", str(tmp_path / "out")]) == 2
-    assert "--duration = 100 s at simulation.timestep = 1e-07 s is 1e+09 steps" in _err(capsys)[0]
+    assert "duration_s = 100 s at simulation.timestep = 1e-07 s is 1e+09 steps" in _err(capsys)[0]  # --duration's
     assert main(["view", fine, "--duration", "100", "--html", str(tmp_path / "v.html")]) == 2
     assert "duration = 100 s" in _err(capsys)[0]
     assert not (tmp_path / "out").exists() and not (tmp_path / "v.html").exists()
