@@ -59,7 +59,7 @@ def _check_dotted_keys(text: str) -> None:
             dots += 1
             if dots > MAX_NESTING:
                 line = text.count("\n", 0, position) + 1
-                raise tomllib.TOMLDecodeError(f"a key of more than {MAX_NESTING} dotted parts (line {line}): "
+                raise tomllib.TOMLDecodeError(f"line {line}: a dotted key of more than {MAX_NESTING} parts, "
                                               + _too_deep())
             position += 1
         elif char in "\"'":
