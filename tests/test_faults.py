@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from controllers.measurements import Measurements
-from controllers.supervisor import FailSafeSupervisor
+from controllers.supervisor import FALLBACK_SOURCES, FailSafeSupervisor
 from twin.cli import main
 from twin.engine.factory import build_plant, fallback_current
 from twin.plant.faults import FAULT_KINDS, parse_faults
@@ -77,9 +77,12 @@ def test_the_supervisor_never_trips_on_the_built_ins_run_with_the_real_damper(na
 def test_the_faults_machinery_before_the_faults_start_leaves_the_run_bit_identical():
     # Every kind, starting after the window compared: the readings go through the fault kernel and the split
     # sensor tick, the command through the driver kernel and the crash wrapper, all inactive.
+    # (One after the other: two that set one signal at the same time are refused.)
     base = load_scenario("c2_mr_damper").data
-    faults = [{"kind": kind, "start_s": 39.0} for kind in FAULT_KINDS]
-    faults[list(FAULT_KINDS).index("noise_burst")]["noise_rms_m"] = 1e-3
+    faults = [{"kind": kind, "start_s": 39.0 + 0.05 * i, "end_s": 39.05 + 0.05 * i} for i, kind in enumerate(FAULT_KINDS)]
+    options = {"noise_burst": {"noise_rms_m": 1e-3}, "lvdt_offset": {"offset_m": 1e-3, "drift_m_per_s": 1e-3},
+               "sensor_gain": {"sensor": "lvdt", "gain": 1.2}, "yield_force_drift": {"factor": 0.7, "ramp_s": 1.0}}
+    faults = [table | options.get(table["kind"], {}) for table in faults]
     scenario = load_scenario("c2_mr_damper")
     faulty = parse_scenario(base | {"faults": faults}, "faulty", scenario.base_dir)
     assert len(faulty.faults) == len(FAULT_KINDS)
@@ -119,21 +122,23 @@ def test_a_stuck_lvdt_is_detected_within_the_stated_time_and_the_fallback_held()
     plant, _, commands = _run("fault_lvdt_stuck", 7.0, log_commands=True, start=EARLY)
     supervisor = plant.supervisor
     h = supervisor.sample_period
-    (time, what, causes), = supervisor.events
-    assert what == "fallback" and causes == ("stroke stuck",)
+    (time, what, causes, source), = supervisor.events
+    # The LVDT is lost, the laser works: the fallback's friction follows the deck's amplitude.
+    assert what == "fallback" and causes == ("stroke stuck",) and source == FALLBACK_SOURCES[2]
     # Stated: within stuck_ticks (a quarter of the TMD's period), i.e. within one half cycle.
     assert EARLY < time <= EARLY + supervisor.stuck_ticks * h + 1e-9
     assert time - EARLY <= 0.5 * supervisor.tmd_period
     ticks = np.round(np.arange(len(commands)) * h, 9)
     held = np.array(commands)[ticks >= time + h / 2]
-    assert np.all(held == supervisor.fallback_current)
+    # Held in the fallback (no return to the law): a friction current inside the inverse model's range.
+    assert supervisor.fallback and np.all((held >= 0.0) & (held <= 2.0))
 
 
 def test_the_supervisor_returns_to_the_law_after_a_noise_burst_with_hysteresis():
     end = EARLY + 10.0
     plant, _, _ = _run("fault_noise_burst", end + 3.0, start=EARLY)
     supervisor = plant.supervisor
-    assert [what for _, what, _ in supervisor.events] == ["fallback", "law"]  # no toggling at the tick rate
+    assert [what for _, what, _, _ in supervisor.events] == ["fallback", "law"]  # no toggling at the tick rate
     fell, back = supervisor.events[0][0], supervisor.events[1][0]
     assert EARLY <= fell < EARLY + 0.01
     assert supervisor.restarts >= 1  # the law restarted: its estimates were made from the noisy stroke
@@ -263,7 +268,9 @@ def test_a_controller_crash_holds_the_last_command():
     assert np.all(held == commands[ticks < EARLY][-1]) and np.std(commands[(ticks > EARLY - 1) & (ticks < EARLY)]) > 0
     # With the supervisor: the frozen command is detected within a TMD period, then the fallback current.
     plant, _, commands = _run("fault_controller_crash", EARLY + 1.0, log_commands=True, start=EARLY)
-    (time, what, causes), = plant.supervisor.events
+    (time, what, causes, source), = plant.supervisor.events
+    # The sensors work: the fallback's friction follows the LVDT's stroke amplitude.
+    assert source == FALLBACK_SOURCES[1]
     assert what == "fallback" and causes == ("command frozen",) and EARLY < time <= EARLY + plant.supervisor.tmd_period + 1e-9
 
 
@@ -291,6 +298,12 @@ def test_a_power_loss_gives_0_a_and_every_reading_zero():
     ([{"kind": "lvdt_stuck", "start_s": 2.0, "noise_rms_m": 1e-3}], "faults[0].noise_rms_m does not apply"),
     ([{"kind": "load_cell_failure", "start_s": 2.0, "mode": "open"}], "faults[0].mode = 'open' is unknown; allowed: "
                                                                       "zero, stuck"),
+    ([{"kind": "lvdt_offset", "start_s": 2.0}], "faults[0]: offset_m and drift_m_per_s are both 0"),
+    ([{"kind": "lvdt_offset", "start_s": 2.0, "offset_m": 0.03}], "faults[0].offset_m = 0.03 m is out of range"),
+    ([{"kind": "sensor_gain", "start_s": 2.0, "gain": 1.1}], "faults[0].sensor = None is unknown; allowed: laser"),
+    ([{"kind": "sensor_gain", "start_s": 2.0, "sensor": "lvdt"}], "faults[0].gain is missing"),
+    ([{"kind": "yield_force_drift", "start_s": 2.0, "factor": 0.2}], "faults[0].factor = 0.2 is out of range"),
+    ([{"kind": "yield_force_drift", "start_s": 2.0, "gain": 0.8}], "faults[0].gain does not apply"),
     ({"kind": "lvdt_stuck"}, "faults = "),
 ])
 def test_bad_faults_are_one_line_errors(faults, message):
@@ -318,3 +331,124 @@ def test_bad_faults_exit_2_on_the_command_line_and_nothing_is_written(tmp_path, 
     assert "damper.model = 'mr'" in capsys.readouterr().err
     with pytest.raises(ParameterError, match="supervisor.enable is an unknown key; allowed: enabled, design_stroke_m"):
         load_scenario("fault_lvdt_stuck", {"supervisor.enable": False})
+
+
+def _noise_free(name, fault_overrides, duration):
+    """A fault scenario with noise-free sensors and no supervisor, its fault at EARLY with ``fault_overrides``:
+    (plant, sensors' log); a reading is then the true value with the fault's error exactly."""
+    scenario = load_scenario(name, {"supervisor.enabled": False, "sensors.stroke_noise": 0.0,
+                                    "sensors.force_noise": 0.0, "sensors.deck_noise": 0.0,
+                                    "sensors.acceleration_noise": 0.0})
+    faults = [table | {"start_s": EARLY} | fault_overrides for table in scenario.data["faults"]]
+    scenario = parse_scenario(scenario.data | {"faults": faults}, name, scenario.base_dir)
+    plant = build_plant(scenario)
+    plant.sensors.start_log()
+    plant.run_excitation(make_excitation(scenario), duration)
+    return plant, plant.sensors.take_log()
+
+
+def test_an_lvdt_offset_and_drift_add_to_the_stroke_reading():
+    _, log = _noise_free("fault_lvdt_offset", {"offset_m": 0.002, "drift_m_per_s": 0.001}, EARLY + 1.0)
+    fault = log["time"] >= EARLY
+    expected = np.clip(log["stroke"] + 0.002 + 0.001 * (log["time"] - EARLY), -0.025, 0.025)
+    assert np.array_equal(log["measured_stroke"][fault], expected[fault])
+    assert np.array_equal(log["measured_stroke"][~fault], log["stroke"][~fault])
+
+
+@pytest.mark.parametrize("sensor, true, measured, limit", [
+    ("lvdt", "stroke", "measured_stroke", 0.025), ("load_cell", "damper_force", "measured_damper_force", 500.0),
+    ("laser", "deck_displacement", "measured_deck_displacement", 0.025),
+    ("accelerometer", "shaker_acceleration", "measured_shaker_acceleration", 490.0)])
+def test_a_sensor_gain_error_scales_that_reading_only(sensor, true, measured, limit):
+    _, log = _noise_free("fault_sensor_gain", {"sensor": sensor, "gain": 1.3}, EARLY + 0.5)
+    fault = log["time"] >= EARLY
+    assert np.array_equal(log[measured][fault], np.clip(1.3 * log[true][fault], -limit, limit))
+    for other_true, other in (("stroke", "measured_stroke"), ("damper_force", "measured_damper_force"),
+                              ("deck_displacement", "measured_deck_displacement"),
+                              ("shaker_acceleration", "measured_shaker_acceleration")):
+        if other != measured:
+            assert np.array_equal(log[other], log[other_true])
+
+
+def test_a_yield_force_drift_is_the_damper_with_its_yield_forces_scaled():
+    # The independent reference: a damper whose parameters have both yield forces (field-free and at 2 A) times
+    # the factor, driven through the same stroke history and currents.
+    from twin.plant.faults import Fault, FaultSet
+    from twin.plant.mr_damper import MrDamper, MrDamperParameters
+
+    nominal = MrDamperParameters()
+    drifting, reference = MrDamper(nominal, sample_period=1e-3), MrDamper(
+        MrDamperParameters(maximum_yield_force=0.75 * nominal.maximum_yield_force,
+                           field_free_yield_force=0.75 * nominal.field_free_yield_force), sample_period=1e-3)
+    untouched = MrDamper(nominal, sample_period=1e-3)
+    faults = FaultSet([Fault("yield_force_drift", 1.0, math.inf, factor=0.75, ramp=0.0)], damper=nominal)
+    faults.attach_damper(drifting)
+    for d in (drifting, reference, untouched):
+        d.reset()
+    forces = []
+    for k in range(3000):
+        t = k * 1e-3
+        current = faults.command(t, 0.2 + 0.8 * (k // 500 % 2))  # steps of 0.2 A and 1 A
+        x, v = 0.015 * math.sin(2 * math.pi * 3 * t), 0.015 * 2 * math.pi * 3 * math.cos(2 * math.pi * 3 * t)
+        forces.append((drifting.force(current, x, v), reference.force(current, x, v), untouched.force(current, x, v)))
+    forces = np.array(forces)
+    before, after = np.arange(3000) < 1000, np.arange(3000) >= 1000
+    assert np.array_equal(forces[before, 0], forces[before, 2])  # nominal before the fault
+    # After the step: the hysteretic states started from the nominal damper's, then follow the scaled one.
+    late = np.arange(3000) >= 1500
+    assert np.allclose(forces[late, 0], forces[late, 1], rtol=0, atol=1e-6)
+    assert np.max(np.abs(forces[after, 0] - forces[after, 2])) > 5.0
+    # A ramp: the factor goes linearly from 1 to 0.75 over ramp_s.
+    ramped = FaultSet([Fault("yield_force_drift", 1.0, math.inf, factor=0.75, ramp=2.0)], damper=nominal)
+    ramped.attach_damper(drifting)
+    ramped.command(2.0, 0.0)
+    assert drifting.row[4] == pytest.approx(nominal.field_free_yield_force * 0.875)
+
+
+def test_contradictory_faults_are_refused_and_the_rest_has_a_stated_precedence():
+    stuck_0a = {"kind": "driver_stuck_0A", "start_s": 1.0, "end_s": 5.0}
+    with pytest.raises(ParameterError) as error:
+        parse_faults([stuck_0a, {"kind": "driver_stuck_2A", "start_s": 4.0}], 10.0)
+    message = str(error.value)
+    assert "faults[1] = 'driver_stuck_2A' contradicts faults[0] = 'driver_stuck_0A' from 4 s to 5 s" in message
+    assert "\n" not in message
+    for other in ({"kind": "power_loss", "start_s": 2.0}, {"kind": "driver_stuck_0A", "start_s": 2.0}):
+        with pytest.raises(ParameterError, match="contradicts"):
+            parse_faults([{"kind": "driver_stuck_2A", "start_s": 1.0}, other], 10.0)
+    # One after the other, or agreeing (0 A and 0 A): accepted.
+    assert len(parse_faults([stuck_0a, {"kind": "driver_stuck_2A", "start_s": 5.0}], 10.0)) == 2
+    assert len(parse_faults([stuck_0a, {"kind": "power_loss", "start_s": 2.0}], 10.0)) == 2
+    # An error and a fault that sets the reading: the setter wins whatever the order.
+    from twin.plant.faults import FaultSet
+
+    for order in (1, -1):
+        faults = parse_faults([{"kind": "lvdt_offset", "start_s": 0.0, "offset_m": 0.003},
+                               {"kind": "lvdt_dropout", "start_s": 0.0}][::order], 10.0)
+        assert FaultSet(faults).readings(1.0, 1e-3, 0.01, 5.0, 0.1) == (1e-3, 0.0, 5.0, 0.1)
+
+
+def test_a_power_loss_holds_the_supervisor_in_its_fallback_while_it_lasts():
+    # Every reading exactly 0 reads as a deck at rest but for the sensors' missing noise: the supervisor must not
+    # return to the law (it did at 15.72 s, 0.72 s after the loss, before the stuck laser was a cause).
+    plant, _, _ = _run("fault_power_loss", EARLY + 3.0, start=EARLY)
+    supervisor = plant.supervisor
+    (time, what, _, _), = supervisor.events
+    assert what == "fallback" and EARLY <= time < EARLY + 0.01 and supervisor.fallback
+    assert {"stroke stuck", "force stuck", "laser stuck"} <= set(supervisor.causes)
+    assert supervisor.source == FALLBACK_SOURCES[0]  # no sensor left: the constant current
+
+
+@pytest.mark.parametrize("frequency", [2.92, pytest.param(3.3, marks=pytest.mark.slow)])
+def test_the_scheduled_fallback_bounds_the_stroke_where_a_constant_friction_let_it_grow(frequency):
+    # A stuck LVDT with the constant friction designed for a 5 mm stroke let the stroke reach 57 mm rms at 2.92 Hz
+    # (docs/faults.md). Scheduled on the laser, the fallback is the passive TMD of c2 in the describing-function
+    # sense: its deck and stroke stay within those of the passive law on the same chain.
+    overrides = {"supervisor.design_stroke_m": 0.005, "excitation.frequency_hz": frequency}
+    plant, record, _ = _run("fault_lvdt_stuck", 25.0, overrides, start=EARLY)
+    assert plant.supervisor.source == FALLBACK_SOURCES[2]
+    passive = load_scenario("passive_nominal", {"damper.model": "mr", "excitation.frequency_hz": frequency,
+                                                "excitation.amplitude_n": 230.0})
+    reference = build_plant(passive).run_excitation(make_excitation(passive), 25.0)
+    end = record.time >= 20.0
+    assert np.std(record.stroke[end]) < 0.025 and np.std(record.stroke[end]) <= 1.1 * np.std(reference.stroke[end])
+    assert np.std(record.deck_displacement[end]) <= 1.1 * np.std(reference.deck_displacement[end])

@@ -38,7 +38,9 @@ def _same(a, b) -> bool:
 # tens of times a second, so the law is restarted (the slot's reset) many times in each dwell.
 @pytest.mark.parametrize("faults, supervisor", [(("lvdt_dropout",), False), (("lvdt_dropout",), True),
                                                 (("noise_burst:1e-4",), True), (("load_cell_failure:stuck",), True),
-                                                (("driver_stuck_2A",), False), (("lvdt_stuck", "driver_stuck_0A"), True)])
+                                                (("driver_stuck_2A",), False), (("lvdt_stuck", "driver_stuck_0A"), True),
+                                                (("lvdt_offset:2e-3",), False), (("sensor_gain:load_cell:0.8",), False),
+                                                (("yield_force_drift:0.75",), True)])
 def test_batch_slot_is_twin_plant_to_the_bit(faults, supervisor):
     job = _job(faults, supervisor)
     plant = _run_frf_on_plants(job, False)
@@ -46,7 +48,8 @@ def test_batch_slot_is_twin_plant_to_the_bit(faults, supervisor):
     assert _same(plant, batched)
     assert plant.supervisor_trips == batched.supervisor_trips
     assert plant.supervisor_causes == batched.supervisor_causes
-    if supervisor and faults != ("driver_stuck_2A",):  # every sensor fault is caught (the driver's is not seen)
+    # Every sensor fault is caught; the driver's and the damper's are not seen.
+    if supervisor and faults not in (("driver_stuck_2A",), ("yield_force_drift:0.75",)):
         assert sum(plant.supervisor_trips) >= 1
 
 
@@ -108,6 +111,16 @@ def test_one_supervisor_builder_for_scenarios_and_jobs():
     (dict(damper="mr", faults=("noise_burst",)), "noise_burst:RMS"),
     (dict(damper="mr", faults=("noise_burst:0",)), "out of range"),
     (dict(damper="mr", faults=("load_cell_failure:loose",)), "zero, stuck"),
+    (dict(damper="mr", faults=("driver_stuck_0A", "driver_stuck_2A")),
+     "'driver_stuck_2A' contradicts faults entry 'driver_stuck_0A' = 'driver_stuck_0A' from 0 s: the current set to 2 A"),
+    (dict(damper="mr", faults=("lvdt_dropout", "lvdt_stuck")), "contradicts"),
+    (dict(damper="mr", faults=("load_cell_failure:zero", "load_cell_failure:stuck")), "contradicts"),
+    (dict(damper="mr", faults=("yield_force_drift:0.8", "yield_force_drift:0.9")), "the yield set to"),
+    (dict(damper="mr", faults=("lvdt_offset",)), "lvdt_offset:OFFSET"),
+    (dict(damper="mr", faults=("lvdt_offset:0.1",)), "offset = 0.1 m is out of range"),
+    (dict(damper="mr", faults=("sensor_gain:gyro:1.1",)), "sensor = 'gyro' is unknown; allowed: laser, lvdt"),
+    (dict(damper="mr", faults=("sensor_gain:lvdt:20",)), "gain = 20 is out of range"),
+    (dict(damper="mr", faults=("yield_force_drift:2",)), "factor = 2 is out of range"),
     (dict(faults=("lvdt_stuck",)), "no sensors and no current driver"),
     (dict(damper="mr", plant="modal", faults=("lvdt_stuck",)), "modal plant"),
     (dict(supervisor=True), "no sensors and no current driver"),
@@ -124,6 +137,10 @@ def test_cli_refuses_a_bad_fault_and_writes_nothing(tmp_path: Path, capsys):
     assert main(["frf", "--damper", "mr", "--fault", "lvdt_wobble", "--out", str(out)]) == 2
     assert main(["frf", "--fault", "lvdt_stuck", "--out", str(out)]) == 2
     assert main(["frf", "--supervisor", "--out", str(out)]) == 2
+    # Contradictory faults: refused (nothing says which one would win).
+    assert main(["frf", "--damper", "mr", "--fault", "driver_stuck_0A", "--fault", "driver_stuck_2A", "--out",
+                 str(out)]) == 2
     assert not out.exists()
     lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 3 and all(line.startswith("twin frf: error:") for line in lines)
+    assert len(lines) == 4 and all(line.startswith("twin frf: error:") for line in lines)
+    assert "contradicts" in lines[-1]

@@ -113,7 +113,7 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
                              "driver_stuck_0A, driver_stuck_2A (docs/faults.md)")
     parser.add_argument("--supervisor", action=argparse.BooleanOptionalAction, default=None,
                         help="the fail-safe supervisor between the force tracking and the driver (--damper mr; "
-                             "default off, docs/faults.md)")
+                             "default on; --no-supervisor: off; docs/faults.md)")
 
 
 #: --frequency-source's default: given otherwise, it must apply to the chosen law.

@@ -22,6 +22,7 @@ from twin.plant import scenarios
 from twin.plant.dampers import DAMPER_MODELS
 from twin.plant.faults import FaultSet
 from twin.plant.law_names import LOCKED
+from twin.plant.mr_damper import MrDamper
 from twin.plant.laws import design_controller
 from twin.plant.parameters import ParameterError, den_hartog_damping
 from twin.plant.sensors import SensorParameters
@@ -75,8 +76,13 @@ def build_plant(scenario, *, energy: bool = False, controller=None, damper=None)
     and on the driver's command.
     """
     damper = damper if damper is not None else scenarios.make_damper(scenario)
-    faults = FaultSet(scenario.faults, seed=scenario.seed,
-                      stroke_range=SensorParameters(**scenario.sensors).stroke_range) if scenario.faults else None
+    faults = None
+    if scenario.faults:
+        sensor_parameters = SensorParameters(**scenario.sensors)
+        faults = FaultSet(scenario.faults, seed=scenario.seed, stroke_range=sensor_parameters.stroke_range,
+                          sensors=sensor_parameters, damper=damper.parameters if isinstance(damper, MrDamper) else None)
+        if isinstance(damper, MrDamper):
+            faults.attach_damper(damper)  # a yield force drift sets its yield force
     own_chain = controller is None
     if controller is None:
         controller = scenarios.make_controller(scenario)
@@ -120,14 +126,21 @@ def fail_safe_supervisor(tmd, design_bridge, sensors: SensorParameters, control_
                          design_stroke: float = DESIGN_STROKE) -> FailSafeSupervisor:
     """Returns the fail-safe supervisor (controllers.supervisor) of a current-commanding controller (``restart``:
     its ``reset``, called when the sensors recover), with the sensors' ranges and noise levels, the TMD's period
-    and the passive fallback of :func:`passive_fallback_current`: the one builder of scenarios
-    (:func:`make_supervisor`) and FRF jobs (:func:`job_supervisor`)."""
+    and its fallback: friction scheduled on the stroke's amplitude for Den Hartog's c2 (for ``design_bridge``)
+    less the damper's viscous c_0, through the inverse Bingham model (twin.engine.measured.bingham_model), and
+    where no sensor gives the amplitude the constant current of :func:`passive_fallback_current`. The one
+    builder of scenarios (:func:`make_supervisor`) and FRF jobs (:func:`job_supervisor`)."""
+    bingham = bingham_model()
+    c2 = den_hartog_damping(tmd, design_bridge)
+    omega2 = 2 * math.pi * tmd.natural_frequency
     return FailSafeSupervisor(restart=restart,
                               fallback_current=passive_fallback_current(tmd, design_bridge, design_stroke),
                               tmd_period=1.0 / tmd.natural_frequency, sample_period=control_period,
                               stroke_range=sensors.stroke_range, force_range=sensors.force_range,
                               deck_range=sensors.deck_range, stroke_noise=sensors.stroke_noise,
-                              force_noise=sensors.force_noise)
+                              force_noise=sensors.force_noise, deck_noise=sensors.deck_noise,
+                              fallback_damping=max(c2 - bingham.viscous_damping, 0.0),
+                              tmd_damping_ratio=c2 / (2 * tmd.moving_mass * omega2), inverse_model=bingham.tables)
 
 
 def make_supervisor(scenario, controller) -> FailSafeSupervisor:

@@ -35,8 +35,9 @@ __all__ = ["PLANTS", "FREQUENCY_SOURCES", "FrfJob", "MIN_FRF_POINTS", "require_f
 PLANTS = ("twin", "modal")
 FREQUENCY_SOURCES = ("zero_crossings", "known")
 #: Whether an FRF with the real damper (damper 'mr', the MR-STMD not locked) runs the fail-safe supervisor when
-#: ``FrfJob.supervisor`` is None (issue 15 §3; docs/faults.md "FRFs with faults" for how it was chosen).
-SUPERVISOR_DEFAULT = False
+#: ``FrfJob.supervisor`` is None: on, as in the scenarios; it never trips on a healthy FRF of a preset bridge, so
+#: those FRFs are bit-identical with it on and off (docs/faults.md "FRFs with faults").
+SUPERVISOR_DEFAULT = True
 #: The most frequencies of one FRF grid (each is a dwell of seconds to minutes of simulated time).
 MAX_GRID_POINTS = 10_000
 

@@ -185,6 +185,8 @@ def make_mr_plant(bridge, tmd, shaker, settings, force_law, *, locked: bool = Fa
     logged = _Logged(controller, damper)
     if faults is not None and faults.has_sensor_faults:
         sensors.faults = faults
+    if faults is not None:
+        faults.attach_damper(damper)  # (a yield force drift)
     if supervisor is not None:
         supervisor.restart = logged.reset
     plant = TwinPlant(bridge, tmd, shaker, settings, logged, _DamperView(logged), locked=locked, sensors=sensors,

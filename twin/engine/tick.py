@@ -53,7 +53,6 @@ from numba.extending import intrinsic
 from controllers.force_tracking import tracking_tick
 from controllers.kernels import (DAMPER_FORCE, DECK_DISPLACEMENT, DECK_VELOCITY, EXCITATION_FREQUENCY, SHAKER_ACCELERATION,
                                  STROKE, STROKE_VELOCITY, TIME, call_command, call_sample, row_address)
-from controllers.supervisor import PARAMETER_COLUMNS as SUPERVISOR_PARAMETERS
 from controllers.supervisor import STATE_COLUMNS as SUPERVISOR_STATE
 from controllers.supervisor import supervisor_tick
 from twin.plant.dampers import ideal_damper_force
@@ -173,7 +172,6 @@ def column(name: str) -> int:
  _L_CURRENT) = range(len(CHAIN_LOG))
 _LAST_FORCE = DAMPER_STATE.index("last_force")
 _COIL_CURRENT = DAMPER_STATE.index("current")
-_FALLBACK_CURRENT = SUPERVISOR_PARAMETERS.index("fallback_current")
 _FALLBACK = SUPERVISOR_STATE.index("fallback")
 
 
@@ -272,17 +270,16 @@ def tick(plant, law, chain, safety, shaker, tables, logs, events, row):  # pragm
             chain_values[i, _DEMAGNETISING] = demagnetising
             applied = current
             if safety_flags[i, _SUPERVISED] != 0:
-                fallback, cause, restart_law = supervisor_tick(safety.supervisor_rows[i], safety.supervisor_states[i],
-                                                               g[DECK_DISPLACEMENT], g[STROKE], g[DAMPER_FORCE],
-                                                               current)
+                _, cause, restart_law, applied = supervisor_tick(
+                    safety.supervisor_rows[i], safety.supervisor_states[i], tables.currents, tables.coulomb_forces,
+                    g[DECK_DISPLACEMENT], g[DECK_VELOCITY], g[STROKE], g[STROKE_VELOCITY], g[DAMPER_FORCE],
+                    g[SHAKER_ACCELERATION], current)
                 safety_flags[i, _CAUSE] = cause
                 if restart_law:
                     safety_flags[i, _RESTART] = 1
-                if fallback:
-                    applied = safety.supervisor_rows[i, _FALLBACK_CURRENT]
             k = safety_flags[i, _FAULT_COUNT]
             if k > 0:
-                applied = fault_command(safety.fault_tables[i, :k], t, applied)
+                applied = fault_command(safety.fault_tables[i, :k], t, applied, chain.damper_rows[i])
             force = mr_damper_tick(chain.damper_rows[i], chain.damper_states[i], applied, x, v)
             c = chain_log[:, row, i]
             c[_L_DESIRED], c[_L_CLIPPED], c[_L_COMMAND] = command, clipped, current

@@ -19,12 +19,23 @@ A fault is active at the control ticks with start_s <= t < end_s. The kinds (:da
 | driver_stuck_2A | the current driver's output | the driver is commanded 2 A (the damper's maximum current): the yield force is 40 N, the TMD nearly locks |
 | controller_crash | the controller hangs | no new command: the last command before start_s is held (the controller's state freezes; at end_s it resumes where it stopped) |
 | power_loss | the controller cabinet's supply | the driver is commanded 0 A and the sensors' conditioners read 0 (laser, LVDT, load cell, accelerometer) |
+| lvdt_offset | the LVDT's zero (a shifted mounting, a conditioner's offset or thermal drift) | the stroke reads ``offset_m`` [m] plus ``drift_m_per_s`` [m/s] times the time since start_s more (then saturated at the LVDT's range): the law's stiffness force k x_d is biased by k times it, and a zero-crossing frequency estimate sees the crossings shifted |
+| sensor_gain | a sensor's calibration (conditioner gain, a wrong sensitivity) | the reading of ``sensor`` (lvdt, load_cell, laser, accelerometer) is multiplied by ``gain`` (then saturated at its range) |
+| yield_force_drift | the MR fluid's yield stress (temperature, ageing, sedimentation of the particles: 20-30 % over a damper's life) | the damper's yield force (its field-free part and its field-dependent part, ``twin.plant.mr_damper``) is multiplied by a factor going linearly from 1 at start_s to ``factor`` at start_s + ``ramp_s`` (default 0 s: a step) and held; the inverse model of the force tracking is not: it keeps the identified damper's |
 
 The sensor faults act on the readings after the sensors' noise and saturation and before the stroke
 velocity estimator (``twin.plant.sensors``), so the estimated xdot_d follows the faulty LVDT as on the
-hardware. The driver faults act on the command before the damper model's current driver, whose lag and
+hardware. Precedence where several act on one reading at a time: the errors (noise_burst, lvdt_offset,
+sensor_gain) first, in the list's order, then a fault that sets the reading (lvdt_dropout, lvdt_stuck,
+load_cell_failure, power_loss) wins (a stuck reading holds the erroneous value of its last tick). Two faults
+that set the same reading, or the driver's current, to different values at the same time (lvdt_dropout and
+lvdt_stuck; the two load_cell_failure modes; driver_stuck_0A and driver_stuck_2A; power_loss and a driver
+stuck at 2 A, a stuck LVDT or a stuck load cell), and two yield force drifts at the same time, are refused
+(:func:`parse_faults`, :func:`parse_permanent_faults`: one line naming both). The driver faults act on the command before the damper model's current driver, whose lag and
 slew limit (200 A/s, ``twin.plant.mr_damper``) the coil current still follows (from 2 A to 0 A in 10 ms).
-The controller crash wraps the controller (:class:`CrashedController`); a fail-safe supervisor
+The yield force drift acts on the damper model's parameter row (:meth:`FaultSet.attach_damper`, and in
+the compiled tick on the slot's row) at every tick, with the nominal values kept in its table row. The
+controller crash wraps the controller (:class:`CrashedController`); a fail-safe supervisor
 (``controllers.supervisor``) outside it still sees the held command. With no fault the chain is unchanged
 (the plant does not call this module).
 
@@ -40,10 +51,15 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from twin.plant.mr_damper import PARAMETER_COLUMNS as DAMPER_COLUMNS
+from twin.plant.mr_damper import MrDamperParameters
+from twin.plant.mr_damper import parameter_row as damper_parameter_row
 from twin.plant.parameters import ParameterError, require_finite
+from twin.plant.sensors import SensorParameters
 
 __all__ = ["FAULT_KINDS", "FAULT_KEYS", "Fault", "parse_faults", "FaultSet", "CrashedController", "fault_readings",
-           "fault_command", "SENSOR_KINDS", "DRIVER_KINDS", "FRF_FAULT_KINDS", "parse_permanent_faults"]
+           "fault_command", "SENSOR_KINDS", "DRIVER_KINDS", "FRF_FAULT_KINDS", "parse_permanent_faults", "SENSORS",
+           "refuse_contradictions", "sensor_ranges"]
 
 #: The fault kinds and what each does (module docstring).
 FAULT_KINDS = {
@@ -55,39 +71,105 @@ FAULT_KINDS = {
     "driver_stuck_2A": "the driver gives 2 A",
     "controller_crash": "the last command is held",
     "power_loss": "0 A and every sensor reads 0",
+    "lvdt_offset": "the stroke reads offset_m + drift_m_per_s (t - start_s) more",
+    "sensor_gain": "the reading of sensor is multiplied by gain",
+    "yield_force_drift": "the damper's yield force times factor (reached over ramp_s)",
 }
 _CODES = {kind: float(code) for code, kind in enumerate(FAULT_KINDS)}
-(_DROPOUT, _STUCK, _NOISE, _LOAD_CELL, _DRIVER_0, _DRIVER_2, _CRASH, _POWER) = range(len(FAULT_KINDS))
-SENSOR_KINDS = ("lvdt_dropout", "lvdt_stuck", "noise_burst", "load_cell_failure", "power_loss")
-DRIVER_KINDS = ("driver_stuck_0A", "driver_stuck_2A", "power_loss")
+(_DROPOUT, _STUCK, _NOISE, _LOAD_CELL, _DRIVER_0, _DRIVER_2, _CRASH, _POWER, _OFFSET, _GAIN,
+ _YIELD) = range(len(FAULT_KINDS))
+SENSOR_KINDS = ("lvdt_dropout", "lvdt_stuck", "noise_burst", "load_cell_failure", "power_loss", "lvdt_offset",
+                "sensor_gain")
+#: The kinds acting where the driver's command goes (the plant calls :meth:`FaultSet.command` for them).
+DRIVER_KINDS = ("driver_stuck_0A", "driver_stuck_2A", "power_loss", "yield_force_drift")
+_DAMPER_FY0, _DAMPER_SCALE = DAMPER_COLUMNS.index("field_free_yield_force"), DAMPER_COLUMNS.index("yield_scale")
+#: The sensors of a sensor_gain fault, in the order of the readings (x1, x_d, f_act, shaker acceleration).
+SENSORS = ("laser", "lvdt", "load_cell", "accelerometer")
+#: The ranges [m, m, N, m/s^2] of the sensors' ranges' names in twin.plant.sensors.SensorParameters.
+_RANGE_NAMES = ("deck_range", "stroke_range", "force_range", "acceleration_range")
+#: The allowed ranges of the kinds' numbers: offset [m], drift [m/s], gain [-], yield factor [-], ramp [s].
+OFFSET_LIMIT, DRIFT_LIMIT, GAIN_RANGE, YIELD_FACTOR_RANGE, RAMP_LIMIT = 0.025, 0.01, (0.1, 10.0), (0.5, 1.5), 1e5
 #: The current [A] a driver stuck high delivers: the damper's maximum current (twin.plant.mr_damper, SPEC §1).
 STUCK_HIGH_CURRENT = 2.0
 LOAD_CELL_MODES = ("zero", "stuck")
 #: The keys of a [[faults]] table: common, and the kinds' own.
-FAULT_KEYS = {"kind": None, "start_s": None, "end_s": None, "noise_rms_m": "noise_burst", "mode": "load_cell_failure"}
-#: One row per fault for the kernels: kind code, start [s], end [s], noise rms [m], load cell stuck (1) or zero (0).
-TABLE_COLUMNS = ("kind", "start", "end", "noise_rms", "stuck")
+FAULT_KEYS = {"kind": None, "start_s": None, "end_s": None, "noise_rms_m": "noise_burst", "mode": "load_cell_failure",
+              "offset_m": "lvdt_offset", "drift_m_per_s": "lvdt_offset", "sensor": "sensor_gain",
+              "gain": "sensor_gain", "factor": "yield_force_drift", "ramp_s": "yield_force_drift"}
+#: One row per fault for the kernels: kind code, start [s], end [s], noise rms [m], load cell stuck (1) or zero (0),
+#: offset [m], drift [m/s], gain or yield factor [-], the sensor's index in SENSORS, the sensor's range, the ramp
+#: [s], the damper's nominal field-free yield force [N] and yield scale [N] (yield_force_drift).
+TABLE_COLUMNS = ("kind", "start", "end", "noise_rms", "stuck", "offset", "drift", "factor", "sensor", "range", "ramp",
+                 "nominal_yield_force", "nominal_yield_scale")
+(_T_KIND, _T_START, _T_END, _T_NOISE, _T_STUCK, _T_OFFSET, _T_DRIFT, _T_FACTOR, _T_SENSOR, _T_RANGE, _T_RAMP,
+ _T_FY0, _T_SCALE) = range(len(TABLE_COLUMNS))
 
 
 @dataclass(frozen=True)
 class Fault:
     """One fault (module docstring). start, end [s] (end = inf: to the end of the run); noise_rms [m]
-    (noise_burst); mode 'zero' or 'stuck' (load_cell_failure)."""
+    (noise_burst); mode 'zero' or 'stuck' (load_cell_failure); offset [m] and drift [m/s] (lvdt_offset); factor:
+    the gain (sensor_gain) or the yield force's factor (yield_force_drift); sensor, one of :data:`SENSORS`
+    (sensor_gain); ramp [s] (yield_force_drift)."""
 
     kind: str
     start: float
     end: float = math.inf
     noise_rms: float = 0.0
     mode: str = "zero"
+    offset: float = 0.0
+    drift: float = 0.0
+    factor: float = 1.0
+    sensor: str = ""
+    ramp: float = 0.0
 
     def active(self, time: float) -> bool:
         """True at the control ticks with start <= time < end."""
         return self.start <= time < self.end
 
+    def sets(self) -> dict:
+        """What the fault sets while active, by signal: {'stroke' | 'force' | 'deck' | 'acceleration' | 'current'
+        | 'yield': a description of the value} (the errors that modify a reading set nothing)."""
+        if self.kind == "lvdt_dropout":
+            return {"stroke": "0 m"}
+        if self.kind == "lvdt_stuck":
+            return {"stroke": "its last reading"}
+        if self.kind == "load_cell_failure":
+            return {"force": "0 N" if self.mode == "zero" else "its last reading"}
+        if self.kind == "driver_stuck_0A":
+            return {"current": "0 A"}
+        if self.kind == "driver_stuck_2A":
+            return {"current": f"{STUCK_HIGH_CURRENT:g} A"}
+        if self.kind == "power_loss":
+            return {"stroke": "0 m", "force": "0 N", "deck": "0 m", "acceleration": "0 m/s^2", "current": "0 A"}
+        if self.kind == "yield_force_drift":
+            return {"yield": f"{self.factor:g} times the nominal"}
+        return {}
+
+
+def refuse_contradictions(faults, labels) -> None:
+    """Raises ParameterError (one line naming both) when two of ``faults`` are active at a common time and set
+    one signal to different values, or both drift the yield force (module docstring: the precedence of the
+    others); ``labels`` names each fault in the message."""
+    for i, a in enumerate(faults):
+        for j in range(i):
+            b = faults[j]
+            if not (a.start < b.end and b.start < a.end):
+                continue
+            for signal, value in a.sets().items():
+                other = b.sets().get(signal)
+                if other is not None and (other != value or signal == "yield"):
+                    when = f"from {max(a.start, b.start):g} s" + (
+                        "" if math.isinf(min(a.end, b.end)) else f" to {min(a.end, b.end):g} s")
+                    raise ParameterError(
+                        f"{labels[i]} = {a.kind!r} contradicts {labels[j]} = {b.kind!r} {when}: the {signal} set to "
+                        f"{value} and to {other} at once; allowed: faults that do not set one signal at the same time")
+
 
 def parse_faults(tables, duration: float) -> tuple:
     """Returns the Faults of a scenario's ``[[faults]]`` list, validated against the run's ``duration`` [s];
-    raises ParameterError (one line naming the value and the allowed kinds, keys or range)."""
+    raises ParameterError (one line naming the value and the allowed kinds, keys or range; two contradictory
+    faults: :func:`refuse_contradictions`)."""
     if not isinstance(tables, list):
         raise ParameterError(f"faults = {tables!r} has the wrong type; allowed: [[faults]] tables (a list of tables)")
     faults = []
@@ -126,7 +208,29 @@ def parse_faults(tables, duration: float) -> tuple:
         mode = table.get("mode", "zero")
         if mode not in LOAD_CELL_MODES:
             raise ParameterError(f"{key}.mode = {mode!r} is unknown; allowed: {', '.join(LOAD_CELL_MODES)}")
-        faults.append(Fault(kind, start, end, noise_rms, mode))
+        extra = {}
+        if kind == "lvdt_offset":
+            extra = {"offset": _signed(f"{key}.offset_m", table.get("offset_m", 0.0), "m", OFFSET_LIMIT),
+                     "drift": _signed(f"{key}.drift_m_per_s", table.get("drift_m_per_s", 0.0), "m/s", DRIFT_LIMIT)}
+            if extra["offset"] == 0.0 and extra["drift"] == 0.0:
+                raise ParameterError(f"{key}: offset_m and drift_m_per_s are both 0 for kind = 'lvdt_offset'; "
+                                     f"allowed: an offset or a drift other than 0")
+        elif kind == "sensor_gain":
+            sensor = table.get("sensor")
+            if sensor not in SENSORS:
+                raise ParameterError(f"{key}.sensor = {sensor!r} is unknown; allowed: {', '.join(SENSORS)}")
+            if "gain" not in table:
+                raise ParameterError(f"{key}.gain is missing for kind = 'sensor_gain'; allowed: a gain from "
+                                     f"{GAIN_RANGE[0]:g} to {GAIN_RANGE[1]:g}")
+            extra = {"sensor": sensor, "factor": _number(f"{key}.gain", table["gain"], "", *GAIN_RANGE)}
+        elif kind == "yield_force_drift":
+            if "factor" not in table:
+                raise ParameterError(f"{key}.factor is missing for kind = 'yield_force_drift'; allowed: a factor from "
+                                     f"{YIELD_FACTOR_RANGE[0]:g} to {YIELD_FACTOR_RANGE[1]:g}")
+            extra = {"factor": _number(f"{key}.factor", table["factor"], "", *YIELD_FACTOR_RANGE),
+                     "ramp": _time(f"{key}.ramp_s", table.get("ramp_s", 0.0))}
+        faults.append(Fault(kind, start, end, noise_rms, mode, **extra))
+    refuse_contradictions(faults, [f"faults[{i}]" for i in range(len(faults))])
     return tuple(faults)
 
 
@@ -139,10 +243,12 @@ FRF_FAULT_KINDS = tuple(kind for kind in FAULT_KINDS if kind not in ("controller
 
 def parse_permanent_faults(specs, key: str = "faults") -> tuple:
     """Returns the permanent Faults (start 0 s, no end) of an FRF's fault names: a kind of
-    :data:`FRF_FAULT_KINDS`, ``noise_burst:RMS`` (the noise rms [m], required, > 0 and <= 1 m) or
-    ``load_cell_failure:MODE`` (zero, the default, or stuck). Raises ParameterError (one line naming the value
-    and the allowed kinds or range). Held from t = 0, lvdt_stuck and load_cell_failure:stuck read the rest
-    value 0 (no reading before the fault), as lvdt_dropout and load_cell_failure:zero do."""
+    :data:`FRF_FAULT_KINDS`, ``noise_burst:RMS`` (the noise rms [m], required, > 0 and <= 1 m),
+    ``load_cell_failure:MODE`` (zero, the default, or stuck), ``lvdt_offset:OFFSET`` [m],
+    ``sensor_gain:SENSOR:GAIN`` or ``yield_force_drift:FACTOR`` (a step from t = 0). Raises ParameterError (one
+    line naming the value and the allowed kinds or range; two contradictory faults: :func:`refuse_contradictions`).
+    Held from t = 0, lvdt_stuck and load_cell_failure:stuck read the rest value 0 (no reading before the fault),
+    as lvdt_dropout and load_cell_failure:zero do."""
     if isinstance(specs, str) or not isinstance(specs, (tuple, list)):
         raise ParameterError(f"{key} = {specs!r} has the wrong type; allowed: a list of fault kinds "
                              f"({', '.join(FRF_FAULT_KINDS)})")
@@ -157,31 +263,65 @@ def parse_permanent_faults(specs, key: str = "faults") -> tuple:
                    "law, a power loss blanks the FRF's own laser and accelerometer)" if kind in FAULT_KINDS
                    else " is unknown")
             raise ParameterError(f"{key} kind {kind!r}{why}; allowed: {', '.join(FRF_FAULT_KINDS)} "
-                                 "(noise_burst:RMS in m, load_cell_failure:zero|stuck)")
-        noise_rms, mode = 0.0, "zero"
+                                 "(noise_burst:RMS in m, load_cell_failure:zero|stuck, lvdt_offset:OFFSET in m, "
+                                 "sensor_gain:SENSOR:GAIN, yield_force_drift:FACTOR)")
+        fields = {}
         if kind == "noise_burst":
-            try:
-                noise_rms = float(option)
-            except ValueError:
-                raise ParameterError(f"{key} entry {spec!r} has no noise rms; allowed: noise_burst:RMS with RMS in m, "
-                                     "> 0 and <= 1 (e.g. noise_burst:1e-4)") from None
-            if not (math.isfinite(noise_rms) and 0.0 < noise_rms <= 1.0):
-                raise ParameterError(f"{key} entry {spec!r}: noise rms = {noise_rms:g} m is out of range; allowed: "
-                                     "> 0 and <= 1 m")
+            fields["noise_rms"] = _option(key, spec, option, "noise rms", "m", 0.0, 1.0, "noise_burst:RMS with RMS in m, "
+                                          "> 0 and <= 1 (e.g. noise_burst:1e-4)", strict=True)
         elif kind == "load_cell_failure":
-            mode = option or "zero"
-            if mode not in LOAD_CELL_MODES:
-                raise ParameterError(f"{key} entry {spec!r}: mode = {mode!r} is unknown; allowed: "
+            fields["mode"] = option or "zero"
+            if fields["mode"] not in LOAD_CELL_MODES:
+                raise ParameterError(f"{key} entry {spec!r}: mode = {fields['mode']!r} is unknown; allowed: "
                                      f"{', '.join(LOAD_CELL_MODES)}")
+        elif kind == "lvdt_offset":
+            fields["offset"] = _option(key, spec, option, "offset", "m", -OFFSET_LIMIT, OFFSET_LIMIT,
+                                       f"lvdt_offset:OFFSET with OFFSET in m, not 0, |OFFSET| <= {OFFSET_LIMIT:g} "
+                                       "(e.g. lvdt_offset:2e-3)")
+            if fields["offset"] == 0.0:
+                raise ParameterError(f"{key} entry {spec!r}: offset = 0 m is out of range; allowed: an offset other "
+                                     "than 0")
+        elif kind == "sensor_gain":
+            sensor, _, gain = option.partition(":")
+            if sensor not in SENSORS:
+                raise ParameterError(f"{key} entry {spec!r}: sensor = {sensor!r} is unknown; allowed: "
+                                     f"{', '.join(SENSORS)} (sensor_gain:SENSOR:GAIN, e.g. sensor_gain:lvdt:1.1)")
+            fields["sensor"] = sensor
+            fields["factor"] = _option(key, spec, gain, "gain", "", *GAIN_RANGE,
+                                       f"sensor_gain:SENSOR:GAIN with GAIN from {GAIN_RANGE[0]:g} to "
+                                       f"{GAIN_RANGE[1]:g} (e.g. sensor_gain:lvdt:1.1)")
+        elif kind == "yield_force_drift":
+            fields["factor"] = _option(key, spec, option, "factor", "", *YIELD_FACTOR_RANGE,
+                                       f"yield_force_drift:FACTOR from {YIELD_FACTOR_RANGE[0]:g} to "
+                                       f"{YIELD_FACTOR_RANGE[1]:g} (e.g. yield_force_drift:0.75)")
         elif option:
             raise ParameterError(f"{key} entry {spec!r} takes no option; allowed: {kind}")
-        faults.append(Fault(kind, 0.0, math.inf, noise_rms, mode))
+        faults.append(Fault(kind, 0.0, math.inf, **fields))
+    refuse_contradictions(faults, [f"{key} entry {spec!r}" for spec in specs])
     return tuple(faults)
+
+
+def _option(key, spec, text, what, unit, minimum, maximum, allowed, strict=False) -> float:
+    """The number of a fault name's option, in [minimum, maximum] (> minimum if ``strict``); else one line."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise ParameterError(f"{key} entry {spec!r} has no {what}; allowed: {allowed}") from None
+    if not (math.isfinite(value) and (minimum < value if strict else minimum <= value) and value <= maximum):
+        raise ParameterError(f"{key} entry {spec!r}: {what} = {value:g}{' ' + unit if unit else ''} is out of "
+                             f"range; allowed: {allowed}")
+    return value
+
+
+def _signed(key, value, unit, limit):
+    """A signed number [unit] with |value| <= limit; else one line."""
+    return _number(key, value, unit, -limit, limit)
 
 
 def _number(key, value, unit, minimum, maximum):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{key} = {value!r} has the wrong type ({type(value).__name__}); allowed: a number [{unit}]")
+        raise ParameterError(f"{key} = {value!r} has the wrong type ({type(value).__name__}); allowed: a number"
+                             + (f" [{unit}]" if unit else ""))
     return require_finite(key, value, unit, minimum=minimum, maximum=maximum)
 
 
@@ -191,22 +331,59 @@ def _time(key, value):
     return require_finite(key, value, "s", minimum=0, maximum=1e5, strict_minimum=False)
 
 
-def fault_table(faults) -> np.ndarray:
-    """Returns the faults as rows of :data:`TABLE_COLUMNS` for the kernels."""
-    return np.array([[_CODES[f.kind], f.start, f.end, f.noise_rms, 1.0 if f.mode == "stuck" else 0.0] for f in faults],
-                    dtype=float).reshape(-1, len(TABLE_COLUMNS))
+def sensor_ranges(sensors: SensorParameters) -> tuple:
+    """The sensors' ranges in the order of :data:`SENSORS` [m, m, N, m/s^2]."""
+    return tuple(float(getattr(sensors, name)) for name in _RANGE_NAMES)
+
+
+def fault_table(faults, ranges=None, nominal_yield=(0.0, 0.0)) -> np.ndarray:
+    """Returns the faults as rows of :data:`TABLE_COLUMNS` for the kernels: ``ranges`` the sensors' ranges in the
+    order of :data:`SENSORS` (None: twin.plant.sensors.SensorParameters' defaults), ``nominal_yield`` the damper's
+    field-free yield force and yield scale [N] (its parameter row's, twin.plant.mr_damper)."""
+    if ranges is None:
+        ranges = sensor_ranges(SensorParameters())
+    rows = []
+    for f in faults:
+        sensor = SENSORS.index(f.sensor) if f.sensor else SENSORS.index("lvdt")
+        rows.append([_CODES[f.kind], f.start, f.end, f.noise_rms, 1.0 if f.mode == "stuck" else 0.0, f.offset, f.drift,
+                     f.factor, sensor, ranges[sensor], f.ramp, *nominal_yield])
+    return np.array(rows, dtype=float).reshape(-1, len(TABLE_COLUMNS))
+
+
+@njit(cache=True, nogil=True)
+def _clip(value, limit):  # pragma: no cover - compiled
+    return limit if value > limit else -limit if value < -limit else value
 
 
 @njit(cache=True, nogil=True)
 def fault_readings(table, held, time, noise, stroke_range, deck_displacement, stroke, damper_force,
                    shaker_acceleration):  # pragma: no cover - compiled
     """Returns the sensors' readings (x1, x_d, f_act, shaker acceleration) at ``time`` [s] with the sensor
-    faults of ``table`` applied in its order; ``held[j]`` keeps fault j's last healthy reading (the stuck
+    faults of ``table``: first the errors (noise burst, offset, gain) in its order, then the faults that set a
+    reading (module docstring: precedence); ``held[j]`` keeps fault j's last reading before it (the stuck
     value), ``noise[j]`` is this tick's standard normal draw for fault j (noise_burst)."""
     x1, xd, f, acc = deck_displacement, stroke, damper_force, shaker_acceleration
     for j in range(table.shape[0]):
-        kind = int(table[j, 0])
-        active = table[j, 1] <= time < table[j, 2]
+        kind = int(table[j, _T_KIND])
+        if not table[j, _T_START] <= time < table[j, _T_END]:
+            continue
+        if kind == _NOISE:
+            xd = _clip(xd + table[j, _T_NOISE] * noise[j], stroke_range)
+        elif kind == _OFFSET:
+            xd = _clip(xd + table[j, _T_OFFSET] + table[j, _T_DRIFT] * (time - table[j, _T_START]), stroke_range)
+        elif kind == _GAIN:
+            sensor, gain, limit = int(table[j, _T_SENSOR]), table[j, _T_FACTOR], table[j, _T_RANGE]
+            if sensor == 0:
+                x1 = _clip(x1 * gain, limit)
+            elif sensor == 1:
+                xd = _clip(xd * gain, limit)
+            elif sensor == 2:
+                f = _clip(f * gain, limit)
+            else:
+                acc = _clip(acc * gain, limit)
+    for j in range(table.shape[0]):
+        kind = int(table[j, _T_KIND])
+        active = table[j, _T_START] <= time < table[j, _T_END]
         if kind == _DROPOUT:
             if active:
                 xd = 0.0
@@ -215,13 +392,9 @@ def fault_readings(table, held, time, noise, stroke_range, deck_displacement, st
                 xd = held[j]
             else:
                 held[j] = xd
-        elif kind == _NOISE:
-            if active:
-                xd += table[j, 3] * noise[j]
-                xd = stroke_range if xd > stroke_range else -stroke_range if xd < -stroke_range else xd
         elif kind == _LOAD_CELL:
             if active:
-                f = held[j] if table[j, 4] != 0.0 else 0.0
+                f = held[j] if table[j, _T_STUCK] != 0.0 else 0.0
             else:
                 held[j] = f
         elif kind == _POWER:
@@ -231,13 +404,23 @@ def fault_readings(table, held, time, noise, stroke_range, deck_displacement, st
 
 
 @njit(cache=True, nogil=True)
-def fault_command(table, time, command):  # pragma: no cover - compiled
+def fault_command(table, time, command, damper_row):  # pragma: no cover - compiled
     """Returns the current [A] the driver is commanded at ``time`` [s]: ``command`` with the driver faults
-    and the power loss of ``table`` applied in its order."""
+    and the power loss of ``table`` applied in its order; sets the yield force of the damper's parameter row
+    ``damper_row`` (twin.plant.mr_damper) for a yield force drift (the nominal one outside it)."""
     out = command
     for j in range(table.shape[0]):
-        kind = int(table[j, 0])
-        if table[j, 1] <= time < table[j, 2]:
+        kind = int(table[j, _T_KIND])
+        active = table[j, _T_START] <= time < table[j, _T_END]
+        if kind == _YIELD:
+            factor = 1.0
+            if active:
+                ramp = table[j, _T_RAMP]
+                progress = 1.0 if ramp <= 0.0 else min(1.0, (time - table[j, _T_START]) / ramp)
+                factor = 1.0 + (table[j, _T_FACTOR] - 1.0) * progress
+            damper_row[_DAMPER_FY0] = table[j, _T_FY0] * factor
+            damper_row[_DAMPER_SCALE] = table[j, _T_SCALE] * factor
+        elif active:
             if kind == _DRIVER_0 or kind == _POWER:
                 out = 0.0
             elif kind == _DRIVER_2:
@@ -251,17 +434,25 @@ class FaultSet:
     Args:
       faults: :class:`Fault` objects.
       seed: seed of the noise bursts' generator (its own stream: the sensors' noise is unchanged).
-      stroke_range: the LVDT's range [m] (a noisy reading saturates there).
+      stroke_range: the LVDT's range [m] (a noisy or offset reading saturates there).
+      sensors: the sensors' SensorParameters (the ranges where a sensor_gain saturates; None: the defaults,
+        with ``stroke_range``).
+      damper: the MR damper's MrDamperParameters (the nominal yield force of a yield_force_drift; None: the
+        defaults).
 
     The sensors call :meth:`readings` (``twin.plant.sensors.SensorSuite``), the plant :meth:`command`
-    (``twin.engine.simulation.TwinPlant``); :meth:`crash` wraps a controller when there is a crash.
+    (``twin.engine.simulation.TwinPlant``); :meth:`crash` wraps a controller when there is a crash; a yield
+    force drift acts on the damper given to :meth:`attach_damper`.
     """
 
     _BLOCK = 4096
 
-    def __init__(self, faults, *, seed: int = 0, stroke_range: float = 0.025):
+    def __init__(self, faults, *, seed: int = 0, stroke_range: float = 0.025, sensors=None, damper=None):
         self.faults = tuple(faults)
-        self.table = fault_table(self.faults)
+        ranges = list(sensor_ranges(sensors if sensors is not None else SensorParameters()))
+        ranges[SENSORS.index("lvdt")] = float(stroke_range)
+        nominal = damper_parameter_row(damper if damper is not None else MrDamperParameters(), 1e-3)
+        self.table = fault_table(self.faults, ranges, (nominal[_DAMPER_FY0], nominal[_DAMPER_SCALE]))
         self.seed = seed
         self.stroke_range = float(stroke_range)
         self.held = np.zeros(len(self.faults))
@@ -269,7 +460,14 @@ class FaultSet:
         self.has_driver_faults = any(f.kind in DRIVER_KINDS for f in self.faults)
         self.crashes = tuple(f for f in self.faults if f.kind == "controller_crash")
         self._bursts = any(f.kind == "noise_burst" for f in self.faults)
+        self._drifts = any(f.kind == "yield_force_drift" for f in self.faults)
+        self._damper_row = np.zeros(len(DAMPER_COLUMNS))
         self.reset()
+
+    def attach_damper(self, damper) -> None:
+        """The MR damper (twin.plant.mr_damper.MrDamper) whose parameter row a yield force drift sets."""
+        self._damper_row = damper.row
+        self._drifts = False  # attached: nothing left to refuse
 
     def reset(self) -> None:
         """Restarts the noise stream and forgets the stuck values."""
@@ -292,8 +490,11 @@ class FaultSet:
                               float(stroke), float(damper_force), float(shaker_acceleration))
 
     def command(self, time, command):
-        """Returns the current [A] the driver gets at ``time`` [s] for the controller's ``command``."""
-        return fault_command(self.table, float(time), float(command))
+        """Returns the current [A] the driver gets at ``time`` [s] for the controller's ``command`` (and sets the
+        attached damper's yield force for a yield force drift)."""
+        if self._drifts:
+            raise RuntimeError("a yield_force_drift needs its damper: FaultSet.attach_damper")
+        return fault_command(self.table, float(time), float(command), self._damper_row)
 
     def crash(self, controller):
         """Returns the controller wrapped in :class:`CrashedController` when a fault is a controller crash."""

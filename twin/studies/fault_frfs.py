@@ -30,6 +30,7 @@ from twin.engine.jobs import FrfJob  # noqa: E402
 from twin.engine.stepped_sine import SteadyStateCriterion  # noqa: E402
 from twin.outputs.files import write_csv  # noqa: E402
 from twin.plant.law_names import C1, C2, PASSIVE  # noqa: E402
+from twin.plant.parameters import DEFAULT_FORCE_AMPLITUDE  # noqa: E402
 from twin.plant.record import SimulationError  # noqa: E402
 from twin.plant.sensors import SensorParameters  # noqa: E402
 
@@ -114,16 +115,21 @@ def fault_frf_study(out: Path, df: float = QUICK_DF, criterion: SteadyStateCrite
 
 
 TRIP_COLUMNS = ("bridge", "controller", "damping_gain", "grid_points", "supervisor_trips", "tripped_at",
-                "supervisor_causes", "max_stroke_amplitude_mm", "max_amplitude_ratio", "compute_time_s")
+                "supervisor_causes", "max_stroke_amplitude_mm", "max_amplitude_ratio", "compute_time_s",
+                "force_amplitude_n")
 
 
 def supervisor_trip_check(out: Path, df: float = QUICK_DF, nthread: int = 2) -> list[dict]:
-    """Does the supervisor trip on the healthy default real-damper FRFs? (How FrfJob's default was chosen,
-    twin.engine.jobs.SUPERVISOR_DEFAULT.) Runs `twin frf --damper mr --supervisor`'s jobs (default band and
-    dwells, grid ``df``) for passive, C1, C2 at gains 1 and 0.7 on the nominal, lighter and heavier bridges in
-    one batch; writes ``out``/fault_frfs_trips.csv (per curve: the trips, where (frequency [Hz]: trips during
-    its dwell, its stroke amplitude [mm]) and their causes); returns the rows."""
-    jobs = [FrfJob(bridge=bridge, controller=law, damping_gain=gain, damper="mr", df=df, supervisor=True)
+    """Does the supervisor trip on the healthy real-damper FRFs? (twin.engine.jobs.SUPERVISOR_DEFAULT: on.) Runs
+    `twin frf --damper mr`'s jobs (default band and dwells, grid ``df``) for passive, C1, C2 at gains 1 and 0.7 on
+    the nominal, lighter and heavier bridges at the force amplitudes of the paper's experiments (Fw 230 N times
+    twin.studies.experiment.FORCE_SCALES) in one batch; writes ``out``/fault_frfs_trips.csv (per curve: the trips,
+    where (frequency [Hz]: trips during its dwell, its stroke amplitude [mm]) and their causes, the reported
+    stroke beyond the LVDT's range included); returns the rows."""
+    from twin.studies.experiment import FORCE_SCALES  # (the experiment's study imports much more)
+
+    jobs = [FrfJob(bridge=bridge, controller=law, damping_gain=gain, damper="mr", df=df, supervisor=True,
+                   force_amplitude=DEFAULT_FORCE_AMPLITUDE * FORCE_SCALES[bridge])
             for bridge in ("nominal", "lighter", "heavier") for law in (PASSIVE, C1, C2) for gain in (1.0, 0.7)]
     start = time.perf_counter()
     results = batch.run_batch(jobs, nthread=nthread, progress=False)
@@ -136,7 +142,8 @@ def supervisor_trip_check(out: Path, df: float = QUICK_DF, nthread: int = 2) -> 
                      "grid_points": len(result.points), "supervisor_trips": sum(result.supervisor_trips),
                      "tripped_at": "; ".join(where), "supervisor_causes": "; ".join(result.supervisor_causes),
                      "max_stroke_amplitude_mm": round(1e3 * float(result.column("stroke_amplitude_m").max()), 2),
-                     "max_amplitude_ratio": round(result.maximum.amplitude_ratio, 3), "compute_time_s": wall})
+                     "max_amplitude_ratio": round(result.maximum.amplitude_ratio, 3), "compute_time_s": wall,
+                     "force_amplitude_n": round(job.force_amplitude, 1)})
     Path(out).mkdir(parents=True, exist_ok=True)
     write_csv(Path(out) / "fault_frfs_trips.csv", rows, TRIP_COLUMNS)
     return rows

@@ -1,0 +1,221 @@
+"""The fail-safe supervisor's criteria (controllers.supervisor) on synthetic measurements with known answers:
+the LVDT beyond its range reported without a trip, a reading failed to its rail, the total sensor loss of a
+power loss, the laser against the accelerometer, and the fallback's friction scheduled on the stroke's
+amplitude from the LVDT or the laser (the Coulomb equivalent of eq. (4)); and the healthy real-damper FRFs of
+every preset bridge, which it must never trip."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.measurements import Measurements
+from controllers.supervisor import CAUSES, FALLBACK_SOURCES, REPORTED, FailSafeSupervisor
+from twin.engine import batch
+from twin.engine.factory import fail_safe_supervisor
+from twin.engine.jobs import FrfJob
+from twin.engine.measured import bingham_model
+from twin.engine.stepped_sine import SteadyStateCriterion
+from twin.plant.law_names import C1, C2, C3
+from twin.plant.parameters import BRIDGE_PRESETS, den_hartog_damping, default_tmd
+from twin.plant.sensors import SensorParameters
+
+H = 1e-3
+TMD_PERIOD = 0.32
+
+
+class _Law:
+    """A current that varies at every tick (a live law)."""
+
+    def reset(self):
+        pass
+
+    def __call__(self, m):
+        return 0.3 + 0.01 * math.sin(m.time)
+
+
+def _supervisor(**options):
+    return FailSafeSupervisor(fallback_current=0.5, tmd_period=TMD_PERIOD, **options)
+
+
+def _run(supervisor, ticks, readings, law=_Law()):
+    """Feeds ``readings(k) -> dict of Measurements fields`` for ``ticks`` ticks; returns the currents."""
+    m = Measurements()
+    currents = np.empty(ticks)
+    for k in range(ticks):
+        m.time = k * H
+        for name, value in readings(k).items():
+            setattr(m, name, value)
+        currents[k] = supervisor(m, law(m))
+    return currents
+
+
+def _healthy(rng, stroke_amplitude=15e-3, deck_amplitude=3e-3, f=3.0, stroke_range=0.025):
+    """Noisy readings of a TMD at f [Hz]: the stroke clipped at the LVDT's range as the sensor does."""
+    def readings(k):
+        t, w = k * H, 2 * math.pi * f
+        stroke = stroke_amplitude * math.sin(w * t - 1.2) + 10e-6 * rng.standard_normal()
+        return {"deck_displacement": deck_amplitude * math.sin(w * t) + 5e-6 * rng.standard_normal(),
+                "deck_velocity": deck_amplitude * w * math.cos(w * t),
+                "stroke": min(max(stroke, -stroke_range), stroke_range),
+                "stroke_velocity": stroke_amplitude * w * math.cos(w * t - 1.2),
+                "damper_force": 10 * math.cos(w * t) + 0.25 * rng.standard_normal(),
+                "shaker_acceleration": 2.0 * math.sin(w * t) + 0.01 * rng.standard_normal()}
+    return readings
+
+
+def test_a_stroke_beyond_the_lvdt_range_is_reported_and_trips_nothing():
+    # 57 mm at 3.58 Hz (the lighter bridge's largest healthy stroke): clipped over 71 % of each cycle, 99 ms at a
+    # time, against a rail window of one TMD period; the clipped kinks left out of the noise check.
+    supervisor = _supervisor()
+    readings = _healthy(np.random.default_rng(1), stroke_amplitude=57e-3, f=3.58)
+    _run(supervisor, 5000, readings)
+    assert supervisor.trips == 0 and supervisor.events == []
+    assert supervisor.causes == (REPORTED,)
+    clipped = sum(abs(readings(k)["stroke"]) >= 0.999 * 0.025 for k in range(5000))
+    assert supervisor.stroke_rail_ticks == clipped
+    assert abs(clipped / 5000 - (1 - 2 * math.asin(0.999 * 25 / 57) / math.pi)) < 0.02
+
+
+def test_an_lvdt_failed_to_its_rail_trips_out_of_range_after_one_tmd_period():
+    supervisor = _supervisor()
+    healthy = _healthy(np.random.default_rng(2))
+
+    def readings(k):
+        r = healthy(k)
+        if k >= 1000:
+            r["stroke"] = 0.025
+        return r
+
+    currents = _run(supervisor, 2000, readings)
+    (time, what, causes, source), = supervisor.events
+    assert what == "fallback" and causes == ("out of range",)
+    assert round(time / H) == 999 + supervisor.rail_ticks  # the rail held rail_ticks ticks from tick 1000
+    assert supervisor.rail_ticks == round(TMD_PERIOD / H)
+    assert np.all(currents[round(time / H):] == 0.5)  # no amplitude schedule given: the constant current
+
+
+def test_a_total_sensor_loss_keeps_the_fallback_while_it_lasts():
+    # A power loss: every reading exactly 0 (a deck at rest but for the sensors' missing noise) from tick 1000
+    # to 4000: the fallback from within a quarter period, held through the loss, then the law after the
+    # recovery window.
+    supervisor = _supervisor()
+    healthy = _healthy(np.random.default_rng(3))
+    zero = dict.fromkeys(healthy(0), 0.0)
+    currents = _run(supervisor, 6000, lambda k: zero if 1000 <= k < 4000 else healthy(k))
+    (fell, what, causes, _), (back, law, _, _) = supervisor.events
+    assert what == "fallback" and law == "law"
+    assert 1000 <= round(fell / H) <= 999 + supervisor.stuck_ticks
+    assert {"stroke stuck", "force stuck", "laser stuck"} <= set(supervisor.causes)
+    # Back: the jump of the returning readings trips the noise check for about 0.1 s, then the recovery window.
+    assert 4000 + supervisor.recovery_ticks <= round(back / H) <= 4000 + supervisor.recovery_ticks + 0.5 * TMD_PERIOD / H
+    # With no sensor left, the fallback is the constant current.
+    assert np.all(currents[1000 + supervisor.stuck_ticks:4000] == 0.5)
+
+
+@pytest.mark.parametrize("accelerometer_moves", [True, False])
+def test_a_noise_free_laser_is_stuck_only_against_the_accelerometer(accelerometer_moves):
+    supervisor = _supervisor(deck_noise=0.0)
+    healthy = _healthy(np.random.default_rng(4))
+
+    def readings(k):
+        r = healthy(k)
+        r["deck_displacement"] = 1e-3  # held
+        if not accelerometer_moves:
+            r["shaker_acceleration"] = 0.0
+        return r
+
+    _run(supervisor, 1000, readings)
+    assert ("laser stuck" in supervisor.causes) is accelerometer_moves
+
+
+def _expected_current(velocity_amplitude, damping):
+    """The current of the inverse Bingham model for the friction F_c = (pi / 4) c V_d: eq. (4) with X omega = V_d,
+    c_eq = 4 F_c / (pi omega X) = c, interpolated independently of the kernel."""
+    currents, forces = bingham_model().tables
+    return float(np.interp(0.25 * math.pi * damping * velocity_amplitude, forces, currents))
+
+
+def _settled(currents, f):
+    """The mean current over the last ten half periods of the excitation at f [Hz]: the exponentially weighted
+    mean squares' ripple at 2 f averages out."""
+    return float(np.mean(currents[-round(10 / (2 * f) / H):]))
+
+
+DAMPING = 100.0  # c2 - c_0 [N s/m] of the synthetic tests (F_c of 10-25 N: inside the inverse model's table)
+
+
+def _scheduled(amplitude_window=3.0):
+    bingham = bingham_model()
+    return _supervisor(fallback_damping=DAMPING, tmd_damping_ratio=0.09, inverse_model=bingham.tables,
+                       amplitude_window=amplitude_window)
+
+
+def test_the_fallback_friction_follows_the_lvdts_stroke_amplitude():
+    # A crash (the command frozen) with every sensor working: F_c from the stroke's velocity amplitude.
+    supervisor = _scheduled()
+    amplitude, f = 15e-3, 3.0
+    currents = _run(supervisor, 12000, _healthy(np.random.default_rng(5), stroke_amplitude=amplitude, f=f),
+                    law=lambda m: 0.3)
+    assert supervisor.events[0][2] == ("command frozen",) and supervisor.events[0][3] == FALLBACK_SOURCES[1]
+    expected = _expected_current(amplitude * 2 * math.pi * f, DAMPING)
+    assert 0.1 < expected < 1.0
+    assert abs(_settled(currents, f) / expected - 1) < 0.01
+
+
+@pytest.mark.parametrize("f", [2.6, 3.12, 3.8])
+def test_the_fallback_friction_follows_the_decks_amplitude_through_the_tmd(f):
+    # A stuck LVDT: V_d = V_1 r^2 / sqrt((1 - r^2)^2 + (2 zeta r)^2), the TMD's relative motion under the deck's,
+    # omega from the laser's own amplitudes V_1 / X_1.
+    supervisor = _scheduled()
+    healthy, deck = _healthy(np.random.default_rng(6), f=f), 1.5e-3
+
+    def readings(k):
+        r = healthy(k)
+        r["stroke"] = 0.01
+        r["deck_displacement"] = deck * math.sin(2 * math.pi * f * k * H)
+        r["deck_velocity"] = deck * 2 * math.pi * f * math.cos(2 * math.pi * f * k * H)
+        return r
+
+    currents = _run(supervisor, 12000, readings)
+    assert supervisor.events[0][2] == ("stroke stuck",) and supervisor.events[0][3] == FALLBACK_SOURCES[2]
+    r = f * TMD_PERIOD
+    stroke_velocity = deck * 2 * math.pi * f * r * r / math.sqrt((1 - r * r) ** 2 + (2 * 0.09 * r) ** 2)
+    expected = _expected_current(stroke_velocity, DAMPING)
+    assert 0.0 < expected < 2.0  # inside the table (not clamped at 0 A or 2 A)
+    assert abs(_settled(currents, f) / expected - 1) < 0.01
+
+
+def test_the_factory_schedules_den_hartogs_c2_less_the_dampers_own_viscous_part():
+    tmd = default_tmd(BRIDGE_PRESETS["nominal"])
+    supervisor = fail_safe_supervisor(tmd, BRIDGE_PRESETS["nominal"], SensorParameters(), H)
+    c2 = den_hartog_damping(tmd, BRIDGE_PRESETS["nominal"])
+    assert supervisor.fallback_damping == pytest.approx(c2 - bingham_model().viscous_damping)
+    assert supervisor.row[-1] == pytest.approx(c2 / (2 * tmd.moving_mass * 2 * math.pi * tmd.natural_frequency))
+    assert CAUSES[-1] == REPORTED
+
+
+# The healthy default real-damper FRFs of the semi-active laws on each preset bridge at the force amplitudes of the
+# paper's experiments (twin.studies.experiment.FORCE_SCALES), at the grid points around each bridge's largest
+# stroke (docs/experiment_full), quick dwells.
+QUICK = SteadyStateCriterion(max_dwell=30.0, stationary_blocks=5)
+PEAKS = {"nominal": (2.86, 2.94), "lighter": (3.52, 3.6), "heavier": (2.66, 2.74)}
+
+
+@pytest.mark.slow
+def test_the_supervisor_never_trips_on_a_healthy_frf_of_any_preset_bridge():
+    from twin.studies.experiment import FORCE_SCALES
+
+    assert set(PEAKS) == set(BRIDGE_PRESETS) == set(FORCE_SCALES)
+    jobs = [FrfJob(bridge=bridge, controller=law, damping_gain=gain, damper="mr", fmin=low, fmax=high, df=0.04,
+                   criterion=QUICK, force_amplitude=230.0 * FORCE_SCALES[bridge])
+            for bridge, (low, high) in PEAKS.items() for law in (C1, C2, C3) for gain in (1.0, 0.7)]
+    assert all(job.supervisor for job in jobs)  # on by default
+    results = batch.run_batch(jobs, nthread=2, progress=False)
+    for job, result in zip(jobs, results):
+        assert result.supervisor_trips == [0] * len(result.points), (job.bridge, job.controller, job.damping_gain)
+        assert set(result.supervisor_causes) <= {REPORTED}
+        if float(result.column("stroke_amplitude_m").max()) > 0.025:
+            assert REPORTED in result.supervisor_causes
