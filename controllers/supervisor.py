@@ -10,8 +10,8 @@ with the measurements and the controller's command, ``supervisor(measurements, c
 
 1. **stuck LVDT**: the stroke reading has not changed by more than ``stroke_tolerance`` (0.1 of the LVDT's
    noise) for ``stuck_ticks`` ticks. A live sensor with noise never holds its reading to a tenth of its noise
-   for long (its tick-to-tick changes are of order sqrt(2) sigma: the chance of 81 ticks inside 0.1 sigma is
-   below 1e-100); a noise-free LVDT counts as stuck only while the deck's laser moved by at least
+   for long (a reading within 0.1 sigma of a given value has a chance below 0.2 / sqrt(2 pi) = 0.08 per tick:
+   80 ticks in a row, below 1e-87); a noise-free LVDT counts as stuck only while the deck's laser moved by at least
    ``motion_threshold`` over the same ticks. A reading at the LVDT's rail is left to check 3. A dropout
    (reads 0), a stuck reading and the LVDT of a power loss are caught here (a dropout's jump also by check 4).
 2. **stuck load cell**: the same for the force reading, ``force_tolerance``.

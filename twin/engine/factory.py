@@ -123,13 +123,14 @@ def fallback_current(scenario) -> float:
 
 
 def fail_safe_supervisor(tmd, design_bridge, sensors: SensorParameters, control_period: float, *, restart=None,
-                         design_stroke: float = DESIGN_STROKE) -> FailSafeSupervisor:
+                         design_stroke: float = DESIGN_STROKE, scheduled: bool = True) -> FailSafeSupervisor:
     """Returns the fail-safe supervisor (controllers.supervisor) of a current-commanding controller (``restart``:
     its ``reset``, called when the sensors recover), with the sensors' ranges and noise levels, the TMD's period
     and its fallback: friction scheduled on the stroke's amplitude for Den Hartog's c2 (for ``design_bridge``)
     less the damper's viscous c_0, through the inverse Bingham model (twin.engine.measured.bingham_model), and
-    where no sensor gives the amplitude the constant current of :func:`passive_fallback_current`. The one
-    builder of scenarios (:func:`make_supervisor`) and FRF jobs (:func:`job_supervisor`)."""
+    where no sensor gives the amplitude (or ``scheduled`` False) the constant current of
+    :func:`passive_fallback_current`. The one builder of scenarios (:func:`make_supervisor`) and FRF jobs
+    (:func:`job_supervisor`)."""
     bingham = bingham_model()
     c2 = den_hartog_damping(tmd, design_bridge)
     omega2 = 2 * math.pi * tmd.natural_frequency
@@ -139,17 +140,18 @@ def fail_safe_supervisor(tmd, design_bridge, sensors: SensorParameters, control_
                               stroke_range=sensors.stroke_range, force_range=sensors.force_range,
                               deck_range=sensors.deck_range, stroke_noise=sensors.stroke_noise,
                               force_noise=sensors.force_noise, deck_noise=sensors.deck_noise,
-                              fallback_damping=max(c2 - bingham.viscous_damping, 0.0),
+                              fallback_damping=max(c2 - bingham.viscous_damping, 0.0) if scheduled else 0.0,
                               tmd_damping_ratio=c2 / (2 * tmd.moving_mass * omega2), inverse_model=bingham.tables)
 
 
 def make_supervisor(scenario, controller) -> FailSafeSupervisor:
     """Returns the fail-safe supervisor of the scenario's current-commanding controller (restarted by its
-    ``reset`` when the sensors recover), with the scenario's sensors, TMD, design bridge, control period and
-    ``supervisor.design_stroke_m`` (:func:`fail_safe_supervisor`)."""
+    ``reset`` when the sensors recover), with the scenario's sensors, TMD, design bridge, control period,
+    ``supervisor.design_stroke_m`` and ``supervisor.scheduled`` (:func:`fail_safe_supervisor`)."""
     return fail_safe_supervisor(scenario.tmd, scenario.design_bridge, SensorParameters(**scenario.sensors),
                                 scenario.settings.control_period, restart=controller.reset,
-                                design_stroke=scenario.supervisor.get("design_stroke_m", DESIGN_STROKE))
+                                design_stroke=scenario.supervisor.get("design_stroke_m", DESIGN_STROKE),
+                                scheduled=scenario.supervisor.get("scheduled", True))
 
 
 def job_supervisor(job, restart=None) -> FailSafeSupervisor | None:

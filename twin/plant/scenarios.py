@@ -29,7 +29,8 @@ and the allowed values (the command line turns it into exit code 2). Sections (a
                   the summary's measures are taken over)
     [[faults]]    kind, start_s, end_s, ... (twin.plant.faults: sensor, controller and driver faults of the
                   real-damper chain; damper.model = "mr" only)
-    [supervisor]  enabled (default true in the real-damper chain), design_stroke_m (controllers.supervisor)
+    [supervisor]  enabled (default true in the real-damper chain), design_stroke_m, scheduled (default true)
+                  (controllers.supervisor)
 
 Any value can be overridden by its dotted key, ``load_scenario("c2_near_resonance",
 {"controller.damping_gain": 1.0, "bridge.modal_mass": 1800.0})``, or ``scenario.override({...})``;
@@ -185,6 +186,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
     "supervisor": {  # the fail-safe supervisor of the real-damper chain (controllers.supervisor); no defaults
         "enabled": Field("bool"),  # not filled in, so the data of a scenario without the table is unchanged
         "design_stroke_m": _number("m", 0, 1),
+        "scheduled": Field("bool"),  # false: the fallback is the constant friction of design_stroke_m only
     },
 }
 

@@ -28,6 +28,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from twin.engine import batch  # noqa: E402
 from twin.engine.jobs import FrfJob  # noqa: E402
 from twin.engine.stepped_sine import SteadyStateCriterion  # noqa: E402
+from controllers.supervisor import REPORTED  # noqa: E402
 from twin.outputs.files import write_csv  # noqa: E402
 from twin.plant.law_names import C1, C2, PASSIVE  # noqa: E402
 from twin.plant.parameters import DEFAULT_FORCE_AMPLITUDE  # noqa: E402
@@ -158,8 +159,8 @@ def markdown_section(rows, df: float, criterion: SteadyStateCriterion, wall: flo
     job = fault_frf_job(df=df, criterion=criterion)
     lines = [SECTION_MARK, "",
              f"Written by `python -m twin.studies.fault_frfs --out docs` (twin/studies/fault_frfs.py). `twin frf "
-             f"--damper mr --fault KIND --supervisor` (FrfJob.faults, FrfJob.supervisor): the fault is present during "
-             f"the whole FRF, from t = 0 of every dwell and segment (in a stepped sine a start time has no meaning), "
+             f"--damper mr --fault KIND [--no-supervisor]` (FrfJob.faults, FrfJob.supervisor: on by default): the "
+             f"fault is present during the whole FRF, from t = 0 of every dwell and segment (in a stepped sine a start time has no meaning), "
              f"on TwinPlant and in the batch engine's real-damper slots alike (the same compiled kernels, bit for bit; "
              f"tests/test_faults_frf.py). C2 at gain 0.7, nominal bridge, Fw = {job.force_amplitude:g} N, the real MR "
              f"damper, X1 k1/Fw by eq. (28). **Quick**: grid {job.fmin:.4g}-{job.fmax:.4g} Hz in steps of {df:g} Hz "
@@ -220,22 +221,25 @@ def trips_section(rows) -> str:
     """Returns the paragraph and table of :func:`supervisor_trip_check`'s rows (how the default was chosen)."""
     tripped = [row for row in rows if int(row["supervisor_trips"])]
     tripped_bridges = sorted({row["bridge"] for row in tripped})
-    clean = sorted({row["bridge"] for row in rows} - set(tripped_bridges))
     largest = [float(row["max_stroke_amplitude_mm"]) for row in tripped] or [0.0]
+    reported = [row for row in rows if REPORTED in row["supervisor_causes"]]
+    forces = ", ".join(dict.fromkeys(f"{row['bridge']} {float(row['force_amplitude_n']):g} N" for row in rows))
     lines = ["### Is the supervisor on by default in FRFs?", "",
-             ("No" if tripped else "It could be") + " (`FrfJob.supervisor` None is off; `--supervisor` turns it on). "
-             "Written by `python -m twin.studies.fault_frfs --trips --out docs` (fault_frfs_trips.csv): the healthy "
-             "default FRFs of `twin frf --damper mr --supervisor` (default band and dwells, grid 0.05 Hz) of passive, "
-             f"C1 and C2 at gains 1 and 0.7 on the nominal, lighter and heavier bridges, {len(rows)} curves in one "
-             f"batch ({float(rows[0]['compute_time_s']):.0f} s, 2 threads, shared machine). On by default it had to "
-             "never trip, so that every existing number stays the same: " + (
-                 f"it trips on {len(tripped)} of them (bridges: {', '.join(tripped_bridges)}), at or next to the grid "
-                 f"points whose stroke amplitude exceeds the LVDT's +-{1e3 * SensorParameters().stroke_range:g} mm "
-                 "range (SensorParameters.stroke_range; the largest stroke of a tripped curve: "
-                 f"{min(largest):.1f} to {max(largest):.1f} mm): the reading clips over much of each cycle (out of "
-                 "range) and holds at the rail (stroke stuck), by design (controllers.supervisor, check 3: the law "
-                 f"is then blind). On the {', '.join(clean) or 'no'} bridge(s) it never trips, so those FRFs are "
-                 "bit-identical with it on and off." if tripped else "it never trips."), "",
+             "Yes (`FrfJob.supervisor` None is on with the real damper; `--no-supervisor` turns it off). Written by "
+             "`python -m twin.studies.fault_frfs --trips --out docs` (fault_frfs_trips.csv): the healthy default FRFs "
+             "of `twin frf --damper mr` (default band and dwells, grid 0.05 Hz) of passive, C1 and C2 at gains 1 and "
+             f"0.7 on the nominal, lighter and heavier bridges at the force amplitudes of the paper's experiments "
+             f"({forces}: twin.studies.experiment.FORCE_SCALES), {len(rows)} curves in one batch "
+             f"({float(rows[0]['compute_time_s']):.0f} s, 2 threads, shared machine). " + (
+                 f"It trips on {len(tripped)} of them (bridges: {', '.join(tripped_bridges)}; the largest stroke of a "
+                 f"tripped curve: {min(largest):.1f} to {max(largest):.1f} mm)." if tripped else
+                 "It never trips, so these FRFs are bit-identical with it on and off.") +
+             f" A stroke beyond the LVDT's +-{1e3 * SensorParameters().stroke_range:g} mm range is reported (the "
+             f"cause '{REPORTED}', no trip: {len(reported)} of the curves); only a reading held at its rail for a "
+             "TMD period trips it (controllers.supervisor, check 3). At a uniform 230 N the lighter and heavier "
+             "bridges' strokes reach 50-100 mm: reported, no trip, and C1 and C2 on the lighter bridge leave the "
+             "MR-STMD's travel near 3.59 Hz with and without the supervisor (the laws' amplitude estimates read the "
+             "clipped LVDT).", "",
              "| bridge | law | gain | trips | at [Hz]: trips (stroke) | causes |", "|---|---|---|---|---|---|"]
     for row in rows:
         lines.append(f"| {row['bridge']} | {row['controller']} | {row['damping_gain']} | {row['supervisor_trips']} | "

@@ -81,17 +81,22 @@ SCAN_STROKES = (0.005, 0.010, 0.020, 0.040)
 
 def design_stroke_scan() -> list[dict]:
     """Returns, for the stuck LVDT (fault_lvdt_stuck) at each of :data:`SCAN_FREQUENCIES`, the deck's and the
-    stroke's rms over the 5 s before the fault and the last 5 s of the run with the supervisor's passive setting
-    designed for each of :data:`SCAN_STROKES` (``supervisor.design_stroke_m``), and without the supervisor
-    (design stroke None): how the default design stroke was chosen."""
+    stroke's rms over the 5 s before the fault and the last 5 s of the run with the supervisor's constant
+    friction designed for each of :data:`SCAN_STROKES` (``supervisor.design_stroke_m``, ``supervisor.scheduled =
+    false``), with its friction scheduled on the laser's deck amplitude (the default; design stroke 'scheduled')
+    and without the supervisor (design stroke None)."""
     rows = []
     for frequency in SCAN_FREQUENCIES:
-        for stroke in (*SCAN_STROKES, None):
+        for stroke in (*SCAN_STROKES, "scheduled", None):
             overrides = {"excitation.frequency_hz": frequency}
-            overrides |= {"supervisor.enabled": False} if stroke is None else {"supervisor.design_stroke_m": stroke}
+            if stroke is None:
+                overrides |= {"supervisor.enabled": False}
+            elif stroke != "scheduled":
+                overrides |= {"supervisor.design_stroke_m": stroke, "supervisor.scheduled": False}
             scenario = load_scenario("fault_lvdt_stuck", overrides)
-            row = {"frequency_hz": frequency, "design_stroke_mm": None if stroke is None else 1e3 * stroke,
-                   "fallback_current_a": None if stroke is None else fallback_current(scenario)}
+            constant = stroke not in (None, "scheduled")
+            row = {"frequency_hz": frequency, "design_stroke_mm": 1e3 * stroke if constant else stroke,
+                   "fallback_current_a": fallback_current(scenario) if constant else None}
             try:
                 record = build_plant(scenario).run_excitation(make_excitation(scenario), scenario.duration)
             except SimulationError:
@@ -139,10 +144,11 @@ def write(out: Path, rows: list[dict], wall: float, scan: list[dict] | None = No
         "before the fault and over the fault's last 5 s (the noise burst: 20-25 s; the others: 30-35 s) and over the run's last "
         "5 s (30-35 s: after the noise burst, under the other faults); the largest stroke from the fault on; bounded: the stroke stayed inside the device's travel (+-"
         f"{1e3 * scenario.tmd.travel:g} mm) and the run did not diverge. The supervisor's passive setting: "
-        f"{fallback_current(scenario):.3f} A (friction giving Den Hartog's c2 at a 20 mm stroke). Fallback/back: the "
-        "times the supervisor switched to it and (last) back to the law.",
+        f"{fallback_current(scenario):.3f} A (friction giving Den Hartog's c2 at a 20 mm stroke) where no sensor "
+        "gives the stroke's amplitude, else friction scheduled on it (from the LVDT, or the laser; controllers."
+        "supervisor). Fallback/back: the times the supervisor switched to it and (last) back to the law.",
         "",
-        f"Computed in {wall:.0f} s (16 runs of 35 s simulated, one process, on a machine shared with other jobs).",
+        f"Computed in {wall:.0f} s ({len(rows)} runs of 35 s simulated, one process, on a machine shared with other jobs).",
         "",
         "| fault | supervisor | x1 rms before [mm] | x1 peak before [mm] | x1 rms under fault [mm] | x1 peak under fault "
         "[mm] | stroke rms under fault [mm] | x1 rms at the end [mm] | max stroke [mm] | bounded | fallback at [s] | "
@@ -171,9 +177,12 @@ def write(out: Path, rows: list[dict], wall: float, scan: list[dict] | None = No
             "", "## The passive setting's design stroke", "",
             "The stuck LVDT (fault_lvdt_stuck) at three excitation frequencies (2.92 Hz: the lower natural frequency "
             "of the undamped coupled system, 2.93 Hz; 3.12 Hz: the bridge with the TMD locked; 3.3 Hz: near the "
-            "upper one, 3.32 Hz), with the supervisor's friction designed for c_eq = c2 at a stroke of 5 to 40 mm "
-            "(`supervisor.design_stroke_m`), and without the supervisor (-). Deck and stroke rms over 10-15 s "
-            "(the law, before the fault) and over 30-35 s (the fallback). "
+            "upper one, 3.32 Hz), with the supervisor's constant friction designed for c_eq = c2 at a stroke of 5 "
+            "to 40 mm (`supervisor.design_stroke_m`, `supervisor.scheduled = false`), with its friction scheduled "
+            "on the laser's deck amplitude (scheduled: the default, which needs no design stroke while the laser "
+            "works) and without the supervisor (-). A constant friction is right at one amplitude only: too little "
+            "and the stroke grows, too much and the TMD sticks to the deck. Deck and stroke rms over 10-15 s (the "
+            "law, before the fault) and over 30-35 s (the fallback). "
             f"Computed in {scan_wall:.0f} s ({len(scan)} runs of 35 s; faults_design_stroke.csv).", "",
             "| f [Hz] | design stroke [mm] | fallback [A] | x1 rms before [mm] | x1 rms end [mm] | stroke rms before "
             "[mm] | stroke rms end [mm] | bounded |",
