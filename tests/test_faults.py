@@ -452,3 +452,15 @@ def test_the_scheduled_fallback_bounds_the_stroke_where_a_constant_friction_let_
     end = record.time >= 20.0
     assert np.std(record.stroke[end]) < 0.025 and np.std(record.stroke[end]) <= 1.1 * np.std(reference.stroke[end])
     assert np.std(record.deck_displacement[end]) <= 1.1 * np.std(reference.deck_displacement[end])
+
+
+def test_without_the_schedule_the_fallback_is_the_constant_current_of_the_design_stroke():
+    plant, _, commands = _run("fault_lvdt_stuck", 7.0, {"supervisor.scheduled": False}, log_commands=True,
+                              start=EARLY)
+    supervisor = plant.supervisor
+    (time, what, causes, source), = supervisor.events
+    assert what == "fallback" and source == FALLBACK_SOURCES[0]
+    h = supervisor.sample_period
+    ticks = np.round(np.arange(len(commands)) * h, 9)
+    assert supervisor.fallback_current == fallback_current(load_scenario("fault_lvdt_stuck"))  # 0.497 A: 20 mm
+    assert np.all(np.array(commands)[ticks >= time + h / 2] == supervisor.fallback_current)
