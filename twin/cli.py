@@ -113,7 +113,7 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
                              "driver_stuck_0A, driver_stuck_2A (docs/faults.md)")
     parser.add_argument("--supervisor", action=argparse.BooleanOptionalAction, default=None,
                         help="the fail-safe supervisor between the force tracking and the driver (--damper mr; "
-                             "default off, docs/faults.md)")
+                             "default on; --no-supervisor: off; docs/faults.md)")
     parser.add_argument("--end-stops", action=argparse.BooleanOptionalAction, default=True,
                         help="the MR-STMD's end stops at +-tmd.travel (docs/end_stops.md): on by default, a point in "
                              "contact is flagged in frf.csv (in_contact); --no-end-stops: none, a stroke beyond the "

@@ -28,8 +28,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 from twin.engine import batch  # noqa: E402
 from twin.engine.jobs import FrfJob  # noqa: E402
 from twin.engine.stepped_sine import SteadyStateCriterion  # noqa: E402
+from controllers.supervisor import REPORTED  # noqa: E402
 from twin.outputs.files import write_csv  # noqa: E402
 from twin.plant.law_names import C1, C2, PASSIVE  # noqa: E402
+from twin.plant.parameters import DEFAULT_FORCE_AMPLITUDE  # noqa: E402
 from twin.plant.record import SimulationError  # noqa: E402
 from twin.plant.sensors import SensorParameters  # noqa: E402
 
@@ -114,16 +116,21 @@ def fault_frf_study(out: Path, df: float = QUICK_DF, criterion: SteadyStateCrite
 
 
 TRIP_COLUMNS = ("bridge", "controller", "damping_gain", "grid_points", "supervisor_trips", "tripped_at",
-                "supervisor_causes", "max_stroke_amplitude_mm", "max_amplitude_ratio", "compute_time_s")
+                "supervisor_causes", "max_stroke_amplitude_mm", "max_amplitude_ratio", "compute_time_s",
+                "force_amplitude_n")
 
 
 def supervisor_trip_check(out: Path, df: float = QUICK_DF, nthread: int = 2) -> list[dict]:
-    """Does the supervisor trip on the healthy default real-damper FRFs? (How FrfJob's default was chosen,
-    twin.engine.jobs.SUPERVISOR_DEFAULT.) Runs `twin frf --damper mr --supervisor`'s jobs (default band and
-    dwells, grid ``df``) for passive, C1, C2 at gains 1 and 0.7 on the nominal, lighter and heavier bridges in
-    one batch; writes ``out``/fault_frfs_trips.csv (per curve: the trips, where (frequency [Hz]: trips during
-    its dwell, its stroke amplitude [mm]) and their causes); returns the rows."""
-    jobs = [FrfJob(bridge=bridge, controller=law, damping_gain=gain, damper="mr", df=df, supervisor=True)
+    """Does the supervisor trip on the healthy real-damper FRFs? (twin.engine.jobs.SUPERVISOR_DEFAULT: on.) Runs
+    `twin frf --damper mr`'s jobs (default band and dwells, grid ``df``) for passive, C1, C2 at gains 1 and 0.7 on
+    the nominal, lighter and heavier bridges at the force amplitudes of the paper's experiments (Fw 230 N times
+    twin.studies.experiment.FORCE_SCALES) in one batch; writes ``out``/fault_frfs_trips.csv (per curve: the trips,
+    where (frequency [Hz]: trips during its dwell, its stroke amplitude [mm]) and their causes, the reported
+    stroke beyond the LVDT's range included); returns the rows."""
+    from twin.studies.experiment import FORCE_SCALES  # (the experiment's study imports much more)
+
+    jobs = [FrfJob(bridge=bridge, controller=law, damping_gain=gain, damper="mr", df=df, supervisor=True,
+                   force_amplitude=DEFAULT_FORCE_AMPLITUDE * FORCE_SCALES[bridge])
             for bridge in ("nominal", "lighter", "heavier") for law in (PASSIVE, C1, C2) for gain in (1.0, 0.7)]
     start = time.perf_counter()
     results = batch.run_batch(jobs, nthread=nthread, progress=False)
@@ -136,7 +143,8 @@ def supervisor_trip_check(out: Path, df: float = QUICK_DF, nthread: int = 2) -> 
                      "grid_points": len(result.points), "supervisor_trips": sum(result.supervisor_trips),
                      "tripped_at": "; ".join(where), "supervisor_causes": "; ".join(result.supervisor_causes),
                      "max_stroke_amplitude_mm": round(1e3 * float(result.column("stroke_amplitude_m").max()), 2),
-                     "max_amplitude_ratio": round(result.maximum.amplitude_ratio, 3), "compute_time_s": wall})
+                     "max_amplitude_ratio": round(result.maximum.amplitude_ratio, 3), "compute_time_s": wall,
+                     "force_amplitude_n": round(job.force_amplitude, 1)})
     Path(out).mkdir(parents=True, exist_ok=True)
     write_csv(Path(out) / "fault_frfs_trips.csv", rows, TRIP_COLUMNS)
     return rows
@@ -151,8 +159,8 @@ def markdown_section(rows, df: float, criterion: SteadyStateCriterion, wall: flo
     job = fault_frf_job(df=df, criterion=criterion)
     lines = [SECTION_MARK, "",
              f"Written by `python -m twin.studies.fault_frfs --out docs` (twin/studies/fault_frfs.py). `twin frf "
-             f"--damper mr --fault KIND --supervisor` (FrfJob.faults, FrfJob.supervisor): the fault is present during "
-             f"the whole FRF, from t = 0 of every dwell and segment (in a stepped sine a start time has no meaning), "
+             f"--damper mr --fault KIND [--no-supervisor]` (FrfJob.faults, FrfJob.supervisor: on by default): the "
+             f"fault is present during the whole FRF, from t = 0 of every dwell and segment (in a stepped sine a start time has no meaning), "
              f"on TwinPlant and in the batch engine's real-damper slots alike (the same compiled kernels, bit for bit; "
              f"tests/test_faults_frf.py). C2 at gain 0.7, nominal bridge, Fw = {job.force_amplitude:g} N, the real MR "
              f"damper, X1 k1/Fw by eq. (28). **Quick**: grid {job.fmin:.4g}-{job.fmax:.4g} Hz in steps of {df:g} Hz "
@@ -213,22 +221,25 @@ def trips_section(rows) -> str:
     """Returns the paragraph and table of :func:`supervisor_trip_check`'s rows (how the default was chosen)."""
     tripped = [row for row in rows if int(row["supervisor_trips"])]
     tripped_bridges = sorted({row["bridge"] for row in tripped})
-    clean = sorted({row["bridge"] for row in rows} - set(tripped_bridges))
     largest = [float(row["max_stroke_amplitude_mm"]) for row in tripped] or [0.0]
+    reported = [row for row in rows if REPORTED in row["supervisor_causes"]]
+    forces = ", ".join(dict.fromkeys(f"{row['bridge']} {float(row['force_amplitude_n']):g} N" for row in rows))
     lines = ["### Is the supervisor on by default in FRFs?", "",
-             ("No" if tripped else "It could be") + " (`FrfJob.supervisor` None is off; `--supervisor` turns it on). "
-             "Written by `python -m twin.studies.fault_frfs --trips --out docs` (fault_frfs_trips.csv): the healthy "
-             "default FRFs of `twin frf --damper mr --supervisor` (default band and dwells, grid 0.05 Hz) of passive, "
-             f"C1 and C2 at gains 1 and 0.7 on the nominal, lighter and heavier bridges, {len(rows)} curves in one "
-             f"batch ({float(rows[0]['compute_time_s']):.0f} s, 2 threads, shared machine). On by default it had to "
-             "never trip, so that every existing number stays the same: " + (
-                 f"it trips on {len(tripped)} of them (bridges: {', '.join(tripped_bridges)}), at or next to the grid "
-                 f"points whose stroke amplitude exceeds the LVDT's +-{1e3 * SensorParameters().stroke_range:g} mm "
-                 "range (SensorParameters.stroke_range; the largest stroke of a tripped curve: "
-                 f"{min(largest):.1f} to {max(largest):.1f} mm): the reading clips over much of each cycle (out of "
-                 "range) and holds at the rail (stroke stuck), by design (controllers.supervisor, check 3: the law "
-                 f"is then blind). On the {', '.join(clean) or 'no'} bridge(s) it never trips, so those FRFs are "
-                 "bit-identical with it on and off." if tripped else "it never trips."), "",
+             "Yes (`FrfJob.supervisor` None is on with the real damper; `--no-supervisor` turns it off). Written by "
+             "`python -m twin.studies.fault_frfs --trips --out docs` (fault_frfs_trips.csv): the healthy default FRFs "
+             "of `twin frf --damper mr` (default band and dwells, grid 0.05 Hz) of passive, C1 and C2 at gains 1 and "
+             f"0.7 on the nominal, lighter and heavier bridges at the force amplitudes of the paper's experiments "
+             f"({forces}: twin.studies.experiment.FORCE_SCALES), {len(rows)} curves in one batch "
+             f"({float(rows[0]['compute_time_s']):.0f} s, 2 threads, shared machine). " + (
+                 f"It trips on {len(tripped)} of them (bridges: {', '.join(tripped_bridges)}; the largest stroke of a "
+                 f"tripped curve: {min(largest):.1f} to {max(largest):.1f} mm)." if tripped else
+                 "It never trips, so these FRFs are bit-identical with it on and off.") +
+             f" A stroke beyond the LVDT's +-{1e3 * SensorParameters().stroke_range:g} mm range is reported (the "
+             f"cause '{REPORTED}', no trip: {len(reported)} of the curves); only a reading held at its rail for a "
+             "TMD period trips it (controllers.supervisor, check 3). At a uniform 230 N the lighter and heavier "
+             "bridges' strokes reach 50-100 mm: reported, no trip, and C1 and C2 on the lighter bridge leave the "
+             "MR-STMD's travel near 3.59 Hz with and without the supervisor (the laws' amplitude estimates read the "
+             "clipped LVDT).", "",
              "| bridge | law | gain | trips | at [Hz]: trips (stroke) | causes |", "|---|---|---|---|---|---|"]
     for row in rows:
         lines.append(f"| {row['bridge']} | {row['controller']} | {row['damping_gain']} | {row['supervisor_trips']} | "
