@@ -464,3 +464,41 @@ def test_without_the_schedule_the_fallback_is_the_constant_current_of_the_design
     ticks = np.round(np.arange(len(commands)) * h, 9)
     assert supervisor.fallback_current == fallback_current(load_scenario("fault_lvdt_stuck"))  # 0.497 A: 20 mm
     assert np.all(np.array(commands)[ticks >= time + h / 2] == supervisor.fallback_current)
+
+
+def test_a_broken_spring_is_the_device_with_a_quarter_of_k2_less():
+    """broken_spring (one of four springs: fraction 0.25) from t = 0 moves the MR-STMD as the same device built with
+    0.75 k2 (the passive law through the real MR damper, supervisor off, so that nothing else depends on k2): the
+    lost spring's force is taken away between the deck and the mass, unseen by the load cell."""
+    from dataclasses import replace
+
+    from twin.engine.factory import make_plant
+    from twin.engine.jobs import FrfJob
+    from twin.plant.parameters import TmdParameters
+
+    tmd = TmdParameters()
+    broken = FrfJob(controller="passive", damper="mr", faults=("broken_spring",), supervisor=False)
+    weaker = FrfJob(controller="passive", damper="mr", supervisor=False,
+                    tmd=replace(tmd, spring_stiffness=0.75 * tmd.spring_stiffness))
+    healthy = FrfJob(controller="passive", damper="mr", supervisor=False)
+    records = []
+    for job in (broken, weaker, healthy):
+        plant = make_plant(job)
+        plant.reset()
+        records.append(plant.run(2.9, 230.0, 4.0))
+    scale = np.max(np.abs(records[1].stroke))
+    np.testing.assert_allclose(records[0].stroke, records[1].stroke, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(records[0].damper_force, records[1].damper_force, rtol=0, atol=1e-6)
+    assert np.max(np.abs(records[0].stroke - records[2].stroke)) > 0.05 * scale  # and it is not the healthy device
+
+
+@pytest.mark.parametrize("faults, message", [
+    ([{"kind": "broken_spring", "start_s": 1.0, "fraction": 0.0}], "faults[0].fraction = 0 is out of range"),
+    ([{"kind": "broken_spring", "start_s": 1.0, "fraction": 1.0}], "faults[0].fraction = 1 is out of range"),
+    ([{"kind": "broken_spring", "start_s": 1.0}, {"kind": "broken_spring", "start_s": 2.0}], "the springs set to"),
+])
+def test_bad_broken_springs_are_one_line_errors(faults, message):
+    import re
+
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        parse_faults(faults, 10.0)

@@ -40,7 +40,7 @@ def _same(a, b) -> bool:
                                                 (("noise_burst:1e-4",), True), (("load_cell_failure:stuck",), True),
                                                 (("driver_stuck_2A",), False), (("lvdt_stuck", "driver_stuck_0A"), True),
                                                 (("lvdt_offset:2e-3",), False), (("sensor_gain:load_cell:0.8",), False),
-                                                (("yield_force_drift:0.75",), True)])
+                                                (("yield_force_drift:0.75",), True), (("broken_spring",), False)])
 def test_batch_slot_is_twin_plant_to_the_bit(faults, supervisor):
     job = _job(faults, supervisor)
     plant = _run_frf_on_plants(job, False)

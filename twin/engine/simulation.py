@@ -99,7 +99,8 @@ class TwinPlant:
         ``supervisor(measurements, command) -> command`` between the controller and the damper at every control
         tick; None (default): the controller's command goes to the damper.
       faults: optional ``twin.plant.faults.FaultSet`` whose driver faults (a stuck driver, a power loss) act on
-        the command before the damper at every control tick (its sensor faults act in the sensors, a crash
+        the command before the damper at every control tick, its broken springs at every physics step (its sensor
+        faults act in the sensors, a crash
         wraps the controller: ``twin.engine.factory.build_plant``); None (default): no fault.
 
     Attribute ``compiled_path`` (default True): run a configuration that twin.engine.compiled covers as one
@@ -302,6 +303,9 @@ class TwinPlant:
         sensors, i_acc = self.sensors, b.sensor_armature_acceleration
         supervisor = self.supervisor
         faulty_driver = self.faults.command if self.faults is not None and self.faults.has_driver_faults else None
+        broken_springs = (self.faults.spring_force if self.faults is not None and self.faults.has_mechanical_faults
+                          else None)
+        spring_stiffness = self.tmd.spring_stiffness
         supervised = supervisor is not None or faulty_driver is not None
         meas.excitation_frequency = known_frequency
         torque_per_force = -self.tmd.lever_arm  # the torque -f L on the rotor
@@ -352,7 +356,8 @@ class TwinPlant:
                     f_act = damper_force(command, xd, vd)
             countdown -= 1
             stop = end_stop_force(xd, vd, travel, stop_stiffness, stop_damping)
-            ctrl[a_damper] = torque_per_force * (f_act + half_oil * vd + stop)
+            lost = 0.0 if broken_springs is None else broken_springs(t, xd, spring_stiffness)
+            ctrl[a_damper] = torque_per_force * (f_act + half_oil * vd + stop + lost)
             drive = amplifier_drive(forward[k], position_term[k], velocity_term[k], position_gain, velocity_gain,
                                     qpos[q_deck], qpos[q_arm], qvel[v_deck], qvel[v_arm])
             ctrl[a_shaker] = drive

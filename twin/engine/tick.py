@@ -57,7 +57,7 @@ from controllers.supervisor import STATE_COLUMNS as SUPERVISOR_STATE
 from controllers.supervisor import supervisor_tick
 from twin.plant.dampers import ideal_damper_force
 from twin.plant.end_stops import end_stop_force
-from twin.plant.faults import fault_command, fault_readings
+from twin.plant.faults import fault_command, fault_readings, fault_spring_force
 from twin.plant.mr_damper import STATE_COLUMNS as DAMPER_STATE
 from twin.plant.mr_damper import mr_damper_tick
 from twin.plant.sensors import estimate_velocities, sensor_readings, sensors_tick
@@ -72,7 +72,7 @@ __all__ = ["STAGES", "GROUP_FIELDS", "FIELDS", "COLUMNS", "PLANT_INDEX", "PLANT_
 #: The stages of one control tick, in their order (every engine runs them so).
 STAGES = ("sensors and sensor faults", "law sample (and its event)", "law command",
           "force tracking (real damper) or the ideal damper's clipping and residual force", "fail-safe supervisor",
-          "driver faults", "MR damper", "end stops", "rotor torque", "shaker amplifier", "logs", "supervisor's event")
+          "driver faults", "MR damper", "end stops and broken springs", "rotor torque", "shaker amplifier", "logs", "supervisor's event")
 
 #: The fields of every group (namedtuples of arrays), each with its element type and number of dimensions as the
 #: C entry points read it from the table (a matrix may have a row stride of its own; the other arrays are
@@ -114,10 +114,10 @@ COLUMNS = {
     # the ideal damper (F0, the rated force or +inf), the classical TMD's explicit half of its oil damper, the
     # rotor's torque per damper force (-L), f_act of the last tick, the force tracking's outputs of the last tick,
     # the accelerometer's reading at a fresh simulation's first tick; the end stops' travel, stiffness (0: none)
-    # and damping (twin.plant.end_stops)
+    # and damping (twin.plant.end_stops); the springs' k2 (what a broken spring takes a share of)
     "chain.values": ("residual_force", "force_limit", "half_oil_damping", "torque_per_force", "applied_force",
                      "feed_forward_current", "demagnetising", "held_acceleration", "stop_travel", "stop_stiffness",
-                     "stop_damping"),
+                     "stop_damping", "spring_stiffness"),
     # the supervisor on, its restart request and cause code of the last tick, its fallback after the last event;
     # the faults' count, whether a noise burst draws, its row in the faults' noise stream
     "safety.flags": ("supervised", "restart", "cause", "was_fallback", "fault_count", "fault_bursts",
@@ -154,9 +154,10 @@ def plant_index(built, acceleration_column: int, acceleration_part_column: int) 
 
 
 def set_end_stops(values: np.ndarray, tmd) -> None:
-    """Writes the end stops of the MR-STMD ``tmd`` (TmdParameters: travel, k_s, c_s; k_s 0 without stops) into a
-    simulation's ``chain.values`` row."""
+    """Writes the end stops of the MR-STMD ``tmd`` (TmdParameters: travel, k_s, c_s; k_s 0 without stops) and its
+    springs' k2 into a simulation's ``chain.values`` row."""
     values[_STOP_TRAVEL], values[_STOP_STIFFNESS], values[_STOP_DAMPING] = tmd.travel, tmd.stop_stiffness, tmd.stop_damping
+    values[_SPRING_STIFFNESS] = tmd.spring_stiffness
 
 
 def column(name: str) -> int:
@@ -170,7 +171,7 @@ def column(name: str) -> int:
  _ACCELERATION_PART_COLUMN) = range(len(PLANT_INDEX))
 (_REAL, _FRESH, _NOISE_ROW) = range(len(COLUMNS["chain.flags"]))
 (_RESIDUAL, _FORCE_LIMIT, _HALF_OIL, _TORQUE_PER_FORCE, _APPLIED_FORCE, _FEED_FORWARD_CURRENT, _DEMAGNETISING,
- _HELD_ACCELERATION, _STOP_TRAVEL, _STOP_STIFFNESS, _STOP_DAMPING) = range(len(COLUMNS["chain.values"]))
+ _HELD_ACCELERATION, _STOP_TRAVEL, _STOP_STIFFNESS, _STOP_DAMPING, _SPRING_STIFFNESS) = range(len(COLUMNS["chain.values"]))
 (_SUPERVISED, _RESTART, _CAUSE, _WAS_FALLBACK, _FAULT_COUNT, _FAULT_BURSTS,
  _FAULT_NOISE_ROW) = range(len(COLUMNS["safety.flags"]))
 (_FAULT_RANGE,) = range(len(COLUMNS["safety.values"]))
@@ -237,6 +238,7 @@ def tick(plant, law, chain, safety, shaker, tables, logs, events, row):  # pragm
         g[TIME] = t
         g[EXCITATION_FREQUENCY] = shaker_values[i, _KNOWN_FREQUENCY]
         real = chain_flags[i, _REAL] != 0
+        lost = 0.0  # a broken spring's force (twin.plant.faults.fault_spring_force)
         # -- sensors and sensor faults
         if real:
             true_force = chain.damper_states[i, _LAST_FORCE]
@@ -292,6 +294,7 @@ def tick(plant, law, chain, safety, shaker, tables, logs, events, row):  # pragm
             k = safety_flags[i, _FAULT_COUNT]
             if k > 0:
                 applied = fault_command(safety.fault_tables[i, :k], t, applied, chain.damper_rows[i])
+                lost = fault_spring_force(safety.fault_tables[i, :k], t, x, chain_values[i, _SPRING_STIFFNESS])
             force = mr_damper_tick(chain.damper_rows[i], chain.damper_states[i], applied, x, v)
             c = chain_log[:, row, i]
             c[_L_DESIRED], c[_L_CLIPPED], c[_L_COMMAND] = command, clipped, current
@@ -299,11 +302,12 @@ def tick(plant, law, chain, safety, shaker, tables, logs, events, row):  # pragm
         else:
             force = ideal_damper_force(command, v, chain_values[i, _RESIDUAL], chain_values[i, _FORCE_LIMIT])
         chain_values[i, _APPLIED_FORCE] = force
-        # -- rotor torque (the damper, a classical TMD's explicit half of its oil damper, the end stops) and shaker
+        # -- rotor torque (the damper, a classical TMD's explicit half of its oil damper, the end stops, a broken
+        # spring's lost force) and shaker
         half_oil = chain_values[i, _HALF_OIL]
         stop = end_stop_force(x, v, chain_values[i, _STOP_TRAVEL], chain_values[i, _STOP_STIFFNESS],
                               chain_values[i, _STOP_DAMPING])
-        ctrl[i, index[_DAMPER_U]] = chain_values[i, _TORQUE_PER_FORCE] * (force + half_oil * v + stop)
+        ctrl[i, index[_DAMPER_U]] = chain_values[i, _TORQUE_PER_FORCE] * (force + half_oil * v + stop + lost)
         if harmonic:
             forward, position_term, velocity_term = harmonic_terms(
                 shaker_values[i, _FEED_FORWARD], shaker_values[i, _TARGET_POSITION], shaker_values[i, _TARGET_VELOCITY],

@@ -21,6 +21,7 @@ A fault is active at the control ticks with start_s <= t < end_s. The kinds (:da
 | power_loss | the controller cabinet's supply | the driver is commanded 0 A and the sensors' conditioners read 0 (laser, LVDT, load cell, accelerometer) |
 | lvdt_offset | the LVDT's zero (a shifted mounting, a conditioner's offset or thermal drift) | the stroke reads ``offset_m`` [m] plus ``drift_m_per_s`` [m/s] times the time since start_s more (then saturated at the LVDT's range): the law's stiffness force k x_d is biased by k times it, and a zero-crossing frequency estimate sees the crossings shifted |
 | sensor_gain | a sensor's calibration (conditioner gain, a wrong sensitivity) | the reading of ``sensor`` (lvdt, load_cell, laser, accelerometer) is multiplied by ``gain`` (then saturated at its range) |
+| broken_spring | one of the four springs (a fatigue fracture) | the springs' stiffness is k2 times 1 - ``fraction`` (default 0.25: one of four; the TMD's frequency then sqrt(0.75) = 0.87 times its own, -13 %): the lost spring's force fraction k2 x_d is taken away between the deck and the mass at every physics step (the load cell, which measures the damper, does not see it) |
 | yield_force_drift | the MR fluid's yield stress (temperature, ageing, sedimentation of the particles: 20-30 % over a damper's life) | the damper's yield force (its field-free part and its field-dependent part, ``twin.plant.mr_damper``) is multiplied by a factor going linearly from 1 at start_s to ``factor`` at start_s + ``ramp_s`` (default 0 s: a step) and held; the inverse model of the force tracking is not: it keeps the identified damper's |
 
 The sensor faults act on the readings after the sensors' noise and saturation and before the stroke
@@ -30,7 +31,8 @@ sensor_gain) first, in the list's order, then a fault that sets the reading (lvd
 load_cell_failure, power_loss) wins (a stuck reading holds the erroneous value of its last tick). Two faults
 that set the same reading, or the driver's current, to different values at the same time (lvdt_dropout and
 lvdt_stuck; the two load_cell_failure modes; driver_stuck_0A and driver_stuck_2A; power_loss and a driver
-stuck at 2 A, a stuck LVDT or a stuck load cell), and two yield force drifts at the same time, are refused
+stuck at 2 A, a stuck LVDT or a stuck load cell), and two yield force drifts or two broken springs at the same time,
+are refused
 (:func:`parse_faults`, :func:`parse_permanent_faults`: one line naming both). The driver faults act on the command before the damper model's current driver, whose lag and
 slew limit (200 A/s, ``twin.plant.mr_damper``) the coil current still follows (from 2 A to 0 A in 10 ms).
 The yield force drift acts on the damper model's parameter row (:meth:`FaultSet.attach_damper`, and in
@@ -59,7 +61,7 @@ from twin.plant.sensors import SensorParameters
 
 __all__ = ["FAULT_KINDS", "FAULT_KEYS", "Fault", "parse_faults", "FaultSet", "CrashedController", "fault_readings",
            "fault_command", "SENSOR_KINDS", "DRIVER_KINDS", "FRF_FAULT_KINDS", "parse_permanent_faults", "SENSORS",
-           "refuse_contradictions", "sensor_ranges"]
+           "refuse_contradictions", "sensor_ranges", "fault_spring_force", "MECHANICAL_KINDS"]
 
 #: The fault kinds and what each does (module docstring).
 FAULT_KINDS = {
@@ -74,14 +76,19 @@ FAULT_KINDS = {
     "lvdt_offset": "the stroke reads offset_m + drift_m_per_s (t - start_s) more",
     "sensor_gain": "the reading of sensor is multiplied by gain",
     "yield_force_drift": "the damper's yield force times factor (reached over ramp_s)",
+    "broken_spring": "the springs' k2 times 1 - fraction (0.25: one of four springs)",
 }
 _CODES = {kind: float(code) for code, kind in enumerate(FAULT_KINDS)}
 (_DROPOUT, _STUCK, _NOISE, _LOAD_CELL, _DRIVER_0, _DRIVER_2, _CRASH, _POWER, _OFFSET, _GAIN,
- _YIELD) = range(len(FAULT_KINDS))
+ _YIELD, _SPRING) = range(len(FAULT_KINDS))
 SENSOR_KINDS = ("lvdt_dropout", "lvdt_stuck", "noise_burst", "load_cell_failure", "power_loss", "lvdt_offset",
                 "sensor_gain")
 #: The kinds acting where the driver's command goes (the plant calls :meth:`FaultSet.command` for them).
 DRIVER_KINDS = ("driver_stuck_0A", "driver_stuck_2A", "power_loss", "yield_force_drift")
+#: The kinds acting on the device's mechanics at every physics step (the plant calls :meth:`FaultSet.spring_force`).
+MECHANICAL_KINDS = ("broken_spring",)
+#: The share of k2 a broken_spring fault takes away by default: one of the four springs (models/mr_stmd.xml).
+BROKEN_SPRING_FRACTION = 0.25
 _DAMPER_FY0, _DAMPER_SCALE = DAMPER_COLUMNS.index("field_free_yield_force"), DAMPER_COLUMNS.index("yield_scale")
 #: The sensors of a sensor_gain fault, in the order of the readings (x1, x_d, f_act, shaker acceleration).
 SENSORS = ("laser", "lvdt", "load_cell", "accelerometer")
@@ -95,7 +102,8 @@ LOAD_CELL_MODES = ("zero", "stuck")
 #: The keys of a [[faults]] table: common, and the kinds' own.
 FAULT_KEYS = {"kind": None, "start_s": None, "end_s": None, "noise_rms_m": "noise_burst", "mode": "load_cell_failure",
               "offset_m": "lvdt_offset", "drift_m_per_s": "lvdt_offset", "sensor": "sensor_gain",
-              "gain": "sensor_gain", "factor": "yield_force_drift", "ramp_s": "yield_force_drift"}
+              "gain": "sensor_gain", "factor": "yield_force_drift", "ramp_s": "yield_force_drift",
+              "fraction": "broken_spring"}
 #: One row per fault for the kernels: kind code, start [s], end [s], noise rms [m], load cell stuck (1) or zero (0),
 #: offset [m], drift [m/s], gain or yield factor [-], the sensor's index in SENSORS, the sensor's range, the ramp
 #: [s], the damper's nominal field-free yield force [N] and yield scale [N] (yield_force_drift).
@@ -109,7 +117,7 @@ TABLE_COLUMNS = ("kind", "start", "end", "noise_rms", "stuck", "offset", "drift"
 class Fault:
     """One fault (module docstring). start, end [s] (end = inf: to the end of the run); noise_rms [m]
     (noise_burst); mode 'zero' or 'stuck' (load_cell_failure); offset [m] and drift [m/s] (lvdt_offset); factor:
-    the gain (sensor_gain) or the yield force's factor (yield_force_drift); sensor, one of :data:`SENSORS`
+    the gain (sensor_gain), the yield force's factor (yield_force_drift) or the share of k2 lost (broken_spring); sensor, one of :data:`SENSORS`
     (sensor_gain); ramp [s] (yield_force_drift)."""
 
     kind: str
@@ -144,6 +152,8 @@ class Fault:
             return {"stroke": "0 m", "force": "0 N", "deck": "0 m", "acceleration": "0 m/s^2", "current": "0 A"}
         if self.kind == "yield_force_drift":
             return {"yield": f"{self.factor:g} times the nominal"}
+        if self.kind == "broken_spring":
+            return {"springs": f"k2 less {self.factor:g} of it"}
         return {}
 
 
@@ -158,7 +168,7 @@ def refuse_contradictions(faults, labels) -> None:
                 continue
             for signal, value in a.sets().items():
                 other = b.sets().get(signal)
-                if other is not None and (other != value or signal == "yield"):
+                if other is not None and (other != value or signal in ("yield", "springs")):
                     when = f"from {max(a.start, b.start):g} s" + (
                         "" if math.isinf(min(a.end, b.end)) else f" to {min(a.end, b.end):g} s")
                     raise ParameterError(
@@ -229,6 +239,8 @@ def parse_faults(tables, duration: float) -> tuple:
                                      f"{YIELD_FACTOR_RANGE[0]:g} to {YIELD_FACTOR_RANGE[1]:g}")
             extra = {"factor": _number(f"{key}.factor", table["factor"], "", *YIELD_FACTOR_RANGE),
                      "ramp": _time(f"{key}.ramp_s", table.get("ramp_s", 0.0))}
+        elif kind == "broken_spring":
+            extra = {"factor": _spring_fraction(f"{key}.fraction", table.get("fraction", BROKEN_SPRING_FRACTION))}
         faults.append(Fault(kind, start, end, noise_rms, mode, **extra))
     refuse_contradictions(faults, [f"faults[{i}]" for i in range(len(faults))])
     return tuple(faults)
@@ -245,7 +257,8 @@ def parse_permanent_faults(specs, key: str = "faults") -> tuple:
     """Returns the permanent Faults (start 0 s, no end) of an FRF's fault names: a kind of
     :data:`FRF_FAULT_KINDS`, ``noise_burst:RMS`` (the noise rms [m], required, > 0 and <= 1 m),
     ``load_cell_failure:MODE`` (zero, the default, or stuck), ``lvdt_offset:OFFSET`` [m],
-    ``sensor_gain:SENSOR:GAIN`` or ``yield_force_drift:FACTOR`` (a step from t = 0). Raises ParameterError (one
+    ``sensor_gain:SENSOR:GAIN``, ``yield_force_drift:FACTOR`` (a step from t = 0) or ``broken_spring[:FRACTION]``
+    (the share of k2 lost, default 0.25). Raises ParameterError (one
     line naming the value and the allowed kinds or range; two contradictory faults: :func:`refuse_contradictions`).
     Held from t = 0, lvdt_stuck and load_cell_failure:stuck read the rest value 0 (no reading before the fault),
     as lvdt_dropout and load_cell_failure:zero do."""
@@ -264,7 +277,7 @@ def parse_permanent_faults(specs, key: str = "faults") -> tuple:
                    else " is unknown")
             raise ParameterError(f"{key} kind {kind!r}{why}; allowed: {', '.join(FRF_FAULT_KINDS)} "
                                  "(noise_burst:RMS in m, load_cell_failure:zero|stuck, lvdt_offset:OFFSET in m, "
-                                 "sensor_gain:SENSOR:GAIN, yield_force_drift:FACTOR)")
+                                 "sensor_gain:SENSOR:GAIN, yield_force_drift:FACTOR, broken_spring[:FRACTION])")
         fields = {}
         if kind == "noise_burst":
             fields["noise_rms"] = _option(key, spec, option, "noise rms", "m", 0.0, 1.0, "noise_burst:RMS with RMS in m, "
@@ -294,6 +307,10 @@ def parse_permanent_faults(specs, key: str = "faults") -> tuple:
             fields["factor"] = _option(key, spec, option, "factor", "", *YIELD_FACTOR_RANGE,
                                        f"yield_force_drift:FACTOR from {YIELD_FACTOR_RANGE[0]:g} to "
                                        f"{YIELD_FACTOR_RANGE[1]:g} (e.g. yield_force_drift:0.75)")
+        elif kind == "broken_spring":
+            fields["factor"] = BROKEN_SPRING_FRACTION if not option else _option(
+                key, spec, option, "fraction", "", 0.0, 0.95, "broken_spring:FRACTION with FRACTION > 0 and <= 0.95, "
+                "the share of k2 lost (e.g. broken_spring:0.25, one of four springs)", strict=True)
         elif option:
             raise ParameterError(f"{key} entry {spec!r} takes no option; allowed: {kind}")
         faults.append(Fault(kind, 0.0, math.inf, **fields))
@@ -311,6 +328,14 @@ def _option(key, spec, text, what, unit, minimum, maximum, allowed, strict=False
         raise ParameterError(f"{key} entry {spec!r}: {what} = {value:g}{' ' + unit if unit else ''} is out of "
                              f"range; allowed: {allowed}")
     return value
+
+
+def _spring_fraction(key, value) -> float:
+    """The share of k2 a broken spring takes away, > 0 and <= 0.95 (a TMD left without springs is no TMD)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{key} = {value!r} has the wrong type ({type(value).__name__}); allowed: a number > 0 "
+                             "and <= 0.95")
+    return require_finite(key, value, "", minimum=0.0, maximum=0.95)
 
 
 def _signed(key, value, unit, limit):
@@ -428,6 +453,18 @@ def fault_command(table, time, command, damper_row):  # pragma: no cover - compi
     return out
 
 
+@njit(cache=True, nogil=True)
+def fault_spring_force(table, time, stroke, spring_stiffness):  # pragma: no cover - compiled
+    """Returns the force [N] (+f on the deck, -f on the mass, as the damper's) that takes away the springs lost to
+    the broken_spring faults of ``table`` active at ``time`` [s]: -fraction k2 x_d (the springs' own force on the
+    mass is -k2 x_d), so that the mass feels (1 - fraction) k2; 0 where none is active."""
+    lost = 0.0
+    for j in range(table.shape[0]):
+        if int(table[j, _T_KIND]) == _SPRING and table[j, _T_START] <= time < table[j, _T_END]:
+            lost += table[j, _T_FACTOR]
+    return -lost * spring_stiffness * stroke
+
+
 class FaultSet:
     """The faults of one run, with their state (stuck values, the noise stream).
 
@@ -458,6 +495,7 @@ class FaultSet:
         self.held = np.zeros(len(self.faults))
         self.has_sensor_faults = any(f.kind in SENSOR_KINDS for f in self.faults)
         self.has_driver_faults = any(f.kind in DRIVER_KINDS for f in self.faults)
+        self.has_mechanical_faults = any(f.kind in MECHANICAL_KINDS for f in self.faults)
         self.crashes = tuple(f for f in self.faults if f.kind == "controller_crash")
         self._bursts = any(f.kind == "noise_burst" for f in self.faults)
         self._drifts = any(f.kind == "yield_force_drift" for f in self.faults)
@@ -495,6 +533,10 @@ class FaultSet:
         if self._drifts:
             raise RuntimeError("a yield_force_drift needs its damper: FaultSet.attach_damper")
         return fault_command(self.table, float(time), float(command), self._damper_row)
+
+    def spring_force(self, time, stroke, spring_stiffness):
+        """Returns the force [N] that takes away the broken springs at ``time`` [s] (:func:`fault_spring_force`)."""
+        return fault_spring_force(self.table, float(time), float(stroke), float(spring_stiffness))
 
     def crash(self, controller):
         """Returns the controller wrapped in :class:`CrashedController` when a fault is a controller crash."""
