@@ -50,7 +50,7 @@ def test_real_damper_points_on_the_batch_are_twinplants(controller, gain, source
 
 def test_real_and_ideal_curves_in_one_batch_are_each_their_own():
     real = _job(controller="C2", damping_gain=0.7, fmax=3.0)
-    ideal = replace(real, damper="ideal", start="warm")
+    ideal = replace(real, damper="ideal", start="warm", supervisor=None)  # (None: the default of the ideal damper)
     together = run_batch([real, ideal], segments=1, progress=False)
     _same(together[0], run_batch([real], segments=1, progress=False)[0])
     _same(together[1], run_batch([ideal], segments=1, progress=False)[0])
@@ -94,7 +94,7 @@ def test_record_tasks_are_consecutive_twinplant_runs():
     from twin.engine.factory import make_plant
 
     runs = [(2.92, 230.0, 1.5, False), (2.92, 230.0, 1.0, True), (3.1, 150.0, 1.0, True)]
-    jobs = [_job(controller="C2", damping_gain=0.7), replace(_job(controller="C1", damping_gain=0.7), damper="ideal",
+    jobs = [_job(controller="C2", damping_gain=0.7), replace(_job(controller="C1", damping_gain=0.7), damper="ideal", supervisor=None,
                                                              start="warm")]
     tasks = [RecordTask(job, runs) for job in jobs]
     run_batch([], tasks, progress=False)
@@ -106,7 +106,7 @@ def test_record_tasks_are_consecutive_twinplant_runs():
             assert (window is None) == (not keep)
             if keep:
                 names = [k for k in window if k != "law"]
-                assert len(names) == (13 if job.damper == "mr" else 6)
+                assert len(names) == (14 if job.damper == "mr" else 7)  # the stop force too
                 for name in names:
                     np.testing.assert_array_equal(window[name], getattr(rec, name), err_msg=name)
                 assert window["law"].estimated_frequency == plant.controller.estimated_frequency

@@ -157,7 +157,7 @@ class RecordTask:
     own excitation frequency and amplitude (the shaker's phase goes on), as consecutive ``TwinPlant.run``
     calls: ``runs`` is a list of (frequency [Hz], Fw [N], duration [s], keep). ``outcome`` receives, per run
     with keep true, a dict of its record (time, deck_displacement, stroke, stroke_velocity, damper_force,
-    disturbing_force; with the real damper also desired_force, clipped_force, current_command, coil_current,
+    disturbing_force, stop_force; with the real damper also desired_force, clipped_force, current_command, coil_current,
     measured_damper_force) and ``law``, a copy of the force law at the run's end; None for the others."""
 
     job: object

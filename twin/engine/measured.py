@@ -100,6 +100,11 @@ class MeasuredPlant:
         self.plant = plant
 
     @property
+    def tmd(self):
+        """The MR-STMD's parameters (the twin's)."""
+        return self.plant.tmd
+
+    @property
     def supervisor(self):
         """The fail-safe supervisor (controllers.supervisor.FailSafeSupervisor) or None."""
         return self.plant.supervisor

@@ -34,6 +34,7 @@ from twin.plant.law_names import C1, C2, PASSIVE  # noqa: E402
 from twin.plant.parameters import DEFAULT_FORCE_AMPLITUDE  # noqa: E402
 from twin.plant.record import SimulationError  # noqa: E402
 from twin.plant.sensors import SensorParameters  # noqa: E402
+from twin.studies.experiment import FORCE_SCALES  # noqa: E402
 
 __all__ = ["CASES", "QUICK_DF", "QUICK_CRITERION", "COLUMNS", "SECTION_MARK", "fault_frf_job", "fault_frf_case",
            "fault_frf_study", "markdown_section", "write_section", "supervisor_trip_check", "TRIP_COLUMNS"]
@@ -127,8 +128,6 @@ def supervisor_trip_check(out: Path, df: float = QUICK_DF, nthread: int = 2) -> 
     twin.studies.experiment.FORCE_SCALES) in one batch; writes ``out``/fault_frfs_trips.csv (per curve: the trips,
     where (frequency [Hz]: trips during its dwell, its stroke amplitude [mm]) and their causes, the reported
     stroke beyond the LVDT's range included); returns the rows."""
-    from twin.studies.experiment import FORCE_SCALES  # (the experiment's study imports much more)
-
     jobs = [FrfJob(bridge=bridge, controller=law, damping_gain=gain, damper="mr", df=df, supervisor=True,
                    force_amplitude=DEFAULT_FORCE_AMPLITUDE * FORCE_SCALES[bridge])
             for bridge in ("nominal", "lighter", "heavier") for law in (PASSIVE, C1, C2) for gain in (1.0, 0.7)]
