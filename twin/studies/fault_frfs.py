@@ -59,7 +59,7 @@ def fault_frf_job(faults=(), supervisor: bool = False, df: float = QUICK_DF,
 
 def fault_frf_case(label: str, job: FrfJob, nthread: int = 2):
     """Runs one case on the batch engine; returns (its row of :data:`COLUMNS`, the FrfResult or None when the
-    run left the MR-STMD's travel or diverged: unbounded)."""
+    run went through the MR-STMD's end stops or diverged: unbounded)."""
     start = time.perf_counter()
     row = dict.fromkeys(COLUMNS, "") | {"case": label, "supervisor": "on" if job.supervisor else "off",
                                          "grid_points": len(job.frequencies)}
@@ -99,7 +99,7 @@ def fault_frf_study(out: Path, df: float = QUICK_DF, criterion: SteadyStateCrite
         for label, _ in CASES:
             result = curves[label, supervisor]
             if result is None:
-                ax.plot([], [], label=f"{label} (left its travel)")
+                ax.plot([], [], label=f"{label} (unbounded)")
                 continue
             ax.plot(result.column("frequency_hz"), result.column("amplitude_ratio"), marker=".",
                     ls="--" if label == "healthy" else "-", lw=2.0 if label == "healthy" else 1.2, label=label)
@@ -167,8 +167,8 @@ def markdown_section(rows, df: float, criterion: SteadyStateCriterion, wall: flo
              f"{criterion.min_dwell:g} s to {criterion.max_dwell:g} s"
              f"{' (the semi-active criterion with its cap halved)' if criterion == QUICK_CRITERION else ''}; "
              f"computed in {wall:.0f} s on the batch engine ({len(rows)} curves one after the other, 2 threads, on "
-             "a machine shared with other jobs). Bounded: the run ended without leaving the travel (+-110 mm) "
-             "or diverging. Trips: how many times the supervisor fell back (it stays in its passive setting "
+             "a machine shared with other jobs). Bounded: the run ended without going through the end stops "
+             "(at the travel, +-110 mm, docs/end_stops.md) or diverging. Trips: how many times the supervisor fell back (it stays in its passive setting "
              "while a permanent sensor fault lasts). The segments start from rest at "
              f"{', '.join(f'{f:g}' for f in job.frequencies[::batch.REAL_SEGMENT_POINTS])} Hz. The fallback is a "
              "friction damper (a constant current): where the TMD's motion needs less than its yield force it "
@@ -236,9 +236,9 @@ def trips_section(rows) -> str:
              f" A stroke beyond the LVDT's +-{1e3 * SensorParameters().stroke_range:g} mm range is reported (the "
              f"cause '{REPORTED}', no trip: {len(reported)} of the curves); only a reading held at its rail for a "
              "TMD period trips it (controllers.supervisor, check 3). At a uniform 230 N the lighter and heavier "
-             "bridges' strokes reach 50-100 mm: reported, no trip, and C1 and C2 on the lighter bridge leave the "
-             "MR-STMD's travel near 3.59 Hz with and without the supervisor (the laws' amplitude estimates read the "
-             "clipped LVDT).", "",
+             "bridges' strokes reach 50-100 mm: reported, no trip, and C1 and C2 on the lighter bridge drive the "
+             "MR-STMD to its end stops near 3.59 Hz with and without the supervisor (the laws' amplitude estimates read "
+             "the clipped LVDT).", "",
              "| bridge | law | gain | trips | at [Hz]: trips (stroke) | causes |", "|---|---|---|---|---|---|"]
     for row in rows:
         lines.append(f"| {row['bridge']} | {row['controller']} | {row['damping_gain']} | {row['supervisor_trips']} | "

@@ -5,8 +5,8 @@ Run it with ``python -m twin.studies.faults --out docs`` (about a minute on one 
 setting (supervisor on, off) it runs the scenario on the MuJoCo twin and reports the deck's rms and peak
 displacement over the 5 s before the fault and over the last 5 s of the fault (the fault's steady state;
 a noise burst: its last 5 s) and over the run's last 5 s, the largest stroke from the fault on, whether the response stays bounded (the stroke
-inside the device's travel, twin.plant.record.check_travel, and no divergence: the run ends without a
-SimulationError), and when the supervisor fell back to its passive setting and came back to the law.
+inside the range the device stands for, the end stops holding it at its travel, twin.plant.record.check_travel, and
+no divergence: the run ends without a SimulationError), and when the supervisor fell back to its passive setting and came back to the law.
 """
 
 from __future__ import annotations
@@ -142,8 +142,9 @@ def write(out: Path, rows: list[dict], wall: float, scan: list[dict] | None = No
         "nominal bridge, Fw = 230 N at 2.92 Hz, the fault from t = 15 s, a run of 35 s, with the fail-safe "
         "supervisor (on, the default) and without it (`supervisor.enabled = false`). Deck x1 rms and peak over the 5 s "
         "before the fault and over the fault's last 5 s (the noise burst: 20-25 s; the others: 30-35 s) and over the run's last "
-        "5 s (30-35 s: after the noise burst, under the other faults); the largest stroke from the fault on; bounded: the stroke stayed inside the device's travel (+-"
-        f"{1e3 * scenario.tmd.travel:g} mm) and the run did not diverge. The supervisor's passive setting: "
+        "5 s (30-35 s: after the noise burst, under the other faults); the largest stroke from the fault on; bounded: the stroke stayed inside the range the device stands "
+        f"for (the end stops at its travel, +-{1e3 * scenario.tmd.travel:g} mm, holding the mass: docs/end_stops.md) and the run "
+        "did not diverge. The supervisor's passive setting: "
         f"{fallback_current(scenario):.3f} A (friction giving Den Hartog's c2 at a 20 mm stroke) where no sensor "
         "gives the stroke's amplitude, else friction scheduled on it (from the LVDT, or the laser; controllers."
         "supervisor). Fallback/back: the times the supervisor switched to it and (last) back to the law.",
