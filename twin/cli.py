@@ -110,7 +110,9 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fault", action="append", default=None, metavar="KIND",
                         help="a fault of the real-damper chain present during the whole FRF (repeatable; --damper mr): "
                              "lvdt_dropout, lvdt_stuck, noise_burst:RMS (RMS in m), load_cell_failure[:zero|stuck], "
-                             "driver_stuck_0A, driver_stuck_2A (docs/faults.md)")
+                             "driver_stuck_0A, driver_stuck_2A, lvdt_offset:OFFSET (m), sensor_gain:SENSOR:GAIN, "
+                             "yield_force_drift:FACTOR, broken_spring[:FRACTION] (docs/faults.md); two that set one "
+                             "signal differently are refused")
     parser.add_argument("--supervisor", action=argparse.BooleanOptionalAction, default=None,
                         help="the fail-safe supervisor between the force tracking and the driver (--damper mr; "
                              "default on; --no-supervisor: off; docs/faults.md)")
