@@ -64,7 +64,8 @@ def test_den_hartog_spring_reproduces_paper_k2():
 
 
 def test_desired_viscous_damping_is_den_hartog_at_nominal_frequency():
-    c2 = 2.0 * cf.den_hartog_damping_ratio(MU) * M2 * OMEGA1  # SPEC §1
+    c2 = 2.0 * math.sqrt(3.0 * MU / (8.0 * (1.0 + MU) ** 3)) * M2 * OMEGA1  # Den Hartog's zeta2 (SPEC §1), written out
+    assert cf.den_hartog_damping_ratio(MU) == pytest.approx(c2 / (2.0 * M2 * OMEGA1), rel=1e-14)
     assert cf.desired_viscous_damping(1.0, M2, MU, OMEGA1, OMEGA1) == pytest.approx(c2, rel=1e-12)
     assert cf.desired_viscous_damping(0.7, M2, MU, OMEGA1, OMEGA1) == pytest.approx(0.7 * c2, rel=1e-12)
     # (6) is the Den Hartog ratio of the apparent mass ratio (3).

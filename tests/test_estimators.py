@@ -28,6 +28,12 @@ def sinusoid(duration, frequency=F_TEST, amplitude=AMPLITUDE, phase=0.3):
     return t, amplitude * np.sin(2.0 * math.pi * frequency * t + phase)
 
 
+def zero_crossings(t, frequency=F_TEST, phase=0.3):
+    """The zero crossings of sin(2 pi f t + phase) over the samples t: the k >= 1 with (k pi - phase) / omega at or
+    before the last sample (an independent count of what the estimators must count)."""
+    return math.floor((2.0 * math.pi * frequency * t[-1] + phase) / math.pi)
+
+
 def test_frequency_of_pure_sinusoid_converges():
     t, x = sinusoid(45.0)
     estimator = ZeroCrossingFrequencyEstimator(DT, OMEGA_NOMINAL)
@@ -39,7 +45,7 @@ def test_frequency_of_pure_sinusoid_converges():
     assert out[-1] == pytest.approx(OMEGA, rel=1e-3)
     assert estimator.angular_frequency == out[-1]
     # Two crossings per period.
-    assert estimator.crossings == pytest.approx(2 * F_TEST * 45.0, abs=2)
+    assert estimator.crossings == zero_crossings(t) == 270
 
 
 def test_frequency_estimator_start_up_is_defined_and_finite():
@@ -74,7 +80,7 @@ def test_noise_does_not_double_count_crossings():
     # Band half-width 5 noise standard deviations (0.5 mm at a 10 mm stroke).
     estimator = ZeroCrossingFrequencyEstimator(DT, OMEGA_NOMINAL, hysteresis=0.05 * AMPLITUDE)
     out = run(estimator, noisy)
-    assert estimator.crossings == pytest.approx(2 * F_TEST * duration, abs=2)
+    assert estimator.crossings == zero_crossings(t) == 240  # the hysteresis band keeps the noise out, exactly
     assert out[-1] == pytest.approx(OMEGA, rel=1e-2)
     # Observed: 0.004 % (the crossing-time jitter, about 0.5 ms, averages out in the filter).
     assert out[-1] == pytest.approx(OMEGA, rel=1e-3)
@@ -104,7 +110,11 @@ def test_filtered_frequency_step_reaches_63_percent_after_the_filter_delay():
     # to one period (the raw value is the last full period, updated every half cycle). Observed:
     # t_63 = tau + 0.23 s. Checked within [tau, tau + one period + 0.1 s].
     assert TAU <= t_63 <= TAU + 1.0 / f_after + 0.1
-    assert out[-1] == pytest.approx(w_after, rel=0.05)
+    # At the end, 15 s after the step, what is left of it decays as exp(-(15 s - lag) / tau) with the same lag (0.47 %
+    # of w_after: the filter is first order, not merely close to w_after).
+    left = (w_after - out[-1]) / (w_after - w_before)
+    after = duration - DT - t_step
+    assert math.exp(-after / TAU) <= left <= math.exp(-(after - 1.0 / f_after - 0.1) / TAU)
 
 
 def test_filter_disabled_returns_raw_estimate():
@@ -164,7 +174,7 @@ def test_amplitude_with_noise():
     mean = HalfCycleAmplitudeEstimator(hysteresis=0.05 * AMPLITUDE, method="integral")
     peaks, means = run(peak, noisy)[2000:], run(mean, noisy)[2000:]
     # No double counting: two half cycles per period.
-    assert peak.half_cycles == pytest.approx(2 * F_TEST * 10.0, abs=2)
+    assert peak.half_cycles == zero_crossings(np.arange(round(10.0 / DT)) * DT) == 60
     # The peak of a noisy half cycle is biased up by a few noise standard deviations (observed:
     # +1.6 % on average, 3.2 % at worst); the integral method averages the noise out (observed:
     # 0.29 % at worst).

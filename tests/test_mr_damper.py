@@ -64,7 +64,8 @@ def test_dissipated_energy_per_cycle_is_positive_and_matches_an_independent_inte
     third = solve_ivp(rhs, (2 * period, 3 * period), [first.y[0, -1], 0.0], rtol=1e-10, atol=1e-12,
                       max_step=period / 400)
     reference = third.y[1, -1]
-    assert energy == pytest.approx(reference, rel=0.02)  # trapezoid over 1 ms samples of a 323 ms cycle
+    # The damper's 1 ms step and the trapezoid over its samples of a 323 ms cycle: 0.21 % at every current.
+    assert energy == pytest.approx(reference, rel=3e-3)
     # Closed form of the steady Dahl loop (exponent 1): the upper branch from -X rises as
     # F = F_y - (F_y + F_a) exp(-k (x + X) / F_y) with F_a = F_y (1 - e) / (1 + e), e = exp(-2 k X / F_y),
     # so the loop encloses 2 [2 F_y X - (F_y + F_a)(F_y / k)(1 - e)], plus the viscous ellipse.
