@@ -57,7 +57,7 @@ from controllers import registry
 from controllers.vectorised import VectorisedController
 from twin.engine import tick as tick_module
 from twin.engine.tick import (CHAIN_LOG, COLUMNS, PLANT_LOG, ROW, TABLE_SIZE, Chain, Law, Logs, Plant, Safety, Shaker,
-                              Tables, TickRun, column, fill_table, plant_index, set_end_stops, table_tick)
+                              Tables, TickRun, column, fill_table, plant_index, set_device_values, table_tick)
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
                                       interior_maxima, rounds, window_point)
 from twin.plant.dampers import kernel_force_limit
@@ -787,7 +787,7 @@ class _Chain:
         v[_FORCE_LIMIT] = kernel_force_limit(job.force_limit)
         v[_TORQUE_PER_FORCE] = -job.tmd.lever_arm
         v[_HALF_OIL] = 0.5 * job.device.viscous_damping
-        set_end_stops(v, job.tmd)
+        set_device_values(v, job.tmd)
 
     def idle(self, s: int) -> None:
         """Slot s has no task: it reads no sensors."""

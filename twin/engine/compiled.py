@@ -58,7 +58,7 @@ from controllers.supervisor import FailSafeSupervisor
 from controllers.supervisor import STATE_COLUMNS as SUPERVISOR_STATE
 from twin.engine import tick as tick_module
 from twin.engine.tick import (CHAIN_LOG, COLUMNS, DATA, PLANT_LOG, STEP, STEPS, TABLE_SIZE, Chain, Law, Logs, Plant,
-                              Safety, Shaker, Tables, TickRun, column, fill_table, plant_index, set_end_stops,
+                              Safety, Shaker, Tables, TickRun, column, fill_table, plant_index, set_device_values,
                               table_events, tick_from_contiguous_table)
 from twin.engine.tick import _int_pointer  # the table's int64 pointers
 from twin.plant.dampers import IdealDamper
@@ -386,7 +386,7 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     chain_values[0, column("chain.values.torque_per_force")] = -plant.tmd.lever_arm
     # the explicit half of a classical TMD's oil damper (the record adds both halves)
     chain_values[0, column("chain.values.half_oil_damping")] = 0.5 * plant.tmd.viscous_damping
-    set_end_stops(chain_values[0], plant.tmd)
+    set_device_values(chain_values[0], plant.tmd)
     chain_values[0, _APPLIED_FORCE] = plant.last_damper_force
     safety_flags = np.zeros((1, len(COLUMNS["safety.flags"])), dtype=np.int64)
     safety_values = np.zeros((1, len(COLUMNS["safety.values"])))

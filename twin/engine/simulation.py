@@ -355,7 +355,8 @@ class TwinPlant:
                         command = faulty_driver(t, command)
                     f_act = damper_force(command, xd, vd)
             countdown -= 1
-            stop = end_stop_force(xd, vd, travel, stop_stiffness, stop_damping)
+            # (the kernel's dispatch only where the stroke is beyond the travel: inside it the force is 0)
+            stop = end_stop_force(xd, vd, travel, stop_stiffness, stop_damping) if abs(xd) > travel else 0.0
             lost = 0.0 if broken_springs is None else broken_springs(t, xd, spring_stiffness)
             ctrl[a_damper] = torque_per_force * (f_act + half_oil * vd + stop + lost)
             drive = amplifier_drive(forward[k], position_term[k], velocity_term[k], position_gain, velocity_gain,

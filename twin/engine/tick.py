@@ -65,7 +65,7 @@ from twin.plant.shaker import amplifier_drive, harmonic_terms
 
 __all__ = ["STAGES", "GROUP_FIELDS", "FIELDS", "COLUMNS", "PLANT_INDEX", "PLANT_LOG", "CHAIN_LOG", "Plant", "Law",
            "Chain", "Safety", "Shaker", "Tables", "Logs", "Events", "tick", "TickRun", "column", "plant_index", "LOCK",
-           "set_end_stops",
+           "set_device_values",
            "HEADER",
            "FIELD_KINDS", "TABLE_SIZE", "fill_table", "tick_from_table", "tick_from_contiguous_table", "table_tick"]
 
@@ -153,9 +153,10 @@ def plant_index(built, acceleration_column: int, acceleration_part_column: int) 
                     dtype=np.int64)
 
 
-def set_end_stops(values: np.ndarray, tmd) -> None:
-    """Writes the end stops of the MR-STMD ``tmd`` (TmdParameters: travel, k_s, c_s; k_s 0 without stops) and its
-    springs' k2 into a simulation's ``chain.values`` row."""
+def set_device_values(values: np.ndarray, tmd) -> None:
+    """Writes what the tick reads of the MR-STMD ``tmd`` (TmdParameters) besides its damper: the end stops (travel,
+    k_s, c_s; k_s 0 without stops) and the springs' k2 (of which a broken spring takes its share), into a
+    simulation's ``chain.values`` row."""
     values[_STOP_TRAVEL], values[_STOP_STIFFNESS], values[_STOP_DAMPING] = tmd.travel, tmd.stop_stiffness, tmd.stop_damping
     values[_SPRING_STIFFNESS] = tmd.spring_stiffness
 

@@ -31,7 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["end_stop_force", "contact_measures", "CONTACT_KEYS"]
+__all__ = ["end_stop_force", "contact_measures"]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -49,10 +49,6 @@ def end_stop_force(stroke: float, stroke_velocity: float, travel: float, stiffne
         force = stiffness * (stroke + travel) + damping * stroke_velocity
         return force if force < 0.0 else 0.0
     return 0.0
-
-
-#: The keys of :func:`contact_measures`, as the summaries and FRF points name them.
-CONTACT_KEYS = ("stop_contacts", "stop_contact_time_s", "stop_force_peak_n", "stop_dissipated_energy_j")
 
 
 def contact_measures(stroke, stop_force, travel: float, timestep: float, stroke_velocity=None) -> dict:
@@ -83,8 +79,3 @@ def contact_measures(stroke, stop_force, travel: float, timestep: float, stroke_
         work = float(np.sum(stop_force * mean) * timestep)
     return {"stop_contacts": entries, "stop_contact_time_s": float(np.count_nonzero(beyond) * timestep),
             "stop_force_peak_n": float(np.max(np.abs(stop_force))), "stop_dissipated_energy_j": work}
-
-
-def contact_frequency(stiffness: float, mass: float) -> float:
-    """The angular frequency [rad/s] of the mass ``mass`` [kg] on a buffer of ``stiffness`` [N/m]."""
-    return math.sqrt(stiffness / mass)

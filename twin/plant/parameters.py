@@ -447,8 +447,8 @@ class TmdParameters:
         TMD's period and the stroke stays within a few per cent of the travel at the impact speeds the faults
         give). The paper's prototype has no documented stops: the buffer is an assumption (models/README.md).
       stop_damping_ratio: the damping ratio of the mass on a buffer, zeta_s = c_s / (2 sqrt(k_s m2)) [-] (default
-        0.15: a coefficient of restitution exp(-pi zeta_s / sqrt(1 - zeta_s^2)) = 0.62 of the linear contact,
-        within the 0.5-0.8 of rubber buffers at moderate impact speeds).
+        0.15: a coefficient of restitution exp(-pi zeta_s / sqrt(1 - zeta_s^2)) = 0.62 of the linear contact; an
+        assumed value, as the stiffness: the paper documents no buffer).
     """
 
     moving_mass: float = 26.325
