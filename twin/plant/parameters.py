@@ -15,7 +15,6 @@ import os
 import re
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-import tomllib
 
 __all__ = [
     "ParameterError",
@@ -46,7 +45,7 @@ __all__ = [
 from controllers import registry as _registry  # noqa: E402
 from controllers.registry import ParameterError  # noqa: E402 - the one class of bad input, below every layer
 from twin.plant.law_names import PASSIVE, PASSIVE_EMULATED  # noqa: E402
-from twin.plant.toml_text import parse_toml  # noqa: E402
+from twin.plant.toml_text import read_toml_file  # noqa: E402
 
 
 def available_workers() -> int:
@@ -248,20 +247,6 @@ def bridge_from_values(name: str = "custom", modal_mass: float | None = None, na
     return BridgeParameters(require_file_name(f"{prefix}name", name), mass, stiffness, zeta)
 
 
-def _read_toml_file(path, what: str) -> dict:
-    try:
-        with open(path, encoding="utf-8") as handle:
-            return parse_toml(handle.read())
-    except tomllib.TOMLDecodeError as error:
-        raise ParameterError(f"{path}: not valid TOML ({' '.join(str(error).split())}); allowed: a TOML {what}") \
-            from None
-    except UnicodeDecodeError as error:
-        raise ParameterError(f"{path}: not UTF-8 text (byte {error.start}); allowed: a UTF-8 TOML {what}") from None
-    except OSError as error:
-        raise ParameterError(f"{path}: cannot be read ({error.strerror or error}); allowed: a readable {what}") \
-            from None
-
-
 def bridge_from_table(table, prefix: str = "bridge.", default_name: str = "custom") -> BridgeParameters:
     """Returns the bridge of a [bridge] table (the keys of :data:`BRIDGE_FILE_KEYS`); raises ParameterError."""
     if not isinstance(table, dict):
@@ -293,7 +278,7 @@ def bridge_from_table(table, prefix: str = "bridge.", default_name: str = "custo
 def read_bridge_file(path) -> tuple[BridgeParameters, dict]:
     """Returns (bridge, the whole file as a dict) of a bridge file: a TOML file with a [bridge] table (see
     README 'Your own bridge'; a design file of ``twin design`` is one, with [tmd] and [design] tables)."""
-    data = _read_toml_file(path, "bridge file")
+    data = read_toml_file(path, "bridge file")
     if "bridge" not in data:
         raise ParameterError(f"{path}: [bridge] is missing; allowed: a TOML file with a [bridge] table "
                              f"({', '.join(BRIDGE_FILE_KEYS)})")

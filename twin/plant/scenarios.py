@@ -76,7 +76,7 @@ from twin.plant.sensors import SensorParameters, VELOCITY_ESTIMATORS, SensorSuit
 from twin.plant.parameters import default_settings as default_settings_of
 from twin.plant.design_file import load_design, same_bridge
 from twin.plant.faults import parse_faults
-from twin.plant.toml_text import parse_toml
+from twin.plant.toml_text import read_toml_file
 
 __all__ = ["SCHEMA", "EXCITATION_KEYS", "CONTROLLER_KEYS", "controller_keys", "Scenario", "load_scenario", "parse_scenario",
            "list_scenarios", "apply_overrides", "check_steps", "check_duration", "MAX_STEPS", "MAX_TEXT", "make_excitation",
@@ -710,19 +710,6 @@ def _in_section(section: str, build):
         raise ParameterError(text if text.startswith(section + ".") else f"{section}.{text}") from None
 
 
-def _read_toml(path: Path) -> dict:
-    try:
-        return parse_toml(Path(path).read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as error:
-        raise ParameterError(f"{path}: not valid TOML ({error}); allowed: a TOML scenario file") from None
-    except UnicodeDecodeError as error:
-        raise ParameterError(f"{path}: not UTF-8 text (byte {error.start}: {error.reason}); allowed: a UTF-8 TOML "
-                             "scenario file") from None
-    except OSError as error:
-        raise ParameterError(f"{path}: cannot be read ({error.strerror or error}); allowed: a readable TOML "
-                             "scenario file") from None
-
-
 def list_scenarios() -> list[tuple[str, str]]:
     """Returns (name, description) of every built-in scenario, sorted by name."""
     out = []
@@ -750,7 +737,7 @@ def load_scenario(name_or_path: str | Path, overrides: dict | None = None) -> Sc
             raise ParameterError(f"scenario = {text!r} is neither a built-in nor a file; allowed: {names}, "
                                  "or the path of a .toml file")
         base_dir, stem = path.resolve().parent, path.stem
-    data = apply_overrides(_read_toml(path), overrides)
+    data = apply_overrides(read_toml_file(path, "scenario file"), overrides)
     data.setdefault("name", stem)
     return parse_scenario(data, stem, base_dir, overrides)
 

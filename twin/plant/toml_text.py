@@ -14,8 +14,11 @@ from __future__ import annotations
 
 import re
 import tomllib
+from pathlib import Path
 
-__all__ = ["MAX_NESTING", "parse_toml"]
+from controllers.registry import ParameterError
+
+__all__ = ["MAX_NESTING", "parse_toml", "read_toml_file"]
 
 #: The most levels of tables and arrays a TOML document may nest (the twin's own files use at most three).
 MAX_NESTING = 32
@@ -25,6 +28,23 @@ MAX_NESTING = 32
 _KEY_OR_SPACE = re.compile(r"[\w \t\-]*")
 _BASIC_STRING_END = re.compile(r'(?:[^"\\\n]|\\.)*"')
 _MULTILINE_BASIC_END = re.compile(r'(?:[^"\\]|\\.|"(?!""))*"""', re.DOTALL)
+
+
+def read_toml_file(path, what: str) -> dict:
+    """Returns the TOML document of the file ``path`` (:func:`parse_toml`); raises ParameterError, one line naming the
+    file, where it cannot be read as one (``what`` names the kind of file in the allowed value, e.g. 'scenario
+    file')."""
+    try:
+        return parse_toml(Path(path).read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as error:
+        raise ParameterError(f"{path}: not valid TOML ({' '.join(str(error).split())[:200]}); allowed: a TOML "
+                             f"{what}") from None
+    except UnicodeDecodeError as error:
+        raise ParameterError(f"{path}: not UTF-8 text (byte {error.start}: {error.reason}); allowed: a UTF-8 TOML "
+                             f"{what}") from None
+    except OSError as error:
+        raise ParameterError(f"{path}: cannot be read ({error.strerror or error}); allowed: a readable TOML {what}") \
+            from None
 
 
 def parse_toml(text: str) -> dict:

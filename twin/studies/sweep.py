@@ -62,7 +62,7 @@ from twin.engine.processes import terminating, worker_pool
 from twin.engine.jobs import FrfJob, run_frf, available_workers
 from twin.engine.force_limit import limited_points
 from twin.plant.record import SimulationError
-from twin.plant.toml_text import parse_toml
+from twin.plant.toml_text import parse_toml, read_toml_file
 from twin.plant.scenarios import load_scenario, scenario_files, list_scenarios
 from twin.studies.run import measures, run_scenario
 from twin.outputs.files import check_output_folder, atomic_write_text, package_versions, write_manifest, _plain as plain
@@ -411,7 +411,7 @@ def load_sweep(name_or_file: str, *, quick: bool = False, grid: list[str] | None
     path = builtins.get(name_or_file, Path(name_or_file))
     data = None
     if path.is_file():
-        data = _read_sweep_file(path)
+        data = read_toml_file(path, "sweep file")
     if data is None or not ({"kind", "grid"} & set(data)):
         # Not a sweep: a scenario (built-in or file), swept over the --grid axes by its dotted keys.
         scenarios = [name for name, _ in list_scenarios()]
@@ -457,18 +457,6 @@ def load_sweep(name_or_file: str, *, quick: bool = False, grid: list[str] | None
                                  description=data.get("description", ""), figure=figure, quick=quick)
     expand(definition)  # validates every point before anything is written
     return definition
-
-
-def _read_sweep_file(path: Path) -> dict:
-    """Returns the TOML document of a sweep file; ParameterError (one line) if it cannot be read as one."""
-    try:
-        return parse_toml(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError, ValueError) as error:
-        reason = str(error).splitlines()[0][:200] if str(error) else type(error).__name__
-        raise ParameterError(f"sweep file {str(path)!r} is not valid TOML ({reason}); allowed: a UTF-8 TOML sweep "
-                             "file") from None
-    except OSError as error:
-        raise ParameterError(f"sweep file {str(path)!r} cannot be read ({error.strerror or error})") from None
 
 
 def _table(data: dict, key: str, prefix: str = "") -> dict:
