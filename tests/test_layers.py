@@ -1,4 +1,4 @@
-"""The package's layers (README "Layout"): imports point one way, with no circle, and at module top.
+"""The package's layers (docs/layout.md): imports point one way, with no circle, and at module top.
 
 The contracts live in pyproject.toml ([tool.importlinter]) and are checked with import-linter, which counts
 every import of a module, at its top or inside a function, directly or through other modules.

@@ -41,7 +41,7 @@ def test_linear_cases_start_in_their_steady_state(controller, plant):
         # Steady from the first block, in the FRF criterion's own sense (spread below its 1e-3 tolerance):
         # the point can end at the minimum dwell. What is left is the block rms itself (a block of whole
         # periods is rounded to whole samples, so its rms of a pure sine varies by a few 1e-4) and, on the
-        # twin, the beat of its 0.1 % model difference to the modal model (README, Numerics).
+        # twin, the beat of its 0.1 % model difference to the modal model (docs/numerics.md).
         assert spread < SteadyStateCriterion().tolerance
         assert amplitudes[0] == pytest.approx(start.deck_amplitude, rel=5e-4 if plant == "modal" else 3e-3)
 

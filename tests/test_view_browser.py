@@ -1,6 +1,6 @@
 """The exported animation page in headless Chromium: it loads cleanly, draws the model, plays and loops.
 
-Run as a script to write the README's screenshot:
+Run as a script to write the screenshot of the docs (docs/view_scene.png):
 ``PYTHONPATH=$PWD python tests/test_view_browser.py docs/view_scene.png``.
 """
 
@@ -64,7 +64,7 @@ def test_page_draws_the_model_plays_and_loops_without_errors(pages):
 
 
 def save_screenshot(png: Path) -> None:
-    """Writes a screenshot of the default scene for the README (960 x 600), paused at the frame of the
+    """Writes a screenshot of the default scene for the docs (960 x 600), paused at the frame of the
     largest damper force in the last two seconds of a 6 s run."""
     import tempfile
 

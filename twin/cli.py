@@ -65,7 +65,7 @@ class _OneLineSubparsers(argparse._SubParsersAction):
 def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bridge", default=None,
                         help=f"the bridge simulated: a preset ({', '.join([*BRIDGE_PRESETS, *FULL_SCALE_BRIDGES])}) or a "
-                             "bridge file FILE.toml (README 'Your own bridge'); default nominal, or the bridge of "
+                             "bridge file FILE.toml (docs/your_bridge.md); default nominal, or the bridge of "
                              "--design")
     parser.add_argument("--design", default=None,
                         help="a design file of twin design (its MR-STMD; its bridge must be --bridge's)")

@@ -55,8 +55,8 @@ class FrfJob:
     """One stepped-sine FRF: which bridge, MR-STMD control, damper, excitation and grid.
 
     Attributes:
-      bridge: a preset name (nominal, lighter, heavier, wolgograd), the path of a bridge file (FILE.toml; README
-        'Your own bridge') or BridgeParameters: the bridge simulated.
+      bridge: a preset name (nominal, lighter, heavier, wolgograd), the path of a bridge file (FILE.toml;
+        docs/your_bridge.md) or BridgeParameters: the bridge simulated.
       design_bridge: the bridge every law is designed for (Den Hartog's c2 of the passive TMD; k1, mu = m2/m1
         and omega1 of C1-C3): None (default) the bridge simulated; a preset name, a bridge file or
         BridgeParameters for a detuning study (the paper's: the TMD designed once, for the nominal bridge).

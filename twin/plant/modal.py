@@ -131,7 +131,7 @@ def sampled_amplitude_ratio(frequency_hz, bridge: BridgeParameters, tmd: TmdPara
     closed loop over one period is x+ = A x + B w, w+ = R w (a rotation by omega h); its steady state is
     x_k = Im(Z exp(i omega k h)) (:func:`sampled_steady_response`), and the amplitude of x1 is |Z_1|.
     This is the reference for a twin whose controller runs at 1 kHz: the hold delays the damper force by
-    half a period, which moves the FRF by up to about 1 % near the Den Hartog peaks (README, 'Numerics').
+    half a period, which moves the FRF by up to about 1 % near the Den Hartog peaks (docs/numerics.md).
     """
     mass, damping, stiffness = modal_matrices(bridge, tmd)
     ratios = [abs(sampled_steady_response(mass, damping, stiffness, 2 * np.pi * f, 1.0, control_period,

@@ -185,7 +185,7 @@ def bridge_preset(name: str) -> BridgeParameters:
         return presets[name]
     except (KeyError, TypeError):
         raise ParameterError(f"bridge = {name!r} is unknown; allowed: {', '.join(presets)}, or a bridge file "
-                             "(FILE.toml, see README 'Your own bridge')") from None
+                             "(FILE.toml, see docs/your_bridge.md)") from None
 
 
 def is_empa_bridge(bridge: BridgeParameters) -> bool:
@@ -277,7 +277,7 @@ def bridge_from_table(table, prefix: str = "bridge.", default_name: str = "custo
 
 def read_bridge_file(path) -> tuple[BridgeParameters, dict]:
     """Returns (bridge, the whole file as a dict) of a bridge file: a TOML file with a [bridge] table (see
-    README 'Your own bridge'; a design file of ``twin design`` is one, with [tmd] and [design] tables)."""
+    docs/your_bridge.md; a design file of ``twin design`` is one, with [tmd] and [design] tables)."""
     data = read_toml_file(path, "bridge file")
     if "bridge" not in data:
         raise ParameterError(f"{path}: [bridge] is missing; allowed: a TOML file with a [bridge] table "
@@ -594,7 +594,7 @@ class SimulationSettings:
     Attributes:
       timestep: physics step [s]; the control period is an integer multiple of it.
       control_period: [s] (1 kHz, as the paper's fixed-step simulation and its dSPACE controller).
-      integrator: MuJoCo integrator name ('implicitfast' or 'RK4'; see README 'Numerics').
+      integrator: MuJoCo integrator name ('implicitfast' or 'RK4'; see docs/numerics.md).
       divergence_limit: [m] a deck displacement or stroke beyond this ends the run as diverged (1 m for the
         Empa prototype, whose LVDT reads +-25 mm; a full-scale bridge needs a larger one).
     """

@@ -35,7 +35,7 @@ the excitation frequency known to the law. The law's rated force is the largest 
 asks for, times a stated margin (default 1.1: the force's maximum may lie between grid points, and a real
 damper's force tracking needs headroom). The design is rated by one of the two rules, the user's choice
 (``rated_force_choice``; the passive rule by default, whose designs are unchanged). Why it matters, on the
-footbridge of README 'Your own bridge' (mu = 2 %, Fw = 230 N, 41-point FRFs, peaks refined): detuned by -10 %,
+footbridge of docs/your_bridge.md (mu = 2 %, Fw = 230 N, 41-point FRFs, peaks refined): detuned by -10 %,
 C2 at gain 0.7 limited to the passive rule's 44.8 N peaks at X1 k1/Fw = 46.0 against the passive TMD's 26.3
 (+10 %: 31.4 against 17.8); limited to the law's 99.5 N it peaks at 9.89 (6.99), as without a limit.
 
@@ -476,7 +476,7 @@ def add_design_parser(commands) -> None:
                                                 "design.json")
     parser.add_argument("--bridge", default="nominal",
                         help="a preset (nominal, lighter, heavier, wolgograd) or a bridge file FILE.toml "
-                             "(README 'Your own bridge'); default nominal")
+                             "(docs/your_bridge.md); default nominal")
     parser.add_argument("--mass-ratio", type=float, required=True,
                         help=f"mu = m2 / m1 [-], {MASS_RATIO_RANGE[0]:g} to {MASS_RATIO_RANGE[1]:g}")
     parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,

@@ -308,7 +308,7 @@ def add_bridge_arguments(parser) -> None:
     """Adds --bridge, --design and --design-bridge (scenario overrides, :func:`bridge_overrides`)."""
     parser.add_argument("--bridge", default=None,
                         help="the bridge simulated: a preset (nominal, lighter, heavier, wolgograd) or a bridge file "
-                             "FILE.toml (README 'Your own bridge'); default: the scenario's")
+                             "FILE.toml (docs/your_bridge.md); default: the scenario's")
     parser.add_argument("--design", default=None,
                         help="a design file of twin design: its MR-STMD (and its bridge, unless --bridge: then they "
                              "must be the same)")
