@@ -77,17 +77,19 @@ def _passive_label(values: dict, classical: bool, name: str = "passive") -> str:
 
 register(Law(
     "none", "the MR-STMD locked to the deck: the bridge without a working TMD (the reference)",
-    design=lambda context: NoControl(), family="reference", label=lambda values, classical: "MR-STMD locked"))
+    design=lambda context: NoControl(), family="reference", label=lambda values, classical: "MR-STMD locked",
+    linear=True))
 register(Law(
     "passive", "the passive TMD f = damping_gain c2 xdot_d: with the ideal damper the classical TMD's continuous oil "
     "damper, with the real MR damper emulated by it (section 5.3.1)",
     design=lambda context, damping_gain: (NoControl() if context.classical
                                           else PassiveViscous(damping_gain * context.den_hartog_damping)),
     parameters=(DAMPING_GAIN,), family="passive", source="Den Hartog, Mechanical Vibrations (1956): c2 = 2 zeta2 m2 "
-    "omega1, zeta2 = sqrt(3 mu / (8 (1 + mu)^3))", label=_passive_label, compare=("passive 1.0 c2", {"damping_gain": 1.0})))
+    "omega1, zeta2 = sqrt(3 mu / (8 (1 + mu)^3))", label=_passive_label, compare=("passive 1.0 c2", {"damping_gain": 1.0}),
+    linear=True))
 register(Law(
     "passive_emulated", "the passive TMD emulated by the damper with any damper: asked for damping_gain c2 xdot_d at "
     "every control tick, sampled and held",
     design=lambda context, damping_gain: PassiveViscous(damping_gain * context.den_hartog_damping),
     parameters=(DAMPING_GAIN,), family="passive", source="Den Hartog, Mechanical Vibrations (1956)",
-    label=lambda values, classical: _passive_label(values, classical, "passive_emulated")))
+    label=lambda values, classical: _passive_label(values, classical, "passive_emulated"), linear=True))

@@ -197,6 +197,10 @@ class Law:
       tracking: with the real MR damper, how the desired force becomes a current: 'bingham' (the paper's force
         tracking, controllers.force_tracking) or 'on_off' (the maximum current while the measured force is below
         the desired one and of its sign, else none: the clipped-optimal rule of Dyke et al. 1996).
+      linear: the law's desired force is a fixed linear combination of the measured signals of the tick (no
+        internal state, no dependence on time or on the excitation's frequency), so with a damper that passes it
+        on unchanged the closed loop is linear and its FRF is solved exactly (twin.engine.linear_frf); False (the
+        default): a law of its own is taken as nonlinear unless it says so.
     """
 
     name: str
@@ -210,6 +214,7 @@ class Law:
     compare: tuple | None = None
     start: str | None = None
     tracking: str = "bingham"
+    linear: bool = False
     _index: dict = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):

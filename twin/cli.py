@@ -107,6 +107,9 @@ def _add_frf_arguments(parser: argparse.ArgumentParser) -> None:
                              "ideal damper) or warm (a stepped sine from the previous frequency; default, and the "
                              "only choice, with --damper mr)")
     parser.add_argument("--workers", type=int, default=None, help="parallel processes for the sweep (default: all cores)")
+    parser.add_argument("--method", default="auto", help="exact (the linear closed loop's steady state from MuJoCo's "
+                        "linearisation: locked, passive, passive_emulated with the ideal damper, F0 = 0), stepped (the "
+                        "stepped sine) or auto (default: exact where it applies; docs/frf_methods.md)")
     parser.add_argument("--fault", action="append", default=None, metavar="KIND",
                         help="a fault of the real-damper chain present during the whole FRF (repeatable; --damper mr): "
                              "lvdt_dropout, lvdt_stuck, noise_burst:RMS (RMS in m), load_cell_failure[:zero|stuck], "
@@ -221,7 +224,7 @@ def _frf(args) -> int:
                  c_high=args.c_high, c_low=args.c_low,
                  workers=args.workers if args.workers is not None else available_workers(),
                  force_limit=args.force_limit, faults=tuple(args.fault or ()), supervisor=args.supervisor,
-                 law_parameters=law_parameters)
+                 law_parameters=law_parameters, method=args.method)
     if not args.end_stops:
         job = replace(job, tmd=replace(job.tmd, end_stops=False))
     require_frf_grid(job)

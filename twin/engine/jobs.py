@@ -27,7 +27,8 @@ from controllers.supervisor import CAUSES
 from twin.engine.processes import worker_pool
 from twin.engine.measured import measured_point
 from tqdm import tqdm
-from twin.engine import batch
+from twin.engine import batch, linear_frf
+from twin.engine.linear_frf import METHODS
 
 __all__ = ["PLANTS", "FREQUENCY_SOURCES", "FrfJob", "MIN_FRF_POINTS", "require_frf_grid",
            "run_frf", "closed_form_references", "ENGINES", "available_workers", "MAX_GRID_POINTS"]
@@ -108,6 +109,11 @@ class FrfJob:
         segment on (twin.plant.faults.parse_permanent_faults: kinds of twin.plant.faults.FRF_FAULT_KINDS,
         'noise_burst:RMS' with RMS in m, 'load_cell_failure:zero|stuck'); () none. Only with damper 'mr' on
         the twin (the ideal damper and the modal plant have no sensors and no current driver).
+      method: how the FRF is computed: 'exact' (twin.engine.linear_frf: the steady state of MuJoCo's linearisation
+        of the twin, one complex solve per frequency; only for a linear closed loop: a law with ``Law.linear`` on
+        the ideal damper without F0, the MuJoCo plant), 'stepped' (the stepped sine) or 'auto' (default: exact
+        where it applies, else stepped). An exact curve whose stroke passes the end stops or whose damper force
+        passes the force limit is stepped instead (FrfResult.method_note says why).
       supervisor: the fail-safe supervisor (controllers.supervisor, twin.engine.factory.job_supervisor)
         between the force tracking and the driver; None: :data:`SUPERVISOR_DEFAULT` with damper 'mr' (the
         MR-STMD not locked), else off. Only with damper 'mr', not with controller 'none'.
@@ -138,6 +144,7 @@ class FrfJob:
     faults: tuple = ()
     supervisor: bool | None = None
     law_parameters: tuple = ()
+    method: str = "auto"
 
     def __post_init__(self):
         law = registry.get(self.controller)  # one line naming the registered laws if unknown
@@ -217,6 +224,10 @@ class FrfJob:
         for name in ("fmin", "fmax"):  # the band the control tick resolves (twin.plant.parameters)
             require_excitation_frequency(name, getattr(self, name), self.settings.control_period)
         _check_grid_points(self.fmin, self.fmax, self.df)
+        if self.method not in METHODS:
+            raise ParameterError(f"method = {self.method!r} is unknown; allowed: {', '.join(METHODS)}")
+        if self.method == "exact" and (why := linear_frf.inapplicable(self)) is not None:
+            raise ParameterError(f"method = 'exact' is out of range with {why}; allowed: stepped, auto")
 
     def _check_law_parameters(self, law) -> None:
         """Checks C_HIGH and C_LOW against the law (one line naming the bad value, or the laws they apply to)
@@ -368,7 +379,8 @@ ENGINES = ("auto", "batch", "plant")
 
 
 def run_frf(job: FrfJob, engine: str = "auto", progress: bool = True) -> FrfResult:
-    """Returns the stepped-sine FRF of the job, its interior maxima refined.
+    """Returns the FRF of the job, its interior maxima refined: by ``job.method`` (FrfJob), 'auto' exact where it
+    applies when ``engine`` is 'auto' too (an engine asked for is a stepped sine's), else the stepped sine.
 
     Engines: 'batch' (:mod:`twin.engine.batch`: every point a task of its own ('predicted'), or the grid split into
     contiguous segments, each from rest ('warm'), all stepped together by mujoco.batch on ``workers``
@@ -383,6 +395,24 @@ def run_frf(job: FrfJob, engine: str = "auto", progress: bool = True) -> FrfResu
     """
     if engine not in ENGINES:
         raise ParameterError(f"engine = {engine!r} is unknown; allowed: {', '.join(ENGINES)}")
+    note = ""
+    if job.method == "exact" or (job.method == "auto" and engine == "auto"):
+        why = linear_frf.inapplicable(job)
+        if why is None:
+            result, why = linear_frf.exact_frf(job)
+            if why is None:
+                result.method = "exact"
+                return result
+            note = f"stepped sine: {why}"
+        elif job.method == "auto":
+            note = f"stepped sine: no exact method with {why}"
+    result = _run_stepped(job, engine, progress)
+    result.method_note = note
+    return result
+
+
+def _run_stepped(job: FrfJob, engine: str, progress: bool) -> FrfResult:
+    """run_frf's stepped sine on the engine asked for ('auto': see :func:`run_frf`)."""
     # 'warm' on the batch engine splits a curve into segments that each start from rest: measured on an idle
     # 2-core machine (2026-12-13, default 241-point sweeps) passive 25.0 s on two processes against 43.1 s
     # batched, C2 57.4 s against 56.9 s; so 'auto' batches 'warm' curves only for the semi-active laws.

@@ -175,6 +175,10 @@ class FrfResult:
     #: point's dwell, and every cause that fired (controllers.supervisor.CAUSES); None, () without it
     supervisor_trips: list | None = None
     supervisor_causes: tuple = ()
+    #: how the curve was computed: 'stepped' (this module) or 'exact' (twin.engine.linear_frf), and why a curve
+    #: asked for exactly (or 'auto') was stepped ('' when it was not)
+    method: str = "stepped"
+    method_note: str = ""
 
     def column(self, name: str) -> np.ndarray:
         """Returns one column of the grid points as an array."""

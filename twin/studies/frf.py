@@ -17,7 +17,13 @@ from twin.plant.parameters import BridgeParameters, den_hartog_damping
 from twin.outputs.plots import plot_frf
 from twin.engine.force_limit import force_limit_summary, rated_force_check, rated_force_warning
 
-__all__ = ["summarize", "write_frf", "force_warning"]
+__all__ = ["summarize", "write_frf", "force_warning", "METHOD_LABELS", "EXACT_DEFINITION"]
+
+#: How frf.png's title names the method of its curve (FrfResult.method).
+METHOD_LABELS = {"exact": "exact linear FRF (MuJoCo's linearisation)", "stepped": "stepped sine"}
+#: summary.json's max_amplitude_ratio_definition of an exact curve (docs/frf_methods.md).
+EXACT_DEFINITION = ("sqrt(2) rms of x1 in the exact steady state of MuJoCo's linearisation of the twin, times k1 / Fw "
+                    "(eq. 27); refined by a bounded search on the exact curve around each interior grid maximum")
 
 
 def _bridge_summary(bridge: BridgeParameters) -> dict:
@@ -56,8 +62,12 @@ def summarize(job: FrfJob, result: FrfResult, wall_time: float) -> dict:
         "force_amplitude_n": job.force_amplitude,
         "max_amplitude_ratio": maximum.amplitude_ratio,
         "frequency_at_max_hz": maximum.frequency_hz,
-        "max_amplitude_ratio_definition": "sqrt(2) rms of x1 over the 5 s window, times k1 / Fw (eq. 27); "
-                                          "refined by a bounded search around each interior grid maximum",
+        "max_amplitude_ratio_definition": (EXACT_DEFINITION if result.method == "exact" else
+                                           "sqrt(2) rms of x1 over the 5 s window, times k1 / Fw (eq. 27); "
+                                           "refined by a bounded search around each interior grid maximum"),
+        # 'exact' (twin.engine.linear_frf) or 'stepped', and why a curve that could be exact was stepped
+        "frf_method": result.method,
+        "frf_method_note": result.method_note,
         "peaks": [asdict(p) for p in result.peaks],
         "grid_points": len(result.points),
         "steady_points": int(sum(p.steady for p in result.points)),
@@ -106,7 +116,7 @@ def write_frf(job: FrfJob, out: Path) -> dict:
         if job.faults or job.supervisor:  # the real-damper chain's faults and supervisor (docs/faults.md)
             limit += (f" ({', '.join(job.faults) or 'healthy'}, supervisor {'on' if job.supervisor else 'off'})")
         title = (f"{bridges_label(job)}\n{label}, {job.damper} damper{limit}, F0 = {_force_text(job.residual_force)}, "
-                 f"Fw = {_force_text(job.force_amplitude)} ({job.plant}{rotor})")
+                 f"Fw = {_force_text(job.force_amplitude)} ({job.plant}{rotor}; {METHOD_LABELS[result.method]})")
         plot_frf(staging / "frf.png", result, title, closed_form_references(job, job.frequencies))
         write_json(staging / "summary.json", summary)
     return summary
