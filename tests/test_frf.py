@@ -1,4 +1,5 @@
-"""Stepped-sine FRFs of the MuJoCo twin against the modal simplification."""
+"""Stepped-sine FRFs of the MuJoCo twin against the modal simplification (method 'stepped': the exact method of
+the linear configurations is tests/test_linear_frf.py's)."""
 
 import numpy as np
 import pytest
@@ -22,7 +23,8 @@ def test_classical_passive_tmd_is_the_exact_continuous_frf_within_0_3_percent(br
     """The classical TMD (controller 'passive', ideal damper: an oil damper 1.0 c2, continuous in time) on the
     default 1 ms step against the exact continuous 2-DOF closed form: within 0.3 % at every grid frequency and
     at the refined maxima (issue 12's target; measured 1.1e-3 at most)."""
-    job = FrfJob(bridge=bridge, controller="passive", df=0.05, design_bridge="nominal")  # the paper's detuning
+    job = FrfJob(bridge=bridge, controller="passive", df=0.05, design_bridge="nominal",  # the paper's detuning
+                 method="stepped")
     twin = run_frf(job, progress=False)
     f = twin.column("frequency_hz")
     tmd, structure = TmdParameters(), BRIDGE_PRESETS[bridge]
@@ -50,7 +52,7 @@ def test_emulated_passive_tmd_is_the_sampled_data_closed_form():
     """'passive_emulated': the damper asked for c2 xdot_d at every 1 kHz tick, the force held over the tick,
     against the closed form of that sampled-data system (within 0.5 %; it differs from the continuous one by
     up to 0.9 % near the peaks)."""
-    job = FrfJob(controller="passive_emulated", df=0.1)
+    job = FrfJob(controller="passive_emulated", df=0.1, method="stepped")
     twin = run_frf(job, progress=False)
     f = twin.column("frequency_hz")
     tmd, structure = TmdParameters(), BRIDGE_PRESETS["nominal"]
@@ -62,8 +64,8 @@ def test_emulated_passive_tmd_is_the_sampled_data_closed_form():
 
 
 def test_parallel_segments_give_the_same_curve_as_one_sweep():
-    serial = run_frf(FrfJob(df=0.1, workers=1))
-    parallel = run_frf(FrfJob(df=0.1, workers=2))
+    serial = run_frf(FrfJob(df=0.1, workers=1, method="stepped"))
+    parallel = run_frf(FrfJob(df=0.1, workers=2, method="stepped"))
     np.testing.assert_allclose(parallel.column("amplitude_ratio"), serial.column("amplitude_ratio"), rtol=2e-3)
     assert parallel.maximum.amplitude_ratio == pytest.approx(serial.maximum.amplitude_ratio, rel=2e-3)
 

@@ -177,7 +177,7 @@ def test_which_configurations_are_exact():
         FrfJob(method="linear")
 
 
-def test_command_line_exact_by_default_and_refused_for_c2(tmp_path, capsys):
+def test_command_line_exact_by_default_and_refused_for_c2(tmp_path, capsys, loop):
     out = tmp_path / "frf"
     assert main(["frf", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())

@@ -44,7 +44,7 @@ from twin.engine.factory import make_controller, make_plant
 from twin.engine.stepped_sine import _CONTROLLER_STATE, FrfPoint, FrfResult, interior_maxima
 
 __all__ = ["METHODS", "MEASURED_SIGNALS", "LinearTwin", "inapplicable", "law_gains", "linearise", "exact_points",
-           "exact_response", "steady_states", "exact_frf", "PEAK_TOLERANCE_HZ", "FD_STEP"]
+           "exact_response", "steady_states", "exact_frf", "PEAK_TOLERANCE_HZ", "FD_FRACTION"]
 
 #: FrfJob.method: 'exact' (this module), 'stepped' (the stepped sine) or 'auto' (exact where it applies).
 METHODS = ("auto", "exact", "stepped")
@@ -52,10 +52,12 @@ METHODS = ("auto", "exact", "stepped")
 MEASURED_SIGNALS = ("deck_displacement", "deck_velocity", "stroke", "stroke_velocity")
 #: xatol of the bounded search of a peak on the exact curve [Hz].
 PEAK_TOLERANCE_HZ = 1e-9
-#: mjd_transitionFD's step (centred differences) [m, m/s]: the model is linear, so any step gives its matrices; one of
-#: 1 mm lifts the soft lock's constraint force (solved to the solver's tolerance) far above its residual (at 1e-6 the
-#: locked stroke came out 5e-5 m where the twin's is 1e-8 m).
-FD_STEP = 1e-3
+#: mjd_transitionFD's step (centred differences) as a fraction of the travel ``tmd.travel`` [m; m/s for the
+#: velocities]: the model is linear about rest over the travel, so the step only has to stay well inside the
+#: springs' geometry (a designed device's springs may be 1 mm long) and well above the solver's residual of the
+#: soft lock's constraint force (at 1e-6 m the locked stroke came out 5e-5 m where the twin's is 1e-8 m; from
+#: 1e-4 m on it is the twin's). 0.11 mm for the prototype.
+FD_FRACTION = 1e-3
 
 
 def law_gains(controller) -> np.ndarray | None:
@@ -136,7 +138,7 @@ class LinearTwin:
 
 def linearise(job) -> LinearTwin:
     """Returns the closed loop of the job's twin (TwinPlant as twin.engine.factory.make_plant builds it), linearised
-    at rest by ``mujoco.mjd_transitionFD`` (centred differences, :data:`FD_STEP`)."""
+    at rest by ``mujoco.mjd_transitionFD`` (centred differences, :data:`FD_FRACTION` of the travel)."""
     plant = make_plant(job)
     plant.reset()
     model, data, built = plant.model, plant.data, plant.built
@@ -144,7 +146,7 @@ def linearise(job) -> LinearTwin:
     nv, size = model.nv, 2 * model.nv + model.na
     a, b = np.zeros((size, size)), np.zeros((size, model.nu))
     c, d = np.zeros((model.nsensordata, size)), np.zeros((model.nsensordata, model.nu))
-    mujoco.mjd_transitionFD(model, data, FD_STEP, True, a, b, c, d)
+    mujoco.mjd_transitionFD(model, data, FD_FRACTION * plant.tmd.travel, True, a, b, c, d)
     damper, shaker = b[:, built.damper_actuator], b[:, built.shaker_actuator]
     deck, stroke, stroke_velocity = (c[built.sensor_deck_displacement], c[built.sensor_stroke],
                                      c[built.sensor_stroke_velocity])
