@@ -194,3 +194,35 @@ def test_command_line_exact_by_default_and_refused_for_c2(tmp_path, capsys, loop
     assert main(["frf", "--method", "stepped", "--fmin", "3.0", "--fmax", "3.2", "--df", "0.1", "--workers", "1",
                  "--out", str(stepped)]) == 0
     assert json.loads((stepped / "summary.json").read_text())["frf_method"] == "stepped"
+
+
+class _Linear:
+    """A law of one's own: f_des = gain * (the measured signal ``signal``)."""
+
+    def __init__(self, gain: float, signal: str):
+        self.gain, self.signal = gain, signal
+
+    def reset(self):
+        pass
+
+    def __call__(self, measurements):
+        return self.gain * getattr(measurements, self.signal)
+
+
+@pytest.fixture
+def own_laws():
+    for name, signal in (("own_viscous", "stroke_velocity"), ("own_spring", "stroke")):
+        registry.register(registry.Law(name, f"f = gain {signal} (a test law)", linear=True, dampers=("ideal",),
+                                       design=lambda context, signal=signal: _Linear(context.den_hartog_damping, signal)))
+    yield
+    for name in ("own_viscous", "own_spring"):
+        registry.unregister(name)
+
+
+def test_a_linear_law_of_ones_own(own_laws):
+    """``Law.linear`` on a law of one's own: its gains are probed, so c2 xdot_d is the emulated passive TMD's curve
+    to rounding; a force on the stroke is refused (the ideal damper's clipping (7) makes it nonlinear)."""
+    own = _exact(FrfJob(controller="own_viscous", df=0.05))
+    emulated = _exact(FrfJob(controller="passive_emulated", df=0.05))
+    np.testing.assert_allclose(own.column("amplitude_ratio"), emulated.column("amplitude_ratio"), rtol=1e-12)
+    assert "clips it" in linear_frf.inapplicable(FrfJob(controller="own_spring"))

@@ -53,7 +53,7 @@ def _check_grid_points(fmin: float, fmax: float, df: float) -> None:
 
 @dataclass(frozen=True)
 class FrfJob:
-    """One stepped-sine FRF: which bridge, MR-STMD control, damper, excitation and grid.
+    """One FRF: which bridge, MR-STMD control, damper, excitation, grid and method (exact or stepped sine).
 
     Attributes:
       bridge: a preset name (nominal, lighter, heavier, wolgograd), the path of a bridge file (FILE.toml; README
