@@ -109,7 +109,9 @@ from scipy.linalg import expm, solve_discrete_are
 
 from controllers.kernels import (DAMPER_FORCE, DECK_DISPLACEMENT, SHAKER_ACCELERATION, STROKE, KernelLaw, LawKernel,
                                  command_kernel, sample_kernel)
-from controllers.registry import DesignContext, Law, LawParameter, ParameterError, register
+from controllers.registry import DesignContext, ParameterError
+from controllers.builtin_laws import (CLIPPED_OPTIMAL_PARAMETERS, DISTURBANCE_RATIO, MODEL_ERROR_RATIO,
+                                     REFERENCE_AMPLITUDE_RATIO)
 
 __all__ = ["ClippedOptimalDesign", "ClippedOptimalController", "design_clipped_optimal", "modal_model",
            "LAW_PARAMETERS", "LAW_STATE", "CLIPPED_OPTIMAL_PARAMETERS", "REFERENCE_AMPLITUDE_RATIO",
@@ -191,30 +193,6 @@ def clipped_optimal_command(parameters, state, signals):  # pragma: no cover - c
 
 
 # -- the design -----------------------------------------------------------------------------------------------------
-
-#: The defaults as multiples of the device's rated force F_r (so that they carry to a full-scale device and its
-#: bridge; module docstring, "The defaults").
-REFERENCE_AMPLITUDE_RATIO = 25.0
-MODEL_ERROR_RATIO = 1.0
-DISTURBANCE_RATIO = 4.0
-
-#: The law's parameters (module docstring: the weights and the noise; the defaults' reasons).
-CLIPPED_OPTIMAL_PARAMETERS = (
-    LawParameter("reference_deck_amplitude", "m", "X_r: the deck amplitude whose energy k1 X_r^2 the LQR weighs as "
-                 "much as the rated force squared (smaller: more force)",
-                 default=lambda context: REFERENCE_AMPLITUDE_RATIO * context.rated_force / context.primary_stiffness,
-                 default_text=f"{REFERENCE_AMPLITUDE_RATIO:g} F_r / k1 (1.52 mm on the nominal bridge)",
-                 minimum=0.0, strict_minimum=True, maximum=10.0),
-    LawParameter("model_error_force", "N", "rms of the unknown force on the deck the filter assumes besides the "
-                 "disturbance", default=lambda context: MODEL_ERROR_RATIO * context.rated_force,
-                 default_text=f"{MODEL_ERROR_RATIO:g} x the rated force", minimum=0.0, maximum=1e9),
-    LawParameter("disturbance_force", "N", "rms of the disturbing force the filter assumes where it is not measured",
-                 default=lambda context: DISTURBANCE_RATIO * context.rated_force,
-                 default_text=f"{DISTURBANCE_RATIO:g} x the rated force", minimum=0.0, maximum=1e9),
-    LawParameter("measurement_noise_floor", "m", "the least rms noise the filter assumes on the laser's x1 and the "
-                 "LVDT's x_d", default=1e-6, minimum=0.0, strict_minimum=True, maximum=1.0),
-)
-
 
 def modal_model(context: DesignContext) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Returns (M, C, K) of the design bridge with the MR-STMD in q = [x1, x_d] (module docstring)."""
@@ -375,22 +353,8 @@ class ClippedOptimalController(KernelLaw):
                 f"{k[3]:.4g} N s/m], ms = {self.design.shaking_mass:g} kg)")
 
 
-# -- the registry's entry (controllers.registry) ------------------------------------------------------------------
+# -- the design of the registry's entry (controllers.builtin_laws) -------------------------------------------------
 
-def _label(values: dict, classical: bool) -> str:
-    amplitude = values.get("reference_deck_amplitude")
-    text = (f"{REFERENCE_AMPLITUDE_RATIO:g} F_r/k1" if amplitude is None else f"{1e3 * amplitude:.3g} mm")
-    return f"clipped optimal, reference deck amplitude {text}"
-
-
-def _design(context: DesignContext, **values) -> ClippedOptimalController:
+def design_law(context: DesignContext, **values) -> ClippedOptimalController:
+    """The registry's 'clipped_optimal': the controller of :func:`design_clipped_optimal`."""
     return ClippedOptimalController(design_clipped_optimal(context, **values))
-
-
-register(Law(
-    "clipped_optimal", "the LQR force f_c = -K x_hat of a steady-state Kalman filter's state (x1 and x_d measured, "
-    "the damper and disturbing forces known), clipped by the damper; on/off current with the MR damper",
-    design=_design, parameters=CLIPPED_OPTIMAL_PARAMETERS, family="semi_active", start="warm",
-    compare=("clipped_optimal", {}), tracking="on_off",
-    source="Dyke, Spencer, Sain & Carlson (1996), Smart Mater. Struct. 5 565-575",
-    label=_label))

@@ -54,15 +54,11 @@ import numpy as np
 from controllers.kernels import (DECK_DISPLACEMENT, DECK_VELOCITY, STROKE, STROKE_VELOCITY, KernelLaw, LawKernel,
                                  command_kernel)
 from controllers.measurements import Measurements
+from controllers.builtin_laws import FRICTION_LAWS, SWITCHING_LAWS
 
 __all__ = ["SWITCHING_LAWS", "FRICTION_LAWS", "SwitchingController", "switching_force", "switching_forces",
            "is_high"]
 
-#: The laws by name and their code in the compiled kernel (OpenFAST's StC_SA_MODE).
-SWITCHING_LAWS = {"groundhook_velocity": 1, "groundhook_inverse_velocity": 2, "groundhook_displacement": 3,
-                  "phase_friction": 4, "phase_damping": 5}
-#: The laws whose C_HIGH and C_LOW are friction forces [N] (the others: damping coefficients [N s/m]).
-FRICTION_LAWS = ("phase_friction",)
 _FRICTION_CODE = SWITCHING_LAWS["phase_friction"]
 
 
@@ -156,62 +152,8 @@ class SwitchingController(KernelLaw):
         return f"SwitchingController({self.law!r}, high={self.high:g} {self.unit}, low={self.low:g} {self.unit})"
 
 
+# -- the design of the registry's entries (controllers.builtin_laws) -----------------------------------------------
 
-# -- the registry's entries (controllers.registry) ---------------------------------------------------------------
-
-from controllers.registry import Law, LawParameter, register  # noqa: E402
-
-#: The default C_HIGH and C_LOW of each switching law: for the damping laws multiples of Den Hartog's c2 of the
-#: design bridge (so they carry to any bridge; 77.89 N s/m on the nominal one), for 'phase_friction' of the
-#: device's rated force (TmdParameters.rated_force, 40 N for the prototype). Chosen with the twin for the device
-#: as built (twin.studies.compare.tuning_jobs, ``twin compare --quick --tune``; docs/compare_quick_tuning.csv):
-#: nominal bridge, the ideal damper LIMITED to the rated 40 N (force_limit='rated'), F0 = 2 N, Fw = 230 N, quick
-#: settings (0.05 Hz grid, stepped sine, dwells 5-30 s, so the maxima are good to a few per cent); C_HIGH 0.25-8
-#: c2 x C_LOW 0/0.5/1 c2 (displacement, phase/damping), 0.5-4 c2 x C_LOW 0.25/0.5/1 c2 (velocity ground hooks),
-#: 0.25-1 x rated x C_LOW 0/0.1 x rated (phase/friction); 122 FRFs (68 of the scan, 54 of the comparison) in
-#: 972 s on the shared 2-core machine, 2 threads. Rule: the lowest FRF maximum X1 k1 / Fw among the points where
-#: the law switches (C_HIGH > C_LOW), and where the curve is flat to 2 % the smallest such C_HIGH. For reference,
-#: the classical passive TMD at 1 c2: 10.48 (10.56 for C_HIGH = C_LOW = 1 c2 in the scan, F0 = 2 N). Findings:
-#: - velocity ground hooks: with C_LOW = 0 an undamped coupled mode drives them out of the travel (xdot_d xdot_1
-#:   keeps its sign there, the law stays at C_LOW); the maximum falls as C_LOW rises (0.25 -> 1 c2) and as C_HIGH
-#:   falls to C_LOW, the best being the passive corner C_HIGH = C_LOW = 1 c2 (10.56): switching does not help.
-#:   Default C_HIGH 2 c2, C_LOW 1 c2 (the C_LOW edge of the scan): 12.44 (velocity), 11.94 (inverse), 40 N.
-#: - displacement ground hook and phase/damping (the same law here): C_LOW matters most (C_LOW = 0: 21.99 at
-#:   best). Default C_HIGH 8 c2 (the scan's edge; 9.11 at 4 c2, the maximum still falling), C_LOW 0.5 c2:
-#:   8.75, the damper at its 40 N (17 % below the passive TMD).
-#: - phase/friction: the lowest maximum at the rated force (the device cannot give more) with the LOW friction
-#:   0.1 x rated (4 N), both scan edges: 19.33 (21.58 with C_LOW = 0; 0.25 x rated leaves the travel).
-DEFAULT_HIGH = {"groundhook_velocity": 2.0, "groundhook_inverse_velocity": 2.0, "groundhook_displacement": 8.0,
-                "phase_friction": 1.0, "phase_damping": 8.0}
-DEFAULT_LOW = {"groundhook_velocity": 1.0, "groundhook_inverse_velocity": 1.0, "groundhook_displacement": 0.5,
-               "phase_friction": 0.1, "phase_damping": 0.5}
-
-
-_SUMMARIES = {"groundhook_velocity": "C_HIGH where xdot_d xdot_1 <= 0, else C_LOW: f = c xdot_d (OpenFAST GH_vel)",
-              "groundhook_inverse_velocity": "C_HIGH where xdot_d xdot_1 >= 0: f = c xdot_d (OpenFAST GH_invVel)",
-              "groundhook_displacement": "C_HIGH where xdot_d x1 <= 0: f = c xdot_d (OpenFAST GH_disp)",
-              "phase_friction": "friction C_HIGH sgn(xdot_d) under the phase condition, else C_LOW (OpenFAST Ph_FF)",
-              "phase_damping": "C_HIGH xdot_d under the phase condition, else C_LOW xdot_d (OpenFAST Ph_DF)"}
-
-
-def _gain(name: str, which: str, table: dict) -> LawParameter:
-    friction = name in FRICTION_LAWS
-    scale = "x the rated force" if friction else "c2 of the design bridge"
-    return LawParameter(
-        which, "N" if friction else "N s/m", f"{which.upper()} of the switching law", maximum=1e9,
-        default=lambda context: table[name] * (context.rated_force if friction else context.den_hartog_damping),
-        default_text=f"{table[name]:g} {scale}")
-
-
-def _switching_label(name: str):
-    unit = "N" if name in FRICTION_LAWS else "N s/m"
-    return lambda values, classical: f"{name}, C_HIGH {values['c_high']:.4g} {unit}, C_LOW {values['c_low']:.4g} {unit}"
-
-
-for _name in SWITCHING_LAWS:
-    register(Law(
-        _name, _SUMMARIES[_name],
-        design=lambda context, *, c_high, c_low, name=_name: SwitchingController(name, c_high, c_low),
-        parameters=(_gain(_name, "c_high", DEFAULT_HIGH), _gain(_name, "c_low", DEFAULT_LOW)), family="switching",
-        source="OpenFAST ServoDyn StC (StrucCtrl.f90, StC_GroundHookDamp); Koo et al., J. Vib. Control 10 (2004)",
-        label=_switching_label(_name), compare=(_name, {})))
+def design_switching(context, *, name: str, c_high: float, c_low: float) -> SwitchingController:
+    """The switching law ``name`` with its gains C_HIGH and C_LOW."""
+    return SwitchingController(name, c_high, c_low)

@@ -13,7 +13,7 @@ from controllers.kernels import STROKE, STROKE_VELOCITY, KernelLaw, LawKernel, c
 from controllers.measurements import Measurements
 from controllers.force_law import force_law
 
-__all__ = ["NoControl", "PassiveViscous"]
+__all__ = ["NoControl", "PassiveViscous", "design_locked", "design_passive", "design_passive_emulated"]
 
 
 @command_kernel
@@ -61,33 +61,18 @@ class PassiveViscous(KernelLaw):
         return self.damping * measurements.stroke_velocity
 
 
-# -- the registry's entries (controllers.registry) ---------------------------------------------------------------
+# -- the designs of the registry's entries (controllers.builtin_laws) ----------------------------------------------
 
-from controllers.registry import Law, LawParameter, register  # noqa: E402
-
-#: beta, the multiple of Den Hartog's c2 of the passive TMDs (and of the desired damping (5) of C1-C3).
-DAMPING_GAIN = LawParameter("damping_gain", "", "beta: multiplies Den Hartog's c2 (the passive TMDs) or the desired "
-                            "damping (5) (C1-C3)", default=1.0, minimum=0.0, maximum=100.0)
+def design_locked(context) -> NoControl:
+    """'none': no damper force."""
+    return NoControl()
 
 
-def _passive_label(values: dict, classical: bool, name: str = "passive") -> str:
-    kind = "classical" if classical and name == "passive" else "emulated"
-    return f"passive TMD {values['damping_gain']:g} c2 ({kind})"
+def design_passive(context, *, damping_gain: float):
+    """'passive': no control for the classical TMD (its oil damper is part of the device), else damping_gain c2."""
+    return NoControl() if context.classical else PassiveViscous(damping_gain * context.den_hartog_damping)
 
 
-register(Law(
-    "none", "the MR-STMD locked to the deck: the bridge without a working TMD (the reference)",
-    design=lambda context: NoControl(), family="reference", label=lambda values, classical: "MR-STMD locked"))
-register(Law(
-    "passive", "the passive TMD f = damping_gain c2 xdot_d: with the ideal damper the classical TMD's continuous oil "
-    "damper, with the real MR damper emulated by it (section 5.3.1)",
-    design=lambda context, damping_gain: (NoControl() if context.classical
-                                          else PassiveViscous(damping_gain * context.den_hartog_damping)),
-    parameters=(DAMPING_GAIN,), family="passive", source="Den Hartog, Mechanical Vibrations (1956): c2 = 2 zeta2 m2 "
-    "omega1, zeta2 = sqrt(3 mu / (8 (1 + mu)^3))", label=_passive_label, compare=("passive 1.0 c2", {"damping_gain": 1.0})))
-register(Law(
-    "passive_emulated", "the passive TMD emulated by the damper with any damper: asked for damping_gain c2 xdot_d at "
-    "every control tick, sampled and held",
-    design=lambda context, damping_gain: PassiveViscous(damping_gain * context.den_hartog_damping),
-    parameters=(DAMPING_GAIN,), family="passive", source="Den Hartog, Mechanical Vibrations (1956)",
-    label=lambda values, classical: _passive_label(values, classical, "passive_emulated")))
+def design_passive_emulated(context, *, damping_gain: float) -> PassiveViscous:
+    """'passive_emulated': damping_gain c2 at every control tick, whatever the damper."""
+    return PassiveViscous(damping_gain * context.den_hartog_damping)

@@ -13,8 +13,11 @@ The command line's choices and help, the scenario files' ``[controller]`` keys, 
 ``twin compare``'s table and the environment's reference policies are derived from here
 (twin.plant.laws builds the design context from the bridge and TMD parameters).
 
-The built-in laws are registered by their modules (:data:`BUILTIN_MODULES`, imported on first use). A law of
-one's own registers from outside the package, without an edit of the project:
+The built-in laws are declared in controllers.builtin_laws (:data:`BUILTIN_MODULES`, imported on first use), which
+imports neither numba nor scipy: each law's design is a :class:`DesignFrom`, the module of its controller and
+compiled kernels named, imported when the law is first designed. So the laws' names, parameters and help (the
+command line's parser, ``twin laws``) cost no kernel. A law of one's own registers from outside the package,
+without an edit of the project:
 
 * from Python: ``controllers.registry.register(Law(...))``;
 * from an installed package: an entry point in the group :data:`ENTRY_POINT_GROUP`, naming a module that
@@ -31,8 +34,8 @@ from importlib.metadata import entry_points
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-__all__ = ["ParameterError", "LawParameter", "DesignContext", "Law", "register", "unregister", "get", "names",
-           "laws", "FAMILIES", "DAMPERS", "BUILTIN_MODULES", "ENTRY_POINT_GROUP"]
+__all__ = ["ParameterError", "LawParameter", "DesignContext", "DesignFrom", "Law", "register", "unregister", "get",
+           "names", "laws", "FAMILIES", "DAMPERS", "BUILTIN_MODULES", "ENTRY_POINT_GROUP"]
 
 
 class ParameterError(ValueError):
@@ -44,9 +47,8 @@ class ParameterError(ValueError):
 FAMILIES = ("reference", "passive", "paper", "switching", "semi_active")
 #: The dampers a law can drive: the ideal damper (7)-(8) and the real MR damper with its experimental chain.
 DAMPERS = ("ideal", "mr")
-#: The modules of the built-in laws, in the order their laws are listed (each registers its laws on import).
-BUILTIN_MODULES = ("controllers.passive", "controllers.semi_active", "controllers.groundhook", "controllers.skyhook",
-                   "controllers.clipped_optimal")
+#: The modules of the built-in laws (each registers its laws on import, in the order they are listed).
+BUILTIN_MODULES = ("controllers.builtin_laws",)
 #: The entry-point group of laws from other packages.
 ENTRY_POINT_GROUP = "mr_stmd_twin.laws"
 
@@ -166,6 +168,27 @@ class LawParameter:
                                         else f"{self.default:g}" if isinstance(self.default, float)
                                         else str(self.default))
         return f"{self.description} [{self.unit or '-'}], {self.allowed} (default {default})"
+
+
+@dataclass(frozen=True)
+class DesignFrom:
+    """A law's design named by the module that holds it: ``DesignFrom("controllers.skyhook", "design_skyhook")``
+    is ``design_skyhook(context, **values)``, its module imported on the first call (with it the law's compiled
+    kernels), so that declaring and listing the law imports nothing heavy.
+
+    Attributes:
+      module: the module's dotted name.
+      function: the design function's name in it, ``function(context, **options, **values) -> controller``.
+      options: fixed keyword arguments, as (name, value) pairs (e.g. the correction of C1-C3).
+    """
+
+    module: str
+    function: str
+    options: tuple = ()
+
+    def __call__(self, context: "DesignContext", **values):
+        design = getattr(importlib.import_module(self.module), self.function)
+        return design(context, **dict(self.options), **values)
 
 
 def _no_label(law: "Law", values: dict, classical: bool) -> str:

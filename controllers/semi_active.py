@@ -42,6 +42,7 @@ from controllers.estimators import (AMPLITUDE_PARAMETERS, AMPLITUDE_STATE, FREQU
 from controllers.force_law import force_law
 from controllers.kernels import STROKE, STROKE_VELOCITY, KernelLaw, LawKernel, command_kernel, sample_kernel
 from controllers.measurements import Measurements
+from controllers.builtin_laws import CORRECTIONS, FREQUENCY_SOURCES
 
 __all__ = [
     "CORRECTIONS",
@@ -53,10 +54,6 @@ __all__ = [
     "force_law",
 ]
 
-#: Allowed ``correction`` values and the name of the control law each one gives.
-CORRECTIONS = {"none": "C1", "stiffness": "C2", "damping": "C3"}
-#: Allowed ``frequency_source`` values.
-FREQUENCY_SOURCES = ("zero_crossings", "known")
 
 _QUARTER_PI = 0.25 * math.pi
 
@@ -577,47 +574,14 @@ def c3(**parameters) -> SemiActiveController:
     return SemiActiveController(correction="damping", **parameters)
 
 
-# -- the registry's entries (controllers.registry) ---------------------------------------------------------------
+# -- the design of the registry's entries C1-C3 (controllers.builtin_laws) -----------------------------------------
 
-from controllers.passive import DAMPING_GAIN  # noqa: E402
-from controllers.registry import Law, LawParameter, register  # noqa: E402
-
-#: The parameters of C1-C3 besides the damping gain, with the defaults of :class:`SemiActiveController`.
-SEMI_ACTIVE_PARAMETERS = (
-    DAMPING_GAIN,
-    LawParameter("frequency_source", "", "where omega_w comes from: the zero crossings of x_d (the paper's "
-                 "estimator, low-pass filtered) or the known excitation frequency", default="zero_crossings",
-                 choices=FREQUENCY_SOURCES),
-    LawParameter("residual_force", "N", "the F0 the corrections (22), (26) assume", default=None,
-                 default_text="the damper's F0", maximum=1e8),
-    LawParameter("filter_time_constant", "s", "time constant of the zero-crossing frequency's filter", default=5.0,
-                 maximum=1e4),
-    LawParameter("hysteresis", "m", "half-width of the estimators' zero-crossing band", default=1e-4, maximum=10.0),
-    LawParameter("minimum_amplitude", "m", "floor of the stroke amplitude X_d", default=1e-4, maximum=10.0,
-                 strict_minimum=True),
-    LawParameter("initial_amplitude", "m", "X_d before the first completed half cycle", default=1e-3, maximum=10.0),
-)
-
-
-def _semi_active_design(correction: str):
-    def design(context, *, damping_gain, frequency_source, residual_force, **options):
-        return SemiActiveController(
-            correction=correction, damping_gain=damping_gain, primary_stiffness=context.primary_stiffness,
-            nominal_mass_ratio=context.tmd_mass / context.modal_mass,
-            bridge_angular_frequency=context.bridge_angular_frequency, tmd_mass=context.tmd_mass,
-            spring_stiffness=context.spring_stiffness,
-            residual_force=context.residual_force if residual_force is None else residual_force,
-            sample_period=context.control_period, frequency_source=frequency_source, **options)
-    return design
-
-
-_SUMMARIES = {"C1": "stiffness + friction f = k_des x_d + Fc_des sgn(xdot_d), eqs. (1)-(6), retuned to the "
-                    "estimated frequency, uncorrected",
-              "C2": "C1 with the precise stiffness k*_des of eq. (22), correcting clipping (7) and F0 (8)",
-              "C3": "C1 with the precise friction Fc*_des of eq. (26), correcting clipping (7) and F0 (8)"}
-for _correction, _name in CORRECTIONS.items():
-    register(Law(
-        _name, _SUMMARIES[_name], design=_semi_active_design(_correction), parameters=SEMI_ACTIVE_PARAMETERS,
-        family="paper", source="Weber & Maslanka (2014), Smart Mater. Struct. 23 015019",
-        label=lambda values, classical, name=_name: f"{name}, damping gain {values['damping_gain']:g}",
-        compare=(f"{_name} 0.7", {"damping_gain": 0.7})))
+def design_semi_active(context, *, correction, damping_gain, frequency_source, residual_force, **options):
+    """C1, C2 or C3 (``correction``: :data:`CORRECTIONS`) designed for the design context (controllers.registry)."""
+    return SemiActiveController(
+        correction=correction, damping_gain=damping_gain, primary_stiffness=context.primary_stiffness,
+        nominal_mass_ratio=context.tmd_mass / context.modal_mass,
+        bridge_angular_frequency=context.bridge_angular_frequency, tmd_mass=context.tmd_mass,
+        spring_stiffness=context.spring_stiffness,
+        residual_force=context.residual_force if residual_force is None else residual_force,
+        sample_period=context.control_period, frequency_source=frequency_source, **options)

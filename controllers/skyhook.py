@@ -26,9 +26,8 @@ import math
 import numpy as np
 
 from controllers.kernels import DECK_VELOCITY, STROKE_VELOCITY, KernelLaw, LawKernel, command_kernel
-from controllers.registry import Law, LawParameter, register
 
-__all__ = ["Skyhook", "skyhook_command"]
+__all__ = ["Skyhook", "skyhook_command", "design_skyhook"]
 
 
 @command_kernel
@@ -61,12 +60,6 @@ class Skyhook(KernelLaw):
         return f"Skyhook(c_sky={self.c_sky:g} N s/m)"
 
 
-register(Law(
-    "skyhook", "f = c_sky (xdot_1 + xdot_d) where that dissipates, else 0: a skyhook damper on the TMD mass's "
-    "absolute velocity",
-    design=lambda context, *, c_sky: Skyhook(c_sky),
-    parameters=(LawParameter("c_sky", "N s/m", "skyhook damping on the TMD mass's absolute velocity",
-                             default=lambda context: context.den_hartog_damping,
-                             default_text="Den Hartog's c2 of the design bridge", maximum=1e9),),
-    family="semi_active", source="Karnopp, Crosby & Harwood, J. Eng. Ind. 96(2), 619-626 (1974)", start="warm",
-    label=lambda values, classical: f"skyhook, c_sky {values['c_sky']:.4g} N s/m", compare=("skyhook", {})))
+def design_skyhook(context, *, c_sky: float) -> Skyhook:
+    """The registry's 'skyhook' (controllers.builtin_laws) with its c_sky."""
+    return Skyhook(c_sky)

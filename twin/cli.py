@@ -18,27 +18,22 @@ import sys
 from pathlib import Path
 
 from controllers import registry
-from twin.studies.experiment import add_experiment_parser
 from twin.studies.laws import add_laws_parser, controller_help, parameter_help
 from twin.plant.law_names import PASSIVE
 from twin.plant.laws import DEDICATED_PARAMETERS, laws_with, parameters_by_name
-from twin.studies.compare import add_compare_parser
 from twin.plant.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, ParameterError, resolve_bridge, default_force_amplitude, default_tmd)
 from twin.plant.design_file import load_design
-from twin.studies.design import add_design_parser, design_tmd, plausibility_warnings
+from twin.studies.design import design_tmd, plausibility_warnings
 from twin.plant.parameters import (FULL_SCALE_BRIDGES, WOLGOGRAD_FORCE_AMPLITUDE)
 from twin.engine.processes import terminating, termination_as_interrupt
-from twin.studies.run import add_run_parser, add_scenarios_parser
-from twin.studies.sweep import add_sweep_parser
-from twin.studies.viewing import add_view_parser
-from twin.engine.jobs import FrfJob, available_workers, require_frf_grid
-from twin.studies.frf import force_warning, write_frf
-from twin.studies.validation import run_validation
-from twin.studies.paper import PaperRun, run_paper
+from twin.studies.options import (add_compare_parser, add_design_parser, add_experiment_parser, add_run_parser,
+                                  add_scenarios_parser, add_sweep_parser, add_view_parser)
 from twin.plant.record import SimulationError
-from twin.engine.simulation import record_mujoco_warnings
 from twin.outputs import files
 from dataclasses import replace
+
+# Only the parsers' light modules load with the command line (``twin --help``, ``twin frf --help`` answer at once);
+# a handler imports its study, and with it mujoco, numba, scipy or matplotlib, when its command runs.
 
 __all__ = ["OneLineParser", "main"]
 
@@ -205,6 +200,8 @@ def _warn(command: str, lines) -> None:
 
 
 def _frf(args) -> int:
+    from twin.engine.jobs import FrfJob, available_workers, require_frf_grid  # the engine: mujoco, numba
+    from twin.studies.frf import force_warning, write_frf
     bridge, tmd = bridge_and_tmd(args.bridge, args.design, args.mass_ratio, args.force_amplitude, args.design_bridge)
     tmd = tmd if tmd is not None else default_tmd(bridge)
     law_parameters = _law_parameters(args)
@@ -244,11 +241,14 @@ def _frf(args) -> int:
 
 
 def _validate(args) -> int:
+    from twin.studies.validation import run_validation
     ok = run_validation(Path(args.out), df=args.df, workers=args.workers)
     return 0 if ok else 1
 
 
 def _paper(args) -> int:
+    from twin.engine.jobs import available_workers
+    from twin.studies.paper import PaperRun, run_paper
     run = PaperRun(quick=args.quick, force_amplitude=args.force_amplitude, df=args.df,
                    frequency_source=args.frequency_source,
                    workers=args.workers if args.workers is not None else available_workers())
@@ -285,15 +285,52 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("--df", type=float, default=0.02, help="frequency step of the validation grids [Hz] (default 0.02)")
     validate.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
     validate.set_defaults(handler=_validate)
-    add_run_parser(commands)  # twin run (twin/studies/run.py)
-    add_scenarios_parser(commands)  # twin scenarios (twin/studies/run.py)
-    add_view_parser(commands)  # twin view (twin/studies/viewing.py)
-    add_sweep_parser(commands)  # twin sweep (twin/studies/sweep.py)
-    add_experiment_parser(commands)  # twin experiment (twin/studies/experiment.py)
-    add_design_parser(commands)  # twin design (twin/studies/design.py)
-    add_compare_parser(commands)  # twin compare (twin/studies/compare.py)
+    add_run_parser(commands).set_defaults(handler=_run)  # twin run (twin/studies/run.py)
+    add_scenarios_parser(commands).set_defaults(handler=_scenarios)  # twin scenarios (twin/studies/run.py)
+    add_view_parser(commands).set_defaults(handler=_view)  # twin view (twin/studies/viewing.py)
+    add_sweep_parser(commands).set_defaults(handler=_sweep)  # twin sweep (twin/studies/sweep.py)
+    add_experiment_parser(commands).set_defaults(handler=_experiment)  # twin experiment (twin/studies/experiment.py)
+    add_design_parser(commands).set_defaults(handler=_design)  # twin design (twin/studies/design.py)
+    add_compare_parser(commands).set_defaults(handler=_compare)  # twin compare (twin/studies/compare.py)
     add_laws_parser(commands)  # twin laws (twin/studies/laws.py)
     return parser
+
+
+# The handlers of the studies' commands (their options: twin.studies.options): each imports its study when it runs.
+
+def _run(args) -> int:
+    from twin.studies.run import run_command
+    return run_command(args)
+
+
+def _scenarios(args) -> int:
+    from twin.studies.run import scenarios_command
+    return scenarios_command(args)
+
+
+def _view(args) -> int:
+    from twin.studies.viewing import view_command
+    return view_command(args)
+
+
+def _sweep(args) -> int:
+    from twin.studies.sweep import sweep_command
+    return sweep_command(args)
+
+
+def _experiment(args) -> int:
+    from twin.studies.experiment import experiment_command
+    return experiment_command(args)
+
+
+def _design(args) -> int:
+    from twin.studies.design import design_command
+    return design_command(args)
+
+
+def _compare(args) -> int:
+    from twin.studies.compare import compare_command
+    return compare_command(args)
 
 
 def main(argv=None) -> int:
@@ -305,6 +342,7 @@ def main(argv=None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:  # named by the subcommand that got them (argparse names the top-level parser)
         parser.commands.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+    from twin.engine.simulation import record_mujoco_warnings  # mujoco: after the parsing (--help needs none)
     record_mujoco_warnings()  # MuJoCo's warnings end the run as a SimulationError; none printed or logged
     files.WRITTEN.clear()  # the output folders this command puts in place (an interrupted one names them)
     # SIGTERM and SIGHUP end every command as Ctrl-C does (same cleanup), with exit code 128 + signum.

@@ -28,8 +28,6 @@ import numpy as np
 from twin.plant.parameters import ParameterError
 from twin.engine.processes import alive
 import platform
-import mujoco
-import scipy
 
 __all__ = ["MANIFEST", "OUTPUT_KINDS", "check_output_folder", "check_output_file", "write_manifest",
            "atomic_directory", "atomic_write_text", "ordinary_mode", "write_csv", "write_json", "package_versions",
@@ -291,7 +289,10 @@ def _cell(value):
 
 
 def package_versions() -> dict:
-    """Returns the versions of Python and the packages that determine the numbers."""
+    """Returns the versions of Python and the packages that determine the numbers (imported here: the output
+    helpers load with the command line, these with a result to write)."""
     import matplotlib
+    import mujoco
+    import scipy
     return {"python": platform.python_version(), "mujoco": mujoco.__version__, "numpy": np.__version__,
             "scipy": scipy.__version__, "matplotlib": matplotlib.__version__}

@@ -47,6 +47,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from twin.outputs.animation import DEFAULT_FRAME_RATE, DEFAULT_MAGNIFICATION
 from twin.outputs.files import atomic_write_text, check_output_file
 from twin.plant.parameters import ParameterError, require_excitation_frequency, require_finite
 from twin.engine.processes import termination_as_interrupt
@@ -66,10 +67,6 @@ __all__ = ["DEFAULT_MAGNIFICATION", "DEFAULT_FRAME_RATE", "ARROW_LENGTH_PER_NEWT
 #: Marks a page written by ``twin view --html``: only such a page is replaced by a later run.
 PAGE_GENERATOR = "mr-stmd-twin view"
 
-#: Default magnification of every displacement and rotation in the animation [-].
-DEFAULT_MAGNIFICATION = 10.0
-#: Default animation frame rate [frames/s]; the 1 kHz run is sampled every 40 steps.
-DEFAULT_FRAME_RATE = 25.0
 #: Length of the force arrow per newton of damper force [m/N] (40 N -> 0.4 m).
 ARROW_LENGTH_PER_NEWTON = 0.01
 #: Colour of the cantilever at and above the rated damper force (RGB, 0-1).

@@ -11,7 +11,7 @@ switching laws (:mod:`controllers.groundhook`) with C_HIGH and C_LOW (:func:`swi
 from __future__ import annotations
 
 from controllers import registry
-from controllers.groundhook import DEFAULT_HIGH, DEFAULT_LOW
+from controllers.builtin_laws import DEFAULT_HIGH, DEFAULT_LOW
 from controllers.registry import DesignContext, ParameterError
 from twin.plant.parameters import BridgeParameters, TmdParameters, den_hartog_damping
 

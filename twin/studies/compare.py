@@ -50,7 +50,7 @@ from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, check_workers, den_h
 from twin.studies.experiment import FORCE_SCALES, LAW_RESIDUAL_FORCE
 
 __all__ = ["CompareRun", "LAWS", "compared_laws", "BRIDGES", "DAMPERS", "compare_jobs", "tuning_jobs", "run_compare",
-           "add_compare_parser", "TUNING_RATIOS", "TUNING_LOW_RATIOS", "tuning_family"]
+           "compare_command", "TUNING_RATIOS", "TUNING_LOW_RATIOS", "tuning_family"]
 
 BRIDGES = ("nominal", "lighter", "heavier")
 DAMPERS = ("ideal", "mr")
@@ -388,25 +388,10 @@ def run_compare(out: Path, run: CompareRun, tune: bool = False, verbose: bool = 
     return summary
 
 
-def _compare(args) -> int:
+def compare_command(args) -> int:
+    """``twin compare``: the laws on three bridges, both dampers: compare.csv, compare.png, report.md."""
     run = CompareRun(quick=args.quick, df=args.df, force_amplitude=args.force_amplitude,
                      workers=args.workers if args.workers is not None else available_workers())
     summary = run_compare(Path(args.out), run, tune=args.tune)
     print(f"{summary['curves']} FRFs in {summary['wall_time_s']:.0f} s -> {args.out}")
     return 0
-
-
-def add_compare_parser(commands) -> None:
-    """Adds ``twin compare`` to the command line's subparsers."""
-    parser = commands.add_parser("compare", help="passive, C1-C3 and OpenFAST's switching laws on three bridges, "
-                                                 "ideal and real damper: compare.csv, compare.png, report.md")
-    parser.add_argument("--out", default="out/compare", help="output folder (default out/compare)")
-    parser.add_argument("--quick", action="store_true", help="coarse grid (0.05 Hz), short dwells, for a first look")
-    parser.add_argument("--df", type=float, default=None, help="grid step [Hz] (default 0.02, with --quick 0.05)")
-    parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
-                        help=f"Fw [N] on the nominal bridge (default {DEFAULT_FORCE_AMPLITUDE:g}; scaled on the "
-                             "detuned bridges as in twin experiment)")
-    parser.add_argument("--tune", action="store_true",
-                        help="also the scan of C_HIGH and C_LOW behind the switching laws' defaults (tuning.csv, tuning.png)")
-    parser.add_argument("--workers", type=int, default=None, help="threads of the batch engine (default: all cores)")
-    parser.set_defaults(handler=_compare)

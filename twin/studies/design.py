@@ -49,7 +49,6 @@ longest travel a device may have (100 m, TmdParameters.spring_length).
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from dataclasses import asdict, dataclass, replace
@@ -58,8 +57,6 @@ from pathlib import Path
 import numpy as np
 
 from controllers import registry
-from twin.engine import batch
-from twin.engine.jobs import FrfJob, available_workers, run_frf
 from twin.plant.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, WOLGOGRAD_TMD,
                                    BridgeParameters, ParameterError, TmdParameters, check_workers,
                                    default_frequency_range, default_settings, den_hartog_tuning, require_finite,
@@ -67,10 +64,9 @@ from twin.plant.parameters import (BRIDGE_PRESETS, DEFAULT_FORCE_AMPLITUDE, PROT
 
 from twin.plant.design_file import design_toml
 from twin.plant.parameters import MASS_RATIO_RANGE  # 0.1 % to 20 % (twin.plant.parameters)
-from scipy.optimize import minimize_scalar, minimize
 
 __all__ = ["MASS_RATIO_RANGE", "Design", "passive_response", "passive_maximum", "den_hartog_tuning", "design_tmd",
-           "optimum_for_damped_structure", "write_design", "add_design_parser", "ForceSizing", "RATED_FORCE_RULES",
+           "optimum_for_damped_structure", "write_design", "design_command", "ForceSizing", "RATED_FORCE_RULES",
            "detuned_bridge", "law_force_need", "plausibility_warnings"]
 from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_json
 _PROTOTYPE = TmdParameters()
@@ -101,6 +97,7 @@ def _maximum(function, low: float, high: float, points: int = 4001) -> tuple[flo
     values = function(grid)
     i = int(np.argmax(values))
     a, b = grid[max(i - 1, 0)], grid[min(i + 1, points - 1)]
+    from scipy.optimize import minimize_scalar  # scipy loads when a design is computed, not with the command line
     found = minimize_scalar(lambda f: -float(function(np.array([f]))[0]), bounds=(a, b), method="bounded",
                             options={"xatol": 1e-10 * high})
     return (float(found.x), float(-found.fun)) if -found.fun >= values[i] else (float(grid[i]), float(values[i]))
@@ -139,6 +136,7 @@ def optimum_for_damped_structure(bridge: BridgeParameters, mass_ratio: float) ->
         return passive_maximum(bridge, m2, m2 * (ratio * omega1) ** 2, 2 * zeta * m2 * omega1)[1]
 
     start = np.array(den_hartog_tuning(mass_ratio))
+    from scipy.optimize import minimize  # scipy loads when a design is computed, not with the command line
     found = minimize(peak, start, method="Nelder-Mead", options={"xatol": 1e-6, "fatol": 1e-7, "maxiter": 400})
     return {"frequency_ratio": float(found.x[0]), "damping_ratio": float(found.x[1]),
             "max_amplitude_ratio": float(found.fun)}
@@ -261,6 +259,8 @@ def law_force_need(design: "Design", sizing: ForceSizing = ForceSizing()) -> dic
     (detuning, frequency), the largest force of each detuning, the frequencies of each detuning's points, and
     that force times the margin (the law's rated force). Raises twin.plant.record.SimulationError if a
     curve diverges or leaves the travel."""
+    from twin.engine import batch  # the engines (mujoco, numba) load when a law is sized, not with the command line
+    from twin.engine.jobs import FrfJob, available_workers, run_frf
     workers = available_workers() if sizing.workers is None else sizing.workers
     settings = default_settings(design.bridge, design.tmd)  # one batch: the design bridge's step for every curve
     jobs = []
@@ -442,7 +442,8 @@ def write_design(design: Design, out: Path) -> dict:
     return summary
 
 
-def _design(args) -> int:
+def design_command(args) -> int:
+    """``twin design``: designs the MR-STMD for the bridge and writes design.toml and design.json."""
     check_output_folder(Path(args.out), "design")  # before computing: a folder that holds a user's files is refused
     bridge = resolve_bridge(args.bridge)
     sizing = None if not args.law_sizing else ForceSizing(
@@ -468,38 +469,3 @@ def _design(args) -> int:
               f"{v['law_max_damper_force_frequency_hz']:.4g} Hz), x {v['law_force_margin']:g} = "
               f"{v['law_rated_force_n']:.4g} N; rated by the {args.rated_force} rule (--rated-force)")
     return 0
-
-
-def add_design_parser(commands) -> None:
-    """Adds ``twin design`` to the command line's subparsers."""
-    parser = commands.add_parser("design", help="design the passive TMD / MR-STMD for a bridge: design.toml, "
-                                                "design.json")
-    parser.add_argument("--bridge", default="nominal",
-                        help="a preset (nominal, lighter, heavier, wolgograd) or a bridge file FILE.toml "
-                             "(README 'Your own bridge'); default nominal")
-    parser.add_argument("--mass-ratio", type=float, required=True,
-                        help=f"mu = m2 / m1 [-], {MASS_RATIO_RANGE[0]:g} to {MASS_RATIO_RANGE[1]:g}")
-    parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
-                        help=f"disturbing force amplitude Fw [N] the stroke and forces are stated for "
-                             f"(default {DEFAULT_FORCE_AMPLITUDE:g})")
-    parser.add_argument("--rated-force", default="passive", choices=RATED_FORCE_RULES,
-                        help="the rule the damper is rated by: passive (the passive damper force x the prototype's "
-                             "margin; default) or law (the largest force the law asks for over the detuning range x "
-                             "--force-margin)")
-    parser.add_argument("--law-sizing", action=argparse.BooleanOptionalAction, default=True,
-                        help="simulate the law over the detuning range and state its rated force (default on; "
-                             "--no-law-sizing: the passive rule alone, at once)")
-    sizing = ForceSizing()
-    parser.add_argument("--sizing-law", default=sizing.law,
-                        help=f"the law the damper is sized for (default {sizing.law}; twin laws lists them)")
-    parser.add_argument("--sizing-damping-gain", type=float, default=sizing.damping_gain,
-                        help=f"its damping gain beta (default {sizing.damping_gain:g})")
-    parser.add_argument("--detuning", type=float, default=sizing.detuning,
-                        help=f"the detuning range D: f1 from (1 - D) to (1 + D) times the bridge's, 0 to 0.3 (default "
-                             f"{sizing.detuning:g}, +-{100 * sizing.detuning:g} %%)")
-    parser.add_argument("--force-margin", type=float, default=sizing.margin,
-                        help=f"the law's rated force over the largest force it asks for, 1 to 3 (default "
-                             f"{sizing.margin:g})")
-    parser.add_argument("--workers", type=int, default=None, help="threads of the sizing's batch (default: all cores)")
-    parser.add_argument("--out", default="out/design", help="output folder (default out/design)")
-    parser.set_defaults(handler=_design)

@@ -39,7 +39,7 @@ from types import SimpleNamespace
 from twin.engine.batch import RecordTask, run_batch
 
 __all__ = ["ExperimentRun", "curve_jobs", "tracking_case", "transient_run", "force_study", "run_experiment",
-           "add_experiment_parser"]
+           "experiment_command"]
 
 # ------------------------------------------------------------------------------------------------
 # twin experiment: figures 14-19, the transient, ideal against real damper
@@ -522,34 +522,6 @@ def run_experiment(out, run: ExperimentRun, verbose: bool = True) -> dict:
     return summary
 
 
-def add_experiment_parser(commands) -> None:
-    """Adds ``twin experiment`` to the command line."""
-
-    def handler(args) -> int:
-        run = ExperimentRun(quick=args.quick, force_amplitude=args.force_amplitude, df=args.df, seed=args.seed,
-                            uniform_force=args.uniform_force, frequency_source=args.frequency_source,
-                            workers=args.workers if args.workers is not None else available_workers())
-        summary = run_experiment(Path(args.out), run)
-        failed = [c for c in summary["claims"] if not c["holds"]]
-        print(f"{len(summary['claims']) - len(failed)} of {len(summary['claims'])} claims hold; "
-              f"{summary['wall_time_s']:.0f} s -> {args.out}")
-        return 0
-
-    parser = commands.add_parser("experiment", help="the paper's experiments (figures 14-19) with the real MR damper")
-    parser.add_argument("--out", default="out/experiment", help="output folder (default out/experiment)")
-    parser.add_argument("--quick", action="store_true", help="coarse grid (0.1 Hz) and short dwells, a few minutes")
-    parser.add_argument("--df", type=float, default=None, help="grid step [Hz] (default 0.02, with --quick 0.1)")
-    parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
-                        help=f"disturbing force amplitude Fw [N] (default {DEFAULT_FORCE_AMPLITUDE:g})")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the sensors' noise (default 0)")
-    parser.add_argument("--uniform-force", action="store_true",
-                        help="the same Fw on every bridge (default: lighter 0.46 Fw, heavier 0.38 Fw, see FORCE_SCALES)")
-    parser.add_argument("--frequency-source", default=None,
-                        help="FRF curves: zero_crossings (default of the full run) or known (default with --quick)")
-    parser.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
-    parser.set_defaults(handler=handler)
-
-
 #: Fw study of the full run: bridge -> (fmin, fmax, scales of the nominal Fw); the grid is 0.05 Hz.
 FORCE_STUDY = {"lighter": (3.3, 3.8, (0.46, 0.6, 0.75, 1.0)), "heavier": (2.5, 2.95, (0.38, 0.5, 0.7, 1.0))}
 
@@ -593,3 +565,15 @@ def force_study_summary(jobs: dict, results: dict, run: ExperimentRun) -> dict:
                       "max_force_C2_n": float(curves[C2].column("damper_force_peak_n").max()),
                       "max_stroke_C2_m": float(curves[C2].column("stroke_amplitude_m").max())}
     return out
+
+
+def experiment_command(args) -> int:
+    """``twin experiment``: the paper's experiments with the real MR damper, and its claims."""
+    run = ExperimentRun(quick=args.quick, force_amplitude=args.force_amplitude, df=args.df, seed=args.seed,
+                        uniform_force=args.uniform_force, frequency_source=args.frequency_source,
+                        workers=args.workers if args.workers is not None else available_workers())
+    summary = run_experiment(Path(args.out), run)
+    failed = [c for c in summary["claims"] if not c["holds"]]
+    print(f"{len(summary['claims']) - len(failed)} of {len(summary['claims'])} claims hold; "
+          f"{summary['wall_time_s']:.0f} s -> {args.out}")
+    return 0

@@ -7,7 +7,6 @@ DIR gets ``timeseries.csv`` (time_s, x1_m, xd_m, damper_force_n, disturbing_forc
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import sys
@@ -30,8 +29,8 @@ from twin.plant.toml_text import parse_toml
 from scipy.signal import find_peaks
 from twin.outputs.plots import STYLE, plt
 
-__all__ = ["ScenarioRun", "run_scenario", "measures", "write_run", "plot_time_histories", "add_run_parser",
-           "add_scenarios_parser", "TIMESERIES_COLUMNS"]
+__all__ = ["ScenarioRun", "run_scenario", "measures", "write_run", "plot_time_histories", "run_command",
+           "scenarios_command", "TIMESERIES_COLUMNS"]
 
 #: Columns of timeseries.csv (SI units).
 TIMESERIES_COLUMNS = ("time_s", "x1_m", "xd_m", "damper_force_n", "disturbing_force_n", "x1_velocity_m_s",
@@ -304,19 +303,8 @@ def bridge_overrides(bridge: str | None, design: str | None, design_bridge: str 
     return overrides
 
 
-def add_bridge_arguments(parser) -> None:
-    """Adds --bridge, --design and --design-bridge (scenario overrides, :func:`bridge_overrides`)."""
-    parser.add_argument("--bridge", default=None,
-                        help="the bridge simulated: a preset (nominal, lighter, heavier, wolgograd) or a bridge file "
-                             "FILE.toml (README 'Your own bridge'); default: the scenario's")
-    parser.add_argument("--design", default=None,
-                        help="a design file of twin design: its MR-STMD (and its bridge, unless --bridge: then they "
-                             "must be the same)")
-    parser.add_argument("--design-bridge", default=None,
-                        help="the bridge the laws are designed for (default: the bridge simulated): a detuning study")
-
-
-def _run(args) -> int:
+def run_command(args) -> int:
+    """``twin run``: runs the scenario with the command line's overrides and writes its output folder."""
     overrides = bridge_overrides(args.bridge, args.design, args.design_bridge)
     if args.sample_every is not None:
         overrides["outputs.sample_every"] = args.sample_every
@@ -353,38 +341,10 @@ def _run(args) -> int:
     return 0
 
 
-def _scenarios(args) -> int:
+def scenarios_command(args) -> int:
+    """``twin scenarios``: lists the built-in scenarios."""
     entries = list_scenarios()
     width = max(len(name) for name, _ in entries)
     for name, description in entries:
         print(f"{name:<{width}}  {description}")
     return 0
-
-
-def add_run_parser(commands) -> None:
-    """Adds ``twin run`` to the command line's subparsers."""
-    parser = commands.add_parser("run", help="run one scenario in time: timeseries.csv, summary.json, figure")
-    parser.add_argument("scenario", help="built-in scenario name (twin scenarios lists them) or a .toml file")
-    parser.add_argument("--out", default=None, help="output folder (default out/run/NAME)")
-    parser.add_argument("--duration", type=float, default=None, help="simulated time [s] instead of the scenario's")
-    parser.add_argument("--set", action="append", metavar="KEY=VALUE",
-                        help="override a scenario value by dotted key, e.g. --set controller.damping_gain=0.7 "
-                             "(repeatable)")
-    parser.add_argument("--sample-every", type=int, default=None, metavar="N",
-                        help="write every N-th physics step to timeseries.csv (outputs.sample_every; at the 1 ms "
-                             "step N = 10 is a 100 Hz output rate, a tenth of the file); default: the scenario's")
-    add_bridge_arguments(parser)
-    parser.set_defaults(handler=_run)
-
-
-def add_scenarios_parser(commands) -> None:
-    """Adds ``twin scenarios`` to the command line's subparsers."""
-    parser = commands.add_parser("scenarios", help="list the built-in scenarios")
-    parser.set_defaults(handler=_scenarios)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    parser = argparse.ArgumentParser(prog="twin-run")
-    add_run_parser(parser.add_subparsers(dest="command", required=True))
-    arguments = parser.parse_args()
-    sys.exit(arguments.handler(arguments))

@@ -71,11 +71,11 @@ from twin.plant.design_file import load_design
 from twin.plant.law_names import COLOURS, PASSIVE
 from twin.plant.laws import parameters_by_name
 from twin.outputs.plots import STYLE
+from twin.studies.options import BUILTIN_DIR, builtin_sweeps
 
 __all__ = ["SweepDefinition", "SweepError", "TASKS", "BUILTIN_DIR", "builtin_sweeps", "load_sweep",
-           "parse_grid_option", "expand", "point_inputs", "point_key", "run_point", "run_sweep", "add_sweep_parser"]
+           "parse_grid_option", "expand", "point_inputs", "point_key", "run_point", "run_sweep", "sweep_command"]
 
-BUILTIN_DIR = Path(__file__).resolve().parents[1] / "sweep_files"
 # The code-version part of every point's hash (the inputs are the rest, see point_key): bump it when a
 # change of the code changes the numbers of a point with the same inputs (a model, a default that is not
 # written into the point's parameters or resolved scenario, an engine), so that old points are recomputed.
@@ -353,11 +353,6 @@ def run_point(kind: str, parameters: dict) -> dict:
 # ---------------------------------------------------------------------------------------------
 # Definitions and grids
 # ---------------------------------------------------------------------------------------------
-
-
-def builtin_sweeps() -> dict[str, Path]:
-    """Returns the built-in sweeps by name."""
-    return {path.stem: path for path in sorted(BUILTIN_DIR.glob("*.toml"))}
 
 
 def _parse_value(token: str):
@@ -778,7 +773,8 @@ FIGURE_FILES = {"robustness": ("robustness.png",)}
 # ---------------------------------------------------------------------------------------------
 
 
-def _sweep_command(args) -> int:
+def sweep_command(args) -> int:
+    """``twin sweep``: runs (or resumes) the sweep's points in parallel and writes results.csv."""
     definition = load_sweep(args.sweep, quick=args.quick, grid=args.grid)
     workers = args.workers if args.workers is not None else available_workers()
     total = len(expand(definition))
@@ -802,19 +798,3 @@ def _sweep_command(args) -> int:
         print(f"  {worst['controller']:>7} gain {worst['damping_gain']:g}{limit}: worst max X1 k1/Fw = "
               f"{worst['worst_amplitude_ratio']:.2f} at a frequency shift of {worst['at_frequency_shift_percent']:+.1f} %")
     return 0
-
-
-def add_sweep_parser(commands) -> None:
-    """Adds ``twin sweep`` to the subcommands of the ``twin`` parser."""
-    names = ", ".join(builtin_sweeps())
-    parser = commands.add_parser("sweep", help="parameter sweep in parallel, resumable: points/*.json, results.csv")
-    parser.add_argument("sweep", help=f"built-in sweep ({names}), a sweep .toml file, or a scenario (built-in name or "
-                                      ".toml file) swept over the --grid axes, whose keys are its dotted keys")
-    parser.add_argument("--out", required=True, help="result folder (an existing one is resumed)")
-    parser.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
-    parser.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786 "
-                                                          "(runs the points on that cluster)")
-    parser.add_argument("--quick", action="store_true", help="the sweep's coarse grid")
-    parser.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
-                        help="add or replace a grid axis (also KEY=START:STOP:STEP, stop included); repeatable")
-    parser.set_defaults(handler=_sweep_command)

@@ -1,0 +1,164 @@
+"""The options of the study commands: the parsers of ``twin run``, ``twin scenarios``, ``twin view``, ``twin
+sweep``, ``twin experiment``, ``twin design`` and ``twin compare`` (their handlers are the studies' ``*_command``
+functions, which twin.cli attaches), and the built-in sweeps their help names.
+
+Built from light modules only (the parameters, the law registry, the sweep files), so that the command line
+answers ``--help`` and checks its options without loading the engine: mujoco, numba, scipy and matplotlib
+load with the study a command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from twin.outputs.animation import DEFAULT_MAGNIFICATION
+from twin.plant.parameters import DEFAULT_FORCE_AMPLITUDE, MASS_RATIO_RANGE
+from twin.studies.design import RATED_FORCE_RULES, ForceSizing
+
+__all__ = ["BUILTIN_DIR", "builtin_sweeps", "add_bridge_arguments", "add_run_parser", "add_scenarios_parser",
+           "add_view_parser", "add_sweep_parser", "add_experiment_parser", "add_design_parser", "add_compare_parser"]
+
+#: The folder of the built-in sweeps (twin.studies.sweep).
+BUILTIN_DIR = Path(__file__).resolve().parents[1] / "sweep_files"
+
+
+def builtin_sweeps() -> dict[str, Path]:
+    """Returns the built-in sweeps by name."""
+    return {path.stem: path for path in sorted(BUILTIN_DIR.glob("*.toml"))}
+
+
+def add_bridge_arguments(parser) -> None:
+    """Adds --bridge, --design and --design-bridge (scenario overrides, twin.studies.run.bridge_overrides)."""
+    parser.add_argument("--bridge", default=None,
+                        help="the bridge simulated: a preset (nominal, lighter, heavier, wolgograd) or a bridge file "
+                             "FILE.toml (README 'Your own bridge'); default: the scenario's")
+    parser.add_argument("--design", default=None,
+                        help="a design file of twin design: its MR-STMD (and its bridge, unless --bridge: then they "
+                             "must be the same)")
+    parser.add_argument("--design-bridge", default=None,
+                        help="the bridge the laws are designed for (default: the bridge simulated): a detuning study")
+
+
+def add_run_parser(commands) -> argparse.ArgumentParser:
+    """Adds ``twin run`` to the command line's subparsers and returns its parser."""
+    parser = commands.add_parser("run", help="run one scenario in time: timeseries.csv, summary.json, figure")
+    parser.add_argument("scenario", help="built-in scenario name (twin scenarios lists them) or a .toml file")
+    parser.add_argument("--out", default=None, help="output folder (default out/run/NAME)")
+    parser.add_argument("--duration", type=float, default=None, help="simulated time [s] instead of the scenario's")
+    parser.add_argument("--set", action="append", metavar="KEY=VALUE",
+                        help="override a scenario value by dotted key, e.g. --set controller.damping_gain=0.7 "
+                             "(repeatable)")
+    parser.add_argument("--sample-every", type=int, default=None, metavar="N",
+                        help="write every N-th physics step to timeseries.csv (outputs.sample_every; at the 1 ms "
+                             "step N = 10 is a 100 Hz output rate, a tenth of the file); default: the scenario's")
+    add_bridge_arguments(parser)
+    return parser
+
+
+def add_scenarios_parser(commands) -> argparse.ArgumentParser:
+    """Adds ``twin scenarios`` to the command line's subparsers and returns its parser."""
+    parser = commands.add_parser("scenarios", help="list the built-in scenarios")
+    return parser
+
+
+def add_view_parser(commands) -> argparse.ArgumentParser:
+    """Adds ``twin view`` to the CLI's subcommands and returns its parser."""
+    view = commands.add_parser("view", help="watch a run in meshcat (live, or --html FILE for a self-contained page)")
+    view.add_argument("scenario", nargs="?", default=None,
+                      help="scenario name or file (default: the built-in 'default': nominal bridge, C2 at damping "
+                           "gain 0.7, F0 = 2 N, ideal damper, Fw = 230 N at 3.0 Hz, 10 s)")
+    view.add_argument("--html", default=None, metavar="FILE",
+                      help="write a self-contained HTML animation that plays offline and loops, instead of serving")
+    view.add_argument("--video", default=None, metavar="FILE",
+                      help="write a rendered clip, FILE.mp4 (needs imageio-ffmpeg) or FILE.gif, from the MR-STMD "
+                           "close-up camera (offscreen: run with MUJOCO_GL=egl on a machine without a display)")
+    view.add_argument("--magnification", type=float, default=DEFAULT_MAGNIFICATION,
+                      help=f"factor on every displacement and rotation (default {DEFAULT_MAGNIFICATION:g})")
+    view.add_argument("--duration", type=float, default=None, help="simulated time [s] (default: the scenario's)")
+    return view
+
+
+def add_sweep_parser(commands) -> argparse.ArgumentParser:
+    """Adds ``twin sweep`` to the subcommands of the ``twin`` parser and returns its parser."""
+    names = ", ".join(builtin_sweeps())
+    parser = commands.add_parser("sweep", help="parameter sweep in parallel, resumable: points/*.json, results.csv")
+    parser.add_argument("sweep", help=f"built-in sweep ({names}), a sweep .toml file, or a scenario (built-in name or "
+                                      ".toml file) swept over the --grid axes, whose keys are its dotted keys")
+    parser.add_argument("--out", required=True, help="result folder (an existing one is resumed)")
+    parser.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    parser.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786 "
+                                                          "(runs the points on that cluster)")
+    parser.add_argument("--quick", action="store_true", help="the sweep's coarse grid")
+    parser.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
+                        help="add or replace a grid axis (also KEY=START:STOP:STEP, stop included); repeatable")
+    return parser
+
+
+def add_experiment_parser(commands) -> argparse.ArgumentParser:
+    """Adds ``twin experiment`` to the command line and returns its parser."""
+
+    parser = commands.add_parser("experiment", help="the paper's experiments (figures 14-19) with the real MR damper")
+    parser.add_argument("--out", default="out/experiment", help="output folder (default out/experiment)")
+    parser.add_argument("--quick", action="store_true", help="coarse grid (0.1 Hz) and short dwells, a few minutes")
+    parser.add_argument("--df", type=float, default=None, help="grid step [Hz] (default 0.02, with --quick 0.1)")
+    parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
+                        help=f"disturbing force amplitude Fw [N] (default {DEFAULT_FORCE_AMPLITUDE:g})")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the sensors' noise (default 0)")
+    parser.add_argument("--uniform-force", action="store_true",
+                        help="the same Fw on every bridge (default: lighter 0.46 Fw, heavier 0.38 Fw, see FORCE_SCALES)")
+    parser.add_argument("--frequency-source", default=None,
+                        help="FRF curves: zero_crossings (default of the full run) or known (default with --quick)")
+    parser.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
+    return parser
+
+
+def add_design_parser(commands) -> argparse.ArgumentParser:
+    """Adds ``twin design`` to the command line's subparsers and returns its parser."""
+    parser = commands.add_parser("design", help="design the passive TMD / MR-STMD for a bridge: design.toml, "
+                                                "design.json")
+    parser.add_argument("--bridge", default="nominal",
+                        help="a preset (nominal, lighter, heavier, wolgograd) or a bridge file FILE.toml "
+                             "(README 'Your own bridge'); default nominal")
+    parser.add_argument("--mass-ratio", type=float, required=True,
+                        help=f"mu = m2 / m1 [-], {MASS_RATIO_RANGE[0]:g} to {MASS_RATIO_RANGE[1]:g}")
+    parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
+                        help=f"disturbing force amplitude Fw [N] the stroke and forces are stated for "
+                             f"(default {DEFAULT_FORCE_AMPLITUDE:g})")
+    parser.add_argument("--rated-force", default="passive", choices=RATED_FORCE_RULES,
+                        help="the rule the damper is rated by: passive (the passive damper force x the prototype's "
+                             "margin; default) or law (the largest force the law asks for over the detuning range x "
+                             "--force-margin)")
+    parser.add_argument("--law-sizing", action=argparse.BooleanOptionalAction, default=True,
+                        help="simulate the law over the detuning range and state its rated force (default on; "
+                             "--no-law-sizing: the passive rule alone, at once)")
+    sizing = ForceSizing()
+    parser.add_argument("--sizing-law", default=sizing.law,
+                        help=f"the law the damper is sized for (default {sizing.law}; twin laws lists them)")
+    parser.add_argument("--sizing-damping-gain", type=float, default=sizing.damping_gain,
+                        help=f"its damping gain beta (default {sizing.damping_gain:g})")
+    parser.add_argument("--detuning", type=float, default=sizing.detuning,
+                        help=f"the detuning range D: f1 from (1 - D) to (1 + D) times the bridge's, 0 to 0.3 (default "
+                             f"{sizing.detuning:g}, +-{100 * sizing.detuning:g} %%)")
+    parser.add_argument("--force-margin", type=float, default=sizing.margin,
+                        help=f"the law's rated force over the largest force it asks for, 1 to 3 (default "
+                             f"{sizing.margin:g})")
+    parser.add_argument("--workers", type=int, default=None, help="threads of the sizing's batch (default: all cores)")
+    parser.add_argument("--out", default="out/design", help="output folder (default out/design)")
+    return parser
+
+
+def add_compare_parser(commands) -> argparse.ArgumentParser:
+    """Adds ``twin compare`` to the command line's subparsers and returns its parser."""
+    parser = commands.add_parser("compare", help="passive, C1-C3 and OpenFAST's switching laws on three bridges, "
+                                                 "ideal and real damper: compare.csv, compare.png, report.md")
+    parser.add_argument("--out", default="out/compare", help="output folder (default out/compare)")
+    parser.add_argument("--quick", action="store_true", help="coarse grid (0.05 Hz), short dwells, for a first look")
+    parser.add_argument("--df", type=float, default=None, help="grid step [Hz] (default 0.02, with --quick 0.05)")
+    parser.add_argument("--force-amplitude", type=float, default=DEFAULT_FORCE_AMPLITUDE,
+                        help=f"Fw [N] on the nominal bridge (default {DEFAULT_FORCE_AMPLITUDE:g}; scaled on the "
+                             "detuned bridges as in twin experiment)")
+    parser.add_argument("--tune", action="store_true",
+                        help="also the scan of C_HIGH and C_LOW behind the switching laws' defaults (tuning.csv, tuning.png)")
+    parser.add_argument("--workers", type=int, default=None, help="threads of the batch engine (default: all cores)")
+    return parser
