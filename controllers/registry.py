@@ -1,6 +1,6 @@
 """The one registry of the MR-STMD's control laws: each law declared once, everything else derived from it.
 
-A :class:`Law` declares, in the law's own module:
+A :class:`Law` declares (the built-in laws in controllers.builtin_laws, their controllers in their own modules):
 
 * its name (``--controller NAME``, ``[controller] name``) and a one-line summary with its source;
 * its parameters (:class:`LawParameter`: unit, default or designed default, allowed range);

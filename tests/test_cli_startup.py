@@ -85,8 +85,8 @@ def test_every_command_s_help_is_the_parser_s_own_with_every_module_loaded(comma
     loading changes no option, default, choice or help text."""
     for module in ("twin.studies.run", "twin.studies.sweep", "twin.studies.experiment", "twin.studies.design",
                    "twin.studies.compare", "twin.studies.viewing", "twin.studies.frf", "twin.studies.paper",
-                   "twin.studies.validation", "controllers.passive", "controllers.semi_active", "controllers.groundhook",
-                   "controllers.skyhook", "controllers.clipped_optimal"):
+                   "twin.studies.validation", "controllers.passive", "controllers.semi_active",
+                   "controllers.groundhook", "controllers.skyhook", "controllers.clipped_optimal"):
         importlib.import_module(module)
     monkeypatch.setenv("COLUMNS", "100")  # argparse wraps to the terminal's width
     parser = build_parser()
