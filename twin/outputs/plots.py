@@ -1,36 +1,51 @@
-"""Figures of the twin's results, one consistent style, SI units on the axes."""
+"""Figures of the twin's results, one consistent style, SI units on the axes.
+
+Each ``*_figure`` function builds and returns a :class:`matplotlib.figure.Figure` (the object-oriented API: no
+pyplot state, no GUI backend, so it works headless and in a notebook alike); :func:`save_figure` writes one as
+the PNG the commands write. The same function draws a command's PNG and the Python API's ``.plot()``.
+"""
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from scipy.signal import find_peaks
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from twin.plant.law_names import C1, C2, COLOURS, PASSIVE
 
-from twin.plant.law_names import C1, C2, COLOURS, PASSIVE  # noqa: E402
-
-__all__ = ["plot_frf", "plot_time_histories", "plot_force_tracking", "plot_force_displacement",
-           "plot_mr_damper", "plot_experiment_frfs", "plot_force_tracking_cases", "plot_transient"]
+__all__ = ["STYLE", "save_figure", "place_apart", "frf_figure", "time_histories_figure", "force_tracking_figure",
+           "force_displacement_figure", "mr_damper_figure", "experiment_frfs_figure", "force_tracking_cases_figure",
+           "transient_figure"]
 
 STYLE = {"figure.dpi": 120, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9, "legend.fontsize": 8}
 
 
-def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndarray, np.ndarray, dict]]) -> None:
-    """Saves the FRF (amplitude ratio; stroke and damper force; the deck's acceleration amplitude
-    (2 pi f)^2 X1) with thin reference curves.
+def save_figure(figure: Figure, path: Path) -> None:
+    """Writes ``figure`` as a PNG file (in the figures' style, at its own dpi)."""
+    with matplotlib.rc_context(STYLE):
+        figure.savefig(path)
+
+
+def frf_figure(result, title: str, references: list[tuple[str, np.ndarray, np.ndarray, dict]]) -> Figure:
+    """Returns the FRF figure: the amplitude ratio X1 k1 / Fw (eq. 27) with thin reference curves; the stroke
+    amplitude and the peak damper force; the deck's acceleration amplitude (2 pi f)^2 X1.
 
     Args:
-      path: PNG file.
-      result: :class:`twin.engine.stepped_sine.FrfResult`.
-      title: figure title (says which Fw was used).
-      references: (label, frequency_hz, amplitude_ratio, matplotlib kwargs) drawn as thin lines.
+      result: The stepped-sine FRF (its grid points and refined peaks).
+      title: Figure title (says which Fw was used).
+      references: (label, frequency [Hz], amplitude ratio [-], matplotlib keyword arguments), drawn as thin
+        lines.
+
+    Returns:
+      A Figure of three axes sharing the frequency axis [Hz]; the peak labels do not overlap.
     """
-    with plt.rc_context(STYLE):
-        fig, (ax, ax_stroke, ax_acc) = plt.subplots(3, 1, figsize=(7.0, 7.8), sharex=True,
-                                                    gridspec_kw={"height_ratios": [2.2, 1, 1]})
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(7.0, 7.8))
+        ax, ax_stroke, ax_acc = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1, 1]})
         for label, f, ratio, style in references:
             ax.plot(f, ratio, lw=0.9, label=label, zorder=3, **style)  # on top: the twin hides nothing
         f = result.column("frequency_hz")
@@ -40,20 +55,22 @@ def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndar
         if contact.any():
             ax.plot(f[contact], result.column("amplitude_ratio")[contact], "x", ms=5, color="k", zorder=4,
                     label=f"in contact with the end stops ({int(contact.sum())} points)")
+        labels = []
         for i, peak in enumerate(sorted(result.peaks, key=lambda p: p.frequency_hz)):
             ax.plot(peak.frequency_hz, peak.amplitude_ratio, "k^", ms=5)
-            ax.annotate(f"{peak.amplitude_ratio:.2f} at {peak.frequency_hz:.3f} Hz",
-                        (peak.frequency_hz, peak.amplitude_ratio), textcoords="offset points",
-                        xytext=(-8, 8) if i % 2 == 0 else (8, 8), ha="right" if i % 2 == 0 else "left")
+            labels.append(ax.annotate(f"{peak.amplitude_ratio:.2f} at {peak.frequency_hz:.3f} Hz",
+                                      (peak.frequency_hz, peak.amplitude_ratio), textcoords="offset points",
+                                      xytext=(-8, 8) if i % 2 == 0 else (8, 8), ha="right" if i % 2 == 0 else "left"))
         # A sharp reference (the locked MR-STMD peaks near 126) would flatten the curve of interest.
         top = 1.6 * max(result.maximum.amplitude_ratio, 1e-12)
+        notes = []
         if any(np.nanmax(ratio) > top for _, _, ratio, _ in references):
             ax.set_ylim(0, top)
-            ax.text(0.01, 0.97, "references clipped at the top", transform=ax.transAxes, va="top", fontsize=7,
-                    color="0.4")
+            notes = [ax.text(0.01, 0.97, "references clipped at the top", transform=ax.transAxes, va="top", fontsize=7,
+                             color="0.4")]
         ax.set_ylabel(r"$X_1 k_1 / F_w$  (eq. 27)  [-]")
         ax.set_title(title)
-        ax.legend(loc="upper right")
+        legend = ax.legend(loc="upper right")
         ax_stroke.plot(f, 1e3 * result.column("stroke_amplitude_m"), "-", color="C0", label="stroke amplitude $X_d$")
         ax_stroke.set_ylabel("$X_d$ [mm]", color="C0")
         ax_force = ax_stroke.twinx()
@@ -65,23 +82,63 @@ def plot_frf(path: Path, result, title: str, references: list[tuple[str, np.ndar
         ax_acc.set_ylabel("deck acceleration\namplitude [m/s$^2$]", color="C4")
         ax_acc.set_xlabel("excitation frequency [Hz]")
         fig.tight_layout()
-        fig.savefig(path)
-        plt.close(fig)
+        place_apart(labels, [legend, *notes])  # after the layout: the boxes as drawn
+    return fig
 
 
-def plot_mr_damper(path: Path, loops: list[dict], title: str) -> None:
-    """Saves the MR damper's force against stroke velocity and against stroke at several currents.
+def place_apart(labels, obstacles=(), gap: float = 2.0, tries: int = 40) -> None:
+    """Places each annotation of ``labels`` (in their order) where its drawn box overlaps neither the boxes of
+    ``obstacles`` nor those of the labels placed before it, inside its axes where it can: where it is if it
+    collides with nothing, else the first free place of: its mirror image on the other side of its point,
+    below its point (on either side), then up and down in steps of its own height plus ``gap`` [points].
 
     Args:
-      path: PNG file.
-      loops: from :func:`twin.plant.mr_damper.constant_current_loops` (current [A], stroke [m],
-        stroke_velocity [m/s], force [N]).
-      title: figure title (says the stroke amplitude and frequency).
+      labels: matplotlib annotations placed with an offset in points (``textcoords="offset points"``), all of
+        one figure.
+      obstacles: artists the labels must not cover (a legend, a note); one that is not drawn is skipped.
+      gap: space between a moved label and what it would have covered [points].
+      tries: steps up and down before a label is left at its first place (a figure too crowded to hold it).
     """
-    with plt.rc_context(STYLE):
-        fig, (ax_v, ax_x) = plt.subplots(1, 2, figsize=(8.0, 3.6), sharey=True)
+    placed = [a.get_window_extent() for a in obstacles if a.get_visible()]
+    for label in labels:
+        first, ha = label.xyann, label.get_ha()
+        height = label.get_window_extent().height * 72.0 / label.figure.dpi + gap
+        mirror = {"left": "right", "right": "left"}.get(ha, ha)
+        sides = ((first[0], ha), (-first[0], mirror))
+        rises = [first[1], -first[1] - height + gap] + [first[1] + sign * k * height for k in range(1, tries + 1)
+                                                        for sign in (1, -1)]
+        candidates = [((x, y), alignment) for y in rises for x, alignment in sides]
+        frame = label.axes.get_window_extent() if label.axes is not None else None
+        free = []
+        for offset, alignment in candidates:
+            label.xyann = offset
+            label.set_ha(alignment)
+            box = label.get_window_extent()
+            if not any(box.overlaps(other) for other in placed):
+                free.append((offset, alignment))
+                if frame is None or frame.contains(box.x0, box.y0) and frame.contains(box.x1, box.y1):
+                    break  # free and inside the axes
+        else:  # none inside the axes: the first free place, or (too crowded) where it was
+            offset, alignment = free[0] if free else (first, ha)
+            label.xyann = offset
+            label.set_ha(alignment)
+        placed.append(label.get_window_extent())
+
+
+def mr_damper_figure(loops: list[dict], title: str) -> Figure:
+    """Returns the MR damper's force against stroke velocity and against stroke at several currents.
+
+    Args:
+      loops: From :func:`twin.plant.mr_damper.constant_current_loops` (current [A], stroke [m], stroke_velocity [m/s],
+        force [N]).
+      title: Figure title (says the stroke amplitude and frequency).
+    """
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(8.0, 3.6))
+        ax_v, ax_x = fig.subplots(1, 2, sharey=True)
+        viridis = matplotlib.colormaps["viridis"]
         for i, loop in enumerate(loops):
-            color = plt.cm.viridis(i / max(1, len(loops) - 1))
+            color = viridis(i / max(1, len(loops) - 1))
             label = f"{loop['current']:g} A"
             ax_v.plot(np.asarray(loop["stroke_velocity"]), loop["force"], color=color, lw=1.2, label=label)
             ax_x.plot(1e3 * np.asarray(loop["stroke"]), loop["force"], color=color, lw=1.2, label=label)
@@ -91,24 +148,23 @@ def plot_mr_damper(path: Path, loops: list[dict], title: str) -> None:
         ax_v.legend(title="coil current", loc="upper left")
         fig.suptitle(title)
         fig.tight_layout()
-        fig.savefig(path)
-        plt.close(fig)
+    return fig
 
 
-def plot_experiment_frfs(path: Path, curves: dict, bridges, key, title: str) -> None:
-    """Saves the experiments' FRFs (figures 14, 17, 18): passive 1.0 c2, C1 and C2 at damping gain 1
+def experiment_frfs_figure(curves: dict, bridges, key, title: str) -> Figure:
+    """Returns the experiments' FRFs (figures 14, 17, 18): passive 1.0 c2, C1 and C2 at damping gain 1
     (left) and 0.7 (right), real MR damper (solid, eq. 28) and ideal damper (8) (thin dashed).
 
     Args:
-      path: PNG file.
       curves: {key: (FrfResult, seconds)}.
-      bridges: bridge names, one row each.
-      key: function (bridge, damper, law, beta) -> curve key.
-      title: figure title (says Fw).
+      bridges: Bridge names, one row each.
+      key: (bridge, damper, law, beta) -> curve key.
+      title: Figure title (says Fw).
     """
     colours = COLOURS
-    with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(len(bridges), 2, figsize=(9.5, 3.6 * len(bridges)), sharey="row", squeeze=False)
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(9.5, 3.6 * len(bridges)))
+        axes = fig.subplots(len(bridges), 2, sharey="row", squeeze=False)
         for row, bridge in zip(axes, bridges):
             for ax, beta in zip(row, (1.0, 0.7)):
                 for law, b in ((PASSIVE, 1.0), (C1, beta), (C2, beta)):
@@ -124,21 +180,20 @@ def plot_experiment_frfs(path: Path, curves: dict, bridges, key, title: str) -> 
             row[0].set_ylabel(r"$X_1/X_{1,static}$  [-]")
         fig.suptitle(title)
         fig.tight_layout()
-        fig.savefig(path)
-        plt.close(fig)
+    return fig
 
 
-def plot_force_tracking_cases(path: Path, cases: list[dict], title: str) -> None:
-    """Saves force tracking records (figures 15, 16, 19): per case, desired, clipped and actual force
+def force_tracking_cases_figure(cases: list[dict], title: str) -> Figure:
+    """Returns force tracking records (figures 15, 16, 19): per case, desired, clipped and actual force
     against time, the force against the stroke, and the current.
 
     Args:
-      path: PNG file.
-      cases: from :func:`twin.studies.experiment.tracking_case` (with 'record').
-      title: figure title.
+      cases: From :func:`twin.studies.experiment.tracking_case` (with 'record').
+      title: Figure title.
     """
-    with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(len(cases), 3, figsize=(11.0, 2.6 * len(cases)), squeeze=False)
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(11.0, 2.6 * len(cases)))
+        axes = fig.subplots(len(cases), 3, squeeze=False)
         for (ax_t, ax_x, ax_i), case in zip(axes, cases):
             r = case["record"]
             t = r["time"]
@@ -166,20 +221,19 @@ def plot_force_tracking_cases(path: Path, cases: list[dict], title: str) -> None
             ax.legend(loc="upper right", fontsize=7)
         fig.suptitle(title)
         fig.tight_layout(rect=(0, 0, 1, 0.98))
-        fig.savefig(path)
-        plt.close(fig)
+    return fig
 
 
-def plot_transient(path: Path, transients: dict, title: str) -> None:
-    """Saves the transient runs: deck displacement, stroke, excitation and estimated frequency, current.
+def transient_figure(transients: dict, title: str) -> Figure:
+    """Returns the transient runs: deck displacement, stroke, excitation and estimated frequency.
 
     Args:
-      path: PNG file.
       transients: {law: result of :func:`twin.studies.experiment.transient_run`}.
-      title: figure title.
+      title: Figure title.
     """
-    with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(3, 1, figsize=(9.0, 7.0), sharex=True)
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(9.0, 7.0))
+        axes = fig.subplots(3, 1, sharex=True)
         for i, (law, result) in enumerate(transients.items()):
             s = result["signals"]
             axes[0].plot(s["time"], 1e3 * s["deck_displacement"], lw=0.6, color=f"C{i}", label=f"$x_1$, {law}")
@@ -195,44 +249,80 @@ def plot_transient(path: Path, transients: dict, title: str) -> None:
             ax.legend(loc="upper right", fontsize=7)
         fig.suptitle(title)
         fig.tight_layout()
-        fig.savefig(path)
-        plt.close(fig)
+    return fig
 
 
-def plot_time_histories(path: Path, time, deck_displacement, stroke, title: str) -> None:
-    """Saves the time histories of the deck displacement x1 and the stroke x_d (in mm against s).
+def time_histories_figure(record, title: str, excitation_frequency=None, bridge_frequency=None) -> Figure:
+    """Returns the time histories of a run: the deck displacement x1 and the stroke x_d; the damper force f and
+    the disturbing force F; for a time-varying frequency (chirp, drift, stepped sine) the instantaneous
+    amplitude of x1 (its peaks) and the frequencies.
 
     Args:
-      path: PNG file.
-      time: [s]; deck_displacement: x1 [m]; stroke: x_d [m] (e.g. from a :class:`twin.plant.record.Record`).
-      title: figure title (says what ran).
+      record: The run's signals (a twin.plant.record.Record: time [s], deck_displacement [m], stroke [m],
+        damper_force [N], disturbing_force [N]).
+      title: Figure title (says what ran; wrapped at 100 characters).
+      excitation_frequency: The excitation's instantaneous frequency at each sample [Hz] (NaN where there is
+        none), or None; the third axes is drawn where it varies, or where ``bridge_frequency`` is given.
+      bridge_frequency: The bridge's own frequency sqrt(k1 / m1(t)) / 2 pi at each sample [Hz] (a bridge whose
+        modal mass changes), drawn dashed beside the excitation frequency; None: none.
+
+    Returns:
+      A Figure of two or three axes sharing the time axis [s].
     """
-    with plt.rc_context(STYLE):
-        fig, (ax_deck, ax_stroke) = plt.subplots(2, 1, figsize=(7.0, 4.6), sharex=True)
-        ax_deck.plot(time, 1e3 * np.asarray(deck_displacement), color="C0", lw=0.9)
-        ax_deck.set_ylabel("deck $x_1$ [mm]")
-        ax_deck.set_title(title)
-        ax_stroke.plot(time, 1e3 * np.asarray(stroke), color="C3", lw=0.9)
-        ax_stroke.set_ylabel("stroke $x_d$ [mm]")
-        ax_stroke.set_xlabel("time [s]")
+    varying = excitation_frequency is not None and bool(np.any(np.isfinite(excitation_frequency))) and (
+        np.nanmax(excitation_frequency) > np.nanmin(excitation_frequency) or bridge_frequency is not None)
+    rows = 3 if varying else 2
+    t = record.time
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(7.5, 2.3 * rows + 0.6))
+        axes = fig.subplots(rows, 1, sharex=True)
+        ax = axes[0]
+        ax.plot(t, 1e3 * record.stroke, lw=0.6, color="C1", alpha=0.8, label="stroke $x_d$")
+        ax.plot(t, 1e3 * record.deck_displacement, lw=0.6, color="C0", label="deck $x_1$")
+        ax.set_ylabel("displacement [mm]")
+        ax.legend(loc="upper right")
+        ax.set_title("\n".join(line for part in title.split("\n") for line in textwrap.wrap(part, 100)), fontsize=8)
+        ax = axes[1]
+        largest = max(np.max(np.abs(record.disturbing_force), initial=0.0),
+                      np.max(np.abs(record.damper_force), initial=0.0))
+        scale, unit = (1e-3, "kN") if largest >= 1e4 else (1.0, "N")  # forces in kN where they are large
+        ax.plot(t, scale * record.disturbing_force, lw=0.5, color="0.5", label="disturbing force $F$")
+        ax.plot(t, scale * record.damper_force, lw=0.6, color="C2", label="damper force $f$")
+        ax.set_ylabel(f"force [{unit}]")
+        ax.legend(loc="upper right")
+        if varying:
+            ax = axes[2]
+            peaks, _ = find_peaks(np.abs(record.deck_displacement))
+            ax.plot(t[peaks], 1e3 * np.abs(record.deck_displacement[peaks]), lw=0.9, color="C0",
+                    label="amplitude of $x_1$ (its peaks)")
+            ax.set_ylabel("$|x_1|$ amplitude [mm]", color="C0")
+            ax_f = ax.twinx()
+            ax_f.plot(t, excitation_frequency, lw=0.9, color="C3", label="excitation frequency")
+            if bridge_frequency is not None:
+                ax_f.plot(t, bridge_frequency, "--", lw=0.9, color="k", label=r"bridge $\sqrt{k_1/m_1(t)}/2\pi$")
+            ax_f.set_ylabel("frequency [Hz]", color="C3")
+            ax_f.legend(loc="center right")
+            ax_f.grid(False)
+        axes[-1].set_xlabel("time [s]")
         fig.tight_layout()
-        fig.savefig(path)
-        plt.close(fig)
+    return fig
 
 
-def plot_force_tracking(path: Path, time, desired_force, actual_force, title: str, last_seconds: float = 1.0) -> None:
-    """Saves the desired force f_des and the damper force f_act against time, over the last seconds.
+def force_tracking_figure(time, desired_force, actual_force, title: str, last_seconds: float = 1.0) -> Figure:
+    """Returns the desired force f_des and the damper force f_act against time, over the last seconds.
 
     Args:
-      path: PNG file.
-      time: [s]; desired_force: f_des [N] (the controller's command); actual_force: f_act [N].
-      title: figure title.
-      last_seconds: length of the window shown at the end of the run [s] (a few cycles stay legible).
+      time: Sample times [s].
+      desired_force: f_des [N] (the controller's command).
+      actual_force: f_act [N].
+      title: Figure title.
+      last_seconds: Length of the window shown at the end of the run [s] (a few cycles stay legible).
     """
     time, desired, actual = (np.asarray(a, dtype=float) for a in (time, desired_force, actual_force))
     keep = time >= time[-1] - last_seconds
-    with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(7.0, 3.2))
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(7.0, 3.2))
+        ax = fig.subplots()
         ax.plot(time[keep], actual[keep], color="C3", lw=1.6, label="damper $f_{act}$")
         ax.plot(time[keep], desired[keep], "k--", lw=0.9, label="desired $f_{des}$")  # on top: both stay visible
         ax.axhline(0, color="0.5", lw=0.6)
@@ -241,20 +331,19 @@ def plot_force_tracking(path: Path, time, desired_force, actual_force, title: st
         ax.set_title(title)
         ax.legend(loc="upper right")
         fig.tight_layout()
-        fig.savefig(path)
-        plt.close(fig)
+    return fig
 
 
-def plot_force_displacement(path: Path, loops: list[tuple[str, np.ndarray, np.ndarray]], title: str) -> None:
-    """Saves force-displacement loops: damper force f_act [N] against the stroke x_d [mm].
+def force_displacement_figure(loops: list[tuple[str, np.ndarray, np.ndarray]], title: str) -> Figure:
+    """Returns force-displacement loops: damper force f_act [N] against the stroke x_d [mm].
 
     Args:
-      path: PNG file.
       loops: (label, stroke [m], force [N]) per loop, e.g. the last cycles of a steady run.
-      title: figure title.
+      title: Figure title.
     """
-    with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(4.8, 4.0))
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(4.8, 4.0))
+        ax = fig.subplots()
         for i, (label, stroke, force) in enumerate(loops):
             ax.plot(1e3 * np.asarray(stroke), force, color=f"C{(3 + i) % 10}", lw=1.0, label=label)
         ax.axhline(0, color="0.5", lw=0.6)
@@ -264,5 +353,4 @@ def plot_force_displacement(path: Path, loops: list[tuple[str, np.ndarray, np.nd
         ax.set_title(title)
         ax.legend(loc="upper left")
         fig.tight_layout()
-        fig.savefig(path)
-        plt.close(fig)
+    return fig

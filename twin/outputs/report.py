@@ -46,8 +46,8 @@ CAPTIONS = {
     "fig_frf_references.png": "C2 at damping gain 0.7, F0 = 2 N (the twin, grid points) with the twin's passive TMD "
                               "and the exact linear references: the passive TMD 1.0 c2 and the uncontrolled bridge "
                               "(MR-STMD locked to the deck).",
-    "fig_time_histories.png": "Time histories of the deck displacement x1 and the stroke x_d of the animated run "
-                              "(from rest).",
+    "fig_time_histories.png": "Time histories of the animated run (from rest): the deck displacement x1 and the "
+                              "stroke x_d; the damper force f and the disturbing force F.",
     "fig_force_tracking.png": "Force tracking in the animated run, last second: the controller's desired force f_des "
                               "and the ideal damper's force f_act, clipped (7) where f_des would push and held at "
                               "the residual force F0 (8) where f_des is smaller.",
@@ -87,7 +87,7 @@ def _key(controller, beta, f0, fw) -> str:
 
 
 def _frf_references_figure(folder: Path, force_amplitude: float) -> bool:
-    from twin.outputs.plots import plot_frf  # matplotlib: loaded only when a figure is drawn
+    from twin.outputs.plots import frf_figure, save_figure  # matplotlib: loaded only when a figure is drawn
 
     c2, passive = (folder / "curves" / curve_file(_key(*k, force_amplitude)) for k in ((C2, 0.7, 2.0),
                                                                                         (PASSIVE, 1.0, 0.0)))
@@ -102,28 +102,28 @@ def _frf_references_figure(folder: Path, force_amplitude: float) -> bool:
         twin_passive = read_curve(passive)
         references.append(("passive TMD 1.0 $c_2$ (twin)", twin_passive.column("frequency_hz"),
                            twin_passive.column("amplitude_ratio"), {"color": "0.3", "marker": ".", "ls": ":"}))
-    plot_frf(folder / "fig_frf_references.png", result,
-             f"C2, damping gain 0.7, $F_0$ = 2 N, nominal bridge, ideal damper, Fw = {force_amplitude:g} N", references)
+    save_figure(frf_figure(result, f"C2, damping gain 0.7, $F_0$ = 2 N, nominal bridge, ideal damper, Fw = "
+                                   f"{force_amplitude:g} N", references), folder / "fig_frf_references.png")
     return True
 
 
 def _run_figures(folder: Path, force_amplitude: float, duration: float) -> str:
     """Runs the default view scenario; writes animation.html and its figures; returns its description."""
-    from twin.outputs.plots import plot_force_displacement, plot_force_tracking, plot_time_histories
+    from twin.outputs.plots import (force_displacement_figure, force_tracking_figure, save_figure,
+                                    time_histories_figure)
 
     scenario = view.DEFAULT_SCENARIO
     scenario = replace(scenario, duration=duration, force_amplitude=force_amplitude)
     _, _, record, commands = view.write_html(folder / "animation.html", scenario)
-    title = scenario.description
-    plot_time_histories(folder / "fig_time_histories.png", record.time, record.deck_displacement, record.stroke, title)
-    plot_force_tracking(folder / "fig_force_tracking.png", commands.time, commands.command, record.damper_force,
-                        f"{scenario.controller}, ideal damper, $F_0$ = {scenario.residual_force:g} N, "
-                        f"{scenario.frequency_hz:g} Hz")
+    save_figure(time_histories_figure(record, scenario.description), folder / "fig_time_histories.png")
+    save_figure(force_tracking_figure(commands.time, commands.command, record.damper_force,
+                                      f"{scenario.controller}, ideal damper, $F_0$ = {scenario.residual_force:g} N, "
+                                      f"{scenario.frequency_hz:g} Hz"), folder / "fig_force_tracking.png")
     keep = record.time >= record.time[-1] - 2.0 / scenario.frequency_hz
-    plot_force_displacement(folder / "fig_run_loop.png",
-                            [(f"{record.time[keep][0]:.1f}-{record.time[-1]:.1f} s", record.stroke[keep],
-                              record.damper_force[keep])],
-                            f"{scenario.controller} at {scenario.frequency_hz:g} Hz")
+    save_figure(force_displacement_figure([(f"{record.time[keep][0]:.1f}-{record.time[-1]:.1f} s", record.stroke[keep],
+                                            record.damper_force[keep])],
+                                          f"{scenario.controller} at {scenario.frequency_hz:g} Hz"),
+                folder / "fig_run_loop.png")
     return view.caption(scenario, view.DEFAULT_MAGNIFICATION)
 
 

@@ -34,7 +34,7 @@ from twin.plant.law_names import C1, C2, PASSIVE, PASSIVE_EMULATED
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, ParameterError, check_workers, is_classical_tmd,
                                    require_finite)
 from twin.plant.sensors import SensorParameters
-from twin.outputs.plots import plot_experiment_frfs, plot_force_tracking_cases, plot_transient
+from twin.outputs.plots import experiment_frfs_figure, force_tracking_cases_figure, save_figure, transient_figure
 from types import SimpleNamespace
 from twin.engine.batch import RecordTask, run_batch
 
@@ -504,17 +504,18 @@ def run_experiment(out, run: ExperimentRun, verbose: bool = True) -> dict:
             write_csv(staging / "curves" / f"{key.replace(' ', '_').replace('=', '')}.csv", result.rows(), CSV_COLUMNS)
         for figure, bridges in (("fig14_frf_nominal", ("nominal",)), ("fig17_frf_lighter", ("lighter",)),
                                 ("fig18_frf_heavier", ("heavier",))):
-            plot_experiment_frfs(staging / f"{figure}.png", curves, bridges, curve_key,
-                                 f"{bridges[0]} bridge, Fw = {run.force_for(bridges[0]):.0f} N: real MR damper (eq. 28, solid) and ideal "
-                                 "damper (8) (thin dashed)")
+            save_figure(experiment_frfs_figure(
+                curves, bridges, curve_key, f"{bridges[0]} bridge, Fw = {run.force_for(bridges[0]):.0f} N: real MR "
+                "damper (eq. 28, solid) and ideal damper (8) (thin dashed)"), staging / f"{figure}.png")
         for figure in ("fig15", "fig16", "fig19"):
             cases = [c for c in tracking if c["figure"] == figure]
-            plot_force_tracking_cases(staging / f"{figure}_force_tracking.png", cases,
-                                f"force tracking in the MR damper model (Fw: {', '.join(f'{b} {run.force_for(b):.0f} N' for b in BRIDGES)}; "
-                                "C1/C2 at damping gain 0.7)")
-        plot_transient(staging / "transient.png", transients,
-                       f"nominal bridge, damping gain 0.7, real damper: stepped frequency and amplitude "
-                       f"(Fw = {run.force_for('nominal'):g} N x step scale)")
+            save_figure(force_tracking_cases_figure(
+                cases, f"force tracking in the MR damper model (Fw: "
+                f"{', '.join(f'{b} {run.force_for(b):.0f} N' for b in BRIDGES)}; C1/C2 at damping gain 0.7)"),
+                staging / f"{figure}_force_tracking.png")
+        save_figure(transient_figure(transients, f"nominal bridge, damping gain 0.7, real damper: stepped frequency "
+                                                 f"and amplitude (Fw = {run.force_for('nominal'):g} N x step scale)"),
+                    staging / "transient.png")
         write_json(staging / "summary.json", summary)
         (staging / "claims.md").write_text(claims_markdown(summary))
     if verbose:
