@@ -33,7 +33,7 @@ import scipy
 
 __all__ = ["MANIFEST", "OUTPUT_KINDS", "check_output_folder", "check_output_file", "write_manifest",
            "atomic_directory", "atomic_write_text", "ordinary_mode", "write_csv", "write_json", "package_versions",
-           "WRITTEN"]
+           "applicable_columns", "WRITTEN"]
 
 #: The manifest of an output folder: which command wrote it and the entries it wrote.
 MANIFEST = ".twin-output.json"
@@ -282,6 +282,18 @@ def write_csv(path: Path, rows: list[dict], columns) -> None:
         writer.writerow(columns)
         for row in rows:
             writer.writerow([_cell(row[c]) for c in columns])
+
+
+def applicable_columns(rows: list[dict], columns, optional) -> tuple:
+    """Returns ``columns`` without those of ``optional`` that are empty (NaN or None) in every row: the
+    quantities a run does not have (a law's own state for a law without it, e.g. the passive TMD's desired
+    stiffness). Every other column keeps its name and place; with no rows, every column is kept."""
+    optional = set(optional)
+
+    def empty(value):
+        return value is None or (isinstance(value, float) and math.isnan(value))
+
+    return tuple(c for c in columns if c not in optional or not rows or not all(empty(row[c]) for row in rows))
 
 
 def _cell(value):

@@ -11,13 +11,19 @@ import numpy as np
 
 from twin.engine.jobs import FrfJob, bridges_label, closed_form_references, controller_label, run_frf
 from twin.engine.stepped_sine import CSV_COLUMNS, FrfResult
-from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_csv, write_json
+from twin.outputs.files import (applicable_columns, atomic_directory, check_output_folder, package_versions, write_csv,
+                                write_json)
 from controllers import registry
 from twin.plant.parameters import BridgeParameters, den_hartog_damping
-from twin.outputs.plots import plot_frf
+from twin.outputs.plots import frf_figure, save_figure
 from twin.engine.force_limit import force_limit_summary, rated_force_check, rated_force_warning
 
-__all__ = ["summarize", "write_frf", "force_warning"]
+__all__ = ["summarize", "write_frf", "force_warning", "frf_columns", "job_figure", "LAW_STATE_COLUMNS"]
+
+#: Columns of frf.csv that hold a law's own state (twin.engine.stepped_sine records NaN for a law without it):
+#: written only where some grid point has a value (the passive TMD and the locked MR-STMD have none).
+LAW_STATE_COLUMNS = ("desired_stiffness_n_per_m", "applied_stiffness_n_per_m", "desired_damping_n_s_per_m",
+                     "applied_friction_n", "estimated_frequency_hz")
 
 
 def _bridge_summary(bridge: BridgeParameters) -> dict:
@@ -91,6 +97,25 @@ def _force_text(force: float) -> str:
     return f"{force / 1e3:.4g} kN" if abs(force) >= 1e4 else f"{force:g} N"
 
 
+def frf_columns(result: FrfResult) -> tuple:
+    """Returns the columns of frf.csv for ``result``: :data:`~twin.engine.stepped_sine.CSV_COLUMNS` in their order,
+    without the :data:`LAW_STATE_COLUMNS` that no grid point has (twin.outputs.files.applicable_columns)."""
+    return applicable_columns(result.rows(), CSV_COLUMNS, LAW_STATE_COLUMNS)
+
+
+def job_figure(job: FrfJob, result: FrfResult):
+    """Returns the figure of ``twin frf``'s frf.png for the job's result (twin.outputs.plots.frf_figure): its
+    title names the bridges, the law, the damper and Fw; the exact closed forms are drawn as references."""
+    label = controller_label(job)
+    rotor = "" if job.tmd.rotor_model == "massless" else f", {job.tmd.rotor_model} rotor"
+    limit = "" if job.force_limit is None else f" limited to {_force_text(job.force_limit)}"
+    if job.faults or job.supervisor:  # the real-damper chain's faults and supervisor (docs/faults.md)
+        limit += (f" ({', '.join(job.faults) or 'healthy'}, supervisor {'on' if job.supervisor else 'off'})")
+    title = (f"{bridges_label(job)}\n{label}, {job.damper} damper{limit}, F0 = {_force_text(job.residual_force)}, "
+             f"Fw = {_force_text(job.force_amplitude)} ({job.plant}{rotor})")
+    return frf_figure(result, title, closed_form_references(job, job.frequencies))
+
+
 def write_frf(job: FrfJob, out: Path) -> dict:
     """Runs the FRF job and writes frf.csv, frf.png and summary.json into ``out`` (atomically)."""
     check_output_folder(out, "frf")  # before computing: a folder that holds a user's files is refused
@@ -99,14 +124,7 @@ def write_frf(job: FrfJob, out: Path) -> dict:
     wall = time.perf_counter() - start
     summary = summarize(job, result, wall)
     with atomic_directory(out, "frf") as staging:
-        write_csv(staging / "frf.csv", result.rows(), CSV_COLUMNS)
-        label = controller_label(job)
-        rotor = "" if job.tmd.rotor_model == "massless" else f", {job.tmd.rotor_model} rotor"
-        limit = "" if job.force_limit is None else f" limited to {_force_text(job.force_limit)}"
-        if job.faults or job.supervisor:  # the real-damper chain's faults and supervisor (docs/faults.md)
-            limit += (f" ({', '.join(job.faults) or 'healthy'}, supervisor {'on' if job.supervisor else 'off'})")
-        title = (f"{bridges_label(job)}\n{label}, {job.damper} damper{limit}, F0 = {_force_text(job.residual_force)}, "
-                 f"Fw = {_force_text(job.force_amplitude)} ({job.plant}{rotor})")
-        plot_frf(staging / "frf.png", result, title, closed_form_references(job, job.frequencies))
+        write_csv(staging / "frf.csv", result.rows(), frf_columns(result))
+        save_figure(job_figure(job, result), staging / "frf.png")
         write_json(staging / "summary.json", summary)
     return summary

@@ -11,7 +11,6 @@ import argparse
 import math
 import os
 import sys
-import textwrap
 import time
 import tomllib
 from dataclasses import asdict, dataclass
@@ -27,10 +26,9 @@ from twin.plant.record import Record, SimulationError
 from twin.plant.end_stops import contact_measures
 from twin.engine.force_limit import rated_force_check, rated_force_warning
 from twin.plant.toml_text import parse_toml
-from scipy.signal import find_peaks
-from twin.outputs.plots import STYLE, plt
+from twin.outputs.plots import save_figure, time_histories_figure
 
-__all__ = ["ScenarioRun", "run_scenario", "measures", "write_run", "plot_time_histories", "add_run_parser",
+__all__ = ["ScenarioRun", "run_scenario", "measures", "write_run", "scenario_with_options", "add_run_parser",
            "add_scenarios_parser", "TIMESERIES_COLUMNS"]
 
 #: Columns of timeseries.csv (SI units).
@@ -60,6 +58,34 @@ class ScenarioRun:
     modal_mass: np.ndarray
     wall_time: float
     supervisor: dict | None = None
+
+    def plot(self):
+        """Returns the figure of ``twin run``'s time_histories.png (twin.outputs.plots.time_histories_figure).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            x1 and x_d [mm]; the damper and disturbing forces [N or kN]; for a time-varying frequency (chirp,
+            drift, stepped sine) the amplitude of x1 [mm] and the excitation and bridge frequencies [Hz], the
+            bridge's sqrt(k1 / m1(t)) / 2 pi where its modal mass changes.
+        """
+        s = self.scenario
+        bridge = None if s.added_mass is None else np.sqrt(s.bridge.modal_stiffness / self.modal_mass) / (2 * math.pi)
+        return time_histories_figure(self.record, s.title, self.excitation_frequency, bridge)
+
+    def to_frame(self):
+        """Returns the run as a table: the columns and rows of ``twin run``'s timeseries.csv.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per written sample (every ``outputs.sample_every``-th physics step), the columns
+            :data:`TIMESERIES_COLUMNS` in SI units.
+        """
+        import pandas  # only for the table: ``import twin`` stays light
+
+        table, columns = _timeseries(self)
+        return pandas.DataFrame(table, columns=columns)
 
 
 def run_scenario(scenario: Scenario, duration: float | None = None) -> ScenarioRun:
@@ -198,7 +224,7 @@ def write_run(scenario: Scenario, out: Path, duration: float | None = None) -> d
                    comments="")
         figures = []
         if scenario.outputs["figures"]:
-            plot_time_histories(staging / "time_histories.png", run)
+            save_figure(run.plot(), staging / "time_histories.png")
             figures.append("time_histories.png")
         simulated = float(run.record.time[-1] + scenario.settings.timestep) if run.record.time.size else 0.0
         summary = {
@@ -223,49 +249,6 @@ def write_run(scenario: Scenario, out: Path, duration: float | None = None) -> d
             summary["supervisor"] = run.supervisor
         write_json(staging / "summary.json", summary)
     return summary
-
-
-def plot_time_histories(path: Path, run: ScenarioRun) -> None:
-    """Saves the time histories: x1 and x_d; damper and disturbing forces; for a time-varying frequency
-    (chirp, drift, stepped sine) the instantaneous amplitude of x1 (its peaks) and the frequencies."""
-    rec, s = run.record, run.scenario
-    varying = bool(np.any(np.isfinite(run.excitation_frequency))) and (
-        np.nanmax(run.excitation_frequency) > np.nanmin(run.excitation_frequency) or s.added_mass is not None)
-    rows = 3 if varying else 2
-    t = rec.time
-    with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(rows, 1, figsize=(7.5, 2.3 * rows + 0.6), sharex=True)
-        ax = axes[0]
-        ax.plot(t, 1e3 * rec.stroke, lw=0.6, color="C1", alpha=0.8, label="stroke $x_d$")
-        ax.plot(t, 1e3 * rec.deck_displacement, lw=0.6, color="C0", label="deck $x_1$")
-        ax.set_ylabel("displacement [mm]")
-        ax.legend(loc="upper right")
-        ax.set_title("\n".join(line for part in s.title.split("\n") for line in textwrap.wrap(part, 100)), fontsize=8)
-        ax = axes[1]
-        largest = max(np.max(np.abs(rec.disturbing_force), initial=0.0), np.max(np.abs(rec.damper_force), initial=0.0))
-        scale, unit = (1e-3, "kN") if largest >= 1e4 else (1.0, "N")  # forces in kN where they are large
-        ax.plot(t, scale * rec.disturbing_force, lw=0.5, color="0.5", label="disturbing force $F$")
-        ax.plot(t, scale * rec.damper_force, lw=0.6, color="C2", label="damper force $f$")
-        ax.set_ylabel(f"force [{unit}]")
-        ax.legend(loc="upper right")
-        if varying:
-            ax = axes[2]
-            peaks, _ = find_peaks(np.abs(rec.deck_displacement))
-            ax.plot(t[peaks], 1e3 * np.abs(rec.deck_displacement[peaks]), lw=0.9, color="C0",
-                    label="amplitude of $x_1$ (its peaks)")
-            ax.set_ylabel("$|x_1|$ amplitude [mm]", color="C0")
-            ax_f = ax.twinx()
-            ax_f.plot(t, run.excitation_frequency, lw=0.9, color="C3", label="excitation frequency")
-            if s.added_mass is not None:
-                ax_f.plot(t, np.sqrt(s.bridge.modal_stiffness / run.modal_mass) / (2 * math.pi), "--", lw=0.9,
-                          color="k", label=r"bridge $\sqrt{k_1/m_1(t)}/2\pi$")
-            ax_f.set_ylabel("frequency [Hz]", color="C3")
-            ax_f.legend(loc="center right")
-            ax_f.grid(False)
-        axes[-1].set_xlabel("time [s]")
-        fig.tight_layout()
-        fig.savefig(path)
-        plt.close(fig)
 
 
 def _parse_override(text: str) -> tuple[str, object]:
@@ -316,16 +299,32 @@ def add_bridge_arguments(parser) -> None:
                         help="the bridge the laws are designed for (default: the bridge simulated): a detuning study")
 
 
+def scenario_with_options(name_or_path, overrides: dict | None = None, *, duration: float | None = None,
+                          sample_every: int | None = None, bridge: str | None = None, design: str | None = None,
+                          design_bridge: str | None = None) -> Scenario:
+    """Returns the scenario ``twin run`` runs: the built-in or file scenario with the options applied as
+    overrides (--bridge, --design, --design-bridge by :func:`bridge_overrides`, then --sample-every, the
+    dotted-key ``overrides`` of --set and --duration), all validated together when it is loaded.
+
+    Raises:
+      twin.plant.parameters.ParameterError: a bad name, key or value (one line).
+    """
+    options = bridge_overrides(bridge, design, design_bridge)
+    if sample_every is not None:
+        options["outputs.sample_every"] = sample_every
+    options |= dict(overrides or {})
+    if duration is not None and not (isinstance(duration, (int, float)) and math.isfinite(duration)
+                                     and 0 < duration <= 1e5):
+        raise ParameterError(f"--duration = {duration!r} s is out of range; allowed: > 0 and <= 100000 s")
+    if duration is not None:  # one more override: the step cap and outputs.measure_from_s see the run's duration
+        options["duration_s"] = duration
+    return load_scenario(name_or_path, options)  # every override applied, then validated
+
+
 def _run(args) -> int:
-    overrides = bridge_overrides(args.bridge, args.design, args.design_bridge)
-    if args.sample_every is not None:
-        overrides["outputs.sample_every"] = args.sample_every
-    overrides |= dict(_parse_override(item) for item in args.set or [])
-    if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= 1e5):
-        raise ParameterError(f"--duration = {args.duration!r} s is out of range; allowed: > 0 and <= 100000 s")
-    if args.duration is not None:  # one more override: the step cap and outputs.measure_from_s see the run's duration
-        overrides["duration_s"] = args.duration
-    scenario = load_scenario(args.scenario, overrides)  # every override applied, then validated
+    scenario = scenario_with_options(args.scenario, dict(_parse_override(item) for item in args.set or []),
+                                     duration=args.duration, sample_every=args.sample_every, bridge=args.bridge,
+                                     design=args.design, design_bridge=args.design_bridge)
     out = Path(args.out if args.out else f"out/run/{scenario.name}")
     try:
         summary = write_run(scenario, out, args.duration)
