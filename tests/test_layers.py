@@ -14,12 +14,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 # Loaded inside the functions that use them: optional or heavy for a command that does not draw or serve
-# (matplotlib and the modules that wrap it, scipy.signal; meshcat and its msgpack; dask; dm_control; imageio).
+# (matplotlib and the modules that wrap it, scipy.signal; meshcat and its msgpack; dask; dm_control; imageio;
+# pandas, for the Python API's tables).
 LAZY = ("matplotlib", "twin.outputs.plots", "scipy.signal", "meshcat", "umsgpack", "distributed", "dm_control",
-        "imageio", "imageio_ffmpeg", "PIL")
+        "imageio", "imageio_ffmpeg", "PIL", "pandas")
 # twin.env loads the engine (mujoco, scipy) and its dm_control modules on first use: `import twin.env` stays
 # under 1.5 s for a reinforcement-learning user who only asks for the specs (tests/test_env_control.py).
-LAZY_IN = {"twin/env/__init__.py": ("twin.env",), "twin/env/direct.py": ("twin.engine", "twin.plant", "mujoco")}
+# `import twin` loads its Python API (twin.api) on first use of one of its names (PEP 562).
+LAZY_IN = {"twin/__init__.py": ("twin.api",), "twin/env/__init__.py": ("twin.env",), "twin/env/direct.py": ("twin.engine", "twin.plant", "mujoco")}
 
 
 def test_imports_point_down_the_layers_with_no_circle():

@@ -33,6 +33,7 @@ from twin.studies.sweep import add_sweep_parser
 from twin.studies.viewing import add_view_parser
 from twin.engine.jobs import FrfJob, available_workers, require_frf_grid
 from twin.studies.frf import force_warning, write_frf
+from twin.api import frf_job  # the job of twin.frf, built and checked by the same code
 from twin.studies.validation import run_validation
 from twin.studies.paper import PaperRun, run_paper
 from twin.plant.record import SimulationError
@@ -149,53 +150,12 @@ def _add_law_options(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(law_options=options)
 
 
-def _law_parameters(args) -> dict:
-    """Returns the law parameters given on the command line ({name: value}), after checking that each option
-    given (and --c-high, --c-low, --frequency-source) applies to --controller: one line naming the laws it
-    applies to if not."""
-    law = registry.get(args.controller)  # one line naming the registered laws if unknown
-    given = {name: getattr(args, dest) for name, dest in args.law_options.items() if getattr(args, dest) is not None}
-    special = {"c_high": args.c_high, "c_low": args.c_low,
-               "frequency_source": None if args.frequency_source == _FREQUENCY_SOURCE_DEFAULT else args.frequency_source}
-    for name, value in ({key: v for key, v in special.items() if v is not None} | given).items():
-        if name not in law.parameter_names:
-            text = f"{value:g}" if isinstance(value, float) else repr(value)
-            raise ParameterError(f"--{_dashed(name)} {text} does not apply to --controller {law.name}; allowed: "
-                                 f"--controller {', '.join(laws_with(name)) or '(no registered law)'}")
-    return given
-
-
 def _force_limit(text: str):
     """--force-limit's value: a number [N] or a word (rated, none); FrfJob checks the range."""
     try:
         return float(text)
     except ValueError:
         return text
-
-
-def bridge_and_tmd(bridge: str | None, design: str | None, mass_ratio: float | None = None,
-                   force_amplitude: float | None = None, design_bridge: str | None = None):
-    """Returns (bridge, tmd or None) of the command line's --bridge, --design and --mass-ratio: the bridge a
-    preset or a file (default nominal, or the design's), the TMD the design's, designed here (--mass-ratio,
-    twin.studies.design.design_tmd: for --design-bridge where given, a design for B being B's on whatever bridge
-    it is simulated), or None (the bridge's own: the prototype, the wolgograd unit). A design's implausible
-    values (twin.studies.design.plausibility_warnings) are warnings on stderr."""
-    if design is not None and mass_ratio is not None:
-        raise ParameterError("--design and --mass-ratio are given together; allowed: one of them (a design file, "
-                             "or a mass ratio to design for here)")
-    if design is not None:
-        resolved, tmd = load_design(design, bridge, design_bridge)
-        fw = default_force_amplitude(resolved) if force_amplitude is None else force_amplitude
-        _warn("frf", plausibility_warnings(resolved, tmd, fw))
-        return resolved, tmd
-    resolved = resolve_bridge("nominal" if bridge is None else bridge)
-    if mass_ratio is not None:
-        designed_for = resolved if design_bridge is None else resolve_bridge(design_bridge)
-        fw = default_force_amplitude(resolved) if force_amplitude is None else force_amplitude  # the FRF's Fw
-        designed = design_tmd(designed_for, mass_ratio, fw, damped_optimum=False)
-        _warn("frf", designed.values["plausibility_warnings"])
-        return resolved, designed.tmd
-    return resolved, None
 
 
 def _warn(command: str, lines) -> None:
@@ -205,26 +165,16 @@ def _warn(command: str, lines) -> None:
 
 
 def _frf(args) -> int:
-    bridge, tmd = bridge_and_tmd(args.bridge, args.design, args.mass_ratio, args.force_amplitude, args.design_bridge)
-    tmd = tmd if tmd is not None else default_tmd(bridge)
-    law_parameters = _law_parameters(args)
-    if args.design is None and (args.bridge is None or not args.bridge.endswith(".toml")):
-        job_bridge = args.bridge or "nominal"  # a preset stays a name (summary.json's job.bridge)
-    else:
-        job_bridge = bridge  # the values of the bridge file or the design
-    job = FrfJob(bridge=job_bridge, controller=args.controller, damping_gain=args.damping_gain,
-                 tmd=None if tmd is None else replace(tmd, rotor_model=args.rotor_model),
-                 design_bridge=args.design_bridge,
-                 force_amplitude=args.force_amplitude, residual_force=args.residual_force, damper=args.damper,
-                 frequency_source=args.frequency_source,
-                 fmin=args.fmin, fmax=args.fmax, df=args.df, plant=args.plant, start=args.start,
-                 c_high=args.c_high, c_low=args.c_low,
-                 workers=args.workers if args.workers is not None else available_workers(),
-                 force_limit=args.force_limit, faults=tuple(args.fault or ()), supervisor=args.supervisor,
-                 law_parameters=law_parameters)
-    if not args.end_stops:
-        job = replace(job, tmd=replace(job.tmd, end_stops=False))
-    require_frf_grid(job)
+    law_parameters = {name: getattr(args, dest) for name, dest in args.law_options.items()
+                      if getattr(args, dest) is not None}
+    job = frf_job(args.controller, bridge=args.bridge, design=args.design, mass_ratio=args.mass_ratio,
+                  design_bridge=args.design_bridge, c_high=args.c_high, c_low=args.c_low,
+                  frequency_source=args.frequency_source, damping_gain=args.damping_gain,
+                  force_amplitude=args.force_amplitude, residual_force=args.residual_force, damper=args.damper,
+                  force_limit=args.force_limit, fmin=args.fmin, fmax=args.fmax, df=args.df, plant=args.plant,
+                  rotor_model=args.rotor_model, start=args.start, workers=args.workers, faults=args.fault,
+                  supervisor=args.supervisor, end_stops=args.end_stops, law_parameters=law_parameters,
+                  warn=lambda line: _warn("frf", [line]))
     summary = write_frf(job, Path(args.out))
     if (warning := force_warning(summary)) is not None:
         print(f"twin frf: {warning}", file=sys.stderr)

@@ -71,7 +71,7 @@ from scipy.optimize import minimize_scalar, minimize
 
 __all__ = ["MASS_RATIO_RANGE", "Design", "passive_response", "passive_maximum", "den_hartog_tuning", "design_tmd",
            "optimum_for_damped_structure", "write_design", "add_design_parser", "ForceSizing", "RATED_FORCE_RULES",
-           "detuned_bridge", "law_force_need", "plausibility_warnings"]
+           "detuned_bridge", "law_force_need", "plausibility_warnings", "design_with_options"]
 from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_json
 _PROTOTYPE = TmdParameters()
 
@@ -166,6 +166,17 @@ class Design:
     def passive_damping(self) -> float:
         """Returns Den Hartog's c2 [N s/m]."""
         return self.values["passive_damping_n_s_per_m"]
+
+    def to_toml(self) -> str:
+        """Returns the text of the design file ``twin design`` writes (design.toml: [bridge], [tmd], [design]).
+
+        Returns
+        -------
+        str
+            The TOML text that ``twin frf --design FILE``, ``twin run ... --design FILE``, a scenario's
+            ``tmd.design`` and ``twin.frf(design=FILE)`` read.
+        """
+        return design_toml(self)
 
 
 def _check_mass_ratio(mass_ratio) -> float:
@@ -442,14 +453,25 @@ def write_design(design: Design, out: Path) -> dict:
     return summary
 
 
+def design_with_options(bridge="nominal", mass_ratio: float | None = None,
+                        force_amplitude: float = DEFAULT_FORCE_AMPLITUDE, rated_force: str = "passive",
+                        law_sizing: bool = True, sizing_law: str = ForceSizing.law,
+                        sizing_damping_gain: float = ForceSizing.damping_gain, detuning: float = ForceSizing.detuning,
+                        force_margin: float = ForceSizing.margin, workers: int | None = None) -> Design:
+    """Returns the design ``twin design`` makes from its options (:func:`design_tmd`; with ``law_sizing`` the law's
+    force need over the detuning range, :class:`ForceSizing`); raises ParameterError (one line)."""
+    sizing = None if not law_sizing else ForceSizing(law=sizing_law, damping_gain=sizing_damping_gain,
+                                                     detuning=detuning, margin=force_margin, workers=workers)
+    return design_tmd(resolve_bridge(bridge), mass_ratio, force_amplitude, sizing=sizing,
+                      rated_force_choice=rated_force)
+
+
 def _design(args) -> int:
     check_output_folder(Path(args.out), "design")  # before computing: a folder that holds a user's files is refused
     bridge = resolve_bridge(args.bridge)
-    sizing = None if not args.law_sizing else ForceSizing(
-        law=args.sizing_law, damping_gain=args.sizing_damping_gain, detuning=args.detuning,
-        margin=args.force_margin, workers=args.workers)
-    design = design_tmd(bridge, args.mass_ratio, args.force_amplitude, sizing=sizing,
-                        rated_force_choice=args.rated_force)
+    design = design_with_options(bridge, args.mass_ratio, args.force_amplitude, args.rated_force, args.law_sizing,
+                                 args.sizing_law, args.sizing_damping_gain, args.detuning, args.force_margin,
+                                 args.workers)
     v = design.values
     for line in v["plausibility_warnings"]:
         print(f"twin design: warning: {line}", file=sys.stderr)
