@@ -425,7 +425,7 @@ def test_a_bad_sizing_is_one_line(values, message):
 def test_a_design_for_the_design_bridge_is_that_bridges_on_a_detuned_one(tmp_path):
     """twin frf --mass-ratio 0.02 --design-bridge B on a shifted bridge: the MR-STMD is designed for B (Den
     Hartog's k2 = m2 (omega1 / (1 + mu))^2 with B's m1 and omega1), not for the bridge simulated."""
-    from twin.cli import bridge_and_tmd
+    from twin.api import bridge_and_tmd
 
     design_bridge = _write_bridge(tmp_path / "foot.toml", name="footbridge", **FOOTBRIDGE)
     shifted = _write_bridge(tmp_path / "shifted.toml", name="shifted", modal_mass=28000.0 * 1.1 ** 2,
@@ -463,10 +463,13 @@ def test_implausible_bridges_are_named_and_an_impossible_one_refused(tmp_path, c
     assert stroke == pytest.approx(2.29, abs=0.005) and f"{stroke:.3g} m" in err[1]
     assert v["max_deck_acceleration_m_s2"] > 9.81 and "beyond 1 g" in err[2]
     assert v["plausibility_warnings"] == [line.removeprefix("twin design: warning: ") for line in err]
-    from twin.cli import bridge_and_tmd  # twin frf --design names them too
+    from twin.api import bridge_and_tmd  # twin frf --design (and twin.frf) name them too
 
-    bridge_and_tmd(None, str(out / "design.toml"))
-    assert capsys.readouterr().err.splitlines() == [f"twin frf: warning: {line}" for line in v["plausibility_warnings"]]
+    named = []
+    bridge_and_tmd(None, str(out / "design.toml"), warn=named.append)
+    assert named == v["plausibility_warnings"]
+    assert main(["frf", "--design", str(out / "design.toml"), "--df", "100", "--out", str(tmp_path / "frf")]) == 2
+    assert capsys.readouterr().err.splitlines()[:-1] == [f"twin frf: warning: {line}" for line in named]
     assert design_tmd(_footbridge(), 0.02, damped_optimum=False).values["plausibility_warnings"] == []
     tiny = _write_bridge(tmp_path / "tiny.toml", name="tiny", **(FOOTBRIDGE | dict(modal_mass=1e-30)))
     for command in (["design", "--bridge", str(tiny), "--mass-ratio", "0.02"],

@@ -34,7 +34,7 @@ from twin.studies.design import Design, ForceSizing, design_tmd, design_with_opt
 from twin.studies.frf import force_warning, frf_columns, job_figure, summarize
 from twin.studies.run import ScenarioRun, run_scenario, scenario_with_options
 
-__all__ = ["frf", "run", "design", "load_scenario", "frf_job", "Frf", "ScenarioRun", "Design", "ParameterError"]
+__all__ = ["frf", "run", "design", "load_scenario", "frf_job", "bridge_and_tmd", "Frf", "ScenarioRun", "Design", "ParameterError"]
 
 #: ``frequency_source`` when it is not given: a value other than it must apply to the law.
 _FREQUENCY_SOURCE_DEFAULT = FrfJob.frequency_source
@@ -154,7 +154,7 @@ def frf_job(controller: str = PASSIVE, *, bridge=None, design=None, mass_ratio=N
         A bad value: one line naming it (by its command-line option) and the allowed range.
     """
     warn = warn if warn is not None else (lambda line: warnings.warn(line, stacklevel=3))
-    resolved, tmd = _bridge_and_tmd(bridge, design, mass_ratio, force_amplitude, design_bridge, warn)
+    resolved, tmd = bridge_and_tmd(bridge, design, mass_ratio, force_amplitude, design_bridge, warn)
     tmd = tmd if tmd is not None else default_tmd(resolved)
     law_parameters = _law_parameters(controller, c_high, c_low, frequency_source, law_parameters)
     if design is None and (bridge is None or not str(bridge).endswith(".toml")):
@@ -174,12 +174,36 @@ def frf_job(controller: str = PASSIVE, *, bridge=None, design=None, mass_ratio=N
     return job
 
 
-def _bridge_and_tmd(bridge, design, mass_ratio, force_amplitude, design_bridge, warn):
-    """Returns (bridge, tmd or None) of --bridge, --design and --mass-ratio: the bridge a preset or a file
-    (default nominal, or the design's), the TMD the design's, designed here (--mass-ratio,
-    twin.studies.design.design_tmd: for --design-bridge where given, a design for B being B's on whatever bridge
-    it is simulated), or None (the bridge's own: the prototype, the wolgograd unit). A design's implausible
-    values (twin.studies.design.plausibility_warnings) go to ``warn``, one line each."""
+def bridge_and_tmd(bridge, design, mass_ratio=None, force_amplitude=None, design_bridge=None, warn=None):
+    """Returns the bridge and the MR-STMD of ``twin frf``'s --bridge, --design and --mass-ratio.
+
+    The bridge is a preset or a file (default nominal, or the design's); the TMD the design's, designed here for
+    a mass ratio (twin.studies.design.design_tmd, Den Hartog: k2 = m2 (omega1 / (1 + mu))^2 with m1 and omega1
+    of ``design_bridge`` where given: a design for B is B's on whatever bridge it is simulated), or None (the
+    bridge's own: the prototype, the wolgograd unit).
+
+    Parameters
+    ----------
+    bridge : str or None
+        A preset or a bridge file; None: nominal, or the bridge of ``design``.
+    design : str or None
+        A design file of ``twin design``.
+    mass_ratio : float or None
+        mu = m2 / m1, 0.001 to 0.2, to design for here (not with ``design``).
+    force_amplitude : float or None
+        Fw [N] the design's plausibility is judged at; None: the bridge's default.
+    design_bridge : str or None
+        The bridge designed for; None: the bridge simulated.
+    warn : callable or None
+        Called with each line naming an implausible value (twin.studies.design.plausibility_warnings); None:
+        :func:`warnings.warn`.
+
+    Returns
+    -------
+    tuple
+        (BridgeParameters of the bridge simulated, TmdParameters or None).
+    """
+    warn = warn if warn is not None else (lambda line: warnings.warn(line, stacklevel=3))
     if design is not None and mass_ratio is not None:
         raise ParameterError("--design and --mass-ratio are given together; allowed: one of them (a design file, "
                              "or a mass ratio to design for here)")

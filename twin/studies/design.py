@@ -483,7 +483,7 @@ def _design(args) -> int:
           f"{v['expected_max_amplitude_ratio']:.4g} at {v['frequency_at_max_hz']:.4g} Hz; at Fw = "
           f"{design.force_amplitude:g} N stroke {v['max_stroke_amplitude_mm']:.3g} mm, damper force "
           f"{v['passive_damper_force_amplitude_n']:.4g} N, rated force {v['rated_force_n']:.4g} N -> {args.out}")
-    if sizing is not None:
+    if args.law_sizing:
         print(f"rated force: passive rule {v['passive_rated_force_n']:.4g} N; {v['law_sizing_law']} (damping gain "
               f"{v['law_sizing_damping_gain']:g}) asks up to {v['law_max_damper_force_n']:.4g} N over f1 +-"
               f"{100 * v['law_sizing_detuning']:g} % (at {100 * v['law_max_damper_force_detuning']:+.3g} %, "
