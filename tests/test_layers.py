@@ -15,17 +15,19 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 # Loaded inside the functions that use them: optional or heavy for a command that does not draw or serve
-# (matplotlib and the modules that wrap it, scipy.signal; meshcat and its msgpack; dask; dm_control; imageio).
+# (matplotlib and the modules that wrap it, scipy.signal; meshcat and its msgpack; dask; dm_control; imageio;
+# pandas, for the Python API's tables).
 LAZY = ("matplotlib", "twin.outputs.plots", "scipy.signal", "meshcat", "umsgpack", "distributed", "dm_control",
-        "imageio", "imageio_ffmpeg", "PIL")
+        "imageio", "imageio_ffmpeg", "PIL", "pandas")
 # twin.env loads the engine (mujoco, scipy) and its dm_control modules on first use: `import twin.env` stays
 # under 1.5 s for a reinforcement-learning user who only asks for the specs (tests/test_env_control.py).
 # The command line loads only its parsers' light modules: each command's handler in twin/cli.py imports its study
 # (and the engine) when it runs (test_the_command_line_imports_a_study_only_in_its_handler); the output helpers
 # import mujoco and scipy only for their versions, the design its optimiser and engines only where it computes;
 # `import controllers` compiles no kernel (its controllers load on first use).
-LAZY_IN = {"twin/env/__init__.py": ("twin.env",), "twin/env/direct.py": ("twin.engine", "twin.plant", "mujoco"),
-           "twin/cli.py": ("twin.studies", "twin.engine"),
+# `import twin` loads its Python API (twin.api) on first use of one of its names (PEP 562).
+LAZY_IN = {"twin/__init__.py": ("twin.api",), "twin/env/__init__.py": ("twin.env",), "twin/env/direct.py": ("twin.engine", "twin.plant", "mujoco"),
+           "twin/cli.py": ("twin.studies", "twin.engine", "twin.api"),
            "twin/outputs/files.py": ("mujoco", "scipy"),
            "twin/studies/design.py": ("twin.engine", "scipy.optimize"),
            "controllers/__init__.py": ("controllers.passive", "controllers.semi_active")}
@@ -79,7 +81,8 @@ def _handlers(tree: ast.Module) -> set[str]:
 
 def test_the_command_line_imports_a_study_only_in_its_handler():
     """twin/cli.py's lazy imports sit in the functions that run a command (a parser's handler, or main after the
-    parsing), and point down the layers: to the studies and the engine, never to the command line or twin.env."""
+    parsing), and point down the layers: to the Python API, the studies and the engine, never to the command line or
+    twin.env."""
     path = ROOT / "twin" / "cli.py"
     handlers = _handlers(ast.parse(path.read_text()))
     assert {"_frf", "_run", "_sweep", "_view", "_design"} <= handlers
@@ -87,4 +90,5 @@ def test_the_command_line_imports_a_study_only_in_its_handler():
     assert lazy, "the command line's handlers import their studies when they run"
     for line, module, function in lazy:
         assert function in handlers | {"main"}, f"twin/cli.py:{line}: {module} imported in {function}()"
-        assert module.split(".")[:2] in (["twin", "studies"], ["twin", "engine"]), f"twin/cli.py:{line}: {module}"
+        assert module.split(".")[:2] in (["twin", "api"], ["twin", "studies"], ["twin", "engine"]), \
+            f"twin/cli.py:{line}: {module}"

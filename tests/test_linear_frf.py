@@ -14,6 +14,7 @@ from twin.engine import linear_frf
 from twin.engine.factory import make_plant
 from twin.engine.jobs import FrfJob, run_frf
 from twin.engine.simulation import TwinPlant
+from twin.studies.frf import LAW_STATE_COLUMNS
 from twin.engine.stepped_sine import CSV_COLUMNS, SteadyStateCriterion
 from twin.plant import modal
 from twin.plant.parameters import BRIDGE_PRESETS, ParameterError, SimulationSettings, TmdParameters, den_hartog_damping
@@ -182,7 +183,9 @@ def test_command_line_exact_by_default_and_refused_for_c2(tmp_path, capsys, loop
     assert main(["frf", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["frf_method"] == "exact" and summary["frf_method_note"] == "" and summary["simulated_time_s"] == 0
-    assert (out / "frf.csv").read_text().splitlines()[0].split(",") == list(CSV_COLUMNS)
+    # frf.csv's columns, less the law-state columns no grid point of the passive TMD has (twin.studies.frf)
+    assert (out / "frf.csv").read_text().splitlines()[0].split(",") == [c for c in CSV_COLUMNS
+                                                                         if c not in LAW_STATE_COLUMNS]
     assert summary["grid_points"] == 241 and summary["steady_points"] == 241
     capsys.readouterr()
     refused = tmp_path / "c2"
