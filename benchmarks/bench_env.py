@@ -24,6 +24,7 @@ from functools import partial
 
 os.environ.setdefault("MUJOCO_GL", "disable")
 
+import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from controllers import NoControl  # noqa: E402
@@ -117,6 +118,60 @@ def speed(rounds: int = 15, duration: float = 1.0) -> None:
         print(f"fixed cost of one TwinPlant.run call ({n:2d} steps): {fixed:6.1f} us")
 
 
+def _steps_seconds(env, steps: int) -> float:
+    """Seconds for ``steps`` env steps under a constant action (0 N), from a reset (not timed)."""
+    action = np.zeros(1)
+    env.reset()
+    step = env.step
+    start = time.perf_counter()
+    for _ in range(steps):
+        step(action)
+    return time.perf_counter() - start
+
+
+def _bare_seconds(model, decimation: int, steps: int) -> float:
+    """Seconds for ``steps`` times ``decimation`` bare ``mujoco.mj_step`` calls on ``model`` (its own MjData)."""
+    data = mujoco.MjData(model)
+    mj_step = mujoco.mj_step
+    start = time.perf_counter()
+    for _ in range(steps):
+        for _ in range(decimation):
+            mj_step(model, data)
+    return time.perf_counter() - start
+
+
+def environment_step(rounds: int = 15, duration: float = 1.0) -> None:
+    """The environment step against the bare ``mj_step`` calls it makes, on the task's own model, in one run:
+    ``load('harmonic')`` (the compiled step, and the former step on TwinPlant.run: ``physics.compiled_step =
+    False``) and ``make()``, each at control_decimation 10 and 1, a constant action, microseconds per env step
+    (best of the interleaved rounds of ``duration`` simulated seconds)."""
+    configurations, bare = {}, {}
+    for decimation in (10, 1):
+        steps = round(duration / (decimation * 1e-3))
+        for name, factory, compiled_step in (("load('harmonic'), compiled step", partial(load, "harmonic"), True),
+                                             ("load('harmonic'), on TwinPlant.run", partial(load, "harmonic"), False),
+                                             ("make(), compiled step", make, True)):
+            env = factory(frequency_hz=3.0, episode_duration=1000.0, control_decimation=decimation)
+            (env.physics if hasattr(env, "physics") else env).compiled_step = compiled_step
+            configurations[name, decimation] = partial(_steps_seconds, env, steps)
+        model = env.plant.model
+        bare[decimation] = partial(_bare_seconds, model, decimation, steps)
+    best = dict.fromkeys(list(configurations) + [("bare", d) for d in bare], float("inf"))
+    for _ in range(rounds + 1):  # the first round is a warm-up
+        for (name, decimation), run in configurations.items():
+            best[name, decimation] = min(best[name, decimation], run())
+            best["bare", decimation] = min(best["bare", decimation], bare[decimation]())
+    print(f"The environment step against its bare mj_step calls [us per env step], best of {rounds} interleaved "
+          f"rounds of {duration:g} s; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    for decimation in bare:
+        steps = round(duration / (decimation * 1e-3))
+        reference = best["bare", decimation]
+        print(f"control_decimation = {decimation}: {decimation} bare mj_step calls {reference / steps * 1e6:7.1f} us")
+        for (name, d), seconds in best.items():
+            if d == decimation and name != "bare":
+                print(f"  {name:<38} {seconds / steps * 1e6:7.1f} us   {seconds / reference:5.2f}x")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=2)
@@ -124,6 +179,8 @@ def main() -> None:
     parser.add_argument("--skip-speed", action="store_true")
     args = parser.parse_args()
     if not args.skip_speed:
+        environment_step()
+        print()
         speed()
     if not args.skip_returns:
         print()

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import copy
 import ctypes
+import math
 import time
 
 import mujoco
@@ -52,7 +53,7 @@ from numba.extending import intrinsic
 
 from controllers.force_tracking import ForceTrackingController
 from controllers.kernels import (DAMPER_FORCE, DECK_DISPLACEMENT, DECK_VELOCITY, SHAKER_ACCELERATION, SIGNALS, STROKE,
-                                 STROKE_VELOCITY, has_kernels)
+                                 STROKE_VELOCITY, KernelLaw, has_kernels)
 from controllers.supervisor import PARAMETER_COLUMNS as SUPERVISOR_PARAMETERS
 from controllers.supervisor import FailSafeSupervisor
 from controllers.supervisor import STATE_COLUMNS as SUPERVISOR_STATE
@@ -65,10 +66,11 @@ from twin.plant.dampers import IdealDamper
 from twin.plant.faults import TABLE_COLUMNS as FAULT_COLUMNS
 from twin.plant.faults import FaultSet
 from twin.plant.mr_damper import MrDamper
+from twin.plant.parameters import require_finite
 from twin.plant.record import Record
 from twin.plant.sensors import SensorSuite
 
-__all__ = ["MINIMUM_STEPS", "advance", "compile_time", "covers", "register_measured_chain"]
+__all__ = ["MINIMUM_STEPS", "HarmonicBlock", "run_block", "advance", "compile_time", "covers", "register_measured_chain"]
 
 #: The shortest run the block takes: its setup costs about 70-100 us (the groups, the state kept for a warning,
 #: installing the callback) and it saves about 3 us per tick, so it breaks even at 20-35 steps; shorter runs (an
@@ -154,6 +156,38 @@ def _compiled_callback():
     return _CALLBACK[0], _CALLBACK[1]
 
 
+def _bounds_kernel():
+    """Returns the C function ``int64 bounds(int64 addresses, int64 limits)`` of :class:`HarmonicBlock` (a numba
+    cfunc, compiled on first use and cached on disk): over the n ticks of a block's log (``addresses``: of an
+    int64 array [x1, x_d, squares, n], the first three the addresses of float64 arrays of n; ``limits``: of a
+    float64 array [divergence limit, stroke limit, x_ref]) writes (x1 / x_ref)^2 into squares and returns 1 if every
+    |x1| and |x_d| is within its limit (NaN is not), else 0."""
+    if _BOUNDS[0] is None:
+        from twin.engine.tick import _float_pointer
+
+        @cfunc(types.int64(types.int64, types.int64), nopython=True, cache=True, error_model="numpy")
+        def bounds(addresses, limits):  # pragma: no cover - compiled
+            a = carray(_int_pointer(addresses), 4)
+            f = carray(_float_pointer(limits), 3)
+            n = a[3]
+            x1, xd, squares = (carray(_float_pointer(a[0]), n), carray(_float_pointer(a[1]), n),
+                               carray(_float_pointer(a[2]), n))
+            divergence_limit, stroke_limit, reference = f[0], f[1], f[2]
+            inside = 1
+            for k in range(n):
+                y = x1[k] / reference
+                squares[k] = y * y
+                if not (abs(x1[k]) <= divergence_limit and abs(xd[k]) <= stroke_limit):
+                    inside = 0
+            return inside
+
+        _BOUNDS[0] = bounds
+    return _BOUNDS[0]
+
+
+_BOUNDS = [None]
+
+
 def compile_time() -> float:
     """Returns the wall time [s] the control callback took to compile in this process (compiling it now if it was
     not yet): the cfunc, and the tick (from numba's disk cache after the first process)."""
@@ -237,6 +271,206 @@ def advance(plant, n: int, forward, position_term, velocity_term, known_frequenc
         return _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency)
     finally:
         tick_module.LOCK.release()
+
+
+class HarmonicBlock:
+    """A compiled block of n ticks under the harmonic drive Fw sin(phase), set up once and run again and again: an
+    environment's step, its law's command held over the block (the agent's action, written into the law's parameter
+    row between runs, as twin.env.direct.HeldCommand does).
+
+    :func:`advance` builds its groups and table for every run (70-100 us, more than ten physics steps cost); here they
+    are built once (for the plant, n, the frequency and the amplitude: :meth:`matches`) and a run only sets the clock,
+    the shaker's phase and f_act of the last tick, copies the block's table into the callback's and steps. The shaker's
+    terms come from its phase in the tick (``terms`` of no ticks, as the batch engine's harmonic drive), so a run is
+    ``TwinPlant.run(frequency_hz, force_amplitude, n h)`` of the loop to the bit (tests/test_env_fast_step.py): the
+    same trajectory, the same record (:meth:`record`), the same shaker phase and f_act after it.
+
+    The steps are those of dm_control's ``Physics.step``: a run starts from the position and velocity stages of the
+    last ``mj_step1`` (the one that ended the previous run, which a run makes; where they may be stale, i.e. the first
+    run of the block, the first after the shaker's start or after :meth:`invalidate`, the block steps with
+    ``mj_step(nstep=n)`` instead), so the first tick runs on them and ``mj_step2`` integrates it, then
+    ``mj_step(nstep=n - 1)`` and a closing ``mj_step1``, which leaves the kinematics and the position and velocity
+    sensors of the state reached (what the loop's next ``mj_step1`` recomputes: the trajectory is unchanged). State
+    set by hand between runs needs ``mj_forward`` or :meth:`invalidate` (as with dm_control).
+
+    Covered: the ideal damper without sensors, a law with compiled kernels and no events (a held command, the
+    passive laws), control at every physics step (:func:`covers`). A run that MuJoCo warned in, that diverged or
+    that left the MR-STMD's travel is undone (the state before it put back) and :meth:`run` returns False: the
+    caller runs that step on TwinPlant (which raises its SimulationError as the loop does), so a failing step is
+    the loop's too. The plant's ``measurements`` are not updated by a run (no law reads them: their law is the
+    block's).
+    """
+
+    def __init__(self, plant, n: int, frequency_hz: float, force_amplitude: float):
+        from twin.engine import simulation  # (which imports this module) its record of MuJoCo's warnings
+
+        require_finite("frequency", frequency_hz, "Hz", minimum=0)
+        require_finite("force_amplitude", force_amplitude, "N", minimum=0, strict_minimum=False)
+        self.plant, self.n = plant, int(n)
+        self.frequency_hz, self.force_amplitude = frequency_hz, force_amplitude
+        self.omega = 2 * math.pi * frequency_hz  # as TwinPlant.run
+        self._warnings = (simulation._WARNING_COUNT, simulation._WARNING_MESSAGES)
+        m, d = plant.model, plant.data
+        self.model, self.data, self._model_address, self._data_address = m, d, m._address, d._address
+        group = _plant_group(plant)
+        law = plant.controller
+        group.clock[0] = (d.time, 0.0, m.opt.timestep)
+        groups, self._run = _block_groups(plant, group, None, law, self.n, self.omega, np.zeros((3, 0, 1)))
+        # (memoryviews: a scalar read or write costs a fraction of numpy's)
+        self._clock, self._chain_values = memoryview(group.clock[0]), memoryview(groups["chain"].values[0])
+        self._shaker_values = shaker = memoryview(groups["shaker"].values[0])
+        (shaker[_SHAKER_FEED_FORWARD], shaker[_SHAKER_TARGET_POSITION], shaker[_SHAKER_TARGET_VELOCITY],
+         shaker[_SHAKER_PHASE_STEP], shaker[_SHAKER_HALF_PHASE_STEP]) = plant.harmonic_drive(self.omega, force_amplitude)
+        self._groups = groups  # kept alive: the table holds their addresses
+        log = groups["logs"].plant[:, :, 0]
+        self._log, self._x1, self._xd = log, log[PLANT_LOG.index("deck_displacement")], log[PLANT_LOG.index("stroke")]
+        self._squares = np.empty(self.n)
+        self._bounds_arguments = np.array([self._x1.ctypes.data, self._xd.ctypes.data, self._squares.ctypes.data,
+                                           self.n], dtype=np.int64)
+        self._limits = np.array([plant.settings.divergence_limit, plant.tmd.stroke_limit, 1.0])
+        self._bounds = _bounds_kernel().ctypes
+        self._bounds_addresses = self._bounds_arguments.ctypes.data, self._limits.ctypes.data
+        callback, table = _compiled_callback()
+        self._callback, self._table = callback.ctypes, table
+        self._own_table = np.zeros(TABLE_SIZE, dtype=np.int64)
+        fill_table(self._own_table, groups, contiguous=True)
+        self._own_table[STEPS] = self.n
+        self._own_table[DATA] = d._address
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        self._spec, self._saved = spec, np.empty(mujoco.mj_stateSize(m, spec))
+        self._current = False
+        self._warnings_seen = None  # the count of MuJoCo's warnings after the last run (None: none yet)
+
+    @classmethod
+    def build(cls, plant, n: int, frequency_hz: float, force_amplitude: float):
+        """Returns the block of ``plant`` (a TwinPlant), or None where it does not cover the configuration: the
+        ideal damper without sensors, a held law without events, control at every step (:func:`covers`)."""
+        law = plant.controller
+        if not (n >= 1 and covers(plant) and _chain(plant) is None and plant.supervisor is None
+                and plant.faults is None and law.kernel.sample is None and type(law).prepare is KernelLaw.prepare):
+            return None
+        if _plant_group(plant) is None:
+            return None
+        return cls(plant, n, frequency_hz, force_amplitude)
+
+    def matches(self, plant, n: int, frequency_hz: float, force_amplitude: float) -> bool:
+        """Whether this block runs ``plant`` for n ticks at ``frequency_hz`` under ``force_amplitude`` (its data
+        still the block's)."""
+        return (plant is self.plant and n == self.n and frequency_hz == self.frequency_hz
+                and force_amplitude == self.force_amplitude and plant.data is self.data
+                and self.data._address == self._data_address)
+
+    def invalidate(self) -> None:
+        """Tells the block that the state may have changed since its last run: the next run starts with a whole
+        ``mj_step`` (recomputing the position and velocity stages)."""
+        self._current = False
+
+    def run(self) -> bool:
+        """Runs the n ticks (the class docstring); returns False, the state put back to before the run, where
+        MuJoCo warned, the run diverged or left the travel, another tick is running or a control callback is
+        installed: the caller then runs the step on TwinPlant."""
+        plant, m, d = self.plant, self.model, self.data
+        if plant.frequency is None:  # the shaker's start (TwinPlant.run), then the stages are stale
+            plant._start_shaker(self.force_amplitude, self.omega)
+            plant.frequency = self.frequency_hz
+            self._current = False
+        elif plant.frequency != self.frequency_hz:
+            return False
+        count, messages = self._warnings
+        if count[0] != self._warnings_seen and d.warning.number.any():  # it warned since: the loop reports it
+            return False
+        lock = tick_module.LOCK
+        if not lock.acquire(blocking=False):
+            return False
+        try:
+            if mujoco.get_mjcb_control() is not None:
+                return False
+            seen, kept = count[0], messages[:]
+            mujoco.mj_getState(m, d, self._saved, self._spec)
+            clock = self._clock
+            clock[0], clock[1] = d.time, 0.0
+            self._shaker_values[_SHAKER_PHASE] = plant.phase
+            self._chain_values[_APPLIED_FORCE] = plant.last_damper_force
+            table = self._table
+            if _TABLE_OWNER[0] is not self:
+                table[:] = self._own_table
+                _TABLE_OWNER[0] = self
+            table[STEP] = 0
+            n = self.n
+            # (no TickRun context: a law without a sample kernel and no supervisor raise no event)
+            mujoco.set_mjcb_control(self._callback)
+            try:
+                if self._current:  # the first tick on the last mj_step1's stages, then mj_step2 integrates it
+                    self._callback(self._model_address, self._data_address)
+                    mujoco.mj_step2(m, d)
+                    if n > 1:
+                        mujoco.mj_step(m, d, nstep=n - 1)
+                else:
+                    mujoco.mj_step(m, d, nstep=n)
+            finally:
+                mujoco.set_mjcb_control(None)
+            if table[STEP] != n:
+                raise RuntimeError(f"the compiled block ran {int(table[STEP])} of its {n} ticks")
+            if (count[0] != seen and d.warning.number.any()) or not self._bounds(*self._bounds_addresses):
+                mujoco.mj_setState(m, d, self._saved, self._spec)
+                for warning in d.warning:
+                    warning.number, warning.lastinfo = 0, 0
+                count[0] = seen
+                messages[:] = kept
+                self._current = False
+                return False
+            mujoco.mj_step1(m, d)
+            self._warnings_seen = count[0]
+        finally:
+            lock.release()
+        plant.phase = math.fmod(self._shaker_values[_SHAKER_PHASE], _TWO_PI)
+        plant.last_damper_force = self._chain_values[_APPLIED_FORCE]
+        self._current = True
+        return True
+
+    @property
+    def deck_displacements(self) -> np.ndarray:
+        """x1 [m] at the start of every physics step of the last run (a view, overwritten by the next run)."""
+        return self._x1
+
+    def step_squares(self, reference_displacement: float) -> np.ndarray:
+        """Returns (x1 / x_ref)^2 at the start of every physics step of the last run, x_ref =
+        ``reference_displacement`` [m]: numpy's elementwise ``(x1 / x_ref) * (x1 / x_ref)`` to the bit (the run
+        computes them for the x_ref of the previous call; a view, overwritten by the next run)."""
+        limits = self._limits
+        if limits[2] == reference_displacement:
+            return self._squares
+        limits[2] = reference_displacement  # computed by the runs from now on
+        x1 = self._x1 / reference_displacement
+        return x1 * x1
+
+    def record(self) -> Record:
+        """Returns the last run's Record (copies of the block's logs)."""
+        return _record(self._log.copy())
+
+
+def run_block(block, plant, n: int, frequency_hz: float, force_amplitude: float):
+    """Runs one step of n ticks of ``plant`` as the compiled block ``block`` (a :class:`HarmonicBlock` or None), made
+    anew where it does not match (:meth:`HarmonicBlock.matches`). Returns (the block to keep, or None where it does not
+    cover the plant; whether it ran the step). A step it did not run (a failing one) is the caller's to run on
+    TwinPlant; the block then starts its next run with a whole ``mj_step``."""
+    if block is None or not block.matches(plant, n, frequency_hz, force_amplitude):
+        block = HarmonicBlock.build(plant, n, frequency_hz, force_amplitude)
+        if block is None:
+            return None, False
+    if block.run():
+        return block, True
+    block.invalidate()
+    return block, False
+
+
+_TABLE_OWNER = [None]  # the HarmonicBlock whose table the callback's holds (None: another's, or advance's)
+_TWO_PI = 2 * math.pi
+_SHAKER_PHASE, _SHAKER_PHASE_STEP, _SHAKER_HALF_PHASE_STEP, _SHAKER_FEED_FORWARD = (
+    column("shaker.values.phase"), column("shaker.values.phase_step"), column("shaker.values.half_phase_step"),
+    column("shaker.values.feed_forward"))
+_SHAKER_TARGET_POSITION, _SHAKER_TARGET_VELOCITY = (column("shaker.values.target_position"),
+                                                    column("shaker.values.target_velocity"))
 
 
 _TRACKING_OUTPUTS = ("desired_force", "clipped_force", "feed_forward_current", "command_current", "demagnetising")
@@ -359,26 +593,11 @@ def _row(array, width: int) -> np.ndarray:
     return np.zeros((1, width)) if array is None else array.reshape(1, -1)
 
 
-def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency):
-    m, d = plant.model, plant.data
-    if mujoco.get_mjcb_control() is not None or d.warning.number.any():
-        return None
-    group = _plant_group(plant)
-    if group is None:
-        return None
-    callback, table = _compiled_callback()
-    chain = _chain(plant)
+def _block_groups(plant, group: Plant, chain, law, n: int, known_frequency, terms: np.ndarray):
+    """The tick's groups of a block of n ticks of the plant (its plant group ``group``, its chain of devices
+    (:func:`_chain`) or None for the ideal damper, its law), the shaker's ``terms`` (3, n, 1) of every tick or
+    (3, 0, 1) for the harmonic drive from the shaker's phase, and the block's TickRun. The clock is set per block."""
     sensors, supervisor, faults = plant.sensors, plant.supervisor, plant.faults
-    law = chain[1].force_law if chain is not None else plant.controller
-    law.prepare(known_frequency)  # as its first call would (a law told the excitation's frequency)
-    # the state before the block, put back if MuJoCo warns
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    state = np.empty(mujoco.mj_stateSize(m, spec))
-    mujoco.mj_getState(m, d, state, spec)
-    saved = _saved_devices(law, chain, sensors, supervisor, faults)
-
-    h = m.opt.timestep
-    group.clock[0] = (d.time, 0.0, h)
     law_group = Law(np.array([law.kernel.addresses], dtype=np.int64), law.parameter_row.reshape(1, -1),
                     law.state_row.reshape(1, -1), np.zeros((1, len(SIGNALS))))
     chain_flags = np.zeros((1, len(COLUMNS["chain.flags"])), dtype=np.int64)
@@ -425,15 +644,40 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     gains = plant._centering_gains()
     shaker_values[0, column("shaker.values.position_gain")], shaker_values[0, column("shaker.values.velocity_gain")] = gains
     shaker_values[0, column("shaker.values.known_frequency")] = np.nan if known_frequency is None else known_frequency
-    terms = np.empty((3, n, 1))
-    terms[0, :, 0], terms[1, :, 0], terms[2, :, 0] = forward, position_term, velocity_term
     shaker_group = Shaker(shaker_values, terms)
     tables = Tables(noise, np.ascontiguousarray(fault_noise, dtype=float), currents, coulomb_forces)
     logs = Logs(np.zeros((len(PLANT_LOG), n, 1)), chain_log)
     run = TickRun([law], law_group, safety_group, shaker_group, [supervisor])
-    groups = {"plant": group, "law": law_group, "chain": chain_group, "safety": safety_group, "shaker": shaker_group,
-              "tables": tables, "logs": logs, "events": run.events}
+    return {"plant": group, "law": law_group, "chain": chain_group, "safety": safety_group, "shaker": shaker_group,
+            "tables": tables, "logs": logs, "events": run.events}, run
+
+
+def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency):
+    m, d = plant.model, plant.data
+    if mujoco.get_mjcb_control() is not None or d.warning.number.any():
+        return None
+    group = _plant_group(plant)
+    if group is None:
+        return None
+    callback, table = _compiled_callback()
+    chain = _chain(plant)
+    sensors, supervisor, faults = plant.sensors, plant.supervisor, plant.faults
+    law = chain[1].force_law if chain is not None else plant.controller
+    law.prepare(known_frequency)  # as its first call would (a law told the excitation's frequency)
+    # the state before the block, put back if MuJoCo warns
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state, spec)
+    saved = _saved_devices(law, chain, sensors, supervisor, faults)
+
+    h = m.opt.timestep
+    group.clock[0] = (d.time, 0.0, h)
+    terms = np.empty((3, n, 1))
+    terms[0, :, 0], terms[1, :, 0], terms[2, :, 0] = forward, position_term, velocity_term
+    groups, run = _block_groups(plant, group, chain, law, n, known_frequency, terms)
+    law_group, chain_values, logs = groups["law"], groups["chain"].values, groups["logs"]
     fill_table(table, groups, contiguous=True)
+    _TABLE_OWNER[0] = None
     table[STEP], table[STEPS] = 0, n
     table[DATA] = d._address
     warnings = d.warning.number.copy(), d.warning.lastinfo.copy()
@@ -453,11 +697,7 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
         _restore_devices(law, chain, sensors, supervisor, faults, saved)
         return None
     plant_log = logs.plant[:, :, 0]
-    rec = Record(**{name: plant_log[PLANT_LOG.index(name)] for name in ("time", "deck_displacement", "stroke",
-                                                                        "stroke_velocity", "damper_force",
-                                                                        "disturbing_force", "deck_velocity",
-                                                                        "stop_force")},
-                 energy=None)
+    rec = _record(plant_log)
     plant.last_damper_force = float(chain_values[0, _APPLIED_FORCE])
     meas = plant.measurements
     signals = law_group.signals[0]
@@ -470,6 +710,15 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
         restarted_last = bool(run.restarted) and run.restarted[-1][1] == rec.time[-1]
         _end_chain(chain, sensors, plant_log, logs.chain[:, :, 0], chain_values[0], restarted_last)
     return rec
+
+
+def _record(plant_log: np.ndarray) -> Record:
+    """The run's Record of a block's plant log (:data:`PLANT_LOG` rows, one column per tick; views)."""
+    return Record(**{name: plant_log[PLANT_LOG.index(name)] for name in _RECORD_FIELDS}, energy=None)
+
+
+_RECORD_FIELDS = ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force", "disturbing_force",
+                  "deck_velocity", "stop_force")
 
 
 def _end_chain(chain, sensors, plant_log, chain_log, chain_values, restarted_last: bool) -> None:

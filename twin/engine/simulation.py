@@ -211,13 +211,7 @@ class TwinPlant:
         # feed-forward is sampled at mid-step, the centre of the interval over which it is held, so the
         # held force has the phase of the continuous one (to O(h^2)); sampled at the step's start it would
         # lag by h/2 and the centring loop would add about 0.2 % to the force amplitude at 1 ms.
-        ms = self.shaker.shaking_mass
-        stroke_amplitude = force_amplitude / (ms * omega**2)
-        position_gain, velocity_gain = self._centering_gains()
-        feed_forward = -ms * stroke_amplitude * omega * omega
-        target_position, target_velocity = position_gain * stroke_amplitude, velocity_gain * stroke_amplitude * omega
-        dphase = omega * h
-        half_dphase = 0.5 * dphase
+        feed_forward, target_position, target_velocity, dphase, half_dphase = self.harmonic_drive(omega, force_amplitude)
         forward, position_term, velocity_term = np.empty(n), np.empty(n), np.empty(n)
         phase = harmonic_drive_terms(feed_forward, target_position, target_velocity, self.phase, dphase, half_dphase,
                                      forward, position_term, velocity_term)
@@ -255,6 +249,17 @@ class TwinPlant:
         forward = -excitation.force(times + 0.5 * h)
         return self._advance(n, forward, position_gain * position, velocity_gain * velocity,
                              excitation.known_angular_frequency)
+
+    def harmonic_drive(self, omega: float, force_amplitude: float) -> tuple[float, float, float, float, float]:
+        """Returns the amplifier's terms of the harmonic force Fw sin(phase) at ``omega`` [rad/s] (:meth:`run`):
+        the feed-forward amplitude -ms Y omega^2 and the centring loop's references, its gains times Y and
+        Y omega [N] (Y = Fw / (ms omega^2)), and the phase's step omega h and half step [rad]."""
+        ms = self.shaker.shaking_mass
+        stroke_amplitude = force_amplitude / (ms * omega**2)
+        position_gain, velocity_gain = self._centering_gains()
+        dphase = omega * self.model.opt.timestep
+        return (-ms * stroke_amplitude * omega * omega, position_gain * stroke_amplitude,
+                velocity_gain * stroke_amplitude * omega, dphase, 0.5 * dphase)
 
     def _centering_gains(self) -> tuple[float, float]:
         """Returns the amplifier's centring gains on the armature's position [N/m] and velocity [N s/m]."""

@@ -86,6 +86,7 @@ import dm_env
 import numpy as np
 from dm_env import specs
 
+from controllers.kernels import KernelLaw, LawKernel, command_kernel
 from controllers.measurements import Measurements
 from twin.plant.dampers import DAMPER_MODELS
 from twin.plant.law_names import LOCKED
@@ -97,7 +98,7 @@ from twin.plant.parameters import (ParameterError, ShakerParameters, SimulationS
                                    default_force_amplitude, default_settings, default_shaker, default_tmd)
 
 __all__ = ["HeldCommand", "MrStmdEnv", "make", "OBSERVATION_UNITS", "EXCITATION_KEYS", "observation_keys", "PLANTS",
-           "TASKS", "action_command", "random_state", "flattened_observation_keys", "failure_reward"]
+           "TASKS", "action_command", "random_state", "flattened_observation_keys", "failure_reward", "step_reward"]
 
 #: The task names of :func:`twin.env.load` (:mod:`twin.env.tasks`), here so that naming them loads no dm_control.
 TASKS = ("harmonic", "detuned", "drifting", "real_damper", "wolgograd")
@@ -135,6 +136,15 @@ def failure_reward(locked_amplitude: float, reference_displacement: float, steps
     return -ratio * ratio * max(int(steps_left), 1)
 
 
+def step_reward(squares: np.ndarray) -> float:
+    """Returns the reward of an env step, ``-2 mean((x1 / x_ref)^2)``, from ``squares`` = (x1 / x_ref)^2 at its physics
+    steps (numpy's mean, to the bit, without its Python-level overhead)."""
+    return -2.0 * float(_sum(squares) / len(squares))
+
+
+_sum = np.add.reduce
+
+
 def random_state(seed) -> np.random.RandomState:
     """Returns the ``numpy.random.RandomState`` of ``seed``: None (fresh entropy), an integer 0 to 2**32 - 1, or
     a RandomState (used as it is), the seeds a dm_control suite task takes (``base.Task(random=...)``);
@@ -156,7 +166,7 @@ def action_command(action, spec) -> float:
     """Returns the action as the held command: a finite real scalar or shape-(1,) array, clipped to the spec's
     bounds; anything else raises ValueError naming the spec (the dm_env convention), as acting on it would run
     a NaN, a missing or a wrong-shaped action as some other number."""
-    value = np.asarray(action) if action is not None else None
+    value = action if type(action) is np.ndarray else np.asarray(action) if action is not None else None
 
     def mismatch(reason):
         return ValueError(f"action {action!r} does not match the action spec {spec!r}: {reason}")
@@ -165,32 +175,52 @@ def action_command(action, spec) -> float:
         raise mismatch("allowed: a real number (a scalar or an array of shape (1,))")
     if value.shape not in ((), spec.shape):
         raise mismatch(f"shape {value.shape}; allowed: () or {spec.shape}")
-    command = float(value.reshape(-1)[0])
+    command = float(value.item())
     if not math.isfinite(command):
         raise mismatch("not finite; allowed: a finite number (finite values outside the bounds are clipped)")
     low, high = spec.minimum[0], spec.maximum[0]
     return float(low if command < low else high if command > high else command)
 
 
-class HeldCommand:
+@command_kernel
+def held_command(parameters, state, signals):  # pragma: no cover - compiled
+    """The held command: ``parameters[0]`` [N or A]."""
+    return parameters[0]
+
+
+class HeldCommand(KernelLaw):
     """A controller that returns the command last set by the environment (a zero-order hold).
 
     It gives the plant's loop an ordinary controller object, so the agent's action reaches the damper
-    the way every other controller's command does.
+    the way every other controller's command does. Its compiled kernel (controllers.kernels) returns the
+    command from its parameter row, so the compiled block (twin.engine.compiled) runs it in C too.
     """
 
     name = "held_command"
+    kernel = LawKernel(held_command)
 
     def __init__(self):
-        self.command = 0.0
+        self.parameter_row = np.zeros(1)  # the held command
+        self.state_row = np.zeros(1)
+        super().__init__()
+
+    @property
+    def command(self) -> float:
+        """The held command [N or A]."""
+        return self.parameter_row[0]
+
+    @command.setter
+    def command(self, value: float) -> None:
+        self.parameter_row[0] = value
 
     def reset(self) -> None:
         """Drops the held command (0: no force, or 0 A)."""
-        self.command = 0.0
+        super().reset()
+        self.parameter_row[0] = 0.0
 
     def __call__(self, measurements: Measurements) -> float:
         """Returns the held command [N or A]."""
-        return self.command
+        return float(self.parameter_row[0])
 
 
 class MrStmdEnv(dm_env.Environment):
@@ -281,6 +311,7 @@ class MrStmdEnv(dm_env.Environment):
 
             self.plant = modal_plant.ModalPlant(self.bridge, tmd, settings, self.controller, self.damper)
         self.plant_name = plant
+        self.compiled_step = True
         self._action_spec = specs.BoundedArray((1,), np.float64, np.full(1, float(bounds[0])), np.full(1, float(bounds[1])),
                                                name="damper_current" if self.action_unit == "A" else "damper_force")
         keys = observation_keys(self.observe_excitation)
@@ -305,6 +336,21 @@ class MrStmdEnv(dm_env.Environment):
         """Returns the observation specs, an OrderedDict of shape-() float64 ``Array``."""
         return self._observation_spec
 
+    @property
+    def compiled_step(self) -> bool:
+        """Whether a step of the MuJoCo twin under the harmonic force runs as one compiled block (the default;
+        twin.engine.compiled.HarmonicBlock, the trajectory of the plant's run to the bit); False: as the plant's run."""
+        return self._block_steps > 0
+
+    @compiled_step.setter
+    def compiled_step(self, value: bool) -> None:
+        self._block, self._block_steps = None, 0  # 0: every step on the plant's run
+        if value and self.plant_name == "twin" and self.scenario is None:
+            from twin.engine.compiled import run_block  # (mujoco: only for the twin)
+
+            self._run_block = run_block
+            self._block_steps = int(round(self.step_duration / self.plant.model.opt.timestep))
+
     def reset(self) -> dm_env.TimeStep:
         """Starts an episode from rest: draws the excitation frequency, resets the plant (phase 0)."""
         if self.excitation is not None:
@@ -324,6 +370,12 @@ class MrStmdEnv(dm_env.Environment):
             return self.reset()
         self.controller.command = self._command(action)
         self._step_count += 1
+        if self._block_steps:  # the compiled block (twin.engine.compiled.HarmonicBlock), where it covers the plant
+            self._block, ran = self._run_block(self._block, self.plant, self._block_steps, self.episode_frequency_hz,
+                                         self.force_amplitude)
+            if ran:
+                reward = step_reward(self._block.step_squares(self.reference_displacement))
+                return self._transition(reward, self._observation(current=True))
         try:
             if self.excitation is not None:
                 record = self.plant.run_excitation(self.excitation, self.step_duration)
@@ -337,8 +389,11 @@ class MrStmdEnv(dm_env.Environment):
             observation = OrderedDict((key, np.nan_to_num(value)) for key, value in self._observation().items())
             return dm_env.termination(reward, observation)
         x1 = record.deck_displacement / self.reference_displacement
-        reward = -2.0 * float(np.mean(x1 * x1))
-        observation = self._observation()
+        return self._transition(step_reward(x1 * x1), self._observation())
+
+    def _transition(self, reward: float, observation) -> dm_env.TimeStep:
+        """Returns the TimeStep of a step that did not fail: the last of the episode at its time limit (a
+        truncation), else a transition."""
         if self._step_count >= self.steps_per_episode:
             self._reset_next_step = True
             return dm_env.truncation(reward, observation)
@@ -350,8 +405,9 @@ class MrStmdEnv(dm_env.Environment):
 
     # -- the sensor readings -------------------------------------------------------------------
 
-    def _observation(self) -> OrderedDict:
-        """Returns the readings a controller would see at the start of the next tick."""
+    def _observation(self, current: bool = False) -> OrderedDict:
+        """Returns the readings a controller would see at the start of the next tick (``current``: the compiled
+        block's run has computed them)."""
         plant = self.plant
         omega = 2 * math.pi * self.episode_frequency_hz
         if self.plant_name == "twin":
@@ -359,8 +415,10 @@ class MrStmdEnv(dm_env.Environment):
 
             # mj_step1 computes positions, velocities and sensors from the current state without
             # advancing it; the plant's next mj_step1 recomputes the same values, so the trajectory is
-            # unchanged. (The sensors read after mj_step2 would be one step stale.)
-            mujoco.mj_step1(plant.model, plant.data)
+            # unchanged. (The sensors read after mj_step2 would be one step stale.) The compiled block's run
+            # ends with it.
+            if not current:
+                mujoco.mj_step1(plant.model, plant.data)
             sensors, built = plant.data.sensordata, plant.built
             x1, xd, vd = (float(sensors[built.sensor_deck_displacement]), float(sensors[built.sensor_stroke]),
                           float(sensors[built.sensor_stroke_velocity]))

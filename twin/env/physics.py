@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 from dm_control.mujoco import engine, wrapper
 
+from twin.engine import compiled
 from twin.plant import names
 from twin.plant.record import SimulationError
 
@@ -43,6 +44,12 @@ class TwinPhysics(engine.Physics):
     plant = None
     #: The message of the SimulationError that ended the last :meth:`step`, None while the run is sound.
     divergence = None
+    #: Whether :meth:`step` runs a configuration the compiled block covers (twin.engine.compiled.HarmonicBlock: the
+    #: ideal damper, no modal-mass schedule, control at every physics step) as that block; False: always as one
+    #: ``TwinPlant.run`` (the reference: the same trajectory to the bit, tests/test_env_fast_step.py).
+    compiled_step = True
+    _block = None
+    _block_record = False  # whether the last step ran as the block (its record is the block's logs)
 
     @classmethod
     def from_plant(cls, plant, *, force_amplitude: float) -> "TwinPhysics":
@@ -63,7 +70,9 @@ class TwinPhysics(engine.Physics):
             ("xd", names.STROKE_SENSOR), ("vd", names.STROKE_VELOCITY_SENSOR))}
         self._shaker = model.actuator(names.SHAKER_ACTUATOR).id
         self._sensordata = memoryview(plant.data.sensordata)
+        self._readings = tuple(self._sensor[key] for key in ("x1", "v1", "xd", "vd"))
         self._ctrl = memoryview(plant.data.ctrl)
+        self._block, self._block_record = None, False
 
     _STATE = ("plant", "force_amplitude", "frequency_hz", "last_record", "divergence")
 
@@ -80,13 +89,34 @@ class TwinPhysics(engine.Physics):
         for name in self._STATE[1:]:
             setattr(self, name, state[name])
 
+    @property
+    def last_record(self):
+        """The Record of the last :meth:`step` (twin.plant.record.Record), None after a reset or a failed step."""
+        if self._block_record:
+            self._last_record, self._block_record = self._block.record(), False
+        return self._last_record
+
+    @last_record.setter
+    def last_record(self, record) -> None:
+        self._last_record, self._block_record = record, False
+
     def step(self, nstep: int = 1) -> None:
         """Advances the twin by ``nstep`` physics steps under Fw sin(phase) at ``frequency_hz``.
 
         A run that fails (the twin's SimulationError: it diverged, left the MR-STMD's travel or MuJoCo warned)
         does not raise: its message is kept in :attr:`divergence` and :meth:`failure` returns it.
+
+        Where the compiled block covers the plant (:attr:`compiled_step`), the step is one run of it (no Python per
+        tick; the trajectory of ``TwinPlant.run`` to the bit); a step it does not finish (a failing one) runs on
+        ``TwinPlant.run``. As with dm_control's ``Physics.step``, a state set by hand between steps needs
+        :meth:`forward` (or :meth:`after_reset`) before the next step.
         """
         plant = self.plant
+        if self.compiled_step:
+            self._block, ran = compiled.run_block(self._block, plant, nstep, self.frequency_hz, self.force_amplitude)
+            if ran:
+                self.divergence, self._block_record = None, True
+                return
         try:
             self.last_record = plant.run(self.frequency_hz, self.force_amplitude, nstep * plant.model.opt.timestep)
             self.divergence = None
@@ -97,6 +127,12 @@ class TwinPhysics(engine.Physics):
                 return  # the sensors keep their last values; failure() names the divergence
         mujoco.mj_step1(plant.model, plant.data)
 
+    def forward(self) -> None:
+        """Recomputes the derived quantities of the current state (``mj_forward``); the next step starts from them."""
+        super().forward()
+        if self._block is not None:
+            self._block.invalidate()
+
     def failure(self) -> str | None:
         """Returns why the twin cannot go on from its current state (one line), or None: the last step's
         SimulationError, a deck or stroke displacement or velocity that is not finite, or a stroke |x_d| beyond
@@ -104,8 +140,10 @@ class TwinPhysics(engine.Physics):
         beyond its travel; it reads four sensor values: cheap enough for every step)."""
         if self.divergence is not None:
             return self.divergence
-        x1, v1, xd, vd = (self._sensordata[self._sensor[key]] for key in ("x1", "v1", "xd", "vd"))
-        if not (math.isfinite(x1) and math.isfinite(v1) and math.isfinite(xd) and math.isfinite(vd)):
+        data, (i_x1, i_v1, i_xd, i_vd) = self._sensordata, self._readings
+        x1, v1, xd, vd = data[i_x1], data[i_v1], data[i_xd], data[i_vd]
+        isfinite = math.isfinite
+        if not (isfinite(x1) and isfinite(v1) and isfinite(xd) and isfinite(vd)):
             return (f"the state is not finite at t = {self.plant.time:.3f} s: x1 = {x1:g} m, xdot_1 = {v1:g} m/s, "
                     f"x_d = {xd:g} m, xdot_d = {vd:g} m/s")
         tmd = self.plant.tmd
@@ -136,6 +174,12 @@ class TwinPhysics(engine.Physics):
                                   "controller, damper) is not in MjData; build another environment with twin.env.load")
 
     # -- named accessors in engineering terms ------------------------------------------------------
+
+    def readings(self) -> tuple[float, float, float, float]:
+        """Returns (x1 [m], xdot_1 [m/s], x_d [m], xdot_d [m/s]): the four sensors' true values (the accessors
+        below, in one call)."""
+        data, (x1, v1, xd, vd) = self._sensordata, self._readings
+        return data[x1], data[v1], data[xd], data[vd]
 
     def deck_displacement(self) -> float:
         """Returns x1, the deck's vertical displacement at the anti-node [m] (the laser's true value)."""
@@ -175,6 +219,16 @@ class TwinPhysics(engine.Physics):
         """Returns m1, the bridge's modal mass in the model now [kg]: the deck body's mass plus the rotor's."""
         return float(self.model.body_mass[self.plant.deck_body]) + self.plant.tmd.rotor_mass
 
+    def step_squares(self, reference_displacement: float) -> np.ndarray:
+        """Returns (x1 / x_ref)^2 at the start of every physics step of the last :meth:`step` (x_ref =
+        ``reference_displacement`` [m]; numpy's elementwise ``(x1 / x_ref) * (x1 / x_ref)``, to the bit)."""
+        if self._block_record:
+            return self._block.step_squares(reference_displacement)
+        x1 = self.step_deck_displacements() / reference_displacement
+        return x1 * x1
+
     def step_deck_displacements(self) -> np.ndarray:
         """Returns x1 [m] at the start of every physics step of the last :meth:`step` (empty after a reset)."""
-        return np.empty(0) if self.last_record is None else self.last_record.deck_displacement
+        if self._block_record:
+            return self._block.deck_displacements.copy()
+        return np.empty(0) if self._last_record is None else self._last_record.deck_displacement

@@ -118,7 +118,7 @@ from dm_env import specs
 from controllers.measurements import Measurements
 from twin.plant.dampers import IdealDamper
 from twin.env.direct import (OBSERVATION_UNITS, TASKS, HeldCommand, action_command, failure_reward, observation_keys,
-                             random_state)
+                             random_state, step_reward)
 from twin.env.physics import TwinPhysics
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, WOLGOGRAD_BRIDGE, WOLGOGRAD_FORCE_AMPLITUDE,
                              WOLGOGRAD_SETTINGS, WOLGOGRAD_SHAKER, WOLGOGRAD_TIME_SCALE, WOLGOGRAD_TMD, BridgeParameters,
@@ -152,7 +152,11 @@ TASK_OPTIONS = {
 }
 
 
-_sum = np.add.reduce
+
+
+def _float_array(value) -> np.ndarray:
+    """The observation's shape-() float64 array of ``value``."""
+    return np.array(value, np.float64)
 
 
 class _ObservedSensors:
@@ -239,7 +243,7 @@ class TwinTask(base.Task):
              else specs.Array((), np.float64, name=key)) for key in keys)
         self._observation_keys = tuple(keys)
         self._bounds = [observation_bounds.get(key, (-math.inf, math.inf)) for key in keys]
-        self.episode_frequency_hz = math.nan
+        self.episode_frequency_hz = self._omega = math.nan
         self.failure = None
         self._steps_taken = 0
 
@@ -260,11 +264,14 @@ class TwinTask(base.Task):
     def initialize_episode(self, physics: TwinPhysics) -> None:
         """Draws the episode (frequency, then the task's own draws); the twin is at rest (physics.reset)."""
         self.episode_frequency_hz, schedule = self.draw_episode()
+        self._omega = 2 * math.pi * self.episode_frequency_hz
         physics.frequency_hz = self.episode_frequency_hz
         plant = physics.plant
-        plant.modal_mass_schedule = schedule
         if schedule is not None:  # the model's mass from t = 0 (the plant sets it again at every step)
             physics.model.body_mass[plant.deck_body] = float(schedule(np.zeros(1))[0]) - plant.tmd.rotor_mass
+            if isinstance(schedule, ConstantModalMass):  # that mass throughout: no schedule to set at every step
+                schedule = None
+        plant.modal_mass_schedule = schedule
         self._steps_taken = 0
         super().initialize_episode(physics)
 
@@ -310,17 +317,21 @@ class TwinTask(base.Task):
     def get_observation(self, physics: TwinPhysics) -> OrderedDict:
         """Returns the readings a controller would see at the start of the next tick (module docstring)."""
         plant = physics.plant
-        x1, xd, vd, force = physics.deck_displacement(), physics.stroke(), physics.stroke_velocity(), \
-            plant.last_damper_force
-        v1 = physics.deck_velocity()
+        x1, v1, xd, vd = physics.readings()
+        force = plant.last_damper_force
+        phase = plant.phase % (2 * math.pi)
+        if self.sensors is None and self.failure is None:
+            values = ((plant.data.time, x1, xd, vd, force, self._omega, phase, v1) if self.observe_excitation
+                      else (plant.data.time, x1, xd, vd, force, v1))
+            return OrderedDict(zip(self._observation_keys, map(_float_array, values)))
         if self.sensors is not None:
             acc = physics.data.sensordata[plant.built.sensor_armature_acceleration]
             reading = self.sensors.read(plant.time, x1, xd, vd, force, acc)
             x1, xd, vd, force = reading.deck_displacement, reading.stroke, reading.stroke_velocity, reading.damper_force
             v1 = reading.deck_velocity  # the laser's x1 through the velocity estimator
         values = {"time": plant.data.time, "deck_displacement": x1, "stroke": xd, "stroke_velocity": vd,
-                  "damper_force": force, "excitation_frequency": 2 * math.pi * self.episode_frequency_hz,
-                  "excitation_phase": plant.phase % (2 * math.pi), "deck_velocity": v1}
+                  "damper_force": force, "excitation_frequency": self._omega, "excitation_phase": phase,
+                  "deck_velocity": v1}
         array = np.array
         if self.failure is not None:  # the last observation of a failed episode: finite, inside the bounds
             return OrderedDict([(key, array(np.clip(np.nan_to_num(float(values[key])), low, high), dtype=np.float64))
@@ -332,10 +343,7 @@ class TwinTask(base.Task):
         :meth:`failure_reward`."""
         if self.failure is not None:
             return self.failure_reward()
-        x1 = physics.step_deck_displacements() / self.reference_displacement
-        # np.mean(x1 * x1) is np.add.reduce(x1 * x1) / len(x1): make()'s rewards to the last bit, without
-        # np.mean's Python-level overhead (about 10 us a step).
-        return -2.0 * float(_sum(x1 * x1) / len(x1))
+        return step_reward(physics.step_squares(self.reference_displacement))
 
     def failure_reward(self) -> float:
         """Returns the reward of a failed step (:func:`twin.env.direct.failure_reward`): this step and those left
