@@ -36,6 +36,14 @@ loop's ``mj_step2`` integrates with Euler). Everything else (a controller of one
 crash, a sub-stepped control period, energy, a modal-mass schedule) runs on TwinPlant's loop. A run that makes
 MuJoCo warn is run again on the loop from the state before the block (the devices and the noise generators put back
 too), so its SimulationError names the same step and counts.
+
+An environment's step (twin.env) is :class:`HarmonicBlock`: the same tick and callback, its groups and table built
+once and kept across the steps, the held action in its law's parameter row, and the whole step (keeping the state
+for a failure, installing the callback, the n ticks, the bounds of the log, the closing ``mj_step1``) one call of a
+compiled function that calls MuJoCo's C functions through their addresses in the library the mujoco package loaded
+(:func:`_step_kernel`): about one C call per step from Python instead of eight. A MuJoCo error (``mju_error``, not a
+warning) inside that call would end the process instead of raising (the bindings' handler throws through it); the
+model of the twin raises none in a step.
 """
 
 from __future__ import annotations
@@ -43,6 +51,7 @@ from __future__ import annotations
 import copy
 import ctypes
 import math
+import os
 import time
 
 import mujoco
@@ -73,8 +82,8 @@ from twin.plant.sensors import SensorSuite
 __all__ = ["MINIMUM_STEPS", "HarmonicBlock", "run_block", "advance", "compile_time", "covers", "register_measured_chain"]
 
 #: The shortest run the block takes: its setup costs about 70-100 us (the groups, the state kept for a warning,
-#: installing the callback) and it saves about 3 us per tick, so it breaks even at 20-35 steps; shorter runs (an
-#: environment's steps) stay on the loop.
+#: installing the callback) and it saves about 3 us per tick, so it breaks even at 20-35 steps; shorter runs stay on
+#: the loop (an environment's steps, short and many, run as a :class:`HarmonicBlock`, set up once).
 MINIMUM_STEPS = 50
 
 _TABLE_NAME = "twin_compiled_context"
@@ -156,36 +165,139 @@ def _compiled_callback():
     return _CALLBACK[0], _CALLBACK[1]
 
 
-def _bounds_kernel():
-    """Returns the C function ``int64 bounds(int64 addresses, int64 limits)`` of :class:`HarmonicBlock` (a numba
-    cfunc, compiled on first use and cached on disk): over the n ticks of a block's log (``addresses``: of an
-    int64 array [x1, x_d, squares, n], the first three the addresses of float64 arrays of n; ``limits``: of a
-    float64 array [divergence limit, stroke limit, x_ref]) writes (x1 / x_ref)^2 into squares and returns 1 if every
-    |x1| and |x_d| is within its limit (NaN is not), else 0."""
-    if _BOUNDS[0] is None:
+#: The slots of the int64 arguments of the block's step (:func:`_step_kernel`).
+STEP_ARGUMENTS = ("model", "data", "steps", "current", "table", "callback", "callback_pointer", "saved", "state_spec",
+                  "warnings", "warning_count", "x1", "stroke", "squares", "limits", "mj_step", "mj_step1", "mj_step2",
+                  "mj_getState", "mj_setState")
+(_A_MODEL, _A_DATA, _A_STEPS, _A_CURRENT, _A_TABLE, _A_CALLBACK, _A_CALLBACK_POINTER, _A_SAVED, _A_SPEC, _A_WARNINGS,
+ _A_WARNING_COUNT, _A_X1, _A_STROKE, _A_SQUARES, _A_LIMITS, _A_STEP, _A_STEP1, _A_STEP2, _A_GET_STATE,
+ _A_SET_STATE) = range(len(STEP_ARGUMENTS))
+#: What the block's step returns.
+STEP_RAN, STEP_UNDONE, STEP_BUSY, STEP_WARNED_BEFORE = 1, 0, -1, -2
+
+
+@intrinsic
+def _call_step(typingctx, address, model, data):
+    """Calls ``void f(const mjModel*, mjData*)`` at the int64 ``address`` (mj_step, mj_step1, mj_step2, the control
+    callback) with the int64 addresses of the model and the data."""
+    def codegen(context, builder, signature, args):
+        pointer = ir.IntType(8).as_pointer()
+        function = builder.inttoptr(args[0], ir.FunctionType(ir.VoidType(), [pointer, pointer]).as_pointer())
+        builder.call(function, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer)])
+        return context.get_dummy_value()
+    return types.void(types.int64, types.int64, types.int64), codegen
+
+
+@intrinsic
+def _call_state(typingctx, address, model, data, state, spec):
+    """Calls ``void f(const mjModel*, mjData*, mjtNum* state, int sig)`` at the int64 ``address`` (mj_getState,
+    mj_setState)."""
+    def codegen(context, builder, signature, args):
+        pointer = ir.IntType(8).as_pointer()
+        kind = ir.FunctionType(ir.VoidType(), [pointer, pointer, ir.DoubleType().as_pointer(), ir.IntType(32)])
+        function = builder.inttoptr(args[0], kind.as_pointer())
+        builder.call(function, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer),
+                                builder.inttoptr(args[3], ir.DoubleType().as_pointer()),
+                                builder.trunc(args[4], ir.IntType(32))])
+        return context.get_dummy_value()
+    return types.void(types.int64, types.int64, types.int64, types.int64, types.int64), codegen
+
+
+@intrinsic
+def _int32_pointer(typingctx, address):
+    """The int64 ``address`` as an int32 pointer (for numba.carray: MuJoCo's warning counters)."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], ir.PointerType(ir.IntType(32)))
+    return types.CPointer(types.int32)(types.int64), codegen
+
+
+def _step_kernel():
+    """Returns the C function ``int64 step(int64 arguments)`` of :class:`HarmonicBlock` (a numba cfunc, compiled on
+    first use and cached on disk), one call per environment step, MuJoCo's C functions called through their
+    addresses (``arguments``: of an int64 array in the order of :data:`STEP_ARGUMENTS`):
+
+    * returns STEP_BUSY if a control callback is installed, STEP_WARNED_BEFORE if the data has a warning already;
+    * keeps the state (``mj_getState``), installs the control callback (``mjcb_control``), runs the n ticks (from the
+      stages of the last ``mj_step1``: the first tick by hand, ``mj_step2``, n - 1 ``mj_step``; else n ``mj_step``),
+      removes the callback;
+    * writes (x1 / x_ref)^2 of every tick into ``squares``; if MuJoCo warned or an |x1| or |x_d| of the log is beyond
+      its limit (``limits``: [divergence limit, stroke limit, x_ref]; NaN is) puts the state back (``mj_setState``,
+      the warnings cleared) and returns STEP_UNDONE; else ends with ``mj_step1`` and returns STEP_RAN.
+    """
+    if _STEP[0] is None:
         from twin.engine.tick import _float_pointer
 
-        @cfunc(types.int64(types.int64, types.int64), nopython=True, cache=True, error_model="numpy")
-        def bounds(addresses, limits):  # pragma: no cover - compiled
-            a = carray(_int_pointer(addresses), 4)
-            f = carray(_float_pointer(limits), 3)
-            n = a[3]
-            x1, xd, squares = (carray(_float_pointer(a[0]), n), carray(_float_pointer(a[1]), n),
-                               carray(_float_pointer(a[2]), n))
-            divergence_limit, stroke_limit, reference = f[0], f[1], f[2]
-            inside = 1
+        @cfunc(types.int64(types.int64), nopython=True, cache=True, error_model="numpy")
+        def step(address):  # pragma: no cover - compiled
+            a = carray(_int_pointer(address), len(STEP_ARGUMENTS))
+            m, d, n = a[_A_MODEL], a[_A_DATA], a[_A_STEPS]
+            callback_pointer = carray(_int_pointer(a[_A_CALLBACK_POINTER]), 1)
+            if callback_pointer[0] != 0:
+                return STEP_BUSY
+            warnings = carray(_int32_pointer(a[_A_WARNINGS]), 2 * a[_A_WARNING_COUNT])  # (lastinfo, number) pairs
+            for i in range(a[_A_WARNING_COUNT]):
+                if warnings[2 * i + 1] != 0:
+                    return STEP_WARNED_BEFORE
+            _call_state(a[_A_GET_STATE], m, d, a[_A_SAVED], a[_A_SPEC])
+            table = carray(_int_pointer(a[_A_TABLE]), TABLE_SIZE)
+            table[STEP] = 0
+            callback_pointer[0] = a[_A_CALLBACK]
+            if a[_A_CURRENT] != 0:
+                _call_step(a[_A_CALLBACK], m, d)
+                _call_step(a[_A_STEP2], m, d)
+                for _ in range(n - 1):
+                    _call_step(a[_A_STEP], m, d)
+            else:
+                for _ in range(n):
+                    _call_step(a[_A_STEP], m, d)
+            callback_pointer[0] = 0
+            warned = table[STEP] != n
+            for i in range(a[_A_WARNING_COUNT]):
+                if warnings[2 * i + 1] != 0:
+                    warned = True
+            limits = carray(_float_pointer(a[_A_LIMITS]), 3)
+            x1, xd, squares = (carray(_float_pointer(a[_A_X1]), n), carray(_float_pointer(a[_A_STROKE]), n),
+                               carray(_float_pointer(a[_A_SQUARES]), n))
+            divergence_limit, stroke_limit, reference = limits[0], limits[1], limits[2]
+            inside = not warned
             for k in range(n):
                 y = x1[k] / reference
                 squares[k] = y * y
                 if not (abs(x1[k]) <= divergence_limit and abs(xd[k]) <= stroke_limit):
-                    inside = 0
-            return inside
+                    inside = False
+            if not inside:
+                _call_state(a[_A_SET_STATE], m, d, a[_A_SAVED], a[_A_SPEC])
+                for i in range(2 * a[_A_WARNING_COUNT]):
+                    warnings[i] = 0
+                return STEP_UNDONE
+            _call_step(a[_A_STEP1], m, d)
+            return STEP_RAN
 
-        _BOUNDS[0] = bounds
-    return _BOUNDS[0]
+        _STEP[0] = step
+    return _STEP[0]
 
 
-_BOUNDS = [None]
+_STEP = [None]
+
+
+def _mujoco_functions():
+    """Returns the addresses of MuJoCo's C functions the block's step calls (mj_step, mj_step1, mj_step2, mj_getState,
+    mj_setState) and of its control callback's pointer ``mjcb_control``, from the library the mujoco package loaded
+    (None where it cannot be found)."""
+    if _MUJOCO[0] is None:
+        folder = os.path.dirname(mujoco.__file__)
+        candidates = sorted(name for name in os.listdir(folder) if name.startswith("libmujoco.so"))
+        if not candidates:
+            _MUJOCO[0] = ()
+            return None
+        library = ctypes.CDLL(os.path.join(folder, candidates[0]))  # the loaded one: the same globals
+        functions = tuple(ctypes.cast(getattr(library, name), ctypes.c_void_p).value
+                          for name in ("mj_step", "mj_step1", "mj_step2", "mj_getState", "mj_setState"))
+        _MUJOCO[0] = (ctypes.addressof(ctypes.c_void_p.in_dll(library, "mjcb_control")), *functions)
+    return _MUJOCO[0] or None
+
+
+_MUJOCO = [None]
 
 
 def compile_time() -> float:
@@ -315,7 +427,7 @@ class HarmonicBlock:
         group = _plant_group(plant)
         law = plant.controller
         group.clock[0] = (d.time, 0.0, m.opt.timestep)
-        groups, self._run = _block_groups(plant, group, None, law, self.n, self.omega, np.zeros((3, 0, 1)))
+        groups, _ = _block_groups(plant, group, None, law, self.n, self.omega, np.zeros((3, 0, 1)))
         # (memoryviews: a scalar read or write costs a fraction of numpy's)
         self._clock, self._chain_values = memoryview(group.clock[0]), memoryview(groups["chain"].values[0])
         self._shaker_values = shaker = memoryview(groups["shaker"].values[0])
@@ -325,21 +437,27 @@ class HarmonicBlock:
         log = groups["logs"].plant[:, :, 0]
         self._log, self._x1, self._xd = log, log[PLANT_LOG.index("deck_displacement")], log[PLANT_LOG.index("stroke")]
         self._squares = np.empty(self.n)
-        self._bounds_arguments = np.array([self._x1.ctypes.data, self._xd.ctypes.data, self._squares.ctypes.data,
-                                           self.n], dtype=np.int64)
         self._limits = np.array([plant.settings.divergence_limit, plant.tmd.stroke_limit, 1.0])
-        self._bounds = _bounds_kernel().ctypes
-        self._bounds_addresses = self._bounds_arguments.ctypes.data, self._limits.ctypes.data
+        self._reference = 1.0  # x_ref of the squares the runs compute [m]
         callback, table = _compiled_callback()
-        self._callback, self._table = callback.ctypes, table
+        self._table = table
         self._own_table = np.zeros(TABLE_SIZE, dtype=np.int64)
         fill_table(self._own_table, groups, contiguous=True)
         self._own_table[STEPS] = self.n
         self._own_table[DATA] = d._address
         spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        self._spec, self._saved = spec, np.empty(mujoco.mj_stateSize(m, spec))
+        self._saved = np.empty(mujoco.mj_stateSize(m, spec))
+        callback_pointer, *functions = _mujoco_functions()
+        warnings = d.warning.lastinfo  # (a view of MjData's warning counters: lastinfo, number per warning)
+        self._arguments = np.array([m._address, d._address, self.n, 0, table.ctypes.data,
+                                    ctypes.cast(callback.ctypes, ctypes.c_void_p).value, callback_pointer,
+                                    self._saved.ctypes.data, int(spec), warnings.ctypes.data, len(warnings),
+                                    self._x1.ctypes.data, self._xd.ctypes.data, self._squares.ctypes.data,
+                                    self._limits.ctypes.data, *functions], dtype=np.int64)
+        self._flags = memoryview(self._arguments)
+        self._step = _step_kernel().ctypes
+        self._step_address = self._arguments.ctypes.data
         self._current = False
-        self._warnings_seen = None  # the count of MuJoCo's warnings after the last run (None: none yet)
 
     @classmethod
     def build(cls, plant, n: int, frequency_hz: float, force_amplitude: float):
@@ -349,7 +467,7 @@ class HarmonicBlock:
         if not (n >= 1 and covers(plant) and _chain(plant) is None and plant.supervisor is None
                 and plant.faults is None and law.kernel.sample is None and type(law).prepare is KernelLaw.prepare):
             return None
-        if _plant_group(plant) is None:
+        if _plant_group(plant) is None or _mujoco_functions() is None:
             return None
         return cls(plant, n, frequency_hz, force_amplitude)
 
@@ -376,53 +494,29 @@ class HarmonicBlock:
             self._current = False
         elif plant.frequency != self.frequency_hz:
             return False
-        count, messages = self._warnings
-        if count[0] != self._warnings_seen and d.warning.number.any():  # it warned since: the loop reports it
-            return False
         lock = tick_module.LOCK
         if not lock.acquire(blocking=False):
             return False
+        count, messages = self._warnings
+        seen, kept = count[0], messages[:]
         try:
-            if mujoco.get_mjcb_control() is not None:
-                return False
-            seen, kept = count[0], messages[:]
-            mujoco.mj_getState(m, d, self._saved, self._spec)
-            clock = self._clock
-            clock[0], clock[1] = d.time, 0.0
+            self._clock[0], self._clock[1] = d.time, 0.0
             self._shaker_values[_SHAKER_PHASE] = plant.phase
             self._chain_values[_APPLIED_FORCE] = plant.last_damper_force
-            table = self._table
             if _TABLE_OWNER[0] is not self:
-                table[:] = self._own_table
+                self._table[:] = self._own_table
                 _TABLE_OWNER[0] = self
-            table[STEP] = 0
-            n = self.n
+            self._flags[_A_CURRENT] = 1 if self._current else 0
             # (no TickRun context: a law without a sample kernel and no supervisor raise no event)
-            mujoco.set_mjcb_control(self._callback)
-            try:
-                if self._current:  # the first tick on the last mj_step1's stages, then mj_step2 integrates it
-                    self._callback(self._model_address, self._data_address)
-                    mujoco.mj_step2(m, d)
-                    if n > 1:
-                        mujoco.mj_step(m, d, nstep=n - 1)
-                else:
-                    mujoco.mj_step(m, d, nstep=n)
-            finally:
-                mujoco.set_mjcb_control(None)
-            if table[STEP] != n:
-                raise RuntimeError(f"the compiled block ran {int(table[STEP])} of its {n} ticks")
-            if (count[0] != seen and d.warning.number.any()) or not self._bounds(*self._bounds_addresses):
-                mujoco.mj_setState(m, d, self._saved, self._spec)
-                for warning in d.warning:
-                    warning.number, warning.lastinfo = 0, 0
-                count[0] = seen
-                messages[:] = kept
-                self._current = False
-                return False
-            mujoco.mj_step1(m, d)
-            self._warnings_seen = count[0]
+            result = self._step(self._step_address)
         finally:
             lock.release()
+        if result != STEP_RAN:
+            if result == STEP_UNDONE:  # the warnings MuJoCo recorded meanwhile are forgotten with the run
+                count[0] = seen
+                messages[:] = kept
+            self._current = False
+            return False
         plant.phase = math.fmod(self._shaker_values[_SHAKER_PHASE], _TWO_PI)
         plant.last_damper_force = self._chain_values[_APPLIED_FORCE]
         self._current = True
@@ -437,10 +531,9 @@ class HarmonicBlock:
         """Returns (x1 / x_ref)^2 at the start of every physics step of the last run, x_ref =
         ``reference_displacement`` [m]: numpy's elementwise ``(x1 / x_ref) * (x1 / x_ref)`` to the bit (the run
         computes them for the x_ref of the previous call; a view, overwritten by the next run)."""
-        limits = self._limits
-        if limits[2] == reference_displacement:
+        if self._reference == reference_displacement:
             return self._squares
-        limits[2] = reference_displacement  # computed by the runs from now on
+        self._limits[2] = self._reference = reference_displacement  # computed by the runs from now on
         x1 = self._x1 / reference_displacement
         return x1 * x1
 

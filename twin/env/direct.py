@@ -70,11 +70,12 @@ suite task's ``random``); each ``reset()`` draws the excitation frequency unifor
 (default: the bridge's FRF band, 2.6-3.8 Hz for the nominal bridge) unless ``frequency_hz`` fixes it. The
 plant itself is deterministic, so the same seed gives the identical sequence of episodes.
 
-Speed: ``TwinPlant.run`` has a fixed cost per call (record allocation, index look-ups, checks) on top
-of the few microseconds per physics step, so one tick per env step is several times slower than the
-plant's own loop; see ``benchmarks/bench_env.py`` and docs/env_and_sweeps.md for the measured numbers. Use
-``control_decimation`` (e.g. 10: the agent acts at 100 Hz, about 30 actions per period at 3 Hz) to
-amortise it.
+Speed: on the MuJoCo twin under the harmonic force a step is one run of the compiled block
+(:class:`twin.engine.compiled.HarmonicBlock`: the control chain in C, the trajectory of ``TwinPlant.run`` to
+the bit; ``env.compiled_step = False`` runs the plant's run instead); what is left per step is Python's
+(the action's check, the observation's arrays, the reward), a fixed cost that ``control_decimation`` (e.g. 10:
+the agent acts at 100 Hz, about 30 actions per period at 3 Hz) amortises; see ``benchmarks/bench_env.py`` and
+docs/speed.md for the measured numbers.
 """
 
 from __future__ import annotations

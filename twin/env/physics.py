@@ -8,7 +8,11 @@ shaker's harmonic force Fw sin(phase) (the shaker's amplifier and centring loop,
 control tick, the damper model, clipping (7) and F0 (8) of the ideal damper), followed by ``mj_step1`` so
 that positions, velocities and the position/velocity sensors describe the state reached (what a
 controller reads at the start of the next tick; the next step recomputes the same values, so the
-trajectory is unchanged). A run that fails (the twin's SimulationError: it diverged, left the MR-STMD's
+trajectory is unchanged). Where the compiled block covers the plant (the ideal damper, a constant modal mass,
+control at every physics step: every task but real_damper and drifting), the step is one run of
+:class:`twin.engine.compiled.HarmonicBlock` instead: the same tick in C, one compiled call per step, the same
+trajectory, record, observations and rewards to the bit (tests/test_env_fast_step.py); ``compiled_step = False``
+selects the run above. A run that fails (the twin's SimulationError: it diverged, left the MR-STMD's
 travel, or MuJoCo warned) does not raise: :meth:`TwinPhysics.failure` names it, and the task ends the
 episode with discount 0 (``Task.get_termination``), as dm_control ends one on a physics divergence.
 

@@ -29,7 +29,9 @@ task             each episode (30 s of simulated time by default, from rest, sha
 **One environment step** = ``control_decimation`` control ticks (1 ms each by default; with the default
 settings one physics step per tick). The action is held over them: the plant's own loop
 (``TwinPlant.run``) runs with a held-command controller, so at every tick the damper model applies its
-physics to the action (the ideal damper's clipping (7) removes an active force, eq. (8) adds F0).
+physics to the action (the ideal damper's clipping (7) removes an active force, eq. (8) adds F0). Every task
+but real_damper and drifting runs the step as one compiled block (``TwinPhysics.step``: the same chain in C,
+the same numbers to the bit).
 
 Action (shape (1,), float64, ``BoundedArray``):
 
