@@ -432,10 +432,12 @@ class MrStmdEnv(dm_env.Environment):
             state, n = plant.state, plant.ndof
             x1, xd, vd, v1 = float(state[0]), float(state[1]), float(state[n + 1]), float(state[n])
             phase = math.atan2(state[2 * n], state[2 * n + 1])
-        values = {"time": float(plant.time), "deck_displacement": x1, "stroke": xd, "stroke_velocity": vd,
-                  "damper_force": float(plant.last_damper_force), "excitation_frequency": omega,
-                  "excitation_phase": phase % (2 * math.pi), "deck_velocity": v1}
-        return OrderedDict((key, np.asarray(values[key], dtype=np.float64)) for key in self._observation_spec)
+        # the values in the order of OBSERVATION_UNITS, as Python floats (np.array: float64), the excitation's two
+        # dropped unless observed
+        force, time, phase = float(plant.last_damper_force), float(plant.time), phase % (2 * math.pi)
+        values = ((time, x1, xd, vd, force, float(omega), float(phase), v1) if self.observe_excitation
+                  else (time, x1, xd, vd, force, v1))
+        return OrderedDict(zip(self._observation_spec, map(np.array, values)))
 
 
 def make(*, bridge=None, damper: str = "ideal", residual_force: float = 0.0,

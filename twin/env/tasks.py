@@ -156,10 +156,6 @@ TASK_OPTIONS = {
 
 
 
-def _float_array(value) -> np.ndarray:
-    """The observation's shape-() float64 array of ``value``."""
-    return np.array(value, np.float64)
-
 
 class _ObservedSensors:
     """The sensor suite between the twin and the agent, read once per control tick.
@@ -320,12 +316,12 @@ class TwinTask(base.Task):
         """Returns the readings a controller would see at the start of the next tick (module docstring)."""
         plant = physics.plant
         x1, v1, xd, vd = physics.readings()
-        force = plant.last_damper_force
+        force = float(plant.last_damper_force)
         phase = plant.phase % (2 * math.pi)
         if self.sensors is None and self.failure is None:
             values = ((plant.data.time, x1, xd, vd, force, self._omega, phase, v1) if self.observe_excitation
                       else (plant.data.time, x1, xd, vd, force, v1))
-            return OrderedDict(zip(self._observation_keys, map(_float_array, values)))
+            return OrderedDict(zip(self._observation_keys, map(np.array, values)))  # (Python floats: float64)
         if self.sensors is not None:
             acc = physics.data.sensordata[plant.built.sensor_armature_acceleration]
             reading = self.sensors.read(plant.time, x1, xd, vd, force, acc)
