@@ -276,7 +276,7 @@ class TwinPlant:
         The loop runs the stages of twin.engine.tick.STAGES in their order with the devices' Python objects (the
         sensors, the law, the supervisor, the driver faults, the damper), each giving the numbers of the kernel the
         compiled tick calls for it."""
-        if self.compiled_path and compiled.covers(self):
+        if self.compiled_path and n >= compiled.MINIMUM_STEPS and compiled.covers(self):
             count, messages = _WARNING_COUNT[0], list(_WARNING_MESSAGES)
             rec = compiled.advance(self, n, forward, position_term, velocity_term, known_frequency)
             if rec is not None:
