@@ -36,12 +36,22 @@ loop's ``mj_step2`` integrates with Euler). Everything else (a controller of one
 crash, a sub-stepped control period, energy, a modal-mass schedule) runs on TwinPlant's loop. A run that makes
 MuJoCo warn is run again on the loop from the state before the block (the devices and the noise generators put back
 too), so its SimulationError names the same step and counts.
+
+An environment's step (twin.env) is :class:`HarmonicBlock`: the same tick and callback, its groups and table built
+once and kept across the steps, the held action in its law's parameter row, and the whole step (keeping the state
+for a failure, installing the callback, the n ticks, the bounds of the log, the closing ``mj_step1``) one call of a
+compiled function that calls MuJoCo's C functions through their addresses in the library the mujoco package loaded
+(:func:`_step_kernel`): about one C call per step from Python instead of eight. A MuJoCo error (``mju_error``, not a
+warning) inside that call would end the process instead of raising (the bindings' handler throws through it); the
+model of the twin raises none in a step.
 """
 
 from __future__ import annotations
 
 import copy
 import ctypes
+import math
+import os
 import time
 
 import mujoco
@@ -52,7 +62,7 @@ from numba.extending import intrinsic
 
 from controllers.force_tracking import ForceTrackingController
 from controllers.kernels import (DAMPER_FORCE, DECK_DISPLACEMENT, DECK_VELOCITY, SHAKER_ACCELERATION, SIGNALS, STROKE,
-                                 STROKE_VELOCITY, has_kernels)
+                                 STROKE_VELOCITY, KernelLaw, has_kernels)
 from controllers.supervisor import PARAMETER_COLUMNS as SUPERVISOR_PARAMETERS
 from controllers.supervisor import FailSafeSupervisor
 from controllers.supervisor import STATE_COLUMNS as SUPERVISOR_STATE
@@ -65,14 +75,15 @@ from twin.plant.dampers import IdealDamper
 from twin.plant.faults import TABLE_COLUMNS as FAULT_COLUMNS
 from twin.plant.faults import FaultSet
 from twin.plant.mr_damper import MrDamper
+from twin.plant.parameters import require_finite
 from twin.plant.record import Record
 from twin.plant.sensors import SensorSuite
 
-__all__ = ["MINIMUM_STEPS", "advance", "compile_time", "covers", "register_measured_chain"]
+__all__ = ["MINIMUM_STEPS", "HarmonicBlock", "run_block", "advance", "compile_time", "covers", "register_measured_chain"]
 
 #: The shortest run the block takes: its setup costs about 70-100 us (the groups, the state kept for a warning,
-#: installing the callback) and it saves about 3 us per tick, so it breaks even at 20-35 steps; shorter runs (an
-#: environment's steps) stay on the loop.
+#: installing the callback) and it saves about 3 us per tick, so it breaks even at 20-35 steps; shorter runs stay on
+#: the loop (an environment's steps, short and many, run as a :class:`HarmonicBlock`, set up once).
 MINIMUM_STEPS = 50
 
 _TABLE_NAME = "twin_compiled_context"
@@ -152,6 +163,141 @@ def _compiled_callback():
         table = np.ctypeslib.as_array((ctypes.c_int64 * TABLE_SIZE).from_address(address.value))
         _CALLBACK[0], _CALLBACK[1], _CALLBACK[2] = control, table, time.perf_counter() - start
     return _CALLBACK[0], _CALLBACK[1]
+
+
+#: The slots of the int64 arguments of the block's step (:func:`_step_kernel`).
+STEP_ARGUMENTS = ("model", "data", "steps", "current", "table", "callback", "callback_pointer", "saved", "state_spec",
+                  "warnings", "warning_count", "x1", "stroke", "squares", "limits", "mj_step", "mj_step1", "mj_step2",
+                  "mj_getState", "mj_setState")
+(_A_MODEL, _A_DATA, _A_STEPS, _A_CURRENT, _A_TABLE, _A_CALLBACK, _A_CALLBACK_POINTER, _A_SAVED, _A_SPEC, _A_WARNINGS,
+ _A_WARNING_COUNT, _A_X1, _A_STROKE, _A_SQUARES, _A_LIMITS, _A_STEP, _A_STEP1, _A_STEP2, _A_GET_STATE,
+ _A_SET_STATE) = range(len(STEP_ARGUMENTS))
+#: What the block's step returns.
+STEP_RAN, STEP_UNDONE, STEP_BUSY, STEP_WARNED_BEFORE = 1, 0, -1, -2
+
+
+@intrinsic
+def _call_step(typingctx, address, model, data):
+    """Calls ``void f(const mjModel*, mjData*)`` at the int64 ``address`` (mj_step, mj_step1, mj_step2, the control
+    callback) with the int64 addresses of the model and the data."""
+    def codegen(context, builder, signature, args):
+        pointer = ir.IntType(8).as_pointer()
+        function = builder.inttoptr(args[0], ir.FunctionType(ir.VoidType(), [pointer, pointer]).as_pointer())
+        builder.call(function, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer)])
+        return context.get_dummy_value()
+    return types.void(types.int64, types.int64, types.int64), codegen
+
+
+@intrinsic
+def _call_state(typingctx, address, model, data, state, spec):
+    """Calls ``void f(const mjModel*, mjData*, mjtNum* state, int sig)`` at the int64 ``address`` (mj_getState,
+    mj_setState)."""
+    def codegen(context, builder, signature, args):
+        pointer = ir.IntType(8).as_pointer()
+        kind = ir.FunctionType(ir.VoidType(), [pointer, pointer, ir.DoubleType().as_pointer(), ir.IntType(32)])
+        function = builder.inttoptr(args[0], kind.as_pointer())
+        builder.call(function, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer),
+                                builder.inttoptr(args[3], ir.DoubleType().as_pointer()),
+                                builder.trunc(args[4], ir.IntType(32))])
+        return context.get_dummy_value()
+    return types.void(types.int64, types.int64, types.int64, types.int64, types.int64), codegen
+
+
+@intrinsic
+def _int32_pointer(typingctx, address):
+    """The int64 ``address`` as an int32 pointer (for numba.carray: MuJoCo's warning counters)."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], ir.PointerType(ir.IntType(32)))
+    return types.CPointer(types.int32)(types.int64), codegen
+
+
+def _step_kernel():
+    """Returns the C function ``int64 step(int64 arguments)`` of :class:`HarmonicBlock` (a numba cfunc, compiled on
+    first use and cached on disk), one call per environment step, MuJoCo's C functions called through their
+    addresses (``arguments``: of an int64 array in the order of :data:`STEP_ARGUMENTS`):
+
+    * returns STEP_BUSY if a control callback is installed, STEP_WARNED_BEFORE if the data has a warning already;
+    * keeps the state (``mj_getState``), installs the control callback (``mjcb_control``), runs the n ticks (from the
+      stages of the last ``mj_step1``: the first tick by hand, ``mj_step2``, n - 1 ``mj_step``; else n ``mj_step``),
+      removes the callback;
+    * writes (x1 / x_ref)^2 of every tick into ``squares``; if MuJoCo warned or an |x1| or |x_d| of the log is beyond
+      its limit (``limits``: [divergence limit, stroke limit, x_ref]; NaN is) puts the state back (``mj_setState``,
+      the warnings cleared) and returns STEP_UNDONE; else ends with ``mj_step1`` and returns STEP_RAN.
+    """
+    if _STEP[0] is None:
+        from twin.engine.tick import _float_pointer
+
+        @cfunc(types.int64(types.int64), nopython=True, cache=True, error_model="numpy")
+        def step(address):  # pragma: no cover - compiled
+            a = carray(_int_pointer(address), len(STEP_ARGUMENTS))
+            m, d, n = a[_A_MODEL], a[_A_DATA], a[_A_STEPS]
+            callback_pointer = carray(_int_pointer(a[_A_CALLBACK_POINTER]), 1)
+            if callback_pointer[0] != 0:
+                return STEP_BUSY
+            warnings = carray(_int32_pointer(a[_A_WARNINGS]), 2 * a[_A_WARNING_COUNT])  # (lastinfo, number) pairs
+            for i in range(a[_A_WARNING_COUNT]):
+                if warnings[2 * i + 1] != 0:
+                    return STEP_WARNED_BEFORE
+            _call_state(a[_A_GET_STATE], m, d, a[_A_SAVED], a[_A_SPEC])
+            table = carray(_int_pointer(a[_A_TABLE]), TABLE_SIZE)
+            table[STEP] = 0
+            callback_pointer[0] = a[_A_CALLBACK]
+            if a[_A_CURRENT] != 0:
+                _call_step(a[_A_CALLBACK], m, d)
+                _call_step(a[_A_STEP2], m, d)
+                for _ in range(n - 1):
+                    _call_step(a[_A_STEP], m, d)
+            else:
+                for _ in range(n):
+                    _call_step(a[_A_STEP], m, d)
+            callback_pointer[0] = 0
+            warned = table[STEP] != n
+            for i in range(a[_A_WARNING_COUNT]):
+                if warnings[2 * i + 1] != 0:
+                    warned = True
+            limits = carray(_float_pointer(a[_A_LIMITS]), 3)
+            x1, xd, squares = (carray(_float_pointer(a[_A_X1]), n), carray(_float_pointer(a[_A_STROKE]), n),
+                               carray(_float_pointer(a[_A_SQUARES]), n))
+            divergence_limit, stroke_limit, reference = limits[0], limits[1], limits[2]
+            inside = not warned
+            for k in range(n):
+                y = x1[k] / reference
+                squares[k] = y * y
+                if not (abs(x1[k]) <= divergence_limit and abs(xd[k]) <= stroke_limit):
+                    inside = False
+            if not inside:
+                _call_state(a[_A_SET_STATE], m, d, a[_A_SAVED], a[_A_SPEC])
+                for i in range(2 * a[_A_WARNING_COUNT]):
+                    warnings[i] = 0
+                return STEP_UNDONE
+            _call_step(a[_A_STEP1], m, d)
+            return STEP_RAN
+
+        _STEP[0] = step
+    return _STEP[0]
+
+
+_STEP = [None]
+
+
+def _mujoco_functions():
+    """Returns the addresses of MuJoCo's C functions the block's step calls (mj_step, mj_step1, mj_step2, mj_getState,
+    mj_setState) and of its control callback's pointer ``mjcb_control``, from the library the mujoco package loaded
+    (None where it cannot be found)."""
+    if _MUJOCO[0] is None:
+        folder = os.path.dirname(mujoco.__file__)
+        candidates = sorted(name for name in os.listdir(folder) if name.startswith("libmujoco.so"))
+        if not candidates:
+            _MUJOCO[0] = ()
+            return None
+        library = ctypes.CDLL(os.path.join(folder, candidates[0]))  # the loaded one: the same globals
+        functions = tuple(ctypes.cast(getattr(library, name), ctypes.c_void_p).value
+                          for name in ("mj_step", "mj_step1", "mj_step2", "mj_getState", "mj_setState"))
+        _MUJOCO[0] = (ctypes.addressof(ctypes.c_void_p.in_dll(library, "mjcb_control")), *functions)
+    return _MUJOCO[0] or None
+
+
+_MUJOCO = [None]
 
 
 def compile_time() -> float:
@@ -237,6 +383,187 @@ def advance(plant, n: int, forward, position_term, velocity_term, known_frequenc
         return _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency)
     finally:
         tick_module.LOCK.release()
+
+
+class HarmonicBlock:
+    """A compiled block of n ticks under the harmonic drive Fw sin(phase), set up once and run again and again: an
+    environment's step, its law's command held over the block (the agent's action, written into the law's parameter
+    row between runs, as twin.env.direct.HeldCommand does).
+
+    :func:`advance` builds its groups and table for every run (70-100 us, more than ten physics steps cost); here they
+    are built once (for the plant, n, the frequency and the amplitude: :meth:`matches`) and a run only sets the clock,
+    the shaker's phase and f_act of the last tick, copies the block's table into the callback's and steps. The shaker's
+    terms come from its phase in the tick (``terms`` of no ticks, as the batch engine's harmonic drive), so a run is
+    ``TwinPlant.run(frequency_hz, force_amplitude, n h)`` of the loop to the bit (tests/test_env_fast_step.py): the
+    same trajectory, the same record (:meth:`record`), the same shaker phase and f_act after it.
+
+    The steps are those of dm_control's ``Physics.step``: a run starts from the position and velocity stages of the
+    last ``mj_step1`` (the one that ended the previous run, which a run makes; where they may be stale, i.e. the first
+    run of the block, the first after the shaker's start or after :meth:`invalidate`, the block steps with
+    ``mj_step(nstep=n)`` instead), so the first tick runs on them and ``mj_step2`` integrates it, then
+    ``mj_step(nstep=n - 1)`` and a closing ``mj_step1``, which leaves the kinematics and the position and velocity
+    sensors of the state reached (what the loop's next ``mj_step1`` recomputes: the trajectory is unchanged). State
+    set by hand between runs needs ``mj_forward`` or :meth:`invalidate` (as with dm_control).
+
+    Covered: the ideal damper without sensors, a law with compiled kernels and no events (a held command, the
+    passive laws), control at every physics step (:func:`covers`). A run that MuJoCo warned in, that diverged or
+    that left the MR-STMD's travel is undone (the state before it put back) and :meth:`run` returns False: the
+    caller runs that step on TwinPlant (which raises its SimulationError as the loop does), so a failing step is
+    the loop's too. The plant's ``measurements`` are not updated by a run (no law reads them: their law is the
+    block's).
+    """
+
+    def __init__(self, plant, n: int, frequency_hz: float, force_amplitude: float):
+        from twin.engine import simulation  # (which imports this module) its record of MuJoCo's warnings
+
+        require_finite("frequency", frequency_hz, "Hz", minimum=0)
+        require_finite("force_amplitude", force_amplitude, "N", minimum=0, strict_minimum=False)
+        self.plant, self.n = plant, int(n)
+        self.frequency_hz, self.force_amplitude = frequency_hz, force_amplitude
+        self.omega = 2 * math.pi * frequency_hz  # as TwinPlant.run
+        self._warnings = (simulation._WARNING_COUNT, simulation._WARNING_MESSAGES)
+        m, d = plant.model, plant.data
+        self.model, self.data, self._model_address, self._data_address = m, d, m._address, d._address
+        group = _plant_group(plant)
+        law = plant.controller
+        group.clock[0] = (d.time, 0.0, m.opt.timestep)
+        groups, _ = _block_groups(plant, group, None, law, self.n, self.omega, np.zeros((3, 0, 1)))
+        # (memoryviews: a scalar read or write costs a fraction of numpy's)
+        self._clock, self._chain_values = memoryview(group.clock[0]), memoryview(groups["chain"].values[0])
+        self._shaker_values = shaker = memoryview(groups["shaker"].values[0])
+        (shaker[_SHAKER_FEED_FORWARD], shaker[_SHAKER_TARGET_POSITION], shaker[_SHAKER_TARGET_VELOCITY],
+         shaker[_SHAKER_PHASE_STEP], shaker[_SHAKER_HALF_PHASE_STEP]) = plant.harmonic_drive(self.omega, force_amplitude)
+        self._groups = groups  # kept alive: the table holds their addresses
+        log = groups["logs"].plant[:, :, 0]
+        self._log, self._x1, self._xd = log, log[PLANT_LOG.index("deck_displacement")], log[PLANT_LOG.index("stroke")]
+        self._squares = np.empty(self.n)
+        self._limits = np.array([plant.settings.divergence_limit, plant.tmd.stroke_limit, 1.0])
+        self._reference = 1.0  # x_ref of the squares the runs compute [m]
+        callback, table = _compiled_callback()
+        self._table = table
+        self._own_table = np.zeros(TABLE_SIZE, dtype=np.int64)
+        fill_table(self._own_table, groups, contiguous=True)
+        self._own_table[STEPS] = self.n
+        self._own_table[DATA] = d._address
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        self._saved = np.empty(mujoco.mj_stateSize(m, spec))
+        callback_pointer, *functions = _mujoco_functions()
+        warnings = d.warning.lastinfo  # (a view of MjData's warning counters: lastinfo, number per warning)
+        self._arguments = np.array([m._address, d._address, self.n, 0, table.ctypes.data,
+                                    ctypes.cast(callback.ctypes, ctypes.c_void_p).value, callback_pointer,
+                                    self._saved.ctypes.data, int(spec), warnings.ctypes.data, len(warnings),
+                                    self._x1.ctypes.data, self._xd.ctypes.data, self._squares.ctypes.data,
+                                    self._limits.ctypes.data, *functions], dtype=np.int64)
+        self._flags = memoryview(self._arguments)
+        self._step = _step_kernel().ctypes
+        self._step_address = self._arguments.ctypes.data
+        self._current = False
+
+    @classmethod
+    def build(cls, plant, n: int, frequency_hz: float, force_amplitude: float):
+        """Returns the block of ``plant`` (a TwinPlant), or None where it does not cover the configuration: the
+        ideal damper without sensors, a held law without events, control at every step (:func:`covers`)."""
+        law = plant.controller
+        if not (n >= 1 and covers(plant) and _chain(plant) is None and plant.supervisor is None
+                and plant.faults is None and law.kernel.sample is None and type(law).prepare is KernelLaw.prepare):
+            return None
+        if _plant_group(plant) is None or _mujoco_functions() is None:
+            return None
+        return cls(plant, n, frequency_hz, force_amplitude)
+
+    def matches(self, plant, n: int, frequency_hz: float, force_amplitude: float) -> bool:
+        """Whether this block runs ``plant`` for n ticks at ``frequency_hz`` under ``force_amplitude`` (its data
+        still the block's)."""
+        return (plant is self.plant and n == self.n and frequency_hz == self.frequency_hz
+                and force_amplitude == self.force_amplitude and plant.data is self.data
+                and self.data._address == self._data_address)
+
+    def invalidate(self) -> None:
+        """Tells the block that the state may have changed since its last run: the next run starts with a whole
+        ``mj_step`` (recomputing the position and velocity stages)."""
+        self._current = False
+
+    def run(self) -> bool:
+        """Runs the n ticks (the class docstring); returns False, the state put back to before the run, where
+        MuJoCo warned, the run diverged or left the travel, another tick is running or a control callback is
+        installed: the caller then runs the step on TwinPlant."""
+        plant, m, d = self.plant, self.model, self.data
+        if plant.frequency is None:  # the shaker's start (TwinPlant.run), then the stages are stale
+            plant._start_shaker(self.force_amplitude, self.omega)
+            plant.frequency = self.frequency_hz
+            self._current = False
+        elif plant.frequency != self.frequency_hz:
+            return False
+        lock = tick_module.LOCK
+        if not lock.acquire(blocking=False):
+            return False
+        count, messages = self._warnings
+        seen, kept = count[0], messages[:]
+        try:
+            self._clock[0], self._clock[1] = d.time, 0.0
+            self._shaker_values[_SHAKER_PHASE] = plant.phase
+            self._chain_values[_APPLIED_FORCE] = plant.last_damper_force
+            if _TABLE_OWNER[0] is not self:
+                self._table[:] = self._own_table
+                _TABLE_OWNER[0] = self
+            self._flags[_A_CURRENT] = 1 if self._current else 0
+            # (no TickRun context: a law without a sample kernel and no supervisor raise no event)
+            result = self._step(self._step_address)
+        finally:
+            lock.release()
+        if result != STEP_RAN:
+            if result == STEP_UNDONE:  # the warnings MuJoCo recorded meanwhile are forgotten with the run
+                count[0] = seen
+                messages[:] = kept
+            self._current = False
+            return False
+        plant.phase = math.fmod(self._shaker_values[_SHAKER_PHASE], _TWO_PI)
+        plant.last_damper_force = self._chain_values[_APPLIED_FORCE]
+        self._current = True
+        return True
+
+    @property
+    def deck_displacements(self) -> np.ndarray:
+        """x1 [m] at the start of every physics step of the last run (a view, overwritten by the next run)."""
+        return self._x1
+
+    def step_squares(self, reference_displacement: float) -> np.ndarray:
+        """Returns (x1 / x_ref)^2 at the start of every physics step of the last run, x_ref =
+        ``reference_displacement`` [m]: numpy's elementwise ``(x1 / x_ref) * (x1 / x_ref)`` to the bit (the run
+        computes them for the x_ref of the previous call; a view, overwritten by the next run)."""
+        if self._reference == reference_displacement:
+            return self._squares
+        self._limits[2] = self._reference = reference_displacement  # computed by the runs from now on
+        x1 = self._x1 / reference_displacement
+        return x1 * x1
+
+    def record(self) -> Record:
+        """Returns the last run's Record (copies of the block's logs)."""
+        return _record(self._log.copy())
+
+
+def run_block(block, plant, n: int, frequency_hz: float, force_amplitude: float):
+    """Runs one step of n ticks of ``plant`` as the compiled block ``block`` (a :class:`HarmonicBlock` or None), made
+    anew where it does not match (:meth:`HarmonicBlock.matches`). Returns (the block to keep, or None where it does not
+    cover the plant; whether it ran the step). A step it did not run (a failing one) is the caller's to run on
+    TwinPlant; the block then starts its next run with a whole ``mj_step``."""
+    if block is None or not block.matches(plant, n, frequency_hz, force_amplitude):
+        block = HarmonicBlock.build(plant, n, frequency_hz, force_amplitude)
+        if block is None:
+            return None, False
+    if block.run():
+        return block, True
+    block.invalidate()
+    return block, False
+
+
+_TABLE_OWNER = [None]  # the HarmonicBlock whose table the callback's holds (None: another's, or advance's)
+_TWO_PI = 2 * math.pi
+_SHAKER_PHASE, _SHAKER_PHASE_STEP, _SHAKER_HALF_PHASE_STEP, _SHAKER_FEED_FORWARD = (
+    column("shaker.values.phase"), column("shaker.values.phase_step"), column("shaker.values.half_phase_step"),
+    column("shaker.values.feed_forward"))
+_SHAKER_TARGET_POSITION, _SHAKER_TARGET_VELOCITY = (column("shaker.values.target_position"),
+                                                    column("shaker.values.target_velocity"))
 
 
 _TRACKING_OUTPUTS = ("desired_force", "clipped_force", "feed_forward_current", "command_current", "demagnetising")
@@ -359,26 +686,11 @@ def _row(array, width: int) -> np.ndarray:
     return np.zeros((1, width)) if array is None else array.reshape(1, -1)
 
 
-def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency):
-    m, d = plant.model, plant.data
-    if mujoco.get_mjcb_control() is not None or d.warning.number.any():
-        return None
-    group = _plant_group(plant)
-    if group is None:
-        return None
-    callback, table = _compiled_callback()
-    chain = _chain(plant)
+def _block_groups(plant, group: Plant, chain, law, n: int, known_frequency, terms: np.ndarray):
+    """The tick's groups of a block of n ticks of the plant (its plant group ``group``, its chain of devices
+    (:func:`_chain`) or None for the ideal damper, its law), the shaker's ``terms`` (3, n, 1) of every tick or
+    (3, 0, 1) for the harmonic drive from the shaker's phase, and the block's TickRun. The clock is set per block."""
     sensors, supervisor, faults = plant.sensors, plant.supervisor, plant.faults
-    law = chain[1].force_law if chain is not None else plant.controller
-    law.prepare(known_frequency)  # as its first call would (a law told the excitation's frequency)
-    # the state before the block, put back if MuJoCo warns
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    state = np.empty(mujoco.mj_stateSize(m, spec))
-    mujoco.mj_getState(m, d, state, spec)
-    saved = _saved_devices(law, chain, sensors, supervisor, faults)
-
-    h = m.opt.timestep
-    group.clock[0] = (d.time, 0.0, h)
     law_group = Law(np.array([law.kernel.addresses], dtype=np.int64), law.parameter_row.reshape(1, -1),
                     law.state_row.reshape(1, -1), np.zeros((1, len(SIGNALS))))
     chain_flags = np.zeros((1, len(COLUMNS["chain.flags"])), dtype=np.int64)
@@ -425,15 +737,40 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     gains = plant._centering_gains()
     shaker_values[0, column("shaker.values.position_gain")], shaker_values[0, column("shaker.values.velocity_gain")] = gains
     shaker_values[0, column("shaker.values.known_frequency")] = np.nan if known_frequency is None else known_frequency
-    terms = np.empty((3, n, 1))
-    terms[0, :, 0], terms[1, :, 0], terms[2, :, 0] = forward, position_term, velocity_term
     shaker_group = Shaker(shaker_values, terms)
     tables = Tables(noise, np.ascontiguousarray(fault_noise, dtype=float), currents, coulomb_forces)
     logs = Logs(np.zeros((len(PLANT_LOG), n, 1)), chain_log)
     run = TickRun([law], law_group, safety_group, shaker_group, [supervisor])
-    groups = {"plant": group, "law": law_group, "chain": chain_group, "safety": safety_group, "shaker": shaker_group,
-              "tables": tables, "logs": logs, "events": run.events}
+    return {"plant": group, "law": law_group, "chain": chain_group, "safety": safety_group, "shaker": shaker_group,
+            "tables": tables, "logs": logs, "events": run.events}, run
+
+
+def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequency):
+    m, d = plant.model, plant.data
+    if mujoco.get_mjcb_control() is not None or d.warning.number.any():
+        return None
+    group = _plant_group(plant)
+    if group is None:
+        return None
+    callback, table = _compiled_callback()
+    chain = _chain(plant)
+    sensors, supervisor, faults = plant.sensors, plant.supervisor, plant.faults
+    law = chain[1].force_law if chain is not None else plant.controller
+    law.prepare(known_frequency)  # as its first call would (a law told the excitation's frequency)
+    # the state before the block, put back if MuJoCo warns
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state, spec)
+    saved = _saved_devices(law, chain, sensors, supervisor, faults)
+
+    h = m.opt.timestep
+    group.clock[0] = (d.time, 0.0, h)
+    terms = np.empty((3, n, 1))
+    terms[0, :, 0], terms[1, :, 0], terms[2, :, 0] = forward, position_term, velocity_term
+    groups, run = _block_groups(plant, group, chain, law, n, known_frequency, terms)
+    law_group, chain_values, logs = groups["law"], groups["chain"].values, groups["logs"]
     fill_table(table, groups, contiguous=True)
+    _TABLE_OWNER[0] = None
     table[STEP], table[STEPS] = 0, n
     table[DATA] = d._address
     warnings = d.warning.number.copy(), d.warning.lastinfo.copy()
@@ -453,11 +790,7 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
         _restore_devices(law, chain, sensors, supervisor, faults, saved)
         return None
     plant_log = logs.plant[:, :, 0]
-    rec = Record(**{name: plant_log[PLANT_LOG.index(name)] for name in ("time", "deck_displacement", "stroke",
-                                                                        "stroke_velocity", "damper_force",
-                                                                        "disturbing_force", "deck_velocity",
-                                                                        "stop_force")},
-                 energy=None)
+    rec = _record(plant_log)
     plant.last_damper_force = float(chain_values[0, _APPLIED_FORCE])
     meas = plant.measurements
     signals = law_group.signals[0]
@@ -470,6 +803,15 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
         restarted_last = bool(run.restarted) and run.restarted[-1][1] == rec.time[-1]
         _end_chain(chain, sensors, plant_log, logs.chain[:, :, 0], chain_values[0], restarted_last)
     return rec
+
+
+def _record(plant_log: np.ndarray) -> Record:
+    """The run's Record of a block's plant log (:data:`PLANT_LOG` rows, one column per tick; views)."""
+    return Record(**{name: plant_log[PLANT_LOG.index(name)] for name in _RECORD_FIELDS}, energy=None)
+
+
+_RECORD_FIELDS = ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force", "disturbing_force",
+                  "deck_velocity", "stop_force")
 
 
 def _end_chain(chain, sensors, plant_log, chain_log, chain_values, restarted_last: bool) -> None:
