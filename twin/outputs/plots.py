@@ -13,7 +13,6 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
-from scipy.signal import find_peaks
 
 from twin.plant.law_names import C1, C2, COLOURS, PASSIVE
 
@@ -292,6 +291,8 @@ def time_histories_figure(record, title: str, excitation_frequency=None, bridge_
         ax.legend(loc="upper right")
         if varying:
             ax = axes[2]
+            from scipy.signal import find_peaks  # scipy.signal costs about 1 s to import: only for this panel
+
             peaks, _ = find_peaks(np.abs(record.deck_displacement))
             ax.plot(t[peaks], 1e3 * np.abs(record.deck_displacement[peaks]), lw=0.9, color="C0",
                     label="amplitude of $x_1$ (its peaks)")
