@@ -3,9 +3,9 @@
 Every function accepts scalars or arrays, broadcasts its arguments with the usual numpy rules and
 returns a Python ``float`` when the result is a scalar (all inputs scalar or 0-d) and a
 ``numpy.ndarray`` otherwise. SI units throughout: N, m, s, kg, rad/s. Equation numbers are the
-paper's, as written out in ``SPEC.md`` (sections 2-4 and 8).
+paper's, as written out in ``docs/model.md`` (§2-§4 and §8).
 
-Notation used in the docstrings (SPEC §2-§3):
+Notation used in the docstrings (docs/model.md §2-§3):
 
 * ``k``  = k_des, the stiffness part of the desired force (1) [N/m], any sign;
 * ``Fc`` = Fc_des, the friction amplitude of the desired force (1) [N];
@@ -18,7 +18,7 @@ With the ideal damper (1)+(7)+(8) and ``F0 >= 0`` the force on the up-stroke (xd
 (17), (18), (22) and (26) follow from where these two branches switch.
 
 Nothing in this module guards against the singular limits of the closed forms (X -> 0 in
-(17), (18) and (22)); that is the controller's job (SPEC §8), and each docstring states the limit.
+(17), (18) and (22)); that is the controller's job (docs/model.md §8), and each docstring states the limit.
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ def _floats(*values):
 
 
 def den_hartog_frequency_ratio(mass_ratio):
-    """Optimal frequency ratio of a TMD after Den Hartog (SPEC §1).
+    """Optimal frequency ratio of a TMD after Den Hartog (docs/model.md §1).
 
     Parameters
     ----------
@@ -85,7 +85,7 @@ def den_hartog_frequency_ratio(mass_ratio):
 
 
 def den_hartog_damping_ratio(mass_ratio):
-    """Optimal damping ratio of a TMD after Den Hartog (SPEC §1, and eq. (6) with mu_w).
+    """Optimal damping ratio of a TMD after Den Hartog (docs/model.md §1, and eq. (6) with mu_w).
 
     Parameters
     ----------
@@ -148,7 +148,7 @@ def desired_stiffness(primary_stiffness, mass_ratio, estimated_frequency, bridge
     float or ndarray
         k_des = k1 mu_w / (mu_w + 1)^2 - k2 [N/m]: zero at omega_w = omega1 when k2 is the Den
         Hartog spring, negative below, positive above. With k1 = m1 omega1^2 the MR-STMD's natural
-        frequency sqrt((k2 + k_des) / m2) is then omega_w / (1 + mu_w) (SPEC §2).
+        frequency sqrt((k2 + k_des) / m2) is then omega_w / (1 + mu_w) (docs/model.md §2).
     """
     k1, k2 = _floats(primary_stiffness, spring_stiffness)
     mu_w = np.asarray(apparent_mass_ratio(mass_ratio, estimated_frequency, bridge_angular_frequency))
@@ -340,7 +340,7 @@ def constraint_extra_energy(stiffness, friction, stroke_amplitude, residual_forc
 def _cases(abs_k, fc, amplitude, f0):
     """Masks of the three cases of (17)/(18): unconstrained, constrained (middle), last.
 
-    The boundaries are inclusive in the outer cases, as in SPEC: case 1 ``F0 <= Fc - |k| X``,
+    The boundaries are inclusive in the outer cases, as in docs/model.md: case 1 ``F0 <= Fc - |k| X``,
     case 3 ``F0 >= Fc + |k| X``. For k == 0 both hold at F0 == Fc; case 1 takes precedence there.
     """
     reach = abs_k * amplitude
@@ -354,7 +354,7 @@ def equivalent_stiffness(stiffness, friction, stroke_amplitude, residual_force):
     """Equivalent (energy-based) stiffness of the constrained force, eq. (17) (also (20)).
 
     The paper defines it from the potential energy stored and released over half a cycle; in the
-    form of SPEC §8, k_equiv X^2 = integral_0^X (f_up + f_down) dx (see
+    form of docs/model.md §8, k_equiv X^2 = integral_0^X (f_up + f_down) dx (see
     :func:`loop_equivalent_stiffness`). It is *not* the first-harmonic coefficient.
 
     Parameters
@@ -573,7 +573,7 @@ def _closed(values):
 
 
 def first_harmonic_coefficients(phase, force, amplitude, angular_frequency):
-    """Describing-function (first-harmonic) stiffness and damping of one cycle (SPEC §6).
+    """Describing-function (first-harmonic) stiffness and damping of one cycle (docs/model.md §6).
 
     With x = X sin(theta), xdot = X omega cos(theta):
 
@@ -628,7 +628,7 @@ def loop_dissipated_energy(displacement, force):
         x_d samples over one cycle [m], in time order; the loop is closed from the last sample
         back to the first (a repeated end point adds nothing).
     force : array_like, shape (n,)
-        Damper force at those samples [N], against the relative motion (SPEC §2).
+        Damper force at those samples [N], against the relative motion (docs/model.md §2).
 
     Returns
     -------
@@ -672,7 +672,7 @@ def _signed_absolute_integrals(x, f):
 
 
 def loop_equivalent_stiffness(displacement, force):
-    """Equivalent stiffness of one sampled loop by the paper's energy definition (17) (SPEC §8).
+    """Equivalent stiffness of one sampled loop by the paper's energy definition (17) (docs/model.md §8).
 
     For a loop symmetric about the origin, k_equiv X^2 = integral_0^X (f_up + f_down) dx. For any
     closed loop this is generalised, over both signs of x, to

@@ -1,4 +1,4 @@
-"""Online estimators of the stroke frequency omega_w and the stroke amplitude X_d (SPEC §2).
+"""Online estimators of the stroke frequency omega_w and the stroke amplitude X_d (docs/model.md §2).
 
 The controller runs at a fixed sample rate (1 kHz in the paper) and calls ``update(stroke)`` once
 per sample. The per-sample arithmetic is written once, as two compiled kernels over a row of state
@@ -207,7 +207,7 @@ def frequency_sample(state, parameters, stroke):  # pragma: no cover - compiled
 
 
 class HalfCycleAmplitudeEstimator:
-    """Stroke amplitude X_d of the last completed half cycle (SPEC §2).
+    """Stroke amplitude X_d of the last completed half cycle (docs/model.md §2).
 
     Between two confirmed zero crossings of x_d the estimator measures the half cycle; when the
     half cycle ends (the next crossing is confirmed) its amplitude becomes the estimate, so the

@@ -1,4 +1,4 @@
-"""Force tracking in the MR damper: the current that makes the real damper exert a desired force (SPEC §5).
+"""Force tracking in the MR damper: the current that makes the real damper exert a desired force (docs/model.md §5).
 
 The control laws (passive viscous emulation, C1, C2, C3) return a desired force f_des. The real MR
 damper takes a current. :class:`ForceTrackingController` wraps a force law and turns its output into
@@ -198,7 +198,7 @@ class ForceTrackingController:
     Args:
       force_law: callable ``law(measurements) -> f_des`` [N] with ``reset()``.
       bingham: the inverse model's :class:`BinghamModel`.
-      residual_force: F0 [N] the scheme assumes (2 N for the prototype without remanence, SPEC §1).
+      residual_force: F0 [N] the scheme assumes (2 N for the prototype without remanence, docs/model.md §1).
       feedback_gain: K_p [A/N], >= 0. Assumption: 0.03 A/N (a 10 N deficit adds 0.3 A). The load cell
         reads the previous tick's force, so the loop's pole is at about -K_p dF/di: with the damper's
         slope of about 49 N/A at low current (twin.plant.mr_damper), the driver's 0.5 ms lag (86 % of a step
@@ -311,7 +311,7 @@ def tracking_row(controller: ForceTrackingController) -> np.ndarray:
 
 
 def tracking_errors(desired, actual, velocity, residual_force: float = 0.0) -> dict:
-    """Force tracking errors of a record against the clipped desired force (SPEC §5), SI units.
+    """Force tracking errors of a record against the clipped desired force (docs/model.md §5), SI units.
 
     The target is f_clip of (7), or, with ``residual_force`` F0 > 0, the force of the ideal damper
     (8) (f_clip raised to +-F0 while moving), so that only the error the real damper adds to (8) is

@@ -5,7 +5,7 @@ OpenFAST (modules/servodyn/src/StrucCtrl.f90, subroutine ``StC_GroundHookDamp``,
 its notation: the TMD's displacement and velocity relative to the structure, ``x%StC_x(1)`` and
 ``dxdt%StC_x(1)``, and the structure's displacement and velocity at the TMD, ``rdisp_P`` and ``rdot_P``.
 
-**Mapping of the signs to the twin (SPEC §8, controllers.measurements).** OpenFAST's TMD equation is
+**Mapping of the signs to the twin (docs/model.md §8, controllers.measurements).** OpenFAST's TMD equation is
 m x'' = ... - C_ctrl x' + F_fr (x relative to the structure, x = mass - structure) and the structure receives
 F_P = ... + C_ctrl x' - F_fr. The twin's stroke is x_d = x2 - x1 (mass relative to deck, the same direction as
 x1) and its damper force f acts +f on the deck and -f on the mass. So OpenFAST's x, x' are the twin's x_d,

@@ -17,7 +17,7 @@ class Measurements:
       stroke: x_d, the relative displacement of the MR-STMD mass against the deck [m] (LVDT).
       stroke_velocity: xdot_d [m/s].
       damper_force: f_act applied during the previous tick [N] (load cell), positive against the
-        relative motion convention of SPEC §8 (+f on the deck, -f on the mass).
+        relative motion convention of docs/model.md §8 (+f on the deck, -f on the mass).
       excitation_frequency: the known disturbing angular frequency [rad/s], for controllers that are
         told it instead of estimating it (None on hardware).
       shaker_acceleration: acceleration of the shaker's shaking mass [m/s^2] (accelerometer; None

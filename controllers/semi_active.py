@@ -1,4 +1,4 @@
-"""The semi-active control laws C1, C2 and C3 of Weber & Maslanka (2014) (SPEC §2 and §4).
+"""The semi-active control laws C1, C2 and C3 of Weber & Maslanka (2014) (docs/model.md §2 and §4).
 
 All three ask the MR damper for the stiffness + friction force of eq. (1),
 
@@ -173,7 +173,7 @@ def _choice(name: str, value, allowed) -> str:
 
 
 class SemiActiveController(KernelLaw):
-    """Frequency-adaptive stiffness + friction control of the MR-STMD: C1, C2 or C3 (SPEC §2, §4).
+    """Frequency-adaptive stiffness + friction control of the MR-STMD: C1, C2 or C3 (docs/model.md §2, §4).
 
     Every tick the controller updates its estimators with the stroke x_d and returns
 
@@ -189,7 +189,7 @@ class SemiActiveController(KernelLaw):
     ``minimum_amplitude``); (22) and (26) use the residual force ``residual_force`` the controller
     assumes for the damper, and (26) uses omega_d = omega_w.
 
-    **Guard** (SPEC §8). (22) is unbounded as X_d -> 0 while F0 > Fc_des (|k*| ~ 2 (F0 - Fc_des) / X_d)
+    **Guard** (docs/model.md §8). (22) is unbounded as X_d -> 0 while F0 > Fc_des (|k*| ~ 2 (F0 - Fc_des) / X_d)
     and, for negative k_des, can ask for k* < -k2, i.e. a negative net stiffness of the MR-STMD
     while the stiffness force acts: the mass then latches at an offset, x_d stops crossing zero and
     the held law can pump energy. The controller therefore

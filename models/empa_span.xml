@@ -1,6 +1,6 @@
 <!-- Empa cable-stayed footbridge (15.6 m main span), reduced to its first vertical bending mode at
      the anti-node, with the MR-STMD prototype and the shaker attached. SI units: m, kg, s, N, rad.
-     Nominal parameters (SPEC §1); twin/model.py sets the preset's numbers from twin/parameters.py. -->
+     Nominal parameters (docs/model.md §1); twin/model.py sets the preset's numbers from twin/parameters.py. -->
 <mujoco model="empa_span">
   <compiler angle="radian" autolimits="true"/>
 

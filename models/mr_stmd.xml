@@ -10,9 +10,9 @@
   </option>
 
   <custom>
-    <!-- Maximum torque of the rotational MR damper at the maximum constant current of 2 A (SPEC §1). -->
+    <!-- Maximum torque of the rotational MR damper at the maximum constant current of 2 A (docs/model.md §1). -->
     <numeric name="rated_torque" data="45"/>
-    <!-- Maximum damper force at the mass, about 40 N (SPEC §1). lever_arm = 45 N m / 40 N = 1.125 m. -->
+    <!-- Maximum damper force at the mass, about 40 N (docs/model.md §1). lever_arm = 45 N m / 40 N = 1.125 m. -->
     <numeric name="rated_force" data="40"/>
   </custom>
 

@@ -1,4 +1,4 @@
-<!-- Electrodynamic shaker on the deck (TIRA, shaking mass 32.5 kg; SPEC §1). SI units: m, kg, s, N. -->
+<!-- Electrodynamic shaker on the deck (TIRA, shaking mass 32.5 kg; docs/model.md §1). SI units: m, kg, s, N. -->
 <!-- The armature slides vertically relative to the shaker body; the drive force acts between them,
      so the deck receives the reaction of the shaking mass: the disturbing force is minus its mass
      times its absolute acceleration, which is what the experiments measured (eq. 28). -->

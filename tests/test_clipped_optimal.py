@@ -2,7 +2,7 @@
 independent computations, the estimate against the true state of a noisy 2-DOF integrated here, the kernels against
 a numpy filter, the closed loop with the ideal damper's clipping near resonance, determinism and bad input.
 
-The plant of these tests is integrated here (not by the twin's engines): the modal 2-DOF of SPEC §8 from the SPEC
+The plant of these tests is integrated here (not by the twin's engines): the modal 2-DOF of docs/model.md §8 from the paper's
 numbers, propagated exactly over each control period through the eigen-decomposition of its state matrix,
 augmented with the harmonic disturbance's oscillator and the damper force held over the period.
 """
@@ -26,7 +26,7 @@ from twin.plant.sensors import SensorParameters
 
 BRIDGE = BRIDGE_PRESETS["nominal"]
 TMD = TmdParameters()
-SHAKING_MASS = ShakerParameters().shaking_mass  # 32.5 kg (SPEC §1)
+SHAKING_MASS = ShakerParameters().shaking_mass  # 32.5 kg (docs/model.md §1)
 SENSORS = SensorParameters()  # laser 5 um, LVDT 10 um, load cell 0.25 N, accelerometer 0.01 m/s^2
 H = 1e-3  # the control period [s]
 FORCE_AMPLITUDE = 230.0  # the twin's default Fw [N] (twin.plant.parameters.DEFAULT_FORCE_AMPLITUDE)
@@ -46,7 +46,7 @@ def _law(sensors=None, **values) -> ClippedOptimalController:
 
 def _state_matrix(passive_damping: float = 0.0) -> np.ndarray:
     """A_c of x = [x1, x_d, xdot_1, xdot_d] with the columns of the damper force f and a deck force appended
-    (SPEC §8: (m1 + m2) x1'' + m2 x_d'' + c1 x1' + k1 x1 = F, m2 (x1'' + x_d'') + k2 x_d = -f)."""
+    (docs/model.md §8: (m1 + m2) x1'' + m2 x_d'' + c1 x1' + k1 x1 = F, m2 (x1'' + x_d'') + k2 x_d = -f)."""
     mass = np.array([[M1 + M2, M2], [M2, M2]])
     inverse = np.linalg.inv(mass)
     a = np.zeros((4, 6))

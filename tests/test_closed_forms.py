@@ -1,4 +1,4 @@
-"""Physics checks of controllers.closed_forms against SPEC.md (Weber & Maslanka 2014, §1-§4, §8).
+"""Physics checks of controllers.closed_forms against docs/model.md (Weber & Maslanka 2014, §1-§4, §8).
 
 Conventions: k = k_des [N/m], Fc = Fc_des [N], F0 = residual force [N], X = stroke amplitude [m],
 omega = angular frequency of the stroke [rad/s]. Where a test needs c_des it uses the energy
@@ -31,7 +31,7 @@ frictions = st.floats(min_value=0.0, max_value=50.0)
 frequencies = st.floats(min_value=10.0, max_value=30.0)
 inside = st.floats(min_value=-0.999, max_value=0.999)  # u strictly inside the middle case
 
-# Nominal system (SPEC §1).
+# Nominal system (docs/model.md §1).
 M1 = 1681.0
 F1 = 3.145
 OMEGA1 = 2.0 * math.pi * F1
@@ -59,12 +59,12 @@ def friction_damping(friction, amplitude, omega):
 def test_den_hartog_spring_reproduces_paper_k2():
     k2 = MU * K1 * cf.den_hartog_frequency_ratio(MU) ** 2  # = mu k1 / (1 + mu)^2
     assert k2 == pytest.approx(9966.0, rel=1e-3)
-    # The passive natural frequency of 3.10 Hz quoted in SPEC §1 (3.0965 Hz unrounded).
+    # The passive natural frequency of 3.10 Hz quoted in docs/model.md §1 (3.0965 Hz unrounded).
     assert F1 * cf.den_hartog_frequency_ratio(MU) == pytest.approx(3.10, abs=0.005)
 
 
 def test_desired_viscous_damping_is_den_hartog_at_nominal_frequency():
-    c2 = 2.0 * math.sqrt(3.0 * MU / (8.0 * (1.0 + MU) ** 3)) * M2 * OMEGA1  # Den Hartog's zeta2 (SPEC §1), written out
+    c2 = 2.0 * math.sqrt(3.0 * MU / (8.0 * (1.0 + MU) ** 3)) * M2 * OMEGA1  # Den Hartog's zeta2 (docs/model.md §1), written out
     assert cf.den_hartog_damping_ratio(MU) == pytest.approx(c2 / (2.0 * M2 * OMEGA1), rel=1e-14)
     assert cf.desired_viscous_damping(1.0, M2, MU, OMEGA1, OMEGA1) == pytest.approx(c2, rel=1e-12)
     assert cf.desired_viscous_damping(0.7, M2, MU, OMEGA1, OMEGA1) == pytest.approx(0.7 * c2, rel=1e-12)
@@ -248,10 +248,10 @@ def test_closed_forms_match_numerically_sampled_loop(sign, magnitude, amplitude,
     c_equiv = cf.equivalent_damping(k, friction, amplitude, residual, omega)
     assert area / (math.pi * omega * amplitude**2) == pytest.approx(c_equiv, rel=LOOP_RTOL)
     assert cf.loop_equivalent_damping(x, force, omega) == pytest.approx(c_equiv, rel=LOOP_RTOL)
-    # (17): the energy definition of SPEC §8 applied to the sampled loop.
+    # (17): the energy definition of docs/model.md §8 applied to the sampled loop.
     k_equiv = cf.equivalent_stiffness(k, friction, amplitude, residual)
     assert cf.loop_equivalent_stiffness(x, force) == pytest.approx(k_equiv, rel=LOOP_RTOL, abs=LOOP_RTOL * magnitude)
-    # SPEC §8: the first-harmonic damping is (18) as well.
+    # docs/model.md §8: the first-harmonic damping is (18) as well.
     _, c_first = cf.first_harmonic_coefficients(theta, force, amplitude, omega)
     assert c_first == pytest.approx(c_equiv, rel=LOOP_RTOL)
 
@@ -288,7 +288,7 @@ def test_corrected_stiffness_restores_desired_stiffness(sign, magnitude, amplitu
     k_star = cf.corrected_stiffness(k, friction, amplitude, residual)
     assert k_star / k >= 1.0  # same sign, larger magnitude
     assert cf.equivalent_stiffness(k_star, friction, amplitude, residual) == pytest.approx(k, rel=1e-9)
-    # The price: more dissipation than the uncorrected force (SPEC §4, figure 5).
+    # The price: more dissipation than the uncorrected force (docs/model.md §4, figure 5).
     c_plain = cf.equivalent_damping(k, friction, amplitude, residual, 20.0)
     c_corrected = cf.equivalent_damping(k_star, friction, amplitude, residual, 20.0)
     assert c_corrected >= c_plain * (1.0 - 1e-12)
@@ -306,7 +306,7 @@ def test_corrected_stiffness_is_continuous_at_its_boundary(sign, amplitude, resi
 
 
 def test_corrected_stiffness_asymptote_for_vanishing_stroke():
-    # SPEC §8 says |k*| grows like 2 (F0 - Fc)/X as X -> 0 with F0 > Fc. Solving (20) = k_des
+    # docs/model.md §8 says |k*| grows like 2 (F0 - Fc)/X as X -> 0 with F0 > Fc. Solving (20) = k_des
     # gives |k*| X / (F0 - Fc) = 1 + sqrt(2 |k_des| X / (F0 - Fc)) + O(X), i.e. (F0 - Fc)/X:
     # k* sits just above the boundary of the zero-stiffness case, not at twice it.
     k, friction, residual = 500.0, 1.0, 3.0
@@ -373,7 +373,7 @@ def test_corrected_friction_restores_desired_damping_where_feasible(sign, magnit
     # c_equiv of the corrected force (its own energy-equivalent c in case 1) is c_des ...
     assert cf.equivalent_damping(k, f_star, amplitude, residual, omega) == pytest.approx(c_des, rel=1e-9,
                                                                                         abs=1e-12 * scale)
-    # ... also by the numerically sampled loop, and the stiffness is lost (SPEC §4, §7).
+    # ... also by the numerically sampled loop, and the stiffness is lost (docs/model.md §4, §7).
     _, x, _, force = cf.ideal_damper_cycle(k, f_star, amplitude, residual, omega, samples=LOOP_SAMPLES)
     assert cf.loop_equivalent_damping(x, force, omega) == pytest.approx(c_des, rel=LOOP_RTOL,
                                                                         abs=LOOP_RTOL * scale)
@@ -425,7 +425,7 @@ def test_corrected_friction_with_unreachable_damping_returns_least_damping_frict
 
 
 # ---------------------------------------------------------------------------------------------
-# First-harmonic coefficients against the energy definitions (SPEC §6, §8)
+# First-harmonic coefficients against the energy definitions (docs/model.md §6, §8)
 # ---------------------------------------------------------------------------------------------
 
 

@@ -1,4 +1,4 @@
-"""The ideal damper (SPEC eqs. 7-8): clipping and the residual force."""
+"""The ideal damper (eqs. 7-8, docs/model.md §2): clipping and the residual force."""
 
 import numpy as np
 import pytest

@@ -402,7 +402,7 @@ def test_twin_design_rates_the_device_for_c2_over_the_detuning_range_when_asked(
     assert v["rated_force_choice"] == "law" and v["rated_force_n"] == pytest.approx(1.25 * v["law_max_damper_force_n"],
                                                                                     rel=1e-12)
     assert "C2 (damping gain 0.7) asks up to" in v["rated_force_reason"]
-    # C2 asks for more than the passive rule gives, and most where the bridge is detuned (SPEC §8)
+    # C2 asks for more than the passive rule gives, and most where the bridge is detuned (docs/model.md §8)
     assert v["law_max_damper_force_n"] > v["passive_rated_force_n"]
     assert v["law_max_damper_force_detuning"] != 0.0
     _, tmd = read_design(out / "design.toml")

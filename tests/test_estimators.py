@@ -1,4 +1,4 @@
-"""Checks of the online estimators in controllers.estimators (SPEC §2), at a 1 kHz sample rate."""
+"""Checks of the online estimators in controllers.estimators (docs/model.md §2), at a 1 kHz sample rate."""
 
 from __future__ import annotations
 

@@ -36,7 +36,7 @@ def test_constrained_ideal_damper_loop_matches_eqs_17_and_18():
     c_equiv = closed_forms.equivalent_damping(k, fc, 5e-3, f0, w)
     assert m["equivalent_damping"] == pytest.approx(c_equiv, rel=2e-3)
     assert m["first_harmonic_damping"] == pytest.approx(c_equiv, rel=2e-3)
-    # inside the constrained case the two stiffness definitions differ by several per cent (SPEC §8)
+    # inside the constrained case the two stiffness definitions differ by several per cent (docs/model.md §8)
     assert abs(m["first_harmonic_stiffness"] / m["equivalent_stiffness"] - 1) > 0.02
 
 

@@ -69,7 +69,7 @@ def test_xml_nominal_values_match_the_python_presets():
 def _analytic_mass(bridge, tmd):
     """The mass matrix in (x1, x_d) from the kinetic energy, written out independently of twin.plant.modal.
 
-    massless (the paper's 2-DOF, SPEC §8): T = m1 x1'^2 / 2 + m2 (x1' + x_d')^2 / 2.
+    massless (the paper's 2-DOF, docs/model.md §8): T = m1 x1'^2 / 2 + m2 (x1' + x_d')^2 / 2.
     prototype: the block m_b = m2 - J/L^2 on x1 + x_d; the rotor body (mass M_r, centre at c = m_bar L/(2 M_r)
     along the bar, inertia I_c about it, J = I_c + M_r c^2 about the hinge) rides on the deck and turns by
     theta = x_d / L, its centre moving by x1 + c theta: T_rotor = M_r (x1' + c x_d'/L)^2 / 2 + I_c (x_d'/L)^2 / 2,

@@ -112,7 +112,7 @@ def test_remanence_raises_the_0_a_force_a_short_negative_current_removes_it_too_
     magnetised = MrDamper()
     _drive(magnetised, 2.0, x, v)
     remanent = zero_amp_force(magnetised)
-    assert 4.0 < remanent <= 5.5 and remanent > fresh + 2.0  # SPEC §1: 2 N -> up to 5 N
+    assert 4.0 < remanent <= 5.5 and remanent > fresh + 2.0  # docs/model.md §1: 2 N -> up to 5 N
     assert magnetised.magnetisation > 0
 
     mean_width = float(np.mean(MrDamperParameters().remanence_widths))

@@ -27,4 +27,4 @@ def test_pipeline_writes_figures_tables_and_claims(tmp_path):
     stored = json.loads((out / "summary.json").read_text())
     assert stored["settings"]["force_amplitude_n"] > 0
     assert all({"claim", "twin", "holds", "evidence"} <= set(c) for c in stored["claims"])
-    assert "| claim (SPEC §7) |" in (out / "claims.md").read_text()
+    assert "| claim (docs/model.md §7) |" in (out / "claims.md").read_text()

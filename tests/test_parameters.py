@@ -1,4 +1,4 @@
-"""Parameters and presets: traceable to SPEC §1, bad values rejected with a message naming them."""
+"""Parameters and presets: traceable to docs/model.md §1, bad values rejected with a message naming them."""
 
 import math
 
@@ -12,7 +12,7 @@ def test_presets_keep_k1_and_change_the_modal_mass():
     nominal = BRIDGE_PRESETS["nominal"]
     assert nominal.modal_mass == 1681.0
     assert nominal.natural_frequency == pytest.approx(3.145)
-    assert nominal.modal_stiffness == pytest.approx(656.48e3, rel=2e-4)  # SPEC rounds to 656.48e3
+    assert nominal.modal_stiffness == pytest.approx(656.48e3, rel=2e-4)  # the paper prints 656.48e3 (docs/model.md §1.1)
     for name, frequency in (("lighter", 3.487), ("heavier", 2.760)):
         preset = BRIDGE_PRESETS[name]
         assert preset.modal_stiffness == nominal.modal_stiffness
@@ -27,13 +27,13 @@ def test_den_hartog_design_reproduces_the_prototype_springs_and_damping():
     assert mu * bridge.modal_stiffness / (1 + mu) ** 2 == pytest.approx(tmd.spring_stiffness, rel=1e-3)
     zeta2 = math.sqrt(3 * mu / (8 * (1 + mu) ** 3))
     assert den_hartog_damping(tmd) == pytest.approx(2 * zeta2 * tmd.moving_mass * bridge.angular_frequency)
-    assert tmd.natural_frequency == pytest.approx(3.10, abs=0.005)  # SPEC §1: 3.10 Hz
+    assert tmd.natural_frequency == pytest.approx(3.10, abs=0.005)  # docs/model.md §1: 3.10 Hz
 
 
 def test_the_default_is_the_papers_2dof_and_the_prototype_rotor_counts_in_m2():
     tmd = TmdParameters()
     assert tmd.rotor_model == "massless"
-    assert tmd.block_mass == tmd.effective_mass == tmd.moving_mass  # the whole m2 on the mass (SPEC §8, §9)
+    assert tmd.block_mass == tmd.effective_mass == tmd.moving_mass  # the whole m2 on the mass (docs/model.md §8, §9)
     assert tmd.stroke_inertia == tmd.deck_coupling_mass == 0.0
     prototype = TmdParameters(rotor_model="prototype")
     assert prototype.effective_mass == pytest.approx(tmd.moving_mass)

@@ -235,7 +235,7 @@ def test_a_displacement_beyond_the_divergence_limit_stops_the_run():
 
 def test_full_scale_wolgograd_twin_is_similar_to_the_prototype():
     # Same mass ratio, damping ratio and Den Hartog tuning, and every MR-STMD quantity scaled: the full-scale
-    # response under C2 is the prototype's with lengths x lambda_L and times x lambda_T (SPEC-free check of the
+    # response under C2 is the prototype's with lengths x lambda_L and times x lambda_T (a check, free of the paper's numbers, of the
     # scaling and of MuJoCo at 3985 t, 1 ms, strokes near 0.2 m).
     length, period = parameters.WOLGOGRAD_LENGTH_SCALE, parameters.WOLGOGRAD_TIME_SCALE
     full = load_scenario("wolgograd_c2", {"duration_s": 10.0 * period, "outputs.measure_from_s": 0.0})
@@ -255,7 +255,7 @@ def test_full_scale_wolgograd_twin_is_similar_to_the_prototype():
 def test_the_real_mr_damper_runs_through_force_tracking_and_sensors():
     """``[damper] model = "mr"``: the scenario's force law is wrapped in the experiments' force tracking,
     the MR damper gets the control tick, and the controller sees the seeded, noisy sensors, not the truth;
-    the damper's force stays within its yield force plus its viscous part (it saturates, SPEC §1)."""
+    the damper's force stays within its yield force plus its viscous part (it saturates, docs/model.md §1)."""
     from controllers.force_tracking import ForceTrackingController
     from twin.plant.mr_damper import MrDamper
     from twin.engine.factory import build_plant

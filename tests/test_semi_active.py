@@ -1,11 +1,11 @@
-"""Physics checks of the control laws C1, C2, C3 (controllers.semi_active; SPEC §2, §4, §8).
+"""Physics checks of the control laws C1, C2, C3 (controllers.semi_active; docs/model.md §2, §4, §8).
 
 The controllers are fed a synthetic harmonic stroke x_d = X sin(omega t), xdot_d = X omega cos(omega t)
 at 1 kHz, tick by tick through one in-place ``Measurements`` object as the plants do. The ideal damper
 (7)+(8) is applied here with the vectorised closed forms, so the loops the tests evaluate are the ones
 the twin would see with ``twin.plant.dampers.IdealDamper``.
 
-Nominal system (SPEC §1): m1 = 1681 kg, f1 = 3.145 Hz, k1 = m1 (2 pi f1)^2, m2 = 26.325 kg,
+Nominal system (docs/model.md §1): m1 = 1681 kg, f1 = 3.145 Hz, k1 = m1 (2 pi f1)^2, m2 = 26.325 kg,
 k2 = 9966 N/m, mu = m2/m1.
 """
 
@@ -133,7 +133,7 @@ def test_desired_stiffness_is_the_closed_form_at_the_known_frequency(frequency_h
         assert controller.desired_stiffness < -1000.0
     else:
         assert controller.desired_stiffness > 1000.0
-    # The retuned MR-STMD has the Den Hartog frequency for the apparent mass ratio (SPEC §2).
+    # The retuned MR-STMD has the Den Hartog frequency for the apparent mass ratio (docs/model.md §2).
     mu_w = MU * (omega / OMEGA1) ** 2
     assert math.sqrt((K2 + controller.desired_stiffness) / M2) == pytest.approx(
         omega / (1.0 + mu_w), rel=2e-4)  # 2e-4: k2 = 9966 is rounded
@@ -234,7 +234,7 @@ def test_c2_loop_has_the_desired_equivalent_stiffness_c1_loop_does_not():
     k1_closed = cf.equivalent_stiffness(k_des, fc, amplitude, 2.0)
     assert k1_loop == pytest.approx(k1_closed, rel=1e-3)
     assert (k_des - k1_loop) / k_des == pytest.approx(0.370, abs=0.005)
-    # The price of C2 (SPEC §4): more damping than asked for, 1.98 c_des against C1's 1.49 c_des.
+    # The price of C2 (docs/model.md §4): more damping than asked for, 1.98 c_des against C1's 1.49 c_des.
     c_des = controller2.desired_damping
     assert cf.loop_equivalent_damping(x, force2, omega) / c_des == pytest.approx(1.975, abs=0.01)
     assert cf.loop_equivalent_damping(x, force1, omega) / c_des == pytest.approx(1.493, abs=0.01)
@@ -299,7 +299,7 @@ def test_laws_are_identical_where_no_constraint_is_active(frequency_hz):
 
 
 # ---------------------------------------------------------------------------------------------
-# (f) the guard (SPEC §8)
+# (f) the guard (docs/model.md §8)
 # ---------------------------------------------------------------------------------------------
 
 

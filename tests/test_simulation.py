@@ -31,7 +31,7 @@ def make_plant(damper, controller=None, bridge=None, tmd=None, **kwargs):
 
 
 def test_a_positive_damper_force_pushes_the_mass_down_and_the_deck_up():
-    """SPEC §8: +f on the deck, -f on the mass. Statically k2 x_d = -f and the deck's forces cancel."""
+    """docs/model.md §8: +f on the deck, -f on the mass. Statically k2 x_d = -f and the deck's forces cancel."""
     force = 5.0
     plant = make_plant(ConstantPlusViscous(force, 200.0))
     rec = plant.run(3.0, 0.0, 20.0)

@@ -1,6 +1,6 @@
 """Evaluation of a steady-state cycle: stroke amplitude, equivalent stiffness and damping.
 
-Two definitions, reported side by side (SPEC §6):
+Two definitions, reported side by side (docs/model.md §6):
 
 * the paper's energy definitions (17)/(18) applied to the simulated force-displacement loop
   (``controllers.closed_forms.loop_equivalent_stiffness`` / ``loop_equivalent_damping``);

@@ -79,7 +79,7 @@ class FrfJob:
       damper: damper model name ('ideal').
       force_limit: the ideal damper's rated force [N], |f_act| <= it (twin.plant.dampers.ideal_damper_force):
         None (default, the paper's idealised simulations: no limit; +inf and 'none' the same), a force > 0 and
-        >= F0, or 'rated': the device's ``tmd.rated_force`` (40 N for the prototype, SPEC §1), resolved here. Not
+        >= F0, or 'rated': the device's ``tmd.rated_force`` (40 N for the prototype, docs/model.md §1), resolved here. Not
         for the real MR damper (its limit is its own yield force at 2 A) nor the classical passive TMD (an oil
         damper, continuous in time).
       fmin, fmax, df: grid [Hz]; None = the bridge's default band (twin.plant.parameters.default_frequency_range) and

@@ -26,7 +26,7 @@ from twin.plant.sensors import SensorSuite
 __all__ = ["tracking_mode", "MeasuredRecord", "MeasuredPlant", "mr_devices", "make_mr_plant", "measured_point", "eq28_ratio", "TRACKING_RESIDUAL_FORCE",
            "bingham_model"]
 
-# F0 the force tracking assumes for its pulse condition: the prototype's 2 N without remanence (SPEC §1).
+# F0 the force tracking assumes for its pulse condition: the prototype's 2 N without remanence (docs/model.md §1).
 TRACKING_RESIDUAL_FORCE = 2.0
 
 _BINGHAM = None

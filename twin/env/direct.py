@@ -23,14 +23,14 @@ index  meaning                                       range (default)     unit
 =====  ============================================  ==================  ======
 0      ideal damper: desired damper force f_des,     -40 ... 40          N
        +f on the deck, -f on the MR-STMD mass
-       (SPEC §8); clipped by eq. (7), F0 by eq. (8)
+       (docs/model.md §8); clipped by eq. (7), F0 by eq. (8)
 0      'mr' damper (when registered in               the damper class'   A
        ``twin.plant.dampers.DAMPER_MODELS``): coil         ``command_range``,
        current command                               else -2 ... 2
 =====  ============================================  ==================  ======
 
 A finite action outside the bounds is clipped to them (the default 40 N is the prototype's rated force at
-the mass, SPEC §1; ``max_force`` changes it). The ideal damper itself never saturates. An action that is
+the mass, docs/model.md §1; ``max_force`` changes it). The ideal damper itself never saturates. An action that is
 not one finite real number (NaN, inf, None, a string, a bool, a shape other than () or (1,)) raises
 ValueError naming the action spec (the dm_env convention), and the plant is not stepped.
 
@@ -147,7 +147,7 @@ def random_state(seed) -> np.random.RandomState:
                          "numpy.random.RandomState")
 
 
-# SPEC §1: the prototype's MR damper gives about 40 N at the mass, at its 2 A maximum constant current.
+# docs/model.md §1: the prototype's MR damper gives about 40 N at the mass, at its 2 A maximum constant current.
 _RATED_FORCE = 40.0
 _CURRENT_RANGE = (-2.0, 2.0)
 

@@ -155,7 +155,7 @@ class TwinPhysics(engine.Physics):
 
     def damper_force(self) -> float:
         """Returns f_act, the damper's force applied over the last control tick [N], positive against the
-        relative motion (+f on the deck, -f on the mass, SPEC §8); 0 after a reset."""
+        relative motion (+f on the deck, -f on the mass, docs/model.md §8); 0 after a reset."""
         return float(self.plant.last_damper_force)
 
     def disturbing_force(self) -> float:

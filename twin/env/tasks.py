@@ -37,8 +37,9 @@ Action (shape (1,), float64, ``BoundedArray``):
 task         meaning                                        range (default)                      unit
 ===========  =============================================  ===================================  ======
 all but      desired damper force f_des, +f on the deck,    -40 ... 40 (``max_force``; the       N
-real_damper  -f on the MR-STMD mass (SPEC §8); clipped by   prototype's rated force at the
-             eq. (7), F0 (``residual_force``) by eq. (8)    mass); wolgograd: +-17.6 kN
+real_damper  -f on the MR-STMD mass (docs/model.md §8);     prototype's rated force at the
+             clipped by eq. (7), F0 (``residual_force``)    mass); wolgograd: +-17.6 kN
+             by eq. (8)
 real_damper  coil current command of the MR damper          -1 ... 2 (the driver's range,        A
                                                             ``MrDamperParameters``)
 ===========  =============================================  ===================================  ======

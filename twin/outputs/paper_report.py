@@ -1,4 +1,4 @@
-"""Tables, claims and figures of ``twin paper`` (SPEC §7, simulation part)."""
+"""Tables, claims and figures of ``twin paper`` (docs/model.md §7, simulation part)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def _key(controller, beta, f0, fw):
 
 
 def unconstrained(result, residual_force: float) -> np.ndarray:
-    """Returns per grid point whether no constraint acts on the desired force (SPEC §3, case 1 of (17)):
+    """Returns per grid point whether no constraint acts on the desired force (docs/model.md §3, case 1 of (17)):
     F0 <= Fc_des - |k_des| X_d, with Fc_des = (pi/4) c_des omega_w X_d (4)."""
     k = result.column("desired_stiffness_n_per_m")
     c = result.column("desired_damping_n_s_per_m")
@@ -170,7 +170,7 @@ def _claims(curves, rows, fw) -> list[dict]:
               f"max: passive {p['max_amplitude_ratio']:.3f}, C1 {a['max_amplitude_ratio']:.3f}, "
               f"C2 {b['max_amplitude_ratio']:.3f}; outside the band C2/C1 - 1 = {100 * mean:+.1f} % (mean)",
               a["max_amplitude_ratio"] < p["max_amplitude_ratio"] and b["max_amplitude_ratio"] < p["max_amplitude_ratio"]
-              and mean < 0, "sensitivity to Fw (F0/Fw changes; SPEC §8)")
+              and mean < 0, "sensitivity to Fw (F0/Fw changes; docs/model.md §8)")
     return claims
 
 
@@ -179,7 +179,7 @@ def claims_markdown(summary: dict) -> str:
     s = summary["settings"]
     lines = [f"# Paper's simulation claims against the twin (nominal bridge, ideal damper, Fw = {s['force_amplitude_n']:g} N, "
              f"grid {s['grid_step_hz']:g} Hz, frequency from {s['frequency_source']})", "",
-             "| claim (SPEC §7) | twin | holds | evidence |", "|---|---|---|---|"]
+             "| claim (docs/model.md §7) | twin | holds | evidence |", "|---|---|---|---|"]
     for c in summary["claims"]:
         lines.append(f"| {c['claim']} | {c['twin']} | {'yes' if c['holds'] else '**no**'} | {c['evidence']} |")
     lines += ["", "| curve | max X1k1/Fw | at Hz | improvement over passive | f_cl | f_cu | max force N | guard pts |",

@@ -190,7 +190,7 @@ def write_report(folder: Path, summary: dict | None = None, *, animation_duratio
     if claims:
         held = sum(c["holds"] for c in claims)
         parts.append(f"<h2>The paper's claims against the twin ({held} of {len(claims)} hold)</h2>")
-        parts.append(_table(["claim (SPEC §7)", "twin", "holds", "evidence"],
+        parts.append(_table(["claim (docs/model.md §7)", "twin", "holds", "evidence"],
                             [[html.escape(c["claim"]), html.escape(str(c["twin"])),
                               "yes" if c["holds"] else '<span class="no">no</span>', html.escape(str(c["evidence"]))]
                              for c in claims]))

@@ -80,7 +80,7 @@ _MOVING_MASS = "mr_stmd/mass"
 _ROTOR_JOINT = "mr_stmd/rotor_angle"
 _STROKE_JOINT = "mr_stmd/stroke"
 _RATED_FORCE = "mr_stmd/rated_force"
-_FALLBACK_RATED_FORCE = 40.0  # N, SPEC §1 (used only if the model has no rated_force numeric)
+_FALLBACK_RATED_FORCE = 40.0  # N, docs/model.md §1 (used only if the model has no rated_force numeric)
 _ROOT = "twin"
 
 

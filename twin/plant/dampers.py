@@ -6,7 +6,7 @@ and on the modal simplification::
     damper.reset()
     force = damper.force(command, stroke, stroke_velocity)   # called once per control tick
 
-The force is positive against the relative motion convention of SPEC §8: +f acts on the deck and
+The force is positive against the relative motion convention of docs/model.md §8: +f acts on the deck and
 -f on the MR-STMD mass; it dissipates energy where f * xdot_d > 0.
 """
 
@@ -47,7 +47,7 @@ def kernel_force_limit(force_limit: float | None) -> float:
 
 
 class IdealDamper:
-    """Ideal force tracking with clipping and the residual force (SPEC eqs. 7 and 8).
+    """Ideal force tracking with clipping and the residual force (eqs. 7 and 8, docs/model.md §2).
 
     The command is the desired force f_des [N]. Clipping (7) removes the active part (an MR damper
     cannot push); the residual force F0 at 0 A (8), a Coulomb friction, is the least force the damper
@@ -56,7 +56,7 @@ class IdealDamper:
 
     The optional rated force bounds |f_act| (a real MR damper cannot exceed its yield force at the
     maximum current: 40 N for the prototype, ``TmdParameters.rated_force``); the paper's simulations
-    have none (SPEC §7: the ideal damper tracks any dissipative force).
+    have none (docs/model.md §7: the ideal damper tracks any dissipative force).
 
     Args:
       residual_force: F0 [N], >= 0 (2 N for the prototype without remanent magnetisation; 0 for the

@@ -118,7 +118,7 @@ def _frequency(name: str, value, control_period: float) -> float:
 
 
 class Harmonic(_PhaseExcitation):
-    """Fw sin(2 pi f t): the paper's disturbing force at one frequency (SPEC §5)."""
+    """Fw sin(2 pi f t): the paper's disturbing force at one frequency (docs/model.md §5)."""
 
     kind = "harmonic"
 

@@ -96,7 +96,7 @@ SENSORS = ("laser", "lvdt", "load_cell", "accelerometer")
 _RANGE_NAMES = ("deck_range", "stroke_range", "force_range", "acceleration_range")
 #: The allowed ranges of the kinds' numbers: offset [m], drift [m/s], gain [-], yield factor [-], ramp [s].
 OFFSET_LIMIT, DRIFT_LIMIT, GAIN_RANGE, YIELD_FACTOR_RANGE, RAMP_LIMIT = 0.025, 0.01, (0.1, 10.0), (0.5, 1.5), 1e5
-#: The current [A] a driver stuck high delivers: the damper's maximum current (twin.plant.mr_damper, SPEC §1).
+#: The current [A] a driver stuck high delivers: the damper's maximum current (twin.plant.mr_damper, docs/model.md §1).
 STUCK_HIGH_CURRENT = 2.0
 LOAD_CELL_MODES = ("zero", "stuck")
 #: The keys of a [[faults]] table: common, and the kinds' own.

@@ -4,7 +4,7 @@ Used for FRF jobs (:func:`twin.engine.factory.make_controller`) and scenarios
 (:func:`twin.plant.scenarios.make_controller`), so that both design a law the same way: 'none' (the locked
 reference, and the classical TMD whose oil damper is part of the device), 'passive'/'passive_emulated'
 (damping_gain times Den Hartog's c2 for the design bridge), C1-C3 designed for the design bridge (its k1,
-mu = m2/m1 and omega1; SPEC §2) and adapting to the actual frequency through their estimate of it, and OpenFAST's
+mu = m2/m1 and omega1; docs/model.md §2) and adapting to the actual frequency through their estimate of it, and OpenFAST's
 switching laws (:mod:`controllers.groundhook`) with C_HIGH and C_LOW (:func:`switching_gains`).
 """
 

@@ -7,8 +7,8 @@ inertia J/L^2 on x_d and the cantilever bar's coupling m_bar/2 to the deck's mot
     M = [[m1 + m_b, m_b + m_bar/2], [m_b + m_bar/2, m_b + J/L^2]],   K = diag(k1, k2),
     C = diag(c1, c_passive),   M q'' + C q' + K q = [Fw sin(phase), -f]
 
-where f is the damper force (+f on the deck, -f on the mass, SPEC §8). With the default massless rotor
-(m_b = m2, no J, no m_bar) these are exactly SPEC §8's equations. Two uses:
+where f is the damper force (+f on the deck, -f on the mass, docs/model.md §8). With the default massless rotor
+(m_b = m2, no J, no m_bar) these are exactly the model document §8's equations. Two uses:
 
 * closed-form FRFs (bridge alone, MR-STMD locked, passive TMD): :func:`frequency_response`;
 * :class:`twin.engine.modal_plant.ModalPlant`, a time integration of the same equations that accepts the same controller
@@ -101,7 +101,7 @@ def sampled_steady_response(mass, damping, stiffness, omega: float, force_amplit
     and each amplitude is |Z|.
 
     The modal model under Fw sin(omega t) with the damper force f = k x_d + c xdot_d sampled at the ticks
-    and held (-f on the stroke coordinate, SPEC §8). Over one tick z+ = A z + B w with w_k = (sin, cos)
+    and held (-f on the stroke coordinate, docs/model.md §8). Over one tick z+ = A z + B w with w_k = (sin, cos)
     of omega k h = Im((1, i) exp(i omega k h)) (the exact propagation of :func:`zero_order_hold_transition`),
     so Z = (exp(i omega h) I - A)^-1 B (1, i).
 

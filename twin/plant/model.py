@@ -105,7 +105,7 @@ def _rotor_inertial(tmd: TmdParameters) -> tuple[list, list]:
 def remove_rotor_hinge(spec: mujoco.MjSpec, tmd: TmdParameters) -> None:
     """Removes the rotor's hinge from ``spec``: the paper's 2-DOF (``TmdParameters.rotor_model = 'massless'``).
 
-    The paper's model has the whole m2 on the mass and no rotor in the dynamics (SPEC §8, §9). The rotor
+    The paper's model has the whole m2 on the mass and no rotor in the dynamics (docs/model.md §8, §9). The rotor
     and cantilever stay as geometry (the viewer turns them by x_d / L); without their hinge the rotor body
     rides on the rack with the deck (its mass inside m1, as before) and has no inertia on the stroke. The
     damper torque tau still does the virtual work tau d(x_d / L) of the rigid cantilever, a force tau / L

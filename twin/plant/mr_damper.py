@@ -4,12 +4,12 @@ Same interface as :class:`twin.plant.dampers.IdealDamper` (``reset()``, ``force(
 stroke_velocity)``), but the command is a **current** [A] and the force follows from the damper's own
 physics instead of tracking the request exactly. Forces and strokes are at the MR-STMD mass (the
 rotational damper's torque divided by the lever arm L = 45/40 = 1.125 m, see ``twin.plant.parameters``);
-the force is positive against the relative motion (SPEC §8), so it dissipates where f xdot_d > 0.
+the force is positive against the relative motion (docs/model.md §8), so it dissipates where f xdot_d > 0.
 
 Chain, evaluated once per control tick of length h (1 ms):
 
 1. **Current driver** (the paper's KEPCO bipolar amplifier in current mode, which "ensures that the
-   actual MR damper current tracks precisely the desired current", section 5; SPEC §9). The command is
+   actual MR damper current tracks precisely the desired current", section 5; docs/model.md §9). The command is
    clipped to [``minimum_current``, ``maximum_current``] (+2 A is the paper's maximum tolerated constant
    current; the negative limit is an assumption); the coil current follows it as a first-order lag of
    the current loop's small time constant ``driver_time_constant`` (0.5 ms, an assumption),
@@ -20,7 +20,7 @@ Chain, evaluated once per control tick of length h (1 ms):
    millisecond; only a large current step is slew limited (0 -> 2 A in 10 ms: "the limited power of
    the current driver" of FTE(a), section 5.3.2). Before issue 12 the lag was 5 ms, which detuned the
    emulated viscous damper by +64 N/m at 3 Hz.
-2. **Magnetic hysteresis** (remanent magnetisation, SPEC §1 and §5). The effective magnetising
+2. **Magnetic hysteresis** (remanent magnetisation, docs/model.md §1 and §5). The effective magnetising
    current ``m`` [A] is a Prandtl-Ishlinskii superposition of play (backlash) operators of the coil
    current, with widths ``remanence_widths`` [A] and equal weights (Brokate M, Sprekels J 1996,
    *Hysteresis and Phase Transitions*, Springer, ch. 2; the play operator is the elementary
@@ -31,7 +31,7 @@ Chain, evaluated once per control tick of length h (1 ms):
 3. **Yield force** from the magnetisation, saturating (MR fluids saturate magnetically):
    F_y(m) = F_y0 + (F_ymax - F_y0) tanh(|m| / m_sat) / tanh(m_2A / m_sat), where m_2A is the
    magnetisation a steady 2 A reaches (2 A less the mean play width), so F_y = F_ymax at 2 A.
-   F_ymax = 45 N m / 1.125 m = 40 N (SPEC §1); F_y0 is the field-free part (fluid and bearings).
+   F_ymax = 45 N m / 1.125 m = 40 N (docs/model.md §1); F_y0 is the field-free part (fluid and bearings).
 4. **Hysteretic (pre-yield) force**: Dahl's solid friction model with exponent 1 (Dahl P R 1968,
    "A solid friction model", Aerospace Corp. TOR-0158(3107-18)-1; reviewed in Astrom K J,
    "Control of systems with friction", Lund, and Pennestri E et al. 2016, Nonlinear Dyn. 83:1785),
@@ -46,7 +46,7 @@ Chain, evaluated once per control tick of length h (1 ms):
 5. **Viscous part** c_visc xdot_d, almost current independent (the paper's Bingham description).
 
 Residual force at 0 A without remanence: F_y0 + c_visc |xdot_d| = 1.6 N + 0.35 N at 0.14 m/s (a
-7 mm stroke at 3.1 Hz), i.e. about 2 N (SPEC §1); with full remanence the 0 A force is about 5 N.
+7 mm stroke at 3.1 Hz), i.e. about 2 N (docs/model.md §1); with full remanence the 0 A force is about 5 N.
 All parameter values are listed with their source or assumption in :class:`MrDamperParameters`.
 """
 
@@ -69,28 +69,28 @@ class MrDamperParameters:
     """Parameters of the prototype's rotational MR damper, as forces at the MR-STMD mass (SI units).
 
     Attributes:
-      maximum_current: [A] +2 A, the paper's maximum tolerated constant current (SPEC §1).
+      maximum_current: [A] +2 A, the paper's maximum tolerated constant current (docs/model.md §1).
       minimum_current: [A] most negative current of the bipolar driver. Assumption: -1 A (the paper
         only says negative current is applied "with limited magnitude").
       driver_time_constant: [s] small-signal lag of coil current to command. Assumption: 0.5 ms, a
         current loop of about 300 Hz closed-loop bandwidth around the coil: the paper's KEPCO amplifier
         "ensures that the actual MR damper current tracks precisely the desired current" (section 5;
-        SPEC §9) and gives no number; a current-mode bipolar amplifier regulates to well above the
+        docs/model.md §9) and gives no number; a current-mode bipolar amplifier regulates to well above the
         control rate's Nyquist frequency when it is not voltage limited. At 3 Hz it lags 0.5 degree.
         (Before issue 12: 5 ms, the order of the Spencer et al. 1997 input filter, eta = 190 1/s,
-        literature §2.7, a model of the whole damper's response rather than of a current-regulated
+        docs/model.md §9, a model of the whole damper's response rather than of a current-regulated
         driver; it detuned the emulated viscous damper by +64 N/m at 3 Hz and 21 mm.)
       driver_slew_rate: [A/s] largest |di/dt|, the amplifier's compliance voltage over the coil's
         inductance (L di/dt <= V). Assumption: 200 A/s, i.e. 0 -> 2 A in 10 ms at least (for example
         36 V over 0.18 H; the paper: "limited power of the current driver" in a current step, §5.3.2).
         Normal operation needs about 10 A/s, so only large steps are slew limited.
-      maximum_yield_force: F_ymax [N] at a steady 2 A: 45 N m / 1.125 m = 40 N (SPEC §1).
+      maximum_yield_force: F_ymax [N] at a steady 2 A: 45 N m / 1.125 m = 40 N (docs/model.md §1).
       field_free_yield_force: F_y0 [N], the 0 A yield force without remanence (fluid, seals,
-        bearings). Assumption: 1.6 N, so that with the viscous part the 0 A force is about 2 N (SPEC §1).
+        bearings). Assumption: 1.6 N, so that with the viscous part the 0 A force is about 2 N (docs/model.md §1).
       saturation_current: m_sat [A] of the tanh saturation. Assumption: 0.8 A (the yield force is
         then 91 % of its 2 A value at 1.3 A: a rotary MR damper near magnetic saturation at its rating).
       remanence_widths: play widths w_j [A] (equal weights). Assumption, chosen so that the 0 A force
-        after a high current is about 5 N (SPEC §1: "up to 5 N with remanent magnetisation").
+        after a high current is about 5 N (docs/model.md §1: "up to 5 N with remanent magnetisation").
       viscous_damping: c_visc [N s/m], current independent. Assumption: 2.5 N s/m (0.35 N at 0.14 m/s,
         a small part of the 2 N residual force, as the paper's Bingham description says).
       preyield_stiffness: k_pre [N/m] of the Dahl model. Assumption: 100 kN/m (10 k2): the 40 N yield

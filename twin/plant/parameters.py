@@ -1,10 +1,10 @@
 """Physical parameters of the Empa span, the MR-STMD prototype and the shaker, with presets.
 
-Every number is traceable to ``SPEC.md`` (Weber & Maslanka 2014, section 1) or, where the paper
+Every number is traceable to ``docs/model.md`` §1 (Weber & Maslanka 2014) or, where the paper
 gives none, to a stated assumption documented in ``models/README.md``. SI units throughout.
 
 The bridge presets keep the modal stiffness ``k1`` and change the modal mass, as the paper's
-lighter and heavier bridges were made by removing or adding local masses on the deck (SPEC §1).
+lighter and heavier bridges were made by removing or adding local masses on the deck (docs/model.md §1).
 """
 
 from __future__ import annotations
@@ -162,7 +162,7 @@ def _bridge_from_frequency(name: str, stiffness: float, frequency: float, dampin
     return BridgeParameters(name, stiffness / (2 * math.pi * frequency) ** 2, stiffness, damping_ratio)
 
 
-# SPEC §1: m1 = 1681 kg and f1 = 3.145 Hz identified from mode shapes; zeta1 = 0.4 % from decay tests.
+# docs/model.md §1: m1 = 1681 kg and f1 = 3.145 Hz identified from mode shapes; zeta1 = 0.4 % from decay tests.
 _NOMINAL_MASS = 1681.0
 _NOMINAL_FREQUENCY = 3.145
 _NOMINAL_STIFFNESS = _NOMINAL_MASS * (2 * math.pi * _NOMINAL_FREQUENCY) ** 2  # 656.4e3 N/m
@@ -365,7 +365,7 @@ ROTOR_MODELS = ("massless", "prototype")
 PROTOTYPE_SPRING_LENGTH = 0.22
 #: Travel of the prototype's mass [m], +-: half the springs' rest length (see TmdParameters.travel).
 PROTOTYPE_TRAVEL = 0.5 * PROTOTYPE_SPRING_LENGTH
-#: Maximum force of the prototype's MR damper at the mass [N] (SPEC §1: about 40 N; 45 N m / L).
+#: Maximum force of the prototype's MR damper at the mass [N] (docs/model.md §1: about 40 N; 45 N m / L).
 PROTOTYPE_RATED_FORCE = 40.0
 #: The end stops' stiffness k_s relative to the springs' k2 (TmdParameters.stop_stiffness_ratio).
 STOP_STIFFNESS_RATIO = 200.0
@@ -378,7 +378,7 @@ STOP_STEP_LIMIT = 0.5
 
 @dataclass(frozen=True)
 class TmdParameters:
-    """The MR-STMD prototype (SPEC §1, figure 1(b) of the paper).
+    """The MR-STMD prototype (docs/model.md §1, figure 1(b) of the paper).
 
     Attributes:
       moving_mass: m2 [kg], the effective moving mass of the device: the mass block plus the rotor's
@@ -387,7 +387,7 @@ class TmdParameters:
       lever_arm: L [m], hinge of the rotor to the point where the cantilever drives the mass.
       rotor_model: how the rotor and cantilever of the MR damper enter the dynamics (models/README.md,
         steps 3-5):
-        'massless' (default): the paper's 2-DOF (SPEC §8, §9): the whole m2 on the absolute coordinate of
+        'massless' (default): the paper's 2-DOF (docs/model.md §8, §9): the whole m2 on the absolute coordinate of
         the mass, x1 + x_d; the rotor and cantilever are geometry (drawn and turned by the viewer) with no
         inertia of their own in the dynamics, and their mass rides on the deck inside m1.
         'prototype': the assumed rotor as a rigid body on its hinge, every inertia where the assumed
@@ -412,7 +412,7 @@ class TmdParameters:
       travel: [m] the mass's travel, +-: where it meets its end stops (``end_stops``), or, without them, the
         largest |x_d| the model stands for (a run whose stroke leaves +-travel then ends with a SimulationError
         naming the time and the stroke, on every engine: twin, batch, modal). The paper gives no travel and no
-        end stop; its LVDT reads +-25 mm (SPEC §1: 50 mm range), so the tests stayed inside +-25 mm. Default
+        end stop; its LVDT reads +-25 mm (docs/model.md §1: 50 mm range), so the tests stayed inside +-25 mm. Default
         0.11 m, half the springs' 0.22 m rest length: a helical compression spring's working deflection is kept
         below about half its free length (nearer its solid length the coils close and it stiffens). The largest
         stroke of the documented healthy runs is 86.7 mm (twin experiment --quick --uniform-force: heavier
@@ -420,7 +420,7 @@ class TmdParameters:
         paper's own settings stay near 25 mm. Must not exceed ``spring_length``. Scaled by lambda_L for the
         full-scale presets (1.0 m for wolgograd, whose strokes reach 0.237 m: wolgograd_c2 over its whole 600 s
         run).
-      rated_force: [N] the MR damper's maximum force at the mass (about 40 N at 2 A, SPEC §1; the
+      rated_force: [N] the MR damper's maximum force at the mass (about 40 N at 2 A, docs/model.md §1; the
         ``rated_force`` numeric of models/mr_stmd.xml). Bounds the residual force F0, the damper's force
         at zero current, which cannot exceed it. Scaled by the force scale for the full-scale presets.
       end_stops: the mass's travel ends in end stops (True, default): elastomer buffers at x_d = +-travel
@@ -548,7 +548,7 @@ class TmdParameters:
 
 
 def den_hartog_damping(tmd: TmdParameters, design_bridge: BridgeParameters | None = None) -> float:
-    """Returns the Den Hartog viscous damping c2 = 2 zeta2 m2 omega1 [N s/m] (SPEC §1, '1.0 c2').
+    """Returns the Den Hartog viscous damping c2 = 2 zeta2 m2 omega1 [N s/m] (docs/model.md §1, '1.0 c2').
 
     The passive TMD is designed once, for the nominal bridge, and keeps its c2 on the lighter and
     heavier bridges (it is not retuned; that is what the semi-active control adds).
@@ -560,7 +560,7 @@ def den_hartog_damping(tmd: TmdParameters, design_bridge: BridgeParameters | Non
 
 def den_hartog_tuning(mass_ratio: float) -> tuple[float, float]:
     """Returns Den Hartog's optimum for an undamped structure under a harmonic force (*Mechanical Vibrations*,
-    1956; SPEC §1): the frequency ratio f2 / f1 = 1 / (1 + mu) and the damping ratio
+    1956; docs/model.md §1): the frequency ratio f2 / f1 = 1 / (1 + mu) and the damping ratio
     zeta2 = sqrt(3 mu / (8 (1 + mu)^3)), zeta2 = c2 / (2 m2 omega1), for the mass ratio mu = m2 / m1."""
     return 1.0 / (1.0 + mass_ratio), math.sqrt(3 * mass_ratio / (8 * (1 + mass_ratio) ** 3))
 
@@ -570,7 +570,7 @@ class ShakerParameters:
     """Electrodynamic shaker (TIRA) with its amplifier.
 
     Attributes:
-      shaking_mass: ms [kg] (SPEC §1).
+      shaking_mass: ms [kg] (docs/model.md §1).
       centering_frequency: [Hz] bandwidth of the amplifier's centring loop that keeps the armature on its
         nominal stroke (an idealisation: in steady state the deck receives exactly Fw sin(omega t); a
         frequency step causes a transient that decays within about 1 / (2 pi zeta f) = 0.45 s).
@@ -622,7 +622,7 @@ class SimulationSettings:
         return round(self.control_period / self.timestep)
 
 
-# Disturbing force amplitude Fw [N]; not given in the paper (SPEC §6). Criterion: the largest damper
+# Disturbing force amplitude Fw [N]; not given in the paper (docs/model.md §6). Criterion: the largest damper
 # force that C2 (damping gain 0.7, F0 = 2 N) asks for over the nominal 2.6-3.8 Hz sweep is near the
 # device's 40 N. With the ideal damper that force is about proportional to Fw: 34.2 N at Fw = 200 N
 # (twin paper --quick, 2026-12-13), so 40 N at about 234 N; 230 N is used. The MR-STMD's stroke then
@@ -706,7 +706,7 @@ def as_dict(*parameter_sets) -> dict:
 # ------------------------------------------------------------------------------------------------
 # Wolgograd (Volgograd) Bridge at full scale: a similitude image of the Empa prototype
 # ------------------------------------------------------------------------------------------------
-# Published (research/literature.md §1): the deck vibrated at 0.45 Hz with amplitudes up to 40 cm (May
+# Published (docs/model.md §7.3): the deck vibrated at 0.45 Hz with amplitudes up to 40 cm (May
 # 2010, before the retrofit); 12 MR-STMDs of 5.2 t each were installed in 2011 on the three over-water spans.
 # Not published: the modal mass and damping of the mode, the distribution of the units, their springs,
 # dampers, strokes and geometry. ASSUMPTIONS, stated here and in docs/scenarios.md:
@@ -726,10 +726,10 @@ def as_dict(*parameter_sets) -> dict:
 #    F0 = 2 N -> 880 N), stiffness k2 by Den Hartog tuning, lever arm 1.125 m x lambda_L = 10.2 m, spring
 #    length 0.22 m x lambda_L = 2.0 m (travel 0.11 m x lambda_L = 1.0 m) and rotor inertia x lambda_M lambda_L^2 (in the twin the lever arm is only the transmission ratio of the rotary
 #    damper: J / L^2 stays 2.7 % of m2 and the rotor turns through the prototype's angles).
-WOLGOGRAD_FREQUENCY = 0.45  # Hz, literature.md §1
-WOLGOGRAD_AMPLITUDE = 0.40  # m, literature.md §1 (uncontrolled, 2010)
+WOLGOGRAD_FREQUENCY = 0.45  # Hz, docs/model.md §7.3
+WOLGOGRAD_AMPLITUDE = 0.40  # m, docs/model.md §7.3 (uncontrolled, 2010)
 WOLGOGRAD_UNITS = 12
-WOLGOGRAD_UNIT_MASS = 5200.0  # kg, literature.md §1
+WOLGOGRAD_UNIT_MASS = 5200.0  # kg, docs/model.md §7.3
 _PROTOTYPE_TMD = TmdParameters()
 _PROTOTYPE_MASS_RATIO = _PROTOTYPE_TMD.moving_mass / _NOMINAL_MASS
 _MASS_SCALE = WOLGOGRAD_UNITS * WOLGOGRAD_UNIT_MASS / _PROTOTYPE_TMD.moving_mass

@@ -1,6 +1,6 @@
 """The test set-up's sensors: what the controller and the FRF of eq. (28) see instead of the true state.
 
-Four sensors of the experiments (SPEC §1 and §5.2 of the paper), sampled at the control rate (1 kHz),
+Four sensors of the experiments (docs/model.md §1 and section 5.2 of the paper), sampled at the control rate (1 kHz),
 each with seeded Gaussian white noise of a stated level and saturation at its range:
 
 | sensor | quantity | range | noise (rms) | source of the number |

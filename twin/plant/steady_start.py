@@ -12,7 +12,7 @@ for a linear feedback f = k x_d + c xdot_d, as :func:`twin.plant.modal.sampled_a
 
 * MR-STMD locked, or passive TMD (f = c xdot_d): exact for the modal model;
 * C1-C3 with the ideal damper (1), (7), (8): the describing function (first-harmonic stiffness and
-  damping, SPEC §6) of the clipped force over one cycle x_d = X sin(theta), with the law's applied
+  damping, docs/model.md §6) of the clipped force over one cycle x_d = X sin(theta), with the law's applied
   k and Fc at the excitation frequency and at X; X is found by a damped fixed-point iteration (the
   law and the clipping depend on X). Its error is that of the first-harmonic approximation and of the
   sampled estimators (measured on the nominal bridge, C2, damping gain 0.7, F0 = 2 N: the deck

@@ -3,7 +3,7 @@
 The bridge is its first vertical mode (modal mass m1, stiffness k1, damping ratio zeta1; ``--bridge`` a preset
 or a bridge file). For a mass ratio mu = m2 / m1 the classical TMD is tuned by Den Hartog's rules for an
 undamped primary under a harmonic force (J. P. Den Hartog, *Mechanical Vibrations*, 4th ed., McGraw-Hill
-1956, sections 3.3-3.4; SPEC §1, '1.0 c2')::
+1956, sections 3.3-3.4; docs/model.md §1, '1.0 c2')::
 
     frequency ratio   f2 / f1 = 1 / (1 + mu)                       ->  k2 = m2 (omega1 / (1 + mu))^2
     damping           zeta2 = sqrt(3 mu / (8 (1 + mu)^3)),  c2 = 2 zeta2 m2 omega1
@@ -25,12 +25,12 @@ prototype's under its 230 N, and the rated force the passive TMD's largest dampe
 prototype's margin (its 40 N over the 1.0 c2 damper force the prototype needs at 230 N; C1-C3 ask for more
 than the passive TMD, C2 at gain 0.7 about 40 N there).
 
-The semi-active law asks for more than that once the bridge is detuned (SPEC §8: the forces on the lighter and
+The semi-active law asks for more than that once the bridge is detuned (docs/model.md §8: the forces on the lighter and
 heavier bridges exceed the 40 N). :func:`law_force_need` therefore simulates the law (default C2 at gain 0.7,
-SPEC §7) with the designed device on the design bridge detuned by -D .. +D in f1 (default D = 10 %; k1 kept and
-m1 changed, as the Empa span's lighter and heavier bridges are, SPEC §1), every law designed for the design
+docs/model.md §7) with the designed device on the design bridge detuned by -D .. +D in f1 (default D = 10 %; k1 kept and
+m1 changed, as the Empa span's lighter and heavier bridges are, docs/model.md §1), every law designed for the design
 bridge, at the design's Fw, with the ideal damper unlimited and F0 = 0 (its forces are then in proportion to Fw,
-SPEC §8): stepped-sine FRFs of the twin (twin.engine.jobs.FrfJob, all detunings in one run of the batch engine),
+docs/model.md §8): stepped-sine FRFs of the twin (twin.engine.jobs.FrfJob, all detunings in one run of the batch engine),
 the excitation frequency known to the law. The law's rated force is the largest damper force any point's window
 asks for, times a stated margin (default 1.1: the force's maximum may lie between grid points, and a real
 damper's force tracking needs headroom). The design is rated by one of the two rules, the user's choice
@@ -202,7 +202,7 @@ class ForceSizing:
 
     Attributes:
       law: a registered law (controllers.registry; default C2, the paper's law of precise stiffness).
-      damping_gain: beta [-] of the law (default 0.7, SPEC §7: C2's best; given to the laws that have it).
+      damping_gain: beta [-] of the law (default 0.7, docs/model.md §7: C2's best; given to the laws that have it).
       detuning: D [-]: the bridge's f1 from (1 - D) to (1 + D) times the design bridge's, 0 to 0.3 (default 0.1).
       detuning_steps: detunings simulated over that range, evenly spaced, ends included (odd: 0 among them).
       grid_steps: frequency steps of each FRF over its default band (0.827 .. 1.208 f1 of the bridge simulated).
@@ -246,7 +246,7 @@ class ForceSizing:
 
 
 def detuned_bridge(bridge: BridgeParameters, detuning: float) -> BridgeParameters:
-    """Returns ``bridge`` with f1 times (1 + detuning): k1 and zeta1 kept, m1 = k1 / (2 pi f1)^2 (SPEC §1, as the
+    """Returns ``bridge`` with f1 times (1 + detuning): k1 and zeta1 kept, m1 = k1 / (2 pi f1)^2 (docs/model.md §1, as the
     Empa span's lighter and heavier bridges), named e.g. 'footbridge-10%'."""
     frequency = bridge.natural_frequency * (1 + detuning)
     return BridgeParameters(f"{bridge.name}{100 * detuning:+.4g}%",

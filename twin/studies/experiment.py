@@ -60,7 +60,7 @@ TRACKING_CASES = (("fig15", "nominal", 2.92, (C1, C2)), ("fig16", "nominal", 3.2
 BRIDGES = ("nominal", "lighter", "heavier")
 LAWS = ((PASSIVE, 1.0), (C1, 1.0), (C2, 1.0), (C1, 0.7), (C2, 0.7))
 DAMPERS = ("mr", "ideal")
-#: Residual force the laws C1/C2 assume (and the ideal damper has): the prototype's 2 N (SPEC §1).
+#: Residual force the laws C1/C2 assume (and the ideal damper has): the prototype's 2 N (docs/model.md §1).
 LAW_RESIDUAL_FORCE = 2.0
 #: Fw of each bridge relative to the nominal bridge's. The paper gives no Fw. The nominal 230 N follows
 #: the criterion of twin.plant.parameters.DEFAULT_FORCE_AMPLITUDE (the largest force C2 at gain 0.7 asks of
@@ -385,7 +385,7 @@ def summarize(run: ExperimentRun, jobs: dict, curves: dict, tracking: list, tran
               c2 >= c1 - 0.005 and np.mean(ratio) < 0,
               "real damper: C2's maximum not above C1's (0.5 point margin) and C2 below C1 on average")
         b1, b2 = (improvements[curve_key(bridge, "mr", law, 1.0)] for law in (C1, C2))
-        if bridge == "nominal":  # SPEC §7: at beta = 1 both about equal and better than the passive TMD
+        if bridge == "nominal":  # docs/model.md §7: at beta = 1 both about equal and better than the passive TMD
             claim(f"{bridge}: at beta = 1 C1 and C2 about equal and better than the passive TMD",
                   f"C1 {100 * b1:.1f} %, C2 {100 * b2:.1f} %", abs(b1 - b2) < 0.05 and min(b1, b2) > 0,
                   "improvements over the passive TMD, real damper; 'about equal': within 5 points")
@@ -435,7 +435,7 @@ def claims_markdown(summary: dict) -> str:
     lines = [f"# The paper's experimental claims against the twin with the real MR damper "
              f"(Fw: {forces}; grid {run['df_hz']:g} Hz, {'quick' if run['quick'] else 'full'} run, FRF laws' "
              f"frequency: {run['curve_frequency_source']})", "",
-             "| claim (SPEC §7) | twin | holds | evidence |", "|---|---|---|---|"]
+             "| claim (docs/model.md §7) | twin | holds | evidence |", "|---|---|---|---|"]
     for c in summary["claims"]:
         lines.append(f"| {c['claim']} | {c['twin']} | {'yes' if c['holds'] else '**no**'} | {c['evidence']} |")
     lines += ["", "## FRF maxima (eq. 28 for the real damper, eq. 27 for the ideal one) and improvements over "

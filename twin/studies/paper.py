@@ -1,10 +1,10 @@
 """Reproduction of the paper's simulations (figures 8-11) with the MuJoCo twin: ``twin paper``.
 
 Every curve is a stepped-sine FRF (:mod:`twin.engine.stepped_sine`) of the nominal bridge with the ideal damper (8).
-The disturbing force amplitude Fw is not given in the paper (SPEC §6); the default and its criterion
+The disturbing force amplitude Fw is not given in the paper (docs/model.md §6); the default and its criterion
 are in :data:`twin.plant.parameters.DEFAULT_FORCE_AMPLITUDE`, and the main comparison (passive, C1, C2 at
 damping gain 0.7) is repeated with Fw halved and doubled, because with the ideal damper the FRF
-depends on Fw through F0/Fw only (SPEC §8).
+depends on Fw through F0/Fw only (docs/model.md §8).
 """
 
 from __future__ import annotations

@@ -113,7 +113,7 @@ def measures(run: ScenarioRun) -> dict:
 
     The energies are integrated over the whole run with the forces held over each step and the mean
     velocity of the step (trapezoid, O(h^2)): the damper's dissipation sum(f xdot_d h) (> 0 for a
-    dissipating damper, SPEC §8), the work of the disturbing force on the deck sum(F xdot_1 h), and the
+    dissipating damper, docs/model.md §8), the work of the disturbing force on the deck sum(F xdot_1 h), and the
     bridge's own viscous dissipation sum(c1 xdot_1^2 h). The end stops' contacts over the whole run
     (twin.plant.end_stops.contact_measures): their count, the time in contact, the peak stop force and the work the
     stops took, ``stop_dissipated_energy_j``, a term of the same energy balance.

@@ -1,6 +1,6 @@
 """Validation of the MuJoCo twin against the modal simplification (``twin validate``).
 
-The default twin is the paper's 2-DOF (SPEC §8, ``TmdParameters.rotor_model = 'massless'``). Checked:
+The default twin is the paper's 2-DOF (docs/model.md §8, ``TmdParameters.rotor_model = 'massless'``). Checked:
 
 * for each bridge preset, the locked MR-STMD ('none') and the classical passive TMD (an oil damper 1.0 c2,
   continuous in time) against (a) the exact continuous closed form of the modal model, at every grid
@@ -8,7 +8,7 @@ The default twin is the paper's 2-DOF (SPEC §8, ``TmdParameters.rotor_model = '
   propagation) with the same controller and damper objects;
 * the emulated passive TMD (the damper asked for c2 xdot_d at every 1 kHz tick, held) against the closed
   form of that sampled-data system;
-* C1, C2 and C3 (F0 = 2 N, damping gains 1 and 0.7, frequency from the zero crossings) against SPEC's
+* C1, C2 and C3 (F0 = 2 N, damping gains 1 and 0.7, frequency from the zero crossings) against the paper's
   2-DOF with the same 1 kHz zero-order hold, integrated independently by scipy with the same controller
   and damper objects: at every grid frequency and on the maximum;
 * an energy balance over a run;
@@ -52,7 +52,7 @@ TARGETS = {
     "emulated_passive_vs_sampled_closed_form": 0.005,
     "locked_resonance_frequency": 0.002,
     "locked_peak": 0.01,
-    # C1-C3 (F0 = 2 N, gains 1 and 0.7) against SPEC's 2-DOF with the 1 kHz hold (scipy modal model)
+    # C1-C3 (F0 = 2 N, gains 1 and 0.7) against the paper's 2-DOF with the 1 kHz hold (scipy modal model)
     "semi_active_vs_modal": 0.015,
     "semi_active_maximum_vs_modal": 0.005,
     "energy_balance": 0.005,
@@ -208,7 +208,7 @@ def run_validation(out: Path, df: float = 0.02, workers: int | None = None, brid
     # The TMD designed for the nominal bridge on every bridge (the detuning the paper studies), asked for explicitly
     jobs = {(b, c, p): FrfJob(bridge=b, controller=c, plant=p, df=df, design_bridge="nominal")
             for b in bridges for c in (LOCKED, PASSIVE) for p in ("twin", "modal")}
-    # The semi-active laws (F0 = 2 N, frequency from zero crossings) on a coarser grid: the twin and SPEC's
+    # The semi-active laws (F0 = 2 N, frequency from zero crossings) on a coarser grid: the twin and the paper's
     # 2-DOF with the same 1 kHz hold (scipy modal model) with the same controller and damper objects.
     semi_active_df = max(df, 0.05) if semi_active_df is None else require_finite(
         "semi_active_df", semi_active_df, "Hz", minimum=0, maximum=0.2)
@@ -307,11 +307,11 @@ def run_validation(out: Path, df: float = 0.02, workers: int | None = None, brid
                          "max_error_vs_modal_integration": difference, "modal_max_ratio": modal_result.maximum.amplitude_ratio,
                          "max_error_vs_modal_maximum": maximum, "twin_wall_time_s": twin_wall,
                          "steady_points": int(sum(p.steady for p in twin.points))})
-            check(f"nominal {law} (gain {gain:g}, F0 = 2 N): twin vs SPEC 2-DOF, 1 kHz hold", difference,
+            check(f"nominal {law} (gain {gain:g}, F0 = 2 N): twin vs paper 2-DOF, 1 kHz hold", difference,
                   TARGETS["semi_active_vs_modal"], f"largest relative FRF difference, grid {semi_active_df:g} Hz")
-            check(f"nominal {law} (gain {gain:g}, F0 = 2 N): maximum vs SPEC 2-DOF", maximum,
+            check(f"nominal {law} (gain {gain:g}, F0 = 2 N): maximum vs paper 2-DOF", maximum,
                   TARGETS["semi_active_maximum_vs_modal"], f"twin {twin.maximum.amplitude_ratio:.4f}, "
-                  f"SPEC 2-DOF {modal_result.maximum.amplitude_ratio:.4f}")
+                  f"paper 2-DOF {modal_result.maximum.amplitude_ratio:.4f}")
         proto, _ = outcomes[("nominal", PASSIVE, "twin_prototype")]
         f = proto.column("frequency_hz")
         coupled = modal.amplitude_ratio(f, bridge, prototype, passive_damping=c2)
