@@ -39,7 +39,7 @@ HEADING = re.compile(r"^#{2,4} (\d+(?:\.\d+)*)\.? \S", re.MULTILINE)
 
 #: The modules whose names the parameter table may use.
 CODE_MODULES = ("twin.plant.parameters", "twin.plant.mr_damper", "twin.plant.sensors", "twin.engine.stepped_sine",
-                "controllers.semi_active", "controllers.force_tracking")
+                "twin.engine.jobs", "controllers.semi_active", "controllers.force_tracking")
 
 
 def tracked_text_files() -> dict[str, str]:
@@ -156,6 +156,8 @@ def code_namespace(names) -> dict:
 
 def printed_value_matches(printed: str, value) -> bool:
     """True when the table's text ``printed`` is ``value`` (a number to the digits printed)."""
+    if value is None:
+        return printed == "none"
     if isinstance(value, bool):
         return printed == ("true" if value else "false")
     if isinstance(value, str):
@@ -173,6 +175,7 @@ def test_printed_values_are_compared_to_the_digits_printed():
     assert printed_value_matches("0.896", 0.89576) and not printed_value_matches("0.896", 0.8966)
     assert printed_value_matches("0.03, 0.06, 0.09", (0.03, 0.06, 0.09))
     assert printed_value_matches("'massless'", "massless") and printed_value_matches("true", True)
+    assert printed_value_matches("none", None) and not printed_value_matches("0", None)
 
 
 def test_every_parameter_in_the_table_has_the_value_the_code_has():
