@@ -38,7 +38,7 @@ def test_classical_passive_tmd_is_the_exact_continuous_frf_within_0_3_percent(br
     assert twin.maximum.amplitude_ratio == pytest.approx(value, rel=3e-3)
     assert twin.maximum.frequency_hz == pytest.approx(frequency, abs=2e-3)
     if bridge == "nominal":
-        # the model document §9's exact peaks (Den Hartog's damping does not make them equal), computed there with Den Hartog's
+        # the exact peaks of docs/model.md §9 (Den Hartog's damping does not make them equal), computed there with Den Hartog's
         # k2 = mu k1 / (1 + mu)^2 = 9964.9 N/m; the twin has the paper's rounded 9966 N/m (10.607 and 10.444).
         for refined, (frequency, value) in zip(sorted(twin.peaks, key=lambda p: p.frequency_hz),
                                                [(2.977, 10.601), (3.263, 10.451)]):

@@ -32,7 +32,7 @@ def test_by_default_the_equations_are_those_of_spec_section_8():
     m1, k1, c1, m2, k2 = NOMINAL.modal_mass, NOMINAL.modal_stiffness, NOMINAL.modal_damping, tmd.moving_mass, tmd.spring_stiffness
     for f in (2.9, 3.1, 3.3):
         w = 2 * math.pi * f
-        # passive f = c xdot_d: solve the model document's two equations for harmonic motion
+        # passive f = c xdot_d: solve the two equations of docs/model.md §8 for harmonic motion
         a = np.array([[k1 - m1 * w**2 + 1j * w * c1, -(k2 + 1j * w * C2)],
                       [-m2 * w**2, k2 + 1j * w * C2 - m2 * w**2]])
         x1 = np.linalg.solve(a, [1.0, 0.0])[0]

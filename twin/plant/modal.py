@@ -8,7 +8,7 @@ inertia J/L^2 on x_d and the cantilever bar's coupling m_bar/2 to the deck's mot
     C = diag(c1, c_passive),   M q'' + C q' + K q = [Fw sin(phase), -f]
 
 where f is the damper force (+f on the deck, -f on the mass, docs/model.md §8). With the default massless rotor
-(m_b = m2, no J, no m_bar) these are exactly the model document §8's equations. Two uses:
+(m_b = m2, no J, no m_bar) these are exactly the equations of docs/model.md §8. Two uses:
 
 * closed-form FRFs (bridge alone, MR-STMD locked, passive TMD): :func:`frequency_response`;
 * :class:`twin.engine.modal_plant.ModalPlant`, a time integration of the same equations that accepts the same controller
