@@ -1,4 +1,4 @@
-"""Wall times of the 'your own bridge' commands (issue 16), one run each; the machine may be shared (the load
+"""Wall times of the 'your own bridge' commands, one run each; the machine may be shared (the load
 average is printed before and after).
 
     python benchmarks/bench_bridge.py

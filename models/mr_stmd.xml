@@ -10,9 +10,9 @@
   </option>
 
   <custom>
-    <!-- Maximum torque of the rotational MR damper at the maximum constant current of 2 A (SPEC §1). -->
+    <!-- Maximum torque of the rotational MR damper at the maximum constant current of 2 A (docs/model.md §1). -->
     <numeric name="rated_torque" data="45"/>
-    <!-- Maximum damper force at the mass, about 40 N (SPEC §1). lever_arm = 45 N m / 40 N = 1.125 m. -->
+    <!-- Maximum damper force at the mass, about 40 N (docs/model.md §1). lever_arm = 45 N m / 40 N = 1.125 m. -->
     <numeric name="rated_force" data="40"/>
   </custom>
 
@@ -78,7 +78,7 @@
 
   <equality>
     <!-- Cantilever kinematics: rotor_angle = stroke / lever_arm (1/1.125 = 0.888889).
-         Hardened solref/solimp (research/technotes.md §1.3): the default softness lets the rotor lag the
+         Hardened solref/solimp (checked against an exact linear reference of the coupled rotor): the default softness lets the rotor lag the
          mass by ~8 % of the stroke; solref[0] = 2 * timestep is the stiffest value MuJoCo accepts. -->
     <joint name="cantilever_coupling" joint1="rotor_angle" joint2="stroke" polycoef="0 0.888889 0 0 0"
            solref="0.002 1" solimp="0.99 0.999 0.001 0.5 2"/>

@@ -1,4 +1,4 @@
-"""Headless Debian Chromium through Playwright, for the page tests (research/technotes.md §3).
+"""Headless Debian Chromium through Playwright, for the page tests.
 
 The browser is the system's ``chromium`` (``apt-get install -y chromium``), launched by Playwright
 with ``executable_path``, so no browser download is needed. WebGL runs on SwiftShader.

@@ -300,7 +300,7 @@ def test_a_run_shorter_than_the_blocks_minimum_runs_on_the_loop(counted_blocks):
 
 
 def test_a_model_compiles_while_the_c_callback_is_installed_and_it_ignores_other_data():
-    """Unlike a Python callback (technotes §1.4), the C callback leaves compiles working; a compile and another
+    """Unlike a Python callback (while one is installed by mujoco.set_mjcb_control, every compile fails), the C callback leaves compiles working; a compile and another
     simulation's steps call it, and it does nothing for them (no tick counted, their ctrl untouched)."""
     callback, table = compiled._compiled_callback()
     other = _plant(PassiveViscous(80.0))

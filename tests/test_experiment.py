@@ -36,7 +36,7 @@ def test_passive_tmd_emulated_by_the_real_damper_is_den_hartog_at_its_peak():
 
     The chain's lags make the emulated force lag the velocity: a positive equivalent stiffness (17) that
     detunes the passive TMD upwards and raises this peak. With the paper's driver (current tracking
-    within 0.5 ms, issue 12) and the observer's velocity, what is left is the magnetic hysteresis that
+    within 0.5 ms) and the observer's velocity, what is left is the magnetic hysteresis that
     the feedback only partly removes: under 1 % of k2, and the peak within 3 % of the exact linear
     passive TMD. Without the hysteresis (and with quiet sensors) the chain is the exact passive TMD
     within 2 %."""
@@ -68,10 +68,10 @@ def test_passive_tmd_emulated_by_the_real_damper_is_den_hartog_at_its_peak():
 
 @pytest.mark.slow
 def test_real_damper_passive_tmd_is_the_ideal_emulation_within_3_percent_and_its_peaks_as_equal():
-    """Issue 12's target: the real-damper passive TMD (beta 1, force tracking, sensors, eq. 28) on the
+    """The target: the real-damper passive TMD (beta 1, force tracking, sensors, eq. 28) on the
     nominal bridge at Fw 230 N against the ideal damper asked for c2 xdot_d every tick (held), on a
-    0.02 Hz grid over 2.6-3.8 Hz: within 3 % at every grid frequency (measured: 2.2 %, before issue 12:
-    10 %). The two peaks differ by 7.4 % (the ideal emulation's: 3.2 %; before issue 12: 24 %): the
+    0.02 Hz grid over 2.6-3.8 Hz: within 3 % at every grid frequency (measured: 2.2 %, with a slower chain
+    (a 5 ms driver lag, a 50 Hz filtered difference): 10 %). The two peaks differ by 7.4 % (the ideal emulation's: 3.2 %; with the slower chain: 24 %): the
     magnetic hysteresis that the proportional feedback only partly removes still adds about +45 N/m of
     stiffness (0.5 % of k2); the check is that they differ by less than 8 %, not that they are equal.
 

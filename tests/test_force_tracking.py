@@ -11,7 +11,7 @@ from controllers.measurements import Measurements
 from controllers.passive import PassiveViscous
 from twin.plant.mr_damper import MrDamper, identify_bingham
 
-C2_DEN_HARTOG = 78.6  # N s/m, Den Hartog's c2 of the prototype (SPEC §1)
+C2_DEN_HARTOG = 78.6  # N s/m, Den Hartog's c2 of the prototype (docs/model.md §1)
 
 
 class StiffnessFriction:
@@ -78,7 +78,7 @@ def test_viscous_emulation_is_tracked_and_feedback_reduces_the_error(bingham):
     # ideal energy. The Bingham model sits in the middle of the magnetic hysteresis (identify_bingham), so
     # the falling forces are no longer too large by its whole width; each rising half cycle starts from
     # the demagnetised (ascending) branch, so this 10 mm stroke dissipates about 4 % less than 1.0 c2
-    # (20 mm: 0.5 % less; 5 mm: 10 % less). Before issue 12 it dissipated 0-10 % more.
+    # (20 mm: 0.5 % less; 5 mm: 10 % less). A slower chain (a 5 ms driver lag, a 50 Hz filtered difference) dissipated 0-10 % more.
     assert 0.95 * ideal < work < 1.05 * ideal
 
 
@@ -114,8 +114,8 @@ def test_chain_emulates_the_viscous_damper_without_the_detuning_stiffness(bingha
     """1.0 c2 through the whole chain at the passive TMD's peak (3.0 Hz, 21 mm stroke): the first-harmonic
     damping within 3 % of c2, and the stiffness within 0.7 % of k2 (70 N/m) of that of the ideal
     emulation, c2 xdot_d sampled and held each tick (c2 omega sin(omega h / 2), +14 N/m). A stiffness
-    error dk detunes the TMD: its two FRF peaks then differ by about 1 % per 25 N/m (issue 12).
-    The chain before issue 12 (5 ms driver lag, the 50 Hz filtered difference) added +190 N/m; each of
+    error dk detunes the TMD: its two FRF peaks then differ by about 1 % per 25 N/m.
+    A slower chain (5 ms driver lag, the 50 Hz filtered difference) added +190 N/m; each of
     those two elements alone still adds more than 40 N/m."""
     from dataclasses import replace
 

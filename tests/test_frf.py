@@ -22,7 +22,7 @@ def test_frequency_grid_includes_both_ends_and_rejects_bad_bands():
 def test_classical_passive_tmd_is_the_exact_continuous_frf_within_0_3_percent(bridge):
     """The classical TMD (controller 'passive', ideal damper: an oil damper 1.0 c2, continuous in time) on the
     default 1 ms step against the exact continuous 2-DOF closed form: within 0.3 % at every grid frequency and
-    at the refined maxima (issue 12's target; measured 1.1e-3 at most)."""
+    at the refined maxima (the target; measured 1.1e-3 at most)."""
     job = FrfJob(bridge=bridge, controller="passive", df=0.05, design_bridge="nominal",  # the paper's detuning
                  method="stepped")
     twin = run_frf(job, progress=False)
@@ -40,7 +40,7 @@ def test_classical_passive_tmd_is_the_exact_continuous_frf_within_0_3_percent(br
     assert twin.maximum.amplitude_ratio == pytest.approx(value, rel=3e-3)
     assert twin.maximum.frequency_hz == pytest.approx(frequency, abs=2e-3)
     if bridge == "nominal":
-        # SPEC §9's exact peaks (Den Hartog's damping does not make them equal), computed there with Den Hartog's
+        # the exact peaks of docs/model.md §9 (Den Hartog's damping does not make them equal), computed there with Den Hartog's
         # k2 = mu k1 / (1 + mu)^2 = 9964.9 N/m; the twin has the paper's rounded 9966 N/m (10.607 and 10.444).
         for refined, (frequency, value) in zip(sorted(twin.peaks, key=lambda p: p.frequency_hz),
                                                [(2.977, 10.601), (3.263, 10.451)]):

@@ -47,7 +47,7 @@ def test_classical_passive_tmd_against_the_continuous_closed_form_on_the_default
     assert at_1ms < 1e-3
     fine = _exact(replace(job, settings=SimulationSettings(timestep=2.5e-4, control_period=2.5e-4)))
     assert _deviation(fine.column("amplitude_ratio"), continuous) < 0.4 * at_1ms
-    # the refined peaks are the exact curve's maxima, on the closed form's (SPEC §9: 2.977 and 3.263 Hz)
+    # the refined peaks are the exact curve's maxima, on the closed form's (docs/model.md §9: 2.977 and 3.263 Hz)
     peaks = sorted(exact_peaks(lambda x: modal.amplitude_ratio(x, NOMINAL, TMD, passive_damping=C2), f[0], f[-1]))
     assert len(result.peaks) == 2
     for refined, (frequency, value) in zip(sorted(result.peaks, key=lambda p: p.frequency_hz), peaks):

@@ -112,7 +112,7 @@ def test_remanence_raises_the_0_a_force_a_short_negative_current_removes_it_too_
     magnetised = MrDamper()
     _drive(magnetised, 2.0, x, v)
     remanent = zero_amp_force(magnetised)
-    assert 4.0 < remanent <= 5.5 and remanent > fresh + 2.0  # SPEC §1: 2 N -> up to 5 N
+    assert 4.0 < remanent <= 5.5 and remanent > fresh + 2.0  # docs/model.md §1: 2 N -> up to 5 N
     assert magnetised.magnetisation > 0
 
     mean_width = float(np.mean(MrDamperParameters().remanence_widths))
@@ -157,7 +157,7 @@ def test_stuck_mass_does_not_chatter_in_the_mujoco_twin():
     rec = plant.run(3.0, 0.0, 3.0)
     last = rec.stroke_velocity[-1000:]
     # What remains is the pre-yield vibration of the mass on k_pre + k2 (about 7 Hz: 14 sign changes
-    # a second), not chatter (a sign change on nearly every 1 ms step, technotes §1.7).
+    # a second), not chatter (a sign change on nearly every 1 ms step, as an explicit F_y sgn(xdot) gives at 1 ms).
     flips = np.flatnonzero(np.diff(np.sign(last)) != 0)
     pre_yield_hz = math.sqrt((MrDamperParameters().preyield_stiffness + 9966) / 26.325) / (2 * math.pi)
     assert len(flips) <= 2 * pre_yield_hz + 2

@@ -1,4 +1,4 @@
-"""Issue 17, classes 4 and 5: caps on runaway work, and one-line errors (exit 1 or 2) instead of
+"""Reliability, classes 4 and 5: caps on runaway work, and one-line errors (exit 1 or 2) instead of
 tracebacks and spam."""
 
 import os

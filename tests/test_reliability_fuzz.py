@@ -1,4 +1,4 @@
-"""Issue 17's fuzz: generated scenario files and command-line values end in exit 0, 1 or 2, with at most
+"""A fuzz of the inputs: generated scenario files and command-line values end in exit 0, 1 or 2, with at most
 3 lines on stderr and no traceback, and never touch a file outside the output folder.
 
 Hypothesis draws scenario files from the schema's own sections and keys (and unknown ones), with values of

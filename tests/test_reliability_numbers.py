@@ -1,4 +1,4 @@
-"""Issue 17, class 3: no silently wrong numbers.
+"""Reliability, class 3: no silently wrong numbers.
 
 Each test checks behaviour a user sees: a sweep recomputes what changed, a run leaving the MR-STMD's travel
 or the sampled band ends with one line, meaningless inputs are one-line errors naming the allowed range, and

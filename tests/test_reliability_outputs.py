@@ -1,4 +1,4 @@
-"""Issue 17, classes 1 and 2: an output folder never loses a user's file, and no name climbs out of it.
+"""Reliability, classes 1 and 2: an output folder never loses a user's file, and no name climbs out of it.
 
 A command writes only into a folder that does not exist, is empty, or holds this tool's own earlier
 output of the same kind (its manifest ``.twin-output.json``); anything else is one line and exit 2 before

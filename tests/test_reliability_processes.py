@@ -1,4 +1,4 @@
-"""Processes and leftovers (issue 17, class 6): SIGTERM and SIGHUP end every long command as Ctrl-C
+"""Processes and leftovers (reliability, class 6): SIGTERM and SIGHUP end every long command as Ctrl-C
 does, and no command leaves a process or a staging folder behind, even when it is killed outright.
 
 Each test starts the real command line in a child process (its own session, a temporary working

@@ -79,7 +79,7 @@ def test_observer_gains_put_the_error_dynamics_triple_pole_at_theta():
 def test_observer_velocity_has_no_phase_lag_at_the_bridge_frequencies(frequency):
     """The default estimate of xdot_d against the true velocity on a harmonic stroke: the first harmonic
     within 0.2 degree and 2 % (the filtered difference lags 3.5 degrees at 3 Hz, which turns 8 % of the
-    emulated damping into a stiffness, issue 12)."""
+    emulated damping into a stiffness)."""
     x0, omega = 0.01, 2 * math.pi * frequency
     t = np.arange(6000) * 1e-3
     out = _feed(SensorSuite(QUIET), [(0.0, x, 0.0, 0.0, 0.0) for x in x0 * np.sin(omega * t)])

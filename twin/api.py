@@ -452,7 +452,7 @@ def design(bridge="nominal", mass_ratio: float | None = None, *, force_amplitude
     """Designs the passive TMD and its MR-STMD for a bridge, as ``twin design`` does, and returns it (nothing
     is written; ``.to_toml()`` is the design file's text).
 
-    Den Hartog's rules for a mass ratio mu = m2 / m1 (SPEC §1, '1.0 c2'): f2 / f1 = 1 / (1 + mu), so
+    Den Hartog's rules for a mass ratio mu = m2 / m1 (docs/model.md §1, '1.0 c2'): f2 / f1 = 1 / (1 + mu), so
     k2 = m2 (omega1 / (1 + mu))^2; zeta2 = sqrt(3 mu / (8 (1 + mu)^3)), c2 = 2 zeta2 m2 omega1; for zeta1 = 0 the
     peak is X1 k1 / Fw = sqrt(1 + 2 / mu). The rest of the device is an image of the Empa prototype
     (twin.studies.design).

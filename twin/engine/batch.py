@@ -1,7 +1,7 @@
 """Batch engine of FRFs: many points of many curves of the MuJoCo twin stepped together on both cores.
 
-``mujoco.batch.Batch`` steps ``nsim`` simulations of the twin's model on a C thread pool (technotes
-§1.5). Each simulation ("slot") runs one task at a time: with ``FrfJob.start = 'predicted'`` one grid
+``mujoco.batch.Batch`` steps ``nsim`` simulations of the twin's model on a C thread pool
+(bit-identical to stepping each with ``mj_step``). Each simulation ("slot") runs one task at a time: with ``FrfJob.start = 'predicted'`` one grid
 point from its predicted steady state (twin.plant.steady_start, as ``TwinPlant.start_in_steady_state``) or one
 point of a refinement round (:func:`twin.engine.stepped_sine.refine_in_rounds`); with 'warm' a contiguous segment of one
 stepped-sine curve (from rest, warm-started from point to point as in :func:`twin.engine.stepped_sine.stepped_sine`) or
@@ -81,7 +81,7 @@ from twin.engine.measured import measured_point, mr_devices
 __all__ = ["supports", "run_batch", "BatchTask", "RecordTask", "DEFAULT_SLOTS", "WORTHWHILE_SLOTS", "default_segments"]
 
 # Simulations stepped together. The per-sim-step cost with two threads falls from 4.6 us at 16 to 4.0 us
-# at 64 and stays there (technotes §1.5 and benchmarks/bench_twin.py).
+# at 64 and stays there (benchmarks/bench_twin.py).
 DEFAULT_SLOTS = 64
 _VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 _NONE = int(mujoco.mjtStage.mjSTAGE_NONE)

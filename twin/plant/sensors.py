@@ -1,6 +1,6 @@
 """The test set-up's sensors: what the controller and the FRF of eq. (28) see instead of the true state.
 
-Four sensors of the experiments (SPEC §1 and §5.2 of the paper), sampled at the control rate (1 kHz),
+Four sensors of the experiments (docs/model.md §1 and section 5.2 of the paper), sampled at the control rate (1 kHz),
 each with seeded Gaussian white noise of a stated level and saturation at its range:
 
 | sensor | quantity | range | noise (rms) | source of the number |
@@ -25,11 +25,11 @@ estimators (``velocity_estimator``):
   on xdot_d is 2.2 mm/s rms for the LVDT's 10 um (against 3 mm/s of the filter below). Why: the emulated
   damping c xdot_d of the passive TMD must not lag the true velocity; a lag phi turns part of it into a
   stiffness c omega tan(phi) (about +80 N/m, 0.8 % of k2, for the filter below at 3 Hz), which detunes
-  the TMD (issue 12).
+  the TMD.
 - ``'filtered_difference'``: the backward difference of the LVDT signal through a first-order low-pass
   filter of corner frequency ``velocity_filter_hz`` (50 Hz: 3.5 degrees of phase lag at 3 Hz, half a tick
   of it from the difference; the noise on xdot_d is then about 3 mm/s rms against a 150 mm/s amplitude).
-  The twin's estimator before issue 12, kept for comparison.
+  A slower estimator, kept for comparison.
 
 The noise is drawn from ``numpy.random.default_rng(seed)`` in blocks (no per-sample allocation), so a
 run with the same seed is reproducible; :meth:`SensorSuite.reset` restarts the stream.
