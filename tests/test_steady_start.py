@@ -48,14 +48,15 @@ def test_linear_cases_start_in_their_steady_state(controller, plant):
 
 def test_unconstrained_semi_active_prediction_is_the_linear_law():
     """Analytic limit: C1 with F0 = 0 inside [f_cl, f_cu] is never clipped, so its describing function is
-    k_des and the friction's 4 Fc / (pi omega X) = c_des: the prediction is the linear response to those."""
+    k_des and the friction's 4 Fc / (pi omega X) = c_des: the describing function's prediction (before it is
+    carried on to the 2-DOF's limit cycle) is the linear response to those."""
     job = FrfJob(controller="C1", damping_gain=1.0, residual_force=0.0)
     controller = make_controller(job)
     f = 3.15
     omega = 2 * math.pi * f
     start = predict_steady_state(job.bridge_parameters, job.tmd, controller, frequency_hz=f,
                                  force_amplitude=job.force_amplitude, residual_force=0.0,
-                                 control_period=job.settings.control_period)
+                                 control_period=job.settings.control_period, limit_cycle=False)
     controller.apply_estimates(omega, start.stroke_amplitude, 10)
     assert controller.applied_stiffness * start.stroke_amplitude < controller.applied_friction  # unclipped
     mass, damping, stiffness = modal_matrices(job.bridge_parameters, job.tmd)
@@ -65,6 +66,36 @@ def test_unconstrained_semi_active_prediction_is_the_linear_law():
                                 k_des, controller.desired_damping)
     assert start.deck == pytest.approx(complex(z[0]), rel=1e-5)
     assert start.stroke == pytest.approx(complex(z[1]), rel=1e-5)
+
+
+@pytest.mark.parametrize("frequency", [2.9, 3.3])
+def test_semi_active_start_is_the_two_dof_limit_cycle(frequency):
+    """C2 (gain 0.7, F0 = 2 N, zero-crossing estimator) started on the 2-DOF's limit cycle (the compiled RK4 2-DOF,
+    twin.plant.steady_start.limit_cycle_start) is steady for the modal plant, an independent integration of the
+    same 2-DOF (exact over each held tick): its first five blocks' amplitude is the plant's own long-dwell
+    amplitude within the steady criterion's 1e-3 (up to the modulation of the cycle), where the describing
+    function's start is off by its 1-4 % first. The law comes with its estimators' state (crossings counted,
+    start-up over)."""
+    job = FrfJob(controller="C2", damping_gain=0.7, residual_force=2.0, plant="modal")
+    plant = make_plant(job)
+    force = job.force_amplitude
+    assert plant.start_in_steady_state(frequency, force)
+    law = plant.controller
+    assert law.corrections_active and law.frequency_estimator.crossings > 2
+    blocks = _block_amplitudes(plant, frequency, force, 30)
+    long_dwell = math.sqrt(np.mean(blocks[-10:] ** 2))
+    first = math.sqrt(np.mean(blocks[:5] ** 2))
+    assert first == pytest.approx(long_dwell, rel=2e-3)
+    # the describing function's start alone, the law seeded
+    plant.reset()
+    start = predict_steady_state(job.bridge_parameters, job.device, plant.controller, frequency_hz=frequency,
+                                 force_amplitude=force, residual_force=job.residual_force,
+                                 control_period=job.settings.control_period, limit_cycle=False)
+    assert start.law is None
+    plant.controller.seed_steady_state(start.angular_frequency, start.stroke_amplitude)
+    plant.state[:4] = start.deck.imag, start.stroke.imag, start.deck_velocity.imag, start.stroke_velocity.imag
+    described = _block_amplitudes(plant, frequency, force, 1)[0]
+    assert abs(blocks[0] / long_dwell - 1) < abs(described / long_dwell - 1)
 
 
 def test_seeded_controller_is_past_start_up_with_the_given_estimates():

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import copy
 import math
+import time
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -321,6 +322,8 @@ class _Engine:
         self.curve_jobs = ()  # the FrfJobs of the curves (run's ``failures`` drops only these)
         self.ticks = 0  # batch steps taken by the last run (each steps every busy slot once)
         self.slot_steps = 0  # simulation steps taken by the last run (the busy slots summed over its batch steps)
+        self.busy_ticks = None  # batch steps of the last run by the number of busy slots (index: busy slots)
+        self.dwells = 0  # dwells (FRF points, refinement points included) the last run completed
 
     def built(self, job):
         key = (job.bridge_parameters, job.device, job.shaker, job.controller == LOCKED, job.damper == "mr")
@@ -415,8 +418,11 @@ class _Engine:
                     dwell_request.start = _RESET
                 else:
                     b.reset(ids=[s], stage=_NONE)
-                    controller.assign(s, slot_controller, steady_state=(predicted.angular_frequency,
-                                                                        predicted.stroke_amplitude))
+                    if predicted.law is not None:  # C1-C3 on the 2-DOF's limit cycle, as it is there
+                        controller.restore(s, predicted.law)
+                    else:
+                        controller.assign(s, slot_controller, steady_state=(predicted.angular_frequency,
+                                                                            predicted.stroke_amplitude))
                     chain.assign(s, job, controller.slot_controller(s))
                     shaker_values[s, _PHASE] = 0.0
                     set_steady_state(self.built(job), qpos[s], qvel[s], predicted, job.force_amplitude,
@@ -600,6 +606,7 @@ class _Engine:
                 point = chain.measured_point(s, point, index, job)
             snapshot = (b.state[s].copy(), float(shaker_values[s, _PHASE]), controller.snapshot(s), chain.snapshot(s))
             block_starts[s].clear()
+            self.dwells += 1
             deliver(s, _Outcome(point, snapshot, window if request[s].keep_window else None))
 
         # the ring must hold the longest evaluation window of any task (refinements stay inside the grid)
@@ -628,6 +635,7 @@ class _Engine:
             next_event = int(block_end.min())
             # the busy slots change only at block ends: counted there, and the simulation steps summed per stretch
             busy, slot_steps, counted_to = int(np.count_nonzero(active)), 0, 0
+            busy_ticks = np.zeros(n + 1, dtype=np.int64)
             groups()
             while busy:
                 table[ROW] = step % length
@@ -640,6 +648,7 @@ class _Engine:
                 step += 1
                 if step == next_event:
                     slot_steps += busy * (step - counted_to)
+                    busy_ticks[busy] += step - counted_to
                     counted_to = step
                     for s in np.flatnonzero(block_end == step):
                         if block_end[s] == step:  # (a failure may have given the slot a new task meanwhile)
@@ -652,7 +661,7 @@ class _Engine:
                     ids = None if active.all() else np.flatnonzero(active).astype(np.int32)
                     busy = int(np.count_nonzero(active))
                     groups()  # (the laws' rows, the faults and the noise may have grown)
-        self.ticks, self.slot_steps = step, slot_steps
+        self.ticks, self.slot_steps, self.busy_ticks = step, slot_steps, busy_ticks
 
 
 def accelerometer_from_qacc(built) -> bool:
@@ -926,8 +935,10 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
         to give every slot a segment, at least 8 grid points each.
       progress: a progress bar per curve on a terminal (tqdm; silent when stderr is not a terminal).
       statistics: a dict that, if given, receives ``ticks`` (batch steps, each stepping every busy slot once),
-        ``slot_steps`` (simulation steps, refinement rounds included) and ``slots`` (the batch's
-        simulations), for benchmarks/bench_twin.py.
+        ``slot_steps`` (simulation steps, refinement rounds included), ``slots`` (the batch's simulations),
+        ``dwells`` (points held, refinement points included), ``busy_ticks`` (batch steps by the number of busy
+        slots), ``predictions_s`` and ``engine_s`` (wall times [s] of the grid's predicted starts and of the
+        batch), for benchmarks/bench_twin.py and benchmarks/bench_sweep.py.
       failures: None (default): a curve's SimulationError (the MR-STMD left its travel, a displacement diverged,
         MuJoCo warned) ends the batch and is raised. A dict: that curve alone stops, its result is None and
         ``failures[i]`` holds the error's text for ``jobs[i]``; the other curves run on (an extra task's error
@@ -959,7 +970,9 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
 
 def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistics, failures=None):
     curves = [_Curve(job, _label(job), job.frequencies) for job in jobs]
+    began = time.perf_counter()
     predictions = iter(_grid_predictions([c for c in curves if c.job.start == "predicted"], nthread))
+    predicted = time.perf_counter() - began
     tasks = deque()
     priority = {}  # id(task generator) -> the point's predicted deck amplitude / the curve's largest one
     longest = {}  # id(task generator) -> a real-damper segment's longest dwell [s]
@@ -1018,10 +1031,13 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
         engine.record_steps = record_steps
         engine.curve_jobs = tuple(c.job for c in curves)
         failed = {} if failures is not None else None
+        began = time.perf_counter()
         engine.run(tasks, failed)
         if statistics is not None:
             statistics.update(ticks=engine.ticks, slot_steps=engine.slot_steps,
-                              slots=engine.batch.nsim if engine.batch is not None else 0)
+                              slots=engine.batch.nsim if engine.batch is not None else 0, dwells=engine.dwells,
+                              busy_ticks=engine.busy_ticks, predictions_s=predicted,
+                              engine_s=time.perf_counter() - began)
     finally:
         for bar in bars:
             bar.close()

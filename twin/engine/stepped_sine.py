@@ -374,8 +374,10 @@ def stepped_sine(plant, frequencies, force_amplitude: float, stiffness: float,
 # inside the current bracket, all independent (so the batch engine runs them at once), and narrows the
 # bracket to the best point +- one spacing, until the spacing is at most REFINEMENT_TOLERANCE_HZ (the
 # bounded search's 2e-4 Hz of 'warm'). From the bracket of two grid steps 2 df, round r leaves a spacing of
-# (2 df / 17) (2 / 17)^(r - 1): two rounds at df = 0.005 or 0.01 Hz (6.9e-5, 1.4e-4 Hz), three at 0.05 Hz,
-# each one dwell, where the bounded search takes ten or so dependent ones. One round would leave 5.9e-3 Hz
+# (2 df / 17) (2 / 17)^(r - 1): two rounds at df = 0.005 or 0.01 Hz, three at 0.02 and 0.05 Hz, each one dwell,
+# where the bounded search takes ten or so dependent ones. The last round has only the points that bring the
+# spacing to the tolerance (at df = 0.005 Hz: 16 + 5 points, a spacing of 1.96e-4 Hz; 16 + 16 points would
+# give 6.9e-5 Hz, finer than the tolerance asks, for 11 dwells more per maximum). One round would leave 5.9e-3 Hz
 # at df = 0.05 Hz, and a peak of half-power half-width w is then missed by up to (spacing / 2 / w)^2:
 # 5 % for a detuned passive TMD's sharp peak (w about 0.013 Hz).
 REFINEMENT_POINTS = 16
@@ -391,13 +393,16 @@ def rounds(low: float, high: float, grid_point: FrfPoint, points: int = REFINEME
            tolerance_hz: float = REFINEMENT_TOLERANCE_HZ):
     """The refinement of a grid maximum (``grid_point``, between the grid frequencies ``low`` and ``high``) in
     rounds, as a generator that any engine drives: it yields a round's ``points`` frequencies (ascending,
-    equally spaced inside the bracket, all independent), is sent their FrfPoints in that order, and narrows
-    the bracket to the best so far +- one spacing, until the spacing is at most ``tolerance_hz``; it then
+    equally spaced inside the bracket, all independent; the last round only as many as bring the spacing to
+    ``tolerance_hz``, e.g. 5 in the second round at df = 0.005 Hz), is sent their FrfPoints in that order, and
+    narrows the bracket to the best so far +- one spacing, until the spacing is at most ``tolerance_hz``; it then
     returns the highest point found (a simulated point, not an interpolation)."""
     best = grid_point
     while True:
-        spacing = (high - low) / (points + 1)
-        found = yield refinement_frequencies(low, high, points)
+        # the round that reaches the tolerance has only the points it needs for it
+        count = min(points, max(1, math.ceil((high - low) / tolerance_hz - 1e-9) - 1))
+        spacing = (high - low) / (count + 1)
+        found = yield refinement_frequencies(low, high, count)
         best = max([best, *found], key=lambda p: p.amplitude_ratio)
         if spacing <= tolerance_hz:
             return best

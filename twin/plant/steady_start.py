@@ -26,6 +26,18 @@ harmonic motion at that frequency and amplitude: frequency estimate and filter a
 predicted amplitude, start-up half cycles over. Other controllers (force tracking of the real MR
 damper, a user's own) have no prediction: :func:`predict_steady_state` returns None and the point
 starts from rest.
+
+**The limit cycle of C1-C3** (:func:`limit_cycle_start`). The describing function leaves the law's force jumps
+and the stroke's harmonics out (its 1-4 %), and the twin then needs a few seconds more for that error to decay
+than for its own verdict. So the prediction of C1-C3 is carried on to the limit cycle of the paper's 2-DOF
+(SPEC §8, the modal model's M, C and K) itself: from the describing function's state, the 2-DOF is integrated
+over :data:`LIMIT_CYCLE_SETTLE` seconds (whole periods, classical Runge-Kutta of fourth order at the control
+period, the damper force held over each step as at the 1 kHz tick), under the same law's own compiled kernels
+(controllers.kernels: its estimators and the force law (1)), its event at a zero crossing ((2)-(6), (22), (26) and
+the guard, the law's scalar closed forms compiled) and the ideal damper (7)-(8). The start is then that
+2-DOF's state at phase 0, position and velocity, and the law with the estimators' state it has there
+(``SteadyStart.law``): the frequency estimator's crossing times, the half cycle in progress, X_d of the last one.
+A 2-DOF whose stroke leaves the travel keeps the describing function's start.
 """
 
 from __future__ import annotations
@@ -35,16 +47,21 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
+from controllers import semi_active
 from controllers.closed_forms import first_harmonic_coefficients, ideal_damper_cycle
+from controllers.estimators import _AMPLITUDE, _FILTERED, _HALF_CYCLES
+from controllers.kernels import SIGNALS, STROKE, STROKE_VELOCITY, call_command, call_sample
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController
 from twin.plant.modal import modal_matrices, sampled_steady_response, zero_order_hold_transition
 from twin.plant.parameters import BridgeParameters, TmdParameters
-from twin.plant.dampers import IdealDamper
+from twin.plant.dampers import IdealDamper, ideal_damper_force, kernel_force_limit
 
-__all__ = ["SteadyStart", "predict_steady_state", "plant_steady_start"]
+__all__ = ["SteadyStart", "predict_steady_state", "plant_steady_start", "limit_cycle_start", "LIMIT_CYCLE_SETTLE",
+           "TwoDof", "two_dof_block", "law_event", "design_row"]
 
 # Describing-function iteration: samples of the cycle (a multiple of 4; the first-harmonic integrals
 # are second order with the force jumps between samples: 1e-5 relative at 400), relaxation, tolerance.
@@ -65,6 +82,8 @@ class SteadyStart:
         state variables). The MuJoCo twin's velocities are instead taken from the displacements, see
         :func:`twin.plant.model.set_steady_state`.
       angular_frequency: omega of the excitation [rad/s].
+      law: C1-C3 on the 2-DOF's limit cycle (:func:`limit_cycle_start`): the law, its estimators' state
+        included, at phase 0, to be taken as it is; None: the controller is seeded (``seed_steady_state``).
     """
 
     deck: complex
@@ -72,6 +91,7 @@ class SteadyStart:
     deck_velocity: complex
     stroke_velocity: complex
     angular_frequency: float
+    law: object = None
 
     @property
     def deck_amplitude(self) -> float:
@@ -86,7 +106,8 @@ class SteadyStart:
 
 def predict_steady_state(bridge: BridgeParameters, tmd: TmdParameters, controller, *, frequency_hz: float,
                          force_amplitude: float, residual_force: float, control_period: float,
-                         locked: bool = False, force_limit: float | None = None) -> SteadyStart | None:
+                         locked: bool = False, force_limit: float | None = None,
+                         limit_cycle: bool = True) -> SteadyStart | None:
     """Returns the predicted steady state at phase 0 (see the module docstring), or None for a controller
     without a prediction.
 
@@ -98,6 +119,8 @@ def predict_steady_state(bridge: BridgeParameters, tmd: TmdParameters, controlle
       locked: the MR-STMD locked to the deck.
       force_limit: the ideal damper's rated force [N] (None: none): the cycle's force is clipped to it, and
         an emulated passive TMD whose force reaches it is predicted by the same describing function.
+      limit_cycle: C1-C3: carry the describing function's prediction on to the 2-DOF's limit cycle
+        (:func:`limit_cycle_start`); False: the describing function's alone.
     """
     omega = 2 * math.pi * frequency_hz
     if locked:
@@ -140,7 +163,11 @@ def predict_steady_state(bridge: BridgeParameters, tmd: TmdParameters, controlle
         return None
     if abs(z[1]) > tmd.travel:  # the predicted stroke crosses the end stops: no linear prediction holds (from rest)
         return None
-    return SteadyStart(complex(z[0]), complex(z[1]), complex(z[2]), complex(z[3]), omega)
+    start = SteadyStart(complex(z[0]), complex(z[1]), complex(z[2]), complex(z[3]), omega)
+    if limit_cycle and isinstance(controller, SemiActiveController):
+        return limit_cycle_start(start, bridge, tmd, controller, force_amplitude=force_amplitude,
+                                 residual_force=residual_force, control_period=control_period, force_limit=force_limit)
+    return start
 
 
 def _fixed_point(amplitude, cycle, response, omega):
@@ -191,6 +218,205 @@ def plant_steady_start(plant, frequency_hz: float, force_amplitude: float) -> St
                                  control_period=plant.settings.control_period, locked=plant.locked,
                                  force_limit=plant.damper.force_limit)
     seed = getattr(plant.controller, "seed_steady_state", None)
-    if start is not None and seed is not None:
+    if start is not None and start.law is not None:  # the law on the 2-DOF's limit cycle, taken as it is
+        plant.controller.__setstate__(copy.deepcopy(start.law.__getstate__()))
+    elif start is not None and seed is not None:
         seed(start.angular_frequency, start.stroke_amplitude)
     return start
+
+
+# -- the limit cycle of C1-C3 on the paper's 2-DOF --------------------------------------------------------------------
+
+#: Simulated time [s] over which the 2-DOF is carried from the describing function's start to its limit cycle
+#: (rounded up to whole periods): the describing function's 1-4 % decays with the damped MR-STMD's few tenths of a
+#: second, and the zero-crossing estimator's filter (5 s) settles on the cycle's own crossings.
+LIMIT_CYCLE_SETTLE = 8.0
+
+# The compiled law's scalar closed forms (controllers.semi_active: (2)-(3), (5)-(6), (22), (26)) for its event.
+_desired_stiffness = njit(cache=True, nogil=True)(semi_active._desired_stiffness)
+_desired_damping = njit(cache=True, nogil=True)(semi_active._desired_damping)
+_corrected_stiffness = njit(cache=True, nogil=True)(semi_active._corrected_stiffness)
+_corrected_friction = njit(cache=True, nogil=True)(semi_active._corrected_friction)
+
+#: C1-C3's design as the compiled event reads it (:func:`design_row`): k1 [N/m], mu, omega1 [rad/s], k2 [N/m], beta,
+#: m2 [kg], the F0 the law assumes [N], its start-up half cycles, the guard's bounds of k [N/m], whether it corrects
+#: the stiffness (C2) or the friction (C3), and the known excitation's omega [rad/s] (0: estimated).
+DESIGN = ("primary_stiffness", "nominal_mass_ratio", "bridge_angular_frequency", "spring_stiffness", "damping_gain",
+          "tmd_mass", "residual_force", "startup_half_cycles", "lowest_stiffness", "highest_stiffness",
+          "correct_stiffness", "correct_friction", "known_frequency")
+(_K1, _MU, _OMEGA1, _K2, _BETA, _M2, _F0, _STARTUP, _LOWEST, _HIGHEST, _CORRECT_K, _CORRECT_FC,
+ _KNOWN) = range(len(DESIGN))
+#: What the law's last event used (the Python side takes them at the end: SemiActiveController.apply_estimates):
+#: omega_w [rad/s], X_d [m], the completed half cycles, whether the corrections are on (1, 0).
+EVENT = ("angular_frequency", "stroke_amplitude", "half_cycles", "corrections_on")
+_AMPLITUDE_STATE = semi_active._AMPLITUDE_STATE  # the amplitude estimator's part of the law's state row
+_LAW_K, _LAW_FC = semi_active._K, semi_active._FC
+
+
+def design_row(law: SemiActiveController, known_frequency: float = 0.0) -> np.ndarray:
+    """Returns C1-C3's design (:data:`DESIGN`) for :func:`law_event`; ``known_frequency`` [rad/s] the excitation's
+    omega where the law knows it (frequency_source 'known'), else 0."""
+    low, high = law.stiffness_bounds
+    return np.array([law.primary_stiffness, law.nominal_mass_ratio, law.bridge_angular_frequency,
+                     law.spring_stiffness, law.damping_gain, law.tmd_mass, law.residual_force,
+                     law.startup_half_cycles, low, high, law.correction == "stiffness", law.correction == "damping",
+                     known_frequency if law.frequency_estimator is None else 0.0])
+
+
+@njit(cache=True, nogil=True)
+def law_event(design, parameters, state, event):  # pragma: no cover - compiled
+    """SemiActiveController's event (a half cycle ended), compiled: omega_w (the filtered estimate, or the known
+    omega) and X_d from the estimators' rows, (2)-(6), the correction (22) (C2) or (26) (C3) once the start-up half
+    cycles are over, the guard; writes the applied k and Fc into the law's parameter row and what it used into
+    ``event`` (:data:`EVENT`)."""
+    omega = design[_KNOWN] if design[_KNOWN] != 0.0 else state[_FILTERED]
+    amplitude = state[_AMPLITUDE_STATE + _AMPLITUDE]
+    half_cycles = state[_AMPLITUDE_STATE + _HALF_CYCLES]
+    if half_cycles >= design[_STARTUP]:
+        event[3] = 1.0
+    k_des = _desired_stiffness(design[_K1], design[_MU], omega, design[_OMEGA1], design[_K2])
+    c_des = _desired_damping(design[_BETA], design[_M2], design[_MU], omega, design[_OMEGA1])
+    fc = 0.25 * math.pi * c_des * omega * amplitude
+    k_star = k_des
+    if event[3] != 0.0:
+        if design[_CORRECT_K] != 0.0:
+            k_star = _corrected_stiffness(k_des, fc, amplitude, design[_F0])
+        elif design[_CORRECT_FC] != 0.0:
+            fc = _corrected_friction(fc, k_des, amplitude, design[_F0], omega, c_des)
+    parameters[_LAW_K] = min(max(k_star, design[_LOWEST]), design[_HIGHEST])
+    parameters[_LAW_FC] = fc
+    event[0], event[1], event[2] = omega, amplitude, half_cycles
+
+
+@njit(cache=True, nogil=True)
+def _acceleration(inverse_mass, damping, stiffness, x1, xd, v1, vd, excitation, damper_force, out):
+    """q'' = M^-1 ([Fw sin(phase), -f] - C q' - K q) of the 2-DOF into ``out``."""
+    r1 = excitation - damping[0, 0] * v1 - damping[0, 1] * vd - stiffness[0, 0] * x1 - stiffness[0, 1] * xd
+    r2 = -damper_force - damping[1, 0] * v1 - damping[1, 1] * vd - stiffness[1, 0] * x1 - stiffness[1, 1] * xd
+    out[0] = inverse_mass[0, 0] * r1 + inverse_mass[0, 1] * r2
+    out[1] = inverse_mass[1, 0] * r1 + inverse_mass[1, 1] * r2
+
+
+@njit(cache=True, nogil=True)
+def two_dof_block(q, step, steps, h, omega, force_amplitude, inverse_mass, damping, stiffness, kernels, design, rows,
+                  residual_force, force_limit, event):  # pragma: no cover - compiled
+    """Advances the 2-DOF's state ``q`` = [x1, x_d, x1dot, xdot_d] by ``steps`` classical Runge-Kutta steps of ``h``
+    from step number ``step`` (the excitation Fw sin(omega t), t = step h), each after the control tick: the law's
+    sample kernel (and, at its event, :func:`law_event`), its command kernel (``kernels``: their addresses), the
+    ideal damper (7)-(8); the force held over the step. Returns (the mean of x1^2 over the ticks [m^2], the largest
+    |x_d| [m])."""
+    parameters, state, signals = rows[0], rows[1], rows[2]
+    p, s, g = parameters.ctypes.data, state.ctypes.data, signals.ctypes.data
+    sample, command = kernels[0], kernels[1]
+    a = np.empty(2)
+    squares, stroke_peak = 0.0, 0.0
+    half = 0.5 * h
+    for k in range(steps):
+        x1, xd, v1, vd = q[0], q[1], q[2], q[3]
+        squares += x1 * x1
+        stroke_peak = max(stroke_peak, abs(xd))
+        signals[STROKE] = xd
+        signals[STROKE_VELOCITY] = vd
+        if sample != 0 and call_sample(sample, p, s, g) != 0:
+            law_event(design, parameters, state, event)
+        f = ideal_damper_force(call_command(command, p, s, g), vd, residual_force, force_limit)
+        t = (step + k) * h
+        e0 = force_amplitude * math.sin(omega * t)
+        e1 = force_amplitude * math.sin(omega * (t + half))
+        e2 = force_amplitude * math.sin(omega * (t + h))
+        _acceleration(inverse_mass, damping, stiffness, x1, xd, v1, vd, e0, f, a)
+        d1x1, d1xd, d1v1, d1vd = v1, vd, a[0], a[1]
+        _acceleration(inverse_mass, damping, stiffness, x1 + half * d1x1, xd + half * d1xd, v1 + half * d1v1,
+                      vd + half * d1vd, e1, f, a)
+        d2x1, d2xd, d2v1, d2vd = v1 + half * d1v1, vd + half * d1vd, a[0], a[1]
+        _acceleration(inverse_mass, damping, stiffness, x1 + half * d2x1, xd + half * d2xd, v1 + half * d2v1,
+                      vd + half * d2vd, e1, f, a)
+        d3x1, d3xd, d3v1, d3vd = v1 + half * d2v1, vd + half * d2vd, a[0], a[1]
+        _acceleration(inverse_mass, damping, stiffness, x1 + h * d3x1, xd + h * d3xd, v1 + h * d3v1,
+                      vd + h * d3vd, e2, f, a)
+        d4x1, d4xd, d4v1, d4vd = v1 + h * d3v1, vd + h * d3vd, a[0], a[1]
+        sixth = h / 6.0
+        q[0] = x1 + sixth * (d1x1 + 2.0 * d2x1 + 2.0 * d3x1 + d4x1)
+        q[1] = xd + sixth * (d1xd + 2.0 * d2xd + 2.0 * d3xd + d4xd)
+        q[2] = v1 + sixth * (d1v1 + 2.0 * d2v1 + 2.0 * d3v1 + d4v1)
+        q[3] = vd + sixth * (d1vd + 2.0 * d2vd + 2.0 * d3vd + d4vd)
+    return squares / steps, stroke_peak
+
+
+class TwoDof:
+    """The paper's 2-DOF (SPEC §8: :func:`twin.plant.modal.modal_matrices` of ``bridge`` and ``tmd``) under a C1-C3
+    law (a copy of ``law``) and the ideal damper (7)-(8), compiled (:func:`two_dof_block`): the limit cycle of
+    :func:`limit_cycle_start`, and the compiled reference of benchmarks/bench_sweep.py."""
+
+    def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, law: SemiActiveController, *,
+                 residual_force: float, control_period: float, force_limit: float | None = None):
+        self.law = copy.deepcopy(law)
+        mass, self.damping, self.stiffness = modal_matrices(bridge, tmd)
+        self.inverse_mass = np.linalg.inv(mass)
+        self.kernels = np.array(self.law.kernel.addresses, dtype=np.int64)
+        self.h = control_period
+        self.residual_force = residual_force
+        self.force_limit = kernel_force_limit(force_limit)
+        self.travel = tmd.travel
+        self.state = np.zeros(4)
+        self.step = 0
+        self.start_law(None, None)
+
+    def start_law(self, angular_frequency: float | None, stroke_amplitude: float | None) -> None:
+        """The law reset (None) or seeded (``seed_steady_state``), and its rows taken for the compiled tick."""
+        law = self.law
+        if angular_frequency is None:
+            law.reset()
+        else:
+            law.seed_steady_state(angular_frequency, stroke_amplitude)
+        self.rows = (law.parameter_row.copy(), law.state_row.copy(), np.zeros(len(SIGNALS)))
+        self.event = np.array([law.estimated_frequency, law.stroke_amplitude, float(law.state["half_cycles"]),
+                               float(law.corrections_active)])
+        self.design = None
+
+    def run(self, frequency_hz: float, force_amplitude: float, steps: int) -> tuple[float, float]:
+        """Runs ``steps`` control periods from the current state; returns (mean x1^2 [m^2], largest |x_d| [m])."""
+        omega = 2 * math.pi * frequency_hz
+        if self.design is None:
+            self.design = design_row(self.law, omega)
+        out = two_dof_block(self.state, self.step, steps, self.h, omega, force_amplitude, self.inverse_mass,
+                            self.damping, self.stiffness, self.kernels, self.design, self.rows, self.residual_force,
+                            self.force_limit, self.event)
+        self.step += steps
+        return out
+
+    def law_now(self) -> SemiActiveController:
+        """Returns the law as it is now (its rows, and its Python side from its last event)."""
+        law = copy.deepcopy(self.law)
+        law.parameter_row[:] = self.rows[0]
+        law.state_row[:] = self.rows[1]  # the estimators view these rows
+        omega, amplitude, half_cycles, _ = self.event
+        law.apply_estimates(float(omega), float(amplitude), int(half_cycles))  # as at that event
+        return law
+
+
+def limit_cycle_start(start: SteadyStart, bridge: BridgeParameters, tmd: TmdParameters, controller, *,
+                      force_amplitude: float, residual_force: float, control_period: float,
+                      force_limit: float | None = None, settle: float = LIMIT_CYCLE_SETTLE) -> SteadyStart:
+    """Returns the describing function's ``start`` of a C1-C3 ``controller`` carried on to the 2-DOF's limit cycle
+    (see the module docstring): the 2-DOF's state after ``settle`` seconds (whole periods, so at phase 0) as complex
+    amplitudes whose values at phase 0 are its positions and velocities, and the law there (``law``); ``start``
+    itself where the 2-DOF's stroke leaves the travel."""
+    omega = start.angular_frequency
+    frequency_hz = omega / (2 * math.pi)
+    two_dof = TwoDof(bridge, tmd, controller, residual_force=residual_force, control_period=control_period,
+                     force_limit=force_limit)
+    two_dof.start_law(omega, start.stroke_amplitude)
+    two_dof.state[:] = start.deck.imag, start.stroke.imag, start.deck_velocity.imag, start.stroke_velocity.imag
+    periods = max(1, math.ceil(settle * frequency_hz))
+    steps = int(round(periods / (frequency_hz * control_period)))
+    _, stroke_peak = two_dof.run(frequency_hz, force_amplitude, steps)
+    x1, xd, v1, vd = two_dof.state
+    if not (stroke_peak <= tmd.travel and np.all(np.isfinite(two_dof.state))):
+        return start
+    # Im(Z exp(i phase)) = x and Im(i omega Z exp(i phase)) = v at the end's phase (whole periods to the nearest
+    # step): the harmonic through the state, at phase 0 (set_steady_state then leads the positions by half a step,
+    # as the twin's integrator)
+    turn = np.exp(-1j * math.remainder(omega * steps * control_period, 2 * math.pi))
+    deck, stroke = complex(v1 / omega, x1) * turn, complex(vd / omega, xd) * turn
+    return SteadyStart(deck, stroke, 1j * omega * deck, 1j * omega * stroke, omega, law=two_dof.law_now())
