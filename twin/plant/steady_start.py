@@ -52,7 +52,7 @@ from numba import njit
 
 from controllers import semi_active
 from controllers.closed_forms import first_harmonic_coefficients, ideal_damper_cycle
-from controllers.estimators import _AMPLITUDE, _FILTERED, _HALF_CYCLES
+from controllers.estimators import AMPLITUDE_STATE, FREQUENCY_STATE
 from controllers.kernels import SIGNALS, STROKE, STROKE_VELOCITY, call_command, call_sample
 from controllers.passive import NoControl, PassiveViscous
 from controllers.semi_active import SemiActiveController
@@ -249,8 +249,12 @@ DESIGN = ("primary_stiffness", "nominal_mass_ratio", "bridge_angular_frequency",
 #: What the law's last event used (the Python side takes them at the end: SemiActiveController.apply_estimates):
 #: omega_w [rad/s], X_d [m], the completed half cycles, whether the corrections are on (1, 0).
 EVENT = ("angular_frequency", "stroke_amplitude", "half_cycles", "corrections_on")
-_AMPLITUDE_STATE = semi_active._AMPLITUDE_STATE  # the amplitude estimator's part of the law's state row
-_LAW_K, _LAW_FC = semi_active._K, semi_active._FC
+# C1-C3's rows (controllers.semi_active): the state row is the frequency estimator's then the amplitude estimator's
+_FILTERED = FREQUENCY_STATE.index("filtered")
+_AMPLITUDE_STATE = len(FREQUENCY_STATE)
+_AMPLITUDE = _AMPLITUDE_STATE + AMPLITUDE_STATE.index("amplitude")
+_HALF_CYCLES = _AMPLITUDE_STATE + AMPLITUDE_STATE.index("half_cycles")
+_LAW_K, _LAW_FC = (semi_active.LAW_PARAMETERS.index(name) for name in ("applied_stiffness", "applied_friction"))
 
 
 def design_row(law: SemiActiveController, known_frequency: float = 0.0) -> np.ndarray:
@@ -270,8 +274,8 @@ def law_event(design, parameters, state, event):  # pragma: no cover - compiled
     cycles are over, the guard; writes the applied k and Fc into the law's parameter row and what it used into
     ``event`` (:data:`EVENT`)."""
     omega = design[_KNOWN] if design[_KNOWN] != 0.0 else state[_FILTERED]
-    amplitude = state[_AMPLITUDE_STATE + _AMPLITUDE]
-    half_cycles = state[_AMPLITUDE_STATE + _HALF_CYCLES]
+    amplitude = state[_AMPLITUDE]
+    half_cycles = state[_HALF_CYCLES]
     if half_cycles >= design[_STARTUP]:
         event[3] = 1.0
     k_des = _desired_stiffness(design[_K1], design[_MU], omega, design[_OMEGA1], design[_K2])
