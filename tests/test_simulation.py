@@ -90,3 +90,28 @@ def test_snapshot_and_restore_reproduce_a_run_exactly():
 def test_the_run_is_deterministic():
     runs = [make_plant(IdealDamper(2.0), PassiveViscous(80.0)).run(3.0, 100.0, 3.0) for _ in range(2)]
     np.testing.assert_array_equal(runs[0].stroke, runs[1].stroke)
+
+
+def test_the_loop_steps_an_rk4_model_with_rk4():
+    """MuJoCo's mj_step2 integrates with Euler whatever the model's integrator (it does not split RK4): under RK4 the
+    loop's step is MuJoCo's whole RK4 step from the same state and controls, to the bit, and not the Euler step
+    that mj_step1 + mj_step2 would take."""
+    import mujoco
+
+    plant = TwinPlant(BRIDGE_PRESETS["nominal"], TmdParameters(), ShakerParameters(), SimulationSettings(integrator="RK4"),
+                      PassiveViscous(80.0), IdealDamper())
+    assert plant.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    plant.run(3.0, 100.0, 0.5)  # moving
+    before = mujoco.MjData(plant.model)
+    mujoco.mj_copyData(before, plant.model, plant.data)
+    plant.run(3.0, 100.0, plant.settings.timestep)  # one step, with the controls of the state it starts from
+    whole, split = mujoco.MjData(plant.model), mujoco.MjData(plant.model)
+    for data in (whole, split):
+        mujoco.mj_copyData(data, plant.model, before)
+        data.ctrl[:], data.qfrc_applied[:] = plant.data.ctrl, plant.data.qfrc_applied
+    mujoco.mj_step(plant.model, whole)
+    mujoco.mj_step1(plant.model, split)
+    mujoco.mj_step2(plant.model, split)
+    np.testing.assert_array_equal(plant.data.qpos, whole.qpos)
+    np.testing.assert_array_equal(plant.data.qvel, whole.qvel)
+    assert np.max(np.abs(split.qvel - whole.qvel)) > 1e-9  # the split's Euler step is another step

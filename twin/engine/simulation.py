@@ -330,7 +330,10 @@ class TwinPlant:
                          - self.tmd.rotor_mass).tolist()
             body_mass, deck_body = memoryview(m.body_mass), self.deck_body
         countdown = 0
-        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+        # mj_step2 integrates with Euler whatever the model's integrator (MuJoCo does not split RK4): under RK4 the
+        # whole step is taken by mj_step from the state mj_step1 left unchanged, the controls held over it
+        step1 = mujoco.mj_step1
+        step2 = mujoco.mj_step if m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 else mujoco.mj_step2
         warning_count = _WARNING_COUNT
         warnings_seen = warning_count[0]
         warned_at = None
