@@ -214,7 +214,7 @@ def test_a_python_controller_runs_on_the_loop_with_the_same_physics(counted_bloc
 
 @pytest.mark.parametrize("settings", [{"integrator": "RK4"}, {"control_period": 2e-3}], ids=["RK4", "sub-stepped"])
 def test_what_the_block_does_not_cover_runs_on_the_loop(settings):
-    """Under RK4 MuJoCo calls the callback at its four stages (the loop's mj_step2 integrates with Euler); a control
+    """Under RK4 MuJoCo calls the callback at its four stages (the loop takes each step with mj_step); a control
     period of several steps holds the command."""
     assert not compiled.covers(_plant(PassiveViscous(80.0), **settings))
 

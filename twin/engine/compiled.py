@@ -31,8 +31,8 @@ Covered (:func:`covers`): the ideal damper (7)-(8) without sensors, or the real 
 twin.engine.measured (sensors, force tracking, MR damper, with the fail-safe supervisor and a FaultSet's sensor and
 driver faults if the plant has them), with any law that has compiled kernels (every registered law: NoControl,
 PassiveViscous, the switching laws, C1-C3, ...), control at every physics step, no energy recording or modal-mass
-schedule, and an integrator other than RK4 (under RK4 ``mj_step`` calls the callback at its four stages, while the
-loop's ``mj_step2`` integrates with Euler). Everything else (a controller of one's own in Python, a controller
+schedule, and an integrator other than RK4 (under RK4 ``mj_step`` calls the callback at its four stages; the loop
+holds the controls over each whole RK4 step). Everything else (a controller of one's own in Python, a controller
 crash, a sub-stepped control period, energy, a modal-mass schedule) runs on TwinPlant's loop. A run that makes
 MuJoCo warn is run again on the loop from the state before the block (the devices and the noise generators put back
 too), so its SimulationError names the same step and counts.
