@@ -5,6 +5,7 @@ TwinPlant (tests/test_device_kernels.py), on the same MuJoCo arithmetic (mujoco.
 loop over MjData), with the sensors' noise of the same seed from the same reset: so an FRF point is the same
 float on both engines, the tolerance is zero, not a choice."""
 
+import types
 from dataclasses import asdict, replace
 
 import numpy as np
@@ -58,7 +59,7 @@ def test_real_and_ideal_curves_in_one_batch_are_each_their_own():
 
 def test_run_frf_runs_real_damper_jobs_on_the_batch(monkeypatch):
     calls = []
-    monkeypatch.setattr(batch, "run_batch", lambda jobs, **kw: calls.append(jobs) or [None])
+    monkeypatch.setattr(batch, "run_batch", lambda jobs, **kw: calls.append(jobs) or [types.SimpleNamespace()])
     run_frf(_job(controller="passive"), progress=False)
     assert calls and calls[0][0].damper == "mr"
 

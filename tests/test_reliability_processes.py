@@ -220,7 +220,7 @@ def test_live_view_ends_its_meshcat_server_on_a_signal(command, signum):
 POOLS = {
     # a stepped sine of the passive TMD: its segments run in worker processes (the real damper's run on the
     # batch engine's threads)
-    "frf": ("frf", "--start", "warm", "--fmin", "2.9", "--fmax", "3.1", "--df", "0.05", "--workers", "2",
+    "frf": ("frf", "--method", "stepped", "--start", "warm", "--fmin", "2.9", "--fmax", "3.1", "--df", "0.05", "--workers", "2",
             "--out", "result"),
     "paper": ("paper", "--quick", "--workers", "2", "--out", "result"),
     "validate": ("validate", "--workers", "2", "--out", "result"),

@@ -70,7 +70,7 @@ from twin.engine import tick as tick_module
 from twin.engine.tick import (CHAIN_LOG, COLUMNS, DATA, PLANT_LOG, STEP, STEPS, TABLE_SIZE, Chain, Law, Logs, Plant,
                               Safety, Shaker, Tables, TickRun, column, fill_table, plant_index, set_device_values,
                               table_events, tick_from_contiguous_table)
-from twin.engine.tick import _int_pointer  # the table's int64 pointers
+from twin.engine.tick import _float_pointer, _int_pointer  # the table's float64 and int64 pointers
 from twin.plant.dampers import IdealDamper
 from twin.plant.faults import TABLE_COLUMNS as FAULT_COLUMNS
 from twin.plant.faults import FaultSet
@@ -225,8 +225,6 @@ def _step_kernel():
       the warnings cleared) and returns STEP_UNDONE; else ends with ``mj_step1`` and returns STEP_RAN.
     """
     if _STEP[0] is None:
-        from twin.engine.tick import _float_pointer
-
         @cfunc(types.int64(types.int64), nopython=True, cache=True, error_model="numpy")
         def step(address):  # pragma: no cover - compiled
             a = carray(_int_pointer(address), len(STEP_ARGUMENTS))
@@ -414,14 +412,12 @@ class HarmonicBlock:
     """
 
     def __init__(self, plant, n: int, frequency_hz: float, force_amplitude: float):
-        from twin.engine import simulation  # (which imports this module) its record of MuJoCo's warnings
-
         require_finite("frequency", frequency_hz, "Hz", minimum=0)
         require_finite("force_amplitude", force_amplitude, "N", minimum=0, strict_minimum=False)
         self.plant, self.n = plant, int(n)
         self.frequency_hz, self.force_amplitude = frequency_hz, force_amplitude
         self.omega = 2 * math.pi * frequency_hz  # as TwinPlant.run
-        self._warnings = (simulation._WARNING_COUNT, simulation._WARNING_MESSAGES)
+        self._warnings = plant.mujoco_warning_record  # the process's record of MuJoCo's warnings (twin.engine.simulation)
         m, d = plant.model, plant.data
         self.model, self.data, self._model_address, self._data_address = m, d, m._address, d._address
         group = _plant_group(plant)

@@ -109,6 +109,8 @@ class TwinPlant:
     """
 
     compiled_path = True
+    #: The process's record of MuJoCo's warnings ([count], latest messages), which the compiled blocks read too.
+    mujoco_warning_record = (_WARNING_COUNT, _WARNING_MESSAGES)
 
     def __init__(self, bridge: BridgeParameters, tmd: TmdParameters, shaker: ShakerParameters,
                  settings: SimulationSettings, controller, damper, *, locked: bool = False,
