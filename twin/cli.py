@@ -212,7 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="twin", description="MuJoCo digital twin of the MR-STMD of Weber & Maslanka (2014)")
     commands = parser.add_subparsers(dest="command", required=True)
     parser.commands = commands
-    frf = commands.add_parser("frf", help="stepped-sine FRF (eq. 27): frf.csv, frf.png, summary.json")
+    frf = commands.add_parser("frf", help="FRF (eq. 27): exact where the closed loop is linear, else a stepped sine: "
+                                          "frf.csv, frf.png, summary.json")
     _add_frf_arguments(frf)
     frf.add_argument("--out", default="out/frf", help="output folder (default out/frf)")
     _add_law_options(frf)  # the laws' other parameters (after every option of frf's own)
