@@ -14,7 +14,6 @@ from twin.plant.end_stops import end_stop_force
 from twin.plant.modal import modal_matrices, zero_order_hold_transition
 from twin.plant.parameters import BridgeParameters, SimulationSettings, TmdParameters, require_finite
 from twin.plant.record import Record, check_divergence, check_travel
-from twin.plant.steady_start import plant_steady_start
 
 __all__ = ["ModalPlant"]
 
@@ -53,6 +52,8 @@ class ModalPlant:
         locked and passive cases), the controller seeded (C1-C3); returns False, at rest, where there is no
         prediction (a damper other than the ideal one, a controller without one)."""
         self.reset()
+        from twin.plant.steady_start import plant_steady_start  # C1-C3's kernels: loaded where a run starts steady
+
         start = plant_steady_start(self, frequency_hz, force_amplitude)
         if start is None:
             return False

@@ -34,7 +34,6 @@ from twin.plant.model import BuiltModel, build_model, set_steady_state
 from twin.plant.record import Record, SimulationError, check_divergence, check_travel, empty_record
 from twin.plant.parameters import (BridgeParameters, ShakerParameters, SimulationSettings, TmdParameters,
                              require_finite)
-from twin.plant.steady_start import plant_steady_start
 from twin.plant.shaker import amplifier_drive, harmonic_drive_terms
 
 __all__ = ["TwinPlant", "record_mujoco_warnings",
@@ -152,6 +151,8 @@ class TwinPlant:
         self.reset()
         if self.sensors is not None or self.modal_mass_schedule is not None:
             return False
+        from twin.plant.steady_start import plant_steady_start  # C1-C3's kernels: loaded where a run starts steady
+
         start = plant_steady_start(self, frequency_hz, force_amplitude)
         if start is None:
             return False
