@@ -74,6 +74,7 @@ from twin.engine.tick import _int_pointer  # the table's int64 pointers
 from twin.plant.dampers import IdealDamper
 from twin.plant.faults import TABLE_COLUMNS as FAULT_COLUMNS
 from twin.plant.faults import FaultSet
+from twin.plant import names
 from twin.plant.mr_damper import MrDamper
 from twin.plant.parameters import require_finite
 from twin.plant.record import Record
@@ -168,10 +169,21 @@ def _compiled_callback():
 #: The slots of the int64 arguments of the block's step (:func:`_step_kernel`).
 STEP_ARGUMENTS = ("model", "data", "steps", "current", "table", "callback", "callback_pointer", "saved", "state_spec",
                   "warnings", "warning_count", "x1", "stroke", "squares", "limits", "mj_step", "mj_step1", "mj_step2",
-                  "mj_getState", "mj_setState")
+                  "mj_getState", "mj_setState", "outputs", "sensordata", "sensors", "shaker_values", "chain_values")
 (_A_MODEL, _A_DATA, _A_STEPS, _A_CURRENT, _A_TABLE, _A_CALLBACK, _A_CALLBACK_POINTER, _A_SAVED, _A_SPEC, _A_WARNINGS,
  _A_WARNING_COUNT, _A_X1, _A_STROKE, _A_SQUARES, _A_LIMITS, _A_STEP, _A_STEP1, _A_STEP2, _A_GET_STATE,
- _A_SET_STATE) = range(len(STEP_ARGUMENTS))
+ _A_SET_STATE, _A_OUTPUTS, _A_SENSORDATA, _A_SENSORS, _A_SHAKER_VALUES, _A_CHAIN_VALUES) = range(len(STEP_ARGUMENTS))
+#: What the block's step writes after a run it keeps (:attr:`HarmonicBlock.outputs`): first the observation of
+#: twin.env in its order (the time and omega are the caller's: the time is MjData's, omega the block's constant), then
+#: the step's reward -2 mean((x1 / x_ref)^2), the shaker's phase wrapped by fmod (what TwinPlant keeps), the damper
+#: force f_act of the last tick, and whether the state reached is sound (1.0: x1, xdot_1, x_d, xdot_d finite and
+#: |x_d| within the stroke limit; what TwinPhysics.failure checks).
+STEP_OUTPUTS = ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force", "excitation_frequency",
+                "excitation_phase", "deck_velocity", "reward", "phase", "applied_force", "sound")
+(_O_TIME, _O_X1, _O_XD, _O_VD, _O_FORCE, _O_OMEGA, _O_WRAPPED_PHASE, _O_V1, _O_REWARD, _O_PHASE, _O_APPLIED,
+ _O_SOUND) = range(len(STEP_OUTPUTS))
+#: The sensors the block's step reads after a run (their slots in the argument ``sensors``).
+_SENSOR_SLOTS = ("x1", "v1", "xd", "vd")
 #: What the block's step returns.
 STEP_RAN, STEP_UNDONE, STEP_BUSY, STEP_WARNED_BEFORE = 1, 0, -1, -2
 
@@ -222,7 +234,9 @@ def _step_kernel():
       removes the callback;
     * writes (x1 / x_ref)^2 of every tick into ``squares``; if MuJoCo warned or an |x1| or |x_d| of the log is beyond
       its limit (``limits``: [divergence limit, stroke limit, x_ref]; NaN is) puts the state back (``mj_setState``,
-      the warnings cleared) and returns STEP_UNDONE; else ends with ``mj_step1`` and returns STEP_RAN.
+      the warnings cleared) and returns STEP_UNDONE; else ends with ``mj_step1``, writes :data:`STEP_OUTPUTS` into
+      ``outputs`` (the reward from the squares as numpy's mean forms it, :func:`_pairwise_sum`; the sensors ``sensors``
+      of ``sensordata``; the phase of ``shaker_values``, f_act of ``chain_values``) and returns STEP_RAN.
     """
     if _STEP[0] is None:
         from twin.engine.tick import _float_pointer
@@ -271,6 +285,21 @@ def _step_kernel():
                     warnings[i] = 0
                 return STEP_UNDONE
             _call_step(a[_A_STEP1], m, d)
+            out = carray(_float_pointer(a[_A_OUTPUTS]), len(STEP_OUTPUTS))
+            if n <= PAIRWISE_BLOCK:
+                out[_O_REWARD] = -2.0 * (_pairwise_sum(squares, n) / n)
+            slots = carray(_int_pointer(a[_A_SENSORS]), 4)
+            sensordata = carray(_float_pointer(a[_A_SENSORDATA]), max(slots[0], slots[1], slots[2], slots[3]) + 1)
+            x1_end, v1_end, xd_end, vd_end = sensordata[slots[0]], sensordata[slots[1]], sensordata[slots[2]], \
+                sensordata[slots[3]]
+            out[_O_X1], out[_O_V1], out[_O_XD], out[_O_VD] = x1_end, v1_end, xd_end, vd_end
+            phase = _fmod(carray(_float_pointer(a[_A_SHAKER_VALUES]), _SHAKER_PHASE + 1)[_SHAKER_PHASE], _TWO_PI)
+            out[_O_PHASE], out[_O_WRAPPED_PHASE] = phase, phase % _TWO_PI  # (numba's %: Python's, as the task's)
+            force = carray(_float_pointer(a[_A_CHAIN_VALUES]), _APPLIED_FORCE + 1)[_APPLIED_FORCE]
+            out[_O_APPLIED], out[_O_FORCE] = force, force
+            sound = (math.isfinite(x1_end) and math.isfinite(v1_end) and math.isfinite(xd_end)
+                     and math.isfinite(vd_end) and not abs(xd_end) > limits[1])
+            out[_O_SOUND] = 1.0 if sound else 0.0
             return STEP_RAN
 
         _STEP[0] = step
@@ -278,6 +307,54 @@ def _step_kernel():
 
 
 _STEP = [None]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _fmod(x, y):  # pragma: no cover - compiled
+    """C's ``fmod(x, y)`` for y > 0 (``math.fmod``, which numba lacks), from numba's float ``%`` (Python's: exact, the
+    sign of y): the same for x > 0, mirrored for x < 0; zeros and NaN pass through."""
+    if x > 0.0:
+        return x % y
+    if x < 0.0:
+        return -((-x) % y)
+    return x
+
+
+#: The longest step whose reward the block's step sums (numpy's pairwise sum is one block up to 128 terms; a longer
+#: step's reward is numpy's own sum of the squares, its cost spread over more than 128 ticks).
+PAIRWISE_BLOCK = 128
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _pairwise_sum(values, n):  # pragma: no cover - compiled
+    """The sum of values[:n], n <= :data:`PAIRWISE_BLOCK`, as numpy's ``np.add.reduce`` of float64 forms it, to the
+    bit: its pairwise summation (numpy/_core/src/umath/loops_utils.h.src, ``pairwise_sum``), a plain loop below 8
+    terms; else eight running sums, added as ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the terms left
+    over (tests/test_env_fast_step.py checks it against numpy at lengths of both branches)."""
+    if n < 8:
+        total = 0.0
+        for i in range(n):
+            total += values[i]
+        return total
+    r0, r1, r2, r3 = values[0], values[1], values[2], values[3]
+    r4, r5, r6, r7 = values[4], values[5], values[6], values[7]
+    i = 8
+    whole = n - n % 8
+    while i < whole:
+        r0 += values[i]
+        r1 += values[i + 1]
+        r2 += values[i + 2]
+        r3 += values[i + 3]
+        r4 += values[i + 4]
+        r5 += values[i + 5]
+        r6 += values[i + 6]
+        r7 += values[i + 7]
+        i += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        total += values[i]
+        i += 1
+    return total
 
 
 def _mujoco_functions():
@@ -449,11 +526,20 @@ class HarmonicBlock:
         self._saved = np.empty(mujoco.mj_stateSize(m, spec))
         callback_pointer, *functions = _mujoco_functions()
         warnings = d.warning.lastinfo  # (a view of MjData's warning counters: lastinfo, number per warning)
+        self.outputs = np.zeros(len(STEP_OUTPUTS))
+        self.outputs[_O_OMEGA] = self.omega
+        self._outputs = memoryview(self.outputs)
+        self._sensors = np.array([int(m.sensor(name).adr[0]) for name in (
+            names.DECK_DISPLACEMENT_SENSOR, names.DECK_VELOCITY_SENSOR, names.STROKE_SENSOR,
+            names.STROKE_VELOCITY_SENSOR)], dtype=np.int64)  # x1, xdot_1, x_d, xdot_d (:data:`_SENSOR_SLOTS`)
         self._arguments = np.array([m._address, d._address, self.n, 0, table.ctypes.data,
                                     ctypes.cast(callback.ctypes, ctypes.c_void_p).value, callback_pointer,
                                     self._saved.ctypes.data, int(spec), warnings.ctypes.data, len(warnings),
                                     self._x1.ctypes.data, self._xd.ctypes.data, self._squares.ctypes.data,
-                                    self._limits.ctypes.data, *functions], dtype=np.int64)
+                                    self._limits.ctypes.data, *functions, self.outputs.ctypes.data,
+                                    d.sensordata.ctypes.data, self._sensors.ctypes.data,
+                                    groups["shaker"].values[0].ctypes.data, groups["chain"].values[0].ctypes.data],
+                                   dtype=np.int64)
         self._flags = memoryview(self._arguments)
         self._step = _step_kernel().ctypes
         self._step_address = self._arguments.ctypes.data
@@ -480,8 +566,9 @@ class HarmonicBlock:
 
     def invalidate(self) -> None:
         """Tells the block that the state may have changed since its last run: the next run starts with a whole
-        ``mj_step`` (recomputing the position and velocity stages)."""
+        ``mj_step`` (recomputing the position and velocity stages), and :attr:`sound` is False until then."""
         self._current = False
+        self._outputs[_O_SOUND] = 0.0
 
     def run(self) -> bool:
         """Runs the n ticks (the class docstring); returns False, the state put back to before the run, where
@@ -516,11 +603,27 @@ class HarmonicBlock:
                 count[0] = seen
                 messages[:] = kept
             self._current = False
+            self._outputs[_O_SOUND] = 0.0
             return False
-        plant.phase = math.fmod(self._shaker_values[_SHAKER_PHASE], _TWO_PI)
-        plant.last_damper_force = self._chain_values[_APPLIED_FORCE]
+        outputs = self._outputs
+        plant.phase, plant.last_damper_force = outputs[_O_PHASE], outputs[_O_APPLIED]
+        outputs[_O_TIME] = d.time
         self._current = True
         return True
+
+    @property
+    def sound(self) -> bool:
+        """Whether the last run was kept and reached a sound state (x1, xdot_1, x_d, xdot_d finite, |x_d| within the
+        stroke limit: what twin.env.physics.TwinPhysics.failure checks); False after :meth:`invalidate`."""
+        return self._outputs[_O_SOUND] != 0.0
+
+    def reward(self, reference_displacement: float) -> float:
+        """Returns the last run's reward ``-2 mean((x1 / x_ref)^2)``, x_ref = ``reference_displacement`` [m], as
+        numpy's mean of :meth:`step_squares` forms it, to the bit (the run computes it for the x_ref of the previous
+        call)."""
+        if self._reference == reference_displacement and self.n <= PAIRWISE_BLOCK:
+            return self._outputs[_O_REWARD]
+        return -2.0 * float(np.add.reduce(self.step_squares(reference_displacement)) / self.n)
 
     @property
     def deck_displacements(self) -> np.ndarray:

@@ -99,7 +99,8 @@ from twin.plant.parameters import (ParameterError, ShakerParameters, SimulationS
                                    default_force_amplitude, default_settings, default_shaker, default_tmd)
 
 __all__ = ["HeldCommand", "MrStmdEnv", "make", "OBSERVATION_UNITS", "EXCITATION_KEYS", "observation_keys", "PLANTS",
-           "TASKS", "action_command", "random_state", "flattened_observation_keys", "failure_reward", "step_reward"]
+           "TASKS", "action_command", "random_state", "flattened_observation_keys", "failure_reward", "step_reward",
+           "observation_slots", "block_observation"]
 
 #: The task names of :func:`twin.env.load` (:mod:`twin.env.tasks`), here so that naming them loads no dm_control.
 TASKS = ("harmonic", "detuned", "drifting", "real_damper", "wolgograd")
@@ -137,6 +138,22 @@ def failure_reward(locked_amplitude: float, reference_displacement: float, steps
     return -ratio * ratio * max(int(steps_left), 1)
 
 
+def observation_slots(keys) -> tuple:
+    """Returns, for each of ``keys`` (observed keys, :func:`observation_keys`), its index into the values the
+    compiled block's step writes (twin.engine.compiled.STEP_OUTPUTS, which start with :data:`OBSERVATION_UNITS`'
+    keys in their order) as a 0-d index (``(i, ...)``) for :func:`block_observation`."""
+    order = list(OBSERVATION_UNITS)
+    return tuple((order.index(key), Ellipsis) for key in keys)
+
+
+def block_observation(outputs: np.ndarray, keys, slots) -> OrderedDict:
+    """Returns the observation of a compiled block's step from its ``outputs`` (overwritten by the next step): an
+    OrderedDict of ``keys`` to shape-() float64 arrays, 0-d views of one fresh copy (``slots``:
+    :func:`observation_slots`)."""
+    values = outputs.copy()
+    return OrderedDict(zip(keys, [values[slot] for slot in slots]))
+
+
 def step_reward(squares: np.ndarray) -> float:
     """Returns the reward of an env step, ``-2 mean((x1 / x_ref)^2)``, from ``squares`` = (x1 / x_ref)^2 at its physics
     steps (numpy's mean, to the bit, without its Python-level overhead)."""
@@ -163,10 +180,17 @@ _RATED_FORCE = 40.0
 _CURRENT_RANGE = (-2.0, 2.0)
 
 
-def action_command(action, spec) -> float:
+def action_command(action, spec, bounds: tuple[float, float] | None = None) -> float:
     """Returns the action as the held command: a finite real scalar or shape-(1,) array, clipped to the spec's
     bounds; anything else raises ValueError naming the spec (the dm_env convention), as acting on it would run
-    a NaN, a missing or a wrong-shaped action as some other number."""
+    a NaN, a missing or a wrong-shaped action as some other number. ``bounds``: the spec's (minimum, maximum)
+    as floats, given by a caller of a shape-(1,) spec that checks many actions (a float64 array of shape (1,) is
+    then checked with float arithmetic only)."""
+    if bounds is not None and type(action) is np.ndarray and action.shape == _ONE and action.dtype is _FLOAT64:
+        command = action.item()
+        if command - command == 0.0:  # finite (inf - inf and NaN - NaN are NaN)
+            low, high = bounds
+            return low if command < low else high if command > high else command
     value = action if type(action) is np.ndarray else np.asarray(action) if action is not None else None
 
     def mismatch(reason):
@@ -181,6 +205,10 @@ def action_command(action, spec) -> float:
         raise mismatch("not finite; allowed: a finite number (finite values outside the bounds are clipped)")
     low, high = spec.minimum[0], spec.maximum[0]
     return float(low if command < low else high if command > high else command)
+
+
+_ONE = (1,)
+_FLOAT64 = np.dtype(np.float64)
 
 
 @command_kernel
@@ -315,8 +343,10 @@ class MrStmdEnv(dm_env.Environment):
         self.compiled_step = True
         self._action_spec = specs.BoundedArray((1,), np.float64, np.full(1, float(bounds[0])), np.full(1, float(bounds[1])),
                                                name="damper_current" if self.action_unit == "A" else "damper_force")
+        self._action_bounds = (float(bounds[0]), float(bounds[1]))  # the spec's, as floats (action_command)
         keys = observation_keys(self.observe_excitation)
         self._observation_spec = OrderedDict((key, specs.Array((), np.float64, name=key)) for key in keys)
+        self._observation_keys, self._observation_slots = tuple(keys), observation_slots(keys)
         self._random = random_state(seed)
         # the failure reward's deck amplitude: the locked MR-STMD at the locked resonance, or (no harmonic force)
         # the reference displacement, the free decay's start
@@ -375,8 +405,10 @@ class MrStmdEnv(dm_env.Environment):
             self._block, ran = self._run_block(self._block, self.plant, self._block_steps, self.episode_frequency_hz,
                                          self.force_amplitude)
             if ran:
-                reward = step_reward(self._block.step_squares(self.reference_displacement))
-                return self._transition(reward, self._observation(current=True))
+                block = self._block
+                return self._transition(block.reward(self.reference_displacement),
+                                        block_observation(block.outputs, self._observation_keys,
+                                                          self._observation_slots))
         try:
             if self.excitation is not None:
                 record = self.plant.run_excitation(self.excitation, self.step_duration)
@@ -402,7 +434,7 @@ class MrStmdEnv(dm_env.Environment):
 
     def _command(self, action) -> float:
         """Returns the action as the held command (:func:`action_command`)."""
-        return action_command(action, self._action_spec)
+        return action_command(action, self._action_spec, self._action_bounds)
 
     # -- the sensor readings -------------------------------------------------------------------
 

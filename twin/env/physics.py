@@ -31,6 +31,7 @@ import numpy as np
 from dm_control.mujoco import engine, wrapper
 
 from twin.engine import compiled
+from twin.env.direct import step_reward
 from twin.plant import names
 from twin.plant.record import SimulationError
 
@@ -54,6 +55,7 @@ class TwinPhysics(engine.Physics):
     compiled_step = True
     _block = None
     _block_record = False  # whether the last step ran as the block (its record is the block's logs)
+    _sound = False  # whether the last step ran as the block into a sound state (failure() is None: the block checked)
 
     @classmethod
     def from_plant(cls, plant, *, force_amplitude: float) -> "TwinPhysics":
@@ -76,7 +78,7 @@ class TwinPhysics(engine.Physics):
         self._sensordata = memoryview(plant.data.sensordata)
         self._readings = tuple(self._sensor[key] for key in ("x1", "v1", "xd", "vd"))
         self._ctrl = memoryview(plant.data.ctrl)
-        self._block, self._block_record = None, False
+        self._block, self._block_record, self._sound = None, False, False
 
     _STATE = ("plant", "force_amplitude", "frequency_hz", "last_record", "divergence")
 
@@ -117,10 +119,12 @@ class TwinPhysics(engine.Physics):
         """
         plant = self.plant
         if self.compiled_step:
-            self._block, ran = compiled.run_block(self._block, plant, nstep, self.frequency_hz, self.force_amplitude)
+            block, ran = compiled.run_block(self._block, plant, nstep, self.frequency_hz, self.force_amplitude)
+            self._block = block
             if ran:
-                self.divergence, self._block_record = None, True
+                self.divergence, self._block_record, self._sound = None, True, block.sound
                 return
+        self._sound = False
         try:
             self.last_record = plant.run(self.frequency_hz, self.force_amplitude, nstep * plant.model.opt.timestep)
             self.divergence = None
@@ -134,6 +138,7 @@ class TwinPhysics(engine.Physics):
     def forward(self) -> None:
         """Recomputes the derived quantities of the current state (``mj_forward``); the next step starts from them."""
         super().forward()
+        self._sound = False
         if self._block is not None:
             self._block.invalidate()
 
@@ -141,7 +146,10 @@ class TwinPhysics(engine.Physics):
         """Returns why the twin cannot go on from its current state (one line), or None: the last step's
         SimulationError, a deck or stroke displacement or velocity that is not finite, or a stroke |x_d| beyond
         the range the MR-STMD stands for (``TmdParameters.stroke_limit``: through its end stops, or, without them,
-        beyond its travel; it reads four sensor values: cheap enough for every step)."""
+        beyond its travel; it reads four sensor values: cheap enough for every step; after a step of the compiled
+        block, which checked them, nothing)."""
+        if self._sound:
+            return None
         if self.divergence is not None:
             return self.divergence
         data, (i_x1, i_v1, i_xd, i_vd) = self._sensordata, self._readings
@@ -222,6 +230,20 @@ class TwinPhysics(engine.Physics):
     def modal_mass(self) -> float:
         """Returns m1, the bridge's modal mass in the model now [kg]: the deck body's mass plus the rotor's."""
         return float(self.model.body_mass[self.plant.deck_body]) + self.plant.tmd.rotor_mass
+
+    def step_reward(self, reference_displacement: float) -> float:
+        """Returns ``-2 mean((x1 / x_ref)^2)`` over the physics steps of the last :meth:`step` (x_ref =
+        ``reference_displacement`` [m]): numpy's mean of :meth:`step_squares`, to the bit (the compiled block's
+        run computes it; twin.env.direct.step_reward otherwise)."""
+        if self._block_record:
+            return self._block.reward(reference_displacement)
+        return step_reward(self.step_squares(reference_displacement))
+
+    def block_outputs(self) -> np.ndarray | None:
+        """Returns what the compiled block's last step wrote (twin.engine.compiled.STEP_OUTPUTS: the observation's
+        values in twin.env's order, the reward, ...; a view, overwritten by the next step) if the last :meth:`step`
+        ran as the block into a sound state, else None."""
+        return self._block.outputs if self._sound else None
 
     def step_squares(self, reference_displacement: float) -> np.ndarray:
         """Returns (x1 / x_ref)^2 at the start of every physics step of the last :meth:`step` (x_ref =

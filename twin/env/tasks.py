@@ -119,8 +119,8 @@ from dm_env import specs
 
 from controllers.measurements import Measurements
 from twin.plant.dampers import IdealDamper
-from twin.env.direct import (OBSERVATION_UNITS, TASKS, HeldCommand, action_command, failure_reward, observation_keys,
-                             random_state, step_reward)
+from twin.env.direct import (OBSERVATION_UNITS, TASKS, HeldCommand, action_command, block_observation,
+                             failure_reward, observation_keys, observation_slots, random_state)
 from twin.env.physics import TwinPhysics
 from twin.plant.parameters import (DEFAULT_FORCE_AMPLITUDE, PROTOTYPE_RATED_FORCE, WOLGOGRAD_BRIDGE, WOLGOGRAD_FORCE_AMPLITUDE,
                              WOLGOGRAD_SETTINGS, WOLGOGRAD_SHAKER, WOLGOGRAD_TIME_SCALE, WOLGOGRAD_TMD, BridgeParameters,
@@ -240,6 +240,8 @@ class TwinTask(base.Task):
             (key, specs.BoundedArray((), np.float64, *observation_bounds[key], name=key) if key in observation_bounds
              else specs.Array((), np.float64, name=key)) for key in keys)
         self._observation_keys = tuple(keys)
+        self._observation_slots = observation_slots(keys)  # where the compiled block's step writes each value
+        self._action_bounds = (float(low), float(high))  # the spec's, as floats (action_command)
         self._bounds = [observation_bounds.get(key, (-math.inf, math.inf)) for key in keys]
         self.episode_frequency_hz = self._omega = math.nan
         self.failure = None
@@ -276,7 +278,7 @@ class TwinTask(base.Task):
     def before_step(self, action, physics: TwinPhysics) -> None:
         """Holds the action (clipped to the spec; a normalised one mapped linearly from [-1, 1] onto the
         command's bounds) as the plant's command for the coming ticks."""
-        command = action_command(action, self._action_spec)
+        command = action_command(action, self._action_spec, self._action_bounds)
         if self.normalised_action:
             low, high = self.action_bounds
             command = 0.5 * (low + high) + 0.5 * (high - low) * command
@@ -314,6 +316,10 @@ class TwinTask(base.Task):
 
     def get_observation(self, physics: TwinPhysics) -> OrderedDict:
         """Returns the readings a controller would see at the start of the next tick (module docstring)."""
+        if self.sensors is None and self.failure is None:
+            outputs = physics.block_outputs()  # the compiled block's step wrote the values (else None)
+            if outputs is not None:
+                return block_observation(outputs, self._observation_keys, self._observation_slots)
         plant = physics.plant
         x1, v1, xd, vd = physics.readings()
         force = float(plant.last_damper_force)
@@ -341,7 +347,7 @@ class TwinTask(base.Task):
         :meth:`failure_reward`."""
         if self.failure is not None:
             return self.failure_reward()
-        return step_reward(physics.step_squares(self.reference_displacement))
+        return physics.step_reward(self.reference_displacement)
 
     def failure_reward(self) -> float:
         """Returns the reward of a failed step (:func:`twin.env.direct.failure_reward`): this step and those left
