@@ -561,8 +561,7 @@ class HarmonicBlock:
         """Whether this block runs ``plant`` for n ticks at ``frequency_hz`` under ``force_amplitude`` (its data
         still the block's)."""
         return (plant is self.plant and n == self.n and frequency_hz == self.frequency_hz
-                and force_amplitude == self.force_amplitude and plant.data is self.data
-                and self.data._address == self._data_address)
+                and force_amplitude == self.force_amplitude and plant.data is self.data)  # (its address is the block's)
 
     def invalidate(self) -> None:
         """Tells the block that the state may have changed since its last run: the next run starts with a whole

@@ -139,19 +139,22 @@ def failure_reward(locked_amplitude: float, reference_displacement: float, steps
 
 
 def observation_slots(keys) -> tuple:
-    """Returns, for each of ``keys`` (observed keys, :func:`observation_keys`), its index into the values the
-    compiled block's step writes (twin.engine.compiled.STEP_OUTPUTS, which start with :data:`OBSERVATION_UNITS`'
-    keys in their order) as a 0-d index (``(i, ...)``) for :func:`block_observation`."""
+    """Returns (key, index) for each of ``keys`` (observed keys, :func:`observation_keys`): the key's index into the
+    values the compiled block's step writes (twin.engine.compiled.STEP_OUTPUTS, which start with
+    :data:`OBSERVATION_UNITS`' keys in their order), as a 0-d index ``(i, ...)``, for :func:`block_observation`."""
     order = list(OBSERVATION_UNITS)
-    return tuple((order.index(key), Ellipsis) for key in keys)
+    return tuple((key, (order.index(key), Ellipsis)) for key in keys)
 
 
-def block_observation(outputs: np.ndarray, keys, slots) -> OrderedDict:
+def block_observation(outputs: np.ndarray, slots) -> OrderedDict:
     """Returns the observation of a compiled block's step from its ``outputs`` (overwritten by the next step): an
-    OrderedDict of ``keys`` to shape-() float64 arrays, 0-d views of one fresh copy (``slots``:
-    :func:`observation_slots`)."""
+    OrderedDict of the keys of ``slots`` (:func:`observation_slots`) to shape-() float64 arrays, 0-d views of one
+    fresh copy (filled key by key: quicker than building the OrderedDict from pairs)."""
     values = outputs.copy()
-    return OrderedDict(zip(keys, [values[slot] for slot in slots]))
+    observation = OrderedDict()
+    for key, slot in slots:
+        observation[key] = values[slot]
+    return observation
 
 
 def step_reward(squares: np.ndarray) -> float:
@@ -346,7 +349,7 @@ class MrStmdEnv(dm_env.Environment):
         self._action_bounds = (float(bounds[0]), float(bounds[1]))  # the spec's, as floats (action_command)
         keys = observation_keys(self.observe_excitation)
         self._observation_spec = OrderedDict((key, specs.Array((), np.float64, name=key)) for key in keys)
-        self._observation_keys, self._observation_slots = tuple(keys), observation_slots(keys)
+        self._observation_slots = observation_slots(keys)
         self._random = random_state(seed)
         # the failure reward's deck amplitude: the locked MR-STMD at the locked resonance, or (no harmonic force)
         # the reference displacement, the free decay's start
@@ -399,7 +402,7 @@ class MrStmdEnv(dm_env.Environment):
         """Holds the action for ``control_decimation`` ticks; returns the next TimeStep."""
         if self._reset_next_step:
             return self.reset()
-        self.controller.command = self._command(action)
+        self.controller.command = action_command(action, self._action_spec, self._action_bounds)
         self._step_count += 1
         if self._block_steps:  # the compiled block (twin.engine.compiled.HarmonicBlock), where it covers the plant
             self._block, ran = self._run_block(self._block, self.plant, self._block_steps, self.episode_frequency_hz,
@@ -407,8 +410,7 @@ class MrStmdEnv(dm_env.Environment):
             if ran:
                 block = self._block
                 return self._transition(block.reward(self.reference_displacement),
-                                        block_observation(block.outputs, self._observation_keys,
-                                                          self._observation_slots))
+                                        block_observation(block.outputs, self._observation_slots))
         try:
             if self.excitation is not None:
                 record = self.plant.run_excitation(self.excitation, self.step_duration)

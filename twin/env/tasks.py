@@ -288,7 +288,8 @@ class TwinTask(base.Task):
     def after_step(self, physics: TwinPhysics) -> None:
         """Notes whether the step failed (:meth:`TwinPhysics.failure`: diverged, not finite, out of travel)."""
         self.failure = physics.failure()
-        super().after_step(physics)
+        if self._visualize_reward:  # (base.Task's after_step does nothing else)
+            super().after_step(physics)
 
     def get_termination(self, physics: TwinPhysics):
         """Returns 0.0 (the episode terminates, discount 0, as dm_control's physics divergence) after a failed
@@ -319,7 +320,7 @@ class TwinTask(base.Task):
         if self.sensors is None and self.failure is None:
             outputs = physics.block_outputs()  # the compiled block's step wrote the values (else None)
             if outputs is not None:
-                return block_observation(outputs, self._observation_keys, self._observation_slots)
+                return block_observation(outputs, self._observation_slots)
         plant = physics.plant
         x1, v1, xd, vd = physics.readings()
         force = float(plant.last_damper_force)
