@@ -169,15 +169,18 @@ def _compiled_callback():
 #: The slots of the int64 arguments of the block's step (:func:`_step_kernel`).
 STEP_ARGUMENTS = ("model", "data", "steps", "current", "table", "callback", "callback_pointer", "saved", "state_spec",
                   "warnings", "warning_count", "x1", "stroke", "squares", "limits", "mj_step", "mj_step1", "mj_step2",
-                  "mj_getState", "mj_setState", "outputs", "sensordata", "sensors", "shaker_values", "chain_values")
+                  "mj_getState", "mj_setState", "outputs", "sensordata", "sensors", "shaker_values", "chain_values",
+                  "clock")
 (_A_MODEL, _A_DATA, _A_STEPS, _A_CURRENT, _A_TABLE, _A_CALLBACK, _A_CALLBACK_POINTER, _A_SAVED, _A_SPEC, _A_WARNINGS,
  _A_WARNING_COUNT, _A_X1, _A_STROKE, _A_SQUARES, _A_LIMITS, _A_STEP, _A_STEP1, _A_STEP2, _A_GET_STATE,
- _A_SET_STATE, _A_OUTPUTS, _A_SENSORDATA, _A_SENSORS, _A_SHAKER_VALUES, _A_CHAIN_VALUES) = range(len(STEP_ARGUMENTS))
+ _A_SET_STATE, _A_OUTPUTS, _A_SENSORDATA, _A_SENSORS, _A_SHAKER_VALUES, _A_CHAIN_VALUES,
+ _A_CLOCK) = range(len(STEP_ARGUMENTS))
 #: What the block's step writes after a run it keeps (:attr:`HarmonicBlock.outputs`): first the observation of
-#: twin.env in its order (the time and omega are the caller's: the time is MjData's, omega the block's constant), then
+#: twin.env in its order, then
 #: the step's reward -2 mean((x1 / x_ref)^2), the shaker's phase wrapped by fmod (what TwinPlant keeps), the damper
 #: force f_act of the last tick, and whether the state reached is sound (1.0: x1, xdot_1, x_d, xdot_d finite and
-#: |x_d| within the stroke limit; what TwinPhysics.failure checks).
+#: |x_d| within the stroke limit; what TwinPhysics.failure checks). The time is MjData's (``mj_getState``), omega the
+#: block's constant.
 STEP_OUTPUTS = ("time", "deck_displacement", "stroke", "stroke_velocity", "damper_force", "excitation_frequency",
                 "excitation_phase", "deck_velocity", "reward", "phase", "applied_force", "sound")
 (_O_TIME, _O_X1, _O_XD, _O_VD, _O_FORCE, _O_OMEGA, _O_WRAPPED_PHASE, _O_V1, _O_REWARD, _O_PHASE, _O_APPLIED,
@@ -253,6 +256,9 @@ def _step_kernel():
                 if warnings[2 * i + 1] != 0:
                     return STEP_WARNED_BEFORE
             _call_state(a[_A_GET_STATE], m, d, a[_A_SAVED], a[_A_SPEC])
+            # the clock (start, ticks, timestep) from the state's time (the first entry of the state kept), no tick yet
+            clock = carray(_float_pointer(a[_A_CLOCK]), 2)
+            clock[0], clock[1] = carray(_float_pointer(a[_A_SAVED]), 1)[0], 0.0
             table = carray(_int_pointer(a[_A_TABLE]), TABLE_SIZE)
             table[STEP] = 0
             callback_pointer[0] = a[_A_CALLBACK]
@@ -286,6 +292,7 @@ def _step_kernel():
                 return STEP_UNDONE
             _call_step(a[_A_STEP1], m, d)
             out = carray(_float_pointer(a[_A_OUTPUTS]), len(STEP_OUTPUTS))
+            _call_state(a[_A_GET_STATE], m, d, a[_A_OUTPUTS] + 8 * _O_TIME, _MJ_STATE_TIME)
             if n <= PAIRWISE_BLOCK:
                 out[_O_REWARD] = -2.0 * (_pairwise_sum(squares, n) / n)
             slots = carray(_int_pointer(a[_A_SENSORS]), 4)
@@ -307,6 +314,7 @@ def _step_kernel():
 
 
 _STEP = [None]
+_MJ_STATE_TIME = int(mujoco.mjtState.mjSTATE_TIME)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -468,8 +476,10 @@ class HarmonicBlock:
     row between runs, as twin.env.direct.HeldCommand does).
 
     :func:`advance` builds its groups and table for every run (70-100 us, more than ten physics steps cost); here they
-    are built once (for the plant, n, the frequency and the amplitude: :meth:`matches`) and a run only sets the clock,
-    the shaker's phase and f_act of the last tick, copies the block's table into the callback's and steps. The shaker's
+    are built once (for the plant, n, the frequency and the amplitude: :meth:`matches`) and a run only sets the shaker's
+    phase and f_act of the last tick, copies the block's table into the callback's and steps (the compiled step sets the
+    clock from MjData's time, and writes the reward, the observation's values and the soundness of the state reached
+    into :attr:`outputs`, twin.engine.compiled.STEP_OUTPUTS). The shaker's
     terms come from its phase in the tick (``terms`` of no ticks, as the batch engine's harmonic drive), so a run is
     ``TwinPlant.run(frequency_hz, force_amplitude, n h)`` of the loop to the bit (tests/test_env_fast_step.py): the
     same trajectory, the same record (:meth:`record`), the same shaker phase and f_act after it.
@@ -506,7 +516,7 @@ class HarmonicBlock:
         group.clock[0] = (d.time, 0.0, m.opt.timestep)
         groups, _ = _block_groups(plant, group, None, law, self.n, self.omega, np.zeros((3, 0, 1)))
         # (memoryviews: a scalar read or write costs a fraction of numpy's)
-        self._clock, self._chain_values = memoryview(group.clock[0]), memoryview(groups["chain"].values[0])
+        self._chain_values = memoryview(groups["chain"].values[0])
         self._shaker_values = shaker = memoryview(groups["shaker"].values[0])
         (shaker[_SHAKER_FEED_FORWARD], shaker[_SHAKER_TARGET_POSITION], shaker[_SHAKER_TARGET_VELOCITY],
          shaker[_SHAKER_PHASE_STEP], shaker[_SHAKER_HALF_PHASE_STEP]) = plant.harmonic_drive(self.omega, force_amplitude)
@@ -538,8 +548,8 @@ class HarmonicBlock:
                                     self._x1.ctypes.data, self._xd.ctypes.data, self._squares.ctypes.data,
                                     self._limits.ctypes.data, *functions, self.outputs.ctypes.data,
                                     d.sensordata.ctypes.data, self._sensors.ctypes.data,
-                                    groups["shaker"].values[0].ctypes.data, groups["chain"].values[0].ctypes.data],
-                                   dtype=np.int64)
+                                    groups["shaker"].values[0].ctypes.data, groups["chain"].values[0].ctypes.data,
+                                    group.clock[0].ctypes.data], dtype=np.int64)
         self._flags = memoryview(self._arguments)
         self._step = _step_kernel().ctypes
         self._step_address = self._arguments.ctypes.data
@@ -573,7 +583,7 @@ class HarmonicBlock:
         """Runs the n ticks (the class docstring); returns False, the state put back to before the run, where
         MuJoCo warned, the run diverged or left the travel, another tick is running or a control callback is
         installed: the caller then runs the step on TwinPlant."""
-        plant, m, d = self.plant, self.model, self.data
+        plant = self.plant
         if plant.frequency is None:  # the shaker's start (TwinPlant.run), then the stages are stale
             plant._start_shaker(self.force_amplitude, self.omega)
             plant.frequency = self.frequency_hz
@@ -586,7 +596,6 @@ class HarmonicBlock:
         count, messages = self._warnings
         seen, kept = count[0], messages[:]
         try:
-            self._clock[0], self._clock[1] = d.time, 0.0
             self._shaker_values[_SHAKER_PHASE] = plant.phase
             self._chain_values[_APPLIED_FORCE] = plant.last_damper_force
             if _TABLE_OWNER[0] is not self:
@@ -606,7 +615,6 @@ class HarmonicBlock:
             return False
         outputs = self._outputs
         plant.phase, plant.last_damper_force = outputs[_O_PHASE], outputs[_O_APPLIED]
-        outputs[_O_TIME] = d.time
         self._current = True
         return True
 
