@@ -1,5 +1,6 @@
 """The environment step as one compiled block (twin.engine.compiled.HarmonicBlock) against the former step on
-``TwinPlant.run`` (``compiled_step = False``): the same episodes to the bit, the failure handling and the copies."""
+``TwinPlant.run`` (``compiled_step = False``): the same episodes to the bit, the failure handling and the copies; the
+block's reward (its sum against numpy's), observation values and soundness check."""
 
 from __future__ import annotations
 
@@ -10,8 +11,8 @@ import pickle
 import numpy as np
 import pytest
 
-from twin.engine.compiled import HarmonicBlock
-from twin.env import load, make
+from twin.engine.compiled import PAIRWISE_BLOCK, STEP_OUTPUTS, HarmonicBlock, _pairwise_sum
+from twin.env import OBSERVATION_UNITS, load, make
 from twin.plant.parameters import TmdParameters
 
 NO_STOPS = TmdParameters(end_stops=False)
@@ -40,11 +41,12 @@ def pair(factory):
     return fast, reference
 
 
-@pytest.mark.parametrize("task,decimation", [("harmonic", 1), ("harmonic", 10), ("harmonic", 7), ("detuned", 10),
-                                             ("wolgograd", 10)])
+@pytest.mark.parametrize("task,decimation", [("harmonic", 1), ("harmonic", 10), ("harmonic", 7), ("harmonic", 130),
+                                             ("detuned", 10), ("wolgograd", 10)])
 def test_the_compiled_step_gives_the_former_episodes_to_the_bit(task, decimation):
     """Over two episodes (the second with a new frequency, hence a new block), random actions beyond the bounds
-    (clipped, eq. 7), F0 = 1 N (eq. 8): every reward, discount and observation is the former step's, bit for bit."""
+    (clipped, eq. 7), F0 = 1 N (eq. 8): every reward, discount and observation is the former step's, bit for bit
+    (the rewards of 1, 7 and 10 ticks summed in the block, of 130 ticks, beyond PAIRWISE_BLOCK, by numpy)."""
     duration = {"wolgograd": 2.0}.get(task, 0.3)
     options = {} if task == "wolgograd" else {"residual_force": 1.0}
     fast, reference = pair(lambda: load(task, seed=4, control_decimation=decimation, episode_duration=duration,
@@ -147,3 +149,66 @@ def test_the_block_covers_only_what_it_runs_to_the_bit():
         env.step(np.zeros(1))
     omega = 2 * math.pi * 3.0
     assert env.physics.excitation_phase() == pytest.approx((omega * 1200 * 1e-3) % (2 * math.pi), abs=1e-9)
+
+
+def test_the_block_sums_the_squares_as_numpy_does_to_the_bit():
+    """The block's reward is numpy's mean: its sum is numpy's pairwise summation (a plain loop below 8 terms, eight
+    running sums up to PAIRWISE_BLOCK), the same float64 to the bit, over squares spanning 16 decades."""
+    rng = np.random.default_rng(0)
+    for n in range(1, PAIRWISE_BLOCK + 1):
+        for _ in range(20):
+            squares = rng.standard_normal(n) ** 2 * 10.0 ** rng.uniform(-8, 8, n)
+            assert _pairwise_sum(squares, n) == np.add.reduce(squares), n
+
+
+def test_the_block_outputs_are_the_observation_in_its_order():
+    """The block writes the observation's values first, in OBSERVATION_UNITS' order, then the reward: after a step they
+    are the accessors' values and -2 mean((x1 / x_ref)^2) of the record, for x_ref the task's or another."""
+    assert STEP_OUTPUTS[:len(OBSERVATION_UNITS)] == tuple(OBSERVATION_UNITS)
+    env = load("harmonic", seed=2, frequency_hz=3.1, control_decimation=10)
+    env.reset()
+    for action in uniform_actions(30):
+        step = env.step(action)
+    physics = env.physics
+    outputs = physics.block_outputs()
+    assert list(step.observation) == list(OBSERVATION_UNITS)
+    expected = (physics.time(), physics.deck_displacement(), physics.stroke(), physics.stroke_velocity(),
+                physics.damper_force(), physics.excitation_angular_frequency(), physics.excitation_phase(),
+                physics.deck_velocity())
+    assert tuple(float(v) for v in step.observation.values()) == expected
+    assert tuple(outputs[:len(expected)]) == expected
+    x1 = physics.last_record.deck_displacement
+    for reference in (env.task.reference_displacement, 2.5e-3):
+        y = x1 / reference
+        assert physics.step_reward(reference) == -2.0 * float(np.mean(y * y))
+    # the observation's arrays are the step's own: the next step does not change them
+    kept = {key: float(value) for key, value in step.observation.items()}
+    env.step(np.ones(1))
+    assert {key: float(value) for key, value in step.observation.items()} == kept
+
+
+def test_a_state_moved_out_of_the_travel_by_hand_is_a_failure_again():
+    """After a sound compiled step failure() is None without reading the sensors; a state set by hand and forwarded
+    (dm_control's contract) is read again: a stroke beyond the end stops is named."""
+    env = load("harmonic", seed=1, frequency_hz=3.0, control_decimation=10)
+    env.reset()
+    for action in uniform_actions(5):
+        env.step(action)
+    physics = env.physics
+    assert physics.failure() is None and physics.block_outputs() is not None
+    physics.named.data.qpos["mr_stmd/stroke"] = 2.0 * env.task.tmd.stroke_limit
+    physics.forward()
+    assert physics.block_outputs() is None
+    assert "end stops" in physics.failure()
+
+
+@pytest.mark.parametrize("action", [np.array([math.nan]), np.array([math.inf]), np.array([-math.inf])])
+def test_a_float64_action_that_is_not_finite_is_refused_before_the_step(action):
+    for env in (load("harmonic", seed=0, control_decimation=10), make(seed=0, control_decimation=10)):
+        env.reset()
+        plant = env.physics.plant if hasattr(env, "physics") else env.plant
+        with pytest.raises(ValueError, match="does not match the action spec.*not finite"):
+            env.step(action)
+        assert plant.time == 0.0
+        step = env.step(np.array([1e9]))  # clipped to the bound (eq. 7 then applies)
+        assert step.mid() and float(step.observation["damper_force"]) <= float(env.action_spec().maximum[0])
