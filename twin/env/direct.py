@@ -72,8 +72,9 @@ plant itself is deterministic, so the same seed gives the identical sequence of 
 
 Speed: on the MuJoCo twin under the harmonic force a step is one run of the compiled block
 (:class:`twin.engine.compiled.HarmonicBlock`: the control chain in C, the trajectory of ``TwinPlant.run`` to
-the bit; ``env.compiled_step = False`` runs the plant's run instead); what is left per step is Python's
-(the action's check, the observation's arrays, the reward), a fixed cost that ``control_decimation`` (e.g. 10:
+the bit; ``env.compiled_step = False`` runs the plant's run instead; the block also computes the reward and the
+observation's values); what is left per step is Python's (the action's check, the observation's arrays, the
+TimeStep), a fixed cost that ``control_decimation`` (e.g. 10:
 the agent acts at 100 Hz, about 30 actions per period at 3 Hz) amortises; see ``benchmarks/bench_env.py`` and
 docs/speed.md for the measured numbers.
 """
