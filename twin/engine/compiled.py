@@ -510,7 +510,7 @@ class HarmonicBlock:
         self.omega = 2 * math.pi * frequency_hz  # as TwinPlant.run
         self._warnings = (simulation._WARNING_COUNT, simulation._WARNING_MESSAGES)
         m, d = plant.model, plant.data
-        self.model, self.data, self._model_address, self._data_address = m, d, m._address, d._address
+        self.model, self.data = m, d
         group = _plant_group(plant)
         law = plant.controller
         group.clock[0] = (d.time, 0.0, m.opt.timestep)
