@@ -15,7 +15,7 @@ from controllers.measurements import Measurements
 from controllers.passive import PassiveViscous
 from twin.plant.mr_damper import MrDamper
 
-C2_DEN_HARTOG = 78.6  # N s/m, Den Hartog's c2 of the prototype (docs/model.md §1)
+C2_DEN_HARTOG = 78.6  # N s/m, a viscous coefficient near Den Hartog's c2 of the prototype (77.9 N s/m, docs/model.md §1)
 
 
 # The force tracking's tick as it was with the eight columns of the mode 'bingham' only (the reference of the
