@@ -490,3 +490,33 @@ def test_first_harmonic_agrees_where_unconstrained(sign, magnitude, amplitude, r
     k_first, c_first = cf.first_harmonic_coefficients(theta, force, amplitude, omega)
     assert k_first == pytest.approx(k, rel=LOOP_RTOL)
     assert c_first == pytest.approx(friction_damping(friction, amplitude, omega), rel=LOOP_RTOL)
+
+
+def _polyline_integrals_by_fine_sampling(x, f, per_segment=200_000):
+    """closed integral f sgn(x) |dx| and closed integral |x| |dx| of the closed polyline through (x, f), by the
+    midpoint rule on a fine subdivision of every segment (an independent reference: no split at zero)."""
+    x, f = np.append(x, x[0]), np.append(f, f[0])
+    t = (np.arange(per_segment) + 0.5) / per_segment
+    signed = absolute = 0.0
+    for x0, x1, f0, f1 in zip(x[:-1], x[1:], f[:-1], f[1:]):
+        xs, fs = x0 + t * (x1 - x0), f0 + t * (f1 - f0)
+        step = abs(x1 - x0) / per_segment
+        signed += float(np.sum(fs * np.sign(xs)) * step)
+        absolute += float(np.sum(np.abs(xs)) * step)
+    return signed, absolute
+
+
+def test_the_loop_integrals_are_exact_for_a_coarse_polyline_whose_segments_cross_zero():
+    """The loop integrals are exact for the polyline through the samples: on a 7-sample loop, where the segments that
+    cross x = 0 carry a large part of both integrals, they equal a fine-sampled integration of the same polyline (the
+    midpoint rule's error at the two kinks is below 1e-5 here), and the loop area equals the shoelace formula."""
+    x = np.array([0.010, 0.018, 0.004, -0.007, -0.016, -0.003, 0.006])
+    f = np.array([35.0, 12.0, -20.0, -31.0, -9.0, 18.0, 30.0])
+    signed, absolute = _polyline_integrals_by_fine_sampling(x, f)
+    assert cf.loop_equivalent_stiffness(x, f) == pytest.approx(signed / absolute, rel=1e-5)
+    shoelace = -0.5 * float(np.sum(x * np.roll(f, -1) - np.roll(x, -1) * f))  # closed integral f dx = -(signed area)
+    assert cf.loop_dissipated_energy(x, f) == pytest.approx(shoelace, rel=1e-12)
+    omega = 2 * np.pi * 3.0
+    assert cf.loop_equivalent_damping(x, f, omega) == pytest.approx(shoelace / (np.pi * omega * 0.5 * absolute),
+                                                                    rel=1e-5)
+    assert np.count_nonzero(np.sign(x) != np.sign(np.roll(x, -1))) == 2  # two segments cross x = 0

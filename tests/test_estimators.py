@@ -195,3 +195,42 @@ def test_known_frequency_has_the_estimator_interface():
 def test_frequency_estimator_rejects_bad_parameters(arguments):
     with pytest.raises(ValueError):
         ZeroCrossingFrequencyEstimator(*arguments)
+
+
+def _half_cycle_amplitudes_of_the_polyline(samples, per_segment=100_000):
+    """(4/pi) integral x^2 / integral |x| over each complete half cycle of the polyline through the samples (between
+    two consecutive zeros of the linear interpolation), by the midpoint rule on a fine subdivision of every segment:
+    an independent reference of the integral method."""
+    t = (np.arange(per_segment) + 0.5) / per_segment
+    zeros = [i + s[i] / (s[i] - s[i + 1]) for s in [samples] for i in range(len(samples) - 1)
+             if (samples[i] < 0.0) != (samples[i + 1] < 0.0)]
+    values = []
+    for start, end in zip(zeros[:-1], zeros[1:]):
+        square = absolute = 0.0
+        for i in range(int(start), int(math.ceil(end))):
+            x = samples[i] + t * (samples[i + 1] - samples[i])
+            inside = (i + t >= start) & (i + t <= end)
+            square += float(np.sum(x[inside] ** 2)) / per_segment
+            absolute += float(np.sum(np.abs(x[inside]))) / per_segment
+        values.append(4.0 / math.pi * square / absolute)
+    return values
+
+
+def test_the_integral_method_is_exact_for_coarse_samples_whose_zeros_fall_between_them():
+    """Seven samples a cycle, the zeros of x_d between samples: the integral method's X_d of each complete half cycle
+    is (4/pi) integral x^2 / integral |x| of the polyline through the samples, split at its interpolated zeros,
+    as a fine-sampled integration of the same polyline gives it (the split's terms are a large part of each half
+    cycle here; the midpoint rule's own error is below 1e-6)."""
+    samples = 0.02 * np.sin(2 * np.pi * np.arange(40) / 7.0 + 0.4) * (1.0 + 0.01 * np.arange(40))
+    estimator = HalfCycleAmplitudeEstimator(initial_amplitude=1e-3, minimum_amplitude=1e-6, hysteresis=0.0,
+                                            method="integral")
+    estimates = []
+    for k, x in enumerate(samples):
+        before = estimator.half_cycles
+        value = estimator.update(float(x))
+        if estimator.half_cycles > before:
+            estimates.append(value)
+    reference = _half_cycle_amplitudes_of_the_polyline(samples)
+    # the first estimate is the first (partial) half cycle's peak; each later one ends a complete half cycle
+    assert len(estimates) == len(reference) + 1
+    np.testing.assert_allclose(estimates[1:], reference, rtol=1e-6)
