@@ -50,10 +50,17 @@ def test_closed_form_agrees_with_the_modal_models_and_den_hartogs_fixed_points()
         peak = passive_maximum(undamped, d.tmd.moving_mass, d.tmd.spring_stiffness, d.passive_damping)[1]
         height = math.sqrt(1 + 2 / mu)
         assert height * (1 - 1e-9) <= peak < 1.01 * height
-    # the structure's damping lowers the peak: the footbridge, 9.34 against 10.05 undamped
-    assert design.values["expected_max_amplitude_ratio"] == pytest.approx(9.34, abs=0.01)
+    # the structure's damping lowers the peak: the footbridge's maximum of the exact closed form on a fine grid,
+    # 9.34 against 10.05 undamped (sqrt(1 + 2 / mu))
+    fine = np.linspace(1.8, 2.3, 50_001)
+    exact_maximum = float(np.max(modal.amplitude_ratio(fine, bridge, design.tmd, passive_damping=design.passive_damping)))
+    assert design.values["expected_max_amplitude_ratio"] == pytest.approx(exact_maximum, rel=1e-6)
+    assert exact_maximum == pytest.approx(9.34, abs=0.01) and exact_maximum < math.sqrt(1 + 2 / 0.02)
+    # Den Hartog's c2 written out: 2 zeta2 m2 omega1, zeta2 = sqrt(3 mu / (8 (1 + mu)^3)), m2 = mu m1
+    mu, m1 = 0.02, FOOTBRIDGE["modal_mass"]
+    c2 = 2 * math.sqrt(3 * mu / (8 * (1 + mu) ** 3)) * mu * m1 * 2 * math.pi * FOOTBRIDGE["natural_frequency"]
+    assert design.passive_damping == pytest.approx(c2, rel=1e-9)
     assert design.passive_damping == pytest.approx(den_hartog_damping(design.tmd, bridge), rel=1e-12)
-    assert design.passive_damping == pytest.approx(1242, abs=0.5)
 
 
 def test_the_design_for_the_empa_span_is_the_prototype():
@@ -240,7 +247,9 @@ def test_twin_run_takes_the_design_and_writes_a_sampled_time_series(tmp_path, ca
     all_rows = np.loadtxt(full / "timeseries.csv", delimiter=",", skiprows=1)
     np.testing.assert_array_equal(rows, all_rows[::10])  # every 10th step of the same run
     summary = json.loads((every / "summary.json").read_text())
-    assert summary["parameters"]["den_hartog_damping_n_s_m"] == pytest.approx(1242.36, abs=0.01)
+    mu, m1 = 0.02, FOOTBRIDGE["modal_mass"]  # Den Hartog's c2 = 2 zeta2 m2 omega1, written out
+    c2 = 2 * math.sqrt(3 * mu / (8 * (1 + mu) ** 3)) * mu * m1 * 2 * math.pi * FOOTBRIDGE["natural_frequency"]
+    assert summary["parameters"]["den_hartog_damping_n_s_m"] == pytest.approx(c2, rel=1e-9)
     assert summary["parameters"]["designed_for_bridge_simulated"] and "footbridge" in summary["title"]
     capsys.readouterr()
     wrong = tmp_path / "wrong"

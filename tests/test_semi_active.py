@@ -223,7 +223,8 @@ def test_c2_loop_has_the_desired_equivalent_stiffness_c1_loop_does_not():
     controller1, _, _, force1 = _loop(c1)
     k_des = controller2.desired_stiffness
     amplitude, fc = controller2.stroke_amplitude, controller2.desired_friction
-    # C2 asks for k* = 1.73 k_des (-2940 N/m against k_des = -1697 N/m), guard inactive.
+    # C2 asks for k* = 1.73 k_des (-2940 N/m against k_des = -1697 N/m), guard inactive. (A regression pin of this
+    # case; (22) itself is checked against its definition in tests/test_closed_forms.py.)
     assert controller2.applied_stiffness == pytest.approx(1.732 * k_des, rel=1e-3)
     assert not controller2.guard_active
     k2_loop = cf.loop_equivalent_stiffness(x, force2)
@@ -233,10 +234,14 @@ def test_c2_loop_has_the_desired_equivalent_stiffness_c1_loop_does_not():
     # C1: the loop has the constrained stiffness of (17), 37 % short of k_des.
     k1_closed = cf.equivalent_stiffness(k_des, fc, amplitude, 2.0)
     assert k1_loop == pytest.approx(k1_closed, rel=1e-3)
-    assert (k_des - k1_loop) / k_des == pytest.approx(0.370, abs=0.005)
-    # The price of C2 (docs/model.md §4): more damping than asked for, 1.98 c_des against C1's 1.49 c_des.
+    assert (k_des - k1_loop) / k_des == pytest.approx(0.370, abs=0.005)  # regression pin: the 37 % of this case
+    # The price of C2 (docs/model.md §4): more damping than asked for, 1.98 c_des against C1's 1.49 c_des: each
+    # loop's damping (18) is that of the closed form (18) for the stiffness and friction the law applied.
     c_des = controller2.desired_damping
-    assert cf.loop_equivalent_damping(x, force2, omega) / c_des == pytest.approx(1.975, abs=0.01)
+    for controller, force in ((controller2, force2), (controller1, force1)):
+        closed = cf.equivalent_damping(controller.applied_stiffness, controller.applied_friction, amplitude, 2.0, omega)
+        assert cf.loop_equivalent_damping(x, force, omega) == pytest.approx(closed, rel=1e-3)
+    assert cf.loop_equivalent_damping(x, force2, omega) / c_des == pytest.approx(1.975, abs=0.01)  # regression pins
     assert cf.loop_equivalent_damping(x, force1, omega) / c_des == pytest.approx(1.493, abs=0.01)
 
 
@@ -247,7 +252,7 @@ def test_c3_loop_has_the_desired_equivalent_damping():
     c_des = controller3.desired_damping
     # Feasible (middle case of (26)); Fc* is about 0: the clipped spring and F0 already dissipate
     # almost all of c_des, so the friction part nearly vanishes (it is even slightly negative).
-    assert controller3.applied_friction == pytest.approx(-0.144, abs=0.005)
+    assert controller3.applied_friction == pytest.approx(-0.144, abs=0.005)  # regression pin ((26): test_closed_forms)
     assert controller3.applied_stiffness == controller3.desired_stiffness
     # Observed error of the 1 kHz loop: 3e-5.
     assert cf.loop_equivalent_damping(x, force3, omega) == pytest.approx(c_des, rel=1e-3)
@@ -256,7 +261,9 @@ def test_c3_loop_has_the_desired_equivalent_damping():
     assert c1_loop / c_des == pytest.approx(1.493, abs=0.01)
     # The price of C3: its equivalent stiffness (17) with Fc* is 72 % short of k_des (C1: 37 %).
     k3 = cf.loop_equivalent_stiffness(x, force3)
-    assert k3 / controller3.desired_stiffness == pytest.approx(0.279, abs=0.005)
+    assert k3 == pytest.approx(cf.equivalent_stiffness(controller3.applied_stiffness, controller3.applied_friction,
+                                                       controller3.stroke_amplitude, 2.0), rel=1e-3)  # (17)
+    assert k3 / controller3.desired_stiffness == pytest.approx(0.279, abs=0.005)  # regression pin
     assert abs(k3) < abs(cf.loop_equivalent_stiffness(x, force1)) < abs(controller3.desired_stiffness)
 
 
@@ -320,7 +327,7 @@ def test_guard_is_inactive_in_the_representative_steady_cases():
             lowest_ratio = min(lowest_ratio, (K2 + controller.applied_stiffness) / K2)
     # Most of the grid is constrained (the correction acts), and the tightest case, 2.6 Hz at 1 mm,
     # asks for a net stiffness of 10.1 % of k2, just above the default bound of 10 %.
-    assert corrected_cases >= 45
+    assert corrected_cases >= 45  # regression pins of this grid ((22): tests/test_closed_forms.py)
     assert lowest_ratio == pytest.approx(0.101, abs=0.001)
 
 
