@@ -43,3 +43,29 @@ def test_scalar_damper_agrees_with_the_vectorised_closed_forms():
     damper = IdealDamper(2.0)
     actual = np.array([damper.force(c, 0.0, v) for c, v in zip(command, velocity)])
     np.testing.assert_allclose(actual, expected)
+
+
+@pytest.mark.parametrize("limit, residual", [(0.0, 0.0), (-1.0, 0.0), (1.999, 2.0), (float("nan"), 0.0),
+                                             (-float("inf"), 0.0), (True, 0.0), ("40", 0.0)])
+def test_a_force_limit_that_is_not_a_positive_force_of_at_least_f0_is_refused(limit, residual):
+    """The rated force is > 0 and >= F0 (the damper exerts F0 while moving): 0, a negative, one below F0, NaN, -inf,
+    a bool or a string is one line naming the value; the boundary F0 itself and +inf (none) are accepted."""
+    from twin.plant.parameters import ParameterError
+
+    with pytest.raises(ParameterError, match="force_limit = ") as error:
+        IdealDamper(residual_force=residual, force_limit=limit)
+    assert "\n" not in str(error.value)
+    assert IdealDamper(residual_force=2.0, force_limit=2.0).force_limit == 2.0
+    assert IdealDamper(force_limit=float("inf")).force_limit is None and IdealDamper().force_limit is None
+
+
+def test_the_force_limit_clips_both_signs_at_the_rated_force_and_keeps_f0():
+    """(7)-(8) with a rated force: a demand beyond it is held at +-limit (with the stroke velocity's sign allowing
+    it), one inside passes, and the residual force F0 stays where the demand is below it."""
+    damper = IdealDamper(residual_force=2.0, force_limit=40.0)
+    for beyond in (40.001, 60.0, 100.0):
+        assert damper.force(beyond, 0.0, 0.1) == pytest.approx(40.0)
+        assert damper.force(-beyond, 0.0, -0.1) == pytest.approx(-40.0)
+    assert damper.force(40.0, 0.0, 0.1) == pytest.approx(40.0)
+    assert damper.force(25.0, 0.0, 0.1) == pytest.approx(25.0)
+    assert damper.force(0.5, 0.0, 0.1) == pytest.approx(2.0)
