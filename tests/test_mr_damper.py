@@ -187,3 +187,30 @@ def test_bad_parameters_are_named():
         MrDamperParameters(minimum_current=0.5)
     with pytest.raises(ParameterError, match="stroke"):
         MrDamper().force(1.0, math.nan, 0.0)
+
+
+@pytest.mark.parametrize("values", [{}, {"viscous_damping": 5.0, "maximum_yield_force": 60.0}],
+                         ids=["default", "other damper"])
+def test_the_bingham_identification_recovers_the_dampers_own_viscous_slope_and_yield_forces(values):
+    """identify_bingham on the damper model's own loops gives back its parameters: c_0 its viscous slope (the two
+    peak velocities eliminate F_c exactly; the Dahl force has yielded X away from the reversal), F_c at 0 A the
+    field-free yield force and at the saturating 2 A the maximum one, and between them the steady yield force
+    F_y0 + (F_ymax - F_y0) tanh(i / m_sat) / tanh(2 A / m_sat) written out, the mean of the two branches of the
+    magnetic hysteresis cancelling the remanence to within half its play width times the curve's slope."""
+    from twin.plant.mr_damper import MrDamperParameters, identify_bingham
+
+    p = MrDamperParameters(**values)
+    model = identify_bingham(p)  # 10 mm strokes at 3.1 Hz and 1.55 Hz, 1 ms samples
+    # What the Dahl force still lacks of F_y at the sample of peak velocity, at least X - omega X h from the reversal:
+    # 2 F_y exp(-k_pre (X - omega X h) / F_y) (from -F_y towards +F_y)
+    amplitude, omega, h = 0.010, 2 * math.pi * 3.1, 1e-3
+    dahl = 2 * p.maximum_yield_force * math.exp(-p.preyield_stiffness * amplitude * (1 - omega * h)
+                                                / p.maximum_yield_force) + 1e-9
+    assert model.viscous_damping == pytest.approx(p.viscous_damping, rel=1e-6)
+    scale = (p.maximum_yield_force - p.field_free_yield_force) / math.tanh(p.maximum_current / p.saturation_current)
+    for current, coulomb in zip(model.currents, model.coulomb_forces):
+        steady = p.field_free_yield_force + scale * math.tanh(current / p.saturation_current)
+        slope = scale / p.saturation_current / math.cosh(current / p.saturation_current) ** 2
+        assert abs(coulomb - steady) <= 0.5 * slope * p.remanence_widths[0] + dahl, current
+    assert model.coulomb_forces[0] == pytest.approx(p.field_free_yield_force, abs=dahl)
+    assert model.coulomb_forces[-1] == pytest.approx(p.maximum_yield_force, abs=dahl)
