@@ -214,3 +214,34 @@ def test_the_bingham_identification_recovers_the_dampers_own_viscous_slope_and_y
         assert abs(coulomb - steady) <= 0.5 * slope * p.remanence_widths[0] + dahl, current
     assert model.coulomb_forces[0] == pytest.approx(p.field_free_yield_force, abs=dahl)
     assert model.coulomb_forces[-1] == pytest.approx(p.maximum_yield_force, abs=dahl)
+
+
+def test_the_current_driver_is_a_first_order_lag_with_a_slew_limit_and_its_range():
+    """The driver (module docstring, step 1): a small command step is the sampled first-order lag,
+    i_k = I (1 - exp(-k h / tau)), exactly; a large one rises at the slew limit, i_k = (200 A/s) k h, until the lag's
+    step is the smaller; the command is clipped to the driver's range (+2 A, -1 A)."""
+    p = MrDamperParameters()
+    h = 1e-3
+    damper = MrDamper(p, sample_period=h)
+    small = []
+    for _ in range(5):
+        damper.force(0.05, 0.0, 0.0)
+        small.append(damper.current)
+    expected = [0.05 * (1 - math.exp(-k * h / p.driver_time_constant)) for k in range(1, 6)]
+    np.testing.assert_allclose(small, expected, rtol=1e-12)
+    damper.reset()
+    large = []
+    for _ in range(20):
+        damper.force(5.0, 0.0, 0.0)  # beyond the range: the target is +2 A
+        large.append(damper.current)
+    slew = p.driver_slew_rate * h
+    lag = 1 - math.exp(-h / p.driver_time_constant)
+    for k, current in enumerate(large, start=1):
+        previous = large[k - 2] if k > 1 else 0.0
+        assert current - previous == pytest.approx(min(slew, (p.maximum_current - previous) * lag), rel=1e-12)
+    assert large[8] == pytest.approx(9 * slew) and max(large) <= p.maximum_current
+    assert large[-1] == pytest.approx(p.maximum_current, abs=1e-6)
+    damper.reset()
+    for _ in range(40):
+        damper.force(-3.0, 0.0, 0.0)
+    assert damper.current == pytest.approx(p.minimum_current, abs=1e-9)
