@@ -88,8 +88,8 @@ def inapplicable(job) -> str | None:
         return f"damper = {job.damper!r} (hysteretic, with its force tracking and sensors)"
     if job.residual_force != 0:
         return f"residual_force = {job.residual_force:g} N (F0 is a Coulomb friction, eq. 8)"
-    if job.settings.integrator == "RK4":  # mj_step1/mj_step2, the twin's split step, run RK4 as Euler
-        return "integrator = 'RK4' (the twin's split step runs it as Euler)"
+    if job.settings.integrator == "RK4":  # mujoco.mjd_transitionFD raises 'RK4 integrator is not supported'
+        return "integrator = 'RK4' (mujoco.mjd_transitionFD does not linearise RK4)"
     gains = law_gains(make_controller(job))
     if gains is None:
         return f"controller = {job.controller!r} (its force is not a fixed combination of x1, x1dot, x_d, xdot_d)"
