@@ -313,3 +313,62 @@ def test_a_model_compiles_while_the_c_callback_is_installed_and_it_ignores_other
         mujoco.set_mjcb_control(None)
     assert built.model.nu == other.model.nu
     assert table[tick.STEP] == 0 and not other.data.ctrl.any()
+
+
+# Under-damped (0.1 c2) under 2 kN at 3 Hz the classical-law MR-STMD hits its end stops within a second
+# (tests/test_end_stops.py integrates it independently).
+IN_CONTACT = FrfJob(controller="passive_emulated", damping_gain=0.1, force_amplitude=2000.0)
+
+
+def test_the_end_stops_push_the_mass_back_on_the_block_as_on_the_loop(counted_blocks):
+    """The stops' force enters the rotor torque with its sign: the block is the loop to the bit in contact, and each
+    contact is a buffer's: no deeper than the entry speed v0 lets a spring-dashpot of the stops' k_s, c_s alone take
+    the mass (the damped oscillator's first peak v0 / omega_s exp(-zeta atan(sqrt(1 - zeta^2) / zeta) / sqrt(1 -
+    zeta^2)): the springs and the damper resist as well), and over before half its damped period (pi / omega_d)."""
+    loop, fast = _pair(IN_CONTACT)
+    rec = fast.run(3.0, 2000.0, 2.0)
+    _assert_same_run(loop.run(3.0, 2000.0, 2.0), rec, loop, fast)
+    assert counted_blocks == [True]
+    tmd, h = fast.tmd, fast.model.opt.timestep
+    omega, zeta = tmd.stop_frequency, tmd.stop_damping_ratio
+    root = np.sqrt(1 - zeta ** 2)
+    first_peak = np.exp(-zeta * np.arctan(root / zeta) / root) / omega
+    beyond = np.abs(rec.stroke) > tmd.travel
+    starts = np.flatnonzero(beyond[1:] & ~beyond[:-1]) + 1
+    ends = np.flatnonzero(beyond[:-1] & ~beyond[1:]) + 1
+    assert len(starts) >= 4 and len(ends) == len(starts)  # every contact over before the run's end
+    for start, end in zip(starts, ends):
+        depth = np.max(np.abs(rec.stroke[start:end])) - tmd.travel
+        assert 0 < depth <= first_peak * abs(rec.stroke_velocity[start - 1]), start
+        assert (end - start) * h <= np.pi / (omega * root), start
+        # the buffer pushes only, away from its end of the travel
+        assert np.all(rec.stop_force[start:end] * np.sign(rec.stroke[start:end]) >= 0), start
+
+
+def test_a_broken_spring_takes_its_share_of_k2_on_the_block_as_on_the_loop(counted_blocks):
+    """broken_spring from t = 0 (a quarter of k2) through the compiled tick: the loop's bits, and the trajectory of
+    the same device built with 0.75 k2 (MuJoCo's own spring: no fault in the path), as tests/test_faults.py finds
+    for the loop."""
+    from dataclasses import replace
+
+    broken = FrfJob(controller="passive", damper="mr", faults=("broken_spring",), supervisor=False)
+    loop, fast = _pair(broken)
+    rec = fast.plant.run(2.9, 230.0, 2.0)
+    _assert_same_run(loop.plant.run(2.9, 230.0, 2.0), rec, loop.plant, fast.plant)
+    weaker = make_plant(replace(broken, faults=(), tmd=replace(broken.tmd, spring_stiffness=0.75 * broken.tmd.spring_stiffness)))
+    weaker.plant.compiled_path = True
+    reference = weaker.plant.run(2.9, 230.0, 2.0)
+    assert counted_blocks == [True, True]
+    scale = np.max(np.abs(reference.stroke))
+    np.testing.assert_allclose(rec.stroke, reference.stroke, rtol=0, atol=1e-9 * scale)
+
+
+def test_the_force_tracking_reads_its_whole_bingham_table_on_the_block(counted_blocks):
+    """Three times the optimal damping at 600 N asks for currents up to the table's 2 A: the inverse Bingham model's
+    interpolation between its highest points (1.0, 1.5 and 2.0 A) on the block as on the loop."""
+    loop, fast = _pair(FrfJob(controller="passive", damper="mr", damping_gain=3.0, supervisor=False))
+    rec = fast.run(3.0, 600.0, 1.5)
+    _assert_same_run(loop.run(3.0, 600.0, 1.5), rec, loop.plant, fast.plant)
+    assert counted_blocks == [True]
+    high = rec.current_command[(rec.current_command > 1.0) & (rec.current_command < 2.0)]
+    assert len(high) > 10

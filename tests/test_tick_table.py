@@ -65,3 +65,18 @@ def test_a_field_of_another_kind_or_dimension_is_refused_in_one_line():
         with pytest.raises(TypeError, match=r"^law\.parameters of the tick must be a f8 array of 2 dimensions") as error:
             _stored(_groups({("law", "parameters"): array}), ("law", "parameters"))
         assert "\n" not in str(error.value)
+
+
+def test_two_columns_apart_or_two_rows_a_fraction_of_an_element_apart_are_refused():
+    """The layouts the tick cannot read are refused at their smallest: two columns that are not adjacent (the tick
+    reads a row's elements one after the other), two rows whose stride is no whole number of elements."""
+    base = np.arange(7.0 * 10).reshape(7, 10)
+    with pytest.raises(TypeError, match=r"^chain\.values of the tick must be a f8 array of 2 dimensions"):
+        _stored(_groups({("chain", "values"): base[:, 0:4:2]}), ("chain", "values"))  # columns 0 and 2
+    flat = np.arange(30.0)
+    for rows in (2, 3):
+        half = as_strided(flat, shape=(rows, 1), strides=(12, 8))  # rows 1.5 elements apart
+        with pytest.raises(TypeError, match=r"^law\.state of the tick must be a f8 array of 2 dimensions"):
+            _stored(_groups({("law", "state"): half}), ("law", "state"))
+    one = as_strided(flat, shape=(1, 1), strides=(12, 8))  # a single row: its stride is moot
+    assert _stored(_groups({("law", "state"): one}), ("law", "state"))[1][:2] == (1, 1)

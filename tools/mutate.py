@@ -68,8 +68,10 @@ DEFAULT_TESTS = {
     # The passive references' designs and kernel, and the laws run side by side with the vectorised ones.
     "controllers/passive.py": ("tests/test_passive.py", "tests/test_batch_controllers.py"),
     # The tick's table, the compiled single run (contiguous tables) and the batch engine's real-damper points (its
-    # strided tables and harmonic drive) against TwinPlant's loop, bit for bit.
-    "twin/engine/tick.py": ("tests/test_tick_table.py", "tests/test_compiled_path.py", "tests/test_batch_mr.py"),
+    # strided tables and harmonic drive) against TwinPlant's loop, bit for bit; its events (several slots, a
+    # handler's exception).
+    "twin/engine/tick.py": ("tests/test_tick_table.py", "tests/test_compiled_path.py", "tests/test_batch_mr.py",
+                            "tests/test_tick_events.py"),
     # The switching laws' signs by hand, through the Python call and the compiled kernel, their gains and design
     # (the file's plant runs take minutes against each mutant: the test functions named here only).
     "controllers/groundhook.py": ("tests/test_groundhook.py", "-k", "switching_condition or compiled_command or "
