@@ -258,7 +258,7 @@ def test_c3_loop_has_the_desired_equivalent_damping():
     assert cf.loop_equivalent_damping(x, force3, omega) == pytest.approx(c_des, rel=1e-3)
     # C1 dissipates 49 % more than c_des asks for in the same case.
     c1_loop = cf.loop_equivalent_damping(x, force1, omega)
-    assert c1_loop / c_des == pytest.approx(1.493, abs=0.01)
+    assert c1_loop / c_des == pytest.approx(1.493, abs=0.01)  # regression pin (the same case's C1 above)
     # The price of C3: its equivalent stiffness (17) with Fc* is 72 % short of k_des (C1: 37 %).
     k3 = cf.loop_equivalent_stiffness(x, force3)
     assert k3 == pytest.approx(cf.equivalent_stiffness(controller3.applied_stiffness, controller3.applied_friction,

@@ -137,6 +137,84 @@ EQUIVALENT: dict[tuple[str, str, str], str] = {
      '_vector(_int_pointer(c[b + 6 * _S]), c, b + 7 * _S))'):
         "the length of plant.index, read from another field's shape, bounds nothing: numba checks no bounds and the "
         "tick reads it at its fixed columns",
+    ('twin/engine/tick.py',
+     'return context.get_dummy_value()',
+     'return None'):
+        "the handler's intrinsic is typed void and the tick discards its value: the call is emitted either "
+        'way',
+    ('twin/engine/tick.py',
+     'tables.fault_noise[first:first + k], safety.values[i, _FAULT_RANGE],',
+     'tables.fault_noise[first:first - k], safety.values[i, _FAULT_RANGE],'):
+        "numba's empty slice starts at the same draw and fault_readings reads noise[j] (j < k) unchecked: the "
+        'same addresses (the tick runs only compiled: its intrinsics have no Python form)',
+    ('twin/engine/tick.py',
+     'safety_flags[i, _RESTART] = 1',
+     'safety_flags[i, _RESTART] = 2'):
+        "a flag, only compared with 0 (the tick's event test, TickRun.safety_event), which the handler clears",
+    ('twin/engine/tick.py',
+     'if k > 0:',
+     'if k >= 0:'):
+        'with no fault, fault_command returns the command and fault_spring_force -0 k2 x_d, a signed zero: '
+        "the torque differs at most in a zero's sign",
+    ('twin/engine/tick.py',
+     'fallback_now = 1 if safety.supervisor_states[i, _FALLBACK] != 0.0 else 0',
+     'fallback_now = 2 if safety.supervisor_states[i, _FALLBACK] != 0.0 else 0'):
+        'the flag is only compared with its own last value (was_fallback, which it sets): switches at the '
+        'same ticks, one more event at the first tick of a block begun in fallback, where '
+        'FailSafeSupervisor.after_tick sees no change',
+    ('twin/engine/tick.py',
+     'fallback_now = 1 if safety.supervisor_states[i, _FALLBACK] != 0.0 else 0',
+     'fallback_now = 1 if safety.supervisor_states[i, _FALLBACK] != 1.0 else 0'):
+        "the supervisor's fallback state is 0 or 1: the flag inverted, as == 0.0 (changes at the same ticks, "
+        'one more event at the first tick, which FailSafeSupervisor.after_tick records only where the state '
+        'changed)',
+    ('twin/engine/tick.py',
+     'run.pending[_FAILED] = 1',
+     'run.pending[_FAILED] = 2'):
+        "a flag, only compared with 0 (the tick, twin.engine.compiled's callback); the run's error carries "
+        'the exception',
+    ('twin/engine/tick.py',
+     'stride = 0',
+     'stride = 1'):
+        "the stride slot of a vector or a cube: only a matrix's (recomputed below) is ever read",
+    ('twin/engine/tick.py',
+     'stride = array.shape[1] if array.shape[0] <= 1 else array.strides[0] // dtype.itemsize',
+     'stride = array.shape[1] if array.shape[0] <= 1 else array.strides[0] / dtype.itemsize'):
+        'a row stride that is no whole number of elements is refused in the same expression: otherwise the '
+        'quotient is exact and stored as the same int64',
+    ('twin/engine/tick.py',
+     'return carray(pointer, (rows * stride,)).reshape((rows, stride))[:, :c[slot + 2]]',
+     'return carray(pointer, (rows * stride,)).reshape((rows, stride))[:, :c[slot - 2]]'):
+        "a strided matrix's column count (here another slot's) bounds nothing the tick reads: numba checks no "
+        "bounds, and the view's address and row stride are the same",
+    ('twin/engine/tick.py',
+     'return carray(_float_pointer(c[slot]), (c[slot + 1], c[slot + 2], c[slot + 3]))',
+     'return carray(_float_pointer(c[slot]), (c[slot - 1], c[slot + 2], c[slot + 3]))'):
+        "a C-contiguous cube's first length sets none of its strides and numba checks no bounds: the tick "
+        'reads and writes the same addresses',
+    ('twin/engine/tick.py',
+     'return carray(_float_pointer(c[slot]), (c[slot + 1], c[slot + 2], c[slot + 3]))',
+     'return carray(_float_pointer(c[slot]), (c[slot + 2], c[slot + 2], c[slot + 3]))'):
+        "a C-contiguous cube's first length sets none of its strides and numba checks no bounds: the tick "
+        'reads and writes the same addresses',
+    ('twin/engine/tick.py',
+     '_vector(_int_pointer(c[b + 6 * _S]), c, b + 6 * _S))',
+     '_vector(_int_pointer(c[b + 6 * _S]), c, b - 6 * _S))'):
+        'the length of plant.index, read from another slot, bounds nothing: numba checks no bounds and the '
+        'tick reads it at its fixed columns',
+    ('twin/engine/tick.py',
+     '_vector(_float_pointer(c[b + 2 * _S]), c, b + 2 * _S),',
+     '_vector(_float_pointer(c[b + 2 * _S]), c, b + 3 * _S),'):
+        "the inverse Bingham tables are pairs of one length (BinghamModel refuses others): coulomb_forces' "
+        "length is currents'",
+    ('twin/engine/tick.py',
+     '_TABLE_TICK = [None, 0.0]  # the C entry point (loaded on first use) and its load/compile time [s]',
+     '_TABLE_TICK = [None, 1.0]  # the C entry point (loaded on first use) and its load/compile time [s]'):
+        "the entry point's load time is stored with the entry point and read nowhere",
+    ('twin/engine/tick.py',
+     '_TABLE_TICK[0], _TABLE_TICK[1] = table_entry, time.perf_counter() - start',
+     '_TABLE_TICK[0], _TABLE_TICK[1] = table_entry, time.perf_counter() + start'):
+        "the entry point's load time is read nowhere",
     ('controllers/clipped_optimal.py',
      '_PARAMETER_SIZE = _MS + 1',
      '_PARAMETER_SIZE = _MS - 1'):
