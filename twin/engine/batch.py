@@ -57,7 +57,7 @@ from controllers.supervisor import STATE_COLUMNS as _SUPERVISOR_STATE
 from controllers import registry
 from controllers.vectorised import VectorisedController
 from twin.engine import tick as tick_module
-from twin.engine.tick import (CHAIN_LOG, COLUMNS, PLANT_LOG, ROW, TABLE_SIZE, Chain, Law, Logs, Plant, Safety, Shaker,
+from twin.engine.tick import (CHAIN_LOG, COLUMNS, FIELD_SLOT, PLANT_LOG, ROW, TABLE_SIZE, Chain, Law, Logs, Plant, Safety, Shaker,
                               Tables, TickRun, column, fill_table, plant_index, set_device_values, table_tick)
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
                                       interior_maxima, rounds, window_point)
@@ -335,6 +335,9 @@ class _Engine:
             # (accelerometer_from_qacc), else from the sensor stage
             if accelerometer_from_qacc(built):
                 built.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+            # no constraint row can arise: the constraint stage is skipped (the same trajectory, bit for bit)
+            if constraint_free(built.model):
+                built.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
             self._built[key] = built
         return self._built[key]
 
@@ -381,13 +384,20 @@ class _Engine:
         table = np.zeros(TABLE_SIZE, dtype=np.int64)  # the tick's table (twin.engine.tick): one C call per tick
         table_address, entry = table.ctypes.data, table_tick().ctypes
 
+        written = []  # the arrays the table holds, in FIELD_SLOT's order (kept alive while the table points at them)
+
         def groups():
-            """The tick's table over the current arrays (the laws' rows, the faults and the noise grow)."""
+            """The tick's table over the current arrays (the laws' rows, the faults and the noise grow); written
+            again only where an array was replaced (a block end mostly changes none)."""
             run.law_group = Law(controller.kernels, controller.parameters, controller.state, controller.signals)
             run.safety_group = chain.safety()
-            fill_table(table, {"plant": plant, "law": run.law_group, "chain": chain.chain(),
-                               "safety": run.safety_group, "shaker": shaker, "tables": chain.tables(), "logs": logs,
-                               "events": run.events})
+            current = {"plant": plant, "law": run.law_group, "chain": chain.chain(), "safety": run.safety_group,
+                       "shaker": shaker, "tables": chain.tables(), "logs": logs, "events": run.events}
+            arrays = [getattr(current[group], name) for group, name in FIELD_SLOT]
+            if len(arrays) == len(written) and all(a is b for a, b in zip(arrays, written)):
+                return
+            fill_table(table, current)
+            written[:] = arrays
 
         # logs: a ring of the last `length` steps of every slot (long enough for any evaluation window)
         length = 8
@@ -664,6 +674,17 @@ class _Engine:
                     busy = int(np.count_nonzero(active))
                     groups()  # (the laws' rows, the faults and the noise may have grown)
         self.ticks, self.slot_steps, self.busy_ticks = step, slot_steps, busy_ticks
+
+
+def constraint_free(model) -> bool:
+    """Whether no step of ``model`` can make a constraint row (MuJoCo's nefc = 0 at every state), so that
+    disabling the constraint stage (mjDSBL_CONSTRAINT) leaves every trajectory the same to the bit: contacts
+    disabled, no equality active (the batch never switches one on: the locked MR-STMD is a model of its own),
+    no joint or tendon limit, no friction loss, no flex. The batch steps the twin's plain model so (docs/speed.md);
+    tests/test_batch.py holds its points to TwinPlant's bit for bit."""
+    return (bool(model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT)) and not np.any(model.eq_active0)
+            and not np.any(model.jnt_limited) and not np.any(model.tendon_limited)
+            and not np.any(model.dof_frictionloss) and not np.any(model.tendon_frictionloss) and model.nflex == 0)
 
 
 def accelerometer_from_qacc(built) -> bool:
