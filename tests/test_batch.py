@@ -1,5 +1,6 @@
 """The batch engine (twin.engine.batch) gives TwinPlant's stepped-sine FRF points, and runs only what it supports."""
 
+import copy
 import math
 from dataclasses import astuple, replace
 
@@ -135,3 +136,33 @@ def test_a_curve_that_leaves_its_travel_stops_alone():
     from twin.plant.record import SimulationError
     with pytest.raises(SimulationError, match="left its travel"):
         run_batch([healthy[0], failing], segments=2, slots=2, nthread=1, progress=False)
+
+
+def test_the_constraint_stage_is_skipped_only_where_no_constraint_row_can_arise():
+    """constraint_free: the twin's plain model makes no constraint row (no contact, no active equality, no limit,
+    no friction loss), so skipping MuJoCo's constraint stage leaves its trajectory the same to the bit; the locked
+    MR-STMD (its stroke held by an active equality) and the prototype rotor (its coupling equality) keep it."""
+    import mujoco
+
+    from twin.engine.batch import constraint_free
+    from twin.plant.model import build_model
+    from twin.plant.parameters import ShakerParameters, TmdParameters, bridge_preset
+
+    bridge, shaker, settings = bridge_preset("nominal"), ShakerParameters(), SimulationSettings()
+    plain = build_model(bridge, TmdParameters(), shaker, settings).model
+    assert constraint_free(plain)
+    assert not constraint_free(build_model(bridge, TmdParameters(), shaker, settings, locked=True).model)
+    assert not constraint_free(build_model(bridge, TmdParameters(rotor_model="prototype"), shaker, settings).model)
+    skipped = copy.copy(plain)
+    skipped.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    rng = np.random.default_rng(7)
+    full, fast = mujoco.MjData(plain), mujoco.MjData(skipped)
+    for data in (full, fast):
+        data.qvel[:] = [0.02, -0.3, 0.1]
+    for _ in range(300):
+        full.ctrl[:] = fast.ctrl[:] = rng.normal(size=plain.nu) * 5.0
+        mujoco.mj_step(plain, full, nstep=10)
+        mujoco.mj_step(skipped, fast, nstep=10)
+        assert full.nefc == 0
+    assert np.array_equal(full.qpos, fast.qpos) and np.array_equal(full.qvel, fast.qvel)
+    assert np.array_equal(full.qacc, fast.qacc) and np.any(full.qpos != 0.0)
