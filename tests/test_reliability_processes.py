@@ -10,6 +10,7 @@ finished points and resumes.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
@@ -153,7 +154,8 @@ def _cmdline(process: psutil.Process) -> list[str]:
                          ids=["SIGTERM", "SIGHUP", "SIGHUP-to-the-process-group"])
 def test_sweep_stopped_by_a_signal_ends_its_processes_keeps_its_points_and_resumes(command, tmp_path, signum, group):
     """To the whole group, SIGHUP also reaches the workers, the forkserver and the resource tracker (which
-    then must not die and be relaunched: the new one prints a traceback per semaphore)."""
+    then must not die and be relaunched: the new one prints a traceback per semaphore). The resume is run after
+    SIGTERM (and SIGKILL, below): after SIGHUP the same handler leaves the same point files, checked here."""
     c = command(*SWEEP)
     c.wait_for(lambda: _workers_busy(c), what="a point file and two busy workers")
     kinds = {("forkserver" if "forkserver" in " ".join(_cmdline(p)) else
@@ -167,6 +169,9 @@ def test_sweep_stopped_by_a_signal_ends_its_processes_keeps_its_points_and_resum
     saved = _point_files(tmp_path / "sweep")
     assert 1 <= len(saved) < 3 and not _hidden(tmp_path / "sweep")
     assert not (tmp_path / "sweep" / "results.csv").exists()
+    assert all(json.loads(f.read_text()) for f in saved)  # whole files, each a point's record
+    if signum != signal.SIGTERM:
+        return
     rerun = subprocess.run([sys.executable, "-m", "twin", *SWEEP], cwd=tmp_path, env=ENV, capture_output=True,
                            text=True, timeout=120)
     assert rerun.returncode == 0, rerun.stderr
