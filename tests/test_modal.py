@@ -95,3 +95,37 @@ def test_locked_peak_is_found_by_the_refinement():
     peak = 1 / (2 * zeta * math.sqrt(1 - zeta**2))
     assert result.maximum.frequency_hz == pytest.approx(resonance, rel=2e-4)
     assert result.maximum.amplitude_ratio == pytest.approx(peak, rel=5e-3)
+
+
+@pytest.mark.parametrize("locked", [False, True])
+def test_modal_plant_steps_the_exact_zero_order_hold_recurrence_to_the_bit(locked):
+    """ModalPlant.run is z_k+1 = Phi z_k + gamma (f_act,k + f_stop,k) (twin.plant.modal.zero_order_hold_transition)
+    to the last bit, written here with numpy's @ operator and elementwise arithmetic: C1 at gain 0.3 without F0 from
+    rest under 2.5 kN, whose stroke reaches the end stops (their force, at the step's mid-point x_d + xdot_d h / 2,
+    the end_stop_force kernel's value at every tick, 0 within the travel), and the locked 1-DOF model."""
+    from twin.engine.jobs import FrfJob, make_plant
+    from twin.plant.end_stops import end_stop_force
+
+    job = FrfJob(controller="none" if locked else "C1", plant="modal", damping_gain=0.3)
+    plant = make_plant(job)
+    assert isinstance(plant, modal_plant.ModalPlant) and plant.ndof == (1 if locked else 2)
+    frequency, force_amplitude, h = 3.05, 2500.0, plant.settings.control_period
+    phi, gamma = modal.zero_order_hold_transition(plant.mass, plant.damping, plant.stiffness, 2 * math.pi * frequency,
+                                                  force_amplitude, h)
+    z = plant.state.copy()
+    records = [plant.run(frequency, force_amplitude, 4.0), plant.run(frequency, force_amplitude, 0.5)]
+    n = plant.ndof
+    for rec in records:
+        for k in range(len(rec.time)):
+            xd, vd = (z[1], z[3]) if n == 2 else (0.0, 0.0)
+            assert (rec.deck_displacement[k], rec.deck_velocity[k], rec.stroke[k], rec.stroke_velocity[k]) == (
+                z[0], z[n], xd, vd)
+            assert rec.disturbing_force[k] == force_amplitude * z[2 * n]
+            stop = end_stop_force(xd + 0.5 * h * vd, vd, plant.tmd.travel, plant.tmd.stop_stiffness,
+                                  plant.tmd.stop_damping) if n == 2 else 0.0
+            assert rec.stop_force[k] == stop
+            z = phi @ z + gamma * (rec.damper_force[k] + rec.stop_force[k])
+    assert np.array_equal(plant.state, z)
+    if not locked:
+        assert np.count_nonzero(records[0].stop_force) > 100  # the stops were reached
+    assert np.all(records[0].damper_force == 0.0) if locked else np.any(records[0].damper_force != 0.0)

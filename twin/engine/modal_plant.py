@@ -104,21 +104,32 @@ class ModalPlant:
         # the lag is of second order, as in MuJoCo's semi-implicit step, and the two agree (tests/test_end_stops.py).
         half_step = 0.5 * h
         travel, stop_stiffness, stop_damping = self.tmd.travel, self.tmd.stop_stiffness, self.tmd.stop_damping
+        # z_k+1 = transition z_k + force_input (f_act + stop): the product by BLAS (ndarray.dot into a buffer, the
+        # same dgemv as the @ operator), the sum on the Python floats (the same IEEE products and sums as numpy's
+        # elementwise ones, so the same doubles), the state copied back into a buffer for the next product.
+        z, product = np.array(z, dtype=float), np.empty_like(z, dtype=float)
+        step_product, force_input_values = transition.dot, force_input.tolist()
+        values = z.tolist()
         for k in range(n_steps):
-            values = z.tolist()
             x1, v1 = values[0], values[n]
             xd, vd = (values[1], values[3]) if n == 2 else (0.0, 0.0)
             meas.time = t0 + k * h
             meas.deck_displacement, meas.stroke, meas.stroke_velocity, meas.damper_force = x1, xd, vd, f_act
             meas.deck_velocity = v1
             f_act = damper_force(controller(meas), xd, vd) if n == 2 else 0.0
-            stop = end_stop_force(xd + half_step * vd, vd, travel, stop_stiffness, stop_damping) if n == 2 else 0.0
+            # within the travel the stops' force is 0 (end_stop_force's own test, made here without the call)
+            stop_stroke = xd + half_step * vd
+            stop = (end_stop_force(stop_stroke, vd, travel, stop_stiffness, stop_damping)
+                    if n == 2 and (stop_stroke > travel or stop_stroke < -travel) else 0.0)
             time_log[k] = meas.time
             x1_log[k], xd_log[k], vd_log[k], v1_log[k] = x1, xd, vd, v1
             f_log[k] = f_act
             stop_log[k] = stop
             fw_log[k] = force_amplitude * values[2 * n]
-            z = transition @ z + force_input * (f_act + stop)
+            held = f_act + stop
+            step_product(z, out=product)
+            values = [a + b * held for a, b in zip(product.tolist(), force_input_values)]
+            z[:] = values
         self.state, self.time, self.last_damper_force = z, t0 + n_steps * h, f_act
         check_divergence(rec.time, {"deck displacement x1": rec.deck_displacement, "stroke x_d": rec.stroke},
                          self.settings.divergence_limit, " (modal model)")

@@ -173,7 +173,10 @@ def _run_cases(jobs: dict, workers: int) -> dict:
     # Every point starts from its predicted steady state (FrfJob.start = 'predicted'), so every twin case runs
     # on the batch engine, all points at once.
     batched = [k for k in jobs if supports(jobs[k])]
-    others = [k for k in jobs if k not in batched]
+    # the longest first, so that the workers finish together: the paper's laws (C1-C3), whose modal reference steps
+    # the controller objects tick by tick, before the locked and passive cases
+    others = sorted((k for k in jobs if k not in batched),
+                    key=lambda k: registry.get(jobs[k].controller).family != "paper")
     outcomes = {}
     if others:
         with worker_pool(workers) as pool:
