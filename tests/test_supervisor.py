@@ -203,7 +203,10 @@ def test_the_factory_schedules_den_hartogs_c2_less_the_dampers_own_viscous_part(
 
 # The healthy default real-damper FRFs of the semi-active laws on each preset bridge at the force amplitudes of the
 # paper's experiments (twin.studies.experiment.FORCE_SCALES), at the grid points around each bridge's largest
-# stroke (docs/experiment_full), quick dwells.
+# stroke (docs/experiment_full), quick dwells. The maxima are not refined (refined_peaks=0): a batch result's
+# supervisor trips and causes are those of its grid segments (twin.engine.batch reports none of a refinement's
+# dwells) and its stroke column is the grid's, so refining would add dwells that no assertion here reads; the grid
+# segments are simulated the same with or without it (the refinement's dwells run in slots of their own).
 PEAKS = {"nominal": (2.86, 2.94), "lighter": (3.52, 3.6), "heavier": (2.66, 2.74)}
 
 
@@ -219,7 +222,7 @@ def test_the_supervisor_never_trips_on_a_healthy_frf_of_any_preset_bridge():
     quick = SteadyStateCriterion(max_dwell=30.0, stationary_blocks=5)
     assert set(PEAKS) == set(BRIDGE_PRESETS) == set(FORCE_SCALES)
     jobs = [FrfJob(bridge=bridge, controller=law, damping_gain=gain, damper="mr", fmin=low, fmax=high, df=0.04,
-                   criterion=quick, force_amplitude=230.0 * FORCE_SCALES[bridge])
+                   criterion=quick, force_amplitude=230.0 * FORCE_SCALES[bridge], refined_peaks=0)
             for bridge, (low, high) in PEAKS.items() for law in (C1, C2, C3) for gain in (1.0, 0.7)]
     assert all(job.supervisor for job in jobs)  # on by default
     results = batch.run_batch(jobs, nthread=2, progress=False)
