@@ -125,12 +125,13 @@ def command(tmp_path):
 
 
 # A scenario swept over its duration: the 0.2 s point ends at once, the two others keep both workers busy
-# for a second or more each (300 s of simulated time: about 1.2 s on the compiled single run of an idle
-# machine, 2.4 s on a loaded one, against the 0.06 s of the 15 s points that once ended before the signal;
-# the signal goes as soon as the 0.2 s point's file exists, so the long points' length only sets how much
-# the rerun recomputes: 600 s points cost each of the four sweep tests about 5 s more); a rerun computes
-# only what is missing.
-SWEEP = ("sweep", "c2_near_resonance", "--grid", "duration_s=0.2,300,310", "--grid", "outputs.measure_from_s=0",
+# for half a second or more each (150 s of simulated time: about 0.6 s on the compiled single run of an idle
+# machine, 1.2 s on a loaded one, against the 0.06 s of the 15 s points that once ended before the signal).
+# The signal goes as soon as the 0.2 s point's file exists, while the 160 s point has not started or has just
+# started on the worker that made that file, so the check 1 <= saved < 3 holds while that one point is
+# running; the long points' length only sets how much the rerun recomputes. A rerun computes only what is
+# missing; it runs in this process (it is about the files the stopped sweep left, not about a process).
+SWEEP = ("sweep", "c2_near_resonance", "--grid", "duration_s=0.2,150,160", "--grid", "outputs.measure_from_s=0",
          "--workers", "2", "--out", "sweep")
 
 
@@ -150,9 +151,18 @@ def _cmdline(process: psutil.Process) -> list[str]:
         return []
 
 
+def _rerun_resumes(saved: list[Path], cwd: Path, monkeypatch, capsys) -> None:
+    """The same sweep run again (in this process, in ``cwd``) computes only the points not ``saved``."""
+    monkeypatch.chdir(cwd)
+    capsys.readouterr()
+    assert main(list(SWEEP)) == 0, capsys.readouterr().err
+    assert f"({3 - len(saved)} computed, {len(saved)} reused)" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("signum, group", [(signal.SIGTERM, False), (signal.SIGHUP, False), (signal.SIGHUP, True)],
                          ids=["SIGTERM", "SIGHUP", "SIGHUP-to-the-process-group"])
-def test_sweep_stopped_by_a_signal_ends_its_processes_keeps_its_points_and_resumes(command, tmp_path, signum, group):
+def test_sweep_stopped_by_a_signal_ends_its_processes_keeps_its_points_and_resumes(command, tmp_path, monkeypatch, capsys,
+                                                                                  signum, group):
     """To the whole group, SIGHUP also reaches the workers, the forkserver and the resource tracker (which
     then must not die and be relaunched: the new one prints a traceback per semaphore). The resume is run after
     SIGTERM (and SIGKILL, below): after SIGHUP the same handler leaves the same point files, checked here."""
@@ -172,13 +182,10 @@ def test_sweep_stopped_by_a_signal_ends_its_processes_keeps_its_points_and_resum
     assert all(json.loads(f.read_text()) for f in saved)  # whole files, each a point's record
     if signum != signal.SIGTERM:
         return
-    rerun = subprocess.run([sys.executable, "-m", "twin", *SWEEP], cwd=tmp_path, env=ENV, capture_output=True,
-                           text=True, timeout=120)
-    assert rerun.returncode == 0, rerun.stderr
-    assert f"({3 - len(saved)} computed, {len(saved)} reused)" in rerun.stdout
+    _rerun_resumes(saved, tmp_path, monkeypatch, capsys)
 
 
-def test_sweep_killed_outright_leaves_no_process_and_resumes(command, tmp_path):
+def test_sweep_killed_outright_leaves_no_process_and_resumes(command, tmp_path, monkeypatch, capsys):
     """SIGKILL: no handler runs. The workers notice that the main process is gone (a watchdog on its pid;
     they are the forkserver's children), then the forkserver and the resource tracker end by themselves."""
     c = command(*SWEEP)
@@ -188,10 +195,7 @@ def test_sweep_killed_outright_leaves_no_process_and_resumes(command, tmp_path):
     assert c.survivors() == []
     saved = _point_files(tmp_path / "sweep")
     assert 1 <= len(saved) < 3
-    rerun = subprocess.run([sys.executable, "-m", "twin", *SWEEP], cwd=tmp_path, env=ENV, capture_output=True,
-                           text=True, timeout=120)
-    assert rerun.returncode == 0, rerun.stderr
-    assert f"({3 - len(saved)} computed, {len(saved)} reused)" in rerun.stdout
+    _rerun_resumes(saved, tmp_path, monkeypatch, capsys)
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP], ids=["SIGTERM", "SIGHUP"])

@@ -226,9 +226,14 @@ def test_the_outputs_are_written_atomically_with_the_table_s_columns_and_a_quick
 def test_a_small_quick_run_through_the_command_line(tmp_path, capsys):
     """One parameter, quick dwells, three-point windows: the nominal and its two variants in one batch. The
     nominal damper's headlines are those of twin experiment's chain: C2 lowers C1's maximum on both detuned
-    bridges (docs/mr_damper_and_experiments.md), the force tracking error is mostly FTE(a)."""
+    bridges (docs/mr_damper_and_experiments.md), the force tracking error is mostly FTE(a).
+
+    One batch thread (--workers 1): the batch's numbers do not depend on its threads (tests/test_batch.py: two
+    threads reproduce the single plant's loop), and a second thread adds CPU to this run without shortening it by
+    much (the real damper's chain is stepped in Python between the batch's steps)."""
     out = tmp_path / "quick"
-    assert main(["sensitivity", "--quick", "--parameters", "viscous_damping", "--df", "0.04", "--out", str(out)]) == 0
+    assert main(["sensitivity", "--quick", "--parameters", "viscous_damping", "--df", "0.04", "--workers", "1",
+                 "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["run"]["label"] == "quick run" and "quick run" in capsys.readouterr().out
     nominal = summary["variants"]["nominal"]["headlines"]
