@@ -104,7 +104,11 @@ def test_view_video_writes_a_gif_clip_and_keeps_other_files(tmp_path, capsys):
             image.seek(k)
             frames.append(np.asarray(image.convert("RGB"), dtype=float))
     assert np.abs(frames[0] - frames[1]).mean() > 0  # the twin moved
-    assert _run(None, *args, cwd=tmp_path).returncode == 0  # its own clip is replaced
+    # its own clip is replaced: by a 0.1 s run's, 1 + 2 frames (a shorter run than the first, so the frames
+    # counted are the new clip's)
+    assert _run(None, *args[:-1], "0.1", cwd=tmp_path).returncode == 0
+    with Image.open(clip) as image:
+        assert image.size == (640, 480) and image.n_frames == 3
     user = tmp_path / "user.gif"
     user.write_bytes(b"GIF89a not ours")
     capsys.readouterr()
