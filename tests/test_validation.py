@@ -35,8 +35,7 @@ def test_twin_validate_meets_every_target(tmp_path):
     controller objects tick by tick. The grid targets are per point (each grid frequency against the closed
     form or the scipy model, so they hold at every point of the coarser grid too), and the maxima are refined
     between the grid points around them to 2e-4 Hz or finer whatever the grid: the same claims, checked at
-    half of the CLI's grid points (measured: 266 s of CPU against 295 s at 0.02 Hz, shared machine). The twin's
-    cases run on the batch engine."""
+    half of the CLI's grid points. The twin's cases run on the batch engine."""
     assert run_validation(tmp_path / "validation", df=0.04, workers=2, verbose=False, semi_active_df=0.1)
     report = json.loads((tmp_path / "validation" / "validation.json").read_text())
     assert report["passed"] and all(c["passed"] for c in report["checks"])
