@@ -19,6 +19,20 @@ LONGEST_FIRST = ("test_validation.py", "test_reliability_processes.py", "test_su
                  "test_modal.py", "test_clipped_optimal.py", "test_law_registry.py", "test_report.py", "test_view.py")
 
 
+def pytest_configure(config):
+    """Each xdist worker on a core of its own (where there are as many cores as workers): the suite is CPU-bound,
+    and a worker's batch threads and worker processes then take the cores this process may use
+    (twin.plant.parameters.available_workers: the affinity) instead of competing with the other worker's, which
+    costs a batch synchronised at every step twice its CPU (docs/speed.md)."""
+    worker = getattr(config, "workerinput", None)
+    if worker is None or not hasattr(os, "sched_setaffinity"):
+        return
+    count, index = int(worker["workercount"]), int(worker["workerid"].lstrip("gw"))
+    cores = sorted(os.sched_getaffinity(0))
+    if 1 < count <= len(cores):
+        os.sched_setaffinity(0, {cores[index % len(cores)]})
+
+
 def pytest_collection_modifyitems(session, config, items):
     rank = {name: place for place, name in enumerate(LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(LONGEST_FIRST)))  # stable: a file's order is kept

@@ -66,7 +66,8 @@ from twin.plant.laws import design_context, gains_of, law_label
 from twin.plant.model import build_model, set_steady_state
 from twin.plant.mr_damper import STATE_COLUMNS as _DAMPER_STATE
 from twin.plant.law_names import LOCKED
-from twin.plant.parameters import ParameterError, SimulationSettings, require_one_mode, several_modes
+from twin.plant.parameters import (ParameterError, SimulationSettings, available_workers, require_one_mode,
+                                   several_modes)
 from twin.engine.processes import worker_pool
 from twin.plant.faults import TABLE_COLUMNS as _FAULT_COLUMNS
 from twin.plant.sensors import noise_block
@@ -357,8 +358,11 @@ class _Engine:
         first = tasks[0][0]
         built = self.built(first)
         model = built.model
-        # A second thread pays from about four simulations on; below, its synchronisation costs more.
-        b = mujoco_batch.Batch(model, nsim=n, nthread=max(1, min(self.nthread, n // 4)), persistent=True)
+        # A second thread pays from about four simulations on; below, its synchronisation costs more. Never more
+        # threads than the cores this process may use: the batch's threads meet at every step, and one that waits
+        # for a core makes every step wait (two threads on one core: 2.3 x the time and the CPU, docs/speed.md).
+        threads = min(self.nthread, n // 4, available_workers())
+        b = mujoco_batch.Batch(model, nsim=n, nthread=max(1, threads), persistent=True)
         self.batch = b
         slot_models = [model] * n
         h = model.opt.timestep
@@ -953,7 +957,8 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
       jobs: FrfJobs the engine supports (:func:`supports`).
       extra_tasks: BatchTasks and RecordTasks, filled in place (``task.outcome``).
       slots: simulations stepped together (at most; fewer when there are fewer tasks).
-      nthread: threads of the batch (the machine's cores).
+      nthread: threads of the batch (the machine's cores; at most the cores this process may use,
+        twin.plant.parameters.available_workers).
       segments: contiguous segments each curve is split into (each starts from rest); default: enough
         to give every slot a segment, at least 8 grid points each.
       progress: a progress bar per curve on a terminal (tqdm; silent when stderr is not a terminal).
