@@ -166,3 +166,19 @@ def test_the_constraint_stage_is_skipped_only_where_no_constraint_row_can_arise(
         assert full.nefc == 0
     assert np.array_equal(full.qpos, fast.qpos) and np.array_equal(full.qvel, fast.qvel)
     assert np.array_equal(full.qacc, fast.qacc) and np.any(full.qpos != 0.0)
+
+
+@pytest.mark.parametrize("cores", [1, 2])
+def test_the_batch_runs_no_more_threads_than_the_cores_the_process_may_use(monkeypatch, cores):
+    """The batch's threads meet at every step: a thread without a core of its own makes every step wait for it
+    (docs/speed.md), so two threads asked for run on as many cores as the process may use, and the points are
+    the same either way."""
+    from twin.engine import batch
+
+    monkeypatch.setattr(batch, "available_workers", lambda: cores)
+    statistics = {}
+    job = FrfJob(controller="C2", damping_gain=0.7, fmin=2.9, fmax=3.2, df=0.02, refined_peaks=0, criterion=SHORT)
+    result, = run_batch([job], nthread=2, progress=False, statistics=statistics)
+    assert statistics["slots"] >= 8 and statistics["threads"] == cores
+    reference, = run_batch([job], nthread=1, progress=False)
+    assert [astuple(p) for p in result.points] == [astuple(p) for p in reference.points]

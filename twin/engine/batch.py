@@ -964,6 +964,7 @@ def run_batch(jobs, extra_tasks=(), *, slots: int = DEFAULT_SLOTS, nthread: int 
       progress: a progress bar per curve on a terminal (tqdm; silent when stderr is not a terminal).
       statistics: a dict that, if given, receives ``ticks`` (batch steps, each stepping every busy slot once),
         ``slot_steps`` (simulation steps, refinement rounds included), ``slots`` (the batch's simulations),
+        ``threads`` (its threads),
         ``dwells`` (points held, refinement points included), ``busy_ticks`` (batch steps by the number of busy
         slots), ``predictions_s`` and ``engine_s`` (wall times [s] of the grid's predicted starts and of the
         batch), for benchmarks/bench_twin.py and benchmarks/bench_sweep.py.
@@ -1064,7 +1065,8 @@ def _run(jobs, extra_tasks, every, slots, nthread, segments, progress, statistic
         engine.run(tasks, failed)
         if statistics is not None:
             statistics.update(ticks=engine.ticks, slot_steps=engine.slot_steps,
-                              slots=engine.batch.nsim if engine.batch is not None else 0, dwells=engine.dwells,
+                              slots=engine.batch.nsim if engine.batch is not None else 0,
+                              threads=engine.batch.nthread if engine.batch is not None else 0, dwells=engine.dwells,
                               busy_ticks=engine.busy_ticks, predictions_s=predicted,
                               engine_s=time.perf_counter() - began)
     finally:
