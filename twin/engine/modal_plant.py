@@ -117,10 +117,7 @@ class ModalPlant:
             meas.deck_displacement, meas.stroke, meas.stroke_velocity, meas.damper_force = x1, xd, vd, f_act
             meas.deck_velocity = v1
             f_act = damper_force(controller(meas), xd, vd) if n == 2 else 0.0
-            # within the travel the stops' force is 0 (end_stop_force's own test, made here without the call)
-            stop_stroke = xd + half_step * vd
-            stop = (end_stop_force(stop_stroke, vd, travel, stop_stiffness, stop_damping)
-                    if n == 2 and (stop_stroke > travel or stop_stroke < -travel) else 0.0)
+            stop = end_stop_force(xd + half_step * vd, vd, travel, stop_stiffness, stop_damping) if n == 2 else 0.0
             time_log[k] = meas.time
             x1_log[k], xd_log[k], vd_log[k], v1_log[k] = x1, xd, vd, v1
             f_log[k] = f_act
