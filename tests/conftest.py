@@ -4,6 +4,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 # dm_control picks its OpenGL backend at import; the physics tests never render.
 os.environ.setdefault("MUJOCO_GL", "disable")
 
@@ -21,28 +23,14 @@ LONGEST_FIRST = ("test_validation.py", "test_reliability_processes.py", "test_su
                  "test_modal.py", "test_clipped_optimal.py", "test_law_registry.py", "test_report.py", "test_view.py")
 
 
-# The kernels most tests run, compiled into the kernel cache before the xdist workers start (two processes at
-# once: the batch engine's tick and devices; the compiled single run's): in a fresh clone the workers and the
-# commands they start would otherwise each compile them on first use, several at the same time.
-_WARM_UP = (
-    "from twin.engine.jobs import FrfJob\n"
-    "from twin.engine.batch import run_batch\n"
-    "run_batch([FrfJob(controller='C2', damping_gain=0.7, fmin=3.0, fmax=3.04, refined_peaks=0),\n"
-    "           FrfJob(controller='C2', damper='mr', damping_gain=0.7, fmin=3.0, fmax=3.04, refined_peaks=0)],\n"
-    "          nthread=1, progress=False)\n",
-    "from twin.engine.jobs import FrfJob\n"
-    "from twin.engine.factory import make_plant\n"
-    "for job in (FrfJob(controller='C2', damping_gain=0.7), FrfJob(controller='C2', damper='mr', damping_gain=0.7)):\n"
-    "    plant = make_plant(job)\n"
-    "    plant.reset()\n"
-    "    plant.run(3.0, job.force_amplitude, 0.5)\n",
-)
-
-
 def _warm_up_kernels() -> None:
-    """Runs :data:`_WARM_UP` (a failure there is left to the tests that need the kernels to report)."""
-    processes = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-                 for code in _WARM_UP]
+    """Compiles the kernels most tests run into the kernel cache before the xdist workers start, the batch engine's
+    and the compiled single run's at once (tests/_warm_kernels.py): in a fresh clone the workers and the commands
+    they start would otherwise each compile them on first use, several at the same time. A failure there is left
+    to the tests that need the kernels to report."""
+    script = os.path.join(os.path.dirname(__file__), "_warm_kernels.py")
+    processes = [subprocess.Popen([sys.executable, script, part], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL) for part in ("batch", "single")]
     for process in processes:
         try:
             process.wait(timeout=600)
@@ -72,3 +60,21 @@ def pytest_configure(config):
 def pytest_collection_modifyitems(session, config, items):
     rank = {name: place for place, name in enumerate(LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(LONGEST_FIRST)))  # stable: a file's order is kept
+
+
+@pytest.fixture
+def counted_blocks(monkeypatch):
+    """The blocks the compiled single run ran (twin.engine.compiled.advance returned a record: True; handed to the
+    Python loop: False), in order."""
+    from twin.engine import compiled
+
+    blocks = []
+    advance = compiled.advance
+
+    def counting(*args):
+        record = advance(*args)
+        blocks.append(record is not None)
+        return record
+
+    monkeypatch.setattr(compiled, "advance", counting)
+    return blocks

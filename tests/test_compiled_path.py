@@ -61,21 +61,6 @@ def _law(plant):
     return tracking.force_law if tracking is not None else plant.controller
 
 
-@pytest.fixture
-def counted_blocks(monkeypatch):
-    """Counts the blocks the compiled path ran (advance returned a record)."""
-    blocks = []
-    advance = compiled.advance
-
-    def counting(*args):
-        record = advance(*args)
-        blocks.append(record is not None)
-        return record
-
-    monkeypatch.setattr(compiled, "advance", counting)
-    return blocks
-
-
 @pytest.mark.parametrize("job", [
     FrfJob(controller="passive"),  # the classical TMD: its oil damper, half of it applied by the tick
     FrfJob(controller="passive_emulated", damping_gain=0.7, residual_force=2.0),

@@ -120,21 +120,10 @@ def test_the_energy_balance_closes_with_the_work_the_stops_take():
     assert quiet["end_stops_work_j"] == 0.0
 
 
-def test_the_compiled_block_and_the_python_loop_give_the_same_bits_in_contact(monkeypatch):
+def test_the_compiled_block_and_the_python_loop_give_the_same_bits_in_contact(counted_blocks):
     """The end stops are a stage of the one tick: the compiled block and the Python loop run it to the bit. The
     compiled block must have run it (a block that diverges, as one with the stop's force of the wrong sign does,
     hands its run to the loop, whose bits would then agree trivially)."""
-    from twin.engine import compiled as compiled_module
-
-    blocks = []
-    advance = compiled_module.advance
-
-    def counting(*args):
-        record = advance(*args)
-        blocks.append(record is not None)
-        return record
-
-    monkeypatch.setattr(compiled_module, "advance", counting)
     job = FrfJob(controller="passive_emulated", damping_gain=0.1, force_amplitude=2000.0)
     records = []
     for compiled in (True, False):
@@ -143,7 +132,7 @@ def test_the_compiled_block_and_the_python_loop_give_the_same_bits_in_contact(mo
         plant.reset()
         records.append(plant.run(3.0, 2000.0, 2.0))
         if compiled:
-            assert blocks and all(blocks), blocks
+            assert counted_blocks and all(counted_blocks), counted_blocks
     assert np.max(records[0].stop_force) > 0
     for name in ("stroke", "deck_displacement", "damper_force", "stop_force"):
         np.testing.assert_array_equal(getattr(records[0], name), getattr(records[1], name))

@@ -180,9 +180,8 @@ def test_sweep_stopped_by_a_signal_ends_its_processes_keeps_its_points_and_resum
     assert 1 <= len(saved) < 3 and not _hidden(tmp_path / "sweep")
     assert not (tmp_path / "sweep" / "results.csv").exists()
     assert all(json.loads(f.read_text()) for f in saved)  # whole files, each a point's record
-    if signum != signal.SIGTERM:
-        return
-    _rerun_resumes(saved, tmp_path, monkeypatch, capsys)
+    if signum == signal.SIGTERM:
+        _rerun_resumes(saved, tmp_path, monkeypatch, capsys)
 
 
 def test_sweep_killed_outright_leaves_no_process_and_resumes(command, tmp_path, monkeypatch, capsys):
