@@ -121,9 +121,9 @@ def test_a_handlers_first_exception_is_kept_and_raised_on_leaving_the_run():
     run = tick.TickRun([law], None, None, None)
     with pytest.raises(ValueError) as raised:
         with run:
-            tick._HANDLERS[0]()
+            tick._HANDLERS[0](0)
             assert run.pending[_FAILED] != 0
-            tick._HANDLERS[0]()
+            tick._HANDLERS[0](0)
     assert raised.value is first and not law.errors
 
 
@@ -141,6 +141,6 @@ def test_a_run_is_a_context_manager_that_lets_its_bodys_exceptions_through():
     failing = tick.TickRun([_FailingLaw(ValueError("the handler's"))], None, None, None)
     with pytest.raises(ZeroDivisionError):
         with failing:
-            tick._HANDLERS[0]()
+            tick._HANDLERS[0](0)
             1 / 0
     assert tick._RUNNING[0] is None

@@ -84,11 +84,6 @@ _AT_REST = ("a phase case that also takes xdot_d = 0: both phase laws' force is 
 #: Mutants that cannot change a result: (module, original line, mutated line) -> why (both lines stripped; the
 #: same change of the same line elsewhere in the module is the same case). docs/testing.md lists them.
 EQUIVALENT: dict[tuple[str, str, str], str] = {
-    ('twin/engine/tick.py',
-     'return carray(pointer, (rows * stride,)).reshape((rows, stride))[:, :c[slot + 2]]',
-     'return carray(pointer, (rows * stride,)).reshape((rows, stride))[:, :c[slot + 3]]'):
-        "a strided matrix's column count (here another slot's) bounds nothing the tick reads: numba checks no bounds, "
-        "and the view's address and row stride are the same",
     ('controllers/groundhook.py',
      'return ((x1 > 0.0 and v1 < 0.0 and x > 0.0 and v < 0.0) or (x1 < 0.0 and v1 > 0.0 and x < 0.0 and v > 0.0)',
      'return ((x1 > 0.0 and v1 < 0.0 and x > 0.0 and v <= 0.0) or (x1 < 0.0 and v1 > 0.0 and x < 0.0 and v > 0.0)'):
@@ -183,11 +178,6 @@ EQUIVALENT: dict[tuple[str, str, str], str] = {
         'a row stride that is no whole number of elements is refused in the same expression: otherwise the '
         'quotient is exact and stored as the same int64',
     ('twin/engine/tick.py',
-     'return carray(pointer, (rows * stride,)).reshape((rows, stride))[:, :c[slot + 2]]',
-     'return carray(pointer, (rows * stride,)).reshape((rows, stride))[:, :c[slot - 2]]'):
-        "a strided matrix's column count (here another slot's) bounds nothing the tick reads: numba checks no "
-        "bounds, and the view's address and row stride are the same",
-    ('twin/engine/tick.py',
      'return carray(_float_pointer(c[slot]), (c[slot + 1], c[slot + 2], c[slot + 3]))',
      'return carray(_float_pointer(c[slot]), (c[slot - 1], c[slot + 2], c[slot + 3]))'):
         "a C-contiguous cube's first length sets none of its strides and numba checks no bounds: the tick "
@@ -207,14 +197,6 @@ EQUIVALENT: dict[tuple[str, str, str], str] = {
      '_vector(_float_pointer(c[b + 2 * _S]), c, b + 3 * _S),'):
         "the inverse Bingham tables are pairs of one length (BinghamModel refuses others): coulomb_forces' "
         "length is currents'",
-    ('twin/engine/tick.py',
-     '_TABLE_TICK = [None, 0.0]  # the C entry point (loaded on first use) and its load/compile time [s]',
-     '_TABLE_TICK = [None, 1.0]  # the C entry point (loaded on first use) and its load/compile time [s]'):
-        "the entry point's load time is stored with the entry point and read nowhere",
-    ('twin/engine/tick.py',
-     '_TABLE_TICK[0], _TABLE_TICK[1] = table_entry, time.perf_counter() - start',
-     '_TABLE_TICK[0], _TABLE_TICK[1] = table_entry, time.perf_counter() + start'):
-        "the entry point's load time is read nowhere",
     ('controllers/clipped_optimal.py',
      '_PARAMETER_SIZE = _MS + 1',
      '_PARAMETER_SIZE = _MS - 1'):

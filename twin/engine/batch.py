@@ -40,14 +40,18 @@ sub-stepped control) runs on TwinPlant (:func:`supports`).
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import ctypes
 import math
+import mmap
 import time
 from collections import deque
 from dataclasses import dataclass, field
 
 import mujoco
 from mujoco import batch as mujoco_batch
+from mujoco.introspect import ast_nodes, structs
 import numpy as np
 from threadpoolctl import threadpool_limits
 
@@ -57,8 +61,10 @@ from controllers.supervisor import STATE_COLUMNS as _SUPERVISOR_STATE
 from controllers import registry
 from controllers.vectorised import VectorisedController
 from twin.engine import tick as tick_module
-from twin.engine.tick import (CHAIN_LOG, COLUMNS, FIELD_SLOT, PLANT_LOG, ROW, TABLE_SIZE, Chain, Law, Logs, Plant, Safety, Shaker,
-                              Tables, TickRun, column, fill_table, plant_index, set_device_values, table_tick)
+from twin.engine.tick import (ACCELERATION_OFFSET, ACCELERATION_PART_OFFSET, BATCH_DATA, CHAIN_LOG, COLUMNS, CTRL_OFFSET,
+                              DISCOVERED, DISCOVERING, FIELD_SLOT, PLANT_LOG, QPOS_OFFSET, QVEL_OFFSET, Chain, Law, Logs,
+                              Plant, Safety, Shaker, Tables, TickRun, batch_callback, batch_table, column, fill_table,
+                              plant_index, set_device_values)
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
                                       interior_maxima, rounds, window_point)
 from twin.plant.dampers import kernel_force_limit
@@ -93,7 +99,7 @@ _TRIPS = _SUPERVISOR_STATE.index("trips")
 _CAUSE = _SUPERVISOR_STATE.index("cause")
 _FALLBACK_STATE = _SUPERVISOR_STATE.index("fallback")
 # the columns of twin.engine.tick's groups that the engine sets
-_START, _TICKS, _TIMESTEP = (column(f"plant.clock.{name}") for name in ("start", "ticks", "timestep"))
+_START, _TICKS, _TIMESTEP, _LOG_ROW = (column(f"plant.clock.{name}") for name in ("start", "ticks", "timestep", "log_row"))
 _REAL, _FRESH, _NOISE_ROW = (column(f"chain.flags.{name}") for name in ("real", "fresh", "noise_row"))
 _RESIDUAL, _FORCE_LIMIT, _TORQUE_PER_FORCE, _HALF_OIL, _HELD_ACCELERATION = (
     column(f"chain.values.{name}") for name in ("residual_force", "force_limit", "torque_per_force", "half_oil_damping",
@@ -368,7 +374,8 @@ class _Engine:
         h = model.opt.timestep
         qpos, qvel, ctrl, sim_time = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("time")
         # the accelerometer: qacc[deck] + qacc[armature] (exactly MuJoCo's sensor here), else MuJoCo's sensor + 0
-        if accelerometer_from_qacc(built):
+        from_qacc = accelerometer_from_qacc(built)
+        if from_qacc:
             qacc = b.bind("qacc")
             acceleration, acceleration_part, columns = qacc, qacc, (built.deck_dof, built.armature_dof)
         else:
@@ -377,7 +384,10 @@ class _Engine:
         index = plant_index(built, *columns)
         clock = np.zeros((n, len(COLUMNS["plant.clock"])))
         clock[:, _TIMESTEP] = h
-        plant = Plant(qpos, qvel, ctrl, acceleration, acceleration_part, clock, index)
+        # the tick's plant group: the callback reads qpos, qvel, ctrl and the accelerometer through each simulation's
+        # MjData (twin.engine.tick's batch callback), the table only their number of columns
+        plant = Plant(*(np.empty((1, a.shape[1])) for a in (qpos, qvel, ctrl, acceleration)),
+                      np.empty((1, qacc.shape[1])) if from_qacc else acceleration_part, clock, index)
         controller = VectorisedController(n)
         chain = _Chain(n, any(job.damper == "mr" for job, _ in tasks))
         chain.acceleration = (acceleration[:, columns[0]], acceleration_part[:, columns[1]])
@@ -385,8 +395,13 @@ class _Engine:
         shaker_values[:, _KNOWN_FREQUENCY] = np.nan
         shaker = Shaker(shaker_values, np.zeros((3, 0, n)))  # the harmonic drive: the terms from each slot's phase
         run = TickRun(controller.controllers, None, None, shaker, chain.supervisors)
-        table = np.zeros(TABLE_SIZE, dtype=np.int64)  # the tick's table (twin.engine.tick): one C call per tick
-        table_address, entry = table.ctypes.data, table_tick().ctypes
+        table = batch_table(n)  # the tick's table and the simulations' MjData (twin.engine.tick's batch callback)
+        offsets = mjdata_offsets()
+        table[QPOS_OFFSET], table[QVEL_OFFSET], table[CTRL_OFFSET] = offsets["qpos"], offsets["qvel"], offsets["ctrl"]
+        if from_qacc:
+            table[ACCELERATION_OFFSET], table[ACCELERATION_PART_OFFSET] = offsets["qacc"], offsets["qacc"]
+        else:
+            table[ACCELERATION_OFFSET] = offsets["sensordata"]
 
         written = []  # the arrays the table holds, in FIELD_SLOT's order (kept alive while the table points at them)
 
@@ -400,7 +415,7 @@ class _Engine:
             arrays = [getattr(current[group], name) for group, name in FIELD_SLOT]
             if len(arrays) == len(written) and all(a is b for a, b in zip(arrays, written)):
                 return
-            fill_table(table, current)
+            fill_table(table, current, contiguous=True)
             written[:] = arrays
 
         # logs: a ring of the last `length` steps of every slot (long enough for any evaluation window)
@@ -417,7 +432,7 @@ class _Engine:
         active = np.zeros(n, dtype=bool)
         logs = None
         step = 0
-        scratch = mujoco.MjData(model)
+        warnings = b.warning
 
         def start_dwell(s, dwell_request):
             job = slot_job[s]
@@ -497,6 +512,7 @@ class _Engine:
                 clock[s, _START], clock[s, _TICKS] = sim_time[s], 0.0
             block_steps[s] = steps
             block_end[s] = step + steps
+            clock[s, _LOG_ROW] = step % length  # the slot ticks in step with the others from here
             block_starts[s].append(float(sim_time[s]))
             del block_starts[s][:-slot_job[s].criterion.longest_window]
             chain.reserve(s, steps)
@@ -534,9 +550,9 @@ class _Engine:
             return x1
 
         def check_warnings(s):
-            b.get_data(s, scratch)
-            warned = [(mujoco.mjtWarning(i).name, w.number) for i, w in enumerate(scratch.warning) if w.number]
-            if warned:
+            counts = warnings[s, :, 1]  # (the batch's mjWarningStat of each simulation: lastinfo, number)
+            if counts.any():
+                warned = [(mujoco.mjtWarning(i).name, int(number)) for i, number in enumerate(counts) if number]
                 raise SimulationError(f"MuJoCo warned in {slot_job[s]!r} at {request[s].frequency_hz:g} Hz: {warned}; "
                                       "the simulation is unstable")
 
@@ -642,7 +658,7 @@ class _Engine:
                                                                                   "stroke_velocity"))
         log_force, log_disturbing = logs.plant[PLANT_LOG.index("damper_force")], logs.plant[PLANT_LOG.index("disturbing_force")]
         log_stop = logs.plant[PLANT_LOG.index("stop_force")]
-        with run:  # raises what an event handler raised
+        with run, _callback_on(b, table, (qpos, qvel, ctrl, acceleration)):  # raises what an event handler raised
             for s in range(n):
                 next_task(s)
             curve_jobs = self.curve_jobs  # the FRF curves' jobs (a failure of an extra task always raises)
@@ -654,30 +670,81 @@ class _Engine:
             busy_ticks = np.zeros(n + 1, dtype=np.int64)
             groups()
             while busy:
-                table[ROW] = step % length
-                entry(table_address)
+                # the busy slots' steps up to the next block end, each tick in its step (the control callback)
+                failed = step_batch(ids, next_event - step, _VEL)
                 if run.error is not None:
                     break
-                failed = step_batch(ids, 1, _VEL)
                 if failed:
                     b._check(ids, failed)
-                step += 1
-                if step == next_event:
-                    slot_steps += busy * (step - counted_to)
-                    busy_ticks[busy] += step - counted_to
-                    counted_to = step
-                    for s in np.flatnonzero(block_end == step):
-                        if block_end[s] == step:  # (a failure may have given the slot a new task meanwhile)
-                            end_block(int(s))
-                    for s in np.flatnonzero(~active):  # tasks queued since (refinements) go to idle slots
-                        if not tasks:
-                            break
-                        next_task(int(s))
-                    next_event = int(block_end.min())
-                    ids = None if active.all() else np.flatnonzero(active).astype(np.int32)
-                    busy = int(np.count_nonzero(active))
-                    groups()  # (the laws' rows, the faults and the noise may have grown)
+                step = next_event
+                slot_steps += busy * (step - counted_to)
+                busy_ticks[busy] += step - counted_to
+                counted_to = step
+                for s in np.flatnonzero(block_end == step):
+                    if block_end[s] == step:  # (a failure may have given the slot a new task meanwhile)
+                        end_block(int(s))
+                for s in np.flatnonzero(~active):  # tasks queued since (refinements) go to idle slots
+                    if not tasks:
+                        break
+                    next_task(int(s))
+                next_event = int(block_end.min())
+                ids = None if active.all() else np.flatnonzero(active).astype(np.int32)
+                busy = int(np.count_nonzero(active))
+                groups()  # (the laws' rows, the faults and the noise may have grown)
         self.ticks, self.slot_steps, self.busy_ticks = step, slot_steps, busy_ticks
+
+
+@contextlib.contextmanager
+def _callback_on(b, table: np.ndarray, arrays):
+    """The batch's control callback (twin.engine.tick.batch_callback) installed on the batch table ``table`` of the
+    batch ``b`` while inside, the MjData of its simulations found first (:func:`_discover`; ``arrays``: the bound
+    qpos, qvel, ctrl and accelerometer arrays). MuJoCo's control callback is process-global: the caller holds
+    twin.engine.tick.LOCK (one tick run at a time per process), and the callback installed before is put back on
+    leaving."""
+    callback, cell = batch_callback()
+    before = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(callback.ctypes)
+    cell[0] = table.ctypes.data
+    try:
+        _discover(b, table, arrays)
+        yield
+    finally:
+        cell[0] = 0
+        mujoco.set_mjcb_control(before)
+
+
+def _discover(b, table: np.ndarray, arrays) -> None:
+    """Writes the address of every simulation's MjData into the batch table (``mj_forward`` of one simulation at a
+    time calls the callback once, which records it), and checks each pointer the callback will read against the
+    batch's arrays of that simulation, from distinct states; the states are put back after. Raises RuntimeError
+    where one differs."""
+    n, state = b.nsim, b.state.copy()
+    qpos, qvel, ctrl, acceleration = arrays
+    mark = 1e-3 * np.arange(1, n + 1)[:, None]
+    qpos += mark
+    qvel += mark
+    ctrl += mark
+    table[DISCOVERING] = 1
+    datas = table[BATCH_DATA:BATCH_DATA + n]
+    try:
+        for s in range(n):
+            table[DISCOVERED] = 0
+            b.forward(ids=[s])
+            datas[s] = table[DISCOVERED]
+    finally:
+        table[DISCOVERING] = 0
+    for s in range(n):
+        for slot, array in zip((QPOS_OFFSET, QVEL_OFFSET, CTRL_OFFSET, ACCELERATION_OFFSET), arrays):
+            pointer = ctypes.c_int64.from_address(int(datas[s]) + int(table[slot])).value if datas[s] else 0
+            read = np.ctypeslib.as_array((ctypes.c_double * array.shape[1]).from_address(pointer)) if pointer else None
+            if read is None or not np.array_equal(read, array[s]):
+                datas[:] = 0
+                raise RuntimeError(f"the batch's simulation {s}: its MjData's arrays are not where mujoco "
+                                   f"{mujoco.__version__}'s mjData has them (twin.engine.batch.mjdata_offsets)")
+    if len(set(datas.tolist())) != n:
+        datas[:] = 0
+        raise RuntimeError("the batch's simulations do not have an MjData each (mujoco.batch.Batch(persistent=True))")
+    b.state[:] = state
 
 
 def constraint_free(model) -> bool:
@@ -689,6 +756,58 @@ def constraint_free(model) -> bool:
     return (bool(model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT)) and not np.any(model.eq_active0)
             and not np.any(model.jnt_limited) and not np.any(model.tendon_limited)
             and not np.any(model.dof_frictionloss) and not np.any(model.tendon_frictionloss) and model.nflex == 0)
+
+
+#: The MjData arrays the batch's control callback reads and writes through their pointers (twin.engine.tick).
+DATA_POINTERS = ("qpos", "qvel", "ctrl", "qacc", "sensordata")
+_OFFSETS = {}  # per MuJoCo version: the byte offsets of DATA_POINTERS in mjData
+
+
+def mjdata_offsets() -> dict:
+    """The byte offsets in MuJoCo's ``mjData`` struct of the pointers :data:`DATA_POINTERS`: qpos's found in an
+    MjData of a probe model (the word holding its qpos array's address, followed by the one holding its qvel's), the
+    others from their places after it in the struct (mujoco.introspect: pointers, 8 bytes each), every one checked
+    against the probe's arrays. Raises RuntimeError where the struct does not have that layout."""
+    if mujoco.__version__ not in _OFFSETS:
+        fields = structs.STRUCTS["mjData"].fields
+        names = [f.name for f in fields]
+        first, last = names.index("qpos"), max(names.index(name) for name in DATA_POINTERS)
+        if not all(isinstance(f.type, ast_nodes.PointerType) for f in fields[first:last + 1]):
+            raise RuntimeError(f"mujoco {mujoco.__version__}: mjData's {', '.join(DATA_POINTERS)} are not in one run of "
+                               "pointers; the batch engine cannot read them")
+        probe = mujoco.MjData(mujoco.MjModel.from_xml_string(_PROBE_MODEL))
+        pointers = {name: getattr(probe, name).ctypes.data for name in DATA_POINTERS}
+        qpos = _pointer_pair(probe._address, pointers["qpos"], pointers["qvel"])
+        offsets = {name: qpos + 8 * (names.index(name) - first) for name in DATA_POINTERS} if qpos is not None else {}
+        if not offsets or any(ctypes.c_int64.from_address(probe._address + offsets[name]).value != pointers[name]
+                              for name in DATA_POINTERS):
+            raise RuntimeError(f"mujoco {mujoco.__version__}: mjData's pointers {', '.join(DATA_POINTERS)} not found "
+                               f"in the first {_PROBE_BYTES} bytes of its struct; the batch engine cannot read them")
+        _OFFSETS[mujoco.__version__] = offsets
+    return dict(_OFFSETS[mujoco.__version__])
+
+
+# a model with every array of DATA_POINTERS of a size of its own (nq 2, nv 2, nu 1, nsensordata 3)
+_PROBE_MODEL = """<mujoco><worldbody><body><joint name="slide" type="slide"/><joint name="hinge" type="hinge"/>
+<geom size="0.1"/><site name="site"/></body></worldbody><actuator><motor joint="slide"/></actuator>
+<sensor><accelerometer site="site"/></sensor></mujoco>"""
+_PROBE_BYTES = 1 << 20  # where the search for qpos's pointer ends
+
+
+def _pointer_pair(address: int, first: int, second: int) -> int | None:
+    """The byte offset from ``address`` of the first of two consecutive int64 words holding ``first`` and
+    ``second``, read page by page (each page read holds bytes of the struct searched, so every read is mapped
+    memory); None if not within :data:`_PROBE_BYTES`."""
+    page, start, words = mmap.PAGESIZE, address, []
+    while start - address < _PROBE_BYTES:
+        end = (start // page + 1) * page
+        words.append(np.ctypeslib.as_array((ctypes.c_int64 * ((end - start) // 8)).from_address(start)).copy())
+        start = end
+        read = np.concatenate(words)
+        found = np.flatnonzero((read[:-1] == first) & (read[1:] == second))
+        if len(found):
+            return 8 * int(found[0])
+    return None
 
 
 def accelerometer_from_qacc(built) -> bool:

@@ -69,7 +69,7 @@ from controllers.supervisor import STATE_COLUMNS as SUPERVISOR_STATE
 from twin.engine import tick as tick_module
 from twin.engine.tick import (CHAIN_LOG, COLUMNS, DATA, PLANT_LOG, STEP, STEPS, TABLE_SIZE, Chain, Law, Logs, Plant,
                               Safety, Shaker, Tables, TickRun, column, fill_table, plant_index, set_device_values,
-                              table_events, tick_from_contiguous_table)
+                              address_of, global_table, store, table_events, tick_from_contiguous_table)
 from twin.engine.tick import _float_pointer, _int_pointer  # the table's float64 and int64 pointers
 from twin.plant.dampers import IdealDamper
 from twin.plant.faults import TABLE_COLUMNS as FAULT_COLUMNS
@@ -111,37 +111,7 @@ def _tick(context_address, data_address):  # pragma: no cover - compiled
     tick_from_contiguous_table(c, k)
 
 
-@intrinsic
-def _address_of(typingctx, pointer):
-    """The void pointer ``pointer`` as an int64."""
-    def codegen(context, builder, signature, args):
-        return builder.ptrtoint(args[0], ir.IntType(64))
-    return types.int64(types.voidptr), codegen
-
-
-@intrinsic
-def _context_table(typingctx):
-    """The address of the context table: a global array of int64 in the callback's own compiled code (so the
-    callback needs no per-process constant and is cached on disk with the rest)."""
-    def codegen(context, builder, signature, args):
-        kind = ir.ArrayType(ir.IntType(64), TABLE_SIZE)
-        try:
-            table = builder.module.get_global(_TABLE_NAME)
-        except KeyError:
-            table = ir.GlobalVariable(builder.module, kind, _TABLE_NAME)
-            table.linkage = "internal"
-            table.initializer = ir.Constant(kind, None)
-        return builder.ptrtoint(table, ir.IntType(64))
-    return types.int64(), codegen
-
-
-@intrinsic
-def _store(typingctx, address, value):
-    """Writes the int64 ``value`` at ``address``."""
-    def codegen(context, builder, signature, args):
-        builder.store(args[1], builder.inttoptr(args[0], ir.PointerType(ir.IntType(64))))
-        return context.get_dummy_value()
-    return types.void(types.int64, types.int64), codegen
+_context_table = global_table(_TABLE_NAME, TABLE_SIZE)  # the address of the callback's own context table
 
 
 def _compiled_callback():
@@ -154,10 +124,10 @@ def _compiled_callback():
         @cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=True)
         def control(model, data):  # pragma: no cover - compiled
             table = _context_table()
-            if _address_of(model) == 0:
-                _store(_address_of(data), table)
+            if address_of(model) == 0:
+                store(address_of(data), table)
             else:
-                _tick(table, _address_of(data))
+                _tick(table, address_of(data))
 
         address = ctypes.c_int64(0)
         control.ctypes(None, ctypes.byref(address))
@@ -509,7 +479,7 @@ class HarmonicBlock:
         self.model, self.data = m, d
         group = _plant_group(plant)
         law = plant.controller
-        group.clock[0] = (d.time, 0.0, m.opt.timestep)
+        group.clock[0] = (d.time, 0.0, m.opt.timestep, 0.0)  # (log_row: the batch's only)
         groups, _ = _block_groups(plant, group, None, law, self.n, self.omega, np.zeros((3, 0, 1)))
         # (memoryviews: a scalar read or write costs a fraction of numpy's)
         self._chain_values = memoryview(groups["chain"].values[0])
@@ -870,7 +840,7 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     saved = _saved_devices(law, chain, sensors, supervisor, faults)
 
     h = m.opt.timestep
-    group.clock[0] = (d.time, 0.0, h)
+    group.clock[0] = (d.time, 0.0, h, 0.0)
     terms = np.empty((3, n, 1))
     terms[0, :, 0], terms[1, :, 0], terms[2, :, 0] = forward, position_term, velocity_term
     groups, run = _block_groups(plant, group, chain, law, n, known_frequency, terms)

@@ -21,28 +21,29 @@ matrix is a column named in :data:`COLUMNS`), per simulation i along the first a
 * ``tables`` (:class:`Tables`): what the simulations share: the sensors' and the faults' noise streams, the
   force tracking's inverse Bingham tables;
 * ``logs`` (:class:`Logs`): the record of every tick (:data:`PLANT_LOG`, :data:`CHAIN_LOG`) at row ``row``;
-* ``events`` (:class:`Events`): the Python handlers' addresses and the slot they serve.
+* ``events`` (:class:`Events`): the Python handlers' addresses and whether one failed.
 
-One kernel, :func:`tick`, runs the whole chain for every simulation with the devices' own compiled kernels
+One kernel, :func:`tick_slot`, runs the whole chain for one simulation with the devices' own compiled kernels
 (twin.plant.sensors.sensors_tick, twin.plant.faults, the law's kernels through their addresses,
 controllers.force_tracking.tracking_tick, controllers.supervisor.supervisor_tick, twin.plant.mr_damper.mr_damper_tick,
-twin.plant.dampers.ideal_damper_force, twin.plant.shaker). The batch engine (twin.engine.batch) calls it over its
-slots between two ``mujoco.batch`` steps; the compiled single run (twin.engine.compiled) calls it at n = 1 from
-MuJoCo's control callback. TwinPlant's Python loop (twin.engine.simulation) runs the same stages, in the order of
+twin.plant.dampers.ideal_damper_force, twin.plant.shaker); :func:`tick` runs it for every simulation. Both engines
+call it from MuJoCo's control callback, inside ``mj_step``: the compiled single run (twin.engine.compiled) at n = 1,
+the batch engine (twin.engine.batch) for each simulation in its own ``mujoco.batch`` thread, many steps per call
+(:func:`batch_callback`). TwinPlant's Python loop (twin.engine.simulation) runs the same stages, in the order of
 :data:`STAGES`, with the devices' Python objects, for what cannot compile (a controller of one's own, energy, a
 modal-mass schedule, sub-stepped control), and gives the same bits (tests/test_compiled_path.py, tests/test_batch*.py).
 
 The rare events are handled in Python, once, by :class:`TickRun`: a law's event (its sample kernel returned
 non-zero: C1-C3's zero crossing of x_d) between its sample and its command, and the supervisor's (a restart of
 the law, a switch to or from its fallback) at the end of the simulation's tick; the kernel calls the handler
-through a C function pointer (ctypes), which takes the GIL.
+through a C function pointer (ctypes) with the simulation's index, and the handler takes the GIL (the batch's
+threads handle their events one at a time).
 """
 
 from __future__ import annotations
 
 import ctypes
 import threading
-import time
 from collections import namedtuple
 
 import numpy as np
@@ -67,7 +68,8 @@ __all__ = ["STAGES", "GROUP_FIELDS", "FIELDS", "COLUMNS", "PLANT_INDEX", "PLANT_
            "Chain", "Safety", "Shaker", "Tables", "Logs", "Events", "tick", "TickRun", "column", "plant_index", "LOCK",
            "set_device_values",
            "HEADER",
-           "FIELD_KINDS", "TABLE_SIZE", "fill_table", "tick_from_table", "tick_from_contiguous_table", "table_tick"]
+           "FIELD_KINDS", "TABLE_SIZE", "fill_table", "tick_from_contiguous_table", "tick_slot", "BATCH_HEADER",
+           "BATCH_DATA", "batch_table", "batch_callback", "global_table", "address_of", "store"]
 
 #: The stages of one control tick, in their order (every engine runs them so).
 STAGES = ("sensors and sensor faults", "law sample (and its event)", "law command",
@@ -105,7 +107,7 @@ Events = namedtuple("Events", FIELDS["events"])
 #: The named columns of the groups' per-simulation matrices (``flags``: int64, ``values``: float64) and of the
 #: plant's ``clock``; the plant's ``index`` is the model's indices.
 COLUMNS = {
-    "plant.clock": ("start", "ticks", "timestep"),
+    "plant.clock": ("start", "ticks", "timestep", "log_row"),
     "plant.index": ("stroke_qpos", "stroke_dof", "deck_qpos", "deck_dof", "armature_qpos", "armature_dof",
                     "damper_actuator", "shaker_actuator", "acceleration_column", "acceleration_part_column"),
     # the real damper's chain on (1) or the ideal damper; the accelerometer's first read since a reset or a
@@ -127,7 +129,7 @@ COLUMNS = {
     # the centring loop's references and gains, the excitation's known angular frequency (NaN: none)
     "shaker.values": ("phase", "phase_step", "half_phase_step", "feed_forward", "target_position", "target_velocity",
                       "position_gain", "velocity_gain", "known_frequency"),
-    "events.pending": ("slot", "failed"),
+    "events.pending": ("failed",),
     "events.handlers": ("law", "safety"),
 }
 PLANT_INDEX = COLUMNS["plant.index"]
@@ -167,7 +169,7 @@ def column(name: str) -> int:
     return COLUMNS[matrix].index(name)
 
 
-(_START, _TICKS, _TIMESTEP) = range(len(COLUMNS["plant.clock"]))
+(_START, _TICKS, _TIMESTEP, _LOG_ROW) = range(len(COLUMNS["plant.clock"]))
 (_STROKE_Q, _STROKE_V, _DECK_Q, _DECK_V, _ARM_Q, _ARM_V, _DAMPER_U, _SHAKER_U, _ACCELERATION_COLUMN,
  _ACCELERATION_PART_COLUMN) = range(len(PLANT_INDEX))
 (_REAL, _FRESH, _NOISE_ROW) = range(len(COLUMNS["chain.flags"]))
@@ -178,7 +180,7 @@ def column(name: str) -> int:
 (_FAULT_RANGE,) = range(len(COLUMNS["safety.values"]))
 (_PHASE, _PHASE_STEP, _HALF_PHASE_STEP, _FEED_FORWARD, _TARGET_POSITION, _TARGET_VELOCITY, _POSITION_GAIN,
  _VELOCITY_GAIN, _KNOWN_FREQUENCY) = range(len(COLUMNS["shaker.values"]))
-(_SLOT, _FAILED) = range(len(COLUMNS["events.pending"]))
+(_FAILED,) = range(len(COLUMNS["events.pending"]))
 (_LAW_HANDLER, _SAFETY_HANDLER) = range(len(COLUMNS["events.handlers"]))
 (_L_TIME, _L_X1, _L_V1, _L_XD, _L_VD, _L_FORCE, _L_DISTURBING, _L_STOP) = range(len(PLANT_LOG))
 (_L_TRUE_FORCE, _L_TRUE_ACCELERATION, _L_X1M, _L_XDM, _L_VDM, _L_FM, _L_AM, _L_DESIRED, _L_CLIPPED, _L_COMMAND,
@@ -189,14 +191,14 @@ _FALLBACK = SUPERVISOR_STATE.index("fallback")
 
 
 @intrinsic
-def _call_handler(typingctx, address):
-    """Calls the C function ``void f(void)`` at the int64 ``address`` (a Python event handler, through ctypes,
-    which takes the GIL)."""
+def _call_handler(typingctx, address, slot):
+    """Calls the C function ``void f(int64 slot)`` at the int64 ``address`` (a Python event handler, through ctypes,
+    which takes the GIL: the batch's threads call it one at a time) for the simulation ``slot``."""
     def codegen(context, builder, signature, args):
-        function = builder.inttoptr(args[0], ir.PointerType(ir.FunctionType(ir.VoidType(), [])))
-        builder.call(function, [])
+        kind = ir.FunctionType(ir.VoidType(), [ir.IntType(64)])
+        builder.call(builder.inttoptr(args[0], ir.PointerType(kind)), [args[1]])
         return context.get_dummy_value()
-    return types.void(types.int64), codegen
+    return types.void(types.int64, types.int64), codegen
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -219,127 +221,136 @@ def tick(plant, law, chain, safety, shaker, tables, logs, events, row):  # pragm
       (feed-forward at mid-step plus the centring loop), the harmonic drive's phase advanced by a step;
     * the logs, then the supervisor's event (a restart of the law, a switch to or from its fallback).
     """
+    for i in range(plant.qpos.shape[0]):
+        if tick_slot(i, i, plant, law, chain, safety, shaker, tables, logs, events, row) != 0:
+            return
+
+
+@njit(inline="always")
+def tick_slot(i, data_row, plant, law, chain, safety, shaker, tables, logs, events, row):  # pragma: no cover - compiled
+    """The tick of simulation ``i`` (:func:`tick`), its MuJoCo arrays (the plant's qpos, qvel, ctrl and
+    accelerometer columns) at row ``data_row`` (the batch's callback: the simulation's own MjData, row 0), its logs at
+    ``row``. Returns 1 where an event handler failed, else 0."""
     harmonic = shaker.terms.shape[1] == 0
     qpos, qvel, ctrl, clock, index = plant.qpos, plant.qvel, plant.ctrl, plant.clock, plant.index
     chain_flags, chain_values, safety_flags = chain.flags, chain.values, safety.flags
     signals, shaker_values = law.signals, shaker.values
     plant_log, chain_log = logs.plant, logs.chain
     stroke_q, stroke_v, deck_q, deck_v = index[_STROKE_Q], index[_STROKE_V], index[_DECK_Q], index[_DECK_V]
-    for i in range(qpos.shape[0]):
-        t = clock[i, _START] + clock[i, _TICKS] * clock[i, _TIMESTEP]
-        clock[i, _TICKS] += 1.0
-        x, v = qpos[i, stroke_q], qvel[i, stroke_v]
-        x1, v1 = qpos[i, deck_q], qvel[i, deck_v]
-        if chain_flags[i, _FRESH] != 0:
-            a = chain_values[i, _HELD_ACCELERATION]
-            chain_flags[i, _FRESH] = 0
+    t = clock[i, _START] + clock[i, _TICKS] * clock[i, _TIMESTEP]
+    clock[i, _TICKS] += 1.0
+    x, v = qpos[data_row, stroke_q], qvel[data_row, stroke_v]
+    x1, v1 = qpos[data_row, deck_q], qvel[data_row, deck_v]
+    if chain_flags[i, _FRESH] != 0:
+        a = chain_values[i, _HELD_ACCELERATION]
+        chain_flags[i, _FRESH] = 0
+    else:
+        a = (plant.acceleration[data_row, index[_ACCELERATION_COLUMN]]
+             + plant.acceleration_part[data_row, index[_ACCELERATION_PART_COLUMN]])
+    g = signals[i]
+    g[TIME] = t
+    g[EXCITATION_FREQUENCY] = shaker_values[i, _KNOWN_FREQUENCY]
+    real = chain_flags[i, _REAL] != 0
+    lost = 0.0  # a broken spring's force (twin.plant.faults.fault_spring_force)
+    # -- sensors and sensor faults
+    if real:
+        true_force = chain.damper_states[i, _LAST_FORCE]
+        k = safety_flags[i, _FAULT_COUNT]
+        noise_row = chain_flags[i, _NOISE_ROW]
+        if k == 0:
+            x1m, xm, vm, fm, am, v1m = sensors_tick(chain.sensor_rows[i], chain.sensor_states[i], tables.noise,
+                                                    noise_row, x1, x, v, true_force, a)
         else:
-            a = plant.acceleration[i, index[_ACCELERATION_COLUMN]] + plant.acceleration_part[i, index[_ACCELERATION_PART_COLUMN]]
-        g = signals[i]
-        g[TIME] = t
-        g[EXCITATION_FREQUENCY] = shaker_values[i, _KNOWN_FREQUENCY]
-        real = chain_flags[i, _REAL] != 0
-        lost = 0.0  # a broken spring's force (twin.plant.faults.fault_spring_force)
-        # -- sensors and sensor faults
-        if real:
-            true_force = chain.damper_states[i, _LAST_FORCE]
-            k = safety_flags[i, _FAULT_COUNT]
-            noise_row = chain_flags[i, _NOISE_ROW]
-            if k == 0:
-                x1m, xm, vm, fm, am, v1m = sensors_tick(chain.sensor_rows[i], chain.sensor_states[i], tables.noise,
-                                                        noise_row, x1, x, v, true_force, a)
-            else:
-                x1m, xm, fm, am = sensor_readings(chain.sensor_rows[i], tables.noise, noise_row, x1, x, true_force, a)
-                bursts = safety_flags[i, _FAULT_BURSTS] != 0
-                first = safety_flags[i, _FAULT_NOISE_ROW] * k if bursts else 0
-                x1m, xm, fm, am = fault_readings(safety.fault_tables[i, :k], safety.fault_held[i, :k], t,
-                                                 tables.fault_noise[first:first + k], safety.values[i, _FAULT_RANGE],
-                                                 x1m, xm, fm, am)
-                if bursts:
-                    safety_flags[i, _FAULT_NOISE_ROW] += 1
-                vm, v1m = estimate_velocities(chain.sensor_rows[i], chain.sensor_states[i], xm, x1m)
-            chain_flags[i, _NOISE_ROW] = noise_row + 1
-            g[DECK_DISPLACEMENT], g[DECK_VELOCITY], g[STROKE], g[STROKE_VELOCITY] = x1m, v1m, xm, vm
-            g[DAMPER_FORCE], g[SHAKER_ACCELERATION] = fm, am
-            c = chain_log[:, row, i]
-            c[_L_TRUE_FORCE], c[_L_TRUE_ACCELERATION] = true_force, a
-            c[_L_X1M], c[_L_XDM], c[_L_VDM], c[_L_FM], c[_L_AM] = x1m, xm, vm, fm, am
-        else:
-            g[DECK_DISPLACEMENT], g[DECK_VELOCITY], g[STROKE], g[STROKE_VELOCITY] = x1, v1, x, v
-            g[DAMPER_FORCE], g[SHAKER_ACCELERATION] = chain_values[i, _APPLIED_FORCE], a
-        # -- the law: its sample (and event), its command
-        sample, command_kernel = law.kernels[i, 0], law.kernels[i, 1]
-        p, s, q = row_address(law.parameters, i), row_address(law.state, i), row_address(signals, i)
-        if sample != 0 and call_sample(sample, p, s, q) != 0:
-            events.pending[_SLOT] = i
-            _call_handler(events.handlers[_LAW_HANDLER])
+            x1m, xm, fm, am = sensor_readings(chain.sensor_rows[i], tables.noise, noise_row, x1, x, true_force, a)
+            bursts = safety_flags[i, _FAULT_BURSTS] != 0
+            first = safety_flags[i, _FAULT_NOISE_ROW] * k if bursts else 0
+            x1m, xm, fm, am = fault_readings(safety.fault_tables[i, :k], safety.fault_held[i, :k], t,
+                                             tables.fault_noise[first:first + k], safety.values[i, _FAULT_RANGE],
+                                             x1m, xm, fm, am)
+            if bursts:
+                safety_flags[i, _FAULT_NOISE_ROW] += 1
+            vm, v1m = estimate_velocities(chain.sensor_rows[i], chain.sensor_states[i], xm, x1m)
+        chain_flags[i, _NOISE_ROW] = noise_row + 1
+        g[DECK_DISPLACEMENT], g[DECK_VELOCITY], g[STROKE], g[STROKE_VELOCITY] = x1m, v1m, xm, vm
+        g[DAMPER_FORCE], g[SHAKER_ACCELERATION] = fm, am
+        c = chain_log[:, row, i]
+        c[_L_TRUE_FORCE], c[_L_TRUE_ACCELERATION] = true_force, a
+        c[_L_X1M], c[_L_XDM], c[_L_VDM], c[_L_FM], c[_L_AM] = x1m, xm, vm, fm, am
+    else:
+        g[DECK_DISPLACEMENT], g[DECK_VELOCITY], g[STROKE], g[STROKE_VELOCITY] = x1, v1, x, v
+        g[DAMPER_FORCE], g[SHAKER_ACCELERATION] = chain_values[i, _APPLIED_FORCE], a
+    # -- the law: its sample (and event), its command
+    sample, command_kernel = law.kernels[i, 0], law.kernels[i, 1]
+    p, s, q = row_address(law.parameters, i), row_address(law.state, i), row_address(signals, i)
+    if sample != 0 and call_sample(sample, p, s, q) != 0:
+        _call_handler(events.handlers[_LAW_HANDLER], i)
+        if events.pending[_FAILED] != 0:
+            return 1
+    command = call_command(command_kernel, p, s, q)
+    # -- the damper: force tracking, supervisor, driver faults, MR damper; or the ideal damper
+    if real:
+        current, clipped, feed_forward_current, demagnetising = tracking_tick(
+            chain.tracking_rows[i], chain.tracking_states[i], tables.currents, tables.coulomb_forces, command,
+            g[STROKE_VELOCITY], g[DAMPER_FORCE])
+        chain_values[i, _FEED_FORWARD_CURRENT] = feed_forward_current
+        chain_values[i, _DEMAGNETISING] = demagnetising
+        applied = current
+        if safety_flags[i, _SUPERVISED] != 0:
+            _, cause, restart_law, applied = supervisor_tick(
+                safety.supervisor_rows[i], safety.supervisor_states[i], tables.currents, tables.coulomb_forces,
+                g[DECK_DISPLACEMENT], g[DECK_VELOCITY], g[STROKE], g[STROKE_VELOCITY], g[DAMPER_FORCE],
+                g[SHAKER_ACCELERATION], current)
+            safety_flags[i, _CAUSE] = cause
+            if restart_law:
+                safety_flags[i, _RESTART] = 1
+        k = safety_flags[i, _FAULT_COUNT]
+        if k > 0:
+            applied = fault_command(safety.fault_tables[i, :k], t, applied, chain.damper_rows[i])
+            lost = fault_spring_force(safety.fault_tables[i, :k], t, x, chain_values[i, _SPRING_STIFFNESS])
+        force = mr_damper_tick(chain.damper_rows[i], chain.damper_states[i], applied, x, v)
+        c = chain_log[:, row, i]
+        c[_L_DESIRED], c[_L_CLIPPED], c[_L_COMMAND] = command, clipped, current
+        c[_L_CURRENT] = chain.damper_states[i, _COIL_CURRENT]
+    else:
+        force = ideal_damper_force(command, v, chain_values[i, _RESIDUAL], chain_values[i, _FORCE_LIMIT])
+    chain_values[i, _APPLIED_FORCE] = force
+    # -- rotor torque (the damper, a classical TMD's explicit half of its oil damper, the end stops, a broken
+    # spring's lost force) and shaker
+    half_oil = chain_values[i, _HALF_OIL]
+    stop = end_stop_force(x, v, chain_values[i, _STOP_TRAVEL], chain_values[i, _STOP_STIFFNESS],
+                          chain_values[i, _STOP_DAMPING])
+    ctrl[data_row, index[_DAMPER_U]] = chain_values[i, _TORQUE_PER_FORCE] * (force + half_oil * v + stop + lost)
+    if harmonic:
+        forward, position_term, velocity_term = harmonic_terms(
+            shaker_values[i, _FEED_FORWARD], shaker_values[i, _TARGET_POSITION], shaker_values[i, _TARGET_VELOCITY],
+            shaker_values[i, _PHASE], shaker_values[i, _HALF_PHASE_STEP])
+        shaker_values[i, _PHASE] += shaker_values[i, _PHASE_STEP]
+    else:
+        forward, position_term, velocity_term = shaker.terms[0, row, i], shaker.terms[1, row, i], shaker.terms[2, row, i]
+    drive = amplifier_drive(forward, position_term, velocity_term, shaker_values[i, _POSITION_GAIN],
+                            shaker_values[i, _VELOCITY_GAIN], x1, qpos[data_row, index[_ARM_Q]], v1, qvel[data_row, index[_ARM_V]])
+    ctrl[data_row, index[_SHAKER_U]] = drive
+    # -- logs
+    r = plant_log[:, row, i]
+    r[_L_TIME], r[_L_X1], r[_L_V1], r[_L_XD], r[_L_VD] = t, x1, v1, x, v
+    r[_L_FORCE] = force + (half_oil + half_oil) * v
+    r[_L_DISTURBING] = -drive
+    r[_L_STOP] = stop
+    # -- the supervisor's event: a restart of the law, or a switch to or from its fallback
+    if real and safety_flags[i, _SUPERVISED] != 0:
+        fallback_now = 1 if safety.supervisor_states[i, _FALLBACK] != 0.0 else 0
+        if safety_flags[i, _RESTART] != 0 or fallback_now != safety_flags[i, _WAS_FALLBACK]:
+            safety_flags[i, _WAS_FALLBACK] = fallback_now
+            _call_handler(events.handlers[_SAFETY_HANDLER], i)
             if events.pending[_FAILED] != 0:
-                return
-        command = call_command(command_kernel, p, s, q)
-        # -- the damper: force tracking, supervisor, driver faults, MR damper; or the ideal damper
-        if real:
-            current, clipped, feed_forward_current, demagnetising = tracking_tick(
-                chain.tracking_rows[i], chain.tracking_states[i], tables.currents, tables.coulomb_forces, command,
-                g[STROKE_VELOCITY], g[DAMPER_FORCE])
-            chain_values[i, _FEED_FORWARD_CURRENT] = feed_forward_current
-            chain_values[i, _DEMAGNETISING] = demagnetising
-            applied = current
-            if safety_flags[i, _SUPERVISED] != 0:
-                _, cause, restart_law, applied = supervisor_tick(
-                    safety.supervisor_rows[i], safety.supervisor_states[i], tables.currents, tables.coulomb_forces,
-                    g[DECK_DISPLACEMENT], g[DECK_VELOCITY], g[STROKE], g[STROKE_VELOCITY], g[DAMPER_FORCE],
-                    g[SHAKER_ACCELERATION], current)
-                safety_flags[i, _CAUSE] = cause
-                if restart_law:
-                    safety_flags[i, _RESTART] = 1
-            k = safety_flags[i, _FAULT_COUNT]
-            if k > 0:
-                applied = fault_command(safety.fault_tables[i, :k], t, applied, chain.damper_rows[i])
-                lost = fault_spring_force(safety.fault_tables[i, :k], t, x, chain_values[i, _SPRING_STIFFNESS])
-            force = mr_damper_tick(chain.damper_rows[i], chain.damper_states[i], applied, x, v)
-            c = chain_log[:, row, i]
-            c[_L_DESIRED], c[_L_CLIPPED], c[_L_COMMAND] = command, clipped, current
-            c[_L_CURRENT] = chain.damper_states[i, _COIL_CURRENT]
-        else:
-            force = ideal_damper_force(command, v, chain_values[i, _RESIDUAL], chain_values[i, _FORCE_LIMIT])
-        chain_values[i, _APPLIED_FORCE] = force
-        # -- rotor torque (the damper, a classical TMD's explicit half of its oil damper, the end stops, a broken
-        # spring's lost force) and shaker
-        half_oil = chain_values[i, _HALF_OIL]
-        stop = end_stop_force(x, v, chain_values[i, _STOP_TRAVEL], chain_values[i, _STOP_STIFFNESS],
-                              chain_values[i, _STOP_DAMPING])
-        ctrl[i, index[_DAMPER_U]] = chain_values[i, _TORQUE_PER_FORCE] * (force + half_oil * v + stop + lost)
-        if harmonic:
-            forward, position_term, velocity_term = harmonic_terms(
-                shaker_values[i, _FEED_FORWARD], shaker_values[i, _TARGET_POSITION], shaker_values[i, _TARGET_VELOCITY],
-                shaker_values[i, _PHASE], shaker_values[i, _HALF_PHASE_STEP])
-            shaker_values[i, _PHASE] += shaker_values[i, _PHASE_STEP]
-        else:
-            forward, position_term, velocity_term = shaker.terms[0, row, i], shaker.terms[1, row, i], shaker.terms[2, row, i]
-        drive = amplifier_drive(forward, position_term, velocity_term, shaker_values[i, _POSITION_GAIN],
-                                shaker_values[i, _VELOCITY_GAIN], x1, qpos[i, index[_ARM_Q]], v1, qvel[i, index[_ARM_V]])
-        ctrl[i, index[_SHAKER_U]] = drive
-        # -- logs
-        r = plant_log[:, row, i]
-        r[_L_TIME], r[_L_X1], r[_L_V1], r[_L_XD], r[_L_VD] = t, x1, v1, x, v
-        r[_L_FORCE] = force + (half_oil + half_oil) * v
-        r[_L_DISTURBING] = -drive
-        r[_L_STOP] = stop
-        # -- the supervisor's event: a restart of the law, or a switch to or from its fallback
-        if real and safety_flags[i, _SUPERVISED] != 0:
-            fallback_now = 1 if safety.supervisor_states[i, _FALLBACK] != 0.0 else 0
-            if safety_flags[i, _RESTART] != 0 or fallback_now != safety_flags[i, _WAS_FALLBACK]:
-                safety_flags[i, _WAS_FALLBACK] = fallback_now
-                events.pending[_SLOT] = i
-                _call_handler(events.handlers[_SAFETY_HANDLER])
-                if events.pending[_FAILED] != 0:
-                    return
+                return 1
+    return 0
 
 
 #: One tick run at a time per process: the event handlers find their run in :data:`_RUNNING`.
 LOCK = threading.Lock()
 _RUNNING = [None]
-_HANDLER = ctypes.CFUNCTYPE(None)
+_HANDLER = ctypes.CFUNCTYPE(None, ctypes.c_int64)
 
 
 class TickRun:
@@ -394,22 +405,22 @@ class TickRun:
             self.restarted.append((slot, time))
 
 
-def _handle(method: str) -> None:
+def _handle(method: str, slot: int) -> None:
     run = _RUNNING[0]
     try:
-        getattr(run, method)(int(run.pending[_SLOT]))
+        getattr(run, method)(int(slot))
     except BaseException as error:  # noqa: BLE001 - nothing may propagate into compiled code
         if run.error is None:
             run.error = error
         run.pending[_FAILED] = 1
 
 
-def _on_law_event() -> None:
-    _handle("law_event")
+def _on_law_event(slot: int) -> None:
+    _handle("law_event", slot)
 
 
-def _on_safety_event() -> None:
-    _handle("safety_event")
+def _on_safety_event(slot: int) -> None:
+    _handle("safety_event", slot)
 
 
 _HANDLERS = (_HANDLER(_on_law_event), _HANDLER(_on_safety_event))  # kept alive for the process
@@ -418,14 +429,13 @@ _HANDLER_ADDRESSES = np.array([ctypes.cast(h, ctypes.c_void_p).value for h in _H
 
 # -- the tick over a table of addresses ------------------------------------------------------------------------------
 # The compiled single run's MuJoCo callback (twin.engine.compiled) and the batch engine (twin.engine.batch) call the
-# tick from C: a table of int64 holds a header (the block's MjData, its tick counter and length, the logs' row) and
-# for every field of every group, in the order of FIELDS, its address, up to three dimensions and, for a matrix,
+# tick from C: a table of int64 holds a header (the block's MjData, its tick counter and length) and for every field of every group, in the order of FIELDS, its address, up to three dimensions and, for a matrix,
 # its row stride in elements (MuJoCo's batch arrays are views with a stride of their own). The table is filled only
 # where the arrays change (fill_table), so a tick costs one C call, not a numba dispatch of every array.
 
 #: The table's header slots.
-HEADER = ("data", "step", "steps", "row")
-DATA, STEP, STEPS, ROW = range(len(HEADER))
+HEADER = ("data", "step", "steps")
+DATA, STEP, STEPS = range(len(HEADER))
 _SLOTS_PER_FIELD = 5
 FIELD_SLOT = {}
 for _group, _fields in FIELDS.items():
@@ -491,13 +501,6 @@ def _matrix(pointer, c, slot):  # pragma: no cover - compiled
 
 
 @njit(inline="always")
-def _rows(pointer, c, slot):  # pragma: no cover - compiled
-    """The table's matrix at ``slot`` with rows of the stored stride (a view of d0 x stride, the first d1 columns)."""
-    rows, stride = c[slot + 1], c[slot + 4]
-    return carray(pointer, (rows * stride,)).reshape((rows, stride))[:, :c[slot + 2]]
-
-
-@njit(inline="always")
 def _cube(c, slot):  # pragma: no cover - compiled
     """The table's C-contiguous float64 array of three dimensions at ``slot``."""
     return carray(_float_pointer(c[slot]), (c[slot + 1], c[slot + 2], c[slot + 3]))
@@ -518,18 +521,15 @@ def table_events(c):  # pragma: no cover - compiled
 
 
 @njit(inline="always")
-def _tick_on(c, row, matrix):  # pragma: no cover - compiled
-    """:func:`tick` on the groups the table ``c`` names (field by field, in the order of :data:`FIELDS` and
-    :data:`FIELD_KINDS`), its matrices read by ``matrix`` (:func:`_matrix` or :func:`_rows`), the logs at ``row``."""
+def _groups(c, matrix):  # pragma: no cover - compiled
+    """The law, chain, safety, shaker, tables and logs groups of the table ``c`` (field by field, in the order of
+    :data:`FIELDS` and :data:`FIELD_KINDS`), its matrices read by ``matrix`` (:func:`_matrix`)."""
     def f(slot):
         return matrix(_float_pointer(c[slot]), c, slot)
 
     def i(slot):
         return matrix(_int_pointer(c[slot]), c, slot)
 
-    b = _PLANT
-    plant = Plant(f(b), f(b + _S), f(b + 2 * _S), f(b + 3 * _S), f(b + 4 * _S), f(b + 5 * _S),
-                  _vector(_int_pointer(c[b + 6 * _S]), c, b + 6 * _S))
     b = _LAW
     law = Law(i(b), f(b + _S), f(b + 2 * _S), f(b + 3 * _S))
     b = _CHAIN
@@ -545,36 +545,147 @@ def _tick_on(c, row, matrix):  # pragma: no cover - compiled
                     _vector(_float_pointer(c[b + 3 * _S]), c, b + 3 * _S))
     b = _LOGS
     logs = Logs(_cube(c, b), _cube(c, b + _S))
-    tick(plant, law, chain, safety, shaker, tables, logs, table_events(c), row)
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def tick_from_table(c, row):  # pragma: no cover - compiled
-    """:func:`tick` on a table whose matrices have rows of their own stride (the batch engine's: MuJoCo's batch
-    arrays are views)."""
-    _tick_on(c, row, _rows)
+    return law, chain, safety, shaker, tables, logs
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def tick_from_contiguous_table(c, row):  # pragma: no cover - compiled
-    """:func:`tick` on a table of C-contiguous arrays (the compiled single run's: one MjData's and one law's own)."""
-    _tick_on(c, row, _matrix)
+    """:func:`tick` on a table of C-contiguous arrays (the compiled single run's: one MjData's and one law's own),
+    the logs at ``row``."""
+    b = _PLANT
+    plant = Plant(_matrix(_float_pointer(c[b]), c, b), _matrix(_float_pointer(c[b + _S]), c, b + _S),
+                  _matrix(_float_pointer(c[b + 2 * _S]), c, b + 2 * _S),
+                  _matrix(_float_pointer(c[b + 3 * _S]), c, b + 3 * _S),
+                  _matrix(_float_pointer(c[b + 4 * _S]), c, b + 4 * _S),
+                  _matrix(_float_pointer(c[b + 5 * _S]), c, b + 5 * _S),
+                  _vector(_int_pointer(c[b + 6 * _S]), c, b + 6 * _S))
+    law, chain, safety, shaker, tables, logs = _groups(c, _matrix)
+    tick(plant, law, chain, safety, shaker, tables, logs, table_events(c), row)
 
 
-_TABLE_TICK = [None, 0.0]  # the C entry point (loaded on first use) and its load/compile time [s]
+# -- the batch engine's control callback ------------------------------------------------------------------------------
+# The batch engine (twin.engine.batch) steps its simulations many steps per call of mujoco.batch, on the batch's
+# threads; MuJoCo calls its control callback inside each simulation's mj_step, where TwinPlant's loop runs its chain
+# (twin.engine.compiled's module docstring), and there the callback runs that simulation's tick (:func:`tick_slot`).
+# A batch table is a tick's table followed by :data:`BATCH_HEADER` and the simulations' MjData addresses: the
+# callback finds its simulation by the address MuJoCo passes, reads qpos, qvel, ctrl and the accelerometer's arrays
+# through that MjData's pointers (at the byte offsets the engine found and checked, twin.engine.batch), the other
+# groups through the table, and writes the logs at the simulation's own row (the plant's clock ``log_row``: each
+# simulation ticks in its own thread). While ``discovering``, a call only records its MjData's address.
+
+#: The batch table's slots after the tick's table.
+BATCH_HEADER = ("simulations", "discovering", "discovered", "qpos_offset", "qvel_offset", "ctrl_offset",
+                "acceleration_offset", "acceleration_part_offset")
+(SIMULATIONS, DISCOVERING, DISCOVERED, QPOS_OFFSET, QVEL_OFFSET, CTRL_OFFSET, ACCELERATION_OFFSET,
+ ACCELERATION_PART_OFFSET) = range(TABLE_SIZE, TABLE_SIZE + len(BATCH_HEADER))
+#: The slot of the first simulation's MjData address in a batch table.
+BATCH_DATA = TABLE_SIZE + len(BATCH_HEADER)
 
 
-def table_tick():
-    """Returns the C entry point ``void tick(int64 table_address)`` of the batch engine: :func:`tick_from_table` on
-    the table at that address, its logs at the table's ``row`` (a numba cfunc, compiled on first use and cached on
-    disk)."""
-    if _TABLE_TICK[0] is None:
-        start = time.perf_counter()
+def batch_table(n: int) -> np.ndarray:
+    """A zero batch table for n simulations (its ``acceleration_part_offset`` -1: the plant's own zero column)."""
+    table = np.zeros(BATCH_DATA + n, dtype=np.int64)
+    table[SIMULATIONS], table[ACCELERATION_PART_OFFSET] = n, -1
+    return table
 
-        @cfunc(types.void(types.int64), nopython=True, cache=True)
-        def table_entry(address):  # pragma: no cover - compiled
-            c = carray(_int_pointer(address), TABLE_SIZE)
-            tick_from_table(c, c[ROW])
 
-        _TABLE_TICK[0], _TABLE_TICK[1] = table_entry, time.perf_counter() - start
-    return _TABLE_TICK[0]
+@intrinsic
+def address_of(typingctx, pointer):
+    """The void pointer ``pointer`` as an int64."""
+    def codegen(context, builder, signature, args):
+        return builder.ptrtoint(args[0], ir.IntType(64))
+    return types.int64(types.voidptr), codegen
+
+
+@intrinsic
+def store(typingctx, address, value):
+    """Writes the int64 ``value`` at ``address``."""
+    def codegen(context, builder, signature, args):
+        builder.store(args[1], builder.inttoptr(args[0], ir.PointerType(ir.IntType(64))))
+        return context.get_dummy_value()
+    return types.void(types.int64, types.int64), codegen
+
+
+@intrinsic
+def _load(typingctx, address):
+    """The int64 at ``address``."""
+    def codegen(context, builder, signature, args):
+        return builder.load(builder.inttoptr(args[0], ir.PointerType(ir.IntType(64))))
+    return types.int64(types.int64), codegen
+
+
+def global_table(name: str, size: int):
+    """An intrinsic giving the address of a global array of ``size`` int64 named ``name`` in the caller's own
+    compiled code (so a callback needs no per-process constant and numba caches it on disk with the rest)."""
+    @intrinsic
+    def table_address(typingctx):
+        def codegen(context, builder, signature, args):
+            kind = ir.ArrayType(ir.IntType(64), size)
+            try:
+                table = builder.module.get_global(name)
+            except KeyError:
+                table = ir.GlobalVariable(builder.module, kind, name)
+                table.linkage = "internal"
+                table.initializer = ir.Constant(kind, None)
+            return builder.ptrtoint(table, ir.IntType(64))
+        return types.int64(), codegen
+    return table_address
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _batch_tick(address, data):  # pragma: no cover - compiled
+    """The tick of the simulation whose MjData is at ``data``, on the batch table at ``address``; nothing for an
+    MjData not in the table, nor after an event handler failed."""
+    c = carray(_int_pointer(address), BATCH_DATA)
+    if c[DISCOVERING] != 0:
+        c[DISCOVERED] = data
+        return
+    n = c[SIMULATIONS]
+    datas = carray(_int_pointer(address + 8 * BATCH_DATA), n)
+    s = 0
+    while s < n and datas[s] != data:
+        s += 1
+    if s == n:
+        return
+    events = table_events(c)
+    if events.pending[_FAILED] != 0:
+        return
+    b = _PLANT
+    part = c[ACCELERATION_PART_OFFSET]
+    plant = Plant(carray(_float_pointer(_load(data + c[QPOS_OFFSET])), (1, c[b + 2])),
+                  carray(_float_pointer(_load(data + c[QVEL_OFFSET])), (1, c[b + _S + 2])),
+                  carray(_float_pointer(_load(data + c[CTRL_OFFSET])), (1, c[b + 2 * _S + 2])),
+                  carray(_float_pointer(_load(data + c[ACCELERATION_OFFSET])), (1, c[b + 3 * _S + 2])),
+                  carray(_float_pointer(_load(data + part) if part >= 0 else c[b + 4 * _S]), (1, c[b + 4 * _S + 2])),
+                  _matrix(_float_pointer(c[b + 5 * _S]), c, b + 5 * _S), _vector(_int_pointer(c[b + 6 * _S]), c, b + 6 * _S))
+    law, chain, safety, shaker, tables, logs = _groups(c, _matrix)
+    clock = plant.clock
+    row = int(clock[s, _LOG_ROW])
+    clock[s, _LOG_ROW] = row + 1 if row + 1 < logs.plant.shape[1] else 0
+    tick_slot(s, 0, plant, law, chain, safety, shaker, tables, logs, events, row)
+
+
+_batch_context = global_table("twin_batch_context", 1)
+_BATCH_CALLBACK = [None, None]  # the cfunc (loaded on first use) and its context cell
+
+
+def batch_callback():
+    """Returns the batch engine's control callback, a numba cfunc ``void(const mjModel*, mjData*)`` (compiled on
+    first use and cached on disk), and its context cell (a numpy view of one int64: the batch table's address, 0 for
+    none). Called with a null model, the callback writes its cell's address at ``data``."""
+    if _BATCH_CALLBACK[0] is None:
+        @cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=True)
+        def batch_control(model, data):  # pragma: no cover - compiled
+            cell = _batch_context()
+            if address_of(model) == 0:
+                store(address_of(data), cell)
+                return
+            table = _load(cell)
+            if table != 0:
+                _batch_tick(table, address_of(data))
+
+        address = ctypes.c_int64(0)
+        batch_control.ctypes(None, ctypes.byref(address))
+        _BATCH_CALLBACK[0] = batch_control
+        _BATCH_CALLBACK[1] = np.ctypeslib.as_array((ctypes.c_int64 * 1).from_address(address.value))
+    return _BATCH_CALLBACK[0], _BATCH_CALLBACK[1]
