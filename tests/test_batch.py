@@ -182,3 +182,56 @@ def test_the_batch_runs_no_more_threads_than_the_cores_the_process_may_use(monke
     assert statistics["slots"] >= 8 and statistics["threads"] == cores
     reference, = run_batch([job], nthread=1, progress=False)
     assert [astuple(p) for p in result.points] == [astuple(p) for p in reference.points]
+
+
+def test_the_callback_reads_the_pointers_of_mjdata_where_mujoco_keeps_them():
+    """The byte offsets of qpos, qvel, ctrl, qacc and sensordata in mjData (found once per MuJoCo version) hold,
+    in an MjData of the twin's own model (other sizes than the probe's), the addresses of its arrays."""
+    import ctypes
+
+    import mujoco
+
+    from twin.engine.batch import DATA_POINTERS, _Engine, mjdata_offsets
+
+    job = FrfJob(controller="C2", damping_gain=0.7)
+    data = mujoco.MjData(_Engine(job.settings, 1, 1).built(job).model)
+    offsets = mjdata_offsets()
+    assert sorted(offsets) == sorted(DATA_POINTERS) and len(set(offsets.values())) == len(DATA_POINTERS)
+    for name in DATA_POINTERS:
+        assert ctypes.c_int64.from_address(data._address + offsets[name]).value == getattr(data, name).ctypes.data
+
+
+def test_a_wrong_offset_is_refused_before_the_first_step(monkeypatch):
+    """Each simulation's arrays read through its MjData's pointers are checked against the batch's own before any
+    tick: qvel's pointer read as qpos's is refused, and the run leaves MuJoCo's callbacks as it found them."""
+    import mujoco
+
+    from twin.engine import batch
+
+    right = batch.mjdata_offsets()
+    monkeypatch.setattr(batch, "mjdata_offsets", lambda: {**right, "qpos": right["qvel"]})
+    job = FrfJob(controller="C2", damping_gain=0.7, fmin=3.0, fmax=3.05, df=0.05, refined_peaks=0, workers=1, criterion=SHORT)
+    with pytest.raises(RuntimeError, match=r"^the batch's simulation 0: its MjData's arrays are not where"):
+        run_batch([job], progress=False)
+    assert mujoco.get_mjcb_control() is None and mujoco.get_mjcb_time() is None
+
+
+def test_a_run_puts_back_the_callbacks_it_found_and_keeps_no_stage_timings():
+    """MuJoCo's control and timer callbacks are process-global: a batch run installs its own (the tick, a clock
+    that reads nothing) and puts back whatever was installed before, here a user's C timer."""
+    import mujoco
+    from numba import cfunc, types
+
+    @cfunc(types.float64())
+    def users_clock():
+        return 1.0
+
+    job = FrfJob(controller="C2", damping_gain=0.7, fmin=3.0, fmax=3.05, df=0.05, refined_peaks=0, workers=1, criterion=SHORT)
+    mujoco.set_mjcb_time(users_clock.ctypes)
+    try:
+        first, = run_batch([job], progress=False)
+        assert mujoco.get_mjcb_time() is users_clock.ctypes and mujoco.get_mjcb_control() is None
+    finally:
+        mujoco.set_mjcb_time(None)
+    again, = run_batch([job], progress=False)
+    assert [astuple(p) for p in first.points] == [astuple(p) for p in again.points]  # timings are not physics

@@ -64,7 +64,7 @@ from twin.engine import tick as tick_module
 from twin.engine.tick import (ACCELERATION_OFFSET, ACCELERATION_PART_OFFSET, BATCH_DATA, CHAIN_LOG, COLUMNS, CTRL_OFFSET,
                               DISCOVERED, DISCOVERING, FIELD_SLOT, PLANT_LOG, QPOS_OFFSET, QVEL_OFFSET, Chain, Law, Logs,
                               Plant, Safety, Shaker, Tables, TickRun, batch_callback, batch_table, column, fill_table,
-                              plant_index, set_device_values)
+                              no_clock, plant_index, set_device_values)
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
                                       interior_maxima, rounds, window_point)
 from twin.plant.dampers import kernel_force_limit
@@ -698,12 +698,13 @@ class _Engine:
 def _callback_on(b, table: np.ndarray, arrays):
     """The batch's control callback (twin.engine.tick.batch_callback) installed on the batch table ``table`` of the
     batch ``b`` while inside, the MjData of its simulations found first (:func:`_discover`; ``arrays``: the bound
-    qpos, qvel, ctrl and accelerometer arrays). MuJoCo's control callback is process-global: the caller holds
-    twin.engine.tick.LOCK (one tick run at a time per process), and the callback installed before is put back on
-    leaving."""
+    qpos, qvel, ctrl and accelerometer arrays), and MuJoCo's stage timers off (twin.engine.tick.no_clock). MuJoCo's
+    callbacks are process-global: the caller holds twin.engine.tick.LOCK (one tick run at a time per process), and
+    the callbacks installed before are put back on leaving."""
     callback, cell = batch_callback()
-    before = mujoco.get_mjcb_control()
+    before, clock_before = mujoco.get_mjcb_control(), mujoco.get_mjcb_time()
     mujoco.set_mjcb_control(callback.ctypes)
+    mujoco.set_mjcb_time(no_clock().ctypes)
     cell[0] = table.ctypes.data
     try:
         _discover(b, table, arrays)
@@ -711,6 +712,7 @@ def _callback_on(b, table: np.ndarray, arrays):
     finally:
         cell[0] = 0
         mujoco.set_mjcb_control(before)
+        mujoco.set_mjcb_time(clock_before)
 
 
 def _discover(b, table: np.ndarray, arrays) -> None:
@@ -720,10 +722,8 @@ def _discover(b, table: np.ndarray, arrays) -> None:
     where one differs."""
     n, state = b.nsim, b.state.copy()
     qpos, qvel, ctrl, acceleration = arrays
-    mark = 1e-3 * np.arange(1, n + 1)[:, None]
-    qpos += mark
-    qvel += mark
-    ctrl += mark
+    for k, array in enumerate((qpos, qvel, ctrl)):  # every value of every array and simulation a value of its own
+        array += 1e-3 * ((k + 1) * np.arange(1, n + 1)[:, None] + 1e-3 * np.arange(array.shape[1]) / (k + 1))
     table[DISCOVERING] = 1
     datas = table[BATCH_DATA:BATCH_DATA + n]
     try:

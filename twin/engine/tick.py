@@ -69,7 +69,7 @@ __all__ = ["STAGES", "GROUP_FIELDS", "FIELDS", "COLUMNS", "PLANT_INDEX", "PLANT_
            "set_device_values",
            "HEADER",
            "FIELD_KINDS", "TABLE_SIZE", "fill_table", "tick_from_contiguous_table", "tick_slot", "BATCH_HEADER",
-           "BATCH_DATA", "batch_table", "batch_callback", "global_table", "address_of", "store"]
+           "BATCH_DATA", "batch_table", "batch_callback", "global_table", "address_of", "store", "no_clock"]
 
 #: The stages of one control tick, in their order (every engine runs them so).
 STAGES = ("sensors and sensor faults", "law sample (and its event)", "law command",
@@ -689,3 +689,21 @@ def batch_callback():
         _BATCH_CALLBACK[0] = batch_control
         _BATCH_CALLBACK[1] = np.ctypeslib.as_array((ctypes.c_int64 * 1).from_address(address.value))
     return _BATCH_CALLBACK[0], _BATCH_CALLBACK[1]
+
+
+_NO_CLOCK = []
+
+
+def no_clock():
+    """A timer callback for MuJoCo's ``mjcb_time`` that reads no clock (a numba cfunc ``double(void)`` returning 0,
+    compiled on first use and cached on disk). Without a timer callback MuJoCo times every stage of every step
+    (mjData.timer) with the system's clock, which costs about a third of the twin's step where the clock is slow to
+    read, as on a virtual machine (docs/speed.md). The engines keep no stage timings: the batch engine and the
+    compiled single run install this one while they step."""
+    if not _NO_CLOCK:
+        @cfunc(types.float64(), nopython=True, cache=True)
+        def zero_clock():  # pragma: no cover - compiled
+            return 0.0
+
+        _NO_CLOCK.append(zero_clock)
+    return _NO_CLOCK[0]
