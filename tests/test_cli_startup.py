@@ -121,3 +121,23 @@ def test_an_unknown_law_is_still_one_line_and_nothing_on_disk(capsys, tmp_path):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "controller = 'no_such_law' is unknown; allowed: none, passive" in err
     assert not (tmp_path / "frf").exists()
+
+
+def test_the_default_frf_loads_no_signal_processing_statistics_or_semi_active_law(tmp_path):
+    """The README's main job, ``twin frf`` (the passive TMD's exact FRF), loads neither scipy.signal nor scipy.stats
+    (the records' fits load them where they compute) nor the semi-active laws (the predicted starts load them), nor
+    what an FRF never needs: they cost about half a second of its start (docs/speed.md)."""
+    out = tmp_path / "frf"
+    modules = ("scipy.signal", "scipy.stats", "controllers.semi_active") + tuple(NOT_FOR_AN_FRF)
+    code = f"""
+import contextlib, io, json, sys
+from twin.cli import main
+with contextlib.redirect_stdout(io.StringIO()):
+    code = main(["frf", "--out", {str(out)!r}])
+print(json.dumps({{"code": code, "loaded": [m for m in {list(modules)!r} if m in sys.modules]}}))
+"""
+    result = _python(code)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["code"] == 0 and (out / "frf.csv").is_file()
+    assert report["loaded"] == []

@@ -33,6 +33,9 @@ LAZY_IN = {"twin/__init__.py": ("twin.api",), "twin/env/__init__.py": ("twin.env
            # the predicted start loads the laws C1-C3 compile (their kernels): not for an exact FRF or a run from rest
            "twin/engine/simulation.py": ("twin.plant.steady_start",),
            "twin/engine/modal_plant.py": ("twin.plant.steady_start",),
+           "twin/engine/batch.py": ("twin.plant.steady_start",),
+           # the records' fits load scipy.stats where they compute (`twin frf` and the other commands start without it)
+           "twin/studies/calibrate_bridge.py": ("scipy.stats",),
            "controllers/__init__.py": ("controllers.passive", "controllers.semi_active")}
 
 

@@ -79,7 +79,6 @@ from twin.plant.faults import TABLE_COLUMNS as _FAULT_COLUMNS
 from twin.plant.sensors import noise_block
 from twin.plant.record import SimulationError, check_divergence, check_travel
 from twin.engine.simulation import record_mujoco_warnings
-from twin.plant.steady_start import predict_steady_state
 from twin.engine.factory import job_faults, job_supervisor, make_controller
 from tqdm import tqdm
 from controllers import NoControl
@@ -277,6 +276,8 @@ def _prediction(job, frequency_hz: float):
     or None where there is none (the real damper's chain: MeasuredPlant.start_in_steady_state)."""
     if job.damper == "mr":
         return None
+    from twin.plant.steady_start import predict_steady_state  # (the laws C1-C3 compile: not for an exact FRF)
+
     return predict_steady_state(job.bridge_parameters, job.device, make_controller(job), frequency_hz=frequency_hz,
                                 force_amplitude=job.force_amplitude, residual_force=job.residual_force,
                                 control_period=job.settings.control_period, locked=job.controller == LOCKED,

@@ -39,8 +39,6 @@ from pathlib import Path
 import numpy as np
 from scipy.linalg import lstsq
 from scipy.optimize import least_squares
-from scipy.signal import cont2discrete, csd, lfilter, ss2tf, welch
-from scipy.stats import t as student
 from threadpoolctl import threadpool_limits
 
 from twin.outputs.files import atomic_directory, check_output_folder, package_versions, write_json
@@ -210,6 +208,7 @@ class BridgeCalibration:
 def _discrete_mode(frequency: float, damping_ratio: float, step: float):
     """Returns (numerators of x and v, denominator) of x'' + 2 zeta omega x' + omega^2 x = F(t) (unit mass) for F
     linear between the samples: the exact first-order-hold discretisation as transfer functions in z^-1."""
+    from scipy.signal import cont2discrete, ss2tf  # (on use: the other commands start without scipy.signal)
     omega = 2 * math.pi * frequency
     a = np.array([[0.0, 1.0], [-omega**2, -2 * damping_ratio * omega]])
     discrete = cont2discrete((a, np.array([[0.0], [1.0]]), np.eye(2), np.zeros((2, 1))), step, method="foh")
@@ -220,6 +219,7 @@ def _forced_unit_response(frequency: float, damping_ratio: float, step: float, f
     """Returns (x, v, the recursion's denominator) of x'' + 2 zeta omega x' + omega^2 x = F(t) (unit mass) for F
     linear between the samples, from rest with F = 0 one step before the first sample (the fitted initial state
     takes up the difference)."""
+    from scipy.signal import lfilter  # (on use: the other commands start without scipy.signal)
     numerator, denominator = _discrete_mode(frequency, damping_ratio, step)
     return lfilter(numerator[0], denominator, force), lfilter(numerator[1], denominator, force), denominator
 
@@ -247,6 +247,7 @@ def _free_response(frequency: float, damping_ratio: float, step: float, count: i
              (decay * sin / omega_d, decay * (cos - sigma / omega_d * sin)))
 
     def continued(start):  # y[k] = -a1 y[k-1] - a2 y[k-2] from y[0], y[1]
+        from scipy.signal import lfilter  # (on use: the other commands start without scipy.signal)
         drive = np.zeros(count)
         drive[0], drive[1] = start[0], start[1] + denominator[1] * start[0]
         return lfilter([1.0], denominator, drive)
@@ -401,6 +402,7 @@ class _Spectra:
 
 
 def _spectra(records: Records, channels) -> _Spectra:
+    from scipy.signal import csd, welch  # (on use: the other commands start without scipy.signal)
     segment = max(records.time.size // 3, 16)
     rate, force = records.sampling_rate, records[FORCE]
     frequency, force_power = welch(force, fs=rate, nperseg=segment)
@@ -509,6 +511,8 @@ def fit_bridge_mode(records: Records, locked_tmd_mass: float = 0.0) -> BridgeCal
     if locked_tmd_mass and not locked_tmd_mass < mass:
         raise ParameterError(f"the design's locked TMD block mass = {locked_tmd_mass:g} kg is out of range; "
                              f"allowed: below the fitted modal mass {mass:.6g} kg")
+    from scipy.stats import t as student  # (on use: the other commands start without scipy.stats)
+
     t = float(student.ppf(0.5 + _CONFIDENCE / 2, dof))
     tested = _transformed(np.array([f1, zeta, mass]), covariance[:3, :3], 0.0, t)
     bare = _transformed(np.array([f1, zeta, mass]), covariance[:3, :3], locked_tmd_mass, t) if locked_tmd_mass \

@@ -41,7 +41,6 @@ from pathlib import Path
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.signal import butter, sosfiltfilt
 
 from twin.outputs.files import atomic_directory, check_output_folder, write_json
 from twin.plant.damper_file import damper_toml
@@ -161,6 +160,7 @@ def rig_records(records: Records, parameters: MrDamperParameters | None = None) 
 def _low_passed(signal: np.ndarray, step: float) -> np.ndarray:
     """The signal low-passed without phase (scipy.signal.sosfiltfilt, 4th-order Butterworth at DRIVE_CUTOFF_HZ);
     unchanged where the sampling rate is below 4 DRIVE_CUTOFF_HZ or the record too short for the filter."""
+    from scipy.signal import butter, sosfiltfilt  # (on use: the other commands start without scipy.signal)
     rate = 1.0 / step
     if rate < 4 * DRIVE_CUTOFF_HZ or signal.size < 64:
         return signal
