@@ -235,3 +235,30 @@ def test_a_run_puts_back_the_callbacks_it_found_and_keeps_no_stage_timings():
         mujoco.set_mjcb_time(None)
     again, = run_batch([job], progress=False)
     assert [astuple(p) for p in first.points] == [astuple(p) for p in again.points]  # timings are not physics
+
+
+def test_the_batch_callback_installed_without_a_batch_leaves_a_simulation_alone():
+    """The batch's control callback with no batch table (its cell 0, as outside a run) does nothing for any MjData:
+    a step of the twin's model under it is a step without a callback."""
+    import mujoco
+
+    from twin.engine.batch import _Engine
+    from twin.engine.tick import batch_callback
+
+    job = FrfJob(controller="C2", damping_gain=0.7)
+    model = _Engine(job.settings, 1, 1).built(job).model
+    callback, cell = batch_callback()
+    assert cell[0] == 0
+    plain, under = mujoco.MjData(model), mujoco.MjData(model)
+    for data in (plain, under):
+        data.ctrl[:] = 0.25
+        data.qvel[:] = 0.01
+    for _ in range(20):
+        mujoco.mj_step(model, plain)
+    mujoco.set_mjcb_control(callback.ctypes)
+    try:
+        for _ in range(20):
+            mujoco.mj_step(model, under)
+    finally:
+        mujoco.set_mjcb_control(None)
+    assert np.array_equal(under.qpos, plain.qpos) and np.array_equal(under.ctrl, plain.ctrl)

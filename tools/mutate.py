@@ -609,6 +609,55 @@ EQUIVALENT: dict[tuple[str, str, str], str] = {
      'if cached is None or any(a is not b for a, b in zip(cached[1], rows)):  # made once per binding of the rows',
      'if cached is None or any(a is b for a, b in zip(cached[1], rows)):  # made once per binding of the rows'):
         'the pointers are then made anew at every call: slower, the same rows',
+    ('twin/engine/tick.py',
+     'plant = Plant(_matrix(_float_pointer(c[b]), c, b), _matrix(_float_pointer(c[b + _S]), c, b + _S),',
+     'plant = Plant(_matrix(_float_pointer(c[b]), c, b), _matrix(_float_pointer(c[b + _S]), c, b - _S),'):
+        "the compiled single run's qvel read with another field's row count: numba checks no bounds, the "
+        "view's address and columns are qvel's",
+    ('twin/engine/tick.py',
+     'plant = Plant(carray(_float_pointer(_load(data + c[QPOS_OFFSET])), (1, c[b + 2])),',
+     'plant = Plant(carray(_float_pointer(_load(data + c[QPOS_OFFSET])), (2, c[b + 2])),'):
+        "a simulation's own MjData arrays are one row: a view of two rows reads only the first (numba checks "
+        'no bounds)',
+    ('twin/engine/tick.py',
+     'carray(_float_pointer(_load(data + c[QVEL_OFFSET])), (1, c[b + _S + 2])),',
+     'carray(_float_pointer(_load(data + c[QVEL_OFFSET])), (1, c[b + _S - 2])),'):
+        "the column count of a simulation's qvel bounds nothing the tick reads: numba checks no bounds, it "
+        'reads fixed columns',
+    ('twin/engine/tick.py',
+     'carray(_float_pointer(_load(data + c[CTRL_OFFSET])), (1, c[b + 2 * _S + 2])),',
+     'carray(_float_pointer(_load(data + c[CTRL_OFFSET])), (2, c[b + 2 * _S + 2])),'):
+        "a simulation's own MjData arrays are one row: a view of two rows reads only the first (numba checks "
+        'no bounds)',
+    ('twin/engine/tick.py',
+     'carray(_float_pointer(_load(data + c[ACCELERATION_OFFSET])), (1, c[b + 3 * _S + 2])),',
+     'carray(_float_pointer(_load(data + c[ACCELERATION_OFFSET])), (1, c[b + 4 * _S + 2])),'):
+        "the column count of the accelerometer's array bounds nothing the tick reads: numba checks no bounds",
+    ('twin/engine/tick.py',
+     'carray(_float_pointer(_load(data + c[ACCELERATION_OFFSET])), (1, c[b + 3 * _S + 2])),',
+     'carray(_float_pointer(_load(data + c[ACCELERATION_OFFSET])), (1, c[b + 3 * _S + 3])),'):
+        "the column count of the accelerometer's array bounds nothing the tick reads: numba checks no bounds",
+    ('twin/engine/tick.py',
+     'carray(_float_pointer(_load(data + part) if part >= 0 else c[b + 4 * _S]), (1, c[b + 4 * _S + 2])),',
+     'carray(_float_pointer(_load(data + part) if part >= 1 else c[b + 4 * _S]), (1, c[b + 4 * _S + 2])),'):
+        'the offset of qacc in mjData is either -1 (no second column: the zeros) or far above 1: >= 0 and >= 1 agree',
+    ('twin/engine/tick.py',
+     'carray(_float_pointer(_load(data + part) if part >= 0 else c[b + 4 * _S]), (1, c[b + 4 * _S + 2])),',
+     'carray(_float_pointer(_load(data + part) if part >= 0 else c[b + 4 * _S]), (1, c[b + 5 * _S + 2])),'):
+        'the column count of acceleration_part bounds nothing the tick reads: numba checks no bounds',
+    ('twin/engine/tick.py',
+     'carray(_float_pointer(_load(data + part) if part >= 0 else c[b + 4 * _S]), (1, c[b + 4 * _S + 2])),',
+     'carray(_float_pointer(_load(data + part) if part >= 0 else c[b + 4 * _S]), (1, c[b + 4 * _S + 3])),'):
+        'the column count of acceleration_part bounds nothing the tick reads: numba checks no bounds',
+    ('twin/engine/tick.py',
+     '_batch_context = global_table("twin_batch_context", 1)',
+     '_batch_context = global_table("twin_batch_context", 2)'):
+        "the batch's context is its first cell; a second one is never read",
+    ('twin/engine/tick.py',
+     'return 0.0',
+     'return 1.0'):
+        "MuJoCo's stage timers subtract two readings of the clock: a clock that reads 1 gives the same zero "
+        'durations, and nothing reads them',
 }
 
 

@@ -9,7 +9,7 @@ callback running the tick, ``mj_step(nstep=n)`` runs the whole block without Pyt
 loop's, operation by operation, the trajectory and the record are the loop's to the bit
 (tests/test_compiled_path.py).
 
-Per tick the callback runs :func:`twin.engine.tick.tick` at n = 1, the kernel the batch engine runs over its slots,
+Per tick the callback runs :func:`twin.engine.tick.tick_slot`, the kernel the batch engine runs for each of its slots,
 on the block's groups of arrays: MjData's own qpos, qvel, ctrl and accelerometer reading, the law's own rows (any
 law with compiled kernels, controllers.kernels), the devices' own rows (sensors, force tracking, MR damper,
 supervisor, faults), the excitation's terms of every tick and the block's logs. It finds them through the tick's

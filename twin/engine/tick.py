@@ -5,7 +5,7 @@ Every simulation's numbers live in a few named groups of arrays (namedtuples who
 types and dimensions, are listed once, in :data:`GROUP_FIELDS`; a field of a group's ``flags`` or ``values``
 matrix is a column named in :data:`COLUMNS`), per simulation i along the first axis (logs: along the last):
 
-* ``plant`` (:class:`Plant`): MuJoCo's qpos, qvel, ctrl (n, size), the accelerometer's reading (the sum of a
+* ``plant`` (:class:`Plant`): the simulation's own MjData's qpos, qvel, ctrl (one row), the accelerometer's reading (the sum of a
   column of ``acceleration`` and one of ``acceleration_part``: MuJoCo's sensor and a zero, or qacc of the deck and of
   the armature), each simulation's clock (the tick's time is start + ticks x timestep, as the Python loop's
   t0 + k h) and the model's indices of the stroke, deck, armature, actuators and the accelerometer's columns;
@@ -26,8 +26,7 @@ matrix is a column named in :data:`COLUMNS`), per simulation i along the first a
 One kernel, :func:`tick_slot`, runs the whole chain for one simulation with the devices' own compiled kernels
 (twin.plant.sensors.sensors_tick, twin.plant.faults, the law's kernels through their addresses,
 controllers.force_tracking.tracking_tick, controllers.supervisor.supervisor_tick, twin.plant.mr_damper.mr_damper_tick,
-twin.plant.dampers.ideal_damper_force, twin.plant.shaker); :func:`tick` runs it for every simulation. Both engines
-call it from MuJoCo's control callback, inside ``mj_step``: the compiled single run (twin.engine.compiled) at n = 1,
+twin.plant.dampers.ideal_damper_force, twin.plant.shaker). Both engines call it from MuJoCo's control callback, inside ``mj_step``: the compiled single run (twin.engine.compiled) at n = 1,
 the batch engine (twin.engine.batch) for each simulation in its own ``mujoco.batch`` thread, many steps per call
 (:func:`batch_callback`). TwinPlant's Python loop (twin.engine.simulation) runs the same stages, in the order of
 :data:`STAGES`, with the devices' Python objects, for what cannot compile (a controller of one's own, energy, a
@@ -65,7 +64,7 @@ from twin.plant.sensors import estimate_velocities, sensor_readings, sensors_tic
 from twin.plant.shaker import amplifier_drive, harmonic_terms
 
 __all__ = ["STAGES", "GROUP_FIELDS", "FIELDS", "COLUMNS", "PLANT_INDEX", "PLANT_LOG", "CHAIN_LOG", "Plant", "Law",
-           "Chain", "Safety", "Shaker", "Tables", "Logs", "Events", "tick", "TickRun", "column", "plant_index", "LOCK",
+           "Chain", "Safety", "Shaker", "Tables", "Logs", "Events", "TickRun", "column", "plant_index", "LOCK",
            "set_device_values",
            "HEADER",
            "FIELD_KINDS", "TABLE_SIZE", "fill_table", "tick_from_contiguous_table", "tick_slot", "BATCH_HEADER",
@@ -201,11 +200,12 @@ def _call_handler(typingctx, address, slot):
     return types.void(types.int64, types.int64), codegen
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
-def tick(plant, law, chain, safety, shaker, tables, logs, events, row):  # pragma: no cover - compiled
-    """One control tick of every simulation (module docstring), each value with the operations of the devices'
-    scalar kernels in the stages' order (:data:`STAGES`); the logs written at ``row`` (and, without a harmonic
-    drive, the excitation's terms read at ``row``). Returns early where an event handler failed.
+@njit(inline="always")
+def tick_slot(i, plant, law, chain, safety, shaker, tables, logs, events, row):  # pragma: no cover - compiled
+    """One control tick of simulation ``i`` (module docstring), each value with the operations of the devices'
+    scalar kernels in the stages' order (:data:`STAGES`); its MuJoCo arrays (the plant's qpos, qvel, ctrl and
+    accelerometer columns) those of its own MjData (one row), the logs written at ``row`` (and, without a
+    harmonic drive, the excitation's terms read at ``row``). Returns early where an event handler failed.
 
     * sensors: the real damper's laser, LVDT, load cell (the MR damper's force of the previous tick) and
       accelerometer (the shaker's acceleration of the previous step; at the first tick after a reset or a restore
@@ -221,16 +221,6 @@ def tick(plant, law, chain, safety, shaker, tables, logs, events, row):  # pragm
       (feed-forward at mid-step plus the centring loop), the harmonic drive's phase advanced by a step;
     * the logs, then the supervisor's event (a restart of the law, a switch to or from its fallback).
     """
-    for i in range(plant.qpos.shape[0]):
-        if tick_slot(i, i, plant, law, chain, safety, shaker, tables, logs, events, row) != 0:
-            return
-
-
-@njit(inline="always")
-def tick_slot(i, data_row, plant, law, chain, safety, shaker, tables, logs, events, row):  # pragma: no cover - compiled
-    """The tick of simulation ``i`` (:func:`tick`), its MuJoCo arrays (the plant's qpos, qvel, ctrl and
-    accelerometer columns) at row ``data_row`` (the batch's callback: the simulation's own MjData, row 0), its logs at
-    ``row``. Returns 1 where an event handler failed, else 0."""
     harmonic = shaker.terms.shape[1] == 0
     qpos, qvel, ctrl, clock, index = plant.qpos, plant.qvel, plant.ctrl, plant.clock, plant.index
     chain_flags, chain_values, safety_flags = chain.flags, chain.values, safety.flags
@@ -239,14 +229,14 @@ def tick_slot(i, data_row, plant, law, chain, safety, shaker, tables, logs, even
     stroke_q, stroke_v, deck_q, deck_v = index[_STROKE_Q], index[_STROKE_V], index[_DECK_Q], index[_DECK_V]
     t = clock[i, _START] + clock[i, _TICKS] * clock[i, _TIMESTEP]
     clock[i, _TICKS] += 1.0
-    x, v = qpos[data_row, stroke_q], qvel[data_row, stroke_v]
-    x1, v1 = qpos[data_row, deck_q], qvel[data_row, deck_v]
+    x, v = qpos[0, stroke_q], qvel[0, stroke_v]
+    x1, v1 = qpos[0, deck_q], qvel[0, deck_v]
     if chain_flags[i, _FRESH] != 0:
         a = chain_values[i, _HELD_ACCELERATION]
         chain_flags[i, _FRESH] = 0
     else:
-        a = (plant.acceleration[data_row, index[_ACCELERATION_COLUMN]]
-             + plant.acceleration_part[data_row, index[_ACCELERATION_PART_COLUMN]])
+        a = (plant.acceleration[0, index[_ACCELERATION_COLUMN]]
+             + plant.acceleration_part[0, index[_ACCELERATION_PART_COLUMN]])
     g = signals[i]
     g[TIME] = t
     g[EXCITATION_FREQUENCY] = shaker_values[i, _KNOWN_FREQUENCY]
@@ -285,7 +275,7 @@ def tick_slot(i, data_row, plant, law, chain, safety, shaker, tables, logs, even
     if sample != 0 and call_sample(sample, p, s, q) != 0:
         _call_handler(events.handlers[_LAW_HANDLER], i)
         if events.pending[_FAILED] != 0:
-            return 1
+            return
     command = call_command(command_kernel, p, s, q)
     # -- the damper: force tracking, supervisor, driver faults, MR damper; or the ideal damper
     if real:
@@ -319,7 +309,7 @@ def tick_slot(i, data_row, plant, law, chain, safety, shaker, tables, logs, even
     half_oil = chain_values[i, _HALF_OIL]
     stop = end_stop_force(x, v, chain_values[i, _STOP_TRAVEL], chain_values[i, _STOP_STIFFNESS],
                           chain_values[i, _STOP_DAMPING])
-    ctrl[data_row, index[_DAMPER_U]] = chain_values[i, _TORQUE_PER_FORCE] * (force + half_oil * v + stop + lost)
+    ctrl[0, index[_DAMPER_U]] = chain_values[i, _TORQUE_PER_FORCE] * (force + half_oil * v + stop + lost)
     if harmonic:
         forward, position_term, velocity_term = harmonic_terms(
             shaker_values[i, _FEED_FORWARD], shaker_values[i, _TARGET_POSITION], shaker_values[i, _TARGET_VELOCITY],
@@ -328,8 +318,8 @@ def tick_slot(i, data_row, plant, law, chain, safety, shaker, tables, logs, even
     else:
         forward, position_term, velocity_term = shaker.terms[0, row, i], shaker.terms[1, row, i], shaker.terms[2, row, i]
     drive = amplifier_drive(forward, position_term, velocity_term, shaker_values[i, _POSITION_GAIN],
-                            shaker_values[i, _VELOCITY_GAIN], x1, qpos[data_row, index[_ARM_Q]], v1, qvel[data_row, index[_ARM_V]])
-    ctrl[data_row, index[_SHAKER_U]] = drive
+                            shaker_values[i, _VELOCITY_GAIN], x1, qpos[0, index[_ARM_Q]], v1, qvel[0, index[_ARM_V]])
+    ctrl[0, index[_SHAKER_U]] = drive
     # -- logs
     r = plant_log[:, row, i]
     r[_L_TIME], r[_L_X1], r[_L_V1], r[_L_XD], r[_L_VD] = t, x1, v1, x, v
@@ -343,8 +333,7 @@ def tick_slot(i, data_row, plant, law, chain, safety, shaker, tables, logs, even
             safety_flags[i, _WAS_FALLBACK] = fallback_now
             _call_handler(events.handlers[_SAFETY_HANDLER], i)
             if events.pending[_FAILED] != 0:
-                return 1
-    return 0
+                return
 
 
 #: One tick run at a time per process: the event handlers find their run in :data:`_RUNNING`.
@@ -550,8 +539,8 @@ def _groups(c, matrix):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def tick_from_contiguous_table(c, row):  # pragma: no cover - compiled
-    """:func:`tick` on a table of C-contiguous arrays (the compiled single run's: one MjData's and one law's own),
-    the logs at ``row``."""
+    """:func:`tick_slot` of the one simulation of a table of C-contiguous arrays (the compiled single run's: one
+    MjData's and one law's own), the logs at ``row``."""
     b = _PLANT
     plant = Plant(_matrix(_float_pointer(c[b]), c, b), _matrix(_float_pointer(c[b + _S]), c, b + _S),
                   _matrix(_float_pointer(c[b + 2 * _S]), c, b + 2 * _S),
@@ -560,7 +549,7 @@ def tick_from_contiguous_table(c, row):  # pragma: no cover - compiled
                   _matrix(_float_pointer(c[b + 5 * _S]), c, b + 5 * _S),
                   _vector(_int_pointer(c[b + 6 * _S]), c, b + 6 * _S))
     law, chain, safety, shaker, tables, logs = _groups(c, _matrix)
-    tick(plant, law, chain, safety, shaker, tables, logs, table_events(c), row)
+    tick_slot(0, plant, law, chain, safety, shaker, tables, logs, table_events(c), row)
 
 
 # -- the batch engine's control callback ------------------------------------------------------------------------------
@@ -662,7 +651,7 @@ def _batch_tick(address, data):  # pragma: no cover - compiled
     clock = plant.clock
     row = int(clock[s, _LOG_ROW])
     clock[s, _LOG_ROW] = row + 1 if row + 1 < logs.plant.shape[1] else 0
-    tick_slot(s, 0, plant, law, chain, safety, shaker, tables, logs, events, row)
+    tick_slot(s, plant, law, chain, safety, shaker, tables, logs, events, row)
 
 
 _batch_context = global_table("twin_batch_context", 1)
