@@ -100,19 +100,25 @@ def test_every_command_s_help_is_the_parser_s_own_with_every_module_loaded(comma
 def test_an_frf_loads_neither_the_cluster_nor_the_environment_nor_the_viewer(tmp_path):
     """``twin frf`` (a short passive FRF on the modal plant) runs without dask, dm_control or meshcat."""
     out = tmp_path / "frf"
+    report = _frf_in_a_process(["--plant", "modal", "--fmin", "3.0", "--fmax", "3.1", "--df", "0.05", "--workers", "1",
+                                "--out", str(out)], NOT_FOR_AN_FRF)
+    assert report["code"] == 0 and (out / "frf.csv").is_file()
+    assert report["loaded"] == []
+
+
+def _frf_in_a_process(options, modules) -> dict:
+    """Runs ``twin frf`` with ``options`` through twin.cli.main in a fresh Python; returns its exit code and which
+    of ``modules`` it loaded."""
     code = f"""
 import contextlib, io, json, sys
 from twin.cli import main
 with contextlib.redirect_stdout(io.StringIO()):
-    code = main(["frf", "--plant", "modal", "--fmin", "3.0", "--fmax", "3.1", "--df", "0.05", "--workers", "1",
-                 "--out", {str(out)!r}])
-print(json.dumps({{"code": code, "loaded": [m for m in {list(NOT_FOR_AN_FRF)!r} if m in sys.modules]}}))
+    code = main({["frf", *options]!r})
+print(json.dumps({{"code": code, "loaded": [m for m in {list(modules)!r} if m in sys.modules]}}))
 """
     result = _python(code)
     assert result.returncode == 0, result.stderr
-    report = json.loads(result.stdout)
-    assert report["code"] == 0 and (out / "frf.csv").is_file()
-    assert report["loaded"] == []
+    return json.loads(result.stdout)
 
 
 def test_an_unknown_law_is_still_one_line_and_nothing_on_disk(capsys, tmp_path):
@@ -129,15 +135,6 @@ def test_the_default_frf_loads_no_signal_processing_statistics_or_semi_active_la
     what an FRF never needs: they cost about half a second of its start (docs/speed.md)."""
     out = tmp_path / "frf"
     modules = ("scipy.signal", "scipy.stats", "controllers.semi_active") + tuple(NOT_FOR_AN_FRF)
-    code = f"""
-import contextlib, io, json, sys
-from twin.cli import main
-with contextlib.redirect_stdout(io.StringIO()):
-    code = main(["frf", "--out", {str(out)!r}])
-print(json.dumps({{"code": code, "loaded": [m for m in {list(modules)!r} if m in sys.modules]}}))
-"""
-    result = _python(code)
-    assert result.returncode == 0, result.stderr
-    report = json.loads(result.stdout)
+    report = _frf_in_a_process(["--out", str(out)], modules)
     assert report["code"] == 0 and (out / "frf.csv").is_file()
     assert report["loaded"] == []

@@ -63,8 +63,8 @@ from controllers.vectorised import VectorisedController
 from twin.engine import tick as tick_module
 from twin.engine.tick import (ACCELERATION_OFFSET, ACCELERATION_PART_OFFSET, BATCH_DATA, CHAIN_LOG, COLUMNS, CTRL_OFFSET,
                               DISCOVERED, DISCOVERING, FIELD_SLOT, PLANT_LOG, QPOS_OFFSET, QVEL_OFFSET, Chain, Law, Logs,
-                              Plant, Safety, Shaker, Tables, TickRun, batch_callback, batch_table, column, fill_table,
-                              no_clock, plant_index, set_device_values)
+                              Plant, Safety, Shaker, Tables, TickRun, batch_callback, batch_table, column, control_callback,
+                              fill_table, plant_index, set_device_values)
 from twin.engine.stepped_sine import (FrfPoint, FrfResult, _amplitude, block_duration, block_verdict, bounded_search,
                                       interior_maxima, rounds, window_point)
 from twin.plant.dampers import kernel_force_limit
@@ -699,21 +699,16 @@ class _Engine:
 def _callback_on(b, table: np.ndarray, arrays):
     """The batch's control callback (twin.engine.tick.batch_callback) installed on the batch table ``table`` of the
     batch ``b`` while inside, the MjData of its simulations found first (:func:`_discover`; ``arrays``: the bound
-    qpos, qvel, ctrl and accelerometer arrays), and MuJoCo's stage timers off (twin.engine.tick.no_clock). MuJoCo's
-    callbacks are process-global: the caller holds twin.engine.tick.LOCK (one tick run at a time per process), and
-    the callbacks installed before are put back on leaving."""
+    qpos, qvel, ctrl and accelerometer arrays), MuJoCo's stage timers off (twin.engine.tick.control_callback; the
+    caller holds twin.engine.tick.LOCK)."""
     callback, cell = batch_callback()
-    before, clock_before = mujoco.get_mjcb_control(), mujoco.get_mjcb_time()
-    mujoco.set_mjcb_control(callback.ctypes)
-    mujoco.set_mjcb_time(no_clock().ctypes)
-    cell[0] = table.ctypes.data
-    try:
-        _discover(b, table, arrays)
-        yield
-    finally:
-        cell[0] = 0
-        mujoco.set_mjcb_control(before)
-        mujoco.set_mjcb_time(clock_before)
+    with control_callback(callback):
+        cell[0] = table.ctypes.data
+        try:
+            _discover(b, table, arrays)
+            yield
+        finally:
+            cell[0] = 0
 
 
 def _discover(b, table: np.ndarray, arrays) -> None:
@@ -799,15 +794,14 @@ def _pointer_pair(address: int, first: int, second: int) -> int | None:
     """The byte offset from ``address`` of the first of two consecutive int64 words holding ``first`` and
     ``second``, read page by page (each page read holds bytes of the struct searched, so every read is mapped
     memory); None if not within :data:`_PROBE_BYTES`."""
-    page, start, words = mmap.PAGESIZE, address, []
+    page, start, previous = mmap.PAGESIZE, address, np.zeros(0, dtype=np.int64)
     while start - address < _PROBE_BYTES:
         end = (start // page + 1) * page
-        words.append(np.ctypeslib.as_array((ctypes.c_int64 * ((end - start) // 8)).from_address(start)).copy())
-        start = end
-        read = np.concatenate(words)
+        read = np.concatenate([previous, np.ctypeslib.as_array((ctypes.c_int64 * ((end - start) // 8)).from_address(start))])
         found = np.flatnonzero((read[:-1] == first) & (read[1:] == second))
         if len(found):
-            return 8 * int(found[0])
+            return start - address + 8 * (int(found[0]) - len(previous))
+        previous, start = read[-1:], end
     return None
 
 

@@ -69,7 +69,8 @@ from controllers.supervisor import STATE_COLUMNS as SUPERVISOR_STATE
 from twin.engine import tick as tick_module
 from twin.engine.tick import (CHAIN_LOG, COLUMNS, DATA, PLANT_LOG, STEP, STEPS, TABLE_SIZE, Chain, Law, Logs, Plant,
                               Safety, Shaker, Tables, TickRun, column, fill_table, plant_index, set_device_values,
-                              address_of, global_table, no_clock, store, table_events, tick_from_contiguous_table)
+                              address_of, control_callback, global_table, store, table_events,
+                              tick_from_contiguous_table)
 from twin.engine.tick import _float_pointer, _int_pointer  # the table's float64 and int64 pointers
 from twin.plant.dampers import IdealDamper
 from twin.plant.faults import TABLE_COLUMNS as FAULT_COLUMNS
@@ -850,15 +851,10 @@ def _advance_locked(plant, n, forward, position_term, velocity_term, known_frequ
     table[STEP], table[STEPS] = 0, n
     table[DATA] = d._address
     warnings = d.warning.number.copy(), d.warning.lastinfo.copy()
-    with run:  # raises what an event handler raised, after the block
-        clock = mujoco.get_mjcb_time()
-        mujoco.set_mjcb_control(callback.ctypes)
-        mujoco.set_mjcb_time(no_clock().ctypes)  # no stage timings (twin.engine.tick.no_clock)
+    with run, control_callback(callback):  # raises what an event handler raised, after the block
         try:
             mujoco.mj_step(m, d, nstep=n)
         finally:
-            mujoco.set_mjcb_control(None)
-            mujoco.set_mjcb_time(clock)
             table[DATA] = 0
     if table[STEP] != n:
         raise RuntimeError(f"the compiled block ran {int(table[STEP])} of its {n} ticks")  # MuJoCo skipped the callback

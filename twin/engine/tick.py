@@ -5,9 +5,9 @@ Every simulation's numbers live in a few named groups of arrays (namedtuples who
 types and dimensions, are listed once, in :data:`GROUP_FIELDS`; a field of a group's ``flags`` or ``values``
 matrix is a column named in :data:`COLUMNS`), per simulation i along the first axis (logs: along the last):
 
-* ``plant`` (:class:`Plant`): the simulation's own MjData's qpos, qvel, ctrl (one row), the accelerometer's reading (the sum of a
-  column of ``acceleration`` and one of ``acceleration_part``: MuJoCo's sensor and a zero, or qacc of the deck and of
-  the armature), each simulation's clock (the tick's time is start + ticks x timestep, as the Python loop's
+* ``plant`` (:class:`Plant`): the simulation's own MjData's qpos, qvel, ctrl (one row), the accelerometer's
+  reading (the sum of a column of ``acceleration`` and one of ``acceleration_part``: MuJoCo's sensor and a zero, or
+  qacc of the deck and of the armature), each simulation's clock (the tick's time is start + ticks x timestep, as the Python loop's
   t0 + k h) and the model's indices of the stroke, deck, armature, actuators and the accelerometer's columns;
 * ``law`` (:class:`Law`): each simulation's law as its kernels' addresses and its parameter, state and signals
   rows (controllers.kernels: any registered law, compiled);
@@ -26,9 +26,10 @@ matrix is a column named in :data:`COLUMNS`), per simulation i along the first a
 One kernel, :func:`tick_slot`, runs the whole chain for one simulation with the devices' own compiled kernels
 (twin.plant.sensors.sensors_tick, twin.plant.faults, the law's kernels through their addresses,
 controllers.force_tracking.tracking_tick, controllers.supervisor.supervisor_tick, twin.plant.mr_damper.mr_damper_tick,
-twin.plant.dampers.ideal_damper_force, twin.plant.shaker). Both engines call it from MuJoCo's control callback, inside ``mj_step``: the compiled single run (twin.engine.compiled) at n = 1,
-the batch engine (twin.engine.batch) for each simulation in its own ``mujoco.batch`` thread, many steps per call
-(:func:`batch_callback`). TwinPlant's Python loop (twin.engine.simulation) runs the same stages, in the order of
+twin.plant.dampers.ideal_damper_force, twin.plant.shaker). Both engines call it from MuJoCo's control callback,
+inside ``mj_step`` (:func:`control_callback`): the compiled single run (twin.engine.compiled) for its one
+simulation, the batch engine (twin.engine.batch) for each simulation in its own ``mujoco.batch`` thread, many steps
+per call (:func:`batch_callback`). TwinPlant's Python loop (twin.engine.simulation) runs the same stages, in the order of
 :data:`STAGES`, with the devices' Python objects, for what cannot compile (a controller of one's own, energy, a
 modal-mass schedule, sub-stepped control), and gives the same bits (tests/test_compiled_path.py, tests/test_batch*.py).
 
@@ -41,10 +42,12 @@ threads handle their events one at a time).
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import threading
 from collections import namedtuple
 
+import mujoco
 import numpy as np
 from llvmlite import ir
 from numba import carray, cfunc, njit, types
@@ -68,7 +71,8 @@ __all__ = ["STAGES", "GROUP_FIELDS", "FIELDS", "COLUMNS", "PLANT_INDEX", "PLANT_
            "set_device_values",
            "HEADER",
            "FIELD_KINDS", "TABLE_SIZE", "fill_table", "tick_from_contiguous_table", "tick_slot", "BATCH_HEADER",
-           "BATCH_DATA", "batch_table", "batch_callback", "global_table", "address_of", "store", "no_clock"]
+           "BATCH_DATA", "batch_table", "batch_callback", "global_table", "address_of", "store", "no_clock",
+           "control_callback"]
 
 #: The stages of one control tick, in their order (every engine runs them so).
 STAGES = ("sensors and sensor faults", "law sample (and its event)", "law command",
@@ -696,3 +700,18 @@ def no_clock():
 
         _NO_CLOCK.append(zero_clock)
     return _NO_CLOCK[0]
+
+
+@contextlib.contextmanager
+def control_callback(callback):
+    """MuJoCo's control callback ``callback`` (a cfunc ``void(const mjModel*, mjData*)``) installed while inside, and
+    its stage timers off (:func:`no_clock`). MuJoCo's callbacks are process-global: the caller holds :data:`LOCK`
+    (one tick run at a time per process), and the callbacks found are put back on leaving."""
+    control, clock = mujoco.get_mjcb_control(), mujoco.get_mjcb_time()
+    mujoco.set_mjcb_control(callback.ctypes)
+    mujoco.set_mjcb_time(no_clock().ctypes)
+    try:
+        yield
+    finally:
+        mujoco.set_mjcb_control(control)
+        mujoco.set_mjcb_time(clock)
